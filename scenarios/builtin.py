@@ -1,0 +1,135 @@
+"""Built-in robot descriptions: which URDF, which base link, rotor armatures, soles and poses.
+
+G1 armatures are Unitree's published rotor inertias reflected through the gear ratio (kg·m²),
+as used by public G1 MuJoCo models; the URDF has none. Talos has no published values here, so
+its armature is zero. Soles are rectangles in the contact frame's x-y plane at height ``z``
+(m, in that frame); G1's span the four 5 mm collision spheres of each ``*_ankle_roll_link``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class SoleSpec:
+    """A flat foot sole: a rectangle in the frame's x-y plane at height ``z`` (metres).
+
+    Attributes:
+        frame: The contact frame (a pinocchio frame name). Its local z is the sole normal.
+        x: (min, max) extent along the frame's x axis.
+        y: (min, max) extent along the frame's y axis.
+        z: Height of the sole plane in the frame (negative: below the origin).
+        add_spheres: Whether the MuJoCo model needs four corner spheres added (robots whose
+            URDF foot collision is a mesh); otherwise the URDF's own sphere geoms are the feet.
+        body: The link carrying the sole (the frame's parent body in MuJoCo).
+    """
+
+    frame: str
+    body: str
+    x: tuple[float, float]
+    y: tuple[float, float]
+    z: float
+    add_spheres: bool = False
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    name: str
+    urdf: str  # relative to example-robot-data's robots folder
+    base_link: str
+    soles: tuple[SoleSpec, ...]
+    armature: tuple[tuple[str, float], ...] = ()  # (joint-name substring, kg m^2), first match
+    poses: dict[str, dict[str, float]] = field(default_factory=dict)
+    srdf: str | None = None  # SRDF with group_states (Talos: half_sitting)
+    srdf_stand: str | None = None  # group_state used as "stand"
+
+
+_G1_LEGS = {
+    "left_hip_pitch_joint": -0.312,
+    "left_knee_joint": 0.669,
+    "left_ankle_pitch_joint": -0.363,
+    "right_hip_pitch_joint": -0.312,
+    "right_knee_joint": 0.669,
+    "right_ankle_pitch_joint": -0.363,
+}
+_G1_ARMS = {
+    "left_shoulder_pitch_joint": 0.2,
+    "left_shoulder_roll_joint": 0.25,
+    "left_elbow_joint": 0.9,
+    "right_shoulder_pitch_joint": 0.2,
+    "right_shoulder_roll_joint": -0.25,
+    "right_elbow_joint": 0.9,
+}
+_G1_CROUCH = {
+    "left_hip_pitch_joint": -0.75,
+    "left_knee_joint": 1.5,
+    "left_ankle_pitch_joint": -0.75,
+    "right_hip_pitch_joint": -0.75,
+    "right_knee_joint": 1.5,
+    "right_ankle_pitch_joint": -0.75,
+}
+
+G1 = RobotSpec(
+    name="g1",
+    urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
+    base_link="pelvis",
+    soles=(
+        SoleSpec("left_ankle_roll_link", "left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
+        SoleSpec("right_ankle_roll_link", "right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
+    ),
+    armature=(
+        ("hip_roll", 0.025102),
+        ("knee", 0.025102),
+        ("hip_pitch", 0.010178),
+        ("hip_yaw", 0.010178),
+        ("waist_yaw", 0.010178),
+        ("ankle", 0.007219),
+        ("waist_roll", 0.007219),
+        ("waist_pitch", 0.007219),
+        ("wrist_pitch", 0.00425),
+        ("wrist_yaw", 0.00425),
+        ("shoulder", 0.003610),
+        ("elbow", 0.003610),
+        ("wrist_roll", 0.003610),
+    ),
+    poses={
+        "stand": {**_G1_LEGS, **_G1_ARMS},
+        "crouch": {**_G1_CROUCH, **_G1_ARMS},
+    },
+)
+
+_TALOS_SOLES = (
+    SoleSpec("left_sole_link", "leg_left_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
+    SoleSpec("right_sole_link", "leg_right_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
+)
+_TALOS_CROUCH = {
+    "leg_left_3_joint": -0.8,
+    "leg_left_4_joint": 1.6,
+    "leg_left_5_joint": -0.8,
+    "leg_right_3_joint": -0.8,
+    "leg_right_4_joint": 1.6,
+    "leg_right_5_joint": -0.8,
+}
+
+TALOS = RobotSpec(
+    name="talos",
+    urdf="talos_data/robots/talos_reduced.urdf",
+    base_link="base_link",
+    soles=_TALOS_SOLES,
+    poses={"crouch": _TALOS_CROUCH},
+    srdf="talos_data/srdf/talos.srdf",
+    srdf_stand="half_sitting",
+)
+
+TALOS_FULL = RobotSpec(
+    name="talos_full",
+    urdf="talos_data/robots/talos_full_v2.urdf",
+    base_link="base_link",
+    soles=_TALOS_SOLES,
+    poses={"crouch": _TALOS_CROUCH},
+    srdf="talos_data/srdf/talos.srdf",
+    srdf_stand="half_sitting",
+)
+
+BUILTIN: dict[str, RobotSpec] = {s.name: s for s in (G1, TALOS, TALOS_FULL)}

@@ -1,0 +1,165 @@
+"""Building the MuJoCo twin of a URDF robot with ``mujoco.MjSpec``.
+
+The MuJoCo model is compiled from the very URDF text pinocchio reads, so both hold the same
+links, joints, masses and inertias. On top of the URDF: a free joint on the base link, visual
+geoms kept, a floor plane, one torque motor per actuated joint (``ctrlrange`` = URDF effort
+limit), rotor armature, collisions restricted to foot–floor, elliptic friction cones.
+"""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
+MUJOCO_COMPILER = '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
+
+
+@dataclass(frozen=True)
+class FootGeoms:
+    """Where a foot's collision geoms are: the body, and corner spheres to add (body frame, m)."""
+
+    body: str
+    add_corners: tuple[tuple[float, float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A visual (non-colliding) sphere driven as a mocap body; ``name`` names its body."""
+
+    name: str
+    radius: float
+    position: tuple[float, float, float]
+
+
+def inject_mujoco_compiler(urdf_text: str) -> str:
+    """Insert the ``<mujoco><compiler .../></mujoco>`` element right after ``<robot ...>``."""
+    match = re.search(r"<robot\b[^>]*>", urdf_text)
+    if match is None:
+        raise ValueError("not a URDF: no <robot> element")
+    return urdf_text[: match.end()] + MUJOCO_COMPILER + urdf_text[match.end() :]
+
+
+def order_joints_like_pinocchio(urdf_text: str) -> str:
+    """Reorder the URDF's ``<joint>`` elements by name.
+
+    pinocchio numbers joints depth-first with the children of a link sorted by joint name
+    (urdfdom keeps joints in a name-sorted map); MuJoCo's importer follows document order.
+    Sorting the elements makes both traverse the tree identically; :class:`Robot` checks it.
+    """
+    root = ET.fromstring(urdf_text)
+    joints = [j for j in root if j.tag == "joint"]
+    for joint in joints:
+        root.remove(joint)
+    root.extend(sorted(joints, key=lambda j: j.get("name", "")))
+    return ET.tostring(root, encoding="unicode")
+
+
+def build_spec(
+    urdf_text: str,
+    *,
+    base_link: str,
+    actuated: Sequence[str],
+    effort_limits: np.ndarray,
+    armature: Mapping[str, float],
+    feet: Sequence[FootGeoms],
+    timestep: float = 0.002,
+    friction: float = 1.0,
+    obstacles: Sequence[Obstacle] = (),
+) -> mujoco.MjSpec:
+    """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``)."""
+    text = inject_mujoco_compiler(order_joints_like_pinocchio(urdf_text))
+    spec = mujoco.MjSpec.from_string(text)
+    spec.body(base_link).add_freejoint(name="root")
+    # URDF-mimic equality constraints would make MuJoCo differ from pinocchio's model, which
+    # treats every joint as independent.
+    for eq in list(spec.equalities):
+        spec.delete(eq)
+    spec.option.timestep = timestep
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+
+    foot_bodies = {f.body for f in feet}
+    for geom in spec.geoms:
+        geom.contype = 0
+        geom.conaffinity = 0
+        parent = geom.parent
+        if parent.name in foot_bodies and geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+            geom.contype = 1
+            geom.friction = [friction, 0.005, 0.0001]
+            geom.condim = 3
+    for foot in feet:
+        body = spec.body(foot.body)
+        for corner in foot.add_corners:
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[FOOT_RADIUS, 0, 0],
+                pos=list(corner),
+                contype=1,
+                conaffinity=0,
+                condim=3,
+                friction=[friction, 0.005, 0.0001],
+                mass=0.0,
+                density=0.0,
+                group=3,
+                rgba=[0.9, 0.3, 0.1, 1.0],
+            )
+
+    for joint in spec.joints:
+        if joint.name in armature:
+            joint.armature = armature[joint.name]
+        joint.damping = np.zeros_like(np.atleast_1d(joint.damping))
+        joint.frictionloss = 0.0
+
+    for name, limit in zip(actuated, effort_limits, strict=True):
+        spec.add_actuator(
+            name=name,
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            ctrllimited=True,
+            ctrlrange=[-float(limit), float(limit)],
+        )
+
+    _add_world(spec, friction, obstacles)
+    return spec
+
+
+def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacle]) -> None:
+    spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.25, 0.3, 0.35],
+        rgb2=[0.35, 0.4, 0.45],
+        width=512,
+        height=512,
+    )
+    spec.add_material(name="grid", texrepeat=[8, 8], reflectance=0.0, textures=["", "grid"])
+    world = spec.worldbody
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        contype=0,
+        conaffinity=1,
+        condim=3,
+        friction=[friction, 0.005, 0.0001],
+        material="grid",
+    )
+    world.add_light(pos=[0, 0, 3.0], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8], castshadow=False)
+    for obstacle in obstacles:
+        body = world.add_body(name=obstacle.name, mocap=True, pos=list(obstacle.position))
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[obstacle.radius, 0, 0],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.9, 0.2, 0.2, 0.6],
+        )
