@@ -1,6 +1,58 @@
-"""crosswbc's shared vocabulary: the robot twin, contacts, tasks and scenario files."""
+"""crosswbc's shared vocabulary: the robot twin, contacts, tasks, stacks and scenario files."""
 
+from .command import Command, LevelReport
+from .contacts import Contact, PointContact, SurfaceContact
 from .errors import CrossWBCError
+from .goals import Sine, Target, Waypoints
+from .kinematics import Kinematics
+from .policies import Gains
 from .robot import Robot, Sole, available_robots, load_robot
+from .sim import Simulator
+from .stack import Stack, State
+from .tasks import (
+    ComTask,
+    EffortTask,
+    GazeTask,
+    JointLimitsTask,
+    ObstacleTask,
+    OrientationTask,
+    PoseTask,
+    PositionTask,
+    PostureTask,
+    Sphere,
+    Task,
+    TaskTerm,
+)
 
-__all__ = ["CrossWBCError", "Robot", "Sole", "available_robots", "load_robot"]
+__all__ = [
+    "ComTask",
+    "Command",
+    "Contact",
+    "CrossWBCError",
+    "EffortTask",
+    "Gains",
+    "GazeTask",
+    "JointLimitsTask",
+    "Kinematics",
+    "LevelReport",
+    "ObstacleTask",
+    "OrientationTask",
+    "PointContact",
+    "PoseTask",
+    "PositionTask",
+    "PostureTask",
+    "Robot",
+    "Simulator",
+    "Sine",
+    "Sole",
+    "Sphere",
+    "Stack",
+    "State",
+    "SurfaceContact",
+    "Target",
+    "Task",
+    "TaskTerm",
+    "Waypoints",
+    "available_robots",
+    "load_robot",
+]

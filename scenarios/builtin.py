@@ -75,8 +75,12 @@ G1 = RobotSpec(
     urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
     base_link="pelvis",
     soles=(
-        SoleSpec("left_ankle_roll_link", "left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
-        SoleSpec("right_ankle_roll_link", "right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
+        SoleSpec(
+            "left_ankle_roll_link", "left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
+        ),
+        SoleSpec(
+            "right_ankle_roll_link", "right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
+        ),
     ),
     armature=(
         ("hip_roll", 0.025102),

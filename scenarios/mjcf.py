@@ -17,7 +17,9 @@ import mujoco
 import numpy as np
 
 FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
-MUJOCO_COMPILER = '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
+MUJOCO_COMPILER = (
+    '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
+)
 
 
 @dataclass(frozen=True)

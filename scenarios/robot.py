@@ -161,7 +161,9 @@ class Robot:
         return convert.mj_to_pin_acceleration(np.asarray(qpos), np.asarray(qvel), np.asarray(qacc))
 
     # -- poses ---------------------------------------------------------------------------------
-    def joint_vector(self, values: Mapping[str, float], base: np.ndarray | None = None) -> np.ndarray:
+    def joint_vector(
+        self, values: Mapping[str, float], base: np.ndarray | None = None
+    ) -> np.ndarray:
         """A joint vector (n) from ``{joint: value}``, other joints from ``base`` (or zero)."""
         out = np.zeros(self.n) if base is None else np.array(base, dtype=float)
         for name, value in values.items():
@@ -220,7 +222,9 @@ def load_robot(
         if base_link is None:
             raise CrossWBCError("load_robot(urdf=...) needs base_link=NAME (the floating base)")
         spec = RobotSpec(
-            name=Path(urdf).stem, urdf=str(Path(urdf).resolve()), base_link=base_link,
+            name=Path(urdf).stem,
+            urdf=str(Path(urdf).resolve()),
+            base_link=base_link,
             soles=tuple(soles),
         )
         path = Path(urdf).resolve()

@@ -16,7 +16,6 @@ def robot_named(name: str) -> Robot:
     return load_robot(name)
 
 
-
 def random_state(robot: Robot, rng: np.random.Generator, *, speed: float = 1.0):
     """A random (q, v) in pinocchio convention: joints within limits, any base orientation,
     the base 2–4 m above the floor (no contact)."""

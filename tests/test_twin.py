@@ -40,7 +40,9 @@ def test_state_round_trip(any_robot):
         np.testing.assert_allclose(q2, q, atol=1e-14)
         np.testing.assert_allclose(v2, v, atol=1e-14)
         qacc = any_robot.acceleration_to_mujoco(q, v, a)
-        np.testing.assert_allclose(any_robot.acceleration_to_pinocchio(qpos, qvel, qacc), a, atol=1e-13)
+        np.testing.assert_allclose(
+            any_robot.acceleration_to_pinocchio(qpos, qvel, qacc), a, atol=1e-13
+        )
 
 
 def test_dynamics_and_kinematics_agree(any_robot):
@@ -51,7 +53,8 @@ def test_dynamics_and_kinematics_agree(any_robot):
     data = model.createData()
     rng = np.random.default_rng(1)
     body_frames = [
-        (b, robot.frame_id(m.body(b).name)) for b in range(1, m.nbody)
+        (b, robot.frame_id(m.body(b).name))
+        for b in range(1, m.nbody)
         if m.body(b).name in robot.frame_names and m.body_mocapid[b] < 0
     ]
     assert len(body_frames) == robot.n + 1

@@ -1,0 +1,105 @@
+"""Per-step rigid-body quantities at one state, computed once and shared by all tasks.
+
+Frames and units: Jacobians and drifts are ``[linear; angular]`` in LOCAL_WORLD_ALIGNED at the
+frame origin (m/s, rad/s per unit of ``v``); drifts ``J̇ v`` are *classical* accelerations with
+``q̈ = 0`` (m/s², rad/s²). ``M`` includes rotor armature; ``h`` is Coriolis + gravity (N, N·m),
+all in pinocchio's free-flyer convention.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ShapeError
+from .robot import Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Kinematics:
+    """pinocchio ``Data`` kept alive across steps plus per-step caches.
+
+    Call :meth:`update` with a new state; every accessor then reads that state.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.model = robot.pin_model
+        self.data = self.model.createData()
+        self._zero = np.zeros(self.model.nv)
+        self.q = pin.neutral(self.model)
+        self.v = np.zeros(self.model.nv)
+        self.M = np.zeros((self.model.nv, self.model.nv))
+        self.h = np.zeros(self.model.nv)
+        self._jac: dict[int, np.ndarray] = {}
+        self._drift: dict[int, np.ndarray] = {}
+        self._gravity: np.ndarray | None = None
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Compute M, h, CoM, joint Jacobians and frame placements at ``(q, v)``."""
+        model, data = self.model, self.data
+        if q.shape != (model.nq,):
+            raise ShapeError("q", (model.nq,), q.shape)
+        if v.shape != (model.nv,):
+            raise ShapeError("v", (model.nv,), v.shape)
+        self.q = np.array(q, dtype=float)
+        self.v = np.array(v, dtype=float)
+        M = pin.crba(model, data, self.q)
+        self.M = np.triu(M) + np.triu(M, 1).T
+        self.h = pin.nonLinearEffects(model, data, self.q, self.v).copy()
+        # Second-order kinematics with q̈ = 0: data.a holds the drift accelerations.
+        pin.centerOfMass(model, data, self.q, self.v, self._zero)
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacements(model, data)
+        self.Jcom = pin.jacobianCenterOfMass(model, data, False).copy()
+        self._jac.clear()
+        self._drift.clear()
+        self._gravity = None
+
+    # -- CoM ----------------------------------------------------------------------------------
+    @property
+    def com(self) -> np.ndarray:
+        """CoM position (m, world)."""
+        return self.data.com[0]
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        return self.data.vcom[0]
+
+    @property
+    def com_drift(self) -> np.ndarray:
+        """J̇_com v (m/s², world)."""
+        return self.data.acom[0]
+
+    # -- frames -------------------------------------------------------------------------------
+    def placement(self, frame_id: int) -> pin.SE3:
+        return self.data.oMf[frame_id]
+
+    def jacobian(self, frame_id: int) -> np.ndarray:
+        """6×nv frame Jacobian, ``[linear; angular]`` LOCAL_WORLD_ALIGNED (read-only cache)."""
+        J = self._jac.get(frame_id)
+        if J is None:
+            J = pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
+            self._jac[frame_id] = J
+        return J
+
+    def drift(self, frame_id: int) -> np.ndarray:
+        """J̇ v of a frame: ``[classical linear; angular]`` acceleration at q̈ = 0."""
+        a = self._drift.get(frame_id)
+        if a is None:
+            a = pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, _LWA).vector
+            self._drift[frame_id] = a
+        return a
+
+    def velocity(self, frame_id: int) -> np.ndarray:
+        """Frame twist ``[linear; angular]`` (LOCAL_WORLD_ALIGNED)."""
+        return pin.getFrameVelocity(self.model, self.data, frame_id, _LWA).vector
+
+    # -- generalized forces -------------------------------------------------------------------
+    @property
+    def gravity(self) -> np.ndarray:
+        """Generalized gravity g(q) (N, N·m)."""
+        if self._gravity is None:
+            self._gravity = pin.computeGeneralizedGravity(self.model, self.data, self.q).copy()
+        return self._gravity

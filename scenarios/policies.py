@@ -1,0 +1,73 @@
+"""Goal-based acceleration policies of the dissertation (§3.2.5).
+
+Gains are per task: ``kp`` (s⁻²), ``kv`` (s⁻¹, default 2√kp: critically damped), optional
+``vmax`` and ``amax`` saturations in task units per s and per s².
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidInput
+
+
+@dataclass(frozen=True)
+class Gains:
+    kp: float
+    kv: float | None = None
+    vmax: float | None = None
+    amax: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv", "vmax", "amax"):
+            value = getattr(self, name)
+            if value is not None and (not math.isfinite(value) or value < 0):
+                raise InvalidInput(f"gain {name} must be a finite number >= 0, got {value}")
+        if (self.vmax is not None and self.vmax <= 0) or (self.amax is not None and self.amax <= 0):
+            raise InvalidInput("vmax and amax must be > 0")
+
+    @property
+    def damping(self) -> float:
+        return 2.0 * math.sqrt(self.kp) if self.kv is None else self.kv
+
+
+def reference_acceleration(
+    error: np.ndarray,
+    velocity_error: np.ndarray,
+    feedforward: np.ndarray,
+    gains: Gains,
+    velocity: np.ndarray,
+) -> np.ndarray:
+    """Reference task acceleration a_ref (task units / s²).
+
+    Without saturation: PD with feed-forward, ``a = ẍ_des + kp e + kv ė`` (eq. 3.45).
+    With ``vmax`` (eq. 3.43–3.44): ``v_des = ẋ_des + (kp/kv) e``, ``ν_v = min(1, vmax/‖v_des‖)``,
+    ``a = ẍ_des + kv (ν_v v_des − ẋ)``. With ``amax`` too (eq. 3.47–3.50): ``a_ref = ν_a a``,
+    ``ν_a = min(1, amax/‖a‖)``.
+
+    Args:
+        error: e = x_des − x in tangent coordinates.
+        velocity_error: ė = ẋ_des − ẋ.
+        feedforward: ẍ_des.
+        gains: The task's gains.
+        velocity: ẋ (needed by the saturated laws).
+    """
+    kp, kv = gains.kp, gains.damping
+    if gains.vmax is None and gains.amax is None:
+        return feedforward + kp * error + kv * velocity_error
+    if kv <= 0:
+        raise InvalidInput("saturated policies need kv > 0")
+    v_des = (velocity - velocity_error) + (kp / kv) * error  # ẋ_des + (kp/kv) e
+    if gains.vmax is not None:
+        norm = float(np.linalg.norm(v_des))
+        if norm > gains.vmax:
+            v_des = v_des * (gains.vmax / norm)
+    a = feedforward + kv * (v_des - velocity)
+    if gains.amax is not None:
+        norm = float(np.linalg.norm(a))
+        if norm > gains.amax:
+            a = a * (gains.amax / norm)
+    return a

@@ -1,0 +1,130 @@
+"""MuJoCo simulation of a robot twin, read and written in pinocchio's convention."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import mujoco
+import numpy as np
+
+from .errors import ShapeError, UnknownFrame
+from .mjcf import Obstacle
+from .robot import Robot
+from .stack import State
+
+
+class Simulator:
+    """Steps a MuJoCo model of ``robot``; states and accelerations in pinocchio convention.
+
+    Args:
+        robot: The twin.
+        timestep: Simulation step (s).
+        friction: Floor/foot Coulomb friction μ.
+        obstacles: Visual mocap spheres (moved with :meth:`move_obstacle`).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        timestep: float = 0.002,
+        friction: float = 1.0,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
+        self.robot = robot
+        self.model = robot.make_mujoco(timestep=timestep, friction=friction, obstacles=obstacles)
+        self.data = mujoco.MjData(self.model)
+        self._geom_body = self.model.geom_bodyid.copy()
+        self._last_qacc = np.zeros(robot.nv)
+        self._f6 = np.zeros(6)
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, q: np.ndarray, v: np.ndarray | None = None, t: float = 0.0) -> None:
+        """Set the state (pinocchio convention) and recompute derived quantities."""
+        v = np.zeros(self.robot.nv) if v is None else v
+        qpos, qvel = self.robot.to_mujoco(q, v)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = qvel
+        self.data.time = t
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def state(self) -> State:
+        q, v = self.robot.to_pinocchio(self.data.qpos, self.data.qvel)
+        return State(q, v, self.time)
+
+    def step(self, tau: np.ndarray, *, external: Mapping[str, np.ndarray] | None = None) -> None:
+        """Apply joint torques ``tau`` (n, clipped to ctrlrange by MuJoCo) for one step.
+
+        ``external``: ``{body: [force; torque]}`` world-frame wrenches at the body's CoM.
+        """
+        if tau.shape != (self.robot.n,):
+            raise ShapeError("tau", (self.robot.n,), tau.shape)
+        d = self.data
+        d.ctrl[:] = tau
+        d.xfrc_applied[:] = 0.0
+        for body, wrench in (external or {}).items():
+            d.xfrc_applied[self._body_id(body)] = wrench
+        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        mujoco.mj_step(self.model, d)
+        # qacc after mj_step is the acceleration MuJoCo integrated, at the pre-step state.
+        self._last_qacc = self.robot.acceleration_to_pinocchio(qpos, qvel, d.qacc)
+
+    @property
+    def last_acceleration(self) -> np.ndarray:
+        """v̇ (pinocchio convention) MuJoCo applied during the last :meth:`step`."""
+        return self._last_qacc
+
+    def move_obstacle(self, name: str, position: np.ndarray) -> None:
+        body = self._body_id(name)
+        self.data.mocap_pos[self.model.body_mocapid[body]] = position
+
+    def _body_id(self, name: str) -> int:
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if body < 0:
+            names = [self.model.body(i).name for i in range(self.model.nbody)]
+            raise UnknownFrame(name, names)
+        return body
+
+    def contact_wrenches(self, frames: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Measured contact wrenches on the robot, ``[force; torque]`` world-aligned at each
+        given frame origin (``{frame: origin (3, world)}``), summed over the contacts of the
+        MuJoCo body carrying that frame."""
+        m, d = self.model, self.data
+        bodies = {}
+        for frame, origin in frames.items():
+            body = self._frame_body(frame)
+            bodies.setdefault(body, []).append((frame, origin))
+        out = {frame: np.zeros(6) for frame in frames}
+        for i in range(d.ncon):
+            con = d.contact[i]
+            b1, b2 = self._geom_body[con.geom1], self._geom_body[con.geom2]
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            R = con.frame.reshape(3, 3)
+            f_world = R.T @ self._f6[:3]  # force on geom2's body, by geom1's
+            for body, sign in ((b2, 1.0), (b1, -1.0)):
+                for frame, origin in bodies.get(body, ()):
+                    f = sign * f_world
+                    out[frame][:3] += f
+                    out[frame][3:] += np.cross(con.pos - origin, f)
+        return out
+
+    def _frame_body(self, frame: str) -> int:
+        model = self.robot.pin_model
+        fid = self.robot.frame_id(frame)
+        joint = model.frames[fid].parentJoint
+        name = model.names[joint]
+        if joint == 1:
+            name = self.robot.base_link
+        else:
+            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            return int(self.model.jnt_bodyid[jid])
+        return self._body_id(name)

@@ -1,0 +1,659 @@
+"""The task vocabulary shared by both controllers.
+
+A task has a name, a priority (1 = highest; tasks of equal priority form one macro task,
+eq. 3.7), a dimension, and evaluates at a state to a :class:`TaskTerm`: coordinates, Jacobian
+J (m×nv), drift J̇v (classical acceleration at q̈ = 0, LOCAL_WORLD_ALIGNED), and the reference
+acceleration a_ref of its goal-based policy (§3.2.5). Frame tasks use ``[linear; angular]``
+world-aligned coordinates at the frame origin (m, rad); ``com`` uses the listed axes in x, y, z
+order; ``posture`` the listed joints (rad).
+
+:class:`JointLimitsTask`, :class:`ObstacleTask` and :class:`EffortTask` are constraint/criterion
+specifications: the analytic controller turns them into locking, repulsion and effort
+postures (chapters 4–5), the QP controller into inequalities or a cost.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInput, UnknownJoint
+from .goals import Target, Trajectory
+from .kinematics import Kinematics
+from .policies import Gains, reference_acceleration
+from .robot import Robot
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class TaskTerm:
+    """A task evaluated at one state and time.
+
+    Attributes:
+        name: Task name.
+        J: Task Jacobian (m × nv).
+        drift: J̇ v (m), classical, q̈ = 0.
+        a_ref: Reference task acceleration (m).
+        error: e = x_des − x in tangent coordinates (m).
+        velocity: ẋ = J v (m).
+        x: Current coordinates (rotation vector log3(R) for orientations).
+        x_des: Desired coordinates at this time (same representation as ``x``).
+    """
+
+    name: str
+    J: np.ndarray
+    drift: np.ndarray
+    a_ref: np.ndarray
+    error: np.ndarray
+    velocity: np.ndarray
+    x: np.ndarray
+    x_des: np.ndarray
+
+    @property
+    def dim(self) -> int:
+        return self.J.shape[0]
+
+
+class Task:
+    """Base of all tasks. Subclasses define :meth:`dim`, :meth:`_coordinates` and how the
+    error is formed; the goal handling (target, trajectory, policy) is shared.
+
+    Args:
+        name: Unique name in the stack.
+        priority: 1 = highest.
+        gains: Policy gains (kp, kv, vmax, amax).
+        target: Absolute or relative target; default: hold the start value.
+        trajectory: Optional offset about the target over time.
+        weight: Weight inside its priority level (QP weighting; analytic macro tasks ignore it).
+    """
+
+    kind = ""
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+    ) -> None:
+        if priority < 1:
+            raise InvalidInput(f"task {name}: priority must be >= 1, got {priority}")
+        if not np.isfinite(weight) or weight <= 0:
+            raise InvalidInput(f"task {name}: weight must be > 0, got {weight}")
+        self.name = name
+        self.priority = int(priority)
+        self.gains = gains or Gains(kp=100.0)
+        self.target = target
+        self.trajectory = trajectory
+        self.weight = float(weight)
+        self._anchor: np.ndarray | None = None
+        self._robot: Robot | None = None
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def bind(self, robot: Robot) -> None:
+        """Resolve names against ``robot``; raises UnknownFrame/UnknownJoint/InvalidInput."""
+        self._robot = robot
+        if self.target is not None and self.target.dim != self._target_dim():
+            raise InvalidInput(
+                f"task {self.name}: target has {self.target.dim} values, expected "
+                f"{self._target_dim()}"
+            )
+        if self.trajectory is not None and self.trajectory.dim != self._target_dim():
+            raise InvalidInput(
+                f"task {self.name}: trajectory has {self.trajectory.dim} values, expected "
+                f"{self._target_dim()}"
+            )
+
+    def start(self, kin: Kinematics) -> None:
+        """Anchor the goal: absolute targets as given, relative ones at the current value."""
+        self._anchor = self._anchor_from(kin)
+
+    @property
+    def dim(self) -> int:
+        raise NotImplementedError
+
+    def _target_dim(self) -> int:
+        return self.dim
+
+    # -- evaluation ---------------------------------------------------------------------------
+    def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
+        """The task at the current state of ``kin`` and time ``t`` (s)."""
+        if self._anchor is None:
+            self.start(kin)
+        J, drift, x = self._coordinates(kin)
+        velocity = J @ kin.v
+        offset, v_ff, a_ff = self._trajectory(t)
+        x_des = self._desired(offset)
+        error = self._error(x, x_des)
+        a_ref = reference_acceleration(error, v_ff - velocity, a_ff, self.gains, velocity)
+        return TaskTerm(self.name, J, drift, a_ref, error, velocity, self._display(x), x_des)
+
+    def _trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.trajectory is None:
+            z = np.zeros(self.dim)
+            return z, z, z
+        return self.trajectory.sample(t)
+
+    # Vector-space defaults; orientation-like tasks override.
+    def _anchor_from(self, kin: Kinematics) -> np.ndarray:
+        x = self._coordinates(kin)[2]
+        if self.target is None:
+            return x.copy()
+        if self.target.absolute is not None:
+            return self.target.values
+        return x + self.target.values
+
+    def _desired(self, offset: np.ndarray) -> np.ndarray:
+        if self._anchor is None:
+            raise InvalidInput(f"task {self.name} was evaluated before start()")
+        return self._anchor + offset
+
+    def _error(self, x: np.ndarray, x_des: np.ndarray) -> np.ndarray:
+        return x_des - x
+
+    def _display(self, x: np.ndarray) -> np.ndarray:
+        return x
+
+    def _coordinates(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J, J̇v, x) at the current state."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, priority={self.priority})"
+
+
+class ComTask(Task):
+    """Centre of mass position along ``axes`` (subset of "xyz"), world frame (m)."""
+
+    kind = "com"
+
+    def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
+        if not axes or any(a not in _AXES for a in axes) or len(set(axes)) != len(axes):
+            raise InvalidInput(f"task {name}: axes must be a subset of 'xyz', got {axes!r}")
+        self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
+        self._rows = [_AXES[a] for a in self.axes]
+        super().__init__(name, **kwargs)
+
+    @property
+    def dim(self) -> int:
+        return len(self._rows)
+
+    def _coordinates(self, kin):
+        r = self._rows
+        return kin.Jcom[r], kin.com_drift[r], kin.com[r].copy()
+
+
+class _FrameTask(Task):
+    def __init__(self, name: str, *, frame: str, **kwargs) -> None:
+        self.frame = frame
+        self._fid = -1
+        super().__init__(name, **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        self._fid = robot.frame_id(self.frame)
+        super().bind(robot)
+
+
+class PositionTask(_FrameTask):
+    """Frame origin position, world frame (m)."""
+
+    kind = "position"
+
+    @property
+    def dim(self) -> int:
+        return 3
+
+    def _coordinates(self, kin):
+        return (
+            kin.jacobian(self._fid)[:3],
+            kin.drift(self._fid)[:3],
+            kin.placement(self._fid).translation.copy(),
+        )
+
+
+class OrientationTask(_FrameTask):
+    """Frame orientation; error ``log3(R_des Rᵀ)`` (rad, world frame); angular rows of J.
+
+    Relative targets and trajectories are rotation vectors applied in the world frame:
+    ``R_des(t) = exp(offset(t)) exp(relative) R_start``.
+    """
+
+    kind = "orientation"
+
+    @property
+    def dim(self) -> int:
+        return 3
+
+    def _rotation(self, kin) -> np.ndarray:
+        return kin.placement(self._fid).rotation
+
+    def _coordinates(self, kin):
+        return kin.jacobian(self._fid)[3:], kin.drift(self._fid)[3:], self._rotation(kin).copy()
+
+    def _anchor_from(self, kin):
+        R = self._rotation(kin).copy()
+        if self.target is None:
+            return R
+        if self.target.absolute is not None:
+            return pin.exp3(self.target.values)
+        return pin.exp3(self.target.values) @ R
+
+    def _desired(self, offset):
+        if self._anchor is None:
+            raise InvalidInput(f"task {self.name} was evaluated before start()")
+        return pin.exp3(offset) @ self._anchor
+
+    def _error(self, x, x_des):
+        return pin.log3(x_des @ x.T)
+
+    def _display(self, x):
+        return pin.log3(x)
+
+
+class PoseTask(_FrameTask):
+    """Frame position and orientation (6D, ``[linear; angular]``, world-aligned)."""
+
+    kind = "pose"
+
+    @property
+    def dim(self) -> int:
+        return 6
+
+    def _coordinates(self, kin):
+        M = kin.placement(self._fid)
+        return (
+            kin.jacobian(self._fid),
+            kin.drift(self._fid),
+            (M.translation.copy(), M.rotation.copy()),
+        )
+
+    def _anchor_from(self, kin):
+        p, R = self._coordinates(kin)[2]
+        if self.target is None:
+            return p, R
+        t = self.target.values
+        if self.target.absolute is not None:
+            return t[:3].copy(), pin.exp3(t[3:])
+        return p + t[:3], pin.exp3(t[3:]) @ R
+
+    def _desired(self, offset):
+        if self._anchor is None:
+            raise InvalidInput(f"task {self.name} was evaluated before start()")
+        p, R = self._anchor
+        return p + offset[:3], pin.exp3(offset[3:]) @ R
+
+    def _error(self, x, x_des):
+        return np.concatenate([x_des[0] - x[0], pin.log3(x_des[1] @ x[1].T)])
+
+    def _display(self, x):
+        return np.concatenate([x[0], pin.log3(x[1])])
+
+    def evaluate(self, kin, t):
+        term = super().evaluate(kin, t)
+        p, R = term.x_des
+        return TaskTerm(
+            term.name,
+            term.J,
+            term.drift,
+            term.a_ref,
+            term.error,
+            term.velocity,
+            term.x,
+            np.concatenate([p, pin.log3(R)]),
+        )
+
+
+class GazeTask(_FrameTask):
+    """Point the frame's sight axis at a world point (eq. 3.55–3.57), 2 DoF.
+
+    The task coordinates are the angular velocity about the two local axes perpendicular to
+    the sight axis: ``J_gaze = S ᴴR₀ J_ω`` (S selects them; rotation about the sight axis does
+    not change the gaze). Error: the rotation vector (local frame) that turns the sight axis
+    onto the direction of the point, restricted to the same two axes (rad).
+
+    Args:
+        point: Target point; ``Target.absolute`` is a world point (m), ``Target.relative`` an
+            offset from the point 1 m along the sight axis at the start.
+        axis: The frame's sight axis, "x", "y" or "z" (default "z", as in the dissertation).
+    """
+
+    kind = "gaze"
+
+    def __init__(self, name: str, *, frame: str, axis: str = "z", **kwargs) -> None:
+        if axis not in _AXES:
+            raise InvalidInput(f"task {name}: gaze axis must be x, y or z, got {axis!r}")
+        self.axis = axis
+        self._sel = [i for i in range(3) if i != _AXES[axis]]
+        super().__init__(name, frame=frame, **kwargs)
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    def _target_dim(self) -> int:
+        return 3
+
+    def _coordinates(self, kin):
+        M = kin.placement(self._fid)
+        Rt = M.rotation.T
+        J = (Rt @ kin.jacobian(self._fid)[3:])[self._sel]
+        # d/dt(Rᵀω) = Rᵀω̇ since ω×ω = 0: the local angular drift is Rᵀ times the world one.
+        drift = (Rt @ kin.drift(self._fid)[3:])[self._sel]
+        return J, drift, (M.translation.copy(), M.rotation.copy())
+
+    def _anchor_from(self, kin):
+        p, R = self._coordinates(kin)[2]
+        sight_point = p + R[:, _AXES[self.axis]]
+        if self.target is None:
+            return sight_point
+        if self.target.absolute is not None:
+            return self.target.values
+        return sight_point + self.target.values
+
+    def _desired(self, offset):
+        if self._anchor is None:
+            raise InvalidInput(f"task {self.name} was evaluated before start()")
+        return self._anchor + offset  # the looked-at point moves with the trajectory
+
+    def _error(self, x, x_des):
+        p, R = x
+        u = R.T @ (x_des - p)
+        norm = np.linalg.norm(u)
+        if norm < 1e-9:
+            return np.zeros(2)
+        u /= norm
+        s = np.zeros(3)
+        s[_AXES[self.axis]] = 1.0
+        axis = np.cross(s, u)
+        sin = np.linalg.norm(axis)
+        angle = np.arctan2(sin, float(s @ u))
+        rot = axis * (angle / sin) if sin > 1e-12 else np.zeros(3)
+        return rot[self._sel]
+
+    def _trajectory(self, t):
+        if self.trajectory is None:
+            return np.zeros(3), np.zeros(2), np.zeros(2)
+        # The point's motion enters through the error; no task-space feed-forward.
+        return self.trajectory.sample(t)[0], np.zeros(2), np.zeros(2)
+
+    def _display(self, x):
+        return x[1][:, _AXES[self.axis]].copy()
+
+    def evaluate(self, kin, t):
+        term = super().evaluate(kin, t)
+        return TaskTerm(
+            term.name,
+            term.J,
+            term.drift,
+            term.a_ref,
+            term.error,
+            term.velocity,
+            term.x,
+            np.asarray(term.x_des, float),
+        )
+
+
+class _JointSubsetTask(Task):
+    def __init__(self, name: str, *, joints: Sequence[str] | None = None, **kwargs) -> None:
+        self.joints = tuple(joints) if joints is not None else None
+        self._idx = np.zeros(0, dtype=int)
+        super().__init__(name, **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        names = self.joints if self.joints is not None else robot.joint_names
+        self._idx = np.array([robot.joint_index(j) for j in names], dtype=int)
+        self._robot = robot
+        super().bind(robot)
+
+    @property
+    def joint_indices(self) -> np.ndarray:
+        """Indices of the task's joints in the actuated vector (``q[7:]``, ``v[6:]``)."""
+        return self._idx
+
+    @property
+    def dim(self) -> int:
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
+        return len(self._idx)
+
+
+class PostureTask(_JointSubsetTask):
+    """Joint positions toward a pose (rad), pose imitation (eq. 4.16).
+
+    Args:
+        joints: The joints controlled (all actuated joints by default), in this order.
+        pose: A named pose of the robot (``"stand"``...) or ``{joint: rad}``; missing joints
+            keep their start value. Ignored when ``target`` is given.
+    """
+
+    kind = "posture"
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        joints: Sequence[str] | None = None,
+        pose: str | Mapping[str, float] | None = None,
+        **kwargs,
+    ) -> None:
+        self.pose = pose
+        super().__init__(name, joints=joints, **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        super().bind(robot)
+        if isinstance(self.pose, Mapping):
+            names = self.joints if self.joints is not None else robot.joint_names
+            for joint in self.pose:
+                if joint not in names:
+                    raise UnknownJoint(joint, names)
+
+    def _coordinates(self, kin):
+        nv = kin.model.nv
+        idx = self._idx
+        J = np.zeros((len(idx), nv))
+        J[np.arange(len(idx)), 6 + idx] = 1.0
+        return J, np.zeros(len(idx)), kin.q[7 + idx].copy()
+
+    def _anchor_from(self, kin):
+        if self.target is not None or self.pose is None:
+            return super()._anchor_from(kin)
+        robot = kin.robot
+        if isinstance(self.pose, str):
+            return robot.pose(self.pose)[self._idx]
+        start = kin.q[7 + self._idx].copy()
+        names = self.joints if self.joints is not None else robot.joint_names
+        for joint, value in self.pose.items():
+            start[list(names).index(joint)] = value
+        return start
+
+
+class JointLimitsTask(_JointSubsetTask):
+    """Joint-limit handling (dissertation §5.1, eq. 5.7–5.9, 5.31–5.33).
+
+    Args:
+        joints: Joints watched (all by default).
+        margin: Width of the activation zone before each hard limit (rad).
+        lock_offset: Lock position inside the zone, measured from the hard limit (rad,
+            0 < lock_offset < margin).
+    """
+
+    kind = "joint_limits"
+
+    def __init__(
+        self,
+        name: str = "joint_limits",
+        *,
+        margin: float = 0.1,
+        lock_offset: float = 0.05,
+        **kwargs,
+    ) -> None:
+        if not 0 < lock_offset < margin:
+            raise InvalidInput(
+                f"task {name}: need 0 < lock_offset < margin, got {lock_offset}, {margin}"
+            )
+        self.margin = float(margin)
+        self.lock_offset = float(lock_offset)
+        kwargs.setdefault("gains", Gains(kp=400.0))
+        super().__init__(name, **kwargs)
+
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) hard limits of the watched joints (rad)."""
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: limits unknown before bind(robot)")
+        return self._robot.q_min[self._idx], self._robot.q_max[self._idx]
+
+    def _coordinates(self, kin):
+        return PostureTask._coordinates(self, kin)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A spherical obstacle: ``centre(t) = centre + velocity·t + amplitude·sin(2π f t)``."""
+
+    centre: tuple[float, float, float]
+    radius: float
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frequency: float = 0.0
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centre position (m), velocity (m/s), acceleration (m/s²) at time t."""
+        c = np.asarray(self.centre, float)
+        v = np.asarray(self.velocity, float)
+        a = np.asarray(self.amplitude, float)
+        w = 2 * np.pi * self.frequency
+        return (
+            c + v * t + a * np.sin(w * t),
+            v + a * w * np.cos(w * t),
+            -a * w * w * np.sin(w * t),
+        )
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """Distance of one robot point to an obstacle surface along the unit vector ``n``
+    (pointing from the obstacle to the point): d (m), J_d = nᵀ J_p (1×nv),
+    drift ḋ-rate terms such that d̈ = J_d q̈ + drift (m/s²)."""
+
+    frame: str
+    distance: float
+    normal: np.ndarray
+    J: np.ndarray
+    drift: float
+    rate: float
+
+
+class ObstacleTask(Task):
+    """Obstacle avoidance (eq. 5.10–5.13): keep robot frames ``safety`` metres away from a
+    moving sphere; a 1D task along the distance vector per frame within range."""
+
+    kind = "obstacle"
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        frames: Sequence[str],
+        sphere: Sphere,
+        safety: float = 0.05,
+        **kwargs,
+    ) -> None:
+        if safety <= 0 or sphere.radius <= 0:
+            raise InvalidInput(f"task {name}: safety distance and radius must be > 0")
+        self.frames = tuple(frames)
+        self.sphere = sphere
+        self.safety = float(safety)
+        self._fids: list[int] = []
+        kwargs.setdefault("gains", Gains(kp=400.0))
+        super().__init__(name, **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        self._fids = [robot.frame_id(f) for f in self.frames]
+        self._robot = robot
+
+    @property
+    def dim(self) -> int:
+        return 1
+
+    def start(self, kin: Kinematics) -> None:
+        """Nothing to anchor: the sphere's motion is given in absolute time."""
+
+    def proximities(self, kin: Kinematics, t: float) -> list[Proximity]:
+        """Distance, Jacobian and drift of every watched frame to the sphere's surface."""
+        c, cv, ca = self.sphere.state(t)
+        out = []
+        for frame, fid in zip(self.frames, self._fids, strict=True):
+            p = kin.placement(fid).translation
+            r = p - c
+            dist = float(np.linalg.norm(r))
+            n = r / dist if dist > 1e-9 else np.array([0.0, 0.0, 1.0])
+            Jp = kin.jacobian(fid)[:3]
+            vp = Jp @ kin.v
+            rel_v = vp - cv
+            # d = |p - c| - R: d̈ = nᵀ(p̈ - c̈) + |rel_v_⊥|² / |r|
+            perp = rel_v - n * float(n @ rel_v)
+            curvature = float(perp @ perp) / max(dist, 1e-9)
+            drift = float(n @ (kin.drift(fid)[:3] - ca)) + curvature
+            out.append(
+                Proximity(
+                    frame, dist - self.sphere.radius, n, (n @ Jp)[None, :], drift, float(n @ rel_v)
+                )
+            )
+        return out
+
+
+class EffortTask(Task):
+    """Effort minimization posture criterion (eq. 4.44–4.52): descend the gravity effort
+    ``U = ½ gᵀ W g`` in the controllable posture directions with step gain ``kp``."""
+
+    kind = "effort"
+
+    def __init__(
+        self, name: str = "effort", *, weights: Mapping[str, float] | None = None, **kwargs
+    ) -> None:
+        self.weights = dict(weights or {})
+        self._w = np.zeros(0)
+        super().__init__(name, **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        self._w = np.ones(robot.n)
+        for joint, value in self.weights.items():
+            self._w[robot.joint_index(joint)] = value
+        self._robot = robot
+
+    @property
+    def dim(self) -> int:
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
+        return self._robot.n
+
+    def start(self, kin: Kinematics) -> None:
+        """Nothing to anchor: the criterion has no goal value."""
+
+    @property
+    def joint_weights(self) -> np.ndarray:
+        """Effort weight per actuated joint (W's diagonal, unitless)."""
+        return self._w
+
+
+TASK_KINDS: dict[str, type[Task]] = {
+    cls.kind: cls
+    for cls in (
+        ComTask,
+        PositionTask,
+        OrientationTask,
+        PoseTask,
+        GazeTask,
+        PostureTask,
+        JointLimitsTask,
+        ObstacleTask,
+        EffortTask,
+    )
+}
