@@ -1,5 +1,11 @@
 """crosswbc's shared vocabulary: the robot twin, contacts, tasks, stacks and scenario files."""
 
+from .gl import configure_gl
+
+configure_gl()  # before anything imports mujoco
+
+# ruff: noqa: E402
+
 from .command import Command, LevelReport
 from .contacts import Contact, PointContact, SurfaceContact
 from .errors import CrossWBCError

@@ -1,0 +1,1 @@
+"""crosswbc's harness: runs both controllers on the same MuJoCo scenarios, and the CLI."""

@@ -1,0 +1,182 @@
+"""Every task's Jacobian and drift against central finite differences on the manifold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from scenarios import (
+    ComTask,
+    Gains,
+    GazeTask,
+    Kinematics,
+    OrientationTask,
+    PointContact,
+    PoseTask,
+    PositionTask,
+    PostureTask,
+    Sine,
+    Sphere,
+    Stack,
+    SurfaceContact,
+    Target,
+)
+from scenarios.errors import InvalidInput, UnknownFrame, UnknownJoint
+from scenarios.tasks import ObstacleTask
+
+from .helpers import random_state, robot_named
+
+EPS = 1e-6
+
+
+def _tasks(robot):
+    hand = "right_rubber_hand" if robot.name == "g1" else "arm_right_7_link"
+    head = "head_link" if robot.name == "g1" else "head_2_link"
+    return [
+        ComTask("com", axes="xyz"),
+        ComTask("com_xz", axes="zx"),
+        PositionTask("hand", frame=hand),
+        OrientationTask("hand_rot", frame=hand),
+        PoseTask("hand_pose", frame=hand),
+        GazeTask("gaze", frame=head, axis="x", target=Target(absolute=(2.0, 0.5, 1.0))),
+        PostureTask("posture", joints=robot.joint_names[3:9]),
+    ]
+
+
+def _value_and_rate(task, kin):
+    """Task 'position' in a chart where J is its derivative, and the task velocity J v."""
+    J, _, x = task._coordinates(kin)
+    return x, J @ kin.v
+
+
+def _chart_difference(task, x_plus, x_minus):
+    if isinstance(task, OrientationTask):
+        return pin.log3(x_plus @ x_minus.T)
+    if isinstance(task, PoseTask):
+        return np.concatenate([x_plus[0] - x_minus[0], pin.log3(x_plus[1] @ x_minus[1].T)])
+    if isinstance(task, GazeTask):  # local rotation increment, selected axes
+        R0 = x_minus[1]
+        return pin.log3(R0.T @ x_plus[1])[task._sel]
+    return x_plus - x_minus
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+def test_jacobians_and_drifts_by_finite_differences(robot_name):
+    robot = robot_named(robot_name)
+    model = robot.pin_model
+    rng = np.random.default_rng(3)
+    kin, kp, km = Kinematics(robot), Kinematics(robot), Kinematics(robot)
+    tasks = _tasks(robot)
+    Stack(robot, tasks)
+    for _ in range(4):
+        q, v = random_state(robot, rng)
+        kin.update(q, v)
+        delta = rng.normal(size=robot.nv)
+        qp = pin.integrate(model, q, EPS * delta)
+        qm = pin.integrate(model, q, -EPS * delta)
+        # Jacobian: x(q ⊕ εδ) − x(q ⊕ −εδ) ≈ 2ε J δ.
+        kp.update(qp, v)
+        km.update(qm, v)
+        for task in tasks:
+            J = task._coordinates(kin)[0]
+            fd = _chart_difference(task, task._coordinates(kp)[2], task._coordinates(km)[2])
+            np.testing.assert_allclose(fd / (2 * EPS), J @ delta, atol=1e-6, err_msg=task.name)
+        # Drift: along the motion with q̈ = 0, d/dt (J v) = J̇ v.
+        qp = pin.integrate(model, q, EPS * v)
+        qm = pin.integrate(model, q, -EPS * v)
+        kp.update(qp, v)
+        km.update(qm, v)
+        for task in tasks:
+            _, drift, _ = task._coordinates(kin)
+            fd = (_value_and_rate(task, kp)[1] - _value_and_rate(task, km)[1]) / (2 * EPS)
+            np.testing.assert_allclose(fd, drift, atol=1e-6, err_msg=task.name)
+
+
+def test_contact_and_obstacle_rows_by_finite_differences(g1):
+    robot = g1
+    rng = np.random.default_rng(4)
+    kin, kp, km = Kinematics(robot), Kinematics(robot), Kinematics(robot)
+    contacts = [
+        SurfaceContact("left_ankle_roll_link").bind(robot),
+        PointContact("right_ankle_roll_link").bind(robot),
+    ]
+    obstacle = ObstacleTask(
+        "obs",
+        frames=["right_rubber_hand"],
+        sphere=Sphere((0.5, -0.3, 3.0), 0.1, velocity=(0.1, 0.0, 0.0)),
+    )
+    obstacle.bind(robot)
+    for _ in range(3):
+        q, v = random_state(robot, rng)
+        kin.update(q, v)
+        kp.update(pin.integrate(robot.pin_model, q, EPS * v), v)
+        km.update(pin.integrate(robot.pin_model, q, -EPS * v), v)
+        for c in contacts:
+            fd = (c.jacobian(kp) @ v - c.jacobian(km) @ v) / (2 * EPS)
+            np.testing.assert_allclose(fd, c.drift(kin), atol=1e-6)
+        # d(t) along the motion (the sphere moves too): second difference in time.
+        t = 0.3
+        d0 = obstacle.proximities(kin, t)[0]
+        dp = obstacle.proximities(kp, t + EPS)[0]
+        dm = obstacle.proximities(km, t - EPS)[0]
+        np.testing.assert_allclose((dp.distance - dm.distance) / (2 * EPS), d0.rate, atol=1e-6)
+        np.testing.assert_allclose((dp.rate - dm.rate) / (2 * EPS), d0.drift, atol=1e-5)
+        np.testing.assert_allclose(
+            d0.J @ v, d0.rate + np.asarray(obstacle.sphere.velocity) @ d0.normal, atol=1e-9
+        )
+
+
+def test_policy_saturation_and_default_damping(g1):
+    kin = Kinematics(g1)
+    q = g1.standing_configuration()
+    kin.update(q, np.zeros(g1.nv))
+    far = PositionTask(
+        "hand",
+        frame="right_rubber_hand",
+        gains=Gains(kp=400.0, vmax=0.5, amax=3.0),
+        target=Target(relative=(1.0, 0.0, 0.0)),
+    )
+    free = PositionTask(
+        "hand2",
+        frame="right_rubber_hand",
+        gains=Gains(kp=400.0),
+        target=Target(relative=(1.0, 0.0, 0.0)),
+    )
+    Stack(g1, [far, free])
+    a_sat = far.evaluate(kin, 0.0).a_ref
+    a_free = free.evaluate(kin, 0.0).a_ref
+    assert np.linalg.norm(a_sat) == pytest.approx(3.0)  # eq. 3.50: |a| = amax
+    np.testing.assert_allclose(a_free, [400.0, 0.0, 0.0], atol=1e-9)  # kp e at rest
+    assert Gains(kp=400.0).damping == pytest.approx(40.0)  # kv = 2 sqrt(kp)
+
+
+def test_trajectory_feedforward_tracks_sine(g1):
+    kin = Kinematics(g1)
+    kin.update(g1.standing_configuration(), np.zeros(g1.nv))
+    task = ComTask(
+        "com",
+        axes="y",
+        gains=Gains(kp=0.0, kv=0.0),
+        trajectory=Sine(amplitude=(0.03,), frequency=0.5),
+    )
+    Stack(g1, [task])
+    t = 0.4
+    w = 2 * np.pi * 0.5
+    np.testing.assert_allclose(task.evaluate(kin, t).a_ref, [-0.03 * w * w * np.sin(w * t)])
+
+
+def test_bad_task_inputs_are_named(g1):
+    with pytest.raises(UnknownFrame, match=r"valid frames: .*right_rubber_hand"):
+        Stack(g1, [PositionTask("hand", frame="no_such_frame")])
+    with pytest.raises(UnknownJoint, match="left_knee_joint"):
+        Stack(g1, [PostureTask("p", joints=["knee"])])
+    with pytest.raises(InvalidInput, match="target has 2 values"):
+        Stack(
+            g1,
+            [PositionTask("hand", frame="right_rubber_hand", target=Target(relative=(0.0, 1.0)))],
+        )
+    with pytest.raises(InvalidInput, match="finite"):
+        Target(absolute=(float("nan"), 0.0, 0.0))
+    with pytest.raises(InvalidInput, match="unique"):
+        Stack(g1, [ComTask("a"), ComTask("a")])
