@@ -62,6 +62,110 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Progress:
+    """A one-line progress bar on stderr, for terminals only."""
+
+    def __init__(self) -> None:
+        self.enabled = sys.stderr.isatty()
+        self._last = -1
+
+    def __call__(self, label: str, k: int, n: int) -> None:
+        if not self.enabled or n < 500:
+            return
+        pct = int(100 * k / n)
+        if pct != self._last:
+            self._last = pct
+            bar = "#" * (pct // 4)
+            end = "\n" if k == n else ""
+            print(f"\r{label:>10} [{bar:<25}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
+
+
+def _controllers(text: str) -> list[str]:
+    from .controllers import FACTORIES
+
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    for name in names:
+        if name not in FACTORIES:
+            from scenarios.errors import UnknownNameError
+
+            raise UnknownNameError("controller", name, FACTORIES)
+    if not names:
+        raise CrossWBCError("--controllers needs at least one name")
+    return names
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from scenarios.scenario import load_scenario
+
+    from .harness import compare_runs
+    from .outputs import equivalence_failed, summarize, write_dump, write_json
+    from .report import write_report
+
+    scenario = load_scenario(args.scenario, duration=args.duration)
+    controllers = _controllers(args.controllers)
+    if args.reference is not None and args.reference not in controllers:
+        raise CrossWBCError(f"--reference {args.reference} is not among --controllers")
+    runs = compare_runs(
+        scenario,
+        controllers=controllers,
+        mode=args.mode,
+        reference=args.reference,
+        solver=args.solver,
+        progress=_Progress(),
+    )
+    summary = summarize(runs, controllers)
+    out_dir = Path(args.out or Path("reports") / scenario.name)
+    if args.json:
+        write_json(summary, args.json)
+    write_json(summary, out_dir / "summary.json")
+    if args.dump:
+        write_dump(runs, controllers, args.dump)
+    html_path, md_path = write_report(runs, summary, out_dir, render=not args.no_render)
+    print(md_path.read_text())
+    print(f"report: {html_path}")
+    return 1 if equivalence_failed(summary) else 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from scenarios.scenario import load_scenario
+
+    from .harness import simulate
+
+    scenario = load_scenario(args.scenario, duration=args.duration)
+    _controllers(args.controller)
+    if args.viewer:
+        return _viewer(scenario, args.controller, args.solver)
+    run = simulate(
+        scenario,
+        driver=args.controller,
+        evaluate=[args.controller],
+        mode="closed",
+        solver=args.solver,
+        progress=lambda k, n: _Progress()(args.controller, k, n),
+    )
+    print(
+        f"{scenario.name} with {args.controller}: {run.end} after {run.steps} steps"
+        + (f" ({run.end_message})" if run.end_message else "")
+    )
+    if args.video:
+        from .video import write_video
+
+        path = write_video(run, args.video)
+        print(f"video: {path}")
+    return 0
+
+
+def _viewer(scenario, controller: str, solver: str | None) -> int:
+    import os
+
+    if not os.environ.get("DISPLAY") and os.environ.get("MUJOCO_GL") in ("egl", "osmesa"):
+        raise CrossWBCError("--viewer needs a display (DISPLAY is not set); use --video FILE.mp4")
+    from .viewer import run_viewer
+
+    run_viewer(scenario, controller, solver)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crosswbc",
@@ -80,6 +184,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("compare", help="run controllers on a scenario and compare them")
+    p.add_argument("scenario", nargs="?", default="reach_gaze", help="name or FILE.toml")
+    p.add_argument("--controllers", default="analytic,hqp", help="comma-separated names")
+    p.add_argument("--solver", default=None, help="QP backend of hqp (default proxqp)")
+    p.add_argument("--mode", choices=["closed", "lockstep"], default="closed")
+    p.add_argument("--reference", default=None, help="the driving controller in lockstep")
+    p.add_argument("--duration", type=float, default=None, help="override, seconds")
+    p.add_argument("--json", default=None, help="write the JSON summary here too")
+    p.add_argument("--dump", default=None, help="write per-step arrays to FILE.npz")
+    p.add_argument("--out", default=None, help="report folder (default reports/<scenario>)")
+    p.add_argument("--no-render", action="store_true", help="skip the keyframe renders")
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("run", help="run one controller on a scenario")
+    p.add_argument("scenario", help="name or FILE.toml")
+    p.add_argument("--controller", default="analytic")
+    p.add_argument("--solver", default=None)
+    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--video", default=None, help="write an MP4 (or GIF) of the run")
+    p.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer")
+    p.set_defaults(func=_cmd_run)
     return parser
 
 

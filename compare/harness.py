@@ -1,0 +1,249 @@
+"""Runs controllers on a scenario in MuJoCo and records what they do, step by step.
+
+Two modes:
+
+- **closed**: each controller drives its own simulation from the identical initial state and
+  goal schedule. At every state of a run, the other controllers are also evaluated on that
+  very state without acting ("shadows"), so each run also yields like-for-like comparisons.
+- **lockstep**: one reference controller drives a single simulation; every controller is
+  evaluated on each of its states.
+
+Everything recorded is in pinocchio's convention; MuJoCo-measured accelerations come from the
+``qacc`` MuJoCo integrated in the step (:attr:`Simulator.last_acceleration`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from scenarios.command import Command
+from scenarios.errors import CrossWBCError
+from scenarios.kinematics import Kinematics
+from scenarios.robot import Robot
+from scenarios.scenario import Scenario
+from scenarios.sim import Simulator
+
+from .controllers import make_controller
+
+
+@dataclass
+class LevelRow:
+    """What the harness keeps of a controller's level at one step."""
+
+    priority: int
+    tasks: tuple[str, ...]
+    rank: int
+    cond_J: float
+    cond_Lambda_inv: float
+    feasible: bool
+    near_rank_change: bool
+    status: str
+
+
+@dataclass
+class ControllerTrack:
+    """One controller's outputs along a run (driver or shadow)."""
+
+    name: str
+    tau: list[np.ndarray] = field(default_factory=list)
+    qdd: list[np.ndarray] = field(default_factory=list)
+    wrenches: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    active: list[tuple[str, ...]] = field(default_factory=list)
+    levels: list[list[LevelRow]] = field(default_factory=list)
+    solve_time: list[float] = field(default_factory=list)
+    failure: list[str | None] = field(default_factory=list)
+    predicted: dict[str, list[np.ndarray]] = field(default_factory=dict)
+
+
+@dataclass
+class Run:
+    """A simulation driven by ``driver``; ``tracks`` holds every evaluated controller."""
+
+    scenario: Scenario
+    robot: Robot
+    driver: str
+    mode: str
+    t: list[float] = field(default_factory=list)
+    q: list[np.ndarray] = field(default_factory=list)
+    v: list[np.ndarray] = field(default_factory=list)
+    qdd_measured: list[np.ndarray] = field(default_factory=list)
+    wrench_measured: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    a_ref: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    task_error: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    achieved: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    task_x: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    task_x_des: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    tracks: dict[str, ControllerTrack] = field(default_factory=dict)
+    end: str = "completed"  # or "fell", "controller error"
+    end_time: float | None = None
+    end_message: str = ""
+    mocap: list[np.ndarray] = field(default_factory=list)
+    qpos: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        return len(self.t)
+
+
+RANK_MARGIN = 100.0  # a singular value within this factor of the threshold is ambiguous
+
+
+def near_rank_change(singular_values: np.ndarray, threshold: float) -> bool:
+    """True when a singular value lies within ``RANK_MARGIN`` of the rank threshold: the
+    level's rank (and with it the least-squares solution) is numerically ambiguous."""
+    if threshold <= 0 or len(singular_values) == 0:
+        return False
+    s = np.asarray(singular_values)
+    return bool(np.any((s > threshold / RANK_MARGIN) & (s < threshold * RANK_MARGIN)))
+
+
+def _record(track: ControllerTrack, cmd: Command, kin: Kinematics, terms) -> None:
+    track.tau.append(np.asarray(cmd.tau, float).copy())
+    track.qdd.append(np.asarray(cmd.qdd, float).copy())
+    for frame, w in cmd.contact_wrenches.items():
+        track.wrenches.setdefault(frame, []).append(np.asarray(w, float).copy())
+    track.active.append(tuple(cmd.active))
+    track.levels.append(
+        [
+            LevelRow(
+                lv.priority,
+                tuple(lv.tasks),
+                int(lv.rank),
+                float(lv.cond_J),
+                float(lv.cond_Lambda_inv),
+                bool(lv.feasible),
+                near_rank_change(lv.singular_values, lv.rank_threshold),
+                lv.status,
+            )
+            for lv in cmd.levels
+        ]
+    )
+    track.solve_time.append(float(cmd.solve_time))
+    track.failure.append(cmd.failure)
+    for term in terms:
+        track.predicted.setdefault(term.name, []).append(term.J @ cmd.qdd + term.drift)
+
+
+def _tilt_deg(q: np.ndarray) -> float:
+    R = pin.Quaternion(q[3:7]).matrix()
+    return float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    driver: str,
+    evaluate: Sequence[str],
+    mode: str,
+    solver: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Run:
+    """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
+    a command at each control step (the driver must be among them)."""
+    robot = scenario.load_robot()
+    names = list(dict.fromkeys([driver, *evaluate]))
+    controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
+    stacks = {n: scenario.build_stack(robot) for n in names}
+    probe = scenario.build_stack(robot)  # the harness's own view of the tasks
+    sim = Simulator(
+        robot, timestep=scenario.dt, friction=scenario.friction, obstacles=scenario.obstacles
+    )
+    state0 = scenario.initial_state(robot)
+    sim.reset(state0.q, state0.v)
+    kin = Kinematics(robot)
+    kin.update(state0.q, state0.v)
+    for stack in (*stacks.values(), probe):
+        stack.start(kin)
+    run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
+    frames = [c.frame for c in probe.contacts]
+    fids = {f: robot.frame_id(f) for f in frames}
+    obstacle_tasks = [t for t in probe.constraints if hasattr(t, "sphere")]
+    z0 = float(state0.q[2])
+    cmds: dict[str, Command] = {}
+    steps = scenario.steps
+    for k in range(steps):
+        state = sim.state
+        kin.update(state.q, state.v)
+        terms = [task.evaluate(kin, state.t) for _, tasks in probe.levels for task in tasks]
+        if k % scenario.decimation == 0:
+            try:
+                for n in names:
+                    cmds[n] = controllers[n].compute(state, stacks[n])
+            except CrossWBCError as err:
+                run.end, run.end_time, run.end_message = "controller error", state.t, f"{n}: {err}"
+                break
+        tau = cmds[driver].tau
+        if not np.all(np.isfinite(tau)):
+            run.end, run.end_time, run.end_message = "controller error", state.t, "non-finite tau"
+            break
+        for obstacle in obstacle_tasks:
+            sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
+        external = {
+            p.body: np.concatenate([p.force, np.zeros(3)])
+            for p in scenario.pushes
+            if p.active(state.t)
+        }
+        sim.step(tau, external=external)
+        measured = sim.last_acceleration
+        run.t.append(state.t)
+        run.q.append(state.q)
+        run.v.append(state.v)
+        run.qpos.append(sim.data.qpos.copy())
+        run.mocap.append(sim.data.mocap_pos.copy())
+        run.qdd_measured.append(measured.copy())
+        for term in terms:
+            run.a_ref.setdefault(term.name, []).append(term.a_ref)
+            run.task_error.setdefault(term.name, []).append(term.error)
+            run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
+            run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
+            run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
+        origins = {f: kin.placement(fids[f]).translation.copy() for f in frames}
+        for frame, w in sim.contact_wrenches(origins).items():
+            run.wrench_measured.setdefault(frame, []).append(w)
+        for n in names:
+            _record(run.tracks[n], cmds[n], kin, terms)
+        q_next = sim.state.q
+        if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
+            run.end, run.end_time = "fell", sim.time
+            run.end_message = f"base height {q_next[2]:.2f} m, tilt {_tilt_deg(q_next):.0f} deg"
+            break
+        if progress is not None:
+            progress(k + 1, steps)
+    return run
+
+
+def compare_runs(
+    scenario: Scenario,
+    *,
+    controllers: Sequence[str] = ("analytic", "hqp"),
+    mode: str = "closed",
+    reference: str | None = None,
+    solver: str | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> list[Run]:
+    """The runs of a comparison: one per controller (closed) or one (lockstep)."""
+    if mode not in ("closed", "lockstep"):
+        raise CrossWBCError(f"mode must be 'closed' or 'lockstep', got {mode!r}")
+    drivers = list(controllers) if mode == "closed" else [reference or controllers[0]]
+    runs = []
+    for driver in drivers:
+
+        def report(k: int, n: int, driver=driver) -> None:
+            if progress is not None:
+                progress(driver, k, n)
+
+        runs.append(
+            simulate(
+                scenario,
+                driver=driver,
+                evaluate=controllers,
+                mode=mode,
+                solver=solver,
+                progress=report,
+            )
+        )
+    return runs

@@ -1,0 +1,214 @@
+"""Figures of a comparison report (matplotlib, Agg), returned as PNG bytes."""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .harness import Run
+from .metrics import PairVerdict, contact_series
+
+COLORS = {"analytic": "tab:blue", "hqp": "tab:orange", "placo": "tab:green"}
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _color(name: str) -> str:
+    return COLORS.get(name, "tab:gray")
+
+
+def task_tracking(runs: list[Run]) -> bytes:
+    """Per task: desired vs achieved coordinates (≤ 3D) and the error norm, per driver."""
+    names = list(runs[0].task_error)
+    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.6 * len(names)), squeeze=False)
+    for row, name in enumerate(names):
+        ax_x, ax_e = axes[row]
+        for run in runs:
+            t = np.asarray(run.t)
+            err = np.linalg.norm(np.asarray(run.task_error[name]), axis=1)
+            ax_e.semilogy(t, np.maximum(err, 1e-12), color=_color(run.driver), label=run.driver)
+            x = np.asarray(run.task_x[name])
+            xd = np.asarray(run.task_x_des[name])
+            if x.shape == xd.shape and x.shape[1] <= 3:
+                for j in range(x.shape[1]):
+                    ax_x.plot(
+                        t,
+                        x[:, j],
+                        color=_color(run.driver),
+                        lw=1.2,
+                        label=f"{run.driver}" if j == 0 else None,
+                    )
+                    if run is runs[0]:
+                        ax_x.plot(t, xd[:, j], "k--", lw=0.8, label="goal" if j == 0 else None)
+            else:
+                ax_x.plot(t, err, color=_color(run.driver), label=run.driver)
+                ax_x.set_ylabel("|error|")
+        ax_x.set_title(f"{name}: goal (dashed) vs achieved", fontsize=9)
+        ax_e.set_title(f"{name}: error norm", fontsize=9)
+        ax_x.legend(fontsize=7)
+        ax_e.set_xlabel("t [s]")
+    return _png(fig)
+
+
+def differences(verdicts: list[tuple[str, PairVerdict]], runs: list[Run]) -> bytes:
+    """Δτ and Δq̈ on a log scale, expected-equal steps shaded, tolerance line."""
+    fig, axes = plt.subplots(len(verdicts), 1, figsize=(11, 3.0 * len(verdicts)), squeeze=False)
+    for ax, (label, v), run in zip(axes[:, 0], verdicts, runs, strict=True):
+        t = np.asarray(run.t)
+        ax.semilogy(t, np.maximum(v.dtau, 1e-16), label="Δτ / max(1, |τ|)")
+        ax.semilogy(t, np.maximum(v.dqdd, 1e-16), label="|Δq̈|∞")
+        ax.axhline(v.tolerance, color="k", ls="--", lw=0.8, label="tolerance")
+        ee = v.expected_equal
+        if ee.any():
+            ax.fill_between(
+                t,
+                1e-16,
+                1e6,
+                where=ee,
+                color="tab:green",
+                alpha=0.12,
+                label="expected equal",
+                step="mid",
+            )
+        ax.set_ylim(1e-16, max(1e2, float(np.nanmax(np.r_[v.dtau, v.dqdd, 1.0])) * 10))
+        ax.set_title(f"{v.a} vs {v.b} on {label}'s states", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
+        ax.set_xlabel("t [s]")
+    return _png(fig)
+
+
+def conditioning(runs: list[Run], cutoff: float) -> bytes:
+    """κ(J*) per level and controller, with the feasibility cutoff (eq. 3.41)."""
+    names = list(runs[0].tracks)
+    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 3.2), squeeze=False)
+    run = runs[0]
+    t = np.asarray(run.t)
+    for ax, name in zip(axes[0], names, strict=True):
+        track = run.tracks[name]
+        priorities = sorted({lv.priority for step in track.levels for lv in step})
+        for p in priorities:
+            kappa = [
+                next((lv.cond_J for lv in step if lv.priority == p), np.nan)
+                for step in track.levels
+            ]
+            tasks = next((lv.tasks for step in track.levels for lv in step if lv.priority == p), ())
+            ax.semilogy(t, np.clip(kappa, 1, 1e8), label=f"p{p}: {','.join(tasks)}"[:40])
+        ax.axhline(cutoff, color="k", ls="--", lw=0.8, label=f"cutoff {cutoff:g}")
+        ax.set_title(f"κ(J*) per level — {name} (on {run.driver}'s states)", fontsize=9)
+        ax.legend(fontsize=6)
+        ax.set_xlabel("t [s]")
+    return _png(fig)
+
+
+def contacts(runs: list[Run]) -> bytes | None:
+    """Friction usage |f_t|/(μ f_n) over time and measured CoP inside each sole."""
+    run = runs[0]
+    series = {name: contact_series(r, name) for r in runs for name in [r.driver]}
+    frames = [c.frame for c in run.scenario.build_stack(run.robot).contacts]
+    if not frames:
+        return None
+    fig, axes = plt.subplots(len(frames), 2, figsize=(11, 2.8 * len(frames)), squeeze=False)
+    for row, frame in enumerate(frames):
+        ax_u, ax_c = axes[row]
+        for r in runs:
+            cs = next(c for c in series[r.driver] if c.frame == frame)
+            t = np.asarray(r.t)
+            ax_u.plot(
+                t,
+                np.clip(cs.usage_predicted, 0, 3),
+                color=_color(r.driver),
+                label=f"{r.driver} predicted",
+            )
+            ax_u.plot(
+                t,
+                np.clip(cs.usage_measured, 0, 3),
+                color=_color(r.driver),
+                ls=":",
+                label=f"{r.driver} MuJoCo",
+            )
+            if cs.cop_measured.size:
+                ax_c.plot(
+                    cs.cop_measured[:, 0],
+                    cs.cop_measured[:, 1],
+                    ".",
+                    ms=2,
+                    color=_color(r.driver),
+                    label=r.driver,
+                )
+        ax_u.axhline(1.0, color="k", ls="--", lw=0.8)
+        ax_u.set_title(f"{frame}: friction usage (1 = cone surface)", fontsize=9)
+        ax_u.legend(fontsize=6)
+        sole = run.robot.soles.get(frame)
+        if sole is not None:
+            (x0, x1), (y0, y1) = sole.x, sole.y
+            ax_c.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1)
+        ax_c.set_aspect("equal", adjustable="datalim")
+        ax_c.set_title(f"{frame}: measured CoP in the sole (frame x–y, m)", fontsize=9)
+        ax_c.legend(fontsize=6)
+    return _png(fig)
+
+
+def limits(runs: list[Run]) -> bytes:
+    """Smallest joint position margin to a limit, and torque usage per joint group."""
+    robot = runs[0].robot
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(robot.joint_names):
+        key = next((g for g in ("leg", "hip", "knee", "ankle") if g in name), None)
+        group = (
+            "legs"
+            if key
+            else "arms"
+            if any(k in name for k in ("shoulder", "elbow", "wrist", "arm", "gripper"))
+            else "torso/head"
+        )
+        groups.setdefault(group, []).append(i)
+    fig, axes = plt.subplots(1, 1 + len(groups), figsize=(4.2 * (1 + len(groups)), 3.2))
+    for run in runs:
+        t = np.asarray(run.t)
+        q = np.asarray(run.q)[:, 7:]
+        margin = np.minimum(q - robot.q_min, robot.q_max - q).min(axis=1)
+        axes[0].plot(t, margin, color=_color(run.driver), label=run.driver)
+        tau = np.asarray(run.tracks[run.driver].tau)
+        for ax, (group, idx) in zip(axes[1:], groups.items(), strict=True):
+            usage = (np.abs(tau[:, idx]) / robot.effort_limit[idx]).max(axis=1)
+            ax.plot(t, usage, color=_color(run.driver), label=run.driver)
+            ax.set_title(f"{group}: max |τ|/τ_max", fontsize=9)
+            ax.axhline(1.0, color="k", ls="--", lw=0.8)
+    axes[0].axhline(0.0, color="k", ls="--", lw=0.8)
+    axes[0].set_title("smallest joint-limit margin [rad]", fontsize=9)
+    for ax in axes:
+        ax.legend(fontsize=7)
+        ax.set_xlabel("t [s]")
+    return _png(fig)
+
+
+def solve_times(runs: list[Run]) -> bytes:
+    """Per-step solve time of each controller (all runs)."""
+    fig, ax = plt.subplots(figsize=(11, 3.0))
+    for run in runs:
+        for name, track in run.tracks.items():
+            ls = "-" if name == run.driver else ":"
+            ax.semilogy(
+                np.asarray(run.t),
+                np.asarray(track.solve_time) * 1e3,
+                ls=ls,
+                color=_color(name),
+                lw=0.8,
+                label=f"{name} ({run.driver}'s run)",
+            )
+    ax.set_ylabel("ms / step")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=7)
+    ax.set_title("solve time per control step", fontsize=9)
+    return _png(fig)
