@@ -1,0 +1,166 @@
+"""Constraints as top-priority tasks (dissertation chapter 5).
+
+* Joint limits (5.7–5.9, 5.31–5.33): each watched joint has an activation zone of width
+  ``margin`` before its hard limit. When it enters the zone moving toward the limit (or lies
+  beyond its lock position), it is locked at ``lock_offset`` from the hard limit by an
+  attraction potential V = ‖q_c − q_lock‖² with the selection Jacobian (5.8, 5.33). A lock is
+  released when the tasks below would move the joint back out of the zone (hysteresis: the
+  controller checks the unlocked solution, see :class:`analytic.NullSpaceController`).
+* Obstacles and self-collisions (5.10–5.13, 5.34–5.36): a 1D repulsion task along the distance
+  vector, V = ‖d − d_safety‖², active while the distance is below the safety distance.
+
+All constraint rows form level 0, above balance (p2), tasks (p3) and postures (p4) (5.6, 5.18).
+Their policy is the velocity-saturated law (5.16–5.17).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from scenarios.kinematics import Kinematics
+from scenarios.tasks import JointLimitsTask, ObstacleTask, Task
+
+from .prioritized import LevelSpec
+
+
+def saturated_policy(
+    error: np.ndarray, velocity: np.ndarray, kp: float, kv: float, vmax: float | None
+) -> np.ndarray:
+    """a_ref = −kv (ẋ − ν_v v_des), v_des = (kp/kv) e, ν_v = min(1, vmax/‖v_des‖) (5.16–5.17),
+    where e = −∇V/2 is the error to the potential's minimum (task units)."""
+    if kv <= 0:
+        return kp * error
+    v_des = (kp / kv) * error
+    if vmax is not None:
+        norm = float(np.linalg.norm(v_des))
+        if norm > vmax:
+            v_des = v_des * (vmax / norm)
+    return -kv * (velocity - v_des)
+
+
+@dataclass
+class Lock:
+    """A locked joint: actuated index, side (+1 upper limit, −1 lower) and lock position."""
+
+    task: str
+    joint: int
+    name: str
+    side: int
+    position: float
+
+
+@dataclass
+class LockBook:
+    """The hysteresis memory of joint locks across control steps."""
+
+    locks: dict[tuple[str, int], Lock] = field(default_factory=dict)
+
+    def clear(self) -> None:
+        self.locks.clear()
+
+    def update(self, kin: Kinematics, tasks: Sequence[JointLimitsTask]) -> None:
+        """Activate locks of joints entering their zone (5.31): q within ``margin`` of a hard
+        limit and moving toward it, or already past the lock position; drop locks of joints
+        that left the zone or whose task is gone."""
+        names = {t.name for t in tasks}
+        for key in [k for k in self.locks if k[0] not in names]:
+            del self.locks[key]
+        nq_base = kin.model.nq - kin.robot.n
+        nv_base = kin.model.nv - kin.robot.n
+        for task in tasks:
+            idx = task.joint_indices
+            lo, hi = task.limits()
+            q = kin.q[nq_base + idx]
+            dq = kin.v[nv_base + idx]
+            for k, j in enumerate(idx):
+                key = (task.name, int(j))
+                up_lock, lo_lock = hi[k] - task.lock_offset, lo[k] + task.lock_offset
+                in_up = q[k] >= hi[k] - task.margin
+                in_lo = q[k] <= lo[k] + task.margin
+                if key in self.locks:
+                    if not (in_up or in_lo):
+                        del self.locks[key]
+                    continue
+                name = kin.robot.joint_names[j]
+                if in_up and (dq[k] > 0 or q[k] >= up_lock):
+                    self.locks[key] = Lock(task.name, int(j), name, +1, up_lock)
+                elif in_lo and (dq[k] < 0 or q[k] <= lo_lock):
+                    self.locks[key] = Lock(task.name, int(j), name, -1, lo_lock)
+
+    def release(self, keys: Sequence[tuple[str, int]]) -> None:
+        for key in keys:
+            self.locks.pop(key, None)
+
+
+def lock_rows(
+    kin: Kinematics, locks: Sequence[Lock], tasks: dict[str, JointLimitsTask]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """(J_constraint (5.33), drift 0, a_ref (5.16), names) of the locked joints."""
+    nv, n = kin.model.nv, kin.robot.n
+    nq_base = kin.model.nq - n
+    J = np.zeros((len(locks), nv))
+    a = np.zeros(len(locks))
+    names = []
+    for r, lock in enumerate(locks):
+        J[r, nv - n + lock.joint] = 1.0  # (5.8)
+        g = tasks[lock.task].gains
+        e = np.array([lock.position - kin.q[nq_base + lock.joint]])
+        a[r] = saturated_policy(
+            e, kin.v[nv - n + lock.joint : nv - n + lock.joint + 1], g.kp, g.damping, g.vmax
+        )[0]
+        names.append(f"{lock.task}:{lock.name}")
+    return J, np.zeros(len(locks)), a, names
+
+
+def obstacle_rows(
+    kin: Kinematics, tasks: Sequence[ObstacleTask], t: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """(J_constraint = nᵀ J_p (5.13), d̈ drift, a_ref (5.16), names) of the robot points
+    closer to an obstacle than the safety distance (5.10–5.12)."""
+    rows, drifts, refs, names = [], [], [], []
+    for task in tasks:
+        g = task.gains
+        for prox in task.proximities(kin, t):
+            if prox.distance >= task.safety:
+                continue
+            rows.append(prox.J)
+            drifts.append(prox.drift)
+            e = np.array([task.safety - prox.distance])
+            refs.append(saturated_policy(e, np.array([prox.rate]), g.kp, g.damping, g.vmax)[0])
+            names.append(f"{task.name}:{prox.frame}")
+    if not rows:
+        return np.zeros((0, kin.model.nv)), np.zeros(0), np.zeros(0), []
+    return np.vstack(rows), np.array(drifts), np.array(refs), names
+
+
+def constraint_level(
+    kin: Kinematics,
+    constraints: Sequence[Task],
+    book: LockBook,
+    t: float,
+    *,
+    include_locks: bool = True,
+) -> LevelSpec | None:
+    """Level 0 of (5.6): the active joint locks and obstacle repulsions stacked, or None."""
+    limit_tasks = {c.name: c for c in constraints if isinstance(c, JointLimitsTask)}
+    obstacles = [c for c in constraints if isinstance(c, ObstacleTask)]
+    locks = list(book.locks.values()) if include_locks else []
+    Jl, dl, al, nl = lock_rows(kin, locks, limit_tasks)
+    Jo, do, ao, no = obstacle_rows(kin, obstacles, t)
+    names = nl + no
+    if not names:
+        return None
+    J = np.vstack([Jl, Jo])
+    tasks = tuple(dict.fromkeys(n.split(":", 1)[0] for n in names))
+    return LevelSpec(
+        priority=0,
+        tasks=tasks,
+        J=J,
+        drift=np.concatenate([dl, do]),
+        a_ref=np.concatenate([al, ao]),
+        active=tuple(names),
+        rows=tuple((n, 1) for n in names),
+    )

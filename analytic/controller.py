@@ -1,0 +1,247 @@
+"""The analytic whole-body controller: support-consistent prioritized control (Sentis 2007).
+
+Γ = Γ_constraints|p(0) + Σ_k Γ_k|prec(k)   (5.6, 5.18–5.21, 3.30)
+
+computed in closed form at each step from the shared ``scenarios`` vocabulary.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from scenarios.command import Command, LevelReport
+from scenarios.contacts import Contact
+from scenarios.errors import InvalidInput
+from scenarios.kinematics import Kinematics
+from scenarios.robot import Robot
+from scenarios.stack import Stack, State
+from scenarios.tasks import EffortTask, JointLimitsTask
+
+from .constraints import LockBook, constraint_level
+from .errors import NumericalFailure, StackMismatch
+from .posture import effort_level_rows
+from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques
+from .support import Support, support_jacobian
+
+_FEASIBILITY = ("lambda", "jacobian")
+
+
+class NullSpaceController:
+    """Sentis's support-consistent prioritized whole-body torque controller.
+
+    Args:
+        robot: The robot twin (``scenarios.load_robot``).
+        cond_cutoff: A level whose condition number exceeds this is flagged infeasible
+            (thesis: 20 on κ(Λ*⁻¹), §5.1, Fig. 5.4).
+        rank_tol: Relative rank threshold of every pseudo-inverse (eigenvalues of Λ*⁻¹_k at or
+            below ``rank_tol·‖J_k A⁻¹ J_kᵀ‖₂`` are dropped; likewise for Λs⁻¹ and Φ*).
+        feasibility: Which condition number the cutoff applies to: ``"lambda"`` for
+            κ(Λ*⁻¹_{k|prec(k)}) (3.42, 5.25, the thesis's choice) or ``"jacobian"`` for
+            κ(J*_{k|prec(k)}) (3.41).
+        release_locks: Release a joint lock when the unlocked solution moves the joint back
+            out of its zone (hysteresis, §5.1.2); when False, locks last while in the zone.
+        keep_null_spaces: Keep N*_{k|prec(k)} per level in :attr:`last_solution` (checks).
+
+    Attributes:
+        last_support: :class:`~analytic.support.Support` of the last step.
+        last_solution: :class:`~analytic.prioritized.PrioritizedSolution` of the last step.
+        locks: The joint-lock memory (:class:`~analytic.constraints.LockBook`).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        cond_cutoff: float = 20.0,
+        rank_tol: float = 1e-10,
+        feasibility: str = "lambda",
+        release_locks: bool = True,
+        keep_null_spaces: bool = False,
+    ) -> None:
+        if not cond_cutoff > 1.0:
+            raise InvalidInput(f"cond_cutoff must be > 1, got {cond_cutoff}")
+        if not 0.0 < rank_tol < 1.0:
+            raise InvalidInput(f"rank_tol must be in (0, 1), got {rank_tol}")
+        if feasibility not in _FEASIBILITY:
+            raise InvalidInput(f"feasibility must be one of {_FEASIBILITY}, got {feasibility!r}")
+        self.robot = robot
+        self.cond_cutoff = float(cond_cutoff)
+        self.rank_tol = float(rank_tol)
+        self.feasibility = feasibility
+        self.release_locks = release_locks
+        self.keep_null_spaces = keep_null_spaces
+        self.kin = Kinematics(robot)
+        self.locks = LockBook()
+        self.last_support: Support | None = None
+        self.last_solution: PrioritizedSolution | None = None
+
+    def reset(self) -> None:
+        """Forget the joint-lock hysteresis state (call when a new run starts)."""
+        self.locks.clear()
+        self.last_support = None
+        self.last_solution = None
+
+    # -----------------------------------------------------------------------------------------
+    def support(self, contacts: Sequence[Contact]) -> Support:
+        """Support quantities (ch. 2) at the state last passed to :meth:`compute` /
+        ``self.kin.update``."""
+        kin = self.kin
+        Js, drift = support_jacobian(kin, contacts)
+        return Support(kin.M, kin.h, kin.v, Js, drift, self.robot.n, self.rank_tol)
+
+    def task_levels(self, stack: Stack, t: float) -> list[LevelSpec]:
+        """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7).
+
+        ``EffortTask`` entries become criteria-based posture rows (4.25–4.33, 4.44)."""
+        kin = self.kin
+        levels = []
+        for priority, tasks in stack.levels:
+            Js, drifts, refs, rows = [], [], [], []
+            for task in tasks:
+                if isinstance(task, EffortTask):
+                    J, d, a = effort_level_rows(kin, task)
+                else:
+                    term = task.evaluate(kin, t)
+                    J, d, a = term.J, term.drift, term.a_ref
+                Js.append(J)
+                drifts.append(np.atleast_1d(d))
+                refs.append(np.atleast_1d(a))
+                rows.append((task.name, J.shape[0]))
+            levels.append(
+                LevelSpec(
+                    priority,
+                    tuple(t.name for t in tasks),
+                    np.vstack(Js),
+                    np.concatenate(drifts),
+                    np.concatenate(refs),
+                    rows=tuple(rows),
+                )
+            )
+        return levels
+
+    def compute(self, state: State, stack: Stack) -> Command:
+        """One control step: torques, predicted accelerations, contact wrenches, diagnostics.
+
+        Args:
+            state: Robot state (pinocchio convention) and time.
+            stack: Tasks, constraints and contacts, bound to this controller's robot.
+
+        Returns:
+            A ``scenarios.Command``; ``levels`` starts with the constraint level (priority 0)
+            when a joint lock or obstacle repulsion is active.
+
+        Raises:
+            StackMismatch: The stack belongs to another robot.
+            NumericalFailure: A quantity of the control law is not finite.
+        """
+        t0 = time.perf_counter()
+        if stack.robot is not self.robot and stack.robot.name != self.robot.name:
+            raise StackMismatch(self.robot.name, stack.robot.name)
+        state.check(self.robot)
+        kin = self.kin
+        kin.update(state.q, state.v)
+        sup = self.support(stack.contacts)
+        levels = self.task_levels(stack, state.t)
+
+        limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
+        self.locks.update(kin, limit_tasks)
+        if self.release_locks and self.locks.locks:
+            self._release_locks(sup, kin, stack, levels, state.t)
+        top = constraint_level(kin, stack.constraints, self.locks, state.t)
+        all_levels = ([top] if top is not None else []) + levels
+        sol = prioritized_torques(
+            sup, all_levels, rank_tol=self.rank_tol, keep_null_spaces=self.keep_null_spaces
+        )
+        tau = sol.Gamma
+        qdd = sup.qdd(tau)
+        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qdd))):
+            raise NumericalFailure("Γ or q̈")
+        forces = sup.contact_force(tau)
+        wrenches = {}
+        row = 0
+        for c in stack.contacts:
+            f = forces[row : row + c.dim]
+            row += c.dim
+            wrenches[c.frame] = f.copy() if c.dim == 6 else np.concatenate([f, np.zeros(3)])
+        reports = [self._report(ls, qdd) for ls in sol.levels]
+        self.last_support, self.last_solution = sup, sol
+        active = top.active if top is not None else ()
+        return Command(
+            tau=tau.copy(),
+            qdd=qdd,
+            contact_wrenches=wrenches,
+            levels=reports,
+            active=active,
+            failure=None,
+            solve_time=time.perf_counter() - t0,
+        )
+
+    # -----------------------------------------------------------------------------------------
+    def _release_locks(self, sup, kin, stack, levels, t) -> None:
+        """Hysteresis release (§5.1.2): solve without the locks; a locked joint whose unlocked
+        acceleration points away from its limit (and which is not moving toward it) is freed."""
+        top = constraint_level(kin, stack.constraints, self.locks, t, include_locks=False)
+        trial = prioritized_torques(
+            sup, ([top] if top is not None else []) + levels, rank_tol=self.rank_tol
+        )
+        qdd = sup.qdd(trial.Gamma)
+        nv_base = kin.model.nv - self.robot.n
+        free = []
+        for key, lock in self.locks.locks.items():
+            j = nv_base + lock.joint
+            if lock.side * qdd[j] < 0.0 and lock.side * kin.v[j] <= 0.0:
+                free.append(key)
+        self.locks.release(free)
+
+    def _report(self, ls, qdd: np.ndarray) -> LevelReport:
+        spec = ls.spec
+        achieved = spec.J @ qdd + spec.drift
+        residuals = {}
+        row = 0
+        for label, m in spec.rows:
+            residuals[label] = float(
+                np.linalg.norm(achieved[row : row + m] - spec.a_ref[row : row + m])
+            )
+            row += m
+        full = ls.rank == spec.dim
+        kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J
+        feasible = bool(full and kappa <= self.cond_cutoff)
+        notes = []
+        if ls.rank == 0:
+            status = "degraded"
+            notes.append(
+                f"rank 0 of {spec.dim}: the level is uncontrollable under the support and the "
+                "higher levels (no torque is applied for it)"
+            )
+        elif not full:
+            status = "degraded"
+            notes.append(
+                f"rank {ls.rank} of {spec.dim}: least-squares acceleration in the reachable "
+                "directions only"
+            )
+        else:
+            status = "solved"
+        if full and kappa > self.cond_cutoff:
+            which = "Λ*⁻¹" if self.feasibility == "lambda" else "J*"
+            notes.append(f"κ({which}) = {kappa:.3g} exceeds the cutoff {self.cond_cutoff:g}")
+        return LevelReport(
+            priority=spec.priority,
+            tasks=spec.tasks,
+            a_ref=spec.a_ref.copy(),
+            achieved=achieved,
+            rank=ls.rank,
+            cond_J=ls.cond_J,
+            cond_Lambda_inv=ls.cond_Lambda_inv,
+            feasible=feasible,
+            active=spec.active,
+            status=status,
+            iterations=0,
+            solve_time=0.0,
+            residuals=residuals,
+            singular_values=ls.Lambda.eigenvalues.copy(),
+            rank_threshold=ls.Lambda.threshold,
+            note="; ".join(notes),
+        )

@@ -1,0 +1,193 @@
+"""Prioritized multi-task control under the support (dissertation §3.2, eq. 3.5–3.42).
+
+Each level k (one task, or several of equal priority stacked as a macro task, eq. 3.7) is
+given by its Jacobian J_k (m × nv, rows as in ``scenarios`` tasks), its drift J̇_k v and a
+reference acceleration a_ref_k. The torque is Γ = Σ_k J*ᵀ_{k|prec(k)} F_k (3.30) with
+
+* J*_{k|prec(k)} = J*_k N*_prec(k)                                   (3.14)
+* Λ*_{k|prec(k)} = (J*_{k|prec(k)} Φ* J*ᵀ_{k|prec(k)})⁺               (3.19)
+* F_k = Λ* a_ref + μ* + p* − Λ* J_k A⁻¹ (S Ns)ᵀ Σ_{i<k} Γ_i           (3.26)
+  with μ* + p* = Λ* (J_k A⁻¹ Nsᵀ h − J̇_k v + J_k A⁻¹ Jsᵀ Λs J̇s v)     (3.27, 3.28)
+* N*_prec(k) = I − Σ_{i<k} J̄*_{i|prec(i)} J*_{i|prec(i)}             (3.40)
+  with J̄*_{i|prec(i)} = Φ* J*ᵀ_{i|prec(i)} Λ*_{i|prec(i)}             (3.36)
+
+The pseudo-inverse drops eigenvalues of Λ*⁻¹ at or below ``rank_tol·‖J_k A⁻¹ J_kᵀ‖₂``: a level
+partly or fully determined by higher ones then gets the Euclidean least-squares acceleration
+in its reachable directions, and higher levels are untouched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import NumericalFailure
+from .linalg import PsdInverse, condition_top, psd_pinv
+from .support import Support
+
+
+@dataclass
+class LevelSpec:
+    """One priority level, ready for the control law.
+
+    Attributes:
+        priority: 0 for the constraint level, then the stack's priorities.
+        tasks: Names of the tasks stacked in the level (macro task, eq. 3.7).
+        J: Stacked Jacobian (m × nv).
+        drift: Stacked J̇ v (m).
+        a_ref: Stacked reference accelerations (m).
+        active: Names of active constraints in the level (locked joints, obstacles).
+        rows: ``(label, row count)`` per stacked part (for residuals), in row order.
+    """
+
+    priority: int
+    tasks: tuple[str, ...]
+    J: np.ndarray
+    drift: np.ndarray
+    a_ref: np.ndarray
+    active: tuple[str, ...] = ()
+    rows: tuple[tuple[str, int], ...] = ()
+
+    @property
+    def dim(self) -> int:
+        return self.J.shape[0]
+
+
+@dataclass
+class LevelSolution:
+    """The control law's quantities for one level.
+
+    Attributes:
+        spec: The level.
+        Jstar: Constrained Jacobian J*_k (3.5), m × n.
+        Jprio: Prioritized Jacobian J*_{k|prec(k)} (3.14), m × n.
+        Lambda: Pseudo-inverse of Λ*⁻¹_{k|prec(k)} (3.19) with rank and eigenvalues.
+        F: Control force F_k (3.26).
+        Gamma: Γ_k = J*ᵀ_{k|prec(k)} F_k (3.20), n.
+        cond_J: κ(J*_{k|prec(k)}) over the kept rank (3.41).
+        cond_Lambda_inv: κ(Λ*⁻¹_{k|prec(k)}) over the kept rank (3.42, 5.25).
+        scale: ‖J_k A⁻¹ J_kᵀ‖₂, the reference of the rank threshold.
+        N: N*_{k|prec(k)} = I − J̄* J* (3.33), kept only on request.
+    """
+
+    spec: LevelSpec
+    Jstar: np.ndarray
+    Jprio: np.ndarray
+    Lambda: PsdInverse
+    F: np.ndarray
+    Gamma: np.ndarray
+    cond_J: float
+    cond_Lambda_inv: float
+    scale: float
+    singular_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    N: np.ndarray | None = None
+
+    @property
+    def rank(self) -> int:
+        return self.Lambda.rank
+
+
+@dataclass
+class PrioritizedSolution:
+    """Γ and the per-level quantities; ``N_prec`` is N*_prec after the last level (4.3)."""
+
+    Gamma: np.ndarray
+    levels: list[LevelSolution]
+    N_prec: np.ndarray
+
+
+def prioritized_torques(
+    support: Support,
+    levels: Sequence[LevelSpec],
+    *,
+    rank_tol: float = 1e-10,
+    keep_null_spaces: bool = False,
+) -> PrioritizedSolution:
+    """Γ = Σ_k J*ᵀ_{k|prec(k)} F_k (3.30) for levels given from the highest priority down.
+
+    Args:
+        support: The support quantities at this state.
+        levels: Levels, highest priority first.
+        rank_tol: Eigenvalues of Λ*⁻¹_{k|prec(k)} ≤ rank_tol·‖J_k A⁻¹ J_kᵀ‖₂ count as zero.
+        keep_null_spaces: Store N*_{k|prec(k)} (3.33) in each level (for checks of A.1).
+
+    Returns:
+        The :class:`PrioritizedSolution` (Γ in N·m, actuated-joint order).
+    """
+    n = support.n
+    Phi = support.Phi
+    N_prec = np.eye(n)  # N*_prec(1) = I
+    Gamma = np.zeros(n)
+    out: list[LevelSolution] = []
+    for spec in levels:
+        J = spec.J
+        Jstar = J @ support.SNs_bar  # (3.5)
+        Jprio = Jstar @ N_prec  # (3.14)
+        JpPhi = Jprio @ Phi
+        Lambda_inv = JpPhi @ Jprio.T  # (3.19)
+        scale = support.inertia_scale(J)
+        Lam = psd_pinv(Lambda_inv, scale, rank_tol)
+        # (3.26)–(3.28): Λ*(a_ref − J̇v − J q̈_passive − J A⁻¹(SNs)ᵀ Σ Γ_i)
+        JB = J @ support.B
+        rhs = spec.a_ref - spec.drift - J @ support.qdd_passive - JB @ Gamma
+        F = Lam.inverse @ rhs
+        Gk = Jprio.T @ F  # (3.20)
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(Gk))):
+            raise NumericalFailure(
+                f"the control force of level {spec.priority} ({', '.join(spec.tasks)})",
+                "check the task's reference acceleration and gains",
+            )
+        Gamma = Gamma + Gk
+        Jbar = JpPhi.T @ Lam.inverse  # (3.36)
+        Nk_term = Jbar @ Jprio
+        N_prec = N_prec - Nk_term  # (3.40)
+        if spec.dim and Lam.rank:
+            sigma = np.linalg.svd(Jprio, compute_uv=False)
+            cond_J = condition_top(sigma, Lam.rank)
+        else:
+            sigma = np.zeros(0)
+            cond_J = float("inf")
+        out.append(
+            LevelSolution(
+                spec=spec,
+                Jstar=Jstar,
+                Jprio=Jprio,
+                Lambda=Lam,
+                F=F,
+                Gamma=Gk,
+                cond_J=cond_J,
+                cond_Lambda_inv=Lam.condition,
+                scale=scale,
+                singular_values=sigma,
+                N=(np.eye(n) - Nk_term) if keep_null_spaces else None,
+            )
+        )
+    return PrioritizedSolution(Gamma, out, N_prec)
+
+
+def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: float = 1e-10):
+    """Non-prioritized whole-body control of all tasks as one macro task (2.71, 3.7).
+
+    Returns:
+        The :class:`PrioritizedSolution` of the single stacked level.
+    """
+    if not levels:
+        return prioritized_torques(support, [], rank_tol=rank_tol)
+    stacked = LevelSpec(
+        priority=min(s.priority for s in levels),
+        tasks=tuple(t for s in levels for t in s.tasks),
+        J=np.vstack([s.J for s in levels]),
+        drift=np.concatenate([s.drift for s in levels]),
+        a_ref=np.concatenate([s.a_ref for s in levels]),
+        active=tuple(a for s in levels for a in s.active),
+        rows=tuple(r for s in levels for r in s.rows),
+    )
+    return prioritized_torques(support, [stacked], rank_tol=rank_tol)
+
+
+def residual_null_space(solution: PrioritizedSolution) -> np.ndarray:
+    """N*_t, the null space left by all levels of ``solution`` (4.3), n × n (torque space:
+    torques N*_tᵀ Γ_p produce no acceleration in any level)."""
+    return solution.N_prec

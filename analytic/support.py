@@ -1,0 +1,182 @@
+"""Support-consistent quantities of dissertation chapter 2 (and their free-flight limit, ch. 6).
+
+Equation of motion (pinocchio convention, generalized coordinates ``[base (6); joints (n)]``)::
+
+    A q̈ + h = Sᵀ Γ + Jsᵀ Fr,        Js q̈ + J̇s v = 0,        S = [0  I]   (2.13–2.19)
+
+where ``Js`` stacks the contact Jacobians (LOCAL_WORLD_ALIGNED at each contact frame origin,
+``[linear; angular]`` rows for surfaces, linear rows for points) and ``Fr`` the contact wrenches
+(N, N·m) the environment applies *on the robot*. Eliminating ``Fr`` gives the constrained
+dynamics ``A q̈ + Nsᵀ h + Jsᵀ Λs J̇s v = (S Ns)ᵀ Γ`` (2.29).
+
+All matrices are dense numpy arrays; ``A`` is factored once per step (Cholesky) and every
+``A⁻¹ X`` product is a triangular solve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, solve_triangular
+
+from .errors import NumericalFailure
+from .linalg import PsdInverse, psd_pinv, spectral_norm_sym
+
+
+class Support:
+    """Λs, J̄s, Ns, Φ*, SNs-bar and the passive accelerations at one state.
+
+    Args:
+        A: Joint-space inertia (nv × nv, symmetric positive definite, armature included).
+        h: Nonlinear effects b + g (nv; N, N·m).
+        v: Generalized velocity (nv).
+        Js: Stacked support Jacobian (ms × nv); ``ms = 0`` in free flight.
+        Js_drift: J̇s v (ms), classical accelerations at q̈ = 0 (m/s², rad/s²).
+        n_actuated: Number of actuated joints n (S = [0_{n×(nv−n)} I_n]).
+        rank_tol: Relative threshold of the pseudo-inverses of Λs⁻¹ and Φ*.
+
+    Attributes:
+        Lambda_s: Support inertia Λs = (Js A⁻¹ Jsᵀ)⁻¹ (2.22), ms × ms (pseudo-inverse when the
+            contacts are redundant, e.g. several point contacts on one link).
+        Jbar_s: Dynamically consistent inverse J̄s = A⁻¹ Jsᵀ Λs (2.23), nv × ms.
+        Ns: Support null space Ns = I − J̄s Js (2.25), nv × nv.
+        B: A⁻¹ (S Ns)ᵀ = Ns A⁻¹ Sᵀ (nv × n): the map from torques to accelerations.
+        Phi: Φ* = S Ns A⁻¹ (S Ns)ᵀ (2.42), n × n.
+        Phi_inv: Thresholded pseudo-inverse of Φ* (:class:`PsdInverse`).
+        SNs_bar: Support-consistent inverse of S Ns, A⁻¹(S Ns)ᵀ Φ*⁺ (2.40), nv × n; in free
+            flight equal to S̄ = [−A_bb⁻¹ A_br; I] (6.29).
+        qdd_passive: q̈ at Γ = 0, −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) (nv).
+    """
+
+    def __init__(
+        self,
+        A: np.ndarray,
+        h: np.ndarray,
+        v: np.ndarray,
+        Js: np.ndarray,
+        Js_drift: np.ndarray,
+        n_actuated: int,
+        rank_tol: float = 1e-10,
+    ) -> None:
+        nv = A.shape[0]
+        n = int(n_actuated)
+        self.nv, self.n, self.rank_tol = nv, n, rank_tol
+        self.A, self.h = A, h
+        try:
+            self._cho = cho_factor(A, lower=True, check_finite=True)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise NumericalFailure(
+                "the mass matrix Cholesky factor", "A is not positive definite at this q"
+            ) from exc
+        self.Js = Js
+        self.Js_drift = Js_drift
+        ms = Js.shape[0]
+        self.ms = ms
+        if ms:
+            AinvJsT = self.solve(Js.T)  # nv × ms
+            Lambda_s_inv = Js @ AinvJsT
+            self.Lambda_s_pinv = psd_pinv(Lambda_s_inv, spectral_norm_sym(Lambda_s_inv), rank_tol)
+            self.Lambda_s = self.Lambda_s_pinv.inverse
+            self.Jbar_s = AinvJsT @ self.Lambda_s  # (2.23)
+            self.Ns = np.eye(nv) - self.Jbar_s @ Js  # (2.25)
+            # Support drift force Jsᵀ Λs J̇s v (2.29).
+            self._drift_force = Js.T @ (self.Lambda_s @ Js_drift)
+        else:
+            self.Lambda_s = np.zeros((0, 0))
+            self.Lambda_s_pinv = psd_pinv(self.Lambda_s, 0.0, rank_tol)
+            self.Jbar_s = np.zeros((nv, 0))
+            self.Ns = np.eye(nv)
+            self._drift_force = np.zeros(nv)
+        SNs = self.Ns[nv - n :, :]  # S Ns (n × nv)
+        self.B = self.solve(SNs.T)  # A⁻¹ (S Ns)ᵀ, nv × n
+        Phi = SNs @ self.B  # (2.42)
+        self.Phi = 0.5 * (Phi + Phi.T)
+        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, spectral_norm_sym(self.Phi), rank_tol)
+        self.SNs_bar = self.B @ self.Phi_inv.inverse  # (2.40)
+        self.qdd_passive = -self.solve(self.Ns.T @ h + self._drift_force)
+
+    # -- basic operations ---------------------------------------------------------------------
+    def solve(self, X: np.ndarray) -> np.ndarray:
+        """A⁻¹ X through the Cholesky factor of A (no explicit inverse)."""
+        return cho_solve(self._cho, X, check_finite=False)
+
+    def inertia_scale(self, J: np.ndarray) -> float:
+        """‖J A⁻¹ Jᵀ‖₂, the unprojected inverse inertia of a task: the reference magnitude of
+        its rank threshold (1/kg, or 1/(kg·m²) for angular rows)."""
+        if J.shape[0] == 0:
+            return 0.0
+        W = solve_triangular(self._cho[0], J.T, lower=True, check_finite=False)
+        return spectral_norm_sym(W.T @ W)
+
+    @property
+    def S(self) -> np.ndarray:
+        """Actuation selection S = [0 I] (n × nv)."""
+        S = np.zeros((self.n, self.nv))
+        S[:, self.nv - self.n :] = np.eye(self.n)
+        return S
+
+    def constrained_jacobian(self, J: np.ndarray) -> np.ndarray:
+        """J* = J SNs-bar (3.5): maps actuated-joint velocities to task velocities under the
+        support (rows as J, columns n)."""
+        return J @ self.SNs_bar
+
+    def qdd(self, tau: np.ndarray) -> np.ndarray:
+        """Constrained forward dynamics q̈ = A⁻¹((S Ns)ᵀ Γ − Nsᵀ h − Jsᵀ Λs J̇s v) (2.29)."""
+        return self.B @ tau + self.qdd_passive
+
+    def contact_force(self, tau: np.ndarray) -> np.ndarray:
+        """Contact wrenches on the robot, stacked as the rows of Js (2.21)::
+
+            Fr = J̄sᵀ (h − Sᵀ Γ) − Λs J̇s v
+
+        (the dissertation's reaction force with the sign of the force *on* the robot).
+        """
+        if self.ms == 0:
+            return np.zeros(0)
+        rhs = self.h.copy()
+        rhs[self.nv - self.n :] -= tau
+        return self.Jbar_s.T @ rhs - self.Lambda_s @ self.Js_drift
+
+    def contact_force_with_task(self, tau: np.ndarray, J: np.ndarray, Fc: np.ndarray) -> np.ndarray:
+        """Reaction forces when a task point also feels a force ``Fc`` (2.55)::
+
+            Fr = J̄sᵀ (h − Sᵀ Γ − Jᵀ Fc) − Λs J̇s v
+
+        with ``Fc`` the force *on the robot* at the task point (same frame as J's rows).
+        """
+        rhs = self.h - J.T @ Fc
+        rhs[self.nv - self.n :] -= tau
+        return self.Jbar_s.T @ rhs - self.Lambda_s @ self.Js_drift
+
+
+def free_floating_inverse(A: np.ndarray, n_actuated: int) -> np.ndarray:
+    """S̄ = [−A_bb⁻¹ A_br; I] (6.29), the dynamically consistent inverse of S without contacts.
+
+    Args:
+        A: Joint-space inertia (nv × nv); the first nv − n coordinates are the base.
+        n_actuated: n.
+
+    Returns:
+        nv × n matrix; equal to ``Support(...).SNs_bar`` with no contacts.
+    """
+    nb = A.shape[0] - n_actuated
+    top = -np.linalg.solve(A[:nb, :nb], A[:nb, nb:])
+    return np.vstack([top, np.eye(n_actuated)])
+
+
+def free_floating_inertia(A: np.ndarray, n_actuated: int) -> np.ndarray:
+    """A* = (S A⁻¹ Sᵀ)⁻¹ (6.3) = A_rr − A_rb A_bb⁻¹ A_br (Schur complement), n × n."""
+    nb = A.shape[0] - n_actuated
+    return A[nb:, nb:] - A[nb:, :nb] @ np.linalg.solve(A[:nb, :nb], A[:nb, nb:])
+
+
+def support_jacobian(kin, contacts) -> tuple[np.ndarray, np.ndarray]:
+    """Stack Js and J̇s v of ``contacts`` (``scenarios`` contacts) at the state of ``kin``.
+
+    Returns:
+        (Js (ms × nv), J̇s v (ms)); surfaces give 6 rows ``[linear; angular]``, points 3.
+    """
+    if not contacts:
+        return np.zeros((0, kin.model.nv)), np.zeros(0)
+    Js = np.vstack([c.jacobian(kin) for c in contacts])
+    drift = np.concatenate([c.drift(kin) for c in contacts])
+    return Js, drift
