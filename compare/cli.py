@@ -166,6 +166,18 @@ def _viewer(scenario, controller: str, solver: str | None) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import machine, run_benchmark, write_json
+
+    print(f"machine: {machine()}")
+    sections = [s.strip() for s in args.sections.split(",") if s.strip()]
+    rows = run_benchmark(robot=args.robot, stack=args.stack, steps=args.steps, sections=sections)
+    if args.json:
+        write_json(rows, args.json)
+        print(f"json: {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crosswbc",
@@ -206,6 +218,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", default=None, help="write an MP4 (or GIF) of the run")
     p.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("bench", help="per-step cost of the controllers and their peers")
+    p.add_argument("--robot", choices=["g1", "talos", "talos_full"], default="g1")
+    p.add_argument("--stack", choices=["standard"], default="standard")
+    p.add_argument("--steps", type=int, default=300, help="timed steps per configuration")
+    p.add_argument("--sections", default="standard,levels,robots,support")
+    p.add_argument("--json", default=None, help="write the rows as JSON")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -26,7 +26,9 @@ def _hqp(robot: Robot, scenario: Scenario, solver: str | None) -> Controller:
     from hqp import HQPController, HQPOptions
 
     return HQPController(
-        robot, solver=solver or "proxqp", options=HQPOptions(dt=scenario.dt * scenario.decimation)
+        robot,
+        solver=solver or "proxqp",
+        options=HQPOptions(dt=scenario.dt * scenario.decimation, cond_cutoff=scenario.cond_cutoff),
     )
 
 

@@ -1,0 +1,368 @@
+"""``crosswbc bench``: per-control-step cost of crosswbc's controllers and its peers.
+
+A control step is everything from a new state to τ: kinematics/dynamics update, task
+evaluation and the solve. All controllers see the same smooth state sequence (joints
+oscillating about the standing pose), and timings are interleaved — at step k every
+controller computes once, in an order rotated with k — so that machine drift hits all alike;
+ratios are taken pair by pair from the same run. TSID (optional, own venv) runs in a
+subprocess and therefore is not interleaved.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from scenarios import (
+    ComTask,
+    Gains,
+    JointLimitsTask,
+    Kinematics,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    Robot,
+    Stack,
+    State,
+    SurfaceContact,
+    Target,
+)
+from scenarios.scenario import _cached_robot
+
+FRAMES = {
+    "g1": {
+        "rhand": "right_rubber_hand",
+        "lhand": "left_rubber_hand",
+        "torso": "torso_link",
+        "head": "head_link",
+    },
+    "talos": {
+        "rhand": "arm_right_7_link",
+        "lhand": "arm_left_7_link",
+        "torso": "torso_2_link",
+        "head": "head_2_link",
+    },
+}
+FRAMES["talos_full"] = FRAMES["talos"]
+SUPPORTS = ("double", "single", "free")
+
+
+@dataclass
+class Row:
+    robot: str
+    stack: str
+    support: str
+    levels: int
+    controller: str
+    solver: str
+    median_us: float
+    p90_us: float
+    p99_us: float
+    max_us: float
+    steps: int
+
+
+def standard_tasks(robot: Robot, levels: int = 4) -> list:
+    """COG xy (1), right-hand position (2), torso orientation (3), ... whole-body posture
+    (last), with joint-limit constraints. ``levels`` from 1 to 8 adds tasks before the
+    posture: left-hand position, right-hand orientation, head orientation, COG height."""
+    f = FRAMES[robot.name]
+    pool = [
+        lambda p: ComTask("cog", axes="xy", priority=p, gains=Gains(400.0)),
+        lambda p: PositionTask(
+            "right_hand", frame=f["rhand"], priority=p, target=Target(relative=(0.1, -0.05, 0.1))
+        ),
+        lambda p: OrientationTask("torso", frame=f["torso"], priority=p),
+        lambda p: PositionTask(
+            "left_hand", frame=f["lhand"], priority=p, target=Target(relative=(0.05, 0.05, 0.05))
+        ),
+        lambda p: OrientationTask("right_hand_rot", frame=f["rhand"], priority=p),
+        lambda p: OrientationTask("head", frame=f["head"], priority=p),
+        lambda p: ComTask("cog_z", axes="z", priority=p, gains=Gains(100.0)),
+    ]
+    if not 1 <= levels <= len(pool) + 1:
+        raise ValueError(f"levels must be in 1..{len(pool) + 1}")
+    tasks = [make(i + 1) for i, make in enumerate(pool[: levels - 1])]
+    tasks.append(PostureTask("posture", priority=levels, gains=Gains(30.0), pose="stand"))
+    tasks.append(JointLimitsTask(margin=0.1, lock_offset=0.05))
+    return tasks
+
+
+def contacts_for(robot: Robot, support: str) -> list[SurfaceContact]:
+    soles = list(robot.soles)
+    return {
+        "double": [SurfaceContact(s) for s in soles],
+        "single": [SurfaceContact(soles[0])],
+        "free": [],
+    }[support]
+
+
+def state_sequence(robot: Robot, steps: int, dt: float = 0.002, seed: int = 0) -> list[State]:
+    """Joints oscillating (±0.05 rad, 0.3–1 Hz) about the standing pose; exact velocities."""
+    rng = np.random.default_rng(seed)
+    q0 = robot.standing_configuration("stand")
+    amp = 0.05 * rng.uniform(0.5, 1.0, robot.n)
+    freq = rng.uniform(0.3, 1.0, robot.n)
+    phase = rng.uniform(0, 2 * np.pi, robot.n)
+    out = []
+    for k in range(steps):
+        t = k * dt
+        w = 2 * np.pi * freq
+        q = q0.copy()
+        q[7:] = np.clip(q0[7:] + amp * np.sin(w * t + phase), robot.q_min, robot.q_max)
+        v = np.zeros(robot.nv)
+        v[6:] = amp * w * np.cos(w * t + phase)
+        out.append(State(q, v, t))
+    return out
+
+
+class Floor:
+    """What any controller pays at least: crba, nonLinearEffects and the frame Jacobians of
+    the stack's tasks and contacts (pinocchio)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.model = robot.pin_model
+        self.data = self.model.createData()
+        self.robot = robot
+
+    def compute(self, state: State, stack: Stack) -> None:
+        model, data = self.model, self.data
+        pin.crba(model, data, state.q)
+        pin.nonLinearEffects(model, data, state.q, state.v)
+        pin.computeJointJacobians(model, data, state.q)
+        pin.updateFramePlacements(model, data)
+        for fid in self._frames(stack):
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+
+    def _frames(self, stack: Stack) -> list[int]:
+        fids = [self.robot.frame_id(c.frame) for c in stack.contacts]
+        fids += [t._fid for t in stack.tasks if hasattr(t, "_fid")]
+        return fids
+
+
+def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Callable]:
+    """``{label: factory}`` for the requested controller names (``hqp`` expands to every
+    installed backend)."""
+    out: dict[str, Callable] = {}
+    for name in names:
+        if name == "analytic":
+            from analytic import NullSpaceController
+
+            out["analytic"] = lambda: NullSpaceController(robot)
+        elif name == "hqp":
+            from hqp import HQPController, HQPOptions, available_solvers
+
+            for solver in available_solvers():
+                out[f"hqp/{solver}"] = lambda s=solver: HQPController(
+                    robot, solver=s, options=HQPOptions(dt=dt)
+                )
+        elif name.startswith("hqp/"):
+            from hqp import HQPController, HQPOptions
+
+            solver = name.split("/", 1)[1]
+            out[name] = lambda s=solver: HQPController(robot, solver=s, options=HQPOptions(dt=dt))
+        elif name == "placo":
+            from .peers.placo_adapter import PlacoController, placo_available
+
+            if placo_available():
+                out["placo"] = lambda: PlacoController(robot, dt=dt, diagnostics=False)
+        elif name == "floor":
+            out["floor"] = lambda: Floor(robot)
+    return out
+
+
+def measure(
+    robot: Robot,
+    *,
+    levels: int = 4,
+    support: str = "double",
+    controllers: Sequence[str] = ("analytic", "hqp", "placo", "floor"),
+    steps: int = 300,
+    warmup: int = 20,
+    dt: float = 0.002,
+    stack_name: str = "standard",
+) -> list[Row]:
+    """Interleaved per-step timings of the given controllers on one configuration."""
+    factories = _controllers(robot, controllers, dt)
+    states = state_sequence(robot, steps + warmup, dt)
+    instances = {}
+    stacks = {}
+    for label, factory in factories.items():
+        instances[label] = factory()
+        stacks[label] = Stack(robot, standard_tasks(robot, levels), contacts_for(robot, support))
+        kin = Kinematics(robot)
+        kin.update(states[0].q, states[0].v)
+        stacks[label].start(kin)
+    labels = list(instances)
+    times: dict[str, list[float]] = {label: [] for label in labels}
+    for k, state in enumerate(states):
+        order = labels[k % len(labels) :] + labels[: k % len(labels)]
+        for label in order:
+            started = time.perf_counter()
+            instances[label].compute(state, stacks[label])
+            elapsed = time.perf_counter() - started
+            if k >= warmup:
+                times[label].append(elapsed)
+    rows = []
+    for label in labels:
+        us = np.asarray(times[label]) * 1e6
+        controller, _, solver = label.partition("/")
+        rows.append(
+            Row(
+                robot.name,
+                stack_name,
+                support,
+                levels,
+                controller,
+                solver or ("eiquadprog" if controller == "placo" else "-"),
+                float(np.median(us)),
+                float(np.percentile(us, 90)),
+                float(np.percentile(us, 99)),
+                float(us.max()),
+                len(us),
+            )
+        )
+    return rows
+
+
+def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
+    from .peers.tsid_bench import run_tsid_benchmark
+
+    result = run_tsid_benchmark(robot_name, steps=steps)
+    if isinstance(result, str):
+        return None, result
+    return (
+        Row(
+            robot_name,
+            "standard",
+            "double",
+            4,
+            "tsid",
+            "eiquadprog",
+            float(result["median_us"]),
+            float(result["p90_us"]),
+            float(result.get("p99_us", result["max_us"])),
+            float(result["max_us"]),
+            int(result["steps"]),
+        ),
+        "",
+    )
+
+
+def run_benchmark(
+    *,
+    robot: str = "g1",
+    stack: str = "standard",
+    steps: int = 300,
+    sections: Sequence[str] = ("standard", "levels", "robots", "support"),
+    echo: Callable[[str], None] = print,
+) -> list[Row]:
+    """All benchmark tables; prints each as it is measured."""
+    rows: list[Row] = []
+    r = _cached_robot(robot)
+    if "standard" in sections:
+        table = measure(r, steps=steps, stack_name=stack)
+        tsid, why = _tsid_row(robot, steps)
+        if tsid is not None:
+            table.append(tsid)
+        echo(format_table(table, f"standard stack on {robot}, double support"))
+        if why:
+            echo(f"tsid: skipped — {why}")
+        echo(format_ratios(table))
+        rows += table
+    small = max(100, steps // 2)
+    if "levels" in sections:
+        table = []
+        for levels in range(1, 9):
+            table += measure(
+                r,
+                levels=levels,
+                controllers=("analytic", "hqp/proxqp", "floor"),
+                steps=small,
+                stack_name=stack,
+            )
+        echo(format_table(table, f"scaling with the number of levels on {robot}"))
+        rows += table
+    if "robots" in sections:
+        table = []
+        for name in ("g1", "talos", "talos_full"):
+            table += measure(
+                _cached_robot(name),
+                controllers=("analytic", "hqp/proxqp", "floor"),
+                steps=small,
+                stack_name=stack,
+            )
+        echo(format_table(table, "scaling with the robot (standard stack)"))
+        rows += table
+    if "support" in sections:
+        table = []
+        for support in SUPPORTS:
+            table += measure(
+                r,
+                support=support,
+                controllers=("analytic", "hqp/proxqp", "floor"),
+                steps=small,
+                stack_name=stack,
+            )
+        echo(format_table(table, f"double support, single support, free flight on {robot}"))
+        rows += table
+    return rows
+
+
+def format_table(rows: list[Row], title: str) -> str:
+    lines = [
+        f"\n{title}",
+        f"{'robot':<11}{'support':<8}{'lvl':>4}  {'controller':<10}{'solver':<17}"
+        f"{'median µs':>10}{'p90 µs':>9}{'p99 µs':>9}{'max µs':>9}{'steps/s':>9}",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r.robot:<11}{r.support:<8}{r.levels:>4}  {r.controller:<10}{r.solver:<17}"
+            f"{r.median_us:>10.0f}{r.p90_us:>9.0f}{r.p99_us:>9.0f}{r.max_us:>9.0f}"
+            f"{1e6 / r.median_us:>9.0f}"
+        )
+    return "\n".join(lines)
+
+
+def format_ratios(rows: list[Row]) -> str:
+    """Median ratios against PlaCo (the target: ≤ 1.0) and against the pinocchio floor."""
+    by = {(r.controller, r.solver): r for r in rows}
+    placo = next((r for r in rows if r.controller == "placo"), None)
+    floor = next((r for r in rows if r.controller == "floor"), None)
+    lines = ["ratios of medians (same run):"]
+    for key, r in by.items():
+        if r.controller in ("placo", "floor"):
+            continue
+        parts = []
+        if placo is not None:
+            parts.append(f"{r.median_us / placo.median_us:.2f}× placo")
+        if floor is not None:
+            parts.append(f"{r.median_us / floor.median_us:.1f}× floor")
+        lines.append(f"  {key[0]}/{key[1]}: " + ", ".join(parts))
+    return "\n".join(lines)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def write_json(rows: list[Row], path: str | Path) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps([asdict(r) for r in rows], indent=1))
