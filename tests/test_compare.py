@@ -1,0 +1,120 @@
+"""The harness: equivalence of the two controllers on shared states, and its outputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.harness import compare_runs
+from compare.outputs import dump_arrays, summarize
+from scenarios.scenario import load_scenario
+
+CONTROLLERS = ["analytic", "hqp"]
+
+
+def _lockstep(name: str, duration: float):
+    scenario = load_scenario(name, duration=duration)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep", reference="analytic")
+    return runs, summarize(runs, CONTROLLERS)
+
+
+@pytest.mark.parametrize(
+    ("name", "duration"),
+    [("balance_sine", 0.3), ("com_height", 0.3), ("reach_gaze", 0.3), ("single_support", 0.3)],
+)
+def test_expected_equal_steps_agree(name, duration):
+    runs, summary = _lockstep(name, duration)
+    pair = summary["pairs"][0]
+    assert runs[0].end == "completed", runs[0].end_message
+    assert pair["steps_compared"] == runs[0].steps
+    # Not vacuous: most steps of these scenarios have no active inequality.
+    assert pair["expected_equal_steps"] >= 0.5 * pair["steps_compared"], pair["reasons"]
+    assert pair["disagree"] == 0, (pair["max_dtau_expected_equal"], pair["max_dqdd_expected_equal"])
+    assert pair["max_dtau_expected_equal"] <= 1e-6
+    assert pair["max_dqdd_expected_equal"] <= 1e-6
+
+
+def test_low_friction_differs_because_of_the_cone():
+    runs, summary = _lockstep("low_friction", 1.0)
+    pair = summary["pairs"][0]
+    assert pair["expected_equal_steps"] < pair["steps_compared"]
+    friction = {r: n for r, n in pair["reasons"].items() if "friction" in r}
+    assert friction, pair["reasons"]
+    analytic = summary["controllers"]["analytic"]
+    hqp = summary["controllers"]["hqp"]
+    assert analytic["max_friction_usage_predicted"] > 1.0  # the analytic forces leave the cone
+    assert hqp["max_friction_usage_predicted"] <= 1.0 + 1e-6
+
+
+def test_outputs_hold_the_documented_keys(tmp_path):
+    out = tmp_path / "rep"
+    code = main([
+        "compare", "reach_gaze", "--mode", "lockstep", "--duration", "0.06",
+        "--json", str(tmp_path / "s.json"), "--dump", str(tmp_path / "d.npz"), "--out", str(out),
+    ])
+    assert code == 0
+    summary = json.loads((tmp_path / "s.json").read_text())
+    for name in CONTROLLERS:
+        c = summary["controllers"][name]
+        for key in ("tasks", "max_friction_usage_predicted", "max_torque_usage",
+                    "joint_limit_violations", "fall_time", "solve_time_us"):
+            assert key in c
+        assert set(c["solve_time_us"]) == {"median", "p90", "max"}
+        assert {"rms_error", "max_error"} <= set(c["tasks"]["right_hand"])
+    pair = summary["pairs"][0]
+    for key in ("steps_compared", "expected_equal_steps", "agree", "disagree",
+                "max_dtau_expected_equal", "max_dqdd_expected_equal", "reasons"):
+        assert key in pair
+    data = np.load(tmp_path / "d.npz")
+    T = len(data["t"])
+    assert T == 30
+    assert data["q"].shape == (T, 36) and data["v"].shape == (T, 35)
+    for name in CONTROLLERS:
+        assert data[f"tau__{name}"].shape == (T, 29)
+        assert data[f"qdd__{name}"].shape == (T, 35)
+        assert data[f"wrench__{name}__left_ankle_roll_link"].shape == (T, 6)
+        assert data[f"active__{name}"].shape == (T,)
+    assert data["a_ref__right_hand"].shape == (T, 6)
+    assert data["a_ref__balance"].shape == (T, 2)
+    assert data["a_ref__posture"].shape == (T, 29)
+    assert data["expected_equal"].dtype == bool
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64" in html and "Verdict" in html
+    assert (out / "summary.md").read_text().startswith("# reach_gaze")
+
+
+def test_closed_mode_runs_each_controller_with_shadows():
+    scenario = load_scenario("balance_sine", duration=0.04)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="closed")
+    assert [r.driver for r in runs] == CONTROLLERS
+    for run in runs:
+        assert set(run.tracks) == set(CONTROLLERS)
+        assert run.steps == 20
+    arrays = dump_arrays(runs, CONTROLLERS)
+    assert "q__hqp" in arrays and arrays["q__hqp"].shape == (20, 36)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["compare", "nope"], "unknown scenario 'nope'"),
+        (["compare", "reach_gaze", "--controllers", "analytic,mpc"], "unknown controller 'mpc'"),
+        (["compare", "reach_gaze", "--solver", "gurobi", "--duration", "0.01"], "gurobi"),
+        (["run", "reach_gaze", "--controller", "nope"], "valid controllers"),
+    ],
+)
+def test_cli_bad_input_exits_2(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err
+
+
+def test_cli_bad_file_names_key(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "x"\nduration = "long"\n')
+    assert main(["compare", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "'duration'" in err
