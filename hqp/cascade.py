@@ -1,0 +1,260 @@
+"""The lexicographic solve: least squares with shrinking null-space bases, QPs where needed.
+
+The hard equalities ``E x = e`` of level 0 are eliminated once: ``x = x₀ + B₀ w`` with ``B₀``
+an orthonormal basis of ``null(E)`` (SVD). Level k then minimizes ``‖P w − r‖²`` with
+``P = A_k B``, ``r = b_k − A_k x`` over the current basis ``B``, and its optimal set is kept
+for the lower levels by moving to ``x ← x + B w*`` and shrinking ``B ← B V₀`` to the null
+space of ``P`` (Escande, Mansard, Wieber, "Hierarchical quadratic programming", IJRR 2014;
+fixing the achieved task values ``A_k x = A_k x*`` as in Kanoun et al., "Kinematic control of
+redundant manipulators: generalizing the task-priority framework to inequality tasks",
+IEEE T-RO 2011). Because every objective is strictly convex in ``A_k x``, the optimal set of a
+level is exactly ``{x feasible : A_k x = A_k x*}``, so fixing the achieved values loses
+nothing.
+
+Inequalities ``l ≤ C x ≤ u`` only appear at level 0. Each level first tries its closed-form
+least-squares step (pseudo-inverse with the rank threshold); when that point satisfies every
+inequality it is optimal for the level (it is the unconstrained optimum and feasible), else
+the level becomes a QP in ``w`` — no equality constraints, warm-started. Before any of this
+the whole cascade is run in closed form (the *fast path*): when its final point satisfies
+all inequalities it is the lexicographic optimum (each level reached its unconstrained
+optimum) and no QP is solved. The final levels make the optimum unique, so both paths give
+the same point (tested in ``tests/test_hqp.py``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constraints import Inequalities
+from .levels import Level
+from .solvers import Backend
+
+
+@dataclass
+class LevelResult:
+    """How one level was solved."""
+
+    rank: int
+    singular_values: np.ndarray
+    threshold: float
+    status: str
+    iterations: int = 0
+    time: float = 0.0
+    method: str = "closed_form"
+    x: np.ndarray | None = None  # the point after this level
+
+
+@dataclass
+class CascadeResult:
+    x: np.ndarray
+    levels: list[LevelResult]
+    path: str  # "fast" (no QP), "cascade"
+    failed_level: int | None = None  # index in the level list; -1: level 0 (constraints)
+    failure_status: str = ""
+    level0_rank: int = 0
+    level0_residual: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+
+_DEBUG = bool(os.environ.get("HQP_DEBUG"))
+
+
+def _debug(*args):
+    if _DEBUG:
+        print("hqp.cascade:", *args)
+
+
+def _null_space(P: np.ndarray, threshold: float):
+    """SVD of P: (U, S, Vt, rank)."""
+    U, S, Vt = np.linalg.svd(P, full_matrices=True)
+    rank = int(np.count_nonzero(threshold < S))
+    return U, S, Vt, rank
+
+
+class Cascade:
+    """Lexicographic least squares over level-0 constraints.
+
+    Args:
+        backend: QP backend for the levels where inequalities bind.
+        rank_tol: Relative rank threshold: singular values of a projected level below
+            ``rank_tol · ‖A_k‖_F`` count as zero (the level is rank deficient there).
+        qp_regularization: ``ε`` added to the QP Hessian as ``ε·max(1, σ_max²)·I`` for
+            backends that need a positive-definite Hessian (quadprog, daqp). Its choice inside
+            a level's optimal set is left to the lower levels, but the level's optimum moves by
+            O(ε). Other backends get the exact semi-definite Hessian: any point of the optimal
+            set is fine, the lower levels pick among them.
+        relaxation: QP bounds are relaxed by ``relaxation·(1 + |bound|)``.
+        feasibility_tol: Inequalities count as satisfied up to ``tol·(1 + |bound|)``.
+    """
+
+    def __init__(
+        self,
+        backend: Backend,
+        *,
+        rank_tol: float = 1e-9,
+        qp_regularization: float = 1e-10,
+        feasibility_tol: float = 1e-9,
+        relaxation: float = 1e-7,
+        active_tol: float = 1e-5,
+    ) -> None:
+        self.backend = backend
+        self.rank_tol = rank_tol
+        self.qp_regularization = qp_regularization
+        self.feasibility_tol = feasibility_tol
+        self.relaxation = relaxation
+        self.active_tol = active_tol
+        self._previous: dict[int, np.ndarray] = {}
+
+    def solve(
+        self,
+        E: np.ndarray,
+        e: np.ndarray,
+        levels: list[Level],
+        ineq: Inequalities | None,
+        *,
+        fast_path: bool = True,
+    ) -> CascadeResult:
+        nx = E.shape[1]
+        if E.shape[0]:
+            scale = max(float(np.linalg.norm(E)), 1e-300)
+            U, S, Vt, rank = _null_space(E, self.rank_tol * scale)
+            x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
+            B0 = Vt[rank:].T
+            residual = float(np.linalg.norm(E @ x0 - e))
+        else:
+            x0, B0, rank, residual = np.zeros(nx), np.eye(nx), 0, 0.0
+        has_ineq = ineq is not None and ineq.size > 0
+        if fast_path or not has_ineq:
+            res = self._run(x0, B0, levels, None)
+            if not has_ineq or ineq.violation(res.x) <= self.feasibility_tol:
+                res.path = "fast"
+                res.level0_rank, res.level0_residual = rank, residual
+                return res
+        res = self._run(x0, B0, levels, ineq)
+        res.level0_rank, res.level0_residual = rank, residual
+        return res
+
+    def _polish(self, P, r, C, lower, upper, lo, up, w):
+        """Refine a QP solution on its active set (as OSQP's polishing): the exact least
+        squares ``min ‖P w − r‖²`` with the active rows held at their bounds. Kept when it is
+        feasible and no worse: iterative solvers then agree to rounding, not to their
+        tolerance."""
+        if C.shape[0] == 0:
+            return w, False
+        y = C @ w
+        tol = self.active_tol
+        act_u = y >= upper - tol * (1.0 + np.abs(upper))
+        act_l = (y <= lower + tol * (1.0 + np.abs(lower))) & ~act_u
+        act = act_u | act_l
+        if not np.any(act):
+            return w, False
+        Ca = C[act]
+        da = np.where(act_u[act], upper[act], lower[act])
+        scale = max(float(np.linalg.norm(Ca)), 1e-300)
+        U, S, Vt, rank = _null_space(Ca, 1e-10 * scale)
+        wp = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
+        if np.linalg.norm(Ca @ wp - da) > 1e-8 * (1.0 + np.linalg.norm(da)):
+            _debug("inconsistent", np.linalg.norm(Ca @ wp - da))
+            return w, False  # inconsistent active set (degenerate): keep the QP point
+        N = Vt[rank:].T
+        if N.shape[1]:
+            PN = P @ N
+            s = r - P @ wp
+            U2, S2, Vt2, rank2 = _null_space(
+                PN, self.rank_tol * max(float(np.linalg.norm(P)), 1e-300)
+            )
+            wp = wp + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s) / S2[:rank2]))
+        yp = C @ wp
+        if np.any(yp > up) or np.any(yp < lo):
+            _debug("infeasible", np.max(yp - up), np.max(lo - yp), int(act.sum()))
+            return w, False
+        f_qp = float(np.sum((P @ w - r) ** 2))
+        f_p = float(np.sum((P @ wp - r) ** 2))
+        if f_p > f_qp + 1e-6 * (1.0 + f_qp):
+            _debug("worse", f_p, f_qp)
+            return w, False
+        return wp, True
+
+    def _run(self, x, B, levels, ineq) -> CascadeResult:
+        results: list[LevelResult] = []
+        feasible = ineq is None or ineq.violation(x) <= self.feasibility_tol
+        out = CascadeResult(x, results, "cascade")
+        for k, level in enumerate(levels):
+            t0 = time.perf_counter()
+            r_dim = B.shape[1]
+            A = level.A
+            if r_dim == 0:
+                results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=x))
+                continue
+            P = A @ B
+            r = level.b - A @ x
+            threshold = self.rank_tol * max(float(np.linalg.norm(A)), 1e-300)
+            U, S, Vt, rank = _null_space(P, threshold)
+            w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
+            status, iters, method = "solved", 0, "closed_form"
+            if ineq is not None and rank == 0 and feasible:
+                w = np.zeros(r_dim)  # the level cannot move anything: keep the point
+            elif ineq is not None:
+                candidate = x + B @ w
+                if ineq.violation(candidate) > self.feasibility_tol:
+                    H = P.T @ P
+                    if self.backend.needs_pd:
+                        smax = float(S[0]) if S.size else 0.0
+                        eps = self.qp_regularization * max(1.0, smax * smax)
+                        H[np.diag_indices_from(H)] += eps
+                    g = -(P.T @ r)
+                    CB = ineq.C @ B
+                    Cx = ineq.C @ x
+                    lo = ineq.lower - Cx
+                    up = ineq.upper - Cx
+                    # Normalize the rows in the reduced space (conditioning; first-order and
+                    # infeasibility-detecting solvers need it) and drop the rows the level
+                    # cannot change (e.g. joint bounds of joints already fixed above).
+                    norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
+                    keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
+                    inv = 1.0 / norms[keep]
+                    CBn = CB[keep] * inv[:, None]
+                    lon, upn = lo[keep] * inv, up[keep] * inv
+                    # Relax the bounds: the previous level's point (w = 0) is then strictly
+                    # feasible despite the solvers' own tolerances.
+                    lon = lon - self.relaxation * (1.0 + np.abs(lon))
+                    upn = upn + self.relaxation * (1.0 + np.abs(upn))
+                    prev = self._previous.get(k)
+                    w0 = B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
+                    qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
+                    method, iters = "qp", qp.iterations
+                    if not qp.ok:
+                        out.failed_level = k if feasible else -1
+                        out.failure_status = qp.status
+                        results.append(
+                            LevelResult(
+                                rank,
+                                S,
+                                threshold,
+                                qp.status,
+                                iters,
+                                time.perf_counter() - t0,
+                                method,
+                                x,
+                            )
+                        )
+                        out.x = x
+                        return out
+                    w, polished = self._polish(
+                        P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
+                    )
+                    status = "solved, polished" if polished else "solved"
+                feasible = True
+            x = x + B @ w
+            if ineq is not None:
+                self._previous[k] = x
+            B = B @ Vt[rank:].T
+            results.append(
+                LevelResult(rank, S, threshold, status, iters, time.perf_counter() - t0, method, x)
+            )
+        out.x = x
+        return out

@@ -1,0 +1,436 @@
+"""Level 0 of the cascade: the hard rows every solution satisfies.
+
+Decision variables ``x = [q̈ (nv); y]`` where ``y`` stacks the contact force variables,
+scaled by ``s`` = robot mass (kg) so that forces and accelerations have similar magnitudes:
+each contact wrench is ``w_c = s G_c y_c`` (world-aligned ``[force; torque]`` at the contact
+frame origin, N and N·m):
+
+* surface contact, ``contact_model="wrench"``: ``y_c`` is the 6D wrench / s (``G = I``);
+* surface contact, ``contact_model="corners"``: ``y_c`` stacks one 3D force per sole corner
+  (``G = [I … I; [p₁]× … [p₄]×]``), each inside its friction pyramid, so the centre of pressure
+  is inside the sole by construction;
+* point contact: ``y_c`` is the 3D force / s.
+
+The torques are eliminated through the actuated rows of the dynamics (the results are the
+same as keeping τ as a variable), ``τ = M_a q̈ + h_a − K_aᵀ y`` with ``K_c = s G_cᵀ J_c``.
+
+Equalities (dissertation eq. 2.1–2.4): the unactuated dynamics ``M_u q̈ + h_u = K_uᵀ y`` and
+the contact accelerations ``J_c q̈ + J̇_c v = 0``. Inequalities, each family switchable in
+:class:`hqp.controller.HQPOptions`, as two-sided rows ``l ≤ C x ≤ u``:
+
+* unilaterality ``n·f ≥ f_min``; friction pyramid with ``k`` facets inscribed in Coulomb's
+  cone, ``(cos θᵢ t₁ + sin θᵢ t₂ − μ cos(π/k) n)·f ≤ 0``;
+* centre of pressure inside the sole rectangle (surface contacts in the wrench model);
+* torque limits ``|τ| ≤ τ_max`` (URDF effort);
+* joint position/velocity bounds at the acceleration level in discrete time (Del Prete,
+  "Joint Position and Velocity Bounds in Discrete-Time Acceleration/Torque Control of Robot
+  Manipulators", RA-L 2018), see :func:`joint_acceleration_bounds`;
+* obstacle distances ``d ≥ safety`` through the same discrete-time viability bound on d̈.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios.contacts import Contact, SurfaceContact
+from scenarios.kinematics import Kinematics
+
+INF = np.inf
+
+
+def joint_acceleration_bounds(
+    q: np.ndarray,
+    v: np.ndarray,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    *,
+    dt: float,
+    max_deceleration: float,
+    position_factor: float = 1.0,
+    position: bool = True,
+    velocity: bool = True,
+    viability: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Acceleration bounds keeping joints inside position and velocity limits (Del Prete 2018).
+
+    With one step of horizon ``dt`` (s) and the integrator ``v⁺ = v + dt q̈``,
+    ``q⁺ = q + dt v + c dt² q̈`` (``c = position_factor``: ½ for Del Prete's exact
+    integration, 1 for the semi-implicit Euler of MuJoCo):
+
+    * position: ``(q_min − q − dt v)/(c dt²) ≤ q̈ ≤ (q_max − q − dt v)/(c dt²)``;
+    * velocity: ``(−v_max − v)/dt ≤ q̈ ≤ (v_max − v)/dt``;
+    * viability: from ``q⁺, v⁺`` the joint can still stop before its limit with the maximum
+      deceleration ``ā`` (rad/s²): ``(v⁺)² ≤ 2 ā (q_max − q⁺)`` — the larger root of that
+      quadratic in q̈ (mirrored for the lower limit).
+
+    When the bounds conflict the position bounds win (Del Prete, §IV): the others are clipped
+    into the position interval.
+
+    Args:
+        q, v: Joint positions (rad) and velocities (rad/s).
+        q_min, q_max: Position limits (rad; ±inf for none).
+        v_max: Velocity limits (rad/s; inf for none).
+        dt: Horizon (s), normally the control period.
+        max_deceleration: ā (rad/s²).
+
+    Returns:
+        ``(lower, upper, lower_family, upper_family)`` — bounds on q̈ (rad/s²) and, per
+        joint, which family binds (0 position, 1 velocity, 2 viability, -1 none).
+    """
+    n = q.shape[0]
+    c = position_factor * dt * dt
+    fam_lo = np.full(n, -1)
+    fam_hi = np.full(n, -1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_lo = (q_min - q - dt * v) / c if position else np.full(n, -INF)
+        p_hi = (q_max - q - dt * v) / c if position else np.full(n, INF)
+        candidates_lo = [p_lo]
+        candidates_hi = [p_hi]
+        if velocity:
+            candidates_lo.append((-v_max - v) / dt)
+            candidates_hi.append((v_max - v) / dt)
+        else:
+            candidates_lo.append(np.full(n, -INF))
+            candidates_hi.append(np.full(n, INF))
+        if viability:
+            a = max_deceleration
+            # Upper: dt² q̈² + (2 dt v + 2 ā c) q̈ + v² − 2 ā (q_max − q − dt v) ≤ 0.
+            b = 2 * dt * v + 2 * a * c
+            D = q_max - q - dt * v
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            hi = np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), -v / dt)
+            hi = np.where(np.isfinite(D), hi, INF)
+            # Lower (mirror: q → −q): dt² q̈² − (2 dt v − 2 ā c) q̈ ... by symmetry.
+            b = -2 * dt * v + 2 * a * c
+            D = q - q_min + dt * v
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            lo = -np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), v / dt)
+            lo = np.where(np.isfinite(D), lo, -INF)
+            candidates_lo.append(lo)
+            candidates_hi.append(hi)
+        else:
+            candidates_lo.append(np.full(n, -INF))
+            candidates_hi.append(np.full(n, INF))
+    L = np.vstack(candidates_lo)
+    U = np.vstack(candidates_hi)
+    fam_lo = np.argmax(L, axis=0)
+    fam_hi = np.argmin(U, axis=0)
+    lower = L[fam_lo, np.arange(n)]
+    upper = U[fam_hi, np.arange(n)]
+    fam_lo = np.where(np.isfinite(lower), fam_lo, -1)
+    fam_hi = np.where(np.isfinite(upper), fam_hi, -1)
+    bad = lower > upper
+    if np.any(bad):
+        # Position wins: clip the other bounds into [p_lo, p_hi]; a degenerate interval
+        # keeps the value nearest to the (velocity/viability) request.
+        mid = np.clip(0.5 * (lower + upper), p_lo, p_hi)
+        lower = np.where(bad, mid, lower)
+        upper = np.where(bad, mid, upper)
+        fam_lo = np.where(bad, 0, fam_lo)
+        fam_hi = np.where(bad, 0, fam_hi)
+    return lower, upper, fam_lo, fam_hi
+
+
+_FAMILY = ("position", "velocity", "viability")
+
+
+@dataclass
+class Inequalities:
+    """Two-sided rows ``l ≤ C x ≤ u`` with a name for each side of each row."""
+
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    lower_names: list[str]
+    upper_names: list[str]
+
+    @property
+    def size(self) -> int:
+        return self.C.shape[0]
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest violation (in the rows' units), scaled by 1 + |bound|."""
+        if self.C.shape[0] == 0:
+            return 0.0
+        y = self.C @ x
+        with np.errstate(invalid="ignore"):
+            over = (y - self.upper) / (1.0 + np.abs(self.upper))
+            under = (self.lower - y) / (1.0 + np.abs(self.lower))
+        return float(
+            max(
+                np.max(np.nan_to_num(over, nan=-1.0, neginf=-1.0)),
+                np.max(np.nan_to_num(under, nan=-1.0, neginf=-1.0)),
+            )
+        )
+
+    def active(self, x: np.ndarray, tol: float = 1e-6) -> tuple[str, ...]:
+        """Names of the rows at (or beyond) a bound."""
+        if self.C.shape[0] == 0:
+            return ()
+        y = self.C @ x
+        out = []
+        with np.errstate(invalid="ignore"):
+            up = y >= self.upper - tol * (1.0 + np.abs(self.upper))
+            lo = y <= self.lower + tol * (1.0 + np.abs(self.lower))
+        for i in np.flatnonzero(up):
+            out.append(self.upper_names[i])
+        for i in np.flatnonzero(lo):
+            out.append(self.lower_names[i])
+        return tuple(out)
+
+
+@dataclass
+class ContactBlock:
+    """Where one contact's variables sit in ``x`` and how they map to its wrench."""
+
+    contact: Contact
+    start: int  # first index of y_c in x
+    size: int
+    corners: bool
+
+
+class LevelZero:
+    """Builds the hard rows of one control step. Keep one per controller (layouts cached)."""
+
+    def __init__(self, robot, options) -> None:
+        self.robot = robot
+        self.options = options
+        self.nv = robot.nv
+        self.n = robot.n
+        self.scale = float(robot.mass)
+        self.effort = np.asarray(robot.effort_limit, float)
+        self._torque_rows = np.flatnonzero(np.isfinite(self.effort) & (self.effort > 0))
+        self._jnames = robot.joint_names
+
+    # -- layout ---------------------------------------------------------------------------------
+    def layout(self, contacts: tuple[Contact, ...]) -> list[ContactBlock]:
+        blocks = []
+        start = self.nv
+        corners = self.options.contact_model == "corners"
+        for c in contacts:
+            as_corners = corners and isinstance(c, SurfaceContact)
+            size = 12 if as_corners else c.dim
+            blocks.append(ContactBlock(c, start, size, as_corners))
+            start += size
+        return blocks
+
+    def build(self, kin: Kinematics, contacts: tuple[Contact, ...], obstacles, t: float):
+        """All level-0 quantities at the current state of ``kin``.
+
+        Returns a :class:`Step` holding the equalities, inequalities, the torque map
+        ``τ = T x + t0``, the wrench maps and the contact Jacobians.
+        """
+        opt = self.options
+        nv, n, s = self.nv, self.n, self.scale
+        blocks = self.layout(contacts)
+        nx = nv + sum(b.size for b in blocks)
+        M, h = kin.M, kin.h
+        # K (ny × nv): generalized force = Kᵀ y.  W: wrench maps (6 × nx) per contact.
+        Jc_rows, dc_rows = [], []
+        K = np.zeros((nx - nv, nv))
+        wrench_maps = []
+        force_maps = []  # per friction-constrained force: (3 × nx map to the world force, contact)
+        rotations = []
+        for b in blocks:
+            c = b.contact
+            fid = kin.robot.frame_id(c.frame)
+            J6 = kin.jacobian(fid)
+            Jc = c.jacobian(kin)
+            Jc_rows.append(Jc)
+            dc_rows.append(c.drift(kin))
+            R = kin.placement(fid).rotation
+            rotations.append(R)
+            W = np.zeros((6, nx))
+            r0 = b.start - nv
+            if b.corners:
+                P = c.corners_world(kin)  # 4 × 3, world-aligned, relative to frame origin
+                for i in range(4):
+                    sl = slice(b.start + 3 * i, b.start + 3 * i + 3)
+                    W[:3, sl] = s * np.eye(3)
+                    W[3:, sl] = s * _skew(P[i])
+                    Fi = np.zeros((3, nx))
+                    Fi[:, sl] = s * np.eye(3)
+                    force_maps.append((Fi, c, R, f"{c.frame}:corner{i}", 0.25))
+                    # Corner point Jacobian: J_lin − [p]× J_ang.
+                    K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
+            else:
+                d = c.dim
+                W[:d, b.start : b.start + d] = s * np.eye(d)
+                K[r0 : r0 + d] = s * Jc
+                Fi = np.zeros((3, nx))
+                Fi[:, b.start : b.start + 3] = s * np.eye(3)
+                force_maps.append((Fi, c, R, c.frame, 1.0))
+            wrench_maps.append((c.frame, W))
+        # Equalities E x = e.
+        Jc = np.vstack(Jc_rows) if Jc_rows else np.zeros((0, nv))
+        dc = np.concatenate(dc_rows) if dc_rows else np.zeros(0)
+        E = np.zeros((6 + Jc.shape[0], nx))
+        E[:6, :nv] = M[:6]
+        E[:6, nv:] = -K[:, :6].T
+        E[6:, :nv] = Jc
+        e = np.concatenate([-h[:6], -dc])
+        # Torques τ = T x + t0.
+        T = np.zeros((n, nx))
+        T[:, :nv] = M[6:]
+        T[:, nv:] = -K[:, 6:].T
+        t0 = h[6:].copy()
+
+        C_rows, l_rows, u_rows, lo_names, up_names = [], [], [], [], []
+
+        def add(Cr, lr, ur, ln, un):
+            C_rows.append(Cr)
+            l_rows.append(lr)
+            u_rows.append(ur)
+            lo_names.extend(ln)
+            up_names.extend(un)
+
+        # Contacts.
+        k = opt.friction_facets
+        for Fi, c, R, label, share in force_maps:
+            nrm, t1, t2 = R[:, 2], R[:, 0], R[:, 1]
+            rows = []
+            if opt.friction and k > 0:
+                mu = c.friction * np.cos(np.pi / k)
+                for i in range(k):
+                    th = 2 * np.pi * i / k
+                    dvec = np.cos(th) * t1 + np.sin(th) * t2 - mu * nrm
+                    rows.append(dvec @ Fi)
+                add(
+                    np.vstack(rows),
+                    np.full(k, -INF),
+                    np.zeros(k),
+                    [""] * k,
+                    [f"{label}:friction[{i}]" for i in range(k)],
+                )
+            if opt.unilateral:
+                add(
+                    (nrm @ Fi)[None, :],
+                    np.array([c.min_force * share]),
+                    np.array([INF]),
+                    [f"{label}:normal"],
+                    [""],
+                )
+        if opt.cop:
+            for b, R, (_, W) in zip(blocks, rotations, wrench_maps, strict=True):
+                if b.corners or not isinstance(b.contact, SurfaceContact):
+                    continue
+                sole = b.contact.sole
+                fl = R.T @ W[:3]
+                tl = R.T @ W[3:]
+                z = sole.z
+                (x0, x1), (y0, y1) = sole.x, sole.y
+                px_num = -tl[1] + z * fl[0]  # CoP x · f_z
+                py_num = tl[0] + z * fl[1]
+                rows = np.vstack(
+                    [
+                        px_num - x1 * fl[2],
+                        x0 * fl[2] - px_num,
+                        py_num - y1 * fl[2],
+                        y0 * fl[2] - py_num,
+                    ]
+                )
+                f = b.contact.frame
+                add(
+                    rows,
+                    np.full(4, -INF),
+                    np.zeros(4),
+                    [""] * 4,
+                    [f"{f}:cop_x_max", f"{f}:cop_x_min", f"{f}:cop_y_max", f"{f}:cop_y_min"],
+                )
+        # Torque limits.
+        if opt.torque_limits and self._torque_rows.size:
+            r = self._torque_rows
+            lim = self.effort[r]
+            add(
+                T[r],
+                -lim - t0[r],
+                lim - t0[r],
+                [f"{self._jnames[j]}:tau_min" for j in r],
+                [f"{self._jnames[j]}:tau_max" for j in r],
+            )
+        # Joint position / velocity bounds.
+        if opt.joint_position_limits or opt.joint_velocity_limits:
+            robot = self.robot
+            lo, up, flo, fup = joint_acceleration_bounds(
+                kin.q[7:],
+                kin.v[6:],
+                robot.q_min if opt.joint_position_limits else np.full(n, -INF),
+                robot.q_max if opt.joint_position_limits else np.full(n, INF),
+                robot.v_max if opt.joint_velocity_limits else np.full(n, INF),
+                dt=opt.dt,
+                max_deceleration=opt.max_deceleration,
+                position_factor=opt.position_factor,
+                position=opt.joint_position_limits,
+                velocity=opt.joint_velocity_limits,
+                viability=opt.joint_position_limits and opt.viability,
+            )
+            keep = np.flatnonzero(np.isfinite(lo) | np.isfinite(up))
+            if keep.size:
+                Cj = np.zeros((keep.size, nx))
+                Cj[np.arange(keep.size), 6 + keep] = 1.0
+                names = self._jnames
+                add(
+                    Cj,
+                    lo[keep],
+                    up[keep],
+                    [f"{names[j]}:{_FAMILY[flo[j]]}_lower" for j in keep],
+                    [f"{names[j]}:{_FAMILY[fup[j]]}_upper" for j in keep],
+                )
+        # Obstacles: d⁺ ≥ safety with the same discrete-time viability bound on d̈.
+        if opt.obstacles:
+            for task in obstacles:
+                for p in task.proximities(kin, t):
+                    lo, _, fl, _ = joint_acceleration_bounds(
+                        np.array([p.distance]),
+                        np.array([p.rate]),
+                        np.array([task.safety]),
+                        np.array([INF]),
+                        np.array([INF]),
+                        dt=opt.dt,
+                        max_deceleration=opt.obstacle_deceleration,
+                        position_factor=opt.position_factor,
+                        velocity=False,
+                    )
+                    row = np.zeros((1, nx))
+                    row[0, :nv] = p.J[0]
+                    add(
+                        row,
+                        lo - p.drift,
+                        np.array([INF]),
+                        [f"{task.name}:{p.frame}:{_FAMILY[fl[0]]}"],
+                        [""],
+                    )
+        if C_rows:
+            ineq = Inequalities(
+                np.vstack(C_rows),
+                np.concatenate(l_rows),
+                np.concatenate(u_rows),
+                lo_names,
+                up_names,
+            )
+        else:
+            ineq = Inequalities(np.zeros((0, nx)), np.zeros(0), np.zeros(0), [], [])
+        return Step(nx, blocks, E, e, T, t0, ineq, wrench_maps, Jc, dc)
+
+
+@dataclass
+class Step:
+    """Level-0 data of one control step."""
+
+    nx: int
+    blocks: list[ContactBlock]
+    E: np.ndarray
+    e: np.ndarray
+    T: np.ndarray
+    t0: np.ndarray
+    ineq: Inequalities
+    wrench_maps: list[tuple[str, np.ndarray]]
+    Jc: np.ndarray
+    dc: np.ndarray
+
+
+def _skew(p: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
