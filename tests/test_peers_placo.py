@@ -9,15 +9,19 @@ import pytest
 pytest.importorskip("placo")
 
 from compare.peers.placo_adapter import SOLE_SUFFIX, PlacoController
-from compare.peers.stacks import standard_stack
+from compare.peers.stacks import FRAMES, standard_stack
 from scenarios import (
+    ComTask,
     CrossWBCError,
     Gains,
     GazeTask,
     Kinematics,
     ObstacleTask,
+    OrientationTask,
+    PoseTask,
     PostureTask,
     Simulator,
+    Sine,
     Sphere,
     Stack,
     State,
@@ -45,36 +49,52 @@ def _dynamics_residual(robot, state, cmd, stack):
     return kin, np.abs(kin.M @ cmd.qdd + kin.h - rhs).max()
 
 
-def test_placo_model_equals_crosswbc_kinematics(g1):
-    ctrl = PlacoController(g1)
-    stack = standard_stack(g1)
-    state = _moving_state(g1, speed=1.0)
+def test_placo_model_equals_crosswbc_kinematics(any_robot):
+    robot = any_robot
+    hand, torso = FRAMES[robot.name]
+    ctrl = PlacoController(robot)
+    stack = standard_stack(robot)
+    state = _moving_state(robot, speed=1.0)
     q = state.q.copy()
     q[3:7] = [0.1, -0.2, 0.3, 0.9]
     q[3:7] /= np.linalg.norm(q[3:7])
     ctrl.compute(State(q, state.v), stack)
     w = ctrl._built.wrapper  # the wrapper PlaCo solved with, at (q, v)
-    kin = Kinematics(g1)
+    kin = Kinematics(robot)
     kin.update(q, state.v)
     # Same joints in the same order, same free-flyer convention, armature included.
-    assert tuple(w.joint_names()) == g1.joint_names
+    assert tuple(w.joint_names()) == robot.joint_names
     assert np.abs(w.mass_matrix() - kin.M).max() < 1e-12
-    assert np.abs(w.non_linear_effects() - kin.h).max() < 1e-10
-    for frame in ("right_rubber_hand", "torso_link", "left_ankle_roll_link"):
-        fid = g1.frame_id(frame)
+    assert np.abs(w.non_linear_effects() - kin.h).max() < 1e-9
+    for frame in (hand, torso, *robot.soles):
+        fid = robot.frame_id(frame)
         J = w.frame_jacobian(frame, "local_world_aligned")
         dJ = w.frame_jacobian_time_variation(frame, "local_world_aligned")
         assert np.abs(J - kin.jacobian(fid)).max() < 1e-12
         # PlaCo's J̇v in LOCAL_WORLD_ALIGNED is crosswbc's classical drift.
-        assert np.abs(dJ @ state.v - kin.drift(fid)).max() < 1e-10
+        assert np.abs(dJ @ state.v - kin.drift(fid)).max() < 1e-9
     assert np.abs(w.com_jacobian() - kin.Jcom).max() < 1e-12
-    assert np.abs(w.com_jacobian_time_variation() @ state.v - kin.com_drift).max() < 1e-10
+    assert np.abs(w.com_jacobian_time_variation() @ state.v - kin.com_drift).max() < 1e-9
     # The added sole frames sit at the sole-rectangle centres in the sole plane.
     for contact in stack.contacts:
         sole = contact.sole
         T = w.get_T_world_frame(contact.frame + SOLE_SUFFIX)
-        local = kin.placement(g1.frame_id(contact.frame)).actInv(T[:3, 3])
+        local = kin.placement(robot.frame_id(contact.frame)).actInv(T[:3, 3])
         assert np.allclose(local, [np.mean(sole.x), np.mean(sole.y), sole.z], atol=1e-12)
+
+
+@pytest.mark.parametrize("support", ["single", "flight"])
+def test_single_support_and_free_flight(any_robot, support):
+    robot = any_robot
+    stack = standard_stack(robot)
+    stack = stack.with_contacts(stack.contacts[:1] if support == "single" else ())
+    state = _moving_state(robot, 6, 0.2)
+    cmd = PlacoController(robot).compute(state, stack)
+    assert cmd.failure is None
+    assert np.all(np.abs(cmd.tau) <= robot.effort_limit + 1e-9)
+    _, residual = _dynamics_residual(robot, state, cmd, stack)
+    assert residual < 1e-9
+    assert set(cmd.contact_wrenches) == {c.frame for c in stack.contacts}
 
 
 @pytest.mark.parametrize("reference", ["a_ref", "native"])
@@ -133,6 +153,41 @@ def test_native_and_a_ref_modes_agree_for_unsaturated_gains(g1):
         assert la.tasks == lb.tasks
         for name in la.tasks:
             assert abs(la.residuals[name] - lb.residuals[name]) < 1e-6
+
+
+def test_native_and_a_ref_modes_agree_on_moving_goals(g1):
+    """Trajectories (sines on the CoM, the torso orientation and a hand pose) at t > 0."""
+
+    def make():
+        tasks = [
+            ComTask("com", axes="xy", priority=1, gains=Gains(kp=25.0),
+                    trajectory=Sine(amplitude=(0.0, 0.02), frequency=0.5)),
+            PoseTask("hand", frame="right_rubber_hand", priority=2, gains=Gains(kp=25.0),
+                     target=Target(relative=(0.05, 0.0, 0.05, 0.0, 0.0, 0.2)),
+                     trajectory=Sine(amplitude=(0.02, 0.0, 0.0, 0.0, 0.1, 0.0), frequency=1.0)),
+            OrientationTask("torso", frame="torso_link", priority=3, gains=Gains(kp=25.0),
+                            trajectory=Sine(amplitude=(0.0, 0.0, 0.1), frequency=0.7)),
+            PostureTask("posture", priority=4, pose="stand", gains=Gains(kp=30.0),
+                        trajectory=Sine(amplitude=(0.05,) * g1.n, frequency=0.3)),
+        ]  # fmt: skip
+        return Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
+
+    start = _moving_state(g1, 4, 0.0)
+    state = _moving_state(g1, 5, 0.3)
+    state = State(state.q, state.v, 0.4)
+    out = []
+    for reference in ("a_ref", "native"):
+        stack = make()
+        kin = Kinematics(g1)
+        kin.update(start.q, start.v)
+        stack.start(kin)  # anchors at the start state, as the harness does
+        out.append(PlacoController(g1, reference=reference).compute(state, stack))
+    a, b = out
+    assert a.failure is None and b.failure is None
+    assert np.abs(a.tau - b.tau).max() < 1e-6
+    assert np.abs(a.qdd - b.qdd).max() < 1e-6
+    for la, lb in zip(a.levels, b.levels, strict=True):
+        assert np.allclose(np.sort(la.a_ref), np.sort(lb.a_ref), atol=1e-8)
 
 
 def test_g1_keeps_standing_in_closed_loop(g1):

@@ -20,8 +20,9 @@ Contacts
     centred on its contact frame and its moments are taken about that frame's origin. The
     contact's frame task is *hard* with zero gains: the sole frame's classical acceleration is
     zero. It differs from crosswbc's ``Js q̈ + J̇s v = 0`` at the contact frame origin by
-    ``ω × (ω × r)`` (r = 3.5–8 cm on G1), zero for a sole at rest. ``min_force`` is not
-    supported (PlaCo imposes ``f_z ≥ 0``). A :class:`PointContact` is
+    ``ω × (ω × r)`` (r = 3.5–8 cm on G1), zero for a sole at rest. PlaCo bounds neither the
+    yaw moment about the sole normal (no torsional-friction limit: a sole may carry a moment
+    with no normal force) nor a minimum normal force (``min_force`` is ignored, ``f_z ≥ 0``). A :class:`PointContact` is
     ``add_unilateral_point_contact`` (normal = world z).
 
 Tasks (``reference=``)
@@ -33,7 +34,9 @@ Tasks (``reference=``)
     ``"native"`` (for benchmarks, PlaCo as its users run it): PlaCo's own PD on the goal — target
     ``x_des(t)``, velocity and acceleration feed-forward of the task's trajectory, ``kp`` and
     ``kd = gains.damping``; no crosswbc kinematics per step. ``vmax``/``amax`` saturations are
-    not applied (PlaCo has none) and gaze tasks are not supported in this mode.
+    not applied (PlaCo has none) and gaze tasks are not supported in this mode. Constant goals
+    are read once when the PlaCo problem is (re)built (new task set or contacts); goals with a
+    trajectory every step.
     Priority → weight: level ``i`` (0 = highest) of ``L`` weighs ``weight_base ** (L − 1 − i)``
     (default 10³ per level) times ``task.weight``; ``weights={priority or task name: w}``
     overrides. PlaCo adds ``torque_cost ‖τ‖²`` (1e-3). The hierarchy is thus *approximate*: a
@@ -322,10 +325,10 @@ class PlacoController:
                         h.kp, h.kd = float(task.gains.kp), float(task.gains.damping)
                     else:
                         h.kp, h.kd = 0.0, 0.0
-                if native and m.kind == "posture" and task.trajectory is None:
-                    self._set_posture(m, state.t)
                 weights[task.name] = w
                 mapped.append(m)
+                if native:  # constant goals are set once; trajectories every step
+                    self._feed_native(m, state.t, force=True)
         for task in stack.constraints:
             if not isinstance(task, JointLimitsTask):  # joint limits: PlaCo's own
                 self._unsupported(task, ignored, "has no PlaCo counterpart")
@@ -405,10 +408,11 @@ class PlacoController:
         for joint, xi, vi, ai in zip(m.joints, x, v, a, strict=True):
             h.set_joint(joint, float(xi), float(vi), float(ai))
 
-    def _feed_native(self, m: _Mapped, t: float) -> None:
+    def _feed_native(self, m: _Mapped, t: float, force: bool = False) -> None:
+        if m.task.trajectory is None and not force:
+            return
         if m.kind == "posture":
-            if m.task.trajectory is not None:
-                self._set_posture(m, t)
+            self._set_posture(m, t)
             return
         x, v, a = _goal(m.task, t)
         h = m.handles[0]
