@@ -4,12 +4,16 @@
   (``compute(state, stack) -> scenarios.Command``).
 * :func:`run_tsid_benchmark` — TSID 1.7.1 timed in its own virtual environment (TSID needs
   pin 3.4.0 and cannot share crosswbc's interpreter), or the reason it was skipped.
+* :func:`standard_stack` — the benchmark stack of issue 6; :func:`time_placo` times PlaCo on it
+  in closed loop.
 
 Neither peer is a hard dependency: this package imports without placo, and TSID is only
 ever run as a subprocess.
 """
 
 from .placo_adapter import PlacoController, placo_available
+from .stacks import standard_stack
+from .timing import time_placo
 from .tsid_bench import run_tsid_benchmark, setup_tsid_venv, tsid_python
 
 __all__ = [
@@ -17,5 +21,7 @@ __all__ = [
     "placo_available",
     "run_tsid_benchmark",
     "setup_tsid_venv",
+    "standard_stack",
+    "time_placo",
     "tsid_python",
 ]
