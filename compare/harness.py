@@ -101,11 +101,14 @@ def near_rank_change(singular_values: np.ndarray, threshold: float) -> bool:
     return bool(np.any((s > threshold / RANK_MARGIN) & (s < threshold * RANK_MARGIN)))
 
 
-def _record(track: ControllerTrack, cmd: Command, kin: Kinematics, terms) -> None:
+def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) -> None:
     track.tau.append(np.asarray(cmd.tau, float).copy())
     track.qdd.append(np.asarray(cmd.qdd, float).copy())
-    for frame, w in cmd.contact_wrenches.items():
-        track.wrenches.setdefault(frame, []).append(np.asarray(w, float).copy())
+    for frame in frames:  # every declared contact; zero while a phase lifts it
+        w = cmd.contact_wrenches.get(frame)
+        track.wrenches.setdefault(frame, []).append(
+            np.zeros(6) if w is None else np.asarray(w, float).copy()
+        )
     track.active.append(tuple(cmd.active))
     track.levels.append(
         [
@@ -159,15 +162,22 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
-    frames = [c.frame for c in probe.contacts]
+    frames = [c.frame for c in scenario.contacts]
     fids = {f: robot.frame_id(f) for f in frames}
     obstacle_tasks = [t for t in probe.constraints if hasattr(t, "sphere")]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
     steps = scenario.steps
+    in_force = probe.contacts
     for k in range(steps):
         state = sim.state
         kin.update(state.q, state.v)
+        contacts = scenario.contacts_at(state.t)
+        if [c.frame for c in contacts] != [c.frame for c in in_force]:
+            # A phase change: same tasks (goals kept), other contacts.
+            stacks = {n: s.with_contacts(contacts) for n, s in stacks.items()}
+            probe = probe.with_contacts(contacts)
+            in_force = probe.contacts
         terms = [task.evaluate(kin, state.t) for _, tasks in probe.levels for task in tasks]
         if k % scenario.decimation == 0:
             try:
@@ -205,7 +215,7 @@ def simulate(
         for frame, w in sim.contact_wrenches(origins).items():
             run.wrench_measured.setdefault(frame, []).append(w)
         for n in names:
-            _record(run.tracks[n], cmds[n], kin, terms)
+            _record(run.tracks[n], cmds[n], frames, terms)
         q_next = sim.state.q
         if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
             run.end, run.end_time = "fell", sim.time

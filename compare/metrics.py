@@ -95,17 +95,17 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
     """Per contact: |f_t|/(μ f_n) and CoP margin of the controller's predicted wrenches and
     of MuJoCo's measured ones, along ``run``."""
     robot = run.robot
-    stack = run.scenario.build_stack(robot)
+    declared = [c.bind(robot) for c in run.scenario.contacts]
     kin = Kinematics(robot)
     track = run.tracks[controller]
     out = []
     series: dict[str, dict[str, list[float]]] = {
-        c.frame: {"up": [], "um": [], "cp": [], "cm": []} for c in stack.contacts
+        c.frame: {"up": [], "um": [], "cp": [], "cm": []} for c in declared
     }
-    cops: dict[str, list[np.ndarray]] = {c.frame: [] for c in stack.contacts}
+    cops: dict[str, list[np.ndarray]] = {c.frame: [] for c in declared}
     for k in range(run.steps):
         kin.update(run.q[k], run.v[k])
-        for c in stack.contacts:
+        for c in declared:
             R = kin.placement(robot.frame_id(c.frame)).rotation
             n = R[:, 2]
             wp = track.wrenches.get(c.frame, [np.zeros(6)] * run.steps)[k]

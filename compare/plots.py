@@ -115,7 +115,7 @@ def contacts(runs: list[Run]) -> bytes | None:
     """Friction usage |f_t|/(μ f_n) over time and measured CoP inside each sole."""
     run = runs[0]
     series = {name: contact_series(r, name) for r in runs for name in [r.driver]}
-    frames = [c.frame for c in run.scenario.build_stack(run.robot).contacts]
+    frames = [c.frame for c in run.scenario.contacts]
     if not frames:
         return None
     fig, axes = plt.subplots(len(frames), 2, figsize=(11, 2.8 * len(frames)), squeeze=False)

@@ -45,13 +45,14 @@ class RobotSpec:
     srdf_stand: str | None = None  # group_state used as "stand"
 
 
+# Feet flat: ankle pitch = −(hip pitch + knee), so all four sole spheres touch the floor.
 _G1_LEGS = {
     "left_hip_pitch_joint": -0.312,
     "left_knee_joint": 0.669,
-    "left_ankle_pitch_joint": -0.363,
+    "left_ankle_pitch_joint": -0.357,
     "right_hip_pitch_joint": -0.312,
     "right_knee_joint": 0.669,
-    "right_ankle_pitch_joint": -0.363,
+    "right_ankle_pitch_joint": -0.357,
 }
 _G1_ARMS = {
     "left_shoulder_pitch_joint": 0.2,

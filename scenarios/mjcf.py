@@ -17,6 +17,10 @@ import mujoco
 import numpy as np
 
 FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
+# Foot–floor contacts: a stiff contact (time constant 4 ms = 2 dt at the default step, the
+# smallest MuJoCo recommends) so that the simulated feet come close to the rigid contacts the
+# controllers assume; MuJoCo's default 20 ms lets the feet sink and rock for tens of steps.
+CONTACT_SOLREF = (0.004, 1.0)
 MUJOCO_COMPILER = (
     '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
 )
@@ -97,6 +101,7 @@ def build_spec(
             geom.contype = 1
             geom.friction = [friction, 0.005, 0.0001]
             geom.condim = 3
+            geom.solref = list(CONTACT_SOLREF)
     for foot in feet:
         body = spec.body(foot.body)
         for corner in foot.add_corners:
@@ -108,6 +113,7 @@ def build_spec(
                 conaffinity=0,
                 condim=3,
                 friction=[friction, 0.005, 0.0001],
+                solref=list(CONTACT_SOLREF),
                 mass=0.0,
                 density=0.0,
                 group=3,
@@ -153,6 +159,7 @@ def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacl
         conaffinity=1,
         condim=3,
         friction=[friction, 0.005, 0.0001],
+        solref=list(CONTACT_SOLREF),
         material="grid",
     )
     world.add_light(pos=[0, 0, 3.0], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8], castshadow=False)

@@ -53,6 +53,7 @@ _TOP = {
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
     "pushes": "an array of tables [[pushes]]",
+    "phases": "an array of tables [[phases]] { start = s, contacts = [frames] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
 }
 _TASK_COMMON = {
@@ -94,6 +95,15 @@ class Push:
 
 
 @dataclass(frozen=True)
+class Phase:
+    """From ``start`` (s) on, only the listed contact frames are in contact (a subset of the
+    scenario's ``[[contacts]]``; an empty list is free flight)."""
+
+    start: float
+    contacts: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class Expectation:
     """What a scenario is meant to show: a fall, or steps where the controllers differ."""
 
@@ -121,6 +131,7 @@ class Scenario:
     tolerance: float
     cond_cutoff: float
     pushes: tuple[Push, ...]
+    phases: tuple[Phase, ...]
     _contacts: tuple[Contact, ...] = field(repr=False)
     _task_builders: tuple[Callable[[], Task], ...] = field(repr=False)
 
@@ -132,7 +143,18 @@ class Scenario:
 
     @property
     def contacts(self) -> tuple[Contact, ...]:
+        """All contacts the scenario declares (in force at t = 0 unless a phase says other)."""
         return self._contacts
+
+    def contacts_at(self, t: float) -> tuple[Contact, ...]:
+        """The contacts in force at time ``t`` (s) according to the phases."""
+        frames = None
+        for phase in self.phases:
+            if t >= phase.start:
+                frames = phase.contacts
+        if frames is None:
+            return self._contacts
+        return tuple(c for c in self._contacts if c.frame in frames)
 
     def build_stack(self, robot: Robot) -> Stack:
         """A new stack (fresh task objects) for one run; raises on unknown frames/joints with
@@ -153,7 +175,7 @@ class Scenario:
                     self.file, f"contacts[{i}]", f"a frame of {robot.name}", str(err)
                 ) from err
         try:
-            return Stack(robot, tasks, self._contacts)
+            return Stack(robot, tasks, self.contacts_at(0.0))
         except CrossWBCError as err:
             raise ScenarioError(self.file, "tasks", "a valid stack", str(err)) from err
 
@@ -341,6 +363,14 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     pushes = tuple(
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
     )
+    frames = [c.frame for c in contacts]
+    phases = tuple(
+        _parse_phase(file, p, i, frames)
+        for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
+    )
+    starts = [p.start for p in phases]
+    if starts != sorted(starts):
+        raise ScenarioError(file, "phases", "phases in increasing start time", starts)
     return Scenario(
         name=name,
         file=file,
@@ -356,6 +386,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         tolerance=cmp.number("tolerance", 1e-6, positive=True),
         cond_cutoff=cmp.number("cond_cutoff", 20.0, positive=True),
         pushes=pushes,
+        phases=phases,
         _contacts=contacts,
         _task_builders=builders,
     )
@@ -372,6 +403,15 @@ def _parse_contact(file: str, raw: Any, i: int, friction: float) -> Contact:
     if kind == "point":
         return PointContact(frame, friction=mu, min_force=fmin)
     raise r.fail("kind", "surface or point", kind)
+
+
+def _parse_phase(file: str, raw: Any, i: int, frames: list[str]) -> Phase:
+    r = _Reader(file, raw, f"phases[{i}]", {"start", "contacts"})
+    listed = r.get("contacts", list, "a list of contact frames")
+    for frame in listed:
+        if frame not in frames:
+            raise r.fail("contacts", "frames declared in [[contacts]]: " + ", ".join(frames), frame)
+    return Phase(start=r.number("start", minimum=0.0), contacts=tuple(listed))
 
 
 def _parse_push(file: str, raw: Any, i: int) -> Push:
