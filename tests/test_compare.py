@@ -38,7 +38,7 @@ def test_expected_equal_steps_agree(name, duration):
 
 
 def test_low_friction_differs_because_of_the_cone():
-    runs, summary = _lockstep("low_friction", 1.0)
+    _, summary = _lockstep("low_friction", 1.0)
     pair = summary["pairs"][0]
     assert pair["expected_equal_steps"] < pair["steps_compared"]
     friction = {r: n for r, n in pair["reasons"].items() if "friction" in r}
@@ -51,22 +51,47 @@ def test_low_friction_differs_because_of_the_cone():
 
 def test_outputs_hold_the_documented_keys(tmp_path):
     out = tmp_path / "rep"
-    code = main([
-        "compare", "reach_gaze", "--mode", "lockstep", "--duration", "0.06",
-        "--json", str(tmp_path / "s.json"), "--dump", str(tmp_path / "d.npz"), "--out", str(out),
-    ])
+    code = main(
+        [
+            "compare",
+            "reach_gaze",
+            "--mode",
+            "lockstep",
+            "--duration",
+            "0.06",
+            "--json",
+            str(tmp_path / "s.json"),
+            "--dump",
+            str(tmp_path / "d.npz"),
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     summary = json.loads((tmp_path / "s.json").read_text())
     for name in CONTROLLERS:
         c = summary["controllers"][name]
-        for key in ("tasks", "max_friction_usage_predicted", "max_torque_usage",
-                    "joint_limit_violations", "fall_time", "solve_time_us"):
+        for key in (
+            "tasks",
+            "max_friction_usage_predicted",
+            "max_torque_usage",
+            "joint_limit_violations",
+            "fall_time",
+            "solve_time_us",
+        ):
             assert key in c
         assert set(c["solve_time_us"]) == {"median", "p90", "max"}
         assert {"rms_error", "max_error"} <= set(c["tasks"]["right_hand"])
     pair = summary["pairs"][0]
-    for key in ("steps_compared", "expected_equal_steps", "agree", "disagree",
-                "max_dtau_expected_equal", "max_dqdd_expected_equal", "reasons"):
+    for key in (
+        "steps_compared",
+        "expected_equal_steps",
+        "agree",
+        "disagree",
+        "max_dtau_expected_equal",
+        "max_dqdd_expected_equal",
+        "reasons",
+    ):
         assert key in pair
     data = np.load(tmp_path / "d.npz")
     T = len(data["t"])
