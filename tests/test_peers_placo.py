@@ -19,6 +19,7 @@ from scenarios import (
     ObstacleTask,
     OrientationTask,
     PoseTask,
+    PositionTask,
     PostureTask,
     Simulator,
     Sine,
@@ -249,3 +250,26 @@ def test_unsupported_tasks_raise_or_are_reported(g1):
     assert ctrl.ignored == ("ball",)
     assert "ball" in cmd.failure
     assert np.all(np.isfinite(cmd.tau))
+
+
+def test_eight_levels_stay_solvable(g1):
+    """Weights spanning 10²¹ (10³ per level) break PlaCo's QP; the span is capped at 10¹²."""
+    tasks = [
+        ComTask("com", axes="xy", priority=1, gains=Gains(kp=400.0)),
+        PositionTask("rh", frame="right_rubber_hand", priority=2, target=Target(relative=(0.1, -0.05, 0.1))),
+        OrientationTask("torso", frame="torso_link", priority=3),
+        PositionTask("lh", frame="left_rubber_hand", priority=4, target=Target(relative=(0.05, 0.05, 0.05))),
+        OrientationTask("rh_rot", frame="right_rubber_hand", priority=5),
+        OrientationTask("head", frame="head_link", priority=6),
+        ComTask("com_z", axes="z", priority=7, gains=Gains(kp=100.0)),
+        PostureTask("posture", priority=8, pose="stand", gains=Gains(kp=30.0)),
+    ]  # fmt: skip
+    stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
+    ctrl = PlacoController(g1, reference="native")
+    weights = ctrl.level_weights(8)
+    assert weights[0] / weights[-1] == pytest.approx(1e12)
+    assert ctrl.level_weights(4) == [1e9, 1e6, 1e3, 1.0]
+    for seed in range(5):
+        cmd = ctrl.compute(_moving_state(g1, seed, 0.3), stack)
+        assert cmd.failure is None
+        assert len(cmd.levels) == 8

@@ -37,9 +37,11 @@ Tasks (``reference=``)
     not applied (PlaCo has none) and gaze tasks are not supported in this mode. Constant goals
     are read once when the PlaCo problem is (re)built (new task set or contacts); goals with a
     trajectory every step.
-    Priority → weight: level ``i`` (0 = highest) of ``L`` weighs ``weight_base ** (L − 1 − i)``
-    (default 10³ per level) times ``task.weight``; ``weights={priority or task name: w}``
-    overrides. PlaCo adds ``torque_cost ‖τ‖²`` (1e-3). The hierarchy is thus *approximate*: a
+    Priority → weight: level ``i`` (0 = highest) of ``L`` weighs ``b ** (L − 1 − i)`` times
+    ``task.weight``, ``b = min(weight_base, max_weight_ratio ** (1 / (L − 1)))``: 10³ per level
+    up to 5 levels, then less, because PlaCo's QP fails (eiquadprog) once the weights span more
+    than about 10¹⁵ (measured on G1: 10¹² solves every step at 5–8 levels, 10¹⁵ fails on 15–20 %
+    of them). ``weights={priority or task name: w}`` overrides. PlaCo adds ``torque_cost ‖τ‖²`` (1e-3). The hierarchy is thus *approximate*: a
     lower level perturbs a higher one by about ``1/weight_base`` of their conflict.
 
 Limits
@@ -180,6 +182,7 @@ class PlacoController:
         reference: ``"a_ref"`` (crosswbc's reference accelerations) or ``"native"`` (PlaCo's
             own PD on the goals), see the module documentation.
         weight_base: Weight ratio between consecutive priority levels.
+        max_weight_ratio: Largest ratio between the top and bottom level weights.
         torque_cost: PlaCo's ``‖τ‖²`` regularization weight.
         joint_limits, velocity_limits, torque_limits: PlaCo's limit inequalities.
         qdd_safe: Braking acceleration (rad/s²) of PlaCo's joint-limit constraint.
@@ -199,6 +202,7 @@ class PlacoController:
         dt: float = 0.002,
         reference: str = "a_ref",
         weight_base: float = 1e3,
+        max_weight_ratio: float = 1e12,
         torque_cost: float = 1e-3,
         joint_limits: bool = True,
         velocity_limits: bool = True,
@@ -212,13 +216,16 @@ class PlacoController:
             raise CrossWBCError("PlaCo is not installed: pip install placo==0.10.2 (pin 3.8.0)")
         if reference not in REFERENCES:
             raise CrossWBCError(f"PlacoController: reference must be one of {REFERENCES}")
-        if dt <= 0 or weight_base <= 0 or qdd_safe <= 0:
-            raise CrossWBCError("PlacoController: dt, weight_base and qdd_safe must be > 0")
+        if dt <= 0 or weight_base <= 0 or qdd_safe <= 0 or max_weight_ratio < 1:
+            raise CrossWBCError(
+                "PlacoController: dt, weight_base, qdd_safe must be > 0, max_weight_ratio >= 1"
+            )
         self.robot = robot
         self.weights = dict(weights or {})
         self.dt = float(dt)
         self.reference = reference
         self.weight_base = float(weight_base)
+        self.max_weight_ratio = float(max_weight_ratio)
         self.torque_cost = float(torque_cost)
         self.limits = (bool(joint_limits), bool(velocity_limits), bool(torque_limits))
         self.qdd_safe = float(qdd_safe)
@@ -248,12 +255,18 @@ class PlacoController:
             self._wrappers[key] = wrapper
         return wrapper
 
-    def _weight(self, task: Task, index: int, n_levels: int) -> float:
+    def level_weights(self, n_levels: int) -> list[float]:
+        """Default weights of ``n_levels`` priority levels, highest first."""
+        base = self.weight_base
+        if n_levels > 1:
+            base = min(base, self.max_weight_ratio ** (1.0 / (n_levels - 1)))
+        return [base ** (n_levels - 1 - i) for i in range(n_levels)]
+
+    def _weight(self, task: Task, index: int, defaults: list[float]) -> float:
         if task.name in self.weights:
             return float(self.weights[task.name])
         level = self.weights.get(task.priority)
-        base = float(level) if level is not None else self.weight_base ** (n_levels - 1 - index)
-        return base * task.weight
+        return (float(level) if level is not None else defaults[index]) * task.weight
 
     def _unsupported(self, task: Task, ignored: list[str], why: str) -> None:
         if self.strict:
@@ -309,13 +322,13 @@ class PlacoController:
         mapped: list[_Mapped] = []
         ignored: list[str] = []
         weights: dict[str, float] = {}
-        n_levels = len(stack.levels)
+        defaults = self.level_weights(len(stack.levels))
         for index, (_, tasks) in enumerate(stack.levels):
             for task in tasks:
                 if native and isinstance(task, GazeTask):
                     self._unsupported(task, ignored, "is not supported with reference='native'")
                     continue
-                w = self._weight(task, index, n_levels)
+                w = self._weight(task, index, defaults)
                 m = self._map_task(solver, task, w)
                 if m is None:
                     self._unsupported(task, ignored, "has no PlaCo counterpart")
