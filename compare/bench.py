@@ -172,7 +172,9 @@ def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Cal
             from .peers.placo_adapter import PlacoController, placo_available
 
             if placo_available():
-                out["placo"] = lambda: PlacoController(robot, dt=dt, diagnostics=False)
+                out["placo"] = lambda: PlacoController(
+                    robot, dt=dt, reference="native", reports=False, diagnostics=False
+                )
         elif name == "floor":
             out["floor"] = lambda: Floor(robot)
     return out

@@ -60,7 +60,7 @@ def reference_acceleration(
         return feedforward + kp * error + kv * velocity_error
     if kv <= 0:
         raise InvalidInput("saturated policies need kv > 0")
-    v_des = (velocity - velocity_error) + (kp / kv) * error  # ẋ_des + (kp/kv) e
+    v_des = (velocity + velocity_error) + (kp / kv) * error  # ẋ_des + (kp/kv) e
     if gains.vmax is not None:
         norm = float(np.linalg.norm(v_des))
         if norm > gains.vmax:

@@ -180,3 +180,19 @@ def test_bad_task_inputs_are_named(g1):
         Target(absolute=(float("nan"), 0.0, 0.0))
     with pytest.raises(InvalidInput, match="unique"):
         Stack(g1, [ComTask("a"), ComTask("a")])
+
+
+def test_saturated_law_equals_pd_below_the_limits():
+    """Eq. 3.43-3.45: without saturation the velocity-saturated law is the PD law."""
+    from scenarios.policies import reference_acceleration
+
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        e, v_ff, a_ff, v = rng.normal(size=(4, 3))
+        pd = reference_acceleration(e, v_ff - v, a_ff, Gains(kp=25.0), v)
+        sat = reference_acceleration(e, v_ff - v, a_ff, Gains(kp=25.0, vmax=1e9, amax=1e9), v)
+        np.testing.assert_allclose(sat, pd, atol=1e-12)
+    # Saturated velocity: the reference damps toward the goal direction at vmax (eq. 3.46).
+    v = np.array([2.0, 0.0, 0.0])
+    a = reference_acceleration(np.zeros(3), -v, np.zeros(3), Gains(kp=25.0, vmax=1.0), v)
+    np.testing.assert_allclose(a, -10.0 * v)
