@@ -39,12 +39,13 @@ class PsdInverse:
         return float(self.eigenvalues[0] / self.eigenvalues[self.rank - 1])
 
 
-def psd_pinv(M: np.ndarray, scale: float, rank_tol: float) -> PsdInverse:
+def psd_pinv(M: np.ndarray, scale: float | None, rank_tol: float) -> PsdInverse:
     """Eigen pseudo-inverse of a symmetric PSD matrix with a task-scaled threshold.
 
     Args:
         M: Symmetric PSD matrix (m × m); symmetrized before the decomposition.
-        scale: Reference magnitude (e.g. ‖J A⁻¹ Jᵀ‖₂ of the unprojected task).
+        scale: Reference magnitude (e.g. ‖J A⁻¹ Jᵀ‖₂ of the unprojected task); None uses
+            ‖M‖₂ itself (its largest eigenvalue).
         rank_tol: Relative threshold; eigenvalues ≤ rank_tol·scale are treated as zero.
 
     Returns:
@@ -56,6 +57,8 @@ def psd_pinv(M: np.ndarray, scale: float, rank_tol: float) -> PsdInverse:
     w, U = np.linalg.eigh(0.5 * (M + M.T))
     w = w[::-1]
     U = U[:, ::-1]
+    if scale is None:
+        scale = float(w[0])
     threshold = rank_tol * max(float(scale), 0.0)
     if not threshold > 0.0:
         threshold = np.finfo(float).tiny

@@ -40,6 +40,9 @@ class LevelSpec:
         a_ref: Stacked reference accelerations (m).
         active: Names of active constraints in the level (locked joints, obstacles).
         rows: ``(label, row count)`` per stacked part (for residuals), in row order.
+        Omega_f: Optional force-control projector Ωf (m × m, task coordinates) of hybrid
+            force/position control (2.68); the motion projector is Ωm = I − Ωf.
+        F_ref: Force reference (m; N, N·m) for the Ωf directions.
     """
 
     priority: int
@@ -49,6 +52,8 @@ class LevelSpec:
     a_ref: np.ndarray
     active: tuple[str, ...] = ()
     rows: tuple[tuple[str, int], ...] = ()
+    Omega_f: np.ndarray | None = None
+    F_ref: np.ndarray | None = None
 
     @property
     def dim(self) -> int:
@@ -131,8 +136,12 @@ def prioritized_torques(
         Lam = psd_pinv(Lambda_inv, scale, rank_tol)
         # (3.26)–(3.28): Λ*(a_ref − J̇v − J q̈_passive − J A⁻¹(SNs)ᵀ Σ Γ_i)
         JB = J @ support.B
-        rhs = spec.a_ref - spec.drift - J @ support.qdd_passive - JB @ Gamma
-        F = Lam.inverse @ rhs
+        comp = -spec.drift - J @ support.qdd_passive - JB @ Gamma  # μ*, p*, higher Γ_i
+        if spec.Omega_f is None:
+            F = Lam.inverse @ (spec.a_ref + comp)
+        else:  # hybrid force/position control (2.68)
+            a_m = spec.a_ref - spec.Omega_f @ spec.a_ref
+            F = Lam.inverse @ (a_m + comp) + spec.Omega_f @ spec.F_ref
         Gk = Jprio.T @ F  # (3.20)
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(Gk))):
             raise NumericalFailure(
@@ -144,7 +153,9 @@ def prioritized_torques(
         Nk_term = Jbar @ Jprio
         N_prec = N_prec - Nk_term  # (3.40)
         if spec.dim and Lam.rank:
-            sigma = np.linalg.svd(Jprio, compute_uv=False)
+            # Singular values of J*_{k|prec(k)} from the eigenvalues of J* J*ᵀ (m × m).
+            ev = np.linalg.eigvalsh(Jprio @ Jprio.T)[::-1]
+            sigma = np.sqrt(np.maximum(ev, 0.0))
             cond_J = condition_top(sigma, Lam.rank)
         else:
             sigma = np.zeros(0)

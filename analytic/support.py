@@ -16,7 +16,7 @@ All matrices are dense numpy arrays; ``A`` is factored once per step (Cholesky) 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, solve_triangular
+from scipy.linalg import cho_factor, cho_solve
 
 from .errors import NumericalFailure
 from .linalg import PsdInverse, psd_pinv, spectral_norm_sym
@@ -35,6 +35,7 @@ class Support:
         rank_tol: Relative threshold of the pseudo-inverses of Λs⁻¹ and Φ*.
 
     Attributes:
+        Ainv: A⁻¹ from the Cholesky factor (formed once per step, symmetric).
         Lambda_s: Support inertia Λs = (Js A⁻¹ Jsᵀ)⁻¹ (2.22), ms × ms (pseudo-inverse when the
             contacts are redundant, e.g. several point contacts on one link).
         Jbar_s: Dynamically consistent inverse J̄s = A⁻¹ Jsᵀ Λs (2.23), nv × ms.
@@ -67,16 +68,27 @@ class Support:
             raise NumericalFailure(
                 "the mass matrix Cholesky factor", "A is not positive definite at this q"
             ) from exc
+        # A⁻¹ from the Cholesky factor, once per step: every later A⁻¹X is a product.
+        Ainv = cho_solve(self._cho, np.eye(nv), check_finite=False)
+        self.Ainv = 0.5 * (Ainv + Ainv.T)
         self.Js = Js
         self.Js_drift = Js_drift
         ms = Js.shape[0]
         self.ms = ms
         if ms:
-            AinvJsT = self.solve(Js.T)  # nv × ms
+            AinvJsT = self.Ainv @ Js.T  # nv × ms
             Lambda_s_inv = Js @ AinvJsT
-            self.Lambda_s_pinv = psd_pinv(Lambda_s_inv, spectral_norm_sym(Lambda_s_inv), rank_tol)
-            self.Lambda_s = self.Lambda_s_pinv.inverse
-            self.Jbar_s = AinvJsT @ self.Lambda_s  # (2.23)
+            self.Lambda_s_pinv = psd_pinv(Lambda_s_inv, None, rank_tol)
+            if self.Lambda_s_pinv.rank == ms:
+                # Independent contacts: a Cholesky solve is more accurate than the eigen
+                # inverse (Js q̈ + J̇s v = 0 then holds to round-off even when Λs⁻¹ is poorly
+                # conditioned).
+                cho_s = cho_factor(Lambda_s_inv, lower=True, check_finite=False)
+                self.Lambda_s = cho_solve(cho_s, np.eye(ms), check_finite=False)
+                self.Jbar_s = cho_solve(cho_s, AinvJsT.T, check_finite=False).T  # (2.23)
+            else:  # redundant contacts (e.g. several points on one link): pseudo-inverse
+                self.Lambda_s = self.Lambda_s_pinv.inverse
+                self.Jbar_s = AinvJsT @ self.Lambda_s  # (2.23)
             self.Ns = np.eye(nv) - self.Jbar_s @ Js  # (2.25)
             # Support drift force Jsᵀ Λs J̇s v (2.29).
             self._drift_force = Js.T @ (self.Lambda_s @ Js_drift)
@@ -87,12 +99,12 @@ class Support:
             self.Ns = np.eye(nv)
             self._drift_force = np.zeros(nv)
         SNs = self.Ns[nv - n :, :]  # S Ns (n × nv)
-        self.B = self.solve(SNs.T)  # A⁻¹ (S Ns)ᵀ, nv × n
+        self.B = self.Ns @ self.Ainv[:, nv - n :]  # A⁻¹ (S Ns)ᵀ = Ns A⁻¹ Sᵀ (2.27), nv × n
         Phi = SNs @ self.B  # (2.42)
         self.Phi = 0.5 * (Phi + Phi.T)
-        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, spectral_norm_sym(self.Phi), rank_tol)
+        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, None, rank_tol)
         self.SNs_bar = self.B @ self.Phi_inv.inverse  # (2.40)
-        self.qdd_passive = -self.solve(self.Ns.T @ h + self._drift_force)
+        self.qdd_passive = -self.Ainv @ (self.Ns.T @ h + self._drift_force)
 
     # -- basic operations ---------------------------------------------------------------------
     def solve(self, X: np.ndarray) -> np.ndarray:
@@ -104,8 +116,7 @@ class Support:
         its rank threshold (1/kg, or 1/(kg·m²) for angular rows)."""
         if J.shape[0] == 0:
             return 0.0
-        W = solve_triangular(self._cho[0], J.T, lower=True, check_finite=False)
-        return spectral_norm_sym(W.T @ W)
+        return spectral_norm_sym(J @ self.Ainv @ J.T)
 
     @property
     def S(self) -> np.ndarray:

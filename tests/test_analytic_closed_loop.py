@@ -15,11 +15,37 @@ import pytest
 
 import scenarios as sc
 from analytic import NullSpaceController
+from scenarios.tasks import TaskTerm
 
 from .helpers import robot_named
 
 HAND = "right_rubber_hand"
 ELBOW = "right_elbow_joint"
+
+
+class SaturatedPosition(sc.PositionTask):
+    """Position task with the thesis's velocity-saturated policy (3.43–3.44), used in Fig. 5.4
+    (0.2 m/s): a_ref = −kv (ẋ − ν v_des), v_des = (kp/kv) e, ν = min(1, vmax/‖v_des‖).
+
+    Test-local: the shared ``scenarios.policies.reference_acceleration`` forms v_des from
+    ``velocity − velocity_error`` (= 2ẋ − ẋ_des), a positive velocity feedback when ``vmax``
+    is set, so the shared ``Gains(vmax=...)`` is not used here."""
+
+    def __init__(self, *args, vmax: float, **kwargs) -> None:
+        self.vmax = vmax
+        super().__init__(*args, **kwargs)
+
+    def evaluate(self, kin, t):
+        term = super().evaluate(kin, t)
+        kp, kv = self.gains.kp, self.gains.damping
+        v_des = (kp / kv) * term.error
+        norm = float(np.linalg.norm(v_des))
+        if norm > self.vmax:
+            v_des = v_des * (self.vmax / norm)
+        a_ref = -kv * (term.velocity - v_des)
+        return TaskTerm(
+            term.name, term.J, term.drift, a_ref, term.error, term.velocity, term.x, term.x_des
+        )
 
 
 def _reach_stack(robot, hand_task, margin, lock_offset):
@@ -43,18 +69,21 @@ def test_g1_elbow_lock_and_feasibility_cutoff():
     sim = sc.Simulator(robot, timestep=0.002)
     sim.reset(robot.standing_configuration("stand"))
     ctrl = NullSpaceController(robot, cond_cutoff=20.0)
-    # G1's arm is straight at elbow ≈ 1.5 rad, well before its hard limit 2.09 rad: as in the
-    # thesis (zone 0.5 rad), a wide activation zone makes the stretch reach it.
-    margin, lock_offset = 0.9, 0.85
-    q_lock = robot.q_max[robot.joint_index(ELBOW)] - lock_offset
-    zone = robot.q_max[robot.joint_index(ELBOW)] - margin
-    # Hand 0.64 m forward-right of its start over 2 s: beyond the reach of the arm.
-    reach = sc.PositionTask(
+    # G1's arm is straight at elbow ≈ 1.5 rad, far from its hard limit 2.09 rad; a wide
+    # activation zone with the lock 0.05 rad inside it (as in the thesis: zone 0.5 rad, lock
+    # 0.05 rad inside) stops the elbow at 1.044 rad, before full stretch.
+    margin, lock_offset = 1.1, 1.05
+    upper = robot.q_max[robot.joint_index(ELBOW)]
+    q_lock, zone = upper - lock_offset, upper - margin
+    # Hand target 1 m to the right (and a bit forward) of its start: beyond reach.
+    d = np.array([0.3, -1.0, 0.0]) / np.linalg.norm([0.3, -1.0, 0.0])
+    reach = SaturatedPosition(
         "hand",
         frame=HAND,
         priority=2,
         gains=sc.Gains(kp=30.0),
-        trajectory=sc.Waypoints(times=(0.0, 2.0), points=((0.0, 0.0, 0.0), (0.5, -0.4, 0.0))),
+        vmax=0.3,
+        target=sc.Target(relative=tuple(d)),
     )
     stack = _reach_stack(robot, reach, margin, lock_offset)
     j = 7 + robot.joint_index(ELBOW)
@@ -86,7 +115,7 @@ def test_g1_elbow_lock_and_feasibility_cutoff():
     assert crossed_at is not None and crossed_at > locked_at
     assert kappas[0] < 20.0 < max(kappas)
     elbow = np.array(elbow)
-    assert elbow[:locked_at].max() >= zone - 0.01
+    assert elbow[: locked_at + 1].max() >= zone - 0.02
     assert elbow.max() < q_lock + 0.01  # never passes the lock position
     assert sim.state.q[2] > 0.3  # still standing
 

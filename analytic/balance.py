@@ -1,0 +1,85 @@
+"""Balance: static COG control (2.88–2.91) and dynamic balance via the ZMP (3.51–3.54).
+
+Static balance controls the horizontal COG with a ``scenarios.ComTask(axes="xy")`` at the
+balance priority: J_cogH = (1/M) Σ m_i J_cogH,i (2.88) is pinocchio's CoM Jacobian rows x, y,
+and a PD law a_ref = −kp (x − x_des(t)) − kv ẋ (2.89) gives ẍ + kv ẋ + kp (x − x_des) = 0
+(2.90–2.91) through the prioritized law. Dynamic balance replaces that reference with the
+ZMP law below. World frame, z up, metres, m/s², N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios.kinematics import Kinematics
+
+
+def zmp_from_com(
+    com: np.ndarray,
+    com_acceleration: np.ndarray,
+    mass: float,
+    normal_force: float,
+    ground_height: float = 0.0,
+) -> np.ndarray:
+    """Horizontal ZMP from the COG motion (3.52)::
+
+        x_zmpH = x_cogH − M ẍ_cogH (x_cogz − x_zmpz) / f_rz
+
+    Args:
+        com: COG position (3, m, world).
+        com_acceleration: COG acceleration (3 or 2; only x, y are used; m/s²).
+        mass: Total mass M (kg).
+        normal_force: Vertical component of the total reaction force f_rz (N, > 0).
+        ground_height: x_zmpz, the height of the ground (m).
+
+    Returns:
+        (2,) ZMP x, y (m).
+    """
+    if normal_force <= 0:
+        raise ValueError("the ZMP needs a positive vertical reaction force f_rz")
+    height = float(com[2]) - ground_height
+    return (
+        np.asarray(com[:2], float) - mass * np.asarray(com_acceleration[:2]) * height / normal_force
+    )
+
+
+def zmp_reference_acceleration(
+    com: np.ndarray,
+    zmp_desired: np.ndarray,
+    mass: float,
+    normal_force: float,
+    ground_height: float = 0.0,
+) -> np.ndarray:
+    """COG horizontal reference that places the ZMP at ``zmp_desired`` (3.51)::
+
+        a_ref_cogH = f_rz / (M (x_cogz − x_zmpz)) · (x_cogH − x_zmpH_des)
+
+    Commanding ẍ_cogH = a_ref (3.53) yields x_zmpH = x_zmpH_des (3.54).
+
+    Args:
+        com: COG position (3, m).
+        zmp_desired: Desired ZMP (2, m), inside the support polygon.
+        mass: M (kg).
+        normal_force: f_rz (N); M·g for a robot not accelerating vertically.
+        ground_height: x_zmpz (m).
+
+    Returns:
+        (2,) reference COG acceleration (m/s²).
+    """
+    height = float(com[2]) - ground_height
+    if height <= 0:
+        raise ValueError("the COG must be above the ground for the ZMP law")
+    return normal_force / (mass * height) * (np.asarray(com[:2], float) - np.asarray(zmp_desired))
+
+
+def static_balance_reference(
+    kin: Kinematics, com_desired: np.ndarray, kp: float, kv: float | None = None
+) -> np.ndarray:
+    """a_ref = −kp (x_cogH − x_des) − kv ẋ_cogH (2.89); kv defaults to 2√kp (m/s²)."""
+    kv = 2.0 * np.sqrt(kp) if kv is None else kv
+    return -kp * (kin.com[:2] - np.asarray(com_desired)) - kv * kin.com_velocity[:2]
+
+
+def support_normal_force(wrenches: dict[str, np.ndarray]) -> float:
+    """f_rz: sum of the vertical components of the contact forces on the robot (N)."""
+    return float(sum(w[2] for w in wrenches.values()))

@@ -1,0 +1,83 @@
+"""Hybrid force/position control of a task (2.68) and internal forces (2.85–2.86).
+
+Hybrid control splits a task's force into motion and force components with projection
+matrices Ωm (motion) and Ωf = I − Ωm (force), expressed in the task's coordinates::
+
+    F = Λ* Ωm a_ref + Ωf F_ref + μ* + p*                                        (2.68)
+
+Internal forces: in multi-contact stances S Ns is rank deficient; torques in the null space of
+(S Ns)ᵀ change only the internal forces between the supports, not the motion::
+
+    Γ_int = (I − SNs-barᵀ (S Ns)ᵀ) Γ_i                                           (2.85)
+    Γ = J*ᵀF + N*ᵀΓ₀ + (I − SNs-barᵀ (S Ns)ᵀ) Γ_i                                  (2.86)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .prioritized import LevelSpec
+from .support import Support
+
+
+def selection_projectors(axes_force: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """(Ωm, Ωf) for a task of dimension ``dim`` whose force-controlled directions are the
+    columns of ``axes_force`` (dim × r, orthonormalized here), task coordinates."""
+    A = np.atleast_2d(np.asarray(axes_force, float))
+    if A.shape[0] != dim:
+        A = A.T
+    if A.size == 0:
+        return np.eye(dim), np.zeros((dim, dim))
+    Q, _ = np.linalg.qr(A)
+    Omega_f = Q @ Q.T
+    return np.eye(dim) - Omega_f, Omega_f
+
+
+def hybrid_level(spec: LevelSpec, Omega_f: np.ndarray, F_ref: np.ndarray) -> LevelSpec:
+    """A copy of ``spec`` whose force directions Ωf follow ``F_ref`` (N, task coordinates) and
+    whose motion directions Ωm = I − Ωf follow ``spec.a_ref`` (2.68)."""
+    return LevelSpec(
+        spec.priority,
+        spec.tasks,
+        spec.J,
+        spec.drift,
+        spec.a_ref,
+        spec.active,
+        spec.rows,
+        Omega_f=np.asarray(Omega_f, float),
+        F_ref=np.asarray(F_ref, float),
+    )
+
+
+def internal_force_projector(support: Support) -> np.ndarray:
+    """I − SNs-barᵀ (S Ns)ᵀ (2.85), n × n: the projector onto torques that change only the
+    internal forces (the null space of Φ*; rank 6 in double support with two soles)."""
+    n, nv = support.n, support.nv
+    SNs = support.Ns[nv - n :, :]
+    return np.eye(n) - support.SNs_bar.T @ SNs.T
+
+
+def remove_internal_torques(support: Support, tau: np.ndarray) -> np.ndarray:
+    """Γ without its internal-force component: SNs-barᵀ (S Ns)ᵀ Γ (the thesis's current
+    implementation, §2.3). The motion q̈ is unchanged; the prioritized Γ already satisfies it."""
+    return tau - internal_force_projector(support) @ tau
+
+
+def internal_force_torques(
+    support: Support,
+    tau: np.ndarray,
+    wrench_desired: np.ndarray,
+    weights: np.ndarray | None = None,
+) -> np.ndarray:
+    """Γ_i of (2.86): the internal-force torque that brings the contact wrenches closest to
+    ``wrench_desired`` (stacked as the rows of Js; N, N·m) in the weighted least-squares sense,
+    without changing q̈. Returns the added torque (n), already projected by (2.85)."""
+    P = internal_force_projector(support)
+    # Fr(Γ) = J̄sᵀ(h − SᵀΓ) − Λs J̇s v is affine in Γ: dFr/dΓ = −J̄sᵀ Sᵀ.
+    n, nv = support.n, support.nv
+    D = -support.Jbar_s.T[:, nv - n :] @ P
+    r = wrench_desired - support.contact_force(tau)
+    W = np.ones(len(r)) if weights is None else np.asarray(weights, float)
+    sw = np.sqrt(W)
+    x = np.linalg.lstsq(sw[:, None] * D, sw * r, rcond=1e-10)[0]
+    return P @ x
