@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
+from scenarios.policies import Gains
 from scenarios.tasks import JointLimitsTask, ObstacleTask, Task
 
 from .prioritized import LevelSpec
@@ -136,6 +138,71 @@ def obstacle_rows(
     return np.vstack(rows), np.array(drifts), np.array(refs), names
 
 
+@dataclass(frozen=True)
+class SelfCollisionPair:
+    """Two robot links kept apart (5.34–5.36), each approximated by a sphere about a frame.
+
+    Attributes:
+        frame_a, frame_b: Frame names (sphere centres).
+        radius_a, radius_b: Sphere radii (m).
+        safety: Activation/safety distance between the sphere surfaces (m).
+        gains: Repulsion policy gains (5.16–5.17).
+    """
+
+    frame_a: str
+    frame_b: str
+    radius_a: float = 0.05
+    radius_b: float = 0.05
+    safety: float = 0.05
+    gains: Gains = field(default_factory=lambda: Gains(kp=400.0))
+
+    def __post_init__(self) -> None:
+        if self.safety <= 0 or self.radius_a < 0 or self.radius_b < 0:
+            raise InvalidInput(
+                f"self-collision pair {self.frame_a}/{self.frame_b}: need safety > 0 and radii >= 0"
+            )
+
+    @property
+    def name(self) -> str:
+        return f"self:{self.frame_a}|{self.frame_b}"
+
+
+def self_collision_rows(
+    kin: Kinematics, pairs: Sequence[SelfCollisionPair]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """1D repulsion rows of the pairs closer than their safety distance (5.34–5.36).
+
+    d = ‖p_a − p_b‖ − r_a − r_b along n = (p_a − p_b)/‖p_a − p_b‖ (5.35);
+    J = nᵀ (J_a − J_b) (linear rows, LOCAL_WORLD_ALIGNED; 5.36);
+    d̈ = J q̈ + nᵀ(ȧ_a − ȧ_b)|_{q̈=0} + ‖ṙ_⊥‖²/‖r‖ (m/s²).
+    """
+    robot = kin.robot
+    rows, drifts, refs, names = [], [], [], []
+    for pair in pairs:
+        fa, fb = robot.frame_id(pair.frame_a), robot.frame_id(pair.frame_b)
+        r = kin.placement(fa).translation - kin.placement(fb).translation
+        dist = float(np.linalg.norm(r))
+        d = dist - pair.radius_a - pair.radius_b
+        if d >= pair.safety:
+            continue
+        n = r / dist if dist > 1e-9 else np.array([0.0, 0.0, 1.0])
+        Jr = kin.jacobian(fa)[:3] - kin.jacobian(fb)[:3]
+        rel_v = Jr @ kin.v
+        perp = rel_v - n * float(n @ rel_v)
+        drift = float(n @ (kin.drift(fa)[:3] - kin.drift(fb)[:3])) + float(perp @ perp) / max(
+            dist, 1e-9
+        )
+        rows.append((n @ Jr)[None, :])
+        drifts.append(drift)
+        g = pair.gains
+        e = np.array([pair.safety - d])
+        refs.append(saturated_policy(e, np.array([float(n @ rel_v)]), g.kp, g.damping, g.vmax)[0])
+        names.append(pair.name)
+    if not rows:
+        return np.zeros((0, kin.model.nv)), np.zeros(0), np.zeros(0), []
+    return np.vstack(rows), np.array(drifts), np.array(refs), names
+
+
 def constraint_level(
     kin: Kinematics,
     constraints: Sequence[Task],
@@ -143,24 +210,28 @@ def constraint_level(
     t: float,
     *,
     include_locks: bool = True,
+    self_collision: Sequence[SelfCollisionPair] = (),
 ) -> LevelSpec | None:
-    """Level 0 of (5.6): the active joint locks and obstacle repulsions stacked, or None."""
+    """Level 0 of (5.6, 5.18): the active joint locks (5.31–5.33), obstacle repulsions
+    (5.10–5.13) and self-collision repulsions (5.34–5.36) stacked as one macro constraint
+    task, or None when nothing is active."""
     limit_tasks = {c.name: c for c in constraints if isinstance(c, JointLimitsTask)}
     obstacles = [c for c in constraints if isinstance(c, ObstacleTask)]
     locks = list(book.locks.values()) if include_locks else []
     Jl, dl, al, nl = lock_rows(kin, locks, limit_tasks)
     Jo, do, ao, no = obstacle_rows(kin, obstacles, t)
-    names = nl + no
+    Jc, dc, ac, nc = self_collision_rows(kin, self_collision)
+    names = nl + no + nc
     if not names:
         return None
-    J = np.vstack([Jl, Jo])
-    tasks = tuple(dict.fromkeys(n.split(":", 1)[0] for n in names))
+    J = np.vstack([Jl, Jo, Jc])
+    tasks = tuple(dict.fromkeys(n.split(":", 1)[0] for n in names))  # "self" for pairs
     return LevelSpec(
         priority=0,
         tasks=tasks,
         J=J,
-        drift=np.concatenate([dl, do]),
-        a_ref=np.concatenate([al, ao]),
+        drift=np.concatenate([dl, do, dc]),
+        a_ref=np.concatenate([al, ao, ac]),
         active=tuple(names),
         rows=tuple((n, 1) for n in names),
     )

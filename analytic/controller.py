@@ -20,7 +20,7 @@ from scenarios.robot import Robot
 from scenarios.stack import Stack, State
 from scenarios.tasks import EffortTask, JointLimitsTask
 
-from .constraints import LockBook, constraint_level
+from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .errors import NumericalFailure, StackMismatch
 from .posture import effort_level_rows
 from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques
@@ -44,6 +44,10 @@ class NullSpaceController:
         release_locks: Release a joint lock when the unlocked solution moves the joint back
             out of its zone (hysteresis, §5.1.2); when False, locks last while in the zone.
         keep_null_spaces: Keep N*_{k|prec(k)} per level in :attr:`last_solution` (checks).
+        hierarchy: ``"prioritized"`` (3.30, default) or ``"macro"``: all motion levels stacked
+            as one non-prioritized macro task (2.71); constraints stay on top.
+        self_collision: :class:`~analytic.constraints.SelfCollisionPair` s watched as
+            top-priority repulsions (5.34–5.36).
 
     Attributes:
         last_support: :class:`~analytic.support.Support` of the last step.
@@ -60,6 +64,8 @@ class NullSpaceController:
         feasibility: str = "lambda",
         release_locks: bool = True,
         keep_null_spaces: bool = False,
+        hierarchy: str = "prioritized",
+        self_collision: Sequence[SelfCollisionPair] = (),
     ) -> None:
         if not cond_cutoff > 1.0:
             raise InvalidInput(f"cond_cutoff must be > 1, got {cond_cutoff}")
@@ -67,6 +73,13 @@ class NullSpaceController:
             raise InvalidInput(f"rank_tol must be in (0, 1), got {rank_tol}")
         if feasibility not in _FEASIBILITY:
             raise InvalidInput(f"feasibility must be one of {_FEASIBILITY}, got {feasibility!r}")
+        if hierarchy not in ("prioritized", "macro"):
+            raise InvalidInput(f"hierarchy must be 'prioritized' or 'macro', got {hierarchy!r}")
+        for pair in self_collision:
+            robot.frame_id(pair.frame_a)
+            robot.frame_id(pair.frame_b)
+        self.hierarchy = hierarchy
+        self.self_collision = tuple(self_collision)
         self.robot = robot
         self.cond_cutoff = float(cond_cutoff)
         self.rank_tol = float(rank_tol)
@@ -145,12 +158,16 @@ class NullSpaceController:
         kin.update(state.q, state.v)
         sup = self.support(stack.contacts)
         levels = self.task_levels(stack, state.t)
+        if self.hierarchy == "macro" and levels:
+            levels = [_stack_levels(levels)]
 
         limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
         self.locks.update(kin, limit_tasks)
         if self.release_locks and self.locks.locks:
             self._release_locks(sup, kin, stack, levels, state.t)
-        top = constraint_level(kin, stack.constraints, self.locks, state.t)
+        top = constraint_level(
+            kin, stack.constraints, self.locks, state.t, self_collision=self.self_collision
+        )
         all_levels = ([top] if top is not None else []) + levels
         sol = prioritized_torques(
             sup, all_levels, rank_tol=self.rank_tol, keep_null_spaces=self.keep_null_spaces
@@ -183,7 +200,14 @@ class NullSpaceController:
     def _release_locks(self, sup, kin, stack, levels, t) -> None:
         """Hysteresis release (§5.1.2): solve without the locks; a locked joint whose unlocked
         acceleration points away from its limit (and which is not moving toward it) is freed."""
-        top = constraint_level(kin, stack.constraints, self.locks, t, include_locks=False)
+        top = constraint_level(
+            kin,
+            stack.constraints,
+            self.locks,
+            t,
+            include_locks=False,
+            self_collision=self.self_collision,
+        )
         trial = prioritized_torques(
             sup, ([top] if top is not None else []) + levels, rank_tol=self.rank_tol
         )
@@ -245,3 +269,15 @@ class NullSpaceController:
             rank_threshold=ls.Lambda.threshold,
             note="; ".join(notes),
         )
+
+
+def _stack_levels(levels: Sequence[LevelSpec]) -> LevelSpec:
+    """All levels as one macro task (2.71, 3.7)."""
+    return LevelSpec(
+        priority=min(s.priority for s in levels),
+        tasks=tuple(t for s in levels for t in s.tasks),
+        J=np.vstack([s.J for s in levels]),
+        drift=np.concatenate([s.drift for s in levels]),
+        a_ref=np.concatenate([s.a_ref for s in levels]),
+        rows=tuple(r for s in levels for r in s.rows),
+    )
