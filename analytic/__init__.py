@@ -4,10 +4,18 @@ Public API:
     NullSpaceController: ``compute(state, stack) -> scenarios.Command``, ``reset()``.
     Support: support quantities Λs, J̄s, Ns, Φ*, SNs-bar (ch. 2, 6).
     prioritized_torques, macro_torques, LevelSpec: the multi-task law (ch. 3).
+    SwitchingPostureTask: pose imitation with pose switching (ch. 4).
+    SelfCollisionPair: self-collision repulsion specification (ch. 5).
+
+Modules: ``support`` (ch. 2, 6), ``prioritized`` (ch. 3), ``posture`` (ch. 4), ``constraints``
+(ch. 5), ``balance`` (COG/ZMP), ``hybrid`` (hybrid force/position, internal forces),
+``linalg`` (thresholded pseudo-inverses), ``controller`` (the control step).
 """
 
+from .constraints import SelfCollisionPair
 from .controller import NullSpaceController
 from .errors import NumericalFailure, StackMismatch
+from .posture import SwitchingPostureTask
 from .prioritized import LevelSpec, PrioritizedSolution, macro_torques, prioritized_torques
 from .support import Support, free_floating_inertia, free_floating_inverse
 
@@ -16,8 +24,10 @@ __all__ = [
     "NullSpaceController",
     "NumericalFailure",
     "PrioritizedSolution",
+    "SelfCollisionPair",
     "StackMismatch",
     "Support",
+    "SwitchingPostureTask",
     "free_floating_inertia",
     "free_floating_inverse",
     "macro_torques",

@@ -273,3 +273,31 @@ def test_self_collision_pair_and_macro_hierarchy():
     assert np.abs(macro.levels[0].achieved - macro.levels[0].a_ref).max() < 1e-8 * (
         1 + np.abs(macro.levels[0].a_ref).max()
     )
+
+
+def test_posture_switching(robot):
+    """(4.41–4.43): the posture imitates the pose chosen by the rule; switching changes the
+    posture reference and the command follows it in the residual redundancy."""
+    from analytic.posture import SwitchingPostureTask
+
+    hand = HAND[robot.name]
+    fid = robot.frame_id(hand)
+    threshold = {"value": 10.0}
+
+    def rule(kin):
+        return "stand" if kin.placement(fid).translation[2] < threshold["value"] else "crouch"
+
+    posture = SwitchingPostureTask("posture", poses=("stand", "crouch"), rule=rule, priority=2)
+    stack = sc.Stack(robot, [sc.ComTask("com", axes="xy"), posture], _feet(robot))
+    ctrl = NullSpaceController(robot)
+    q = robot.standing_configuration("stand")
+    v = np.zeros(robot.nv)
+    cmd = ctrl.compute(sc.State(q, v), stack)
+    assert posture.active_pose == "stand"
+    assert np.abs(cmd.level("posture").a_ref).max() < 1e-9  # already in the pose
+    threshold["value"] = -10.0
+    cmd = ctrl.compute(sc.State(q, v), stack)
+    assert posture.active_pose == "crouch"
+    err = robot.pose("crouch") - robot.pose("stand")
+    assert np.allclose(cmd.level("posture").a_ref, posture.gains.kp * err)
+    assert np.dot(cmd.qdd[6:], err) > 0  # moves toward the crouching pose
