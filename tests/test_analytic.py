@@ -385,3 +385,51 @@ def test_errors(robot):
         NullSpaceController(robot, cond_cutoff=0.5)
     with pytest.raises(InvalidInput):
         NullSpaceController(robot, feasibility="both")
+
+
+def _lexicographic_gauss(sup, levels, A):
+    """Independent reference: lexicographic least squares over τ, level by level, then the
+    Gauss acceleration energy (q̈ − q̈_p)ᵀ A (q̈ − q̈_p), then ‖τ‖² (null-space method with
+    truncated SVDs). Returns τ."""
+    n = sup.n
+    B, qp = sup.B, sup.qdd_passive
+    tau = np.zeros(n)
+    Z = np.eye(n)
+
+    def lstsq_step(M, r, scale):
+        U, s, Vt = np.linalg.svd(M, full_matrices=True)
+        rank = int(np.count_nonzero(s > 1e-8 * scale)) if s.size else 0
+        w = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank])
+        return w, Vt[rank:].T
+
+    for s in levels:
+        M = s.J @ B @ Z
+        r = s.a_ref - s.drift - s.J @ (qp + B @ tau)
+        w, Zk = lstsq_step(M, r, np.linalg.norm(s.J @ sup.Ainv, 2))  # unconstrained scale
+        tau = tau + Z @ w
+        Z = Z @ Zk
+        if Z.shape[1] == 0:
+            return tau
+    L = np.linalg.cholesky(A)
+    G = L.T @ B  # ‖G τ‖² = Gauss energy of the torque-driven acceleration
+    w, Zk = lstsq_step(G @ Z, -G @ tau, np.linalg.norm(G, 2))
+    tau = tau + Z @ w
+    Z = Z @ Zk
+    return tau - Z @ (Z.T @ tau)  # minimum ‖τ‖ in what is left
+
+
+@pytest.mark.parametrize("support", SUPPORTS)
+def test_matches_lexicographic_gauss_then_min_torque(robot, support):
+    """Sentis's Γ equals the cascade 'levels → Gauss energy → ‖τ‖²' (FACTS.md, theory
+    checks): same τ and q̈, including rank-deficient (conflicting) lower levels."""
+    ctrl = NullSpaceController(robot)
+    stack = _conflict_stack(robot, support)
+    for q, v in _states(robot, 81)[:10]:
+        cmd = ctrl.compute(sc.State(q, v), stack)
+        sup = ctrl.last_support
+        levels = ctrl.task_levels(stack, 0.0)
+        tau_ref = _lexicographic_gauss(sup, levels, ctrl.kin.M)
+        scale = 1 + np.abs(tau_ref).max()
+        assert np.abs(cmd.tau - tau_ref).max() < 1e-9 * scale  # measured ≤ 6e-12
+        qdd_ref = sup.qdd(tau_ref)
+        assert np.abs(cmd.qdd - qdd_ref).max() < 1e-9 * (1 + np.abs(qdd_ref).max())
