@@ -301,3 +301,31 @@ def test_posture_switching(robot):
     err = robot.pose("crouch") - robot.pose("stand")
     assert np.allclose(cmd.level("posture").a_ref, posture.gains.kp * err)
     assert np.dot(cmd.qdd[6:], err) > 0  # moves toward the crouching pose
+
+
+def test_redundant_contacts_use_the_pseudo_inverse():
+    """Two point contacts at the same point (rank-deficient Js): Λs is a pseudo-inverse,
+    the constraint still holds and the forces are finite (split evenly, minimum norm)."""
+    robot = robot_named("g1")
+    contacts = [
+        sc.SurfaceContact("right_ankle_roll_link"),
+        sc.PointContact("left_ankle_roll_link"),
+        sc.PointContact("left_ankle_roll_joint"),  # same point, same body
+    ]
+    stack = sc.Stack(
+        robot, [sc.ComTask("com", axes="xy"), sc.PostureTask("posture", priority=2)], contacts
+    )
+    ctrl = NullSpaceController(robot)
+    q, v = random_state(robot, np.random.default_rng(4))
+    cmd = ctrl.compute(sc.State(q, v), stack)
+    sup = ctrl.last_support
+    assert sup.Lambda_s_pinv.rank == 9
+    kin = ctrl.kin
+    Js = np.vstack([c.jacobian(kin) for c in stack.contacts])
+    drift = np.concatenate([c.drift(kin) for c in stack.contacts])
+    assert np.abs(Js @ cmd.qdd + drift).max() < 1e-8 * (1 + np.abs(drift).max())
+    fa, fb = (
+        cmd.contact_wrenches["left_ankle_roll_link"],
+        cmd.contact_wrenches["left_ankle_roll_joint"],
+    )
+    assert np.all(np.isfinite(fa)) and np.allclose(fa, fb, atol=1e-6 * (1 + np.abs(fa).max()))
