@@ -61,6 +61,7 @@ class LockBook:
     locks: dict[tuple[str, int], Lock] = field(default_factory=dict)
 
     def clear(self) -> None:
+        """Forget every lock."""
         self.locks.clear()
 
     def update(self, kin: Kinematics, tasks: Sequence[JointLimitsTask]) -> None:
@@ -93,6 +94,7 @@ class LockBook:
                     self.locks[key] = Lock(task.name, int(j), name, -1, lo_lock)
 
     def release(self, keys: Sequence[tuple[str, int]]) -> None:
+        """Unlock the given ``(task name, joint index)`` keys (hysteresis release, §5.1.2)."""
         for key in keys:
             self.locks.pop(key, None)
 

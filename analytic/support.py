@@ -9,6 +9,11 @@ where ``Js`` stacks the contact Jacobians (LOCAL_WORLD_ALIGNED at each contact f
 (N, N·m) the environment applies *on the robot*. Eliminating ``Fr`` gives the constrained
 dynamics ``A q̈ + Nsᵀ h + Jsᵀ Λs J̇s v = (S Ns)ᵀ Γ`` (2.29).
 
+Free flight (ch. 6) is the same code with no contacts: Ns = I, Φ* = S A⁻¹ Sᵀ = A*⁻¹ (6.3),
+SNs-bar = S̄ = [−A_bb⁻¹ A_br; I] (6.29), J* = J S̄ the free-floating Jacobian (6.28, 6.51), and
+the prioritized law of :mod:`analytic.prioritized` is then (6.52–6.73). The CoM Jacobian
+satisfies J_com S̄ = 0: the CoM is uncontrollable and its level reports rank 0.
+
 All matrices are dense numpy arrays; ``A`` is factored once per step (Cholesky) and every
 ``A⁻¹ X`` product is a triangular solve.
 """
@@ -127,7 +132,7 @@ class Support:
 
     def constrained_jacobian(self, J: np.ndarray) -> np.ndarray:
         """J* = J SNs-bar (3.5): maps actuated-joint velocities to task velocities under the
-        support (rows as J, columns n)."""
+        support (rows as J, columns n); without contacts J* = J S̄ (6.28, 6.51)."""
         return J @ self.SNs_bar
 
     def qdd(self, tau: np.ndarray) -> np.ndarray:
