@@ -15,37 +15,11 @@ import pytest
 
 import scenarios as sc
 from analytic import NullSpaceController
-from scenarios.tasks import TaskTerm
 
 from .helpers import robot_named
 
 HAND = "right_rubber_hand"
 ELBOW = "right_elbow_joint"
-
-
-class SaturatedPosition(sc.PositionTask):
-    """Position task with the thesis's velocity-saturated policy (3.43–3.44), used in Fig. 5.4
-    (0.2 m/s): a_ref = −kv (ẋ − ν v_des), v_des = (kp/kv) e, ν = min(1, vmax/‖v_des‖).
-
-    Test-local: the shared ``scenarios.policies.reference_acceleration`` forms v_des from
-    ``velocity − velocity_error`` (= 2ẋ − ẋ_des), a positive velocity feedback when ``vmax``
-    is set, so the shared ``Gains(vmax=...)`` is not used here."""
-
-    def __init__(self, *args, vmax: float, **kwargs) -> None:
-        self.vmax = vmax
-        super().__init__(*args, **kwargs)
-
-    def evaluate(self, kin, t):
-        term = super().evaluate(kin, t)
-        kp, kv = self.gains.kp, self.gains.damping
-        v_des = (kp / kv) * term.error
-        norm = float(np.linalg.norm(v_des))
-        if norm > self.vmax:
-            v_des = v_des * (self.vmax / norm)
-        a_ref = -kv * (term.velocity - v_des)
-        return TaskTerm(
-            term.name, term.J, term.drift, a_ref, term.error, term.velocity, term.x, term.x_des
-        )
 
 
 def _reach_stack(robot, hand_task, margin, lock_offset):
@@ -77,12 +51,12 @@ def test_g1_elbow_lock_and_feasibility_cutoff():
     q_lock, zone = upper - lock_offset, upper - margin
     # Hand target 1 m to the right (and a bit forward) of its start: beyond reach.
     d = np.array([0.3, -1.0, 0.0]) / np.linalg.norm([0.3, -1.0, 0.0])
-    reach = SaturatedPosition(
+    # Velocity-saturated reach (3.43–3.44) as in the thesis's Fig. 5.4 (there 0.2 m/s).
+    reach = sc.PositionTask(
         "hand",
         frame=HAND,
         priority=2,
-        gains=sc.Gains(kp=30.0),
-        vmax=0.3,
+        gains=sc.Gains(kp=30.0, vmax=0.3),
         target=sc.Target(relative=tuple(d)),
     )
     stack = _reach_stack(robot, reach, margin, lock_offset)
