@@ -1,4 +1,5 @@
-"""Balance: static COG control (2.88–2.91) and dynamic balance via the ZMP (3.51–3.54).
+"""Balance: static COG control (2.88–2.91) and dynamic balance via the ZMP (3.51–3.54,
+3.60–3.67).
 
 Static balance controls the horizontal COG with a ``scenarios.ComTask(axes="xy")`` at the
 balance priority: J_cogH = (1/M) Σ m_i J_cogH,i (2.88) is pinocchio's CoM Jacobian rows x, y,
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from scenarios.kinematics import Kinematics
+from scenarios.tasks import ComTask, TaskTerm
 
 
 def zmp_from_com(
@@ -21,7 +23,7 @@ def zmp_from_com(
     normal_force: float,
     ground_height: float = 0.0,
 ) -> np.ndarray:
-    """Horizontal ZMP from the COG motion (3.52)::
+    """Horizontal ZMP from the COG motion (3.52, 3.63)::
 
         x_zmpH = x_cogH − M ẍ_cogH (x_cogz − x_zmpz) / f_rz
 
@@ -50,7 +52,7 @@ def zmp_reference_acceleration(
     normal_force: float,
     ground_height: float = 0.0,
 ) -> np.ndarray:
-    """COG horizontal reference that places the ZMP at ``zmp_desired`` (3.51)::
+    """COG horizontal reference that places the ZMP at ``zmp_desired`` (3.51, 3.64, 3.67)::
 
         a_ref_cogH = f_rz / (M (x_cogz − x_zmpz)) · (x_cogH − x_zmpH_des)
 
@@ -83,3 +85,46 @@ def static_balance_reference(
 def support_normal_force(wrenches: dict[str, np.ndarray]) -> float:
     """f_rz: sum of the vertical components of the contact forces on the robot (N)."""
     return float(sum(w[2] for w in wrenches.values()))
+
+
+class ZmpBalanceTask(ComTask):
+    """Dynamic balance task: the horizontal COG with the ZMP reference (3.65–3.67).
+
+    a_ref = f_rz / (M (x_cogz − x_zmpz)) · (x_cogH − x_zmpH_des), with f_rz = M·|g| (no
+    vertical COG acceleration assumed, 3.60). Put it at the balance priority; the prioritized
+    law then gives ẍ_cogH = a_ref (3.66) and the ZMP (3.63) sits at ``zmp`` (3.54).
+
+    Args:
+        name: Task name.
+        zmp: Desired ZMP (x, y) in the world (m), inside the support polygon.
+        ground_height: Height of the ground x_zmpz (m).
+        **kwargs: As :class:`scenarios.ComTask` (priority, ...); axes are fixed to "xy".
+    """
+
+    kind = "zmp"
+
+    def __init__(
+        self, name: str, *, zmp: tuple[float, float], ground_height: float = 0.0, **kwargs
+    ):
+        kwargs.pop("axes", None)
+        self.zmp = np.asarray(zmp, float)
+        self.ground_height = float(ground_height)
+        super().__init__(name, axes="xy", **kwargs)
+
+    def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
+        term = super().evaluate(kin, t)
+        mass = float(sum(inertia.mass for inertia in kin.model.inertias))
+        normal_force = mass * float(np.linalg.norm(kin.model.gravity.linear))
+        a_ref = zmp_reference_acceleration(
+            kin.com, self.zmp, mass, normal_force, self.ground_height
+        )
+        return TaskTerm(
+            term.name,
+            term.J,
+            term.drift,
+            a_ref,
+            self.zmp - kin.com[:2],
+            term.velocity,
+            term.x,
+            self.zmp.copy(),
+        )

@@ -329,3 +329,24 @@ def test_redundant_contacts_use_the_pseudo_inverse():
         cmd.contact_wrenches["left_ankle_roll_joint"],
     )
     assert np.all(np.isfinite(fa)) and np.allclose(fa, fb, atol=1e-6 * (1 + np.abs(fa).max()))
+
+
+def test_zmp_balance_task_places_the_zmp(robot):
+    """(3.65)–(3.67) in the controller: the COG level achieves the ZMP reference and the ZMP
+    computed from the achieved COG acceleration (3.63) is the desired one."""
+    from analytic.balance import ZmpBalanceTask
+
+    q = robot.standing_configuration("stand")
+    v = np.zeros(robot.nv)
+    zmp = (0.02, -0.01)
+    stack = sc.Stack(
+        robot, [ZmpBalanceTask("zmp", zmp=zmp), sc.PostureTask("posture", priority=2)], _feet(robot)
+    )
+    ctrl = NullSpaceController(robot)
+    cmd = ctrl.compute(sc.State(q, v), stack)
+    lvl = cmd.level("zmp")
+    assert lvl.feasible and np.abs(lvl.achieved - lvl.a_ref).max() < 1e-9
+    g = float(np.linalg.norm(robot.pin_model.gravity.linear))
+    assert np.allclose(
+        zmp_from_com(ctrl.kin.com, lvl.achieved, robot.mass, robot.mass * g), zmp, atol=1e-9
+    )
