@@ -6,12 +6,14 @@ Public API:
     prioritized_torques, macro_torques, LevelSpec: the multi-task law (ch. 3).
     SwitchingPostureTask: pose imitation with pose switching (ch. 4).
     SelfCollisionPair: self-collision repulsion specification (ch. 5).
+    ZmpBalanceTask: dynamic balance through the ZMP (3.65–3.67).
 
 Modules: ``support`` (ch. 2, 6), ``prioritized`` (ch. 3), ``posture`` (ch. 4), ``constraints``
 (ch. 5), ``balance`` (COG/ZMP), ``hybrid`` (hybrid force/position, internal forces),
 ``linalg`` (thresholded pseudo-inverses), ``controller`` (the control step).
 """
 
+from .balance import ZmpBalanceTask
 from .constraints import SelfCollisionPair
 from .controller import NullSpaceController
 from .errors import NumericalFailure, StackMismatch
@@ -28,6 +30,7 @@ __all__ = [
     "StackMismatch",
     "Support",
     "SwitchingPostureTask",
+    "ZmpBalanceTask",
     "free_floating_inertia",
     "free_floating_inverse",
     "macro_torques",

@@ -128,3 +128,52 @@ def test_free_flight_conserves_angular_momentum(name):
     momenta = np.array(momenta)
     drift = np.abs(momenta - momenta[0]).max()
     assert drift < 1e-2 * (1 + np.abs(momenta[0]).max()), drift
+
+
+def test_g1_stands_and_tracks_with_predicted_contact_wrenches():
+    """The brief's 4-level stack (COG xy, right hand, torso, posture) on two soles in MuJoCo:
+    the robot stays upright, the hand follows a sine and the predicted contact wrenches
+    (2.21) match MuJoCo's measured ones."""
+    robot = robot_named("g1")
+    sim = sc.Simulator(robot, timestep=0.002)
+    sim.reset(robot.standing_configuration("stand"))
+    stack = sc.Stack(
+        robot,
+        [
+            sc.ComTask("com", axes="xy"),
+            sc.PositionTask(
+                "hand",
+                frame=HAND,
+                priority=2,
+                trajectory=sc.Sine(amplitude=(0.05, 0.05, 0.05), frequency=0.5),
+            ),
+            sc.OrientationTask("torso", frame="torso_link", priority=3),
+            sc.PostureTask("posture", priority=4, pose="stand", gains=sc.Gains(kp=20.0)),
+        ],
+        [sc.SurfaceContact(f) for f in robot.soles],
+    )
+    ctrl = NullSpaceController(robot)
+    hand_task = stack.task("hand")
+    worst_force, worst_hand, worst_tilt = 0.0, 0.0, 0.0
+    for step in range(300):
+        state = sim.state
+        cmd = ctrl.compute(state, stack)
+        assert all(lv.feasible for lv in cmd.levels[:3])
+        if step > 100:
+            kin = ctrl.kin
+            worst_hand = max(
+                worst_hand, float(np.linalg.norm(hand_task.evaluate(kin, state.t).error))
+            )
+            origins = {f: kin.placement(robot.frame_id(f)).translation for f in robot.soles}
+        sim.step(cmd.tau)
+        if step > 100:
+            measured = sim.contact_wrenches(origins)
+            for f in robot.soles:
+                worst_force = max(
+                    worst_force, float(np.abs(measured[f][:3] - cmd.contact_wrenches[f][:3]).max())
+                )
+        R = pin.Quaternion(sim.state.q[3:7]).matrix()
+        worst_tilt = max(worst_tilt, float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))))
+    assert worst_tilt < 3.0
+    assert worst_hand < 0.02
+    assert worst_force < 0.5  # N, of ~330 N weight
