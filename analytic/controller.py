@@ -174,7 +174,7 @@ class NullSpaceController:
         )
         tau = sol.Gamma
         qdd = sup.qdd(tau)
-        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qdd))):
+        if not (np.isfinite(tau.sum()) and np.isfinite(qdd.sum())):
             raise NumericalFailure("Γ or q̈")
         forces = sup.contact_force(tau)
         wrenches = {}

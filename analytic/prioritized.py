@@ -143,7 +143,7 @@ def prioritized_torques(
             a_m = spec.a_ref - spec.Omega_f @ spec.a_ref
             F = Lam.inverse @ (a_m + comp) + spec.Omega_f @ spec.F_ref
         Gk = Jprio.T @ F  # (3.20)
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(Gk))):
+        if not np.isfinite(Gk.sum()):  # one reduction: NaN/inf anywhere propagates
             raise NumericalFailure(
                 f"the control force of level {spec.priority} ({', '.join(spec.tasks)})",
                 "check the task's reference acceleration and gains",

@@ -15,6 +15,7 @@ import scenarios as sc
 from analytic import (
     LevelSpec,
     NullSpaceController,
+    NumericalFailure,
     StackMismatch,
     free_floating_inertia,
     free_floating_inverse,
@@ -385,6 +386,17 @@ def test_errors(robot):
         NullSpaceController(robot, cond_cutoff=0.5)
     with pytest.raises(InvalidInput):
         NullSpaceController(robot, feasibility="both")
+    # A non-finite reference never comes back as a NaN torque.
+    ctrl.kin.update(q, v)
+    sup = ctrl.support([])
+    J = ctrl.kin.Jcom
+    bad = LevelSpec(1, ("com",), J, np.zeros(3), np.array([np.nan, 0.0, 0.0]))
+    with pytest.raises(NumericalFailure, match="level 1"):
+        prioritized_torques(
+            sup,
+            [LevelSpec(1, ("hand",), np.eye(robot.nv)[6:9], np.zeros(3), np.array([np.nan, 0, 0]))],
+        )
+    assert bad.dim == 3
 
 
 def _lexicographic_gauss(sup, levels, A):
