@@ -82,12 +82,15 @@ class Cascade:
         backend: QP backend for the levels where inequalities bind.
         rank_tol: Relative rank threshold: singular values of a projected level below
             ``rank_tol · ‖A_k‖_F`` count as zero (the level is rank deficient there).
-        qp_regularization: ``ε`` added to the QP Hessian as ``ε·max(1, σ_max²)·I`` for
-            backends that need a positive-definite Hessian (quadprog, daqp). Its choice inside
-            a level's optimal set is left to the lower levels, but the level's optimum moves by
-            O(ε). Other backends get the exact semi-definite Hessian: any point of the optimal
-            set is fine, the lower levels pick among them.
+        qp_regularization: ``ε`` added to the QP Hessian as ``ε·max(1, σ_max²)·I`` (0: only
+            for backends that need a positive-definite Hessian, quadprog and daqp, with
+            ε = 1e-9). The level's optimum moves by O(ε/σ²) — the polishing step then
+            recovers the exact optimum on the identified active set — but ProxSuite converges
+            in tens instead of thousands of iterations on the rank-deficient levels.
         relaxation: QP bounds are relaxed by ``relaxation·(1 + |bound|)``.
+        active_tol: Rows within ``active_tol·(1 + |bound|)`` of a bound are active (polishing).
+        fallback: Backend tried when ``backend`` fails on a level whose start is feasible
+            (after one retry with 100× relaxed bounds).
         feasibility_tol: Inequalities count as satisfied up to ``tol·(1 + |bound|)``.
     """
 
@@ -100,8 +103,10 @@ class Cascade:
         feasibility_tol: float = 1e-9,
         relaxation: float = 1e-7,
         active_tol: float = 1e-5,
+        fallback: Backend | None = None,
     ) -> None:
         self.backend = backend
+        self.fallback = fallback
         self.rank_tol = rank_tol
         self.qp_regularization = qp_regularization
         self.feasibility_tol = feasibility_tol
@@ -139,42 +144,50 @@ class Cascade:
         return res
 
     def _polish(self, P, r, C, lower, upper, lo, up, w):
-        """Refine a QP solution on its active set (as OSQP's polishing): the exact least
-        squares ``min ‖P w − r‖²`` with the active rows held at their bounds. Kept when it is
-        feasible and no worse: iterative solvers then agree to rounding, not to their
-        tolerance."""
-        if C.shape[0] == 0:
-            return w, False
-        y = C @ w
-        tol = self.active_tol
-        act_u = y >= upper - tol * (1.0 + np.abs(upper))
-        act_l = (y <= lower + tol * (1.0 + np.abs(lower))) & ~act_u
-        act = act_u | act_l
-        if not np.any(act):
-            return w, False
-        Ca = C[act]
-        da = np.where(act_u[act], upper[act], lower[act])
-        scale = max(float(np.linalg.norm(Ca)), 1e-300)
-        U, S, Vt, rank = _null_space(Ca, 1e-10 * scale)
-        wp = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
-        if np.linalg.norm(Ca @ wp - da) > 1e-8 * (1.0 + np.linalg.norm(da)):
-            _debug("inconsistent", np.linalg.norm(Ca @ wp - da))
-            return w, False  # inconsistent active set (degenerate): keep the QP point
-        N = Vt[rank:].T
+        """Refine a QP solution on its active set (as OSQP's polishing).
+
+        The smallest correction ``δ`` such that ``w + δ`` solves the exact least squares
+        ``min ‖P w − r‖²`` with the active rows held at their bounds. Kept when it is feasible
+        and no worse: iterative solvers, and the ε-regularized Hessian, then agree to
+        rounding, not to their tolerance."""
+        if C.shape[0]:
+            y = C @ w
+            tol = self.active_tol
+            with np.errstate(invalid="ignore"):
+                act_u = y >= upper - tol * (1.0 + np.abs(upper))
+                act_l = (y <= lower + tol * (1.0 + np.abs(lower))) & ~act_u
+            act = act_u | act_l
+        else:
+            act = np.zeros(0, dtype=bool)
+        n = w.shape[0]
+        delta = np.zeros(n)
+        N = np.eye(n)
+        if np.any(act):
+            Ca = C[act]
+            da = np.where(act_u[act], upper[act], lower[act]) - Ca @ w
+            scale = max(float(np.linalg.norm(Ca)), 1e-300)
+            U, S, Vt, rank = _null_space(Ca, 1e-10 * scale)
+            delta = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
+            if np.linalg.norm(Ca @ delta - da) > 1e-8 * (1.0 + np.linalg.norm(da)):
+                _debug("inconsistent", np.linalg.norm(Ca @ delta - da))
+                return w, False  # inconsistent active set (degenerate): keep the QP point
+            N = Vt[rank:].T
         if N.shape[1]:
             PN = P @ N
-            s = r - P @ wp
+            s = r - P @ (w + delta)
             U2, S2, Vt2, rank2 = _null_space(
                 PN, self.rank_tol * max(float(np.linalg.norm(P)), 1e-300)
             )
-            wp = wp + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s) / S2[:rank2]))
-        yp = C @ wp
-        if np.any(yp > up) or np.any(yp < lo):
-            _debug("infeasible", np.max(yp - up), np.max(lo - yp), int(act.sum()))
-            return w, False
+            delta = delta + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s) / S2[:rank2]))
+        wp = w + delta
+        if C.shape[0]:
+            yp = C @ wp
+            if np.any(yp > up) or np.any(yp < lo):
+                _debug("infeasible", np.max(yp - up), np.max(lo - yp), int(act.sum()))
+                return w, False
         f_qp = float(np.sum((P @ w - r) ** 2))
         f_p = float(np.sum((P @ wp - r) ** 2))
-        if f_p > f_qp + 1e-6 * (1.0 + f_qp):
+        if f_p > f_qp + 1e-9 * (1.0 + f_qp):
             _debug("worse", f_p, f_qp)
             return w, False
         return wp, True
@@ -202,9 +215,9 @@ class Cascade:
                 candidate = x + B @ w
                 if ineq.violation(candidate) > self.feasibility_tol:
                     H = P.T @ P
-                    if self.backend.needs_pd:
+                    if self.qp_regularization > 0 or self.backend.needs_pd:
                         smax = float(S[0]) if S.size else 0.0
-                        eps = self.qp_regularization * max(1.0, smax * smax)
+                        eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
                         H[np.diag_indices_from(H)] += eps
                     g = -(P.T @ r)
                     CB = ineq.C @ B
@@ -227,6 +240,27 @@ class Cascade:
                     w0 = B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
                     qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
                     method, iters = "qp", qp.iterations
+                    if not qp.ok and feasible:
+                        # A feasible start (w = 0) and a failure: degenerate active sets or
+                        # tolerances. Retry once with bounds relaxed 100 times more.
+                        wide = 100.0 * self.relaxation
+                        qp = self.backend.solve(
+                            k,
+                            H,
+                            g,
+                            CBn,
+                            lon - wide * (1.0 + np.abs(lon)),
+                            upn + wide * (1.0 + np.abs(upn)),
+                            None,
+                        )
+                        method, iters = "qp (relaxed retry)", iters + qp.iterations
+                    if not qp.ok and self.fallback is not None:
+                        qp = self.fallback.solve(k, H, g, CBn, lon, upn, None)
+                        method, iters = f"qp (fallback {self.fallback.name})", iters + qp.iterations
+                    if not qp.ok and feasible and level.kind == "min_norm":
+                        # The last, uniqueness-only level: keep the point (it is optimal for
+                        # every level that matters).
+                        qp.ok, qp.x, qp.status = True, np.zeros(r_dim), "kept (min-norm skipped)"
                     if not qp.ok:
                         out.failed_level = k if feasible else -1
                         out.failure_status = qp.status
@@ -247,7 +281,7 @@ class Cascade:
                     w, polished = self._polish(
                         P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
                     )
-                    status = "solved, polished" if polished else "solved"
+                    status = "solved, polished" if polished else qp.status
                 feasible = True
             x = x + B @ w
             if ineq is not None:

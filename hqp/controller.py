@@ -33,7 +33,7 @@ from .cascade import Cascade, CascadeResult
 from .constraints import LevelZero, Step
 from .errors import LevelInfeasible
 from .levels import REGULARIZATIONS, Level, passive_acceleration, regularization_level, task_level
-from .solvers import make_backend
+from .solvers import available_solvers, make_backend
 
 
 @dataclass
@@ -72,6 +72,9 @@ class HQPOptions:
         qp_regularization: ε of the QP Hessians (see :class:`hqp.cascade.Cascade`).
         feasibility_tol: Relative slack when checking inequalities.
         cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False``.
+        fallback_solver: Backend for the levels the chosen one fails on although their
+            start point is feasible (degenerate active sets, false infeasibility
+            detection); ``None`` to disable. Active-set quadprog is exact there.
     """
 
     mode: str = "strict"
@@ -97,6 +100,7 @@ class HQPOptions:
     qp_regularization: float = 1e-6
     feasibility_tol: float = 1e-9
     cond_cutoff: float = 1e6
+    fallback_solver: str | None = "quadprog"
 
     def __post_init__(self) -> None:
         choices = {
@@ -178,8 +182,16 @@ class HQPController:
         self.kin = Kinematics(robot)
         self.level0 = LevelZero(robot, self.options)
         o = self.options
+        fallback = None
+        if (
+            o.fallback_solver
+            and o.fallback_solver != solver
+            and o.fallback_solver in available_solvers()
+        ):
+            fallback = make_backend(o.fallback_solver)
         self.cascade = Cascade(
             self.backend,
+            fallback=fallback,
             rank_tol=o.rank_tol,
             qp_regularization=o.qp_regularization,
             feasibility_tol=o.feasibility_tol,
@@ -346,7 +358,9 @@ class HQPController:
         x = res.x
         qdd = x[:nv].copy()
         tau = step.T @ x + step.t0
-        if failure is not None and res.path == "fallback":
+        if self.options.torque_limits or (failure is not None and res.path == "fallback"):
+            # The QP bounds are relaxed by ~1e-7 relative: clip that residue (and, after a
+            # level-0 failure, whatever the equality-only fallback asks beyond the limits).
             tau = np.clip(tau, -self._tau_max, self._tau_max)
         if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qdd))):
             failure = (failure + "; " if failure else "") + "non-finite solution replaced by zero"
@@ -382,7 +396,7 @@ class HQPController:
         else:
             shown = list(zip(levels, solved, strict=True))
         for level, lr in shown:
-            if level.kind == "regularization" and level.tasks == ("min_norm",):
+            if level.kind == "min_norm":
                 continue
             reports.append(self._report(level, lr, x, ineq, failure))
         if prep.notes:

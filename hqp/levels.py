@@ -148,4 +148,6 @@ def regularization_level(
         A, b, name = sw * np.eye(nx), np.zeros(nx), "min_norm"
     else:  # pragma: no cover - validated by HQPOptions
         raise ValueError(kind)
-    return Level(priority, (name,), A, b, kind="regularization")
+    return Level(
+        priority, (name,), A, b, kind="min_norm" if kind == "min_norm" else "regularization"
+    )

@@ -81,10 +81,10 @@ class ProxQPDirect(Backend):
         "eps_abs": 1e-10,
         "eps_rel": 0.0,
         "max_iter": 5000,
-        # ProxSuite's default 1e-4 declares thin (but feasible) lower levels infeasible.
-        "eps_primal_inf": 1e-9,
-        "eps_dual_inf": 1e-9,
     }
+    # Note: ProxSuite 0.8.0's default eps_primal_inf = 1e-4 declares some thin (but feasible)
+    # lower levels infeasible; lowering it makes solve() hang on some of them (max_iter is
+    # not honoured), so the cascade retries such levels relaxed, then with a fallback backend.
 
     def __init__(self, settings: Mapping[str, Any]) -> None:
         import proxsuite
@@ -160,7 +160,7 @@ class QPSolversBackend(Backend):
         "osqp": {
             "eps_abs": 1e-9,
             "eps_rel": 1e-9,
-            "max_iter": 200000,
+            "max_iter": 20000,
             "polishing": True,
             "verbose": False,
         },
@@ -217,14 +217,15 @@ class QPSolversBackend(Backend):
         except Exception as exc:  # backend errors become a failed level, not a crash
             return QPResult(None, False, f"error: {exc}", 0, time.perf_counter() - t0)
         x = sol.x
+        extras = getattr(sol, "extras", {}) or {}
         ok = bool(sol.found) and x is not None and bool(np.all(np.isfinite(x)))
         status = "solved" if ok else "not solved"
-        if not ok and x is not None and np.all(np.isfinite(x)) and G.shape[0]:
+        almost = "almost" in str(extras.get("status", "")).lower()
+        if not ok and almost and x is not None and np.all(np.isfinite(x)) and G.shape[0]:
             # Inaccurate but usable (e.g. Clarabel's AlmostSolved): accept a feasible point.
             viol = float(np.max(G @ x - h) / (1.0 + float(np.max(np.abs(h)))))
             if viol <= 1e-7:
                 ok, status = True, "solved inaccurately"
-        extras = getattr(sol, "extras", {}) or {}
         iters = extras.get("iter", extras.get("iterations", 0))
         try:
             iters = int(iters)
