@@ -137,15 +137,31 @@ def joint_acceleration_bounds(
 _FAMILY = ("position", "velocity", "viability")
 
 
-@dataclass
 class Inequalities:
-    """Two-sided rows ``l ≤ C x ≤ u`` with a name for each side of each row."""
+    """Two-sided rows ``l ≤ C x ≤ u`` with a name for each side of each row.
 
-    C: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    lower_names: list[str]
-    upper_names: list[str]
+    Names are built lazily (only when a report asks for the active rows): ``names`` is a
+    callable returning ``(lower_names, upper_names)``.
+    """
+
+    def __init__(self, C, lower, upper, names) -> None:
+        self.C = C
+        self.lower = lower
+        self.upper = upper
+        self._names = names
+        self._cache: tuple[list[str], list[str]] | None = None
+
+    @property
+    def lower_names(self) -> list[str]:
+        if self._cache is None:
+            self._cache = self._names()
+        return self._cache[0]
+
+    @property
+    def upper_names(self) -> list[str]:
+        if self._cache is None:
+            self._cache = self._names()
+        return self._cache[1]
 
     @property
     def size(self) -> int:
@@ -159,12 +175,8 @@ class Inequalities:
         with np.errstate(invalid="ignore"):
             over = (y - self.upper) / (1.0 + np.abs(self.upper))
             under = (self.lower - y) / (1.0 + np.abs(self.lower))
-        return float(
-            max(
-                np.max(np.nan_to_num(over, nan=-1.0, neginf=-1.0)),
-                np.max(np.nan_to_num(under, nan=-1.0, neginf=-1.0)),
-            )
-        )
+        # ±inf bounds give nan or -inf here, which max ignores through fmax.
+        return float(np.fmax(np.fmax.reduce(over), np.fmax.reduce(under)))
 
     def active(self, x: np.ndarray, tol: float = 1e-6) -> tuple[str, ...]:
         """Names of the rows at (or beyond) a bound."""
@@ -204,8 +216,58 @@ class LevelZero:
         self.effort = np.asarray(robot.effort_limit, float)
         self._torque_rows = np.flatnonzero(np.isfinite(self.effort) & (self.effort > 0))
         self._jnames = robot.joint_names
+        self._layouts: dict = {}
 
     # -- layout ---------------------------------------------------------------------------------
+    def _static(self, contacts, blocks, nx) -> dict:
+        """Row counts, static names and patterns of the inequality rows (cached per contact
+        set: the same contacts give the same rows at every step)."""
+        key = tuple((c.frame, c.kind) for c in contacts)
+        lay = self._layouts.get(key)
+        if lay is not None:
+            return lay
+        opt, n = self.options, self.n
+        k = opt.friction_facets
+        lo_n, up_n = [], []
+        for b in blocks:
+            labels = (
+                [f"{b.contact.frame}:corner{i}" for i in range(4)]
+                if b.corners
+                else [b.contact.frame]
+            )
+            for label in labels:
+                if opt.friction:
+                    lo_n += [""] * k
+                    up_n += [f"{label}:friction[{i}]" for i in range(k)]
+                if opt.unilateral:
+                    lo_n.append(f"{label}:normal")
+                    up_n.append("")
+        if opt.cop:
+            for b in blocks:
+                if b.corners or not isinstance(b.contact, SurfaceContact):
+                    continue
+                f = b.contact.frame
+                lo_n += [""] * 4
+                up_n += [f"{f}:cop_x_max", f"{f}:cop_x_min", f"{f}:cop_y_max", f"{f}:cop_y_min"]
+        if opt.torque_limits and self._torque_rows.size:
+            lo_n += [f"{self._jnames[j]}:tau_min" for j in self._torque_rows]
+            up_n += [f"{self._jnames[j]}:tau_max" for j in self._torque_rows]
+        rows = len(lo_n)
+        joints = opt.joint_position_limits or opt.joint_velocity_limits
+        lay = {
+            "lower_names": lo_n,
+            "upper_names": up_n,
+            "joint_rows": np.arange(rows, rows + n) if joints else None,
+            "joint_cols": 6 + np.arange(n),
+            "rows": rows + (n if joints else 0),
+            "cos": np.cos(2 * np.pi * np.arange(k) / k),
+            "sin": np.sin(2 * np.pi * np.arange(k) / k),
+            "pinf": np.full(n, INF),
+            "ninf": np.full(n, -INF),
+        }
+        self._layouts[key] = lay
+        return lay
+
     def layout(self, contacts: tuple[Contact, ...]) -> list[ContactBlock]:
         blocks = []
         start = self.nv
@@ -251,18 +313,14 @@ class LevelZero:
                     sl = slice(b.start + 3 * i, b.start + 3 * i + 3)
                     W[:3, sl] = s * np.eye(3)
                     W[3:, sl] = s * _skew(P[i])
-                    Fi = np.zeros((3, nx))
-                    Fi[:, sl] = s * np.eye(3)
-                    force_maps.append((Fi, c, R, f"{c.frame}:corner{i}", 0.25))
+                    force_maps.append((b.start + 3 * i, c, R, 0.25))
                     # Corner point Jacobian: J_lin − [p]× J_ang.
                     K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
             else:
                 d = c.dim
                 W[:d, b.start : b.start + d] = s * np.eye(d)
                 K[r0 : r0 + d] = s * Jc
-                Fi = np.zeros((3, nx))
-                Fi[:, b.start : b.start + 3] = s * np.eye(3)
-                force_maps.append((Fi, c, R, c.frame, 1.0))
+                force_maps.append((b.start, c, R, 1.0))
             wrench_maps.append((c.frame, W))
         # Equalities E x = e.
         Jc = np.vstack(Jc_rows) if Jc_rows else np.zeros((0, nv))
@@ -278,88 +336,67 @@ class LevelZero:
         T[:, nv:] = -K[:, 6:].T
         t0 = h[6:].copy()
 
-        C_rows, l_rows, u_rows, lo_names, up_names = [], [], [], [], []
-
-        def add(Cr, lr, ur, ln, un):
-            C_rows.append(Cr)
-            l_rows.append(lr)
-            u_rows.append(ur)
-            lo_names.extend(ln)
-            up_names.extend(un)
-
-        # Contacts.
+        lay = self._static(contacts, blocks, nx)
+        m_static = lay["rows"]
+        prox = []
+        if opt.obstacles:
+            for task in obstacles:
+                prox.extend((task, p) for p in task.proximities(kin, t))
+        m = m_static + len(prox)
+        C = np.zeros((m, nx))
+        if lay["joint_rows"] is not None:
+            C[lay["joint_rows"], lay["joint_cols"]] = 1.0
+        lower = np.full(m, -INF)
+        upper = np.full(m, INF)
+        row = 0
         k = opt.friction_facets
-        for Fi, c, R, label, share in force_maps:
+        cos_t, sin_t = lay["cos"], lay["sin"]
+        for col, c, R, share in force_maps:
             nrm, t1, t2 = R[:, 2], R[:, 0], R[:, 1]
-            rows = []
-            if opt.friction and k > 0:
+            if opt.friction:
                 mu = c.friction * np.cos(np.pi / k)
-                for i in range(k):
-                    th = 2 * np.pi * i / k
-                    dvec = np.cos(th) * t1 + np.sin(th) * t2 - mu * nrm
-                    rows.append(dvec @ Fi)
-                add(
-                    np.vstack(rows),
-                    np.full(k, -INF),
-                    np.zeros(k),
-                    [""] * k,
-                    [f"{label}:friction[{i}]" for i in range(k)],
-                )
+                D = np.outer(cos_t, t1) + np.outer(sin_t, t2) - mu * nrm
+                C[row : row + k, col : col + 3] = s * D
+                upper[row : row + k] = 0.0
+                row += k
             if opt.unilateral:
-                add(
-                    (nrm @ Fi)[None, :],
-                    np.array([c.min_force * share]),
-                    np.array([INF]),
-                    [f"{label}:normal"],
-                    [""],
-                )
+                C[row, col : col + 3] = s * nrm
+                lower[row] = c.min_force * share
+                row += 1
         if opt.cop:
-            for b, R, (_, W) in zip(blocks, rotations, wrench_maps, strict=True):
+            for b, R in zip(blocks, rotations, strict=True):
                 if b.corners or not isinstance(b.contact, SurfaceContact):
                     continue
                 sole = b.contact.sole
-                fl = R.T @ W[:3]
-                tl = R.T @ W[3:]
+                Rt = R.T
                 z = sole.z
                 (x0, x1), (y0, y1) = sole.x, sole.y
-                px_num = -tl[1] + z * fl[0]  # CoP x · f_z
-                py_num = tl[0] + z * fl[1]
-                rows = np.vstack(
-                    [
-                        px_num - x1 * fl[2],
-                        x0 * fl[2] - px_num,
-                        py_num - y1 * fl[2],
-                        y0 * fl[2] - py_num,
-                    ]
+                zero = np.zeros(3)
+                px = np.concatenate([z * Rt[0], -Rt[1]])  # CoP x · f_z
+                py = np.concatenate([z * Rt[1], Rt[0]])
+                fz = np.concatenate([Rt[2], zero])
+                C[row : row + 4, b.start : b.start + 6] = s * np.vstack(
+                    [px - x1 * fz, x0 * fz - px, py - y1 * fz, y0 * fz - py]
                 )
-                f = b.contact.frame
-                add(
-                    rows,
-                    np.full(4, -INF),
-                    np.zeros(4),
-                    [""] * 4,
-                    [f"{f}:cop_x_max", f"{f}:cop_x_min", f"{f}:cop_y_max", f"{f}:cop_y_min"],
-                )
-        # Torque limits.
+                upper[row : row + 4] = 0.0
+                row += 4
+        fam = None
         if opt.torque_limits and self._torque_rows.size:
             r = self._torque_rows
+            nr = r.size
             lim = self.effort[r]
-            add(
-                T[r],
-                -lim - t0[r],
-                lim - t0[r],
-                [f"{self._jnames[j]}:tau_min" for j in r],
-                [f"{self._jnames[j]}:tau_max" for j in r],
-            )
-        # Joint position / velocity bounds.
-        if opt.joint_position_limits or opt.joint_velocity_limits:
+            C[row : row + nr] = T[r]
+            lower[row : row + nr] = -lim - t0[r]
+            upper[row : row + nr] = lim - t0[r]
+            row += nr
+        if lay["joint_rows"] is not None:
             robot = self.robot
             lo, up, flo, fup = joint_acceleration_bounds(
                 kin.q[7:],
                 kin.v[6:],
-                robot.q_min if opt.joint_position_limits else np.full(n, -INF),
-                robot.q_max if opt.joint_position_limits else np.full(n, INF),
-                robot.v_max if opt.joint_velocity_limits else np.full(n, INF),
+                robot.q_min if opt.joint_position_limits else lay["ninf"],
+                robot.q_max if opt.joint_position_limits else lay["pinf"],
+                robot.v_max if opt.joint_velocity_limits else lay["pinf"],
                 dt=opt.dt,
                 max_deceleration=opt.max_deceleration,
                 position_factor=opt.position_factor,
@@ -367,52 +404,40 @@ class LevelZero:
                 velocity=opt.joint_velocity_limits,
                 viability=opt.joint_position_limits and opt.viability,
             )
-            keep = np.flatnonzero(np.isfinite(lo) | np.isfinite(up))
-            if keep.size:
-                Cj = np.zeros((keep.size, nx))
-                Cj[np.arange(keep.size), 6 + keep] = 1.0
-                names = self._jnames
-                add(
-                    Cj,
-                    lo[keep],
-                    up[keep],
-                    [f"{names[j]}:{_FAMILY[flo[j]]}_lower" for j in keep],
-                    [f"{names[j]}:{_FAMILY[fup[j]]}_upper" for j in keep],
-                )
-        # Obstacles: d⁺ ≥ safety with the same discrete-time viability bound on d̈.
-        if opt.obstacles:
-            for task in obstacles:
-                for p in task.proximities(kin, t):
-                    lo, _, fl, _ = joint_acceleration_bounds(
-                        np.array([p.distance]),
-                        np.array([p.rate]),
-                        np.array([task.safety]),
-                        np.array([INF]),
-                        np.array([INF]),
-                        dt=opt.dt,
-                        max_deceleration=opt.obstacle_deceleration,
-                        position_factor=opt.position_factor,
-                        velocity=False,
-                    )
-                    row = np.zeros((1, nx))
-                    row[0, :nv] = p.J[0]
-                    add(
-                        row,
-                        lo - p.drift,
-                        np.array([INF]),
-                        [f"{task.name}:{p.frame}:{_FAMILY[fl[0]]}"],
-                        [""],
-                    )
-        if C_rows:
-            ineq = Inequalities(
-                np.vstack(C_rows),
-                np.concatenate(l_rows),
-                np.concatenate(u_rows),
-                lo_names,
-                up_names,
+            lower[row : row + n] = lo
+            upper[row : row + n] = up
+            fam = (flo, fup)
+            row += n
+        prox_names = []
+        for task, p in prox:
+            lo, _, fl, _ = joint_acceleration_bounds(
+                np.array([p.distance]),
+                np.array([p.rate]),
+                np.array([task.safety]),
+                np.array([INF]),
+                np.array([INF]),
+                dt=opt.dt,
+                max_deceleration=opt.obstacle_deceleration,
+                position_factor=opt.position_factor,
+                velocity=False,
             )
-        else:
-            ineq = Inequalities(np.zeros((0, nx)), np.zeros(0), np.zeros(0), [], [])
+            C[row, :nv] = p.J[0]
+            lower[row] = lo[0] - p.drift
+            prox_names.append(f"{task.name}:{p.frame}:{_FAMILY[fl[0]]}")
+            row += 1
+
+        def names(lay=lay, fam=fam, prox_names=prox_names):
+            lo_n = list(lay["lower_names"])
+            up_n = list(lay["upper_names"])
+            if fam is not None:
+                jn = self._jnames
+                lo_n += [f"{jn[j]}:{_FAMILY[f]}_lower" for j, f in enumerate(fam[0])]
+                up_n += [f"{jn[j]}:{_FAMILY[f]}_upper" for j, f in enumerate(fam[1])]
+            lo_n += prox_names
+            up_n += [""] * len(prox_names)
+            return lo_n, up_n
+
+        ineq = Inequalities(C, lower, upper, names)
         return Step(nx, blocks, E, e, T, t0, ineq, wrench_maps, Jc, dc)
 
 

@@ -315,7 +315,7 @@ class HQPController:
         M = kin.M
         L = np.linalg.cholesky(M)
         kinds = REGULARIZATIONS[o.regularization]
-        qdd_p = passive_acceleration(L, kin.h, step.Jc, step.dc) if "gauss" in kinds else None
+        qdd_p = passive_acceleration(M, kin.h, step.Jc, step.dc) if "gauss" in kinds else None
         reg_scale = o.regularization_weight if weighted else 1.0
         regs = [
             regularization_level(
@@ -412,17 +412,21 @@ class HQPController:
         )
 
     def _report(self, level: Level, lr, x, ineq, failure) -> LevelReport:
-        achieved_all = level.A @ x
         residuals: dict[str, float] = {}
         if level.terms:
             nv = self.robot.nv
-            achieved = np.concatenate([t.J @ x[:nv] + t.drift for t in level.terms])
-            a_ref = np.concatenate([t.a_ref for t in level.terms])
-            for term in level.terms:
-                residuals[term.name] = float(
-                    np.linalg.norm(term.J @ x[:nv] + term.drift - term.a_ref)
-                )
+            qdd = x[:nv]
+            parts = [t.J @ qdd + t.drift for t in level.terms]
+            achieved = np.concatenate(parts) if len(parts) > 1 else parts[0]
+            a_ref = (
+                np.concatenate([t.a_ref for t in level.terms])
+                if len(parts) > 1
+                else level.terms[0].a_ref
+            )
+            for term, ach in zip(level.terms, parts, strict=True):
+                residuals[term.name] = float(np.linalg.norm(ach - term.a_ref))
         else:
+            achieved_all = level.A @ x
             achieved, a_ref = achieved_all, level.b
             residuals[level.tasks[0]] = float(np.linalg.norm(achieved_all - level.b))
         if lr is None:
@@ -445,7 +449,13 @@ class HQPController:
         cond = float(S[0] / S[rank - 1]) if rank > 0 else float("inf")
         dim = level.A.shape[0]
         feasible = rank == dim and cond <= self.options.cond_cutoff
-        at = ineq.active(lr.x) if (ineq.size and lr.x is not None) else ()
+        # Active rows at this level's point (QP levels only: a closed-form level moved
+        # strictly inside the feasible set, or the whole cascade took the fast path).
+        at = (
+            ineq.active(lr.x)
+            if (ineq.size and lr.x is not None and lr.method != "closed_form")
+            else ()
+        )
         note = (
             ""
             if rank == dim

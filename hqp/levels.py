@@ -88,24 +88,22 @@ def task_level(priority: int, terms, weights, nx: int, scale: float = 1.0) -> Le
 
 
 def passive_acceleration(
-    L: np.ndarray, h: np.ndarray, Jc: np.ndarray, dc: np.ndarray
+    M: np.ndarray, h: np.ndarray, Jc: np.ndarray, dc: np.ndarray
 ) -> np.ndarray:
     """q̈ at τ = 0 under the contacts: ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` (m/s², rad/s²).
 
-    Uses ``M = L Lᵀ``; a rank-deficient ``Jc`` (redundant contacts) takes the least-squares
-    contact force.
+    A rank-deficient ``Jc`` (redundant contacts) takes the least-squares contact force.
     """
-    from scipy.linalg import cho_solve
-
-    a_free = -cho_solve((L, True), h)
     if Jc.shape[0] == 0:
-        return a_free
-    MiJt = cho_solve((L, True), Jc.T)
+        return -np.linalg.solve(M, h)
+    sol = np.linalg.solve(M, np.column_stack([h, Jc.T]))
+    a_free, MiJt = -sol[:, 0], sol[:, 1:]
     Lam_inv = Jc @ MiJt
     rhs = -dc - Jc @ a_free
     try:
-        c = np.linalg.cholesky(Lam_inv)
-        f = cho_solve((c, True), rhs)
+        f = np.linalg.solve(Lam_inv, rhs)
+        if not np.all(np.isfinite(f)):
+            raise np.linalg.LinAlgError
     except np.linalg.LinAlgError:
         f = np.linalg.lstsq(Lam_inv, rhs, rcond=1e-12)[0]
     return a_free + MiJt @ f
