@@ -69,8 +69,11 @@ def _debug(*args):
 
 
 def _null_space(P: np.ndarray, threshold: float):
-    """SVD of P: (U, S, Vt, rank)."""
-    U, S, Vt = np.linalg.svd(P, full_matrices=True)
+    """SVD of P: (U, S, Vt, rank) with the full Vt (null space) but only the thin U."""
+    m, r = P.shape
+    if float(np.sqrt(np.einsum("ij,ij->", P, P))) <= threshold:
+        return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
+    U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
     rank = int(np.count_nonzero(threshold < S))
     return U, S, Vt, rank
 
@@ -125,10 +128,20 @@ class Cascade:
     ) -> CascadeResult:
         nx = E.shape[1]
         if E.shape[0]:
+            m = E.shape[0]
             scale = max(float(np.linalg.norm(E)), 1e-300)
-            U, S, Vt, rank = _null_space(E, self.rank_tol * scale)
-            x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
-            B0 = Vt[rank:].T
+            # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
+            # (e.g. redundant contacts).
+            Q, R = np.linalg.qr(E.T, mode="complete")
+            d = np.abs(np.diag(R))
+            if m <= E.shape[1] and d.min(initial=np.inf) > 1e3 * self.rank_tol * scale:
+                rank = m
+                x0 = Q[:, :m] @ np.linalg.solve(R[:m].T, e)
+                B0 = Q[:, m:]
+            else:
+                U, S, Vt, rank = _null_space(E, self.rank_tol * scale)
+                x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
+                B0 = Vt[rank:].T
             residual = float(np.linalg.norm(E @ x0 - e))
         else:
             x0, B0, rank, residual = np.zeros(nx), np.eye(nx), 0, 0.0
@@ -257,10 +270,12 @@ class Cascade:
                     if not qp.ok and self.fallback is not None:
                         qp = self.fallback.solve(k, H, g, CBn, lon, upn, None)
                         method, iters = f"qp (fallback {self.fallback.name})", iters + qp.iterations
-                    if not qp.ok and feasible and level.kind == "min_norm":
-                        # The last, uniqueness-only level: keep the point (it is optimal for
-                        # every level that matters).
-                        qp.ok, qp.x, qp.status = True, np.zeros(r_dim), "kept (min-norm skipped)"
+                    if not qp.ok and feasible and level.kind in ("min_norm", "regularization"):
+                        # A regularization level only picks a point inside the optimal set
+                        # of the tasks: keeping the current (feasible, task-optimal) point is
+                        # a degraded but valid answer, reported in the level's status.
+                        qp.ok, qp.x = True, np.zeros(r_dim)
+                        qp.status = f"degraded ({qp.status}): kept the point of the level above"
                     if not qp.ok:
                         out.failed_level = k if feasible else -1
                         out.failure_status = qp.status
@@ -282,6 +297,8 @@ class Cascade:
                         P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
                     )
                     status = "solved, polished" if polished else qp.status
+                    if qp.status.startswith("degraded"):
+                        status = qp.status
                 feasible = True
             x = x + B @ w
             if ineq is not None:
