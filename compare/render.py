@@ -1,6 +1,6 @@
 """Headless MuJoCo rendering of robot states (keyframes for reports, ``crosswbc show``).
 
-The OpenGL backend is chosen when ``scenarios`` is imported (:mod:`scenarios.gl`). A 640×480 frame costs ~60 ms on CPU with shadows and reflections off; the
+The OpenGL backend is chosen when ``scenarios`` is imported (:mod:`scenarios.environment`). A 640×480 frame costs ~60 ms on CPU with shadows and reflections off; the
 renderer itself ~0.5–1 s, so one is created per report.
 """
 

@@ -1,8 +1,8 @@
 """crosswbc's shared vocabulary: the robot twin, contacts, tasks, stacks and scenario files."""
 
-from .gl import configure_gl
+from .environment import configure_environment
 
-configure_gl()  # before anything imports mujoco
+configure_environment()  # before anything imports mujoco or numpy
 
 # ruff: noqa: E402
 

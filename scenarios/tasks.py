@@ -611,7 +611,8 @@ class ObstacleTask(Task):
 
 class EffortTask(Task):
     """Effort minimization posture criterion (eq. 4.44–4.52): descend the gravity effort
-    ``U = ½ gᵀ W g`` in the controllable posture directions with step gain ``kp``."""
+    ``V = Σᵢ wᵢ (gᵢ / Γ_B,ᵢ)²`` (eq. 4.44; g the actuated gravity torques, Γ_B the torque
+    limits, w the joint weights) in the controllable posture directions with gain ``kp``."""
 
     kind = "effort"
 
