@@ -200,7 +200,7 @@ class Cascade:
                 return w, False
         f_qp = float(np.sum((P @ w - r) ** 2))
         f_p = float(np.sum((P @ wp - r) ** 2))
-        if f_p > f_qp + 1e-9 * (1.0 + f_qp):
+        if f_p > f_qp + 1e-6 * (1.0 + f_qp):
             _debug("worse", f_p, f_qp)
             return w, False
         return wp, True
@@ -296,6 +296,16 @@ class Cascade:
                     w, polished = self._polish(
                         P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
                     )
+                    if not polished and self.fallback is not None and r_dim and rank:
+                        # The iterate's active set is not exact (iterative solvers stop at
+                        # their tolerance): refine with the exact active-set fallback.
+                        ref = self.fallback.solve(k, H, g, CBn, lon, upn, None)
+                        if ref.ok:
+                            w, polished = self._polish(
+                                P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, ref.x
+                            )
+                            method = f"qp + {self.fallback.name} refinement"
+                            iters += ref.iterations
                     status = "solved, polished" if polished else qp.status
                     if qp.status.startswith("degraded"):
                         status = qp.status

@@ -370,7 +370,7 @@ class LevelZero:
                 sole = b.contact.sole
                 Rt = R.T
                 z = sole.z
-                (x0, x1), (y0, y1) = sole.x, sole.y
+                (x0, x1), (y0, y1) = _shrink(sole.x, opt.cop_scale), _shrink(sole.y, opt.cop_scale)
                 zero = np.zeros(3)
                 px = np.concatenate([z * Rt[0], -Rt[1]])  # CoP x · f_z
                 py = np.concatenate([z * Rt[1], Rt[0]])
@@ -455,6 +455,12 @@ class Step:
     wrench_maps: list[tuple[str, np.ndarray]]
     Jc: np.ndarray
     dc: np.ndarray
+
+
+def _shrink(interval: tuple[float, float], scale: float) -> tuple[float, float]:
+    """The interval scaled about its centre."""
+    c, half = 0.5 * (interval[0] + interval[1]), 0.5 * (interval[1] - interval[0]) * scale
+    return c - half, c + half
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

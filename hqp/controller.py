@@ -59,6 +59,8 @@ class HQPOptions:
             (inscribed in Coulomb's cone: effective μ cos(π/k)).
         unilateral: ``n·f ≥ f_min`` (``Contact.min_force``; split over corners).
         cop: Centre-of-pressure rows for surface contacts (wrench model).
+        cop_scale: The CoP is kept inside the sole rectangle scaled by this about its centre
+            (0 < s ≤ 1): a CoP on the very edge lets the foot tip over in simulation.
         torque_limits: ``|τ| ≤`` URDF effort.
         joint_position_limits, joint_velocity_limits, viability: Del Prete 2018 bounds.
         dt: Horizon of the discrete-time bounds (s), normally the control period.
@@ -86,6 +88,7 @@ class HQPOptions:
     friction_facets: int = 4
     unilateral: bool = True
     cop: bool = True
+    cop_scale: float = 0.8
     torque_limits: bool = True
     joint_position_limits: bool = True
     joint_velocity_limits: bool = True
@@ -113,6 +116,8 @@ class HQPOptions:
                 raise InvalidInput(
                     f"HQPOptions.{key} must be one of {valid}, got {getattr(self, key)!r}"
                 )
+        if not 0 < self.cop_scale <= 1:
+            raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
         if self.friction_facets < 3:
             raise InvalidInput(f"friction_facets must be >= 3, got {self.friction_facets}")
         for key in ("dt", "max_deceleration", "position_factor", "obstacle_deceleration"):

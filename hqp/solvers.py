@@ -78,9 +78,13 @@ class ProxQPDirect(Backend):
 
     name = "proxqp"
     DEFAULTS: Mapping[str, Any] = {
-        "eps_abs": 1e-10,
+        # The polishing step (hqp.cascade) makes the active-set solution exact, so a
+        # moderate tolerance suffices; tighter ones stall at ProxSuite's residual floor
+        # (~1e-8 on these problems) and burn max_iter × max_iter_in iterations.
+        "eps_abs": 1e-7,
         "eps_rel": 0.0,
-        "max_iter": 5000,
+        "max_iter": 1000,
+        "max_iter_in": 200,
     }
     # Note: ProxSuite 0.8.0's default eps_primal_inf = 1e-4 declares some thin (but feasible)
     # lower levels infeasible; lowering it makes solve() hang on some of them (max_iter is

@@ -363,3 +363,71 @@ def test_reports_name_levels_and_never_nan():
     cmd = hqp.HQPController(g1).compute(standing(g1), stack)
     fz = sum(w[2] for w in cmd.contact_wrenches.values())
     assert abs(fz - g1.mass * 9.81) / (g1.mass * 9.81) < 0.05
+
+
+def test_obstacle_distance_is_kept():
+    """The hand is driven into a sphere: the obstacle row binds and the predicted distance
+    one step ahead stays above the safety margin."""
+    from scenarios import Kinematics, ObstacleTask, Sphere
+
+    g1 = robot_named("g1")
+    st = standing(g1)
+    kin = Kinematics(g1)
+    kin.update(st.q, st.v)
+    hand = kin.placement(g1.frame_id(HAND["g1"])).translation
+    sphere = Sphere(centre=tuple(hand + [0.0, 0.0, 0.15]), radius=0.05)
+    tasks = [
+        ComTask("com", axes="xy", priority=1),
+        PositionTask(
+            "hand",
+            frame=HAND["g1"],
+            priority=2,
+            target=Target(relative=(0.0, 0.0, 0.3)),
+            gains=Gains(kp=400.0),
+        ),
+        PostureTask("posture", priority=3, pose="stand"),
+        ObstacleTask("ball", frames=[HAND["g1"]], sphere=sphere, safety=0.05),
+    ]
+    stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
+    v = np.zeros(g1.nv)
+    # A small ā: the viability bound on d̈ binds before the position one.
+    opts = hqp.HQPOptions(obstacle_deceleration=0.5)
+    cmd = hqp.HQPController(g1, options=opts).compute(State(st.q, v, 0.0), stack)
+    assert cmd.failure is None
+    assert any(a.startswith("ball:") for a in cmd.active)
+    prox = tasks[-1].proximities(kin, 0.0)[0]
+    dd = float(prox.J[0] @ cmd.qdd + prox.drift)
+    dt = opts.dt
+    assert prox.distance + dt * prox.rate + dt * dt * dd >= 0.05 - 1e-9
+    assert cmd.level("hand").residuals["hand"] > 1.0  # the hand task gives way
+
+
+def test_effort_task_is_skipped_with_a_note():
+    from scenarios import EffortTask
+
+    g1 = robot_named("g1")
+    stack = Stack(
+        g1,
+        [ComTask("com", axes="xy"), EffortTask("effort", priority=2)],
+        [SurfaceContact(f) for f in g1.soles],
+    )
+    cmd = hqp.HQPController(g1).compute(standing(g1), stack)
+    assert cmd.failure is None and "EffortTask" in cmd.levels[0].note
+
+
+def test_proxqp_warm_start_modes_agree_over_steps():
+    g1 = robot_named("g1")
+    stack = four_level_stack(g1, friction=0.3, com=(0.01, 0.0))
+    q = standing(g1).q
+    out = {}
+    for mode in ("projected", "previous"):
+        ctrl = hqp.HQPController(g1, solver_settings={"warm_start": mode})
+        cmds = []
+        for k in range(3):
+            v = np.zeros(g1.nv)
+            v[6:] = 0.01 * k
+            cmds.append(ctrl.compute(State(q, v, 0.002 * k), stack))
+        out[mode] = cmds
+    for a, b in zip(out["projected"], out["previous"], strict=True):
+        assert a.failure is None and b.failure is None
+        assert rel(a.tau, b.tau) < 1e-6
