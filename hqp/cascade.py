@@ -253,7 +253,7 @@ class Cascade:
                     w0 = B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
                     qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
                     method, iters = "qp", qp.iterations
-                    if not qp.ok and feasible:
+                    if not qp.ok and feasible and "MAX_ITER" not in qp.status:
                         # A feasible start (w = 0) and a failure: degenerate active sets or
                         # tolerances. Retry once with bounds relaxed 100 times more.
                         wide = 100.0 * self.relaxation

@@ -83,8 +83,8 @@ class ProxQPDirect(Backend):
         # (~1e-8 on these problems) and burn max_iter × max_iter_in iterations.
         "eps_abs": 1e-7,
         "eps_rel": 0.0,
-        "max_iter": 1000,
-        "max_iter_in": 200,
+        "max_iter": 300,
+        "max_iter_in": 30,
     }
     # Note: ProxSuite 0.8.0's default eps_primal_inf = 1e-4 declares some thin (but feasible)
     # lower levels infeasible; lowering it makes solve() hang on some of them (max_iter is
