@@ -101,17 +101,23 @@ class PointContact(Contact):
         return kin.drift(kin.robot.frame_id(self.frame))[:3]
 
 
+FORCE_TOL = 1e-6  # N
+
+
 def contact_wrench(contact: Contact, force: np.ndarray) -> np.ndarray:
     """The 6D wrench ``[f; τ]`` of a contact's force vector (3 → zero torque)."""
     return force if contact.dim == 6 else np.concatenate([force, np.zeros(3)])
 
 
 def friction_usage(contact: Contact, wrench: np.ndarray, normal: np.ndarray) -> float:
-    """|f_t| / (μ f_n): 1 on the cone's surface, > 1 outside, inf when pulling (f_n ≤ 0)."""
+    """|f_t| / (μ f_n): 1 on the cone's surface, > 1 outside, inf when pulling (f_n < 0) or
+    sliding without load. Forces below ``FORCE_TOL`` (N, solver round-off) count as zero."""
     fn = float(normal @ wrench[:3])
     ft = float(np.linalg.norm(wrench[:3] - fn * normal))
-    if fn <= 1e-9:
-        return float("inf") if ft > 1e-9 or fn < -1e-9 else 0.0
+    if ft <= FORCE_TOL and fn > -FORCE_TOL:
+        return 0.0
+    if fn <= FORCE_TOL:
+        return float("inf")
     return ft / (contact.friction * fn)
 
 

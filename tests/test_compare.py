@@ -15,9 +15,9 @@ from scenarios.scenario import load_scenario
 CONTROLLERS = ["analytic", "hqp"]
 
 
-def _lockstep(name: str, duration: float):
+def _lockstep(name: str, duration: float, reference: str = "analytic"):
     scenario = load_scenario(name, duration=duration)
-    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep", reference="analytic")
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep", reference=reference)
     return runs, summarize(runs, CONTROLLERS)
 
 
@@ -38,7 +38,9 @@ def test_expected_equal_steps_agree(name, duration):
 
 
 def test_low_friction_differs_because_of_the_cone():
-    _, summary = _lockstep("low_friction", 1.0)
+    # The QP drives (the analytic forces slip on this floor); both are evaluated on its states.
+    runs, summary = _lockstep("low_friction", 1.0, reference="hqp")
+    assert runs[0].end == "completed", runs[0].end_message
     pair = summary["pairs"][0]
     assert pair["expected_equal_steps"] < pair["steps_compared"]
     friction = {r: n for r, n in pair["reasons"].items() if "friction" in r}
