@@ -52,19 +52,22 @@ def _readme_block(marker: str) -> str:
 
 
 def test_readme_main_command_runs(tmp_path):
-    """The README's first command, minus the venv set-up, in this interpreter."""
+    """The README's first command (minus the venv set-up) in this interpreter: the default
+    comparison, shortened to 0.3 s of simulated time to keep the suite fast."""
     command = _readme_block("main-command").split("&&")[-1].strip()
     argv = shlex.split(command)
     assert Path(argv[0]).name == "crosswbc"
+    assert argv[1:] == ["compare"]  # the main job is the default comparison
     run = subprocess.run(
-        [sys.executable, "-m", "compare.cli", *argv[1:]],
+        [sys.executable, "-m", "compare.cli", *argv[1:], "--duration", "0.3"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
         timeout=600,
     )
-    assert run.returncode == 0, run.stderr
-    assert "reports" in run.stdout
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (tmp_path / "reports" / "reach_gaze" / "report.html").is_file()
+    assert "AGREE" in run.stdout
 
 
 def test_ci_runs_the_readme_test_command():
