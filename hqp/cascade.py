@@ -31,7 +31,7 @@ import numpy as np
 
 from .constraints import Inequalities
 from .levels import Level
-from .solvers import Backend
+from .solvers import Backend, QPResult
 
 
 @dataclass
@@ -107,7 +107,9 @@ class Cascade:
         relaxation: float = 1e-7,
         active_tol: float = 1e-5,
         fallback: Backend | None = None,
+        active_set_guess: bool = True,
     ) -> None:
+        self.active_set_guess = active_set_guess
         self.backend = backend
         self.fallback = fallback
         self.rank_tol = rank_tol
@@ -156,6 +158,72 @@ class Cascade:
         res.level0_rank, res.level0_residual = rank, residual
         return res
 
+    def _guess(self, P, r, C, lower, upper, lo, up, w_free, max_iter: int = 8, start=None):
+        """A small primal-dual active-set loop started from the rows the unconstrained
+        step violates: hold the guessed rows at their bounds, solve the equality-constrained
+        least squares exactly, and accept when it is feasible and the KKT multipliers have
+        the right signs (sufficient for optimality: the level is a convex QP). Most control
+        steps only add a bound or two to the previous step's, so this usually avoids the QP.
+
+        Returns ``(w, iterations)`` or None (then the QP backend decides)."""
+        if start is None:
+            y = C @ w_free
+            with np.errstate(invalid="ignore"):
+                act_up = y > up
+                act_lo = (y < lo) & ~act_up
+        else:
+            act_up, act_lo = start
+        n = w_free.shape[0]
+        thr = self.rank_tol * max(float(np.linalg.norm(P)), 1e-300)
+        for it in range(1, max_iter + 1):
+            act = act_up | act_lo
+            idx = np.flatnonzero(act)
+            if idx.size == 0 or idx.size > n:
+                return None
+            Ca = C[idx]
+            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(float(np.linalg.norm(Ca)), 1e-300))
+            if rank < idx.size:
+                # Degenerate (dependent active rows, e.g. a pyramid apex): keep an
+                # independent subset (pivoted QR); the others get zero multipliers and must
+                # hold by themselves (checked below with the feasibility test).
+                from scipy.linalg import qr
+
+                _, _, piv = qr(Ca.T, pivoting=True, mode="economic", check_finite=False)
+                sub = np.zeros(idx.size, dtype=bool)
+                sub[piv[:rank]] = True
+                dropped = idx[~sub]
+                idx = idx[sub]
+                Ca = C[idx]
+                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(float(np.linalg.norm(Ca)), 1e-300))
+                if rank < idx.size:
+                    return None
+                act = act.copy()
+                act[dropped] = False
+            da = np.where(act_up[idx], upper[idx], lower[idx])
+            wp = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
+            N = Vt[rank:].T
+            if N.shape[1]:
+                U2, S2, Vt2, rank2 = _null_space(P @ N, thr)
+                s2 = r - P @ wp
+                wp = wp + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s2) / S2[:rank2]))
+            grad = P.T @ (P @ wp - r)
+            # ∇f + Caᵀ λ = 0 (Ca has full row rank: λ is unique).
+            lam = -(U[:, :rank] @ ((Vt[:rank] @ grad) / S[:rank]))
+            tol = 1e-9 * (1.0 + float(np.abs(grad).max(initial=0.0)))
+            wrong = np.where(act_up[idx], lam < -tol, lam > tol)
+            yp = C @ wp
+            with np.errstate(invalid="ignore"):
+                v_up = (yp > up) & ~act
+                v_lo = (yp < lo) & ~act
+            if not wrong.any() and not v_up.any() and not v_lo.any():
+                return wp, it
+            if wrong.any():  # release the row with the most wrong-signed multiplier
+                j = idx[int(np.argmax(np.where(wrong, np.abs(lam), -1.0)))]
+                act_up[j] = act_lo[j] = False
+            act_up |= v_up
+            act_lo |= v_lo
+        return None
+
     def _polish(self, P, r, C, lower, upper, lo, up, w):
         """Refine a QP solution on its active set (as OSQP's polishing).
 
@@ -170,6 +238,10 @@ class Cascade:
                 act_u = y >= upper - tol * (1.0 + np.abs(upper))
                 act_l = (y <= lower + tol * (1.0 + np.abs(lower))) & ~act_u
             act = act_u | act_l
+            # Exact optimum on the QP's active set, certified by the KKT signs.
+            kkt = self._guess(P, r, C, lower, upper, lo, up, w, start=(act_u.copy(), act_l.copy()))
+            if kkt is not None:
+                return kkt[0], True
         else:
             act = np.zeros(0, dtype=bool)
         n = w.shape[0]
@@ -247,12 +319,24 @@ class Cascade:
                     lon, upn = lo[keep] * inv, up[keep] * inv
                     # Relax the bounds: the previous level's point (w = 0) is then strictly
                     # feasible despite the solvers' own tolerances.
-                    lon = lon - self.relaxation * (1.0 + np.abs(lon))
-                    upn = upn + self.relaxation * (1.0 + np.abs(upn))
-                    prev = self._previous.get(k)
-                    w0 = B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
-                    qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
-                    method, iters = "qp", qp.iterations
+                    # Relative to the original bound (a friction row's bound is 0 whatever
+                    # the current force), in the normalized units of the row.
+                    with np.errstate(invalid="ignore"):
+                        lon = lon - self.relaxation * (1.0 + np.abs(ineq.lower[keep])) * inv
+                        upn = upn + self.relaxation * (1.0 + np.abs(ineq.upper[keep])) * inv
+                    guess = None
+                    if feasible and self.active_set_guess:
+                        guess = self._guess(P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, w)
+                    if guess is not None:
+                        qp = QPResult(guess[0], True, "solved", guess[1], 0.0)
+                        method, iters = "active-set guess", guess[1]
+                    else:
+                        prev = self._previous.get(k)
+                        w0 = (
+                            B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
+                        )
+                        qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
+                        method, iters = "qp", qp.iterations
                     if not qp.ok and feasible and "MAX_ITER" not in qp.status:
                         # A feasible start (w = 0) and a failure: degenerate active sets or
                         # tolerances. Retry once with bounds relaxed 100 times more.

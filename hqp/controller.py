@@ -77,6 +77,9 @@ class HQPOptions:
         fallback_solver: Backend for the levels the chosen one fails on although their
             start point is feasible (degenerate active sets, false infeasibility
             detection); ``None`` to disable. Active-set quadprog is exact there.
+        active_set_guess: Before a level's QP, try a few exact active-set iterations from
+            the rows its closed-form step violates (accepted only when feasible with
+            KKT multipliers of the right sign, i.e. optimal); the QP runs otherwise.
     """
 
     mode: str = "strict"
@@ -104,6 +107,7 @@ class HQPOptions:
     feasibility_tol: float = 1e-9
     cond_cutoff: float = 1e6
     fallback_solver: str | None = "quadprog"
+    active_set_guess: bool = True
 
     def __post_init__(self) -> None:
         choices = {
@@ -197,6 +201,7 @@ class HQPController:
         self.cascade = Cascade(
             self.backend,
             fallback=fallback,
+            active_set_guess=o.active_set_guess,
             rank_tol=o.rank_tol,
             qp_regularization=o.qp_regularization,
             feasibility_tol=o.feasibility_tol,

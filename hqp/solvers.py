@@ -15,6 +15,15 @@ with no equality constraints (they are eliminated by the basis). Backends:
   ``"qpsolvers:"`` when the name clashes with a direct path (``"qpsolvers:proxqp"``).
 
 The registry is filled at import time with the backends whose import succeeds.
+
+Accuracy: the cascade polishes every QP solution on its active set (exact least squares
+with the active rows held at their bounds), and when that fails refines the level with the
+exact active-set backend (``HQPOptions.fallback_solver``, quadprog by default). Iterative
+backends can therefore run at moderate tolerances (ProxSuite: ``eps_abs = 1e-7``; tighter
+ones stall at its residual floor) and still agree with the active-set ones to ~1e-9.
+Measured (tests/test_hqp.py): all backends agree to < 1e-5 on the G1/Talos 4-level stack with
+friction/CoP rows active; on the stiff low-friction case daqp (declares thin lower levels
+infeasible) and OSQP (first order, no convergence to 1e-9 in 2·10⁴ iterations) do not.
 """
 
 from __future__ import annotations

@@ -34,10 +34,12 @@ warnings.filterwarnings("ignore", message="Converted matrix")
 HAND = {"g1": "right_wrist_yaw_link", "talos": "arm_right_7_link"}
 TORSO = {"g1": "torso_link", "talos": "torso_2_link"}
 SOLVERS = hqp.available_solvers()
-# Backends that reach 1e-5 agreement on the stiff low-friction case (thin feasible sets in
-# the lower levels). daqp declares them infeasible; OSQP (first order) does not converge to
-# the needed accuracy in 2·10⁵ iterations.
-ROBUST = tuple(s for s in SOLVERS if s not in ("daqp", "osqp"))
+# Backends that, alone (no quadprog fallback), reach 1e-5 agreement on the stiff
+# low-friction case (thin feasible sets in the lower levels): daqp declares them infeasible,
+# OSQP (first order) does not converge in 2·10⁴ iterations, PIQP fails on Talos.
+ROBUST = tuple(s for s in SOLVERS if s not in ("daqp", "osqp", "piqp"))
+# OSQP alone does not solve the friction case either.
+ROBUST_FRICTION = tuple(s for s in SOLVERS if s != "osqp")
 
 
 def four_level_stack(robot, *, friction=1.0, com=(0.0, 0.0), kp=100.0, min_force=0.0):
@@ -91,7 +93,35 @@ def test_bad_solver_settings_are_rejected(solver, settings):
 def _reference(robot_name: str, case: str):
     robot = robot_named(robot_name)
     stack = _case_stack(robot, case)
-    return hqp.HQPController(robot, solver="quadprog").compute(standing(robot), stack)
+    opts = hqp.HQPOptions(active_set_guess=False)
+    return hqp.HQPController(robot, solver="quadprog", options=opts).compute(standing(robot), stack)
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+@pytest.mark.parametrize("case", ["friction", "stiff"])
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_backends_agree_with_the_default_fallback(solver, case, robot_name):
+    """The default options (quadprog refines what the backend's active set gets wrong, the
+    active-set guess is off so that the backend is called): every backend agrees."""
+    robot = robot_named(robot_name)
+    opts = hqp.HQPOptions(active_set_guess=False)
+    cmd = hqp.HQPController(robot, solver=solver, options=opts).compute(
+        standing(robot), _case_stack(robot, case)
+    )
+    ref = _reference(robot_name, case)
+    assert cmd.failure is None, cmd.failure
+    assert rel(cmd.qdd, ref.qdd) < 1e-5 and rel(cmd.tau, ref.tau) < 1e-5
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+@pytest.mark.parametrize("case", ["friction", "stiff"])
+def test_active_set_guess_equals_the_qp(case, robot_name):
+    robot = robot_named(robot_name)
+    ctrl = hqp.HQPController(robot)
+    cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
+    ref = _reference(robot_name, case)
+    assert cmd.failure is None
+    assert rel(cmd.qdd, ref.qdd) < 1e-6 and rel(cmd.tau, ref.tau) < 1e-6
 
 
 def _case_stack(robot, case):
@@ -106,11 +136,21 @@ def _case_stack(robot, case):
 @pytest.mark.parametrize("case", ["inactive", "friction", "stiff"])
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_backends_agree(solver, case, robot_name):
-    if case == "stiff" and solver not in ROBUST:
-        pytest.skip(f"{solver} cannot solve the thin lower levels of the stiff case accurately")
+    if (case == "stiff" and solver not in ROBUST) or (
+        case == "friction" and solver not in ROBUST_FRICTION
+    ):
+        pytest.skip(
+            f"{solver} alone cannot solve the thin lower levels of this case accurately "
+            "(see test_backends_agree_with_the_default_fallback)"
+        )
     robot = robot_named(robot_name)
     ref = _reference(robot_name, case)
-    cmd = hqp.HQPController(robot, solver=solver).compute(standing(robot), _case_stack(robot, case))
+    # No active-set guess and no fallback: every inequality level goes to this backend.
+    opts = hqp.HQPOptions(active_set_guess=False, fallback_solver=None)
+    ctrl = hqp.HQPController(robot, solver=solver, options=opts)
+    cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
+    if case != "inactive":
+        assert any(lv.method.startswith("qp") for lv in ctrl.last.levels)
     assert cmd.failure is None, cmd.failure
     assert rel(cmd.qdd, ref.qdd) < 1e-5
     assert rel(cmd.tau, ref.tau) < 1e-5
