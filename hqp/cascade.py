@@ -148,13 +148,15 @@ class Cascade:
         else:
             x0, B0, rank, residual = np.zeros(nx), np.eye(nx), 0, 0.0
         has_ineq = ineq is not None and ineq.size > 0
+        record: list | None = None
         if fast_path or not has_ineq:
-            res = self._run(x0, B0, levels, None)
+            record = []
+            res = self._run(x0, B0, levels, None, record)
             if not has_ineq or ineq.violation(res.x) <= self.feasibility_tol:
                 res.path = "fast"
                 res.level0_rank, res.level0_residual = rank, residual
                 return res
-        res = self._run(x0, B0, levels, ineq)
+        res = self._run(x0, B0, levels, ineq, None, record)
         res.level0_rank, res.level0_residual = rank, residual
         return res
 
@@ -277,11 +279,25 @@ class Cascade:
             return w, False
         return wp, True
 
-    def _run(self, x, B, levels, ineq) -> CascadeResult:
+    def _run(self, x, B, levels, ineq, record=None, reuse=None) -> CascadeResult:
+        """One pass over the levels. ``record``: list filled with each level's
+        ``(x, B, result)`` (closed-form pass); ``reuse``: such a list — its leading levels
+        whose closed-form point satisfies the inequalities are taken as they are (the
+        inequality pass would compute exactly the same)."""
         results: list[LevelResult] = []
         feasible = ineq is None or ineq.violation(x) <= self.feasibility_tol
         out = CascadeResult(x, results, "cascade")
+        start = 0
+        if reuse is not None and ineq is not None:
+            for xk, Bk, lr in reuse:
+                if ineq.violation(xk) > self.feasibility_tol:
+                    break
+                x, B, feasible = xk, Bk, True
+                results.append(lr)
+                start += 1
         for k, level in enumerate(levels):
+            if k < start:
+                continue
             t0 = time.perf_counter()
             r_dim = B.shape[1]
             A = level.A
@@ -401,5 +417,7 @@ class Cascade:
             results.append(
                 LevelResult(rank, S, threshold, status, iters, time.perf_counter() - t0, method, x)
             )
+            if record is not None:
+                record.append((x, B, results[-1]))
         out.x = x
         return out
