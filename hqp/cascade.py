@@ -118,6 +118,8 @@ class Cascade:
         self.relaxation = relaxation
         self.active_tol = active_tol
         self._previous: dict[int, np.ndarray] = {}
+        self._fast_failed = False
+        self._step = 0
 
     def solve(
         self,
@@ -149,10 +151,16 @@ class Cascade:
             x0, B0, rank, residual = np.zeros(nx), np.eye(nx), 0, 0.0
         has_ineq = ineq is not None and ineq.size > 0
         record: list | None = None
+        # Skip the closed-form pass when it failed at the previous step (inequalities
+        # usually stay active for a while); retry it every 10 steps. Same result either way.
+        self._step += 1
+        if fast_path and has_ineq and self._fast_failed and self._step % 10:
+            fast_path = False
         if fast_path or not has_ineq:
             record = []
             res = self._run(x0, B0, levels, None, record)
-            if not has_ineq or ineq.violation(res.x) <= self.feasibility_tol:
+            self._fast_failed = has_ineq and ineq.violation(res.x) > self.feasibility_tol
+            if not self._fast_failed:
                 res.path = "fast"
                 res.level0_rank, res.level0_residual = rank, residual
                 return res
@@ -393,9 +401,12 @@ class Cascade:
                         )
                         out.x = x
                         return out
-                    w, polished = self._polish(
-                        P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
-                    )
+                    if guess is not None:  # already exact (KKT-certified)
+                        w, polished = guess[0], True
+                    else:
+                        w, polished = self._polish(
+                            P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
+                        )
                     if not polished and self.fallback is not None and r_dim and rank:
                         # The iterate's active set is not exact (iterative solvers stop at
                         # their tolerance): refine with the exact active-set fallback.
