@@ -26,6 +26,7 @@ from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.sim import Simulator
+from scenarios.tasks import EffortTask
 
 from .controllers import make_controller
 
@@ -77,6 +78,7 @@ class Run:
     achieved: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_x: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_x_des: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    task_kinds: dict[str, str] = field(default_factory=dict)
     tracks: dict[str, ControllerTrack] = field(default_factory=dict)
     end: str = "completed"  # or "fell", "controller error"
     end_time: float | None = None
@@ -162,6 +164,9 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
+    run.task_kinds = {t.name: t.kind for _, tasks in probe.levels for t in tasks}
+    # Criteria (effort) have no task coordinates to track.
+    tracked = [t for _, tasks in probe.levels for t in tasks if not isinstance(t, EffortTask)]
     frames = [c.frame for c in scenario.contacts]
     fids = {f: robot.frame_id(f) for f in frames}
     obstacle_tasks = [t for t in probe.constraints if hasattr(t, "sphere")]
@@ -178,13 +183,15 @@ def simulate(
             stacks = {n: s.with_contacts(contacts) for n, s in stacks.items()}
             probe = probe.with_contacts(contacts)
             in_force = probe.contacts
-        terms = [task.evaluate(kin, state.t) for _, tasks in probe.levels for task in tasks]
+        terms = [task.evaluate(kin, state.t) for task in tracked]
         if k % scenario.decimation == 0:
             try:
                 for n in names:
                     cmds[n] = controllers[n].compute(state, stacks[n])
-            except CrossWBCError as err:
-                run.end, run.end_time, run.end_message = "controller error", state.t, f"{n}: {err}"
+            except Exception as err:  # any controller failure ends the run, reported
+                kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
+                run.end, run.end_time = "controller error", state.t
+                run.end_message = f"{n}: {kind}{err}"
                 break
         tau = cmds[driver].tau
         if not np.all(np.isfinite(tau)):

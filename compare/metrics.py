@@ -14,6 +14,11 @@ from .harness import ControllerTrack, Run
 
 LIMIT_TOLERANCE = 1e-3  # rad or rad/s beyond a limit before it counts as a violation
 
+# Task kinds a controller leaves out by design: a stack holding one of them cannot give the
+# same command in both (hqp: the effort criterion of eq. 4.44 is a posture law of the
+# analytic controller; PlaCo has no obstacle or effort counterpart).
+NOT_IMPLEMENTED = {"hqp": {"effort"}, "placo": {"effort", "obstacle"}}
+
 
 @dataclass
 class PairVerdict:
@@ -66,7 +71,13 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
     """Compare two controllers evaluated on the same states of ``run``."""
     ta, tb = run.tracks[a], run.tracks[b]
     steps = run.steps
-    reasons = [_reasons(ta, k) + _reasons(tb, k) for k in range(steps)]
+    skipped = [
+        f"{name} ({kind}) not implemented by {c}"
+        for c in (a, b)
+        for name, kind in run.task_kinds.items()
+        if kind in NOT_IMPLEMENTED.get(c, ())
+    ]
+    reasons = [skipped + _reasons(ta, k) + _reasons(tb, k) for k in range(steps)]
     expected = np.array([not r for r in reasons], dtype=bool)
     tau_a, tau_b = np.asarray(ta.tau), np.asarray(tb.tau)
     qdd_a, qdd_b = np.asarray(ta.qdd), np.asarray(tb.qdd)

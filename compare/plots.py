@@ -40,7 +40,8 @@ def task_tracking(runs: list[Run]) -> bytes:
             ax_e.semilogy(t, np.maximum(err, 1e-12), color=_color(run.driver), label=run.driver)
             x = np.asarray(run.task_x[name])
             xd = np.asarray(run.task_x_des[name])
-            if x.shape == xd.shape and x.shape[1] <= 3:
+            comparable = run.task_kinds.get(name) != "gaze"  # gaze: sight axis vs a point
+            if comparable and x.shape == xd.shape and x.shape[1] <= 3:
                 for j in range(x.shape[1]):
                     ax_x.plot(
                         t,

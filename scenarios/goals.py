@@ -55,16 +55,24 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Sine(Trajectory):
-    """``centre + amplitude · sin(2π f t + phase)`` per coordinate."""
+    """``centre + r(t) · amplitude · sin(2π f t + phase)`` per coordinate.
+
+    ``ramp`` (s, optional): the amplitude grows with the smoothstep ``r = 3u² − 2u³``,
+    ``u = t / ramp``, so that position, velocity and acceleration all start continuous
+    (a plain sine starting at rest still starts with its peak acceleration A ω²).
+    """
 
     amplitude: tuple[float, ...]
     frequency: float
     centre: tuple[float, ...] | None = None
     phase: float = 0.0
+    ramp: float = 0.0
 
     def __post_init__(self) -> None:
         if self.frequency < 0:
             raise InvalidInput(f"sine frequency must be >= 0, got {self.frequency}")
+        if self.ramp < 0:
+            raise InvalidInput(f"sine ramp must be >= 0, got {self.ramp}")
         if self.centre is not None and len(self.centre) != len(self.amplitude):
             raise InvalidInput("sine centre and amplitude must have the same length")
 
@@ -77,7 +85,18 @@ class Sine(Trajectory):
         c = np.zeros_like(a) if self.centre is None else np.asarray(self.centre, float)
         w = 2.0 * np.pi * self.frequency
         s, co = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
-        return c + a * s, a * w * co, -a * w * w * s
+        r, dr, ddr = 1.0, 0.0, 0.0
+        if self.ramp > 0 and t < self.ramp:
+            u = max(t, 0.0) / self.ramp
+            r, dr, ddr = (
+                3 * u**2 - 2 * u**3,
+                (6 * u - 6 * u**2) / self.ramp,
+                (6 - 12 * u) / self.ramp**2,
+            )
+        x = a * s
+        v = a * w * co
+        acc = -a * w * w * s
+        return c + r * x, r * v + dr * x, r * acc + 2 * dr * v + ddr * x
 
 
 @dataclass(frozen=True)

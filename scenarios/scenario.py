@@ -431,7 +431,10 @@ def _parse_trajectory(r: _Reader) -> Trajectory | None:
     kind = raw.get("kind")
     if kind == "sine":
         tr = _Reader(
-            r.file, raw, r.key("trajectory"), {"kind", "amplitude", "frequency", "centre", "phase"}
+            r.file,
+            raw,
+            r.key("trajectory"),
+            {"kind", "amplitude", "frequency", "centre", "phase", "ramp"},
         )
         amp = tr.vector("amplitude", None)
         return Sine(
@@ -439,6 +442,7 @@ def _parse_trajectory(r: _Reader) -> Trajectory | None:
             frequency=tr.number("frequency", minimum=0.0),
             centre=tr.vector("centre", len(amp), None),  # type: ignore[arg-type]
             phase=tr.number("phase", 0.0),
+            ramp=tr.number("ramp", 0.0, minimum=0.0),
         )
     if kind == "waypoints":
         tr = _Reader(r.file, raw, r.key("trajectory"), {"kind", "times", "points"})

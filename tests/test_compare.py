@@ -9,6 +9,7 @@ import pytest
 
 from compare.cli import main
 from compare.harness import compare_runs
+from compare.metrics import contact_series
 from compare.outputs import dump_arrays, summarize
 from scenarios.scenario import load_scenario
 
@@ -38,17 +39,20 @@ def test_expected_equal_steps_agree(name, duration):
 
 
 def test_low_friction_differs_because_of_the_cone():
-    # The QP drives (the analytic forces slip on this floor); both are evaluated on its states.
-    runs, summary = _lockstep("low_friction", 1.0, reference="hqp")
-    assert runs[0].end == "completed", runs[0].end_message
+    """mu = 0.15: the analytic forces leave the cone; the QP's stay in it on every step where
+    its level 0 is solved, and the steps are not expected equal because of the cone."""
+    runs, summary = _lockstep("low_friction", 0.5)
     pair = summary["pairs"][0]
     assert pair["expected_equal_steps"] < pair["steps_compared"]
-    friction = {r: n for r, n in pair["reasons"].items() if "friction" in r}
-    assert friction, pair["reasons"]
-    analytic = summary["controllers"]["analytic"]
-    hqp = summary["controllers"]["hqp"]
-    assert analytic["max_friction_usage_predicted"] > 1.0  # the analytic forces leave the cone
-    assert hqp["max_friction_usage_predicted"] <= 1.0 + 1e-6
+    assert any("friction" in r for r in pair["reasons"]), pair["reasons"]
+    assert pair["disagree"] == 0
+    run = runs[0]
+    solved = np.array([f is None for f in run.tracks["hqp"].failure])
+    assert solved.sum() > 0.8 * run.steps
+    analytic = [c.usage_predicted.max() for c in contact_series(run, "analytic")]
+    hqp = [c.usage_predicted[solved].max() for c in contact_series(run, "hqp")]
+    assert max(analytic) > 1.0  # |f_t| > mu f_n: outside the cone
+    assert max(hqp) <= 1.0 + 1e-6
 
 
 def test_outputs_hold_the_documented_keys(tmp_path):

@@ -196,3 +196,15 @@ def test_saturated_law_equals_pd_below_the_limits():
     v = np.array([2.0, 0.0, 0.0])
     a = reference_acceleration(np.zeros(3), -v, np.zeros(3), Gains(kp=25.0, vmax=1.0), v)
     np.testing.assert_allclose(a, -10.0 * v)
+
+
+def test_ramped_sine_is_smooth_and_consistent():
+    """Velocity and acceleration of a ramped sine are the derivatives of its position."""
+    traj = Sine(amplitude=(0.05, 0.02), frequency=1.5, ramp=1.0)
+    x0, v0, a0 = traj.sample(0.0)
+    np.testing.assert_allclose(np.r_[x0, v0, a0], 0.0, atol=1e-15)
+    h = 1e-6
+    for t in (0.2, 0.7, 0.999, 1.3):
+        (xm, vm, _), (_, v, a), (xp, vp, _) = traj.sample(t - h), traj.sample(t), traj.sample(t + h)
+        np.testing.assert_allclose((xp - xm) / (2 * h), v, atol=1e-6)
+        np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=1e-5)
