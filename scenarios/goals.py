@@ -75,6 +75,9 @@ class Sine(Trajectory):
             raise InvalidInput(f"sine ramp must be >= 0, got {self.ramp}")
         if self.centre is not None and len(self.centre) != len(self.amplitude):
             raise InvalidInput("sine centre and amplitude must have the same length")
+        values = [*self.amplitude, *(self.centre or ()), self.frequency, self.phase, self.ramp]
+        if not np.all(np.isfinite(np.asarray(values, float))):
+            raise InvalidInput(f"sine parameters must be finite, got {self}")
 
     @property
     def dim(self) -> int:  # type: ignore[override]
@@ -113,6 +116,10 @@ class Waypoints(Trajectory):
             raise InvalidInput(f"waypoint times must increase strictly, got {self.times}")
         if len({len(p) for p in self.points}) != 1:
             raise InvalidInput("all waypoints must have the same length")
+        if not np.all(np.isfinite(np.asarray(self.points, float))) or not np.all(
+            np.isfinite(np.asarray(self.times, float))
+        ):
+            raise InvalidInput("waypoint times and points must be finite")
 
     @property
     def dim(self) -> int:  # type: ignore[override]

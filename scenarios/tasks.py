@@ -404,6 +404,7 @@ class _JointSubsetTask(Task):
     def __init__(self, name: str, *, joints: Sequence[str] | None = None, **kwargs) -> None:
         self.joints = tuple(joints) if joints is not None else None
         self._idx = np.zeros(0, dtype=int)
+        self._selection: np.ndarray | None = None
         super().__init__(name, **kwargs)
 
     def bind(self, robot: Robot) -> None:
@@ -422,6 +423,15 @@ class _JointSubsetTask(Task):
         if self._robot is None:
             raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
         return len(self._idx)
+
+    def _coordinates(self, kin):
+        idx = self._idx
+        if self._selection is None or self._selection.shape != (len(idx), kin.model.nv):
+            J = np.zeros((len(idx), kin.model.nv))
+            J[np.arange(len(idx)), 6 + idx] = 1.0
+            J.setflags(write=False)  # shared across steps: a constant selection matrix
+            self._selection = J
+        return self._selection, np.zeros(len(idx)), kin.q[7 + idx].copy()
 
 
 class PostureTask(_JointSubsetTask):
@@ -453,13 +463,6 @@ class PostureTask(_JointSubsetTask):
             for joint in self.pose:
                 if joint not in names:
                     raise UnknownJoint(joint, names)
-
-    def _coordinates(self, kin):
-        nv = kin.model.nv
-        idx = self._idx
-        J = np.zeros((len(idx), nv))
-        J[np.arange(len(idx)), 6 + idx] = 1.0
-        return J, np.zeros(len(idx)), kin.q[7 + idx].copy()
 
     def _anchor_from(self, kin):
         if self.target is not None or self.pose is None:
@@ -508,9 +511,6 @@ class JointLimitsTask(_JointSubsetTask):
         if self._robot is None:
             raise InvalidInput(f"task {self.name}: limits unknown before bind(robot)")
         return self._robot.q_min[self._idx], self._robot.q_max[self._idx]
-
-    def _coordinates(self, kin):
-        return PostureTask._coordinates(self, kin)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)

@@ -208,3 +208,12 @@ def test_ramped_sine_is_smooth_and_consistent():
         (xm, vm, _), (_, v, a), (xp, vp, _) = traj.sample(t - h), traj.sample(t), traj.sample(t + h)
         np.testing.assert_allclose((xp - xm) / (2 * h), v, atol=1e-6)
         np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=1e-5)
+
+
+def test_trajectories_reject_non_finite_values():
+    from scenarios import Waypoints
+
+    with pytest.raises(InvalidInput, match="finite"):
+        Sine(amplitude=(float("nan"),), frequency=1.0)
+    with pytest.raises(InvalidInput, match="finite"):
+        Waypoints(times=(0.0, 1.0), points=((0.0,), (float("inf"),)))
