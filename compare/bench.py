@@ -52,6 +52,7 @@ FRAMES = {
 }
 FRAMES["talos_full"] = FRAMES["talos"]
 SUPPORTS = ("double", "single", "free")
+SCALING = ("analytic", "hqp/proxqp", "floor")  # controllers of the scaling tables
 
 
 @dataclass
@@ -280,40 +281,29 @@ def run_benchmark(
         echo(format_ratios(table))
         rows += table
     small = max(100, steps // 2)
-    if "levels" in sections:
-        table = []
-        for levels in range(1, 9):
-            table += measure(
-                r,
-                levels=levels,
-                controllers=("analytic", "hqp/proxqp", "floor"),
-                steps=small,
-                stack_name=stack,
-            )
-        echo(format_table(table, f"scaling with the number of levels on {robot}"))
-        rows += table
-    if "robots" in sections:
-        table = []
-        for name in ("g1", "talos", "talos_full"):
-            table += measure(
-                _cached_robot(name),
-                controllers=("analytic", "hqp/proxqp", "floor"),
-                steps=small,
-                stack_name=stack,
-            )
-        echo(format_table(table, "scaling with the robot (standard stack)"))
-        rows += table
-    if "support" in sections:
-        table = []
-        for support in SUPPORTS:
-            table += measure(
-                r,
-                support=support,
-                controllers=("analytic", "hqp/proxqp", "floor"),
-                steps=small,
-                stack_name=stack,
-            )
-        echo(format_table(table, f"double support, single support, free flight on {robot}"))
+    sweeps = {
+        "levels": (
+            f"scaling with the number of levels on {robot}",
+            [(r, {"levels": n}) for n in range(1, 9)],
+        ),
+        "robots": (
+            "scaling with the robot (standard stack)",
+            [(_cached_robot(n), {}) for n in ("g1", "talos", "talos_full")],
+        ),
+        "support": (
+            f"double support, single support, free flight on {robot}",
+            [(r, {"support": s}) for s in SUPPORTS],
+        ),
+    }
+    for section, (title, configs) in sweeps.items():
+        if section not in sections:
+            continue
+        table = [
+            row
+            for model, options in configs
+            for row in measure(model, controllers=SCALING, steps=small, stack_name=stack, **options)
+        ]
+        echo(format_table(table, title))
         rows += table
     return rows
 
@@ -321,12 +311,12 @@ def run_benchmark(
 def format_table(rows: list[Row], title: str) -> str:
     lines = [
         f"\n{title}",
-        f"{'robot':<11}{'support':<8}{'lvl':>4}  {'controller':<10}{'solver':<17}"
+        f"{'robot':<11}{'support':<8}{'lvl':>4}  {'controller':<11}{'solver':<17}"
         f"{'median µs':>10}{'p90 µs':>9}{'p99 µs':>9}{'max µs':>9}{'steps/s':>9}",
     ]
     for r in rows:
         lines.append(
-            f"{r.robot:<11}{r.support:<8}{r.levels:>4}  {r.controller:<10}{r.solver:<17}"
+            f"{r.robot:<11}{r.support:<8}{r.levels:>4}  {r.controller:<11}{r.solver:<17}"
             f"{r.median_us:>10.0f}{r.p90_us:>9.0f}{r.p99_us:>9.0f}{r.max_us:>9.0f}"
             f"{1e6 / r.median_us:>9.0f}"
         )

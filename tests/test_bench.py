@@ -1,0 +1,42 @@
+"""The benchmark command runs and writes the documented rows (numbers are not asserted)."""
+
+from __future__ import annotations
+
+import json
+
+from compare.bench import run_benchmark, write_json
+from compare.cli import main
+
+KEYS = {
+    "robot",
+    "stack",
+    "support",
+    "levels",
+    "controller",
+    "solver",
+    "median_us",
+    "p90_us",
+    "max_us",
+    "steps",
+}
+
+
+def test_bench_rows_and_json(tmp_path):
+    lines: list[str] = []
+    rows = run_benchmark(steps=5, sections=("support",), echo=lines.append)
+    assert {r.support for r in rows} == {"double", "single", "free"}
+    assert {r.controller for r in rows} == {"analytic", "hqp", "floor"}
+    assert all(r.median_us > 0 and r.steps == 5 for r in rows)
+    assert any("free flight" in line for line in lines)
+    path = tmp_path / "bench.json"
+    write_json(rows, path)
+    data = json.loads(path.read_text())
+    assert KEYS <= set(data[0])
+
+
+def test_bench_cli_bad_robot_exits_2(capsys):
+    try:
+        code = main(["bench", "--robot", "asimo"])
+    except SystemExit as exit_:  # argparse rejects choices itself
+        code = exit_.code
+    assert code == 2
