@@ -280,7 +280,7 @@ def run_benchmark(
             echo(f"tsid: skipped — {why}")
         echo(format_ratios(table))
         rows += table
-    small = max(100, steps // 2)
+    small = max(1, steps // 2)  # the sweeps take half as many steps per configuration
     sweeps = {
         "levels": (
             f"scaling with the number of levels on {robot}",

@@ -26,12 +26,12 @@ def test_bench_rows_and_json(tmp_path):
     rows = run_benchmark(steps=5, sections=("support",), echo=lines.append)
     assert {r.support for r in rows} == {"double", "single", "free"}
     assert {r.controller for r in rows} == {"analytic", "hqp", "floor"}
-    assert all(r.median_us > 0 and r.steps == 5 for r in rows)
+    assert all(r.median_us > 0 and r.steps == 2 for r in rows)  # sweeps: steps // 2
     assert any("free flight" in line for line in lines)
     path = tmp_path / "bench.json"
     write_json(rows, path)
     data = json.loads(path.read_text())
-    assert KEYS <= set(data[0])
+    assert set(data[0]) >= KEYS
 
 
 def test_bench_cli_bad_robot_exits_2(capsys):
