@@ -18,7 +18,6 @@ from scenarios import (
     PositionTask,
     PostureTask,
     Simulator,
-    Sine,
     Stack,
     State,
     SurfaceContact,
@@ -26,6 +25,7 @@ from scenarios import (
 )
 from scenarios.contacts import cop_margin, friction_usage
 from scenarios.errors import InvalidInput, UnknownFrame
+from scenarios.goals import Trajectory
 
 from .helpers import random_state, robot_named
 
@@ -357,13 +357,18 @@ def test_nan_state_is_invalid_input():
         hqp.HQPController(g1).compute(State(q, st.v), four_level_stack(g1))
 
 
+class _NaNTrajectory(Trajectory):
+    """A user trajectory that goes wrong at run time (Sine/Waypoints reject NaN up front)."""
+
+    dim = 2
+
+    def sample(self, t):
+        return np.array([np.nan, 0.0]), np.zeros(2), np.zeros(2)
+
+
 def test_nan_reference_names_the_task():
     g1 = robot_named("g1")
-    tasks = [
-        ComTask(
-            "com", axes="xy", priority=1, trajectory=Sine(amplitude=(np.nan, 0.0), frequency=1.0)
-        )
-    ]
+    tasks = [ComTask("com", axes="xy", priority=1, trajectory=_NaNTrajectory())]
     stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
     with pytest.raises(InvalidInput, match="com"):
         hqp.HQPController(g1).compute(State(standing(g1).q, standing(g1).v, 0.1), stack)
