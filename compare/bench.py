@@ -162,13 +162,15 @@ def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Cal
 
             for solver in available_solvers():
                 out[f"hqp/{solver}"] = lambda s=solver: HQPController(
-                    robot, solver=s, options=HQPOptions(dt=dt)
+                    robot, solver=s, options=HQPOptions(dt=dt, diagnostics=False)
                 )
         elif name.startswith("hqp/"):
             from hqp import HQPController, HQPOptions
 
             solver = name.split("/", 1)[1]
-            out[name] = lambda s=solver: HQPController(robot, solver=s, options=HQPOptions(dt=dt))
+            out[name] = lambda s=solver: HQPController(
+                robot, solver=s, options=HQPOptions(dt=dt, diagnostics=False)
+            )
         elif name == "placo":
             from .peers.placo_adapter import PlacoController, placo_available
 

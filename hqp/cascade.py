@@ -23,11 +23,13 @@ the same point (tested in ``tests/test_hqp.py``).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from .constraints import Inequalities
 from .levels import Level
@@ -61,6 +63,8 @@ class CascadeResult:
 
 
 _DEBUG = bool(os.environ.get("HQP_DEBUG"))
+_svd_f = _umath_linalg.svd_f  # full Vt
+_svd_s = _umath_linalg.svd_s  # thin
 
 
 def _debug(*args):
@@ -69,13 +73,26 @@ def _debug(*args):
 
 
 def _null_space(P: np.ndarray, threshold: float):
-    """SVD of P: (U, S, Vt, rank) with the full Vt (null space) but only the thin U."""
+    """SVD of P: (U, S, Vt, rank) with the full Vt (null space) but only the thin U.
+
+    NumPy's SVD kernels are called directly (what ``np.linalg.svd`` calls: bit-identical
+    factors, without its wrapper's overhead, which dominates on these small matrices);
+    ``np.linalg.svd`` itself (which raises ``LinAlgError``) only when they did not
+    converge (NaN output)."""
     m, r = P.shape
     if float(np.sqrt(np.einsum("ij,ij->", P, P))) <= threshold:
         return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
-    U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
+    U, S, Vt = (_svd_f if m < r else _svd_s)(P, signature="d->ddd")
+    if S.size and S[0] != S[0]:
+        U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
     rank = int(np.count_nonzero(threshold < S))
     return U, S, Vt, rank
+
+
+def _fro(A: np.ndarray) -> float:
+    """``np.linalg.norm(A)`` (Frobenius) without its dispatch overhead, same arithmetic."""
+    a = A.ravel(order="K")
+    return math.sqrt(a @ a)
 
 
 class Cascade:
@@ -314,7 +331,7 @@ class Cascade:
                 continue
             P = A @ B
             r = level.b - A @ x
-            threshold = self.rank_tol * max(float(np.linalg.norm(A)), 1e-300)
+            threshold = self.rank_tol * max(_fro(A), 1e-300)
             U, S, Vt, rank = _null_space(P, threshold)
             w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
             status, iters, method = "solved", 0, "closed_form"

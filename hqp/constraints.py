@@ -134,6 +134,44 @@ def joint_acceleration_bounds(
     return lower, upper, fam_lo, fam_hi
 
 
+def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viability):
+    """The ``(lower, upper)`` of :func:`joint_acceleration_bounds` without the families
+    (the same arithmetic, fewer temporaries; the families are only needed for names)."""
+    n = q.shape[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dtv = dt * v
+        if position:
+            p_lo = (q_min - q - dtv) / c
+            p_hi = (q_max - q - dtv) / c
+        else:
+            p_lo = np.full(n, -INF)
+            p_hi = np.full(n, INF)
+        lower, upper = p_lo, p_hi
+        if velocity:
+            lower = np.maximum(lower, (-v_max - v) / dt)
+            upper = np.minimum(upper, (v_max - v) / dt)
+        if viability:
+            dt2 = 2 * dt * dt
+            b = 2 * dt * v + 2 * a * c
+            D = q_max - q - dtv
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            hi = np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / dt2, -v / dt)
+            hi = np.where(np.isfinite(D), hi, INF)
+            b = -2 * dt * v + 2 * a * c
+            D = q - q_min + dtv
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            lo = -np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / dt2, v / dt)
+            lo = np.where(np.isfinite(D), lo, -INF)
+            lower = np.maximum(lower, lo)
+            upper = np.minimum(upper, hi)
+    bad = lower > upper
+    if bad.any():
+        mid = np.clip(0.5 * (lower + upper), p_lo, p_hi)
+        lower = np.where(bad, mid, lower)
+        upper = np.where(bad, mid, upper)
+    return lower, upper
+
+
 _FAMILY = ("position", "velocity", "viability")
 
 
@@ -217,6 +255,7 @@ class LevelZero:
         self._torque_rows = np.flatnonzero(np.isfinite(self.effort) & (self.effort > 0))
         self._jnames = robot.joint_names
         self._layouts: dict = {}
+        self._wmaps: dict = {}
 
     # -- layout ---------------------------------------------------------------------------------
     def _static(self, contacts, blocks, nx) -> dict:
@@ -268,6 +307,18 @@ class LevelZero:
         self._layouts[key] = lay
         return lay
 
+    def _wrench_map(self, b: ContactBlock, d: int, nx: int) -> np.ndarray:
+        """The constant (read-only, shared between steps) wrench map of a contact whose
+        variables are its wrench / s."""
+        key = (b.start, d, nx)
+        W = self._wmaps.get(key)
+        if W is None:
+            W = np.zeros((6, nx))
+            W[:d, b.start : b.start + d] = self.scale * np.eye(d)
+            W.setflags(write=False)
+            self._wmaps[key] = W
+        return W
+
     def layout(self, contacts: tuple[Contact, ...]) -> list[ContactBlock]:
         blocks = []
         start = self.nv
@@ -305,9 +356,9 @@ class LevelZero:
             dc_rows.append(c.drift(kin))
             R = kin.placement(fid).rotation
             rotations.append(R)
-            W = np.zeros((6, nx))
             r0 = b.start - nv
             if b.corners:
+                W = np.zeros((6, nx))
                 P = c.corners_world(kin)  # 4 × 3, world-aligned, relative to frame origin
                 for i in range(4):
                     sl = slice(b.start + 3 * i, b.start + 3 * i + 3)
@@ -318,7 +369,7 @@ class LevelZero:
                     K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
             else:
                 d = c.dim
-                W[:d, b.start : b.start + d] = s * np.eye(d)
+                W = self._wrench_map(b, d, nx)
                 K[r0 : r0 + d] = s * Jc
                 force_maps.append((b.start, c, R, 1.0))
             wrench_maps.append((c.frame, W))
@@ -391,22 +442,35 @@ class LevelZero:
             row += nr
         if lay["joint_rows"] is not None:
             robot = self.robot
-            lo, up, flo, fup = joint_acceleration_bounds(
-                kin.q[7:],
-                kin.v[6:],
+            jargs = (
+                kin.q[7:].copy(),
+                kin.v[6:].copy(),
                 robot.q_min if opt.joint_position_limits else lay["ninf"],
                 robot.q_max if opt.joint_position_limits else lay["pinf"],
                 robot.v_max if opt.joint_velocity_limits else lay["pinf"],
-                dt=opt.dt,
-                max_deceleration=opt.max_deceleration,
-                position_factor=opt.position_factor,
-                position=opt.joint_position_limits,
-                velocity=opt.joint_velocity_limits,
-                viability=opt.joint_position_limits and opt.viability,
             )
-            lower[row : row + n] = lo
-            upper[row : row + n] = up
-            fam = (flo, fup)
+            lower[row : row + n], upper[row : row + n] = _joint_bounds(
+                *jargs,
+                opt.dt,
+                opt.max_deceleration,
+                opt.position_factor * opt.dt * opt.dt,
+                opt.joint_position_limits,
+                opt.joint_velocity_limits,
+                opt.joint_position_limits and opt.viability,
+            )
+
+            def fam(jargs=jargs, opt=opt):
+                # Which family binds per joint: only for the names of active rows.
+                return joint_acceleration_bounds(
+                    *jargs,
+                    dt=opt.dt,
+                    max_deceleration=opt.max_deceleration,
+                    position_factor=opt.position_factor,
+                    position=opt.joint_position_limits,
+                    velocity=opt.joint_velocity_limits,
+                    viability=opt.joint_position_limits and opt.viability,
+                )[2:]
+
             row += n
         prox_names = []
         for task, p in prox:
@@ -431,8 +495,9 @@ class LevelZero:
             up_n = list(lay["upper_names"])
             if fam is not None:
                 jn = self._jnames
-                lo_n += [f"{jn[j]}:{_FAMILY[f]}_lower" for j, f in enumerate(fam[0])]
-                up_n += [f"{jn[j]}:{_FAMILY[f]}_upper" for j, f in enumerate(fam[1])]
+                flo, fup = fam()
+                lo_n += [f"{jn[j]}:{_FAMILY[f]}_lower" for j, f in enumerate(flo)]
+                up_n += [f"{jn[j]}:{_FAMILY[f]}_upper" for j, f in enumerate(fup)]
             lo_n += prox_names
             up_n += [""] * len(prox_names)
             return lo_n, up_n

@@ -80,6 +80,10 @@ class HQPOptions:
         active_set_guess: Before a level's QP, try a few exact active-set iterations from
             the rows its closed-form step violates (accepted only when feasible with
             KKT multipliers of the right sign, i.e. optimal); the QP runs otherwise.
+        diagnostics: Fill ``Command.levels`` (per-level reports: achieved values,
+            residuals, singular values, active rows) and ``Command.active``. ``False``
+            (benchmarks) skips them: τ, q̈, the contact wrenches and ``failure`` are the
+            same, ``levels`` is empty and ``active`` is ``()``.
     """
 
     mode: str = "strict"
@@ -108,6 +112,7 @@ class HQPOptions:
     cond_cutoff: float = 1e6
     fallback_solver: str | None = "quadprog"
     active_set_guess: bool = True
+    diagnostics: bool = True
 
     def __post_init__(self) -> None:
         choices = {
@@ -309,12 +314,12 @@ class HQPController:
                     )
                     continue
                 term = task.evaluate(kin, t)
-                for what, arr in (("a_ref", term.a_ref), ("J", term.J), ("drift", term.drift)):
-                    if not np.all(np.isfinite(arr)):
-                        raise InvalidInput(
-                            f"task {task.name}: {what} holds NaN or inf at t={t} (check the "
-                            "state, the target and the gains)"
-                        )
+                if not (
+                    np.isfinite(term.a_ref).all()
+                    and np.isfinite(term.J).all()
+                    and np.isfinite(term.drift).all()
+                ):
+                    _check_term(task.name, term, t)
                 terms.append(term)
                 weights.append(task.weight)
             if not terms:
@@ -378,6 +383,16 @@ class HQPController:
             qdd = np.zeros(nv)
             x = np.zeros_like(x)
         wrenches = {frame: W @ x for frame, W in step.wrench_maps}
+        if not self.options.diagnostics:
+            return Command(
+                tau=tau,
+                qdd=qdd,
+                contact_wrenches=wrenches,
+                levels=[],
+                active=(),
+                failure=failure,
+                solve_time=time.perf_counter() - t_start,
+            )
         ineq = step.ineq
         active = ineq.active(x) if ineq.size else ()
         reports: list[LevelReport] = []
@@ -489,6 +504,16 @@ class HQPController:
             rank_threshold=lr.threshold,
             note=note,
         )
+
+
+def _check_term(name: str, term, t: float) -> None:
+    """InvalidInput naming the first non-finite array of a task term (as before)."""
+    for what, arr in (("a_ref", term.a_ref), ("J", term.J), ("drift", term.drift)):
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInput(
+                f"task {name}: {what} holds NaN or inf at t={t} (check the "
+                "state, the target and the gains)"
+            )
 
 
 def _level0_note(stack: Stack) -> str:
