@@ -48,6 +48,11 @@ class NullSpaceController:
             as one non-prioritized macro task (2.71); constraints stay on top.
         self_collision: :class:`~analytic.constraints.SelfCollisionPair` s watched as
             top-priority repulsions (5.34–5.36).
+        diagnostics: Compute every level's spectrum (κ(Λ*⁻¹), κ(J*), eigenvalues and exact
+            rank threshold in the reports, as the comparison harness needs). When False
+            (benchmarks), Γ, q̈ and the contact wrenches are the same to round-off and the
+            ranks exact, but ``cond_J``/``cond_Lambda_inv`` are NaN, ``singular_values`` is
+            empty and a full-rank level counts as feasible.
 
     Attributes:
         last_support: :class:`~analytic.support.Support` of the last step.
@@ -66,6 +71,7 @@ class NullSpaceController:
         keep_null_spaces: bool = False,
         hierarchy: str = "prioritized",
         self_collision: Sequence[SelfCollisionPair] = (),
+        diagnostics: bool = True,
     ) -> None:
         if not cond_cutoff > 1.0:
             raise InvalidInput(f"cond_cutoff must be > 1, got {cond_cutoff}")
@@ -86,6 +92,7 @@ class NullSpaceController:
         self.feasibility = feasibility
         self.release_locks = release_locks
         self.keep_null_spaces = keep_null_spaces
+        self.diagnostics = bool(diagnostics)
         self.kin = Kinematics(robot)
         self.locks = LockBook()
         self.last_support: Support | None = None
@@ -103,7 +110,16 @@ class NullSpaceController:
         ``self.kin.update``."""
         kin = self.kin
         Js, drift = support_jacobian(kin, contacts)
-        return Support(kin.M, kin.h, kin.v, Js, drift, self.robot.n, self.rank_tol)
+        return Support(
+            kin.M,
+            kin.h,
+            kin.v,
+            Js,
+            drift,
+            self.robot.n,
+            self.rank_tol,
+            spectrum=self.diagnostics,
+        )
 
     def task_levels(self, stack: Stack, t: float) -> list[LevelSpec]:
         """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7).
@@ -170,7 +186,11 @@ class NullSpaceController:
         )
         all_levels = ([top] if top is not None else []) + levels
         sol = prioritized_torques(
-            sup, all_levels, rank_tol=self.rank_tol, keep_null_spaces=self.keep_null_spaces
+            sup,
+            all_levels,
+            rank_tol=self.rank_tol,
+            keep_null_spaces=self.keep_null_spaces,
+            diagnostics=self.diagnostics,
         )
         tau = sol.Gamma
         qdd = sup.qdd(tau)
@@ -208,8 +228,12 @@ class NullSpaceController:
             include_locks=False,
             self_collision=self.self_collision,
         )
+        # Only Γ of the trial is used: no spectra needed.
         trial = prioritized_torques(
-            sup, ([top] if top is not None else []) + levels, rank_tol=self.rank_tol
+            sup,
+            ([top] if top is not None else []) + levels,
+            rank_tol=self.rank_tol,
+            diagnostics=False,
         )
         qdd = sup.qdd(trial.Gamma)
         nv_base = kin.model.nv - self.robot.n
@@ -232,7 +256,7 @@ class NullSpaceController:
             row += m
         full = ls.rank == spec.dim
         kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J
-        feasible = bool(full and kappa <= self.cond_cutoff)
+        feasible = bool(full and not kappa > self.cond_cutoff)  # κ is NaN without diagnostics
         notes = []
         if ls.rank == 0:
             status = "degraded"
@@ -265,7 +289,7 @@ class NullSpaceController:
             iterations=0,
             solve_time=0.0,
             residuals=residuals,
-            singular_values=ls.Lambda.eigenvalues.copy(),
+            singular_values=ls.Lambda.eigenvalues.copy() if self.diagnostics else np.zeros(0),
             rank_threshold=ls.Lambda.threshold,
             note="; ".join(notes),
         )

@@ -24,7 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import NumericalFailure
-from .linalg import PsdInverse, condition_top, psd_pinv
+from .linalg import (
+    PsdInverse,
+    condition_top,
+    eigvals_desc,
+    psd_norm_bounds,
+    psd_pinv,
+    spectral_norm_sym,
+)
 from .support import Support
 
 
@@ -73,7 +80,8 @@ class LevelSolution:
         Gamma: Γ_k = J*ᵀ_{k|prec(k)} F_k (3.20), n.
         cond_J: κ(J*_{k|prec(k)}) over the kept rank (3.41).
         cond_Lambda_inv: κ(Λ*⁻¹_{k|prec(k)}) over the kept rank (3.42, 5.25).
-        scale: ‖J_k A⁻¹ J_kᵀ‖₂, the reference of the rank threshold.
+        scale: ‖J_k A⁻¹ J_kᵀ‖₂, the reference of the rank threshold (without diagnostics an
+            upper bound, ‖J_k A⁻¹ J_kᵀ‖_F, unless the exact value was needed).
         N: N*_{k|prec(k)} = I − J̄* J* (3.33), kept only on request.
     """
 
@@ -109,6 +117,7 @@ def prioritized_torques(
     *,
     rank_tol: float = 1e-10,
     keep_null_spaces: bool = False,
+    diagnostics: bool = True,
 ) -> PrioritizedSolution:
     """Γ = Σ_k J*ᵀ_{k|prec(k)} F_k (3.30) for levels given from the highest priority down.
 
@@ -117,6 +126,10 @@ def prioritized_torques(
         levels: Levels, highest priority first.
         rank_tol: Eigenvalues of Λ*⁻¹_{k|prec(k)} ≤ rank_tol·‖J_k A⁻¹ J_kᵀ‖₂ count as zero.
         keep_null_spaces: Store N*_{k|prec(k)} (3.33) in each level (for checks of A.1).
+        diagnostics: Compute each level's spectrum now (κ(Λ*⁻¹), κ(J*), eigenvalues for the
+            reports). When False, Γ is the same (the rank is certified by a pivoted Cholesky
+            factor, falling back to the eigen decomposition) but ``cond_J`` and
+            ``cond_Lambda_inv`` are NaN and the eigenvalues are computed only if accessed.
 
     Returns:
         The :class:`PrioritizedSolution` (Γ in N·m, actuated-joint order).
@@ -132,8 +145,20 @@ def prioritized_torques(
         Jprio = Jstar @ N_prec  # (3.14)
         JpPhi = Jprio @ Phi
         Lambda_inv = JpPhi @ Jprio.T  # (3.19)
-        scale = support.inertia_scale(J)
-        Lam = psd_pinv(Lambda_inv, scale, rank_tol)
+        if diagnostics:
+            scale = support.inertia_scale(J)
+            Lam = psd_pinv(Lambda_inv, scale, rank_tol)
+        else:
+            JAJ = J @ support.Ainv @ J.T
+            bounds = psd_norm_bounds(JAJ)
+            Lam = psd_pinv(
+                Lambda_inv,
+                lambda JAJ=JAJ: spectral_norm_sym(JAJ),
+                rank_tol,
+                spectrum=False,
+                scale_bounds=bounds,
+            )
+            scale = Lam.threshold / rank_tol if rank_tol > 0 else bounds[1]
         # (3.26)–(3.28): Λ*(a_ref − J̇v − J q̈_passive − J A⁻¹(SNs)ᵀ Σ Γ_i)
         JB = J @ support.B
         comp = -spec.drift - J @ support.qdd_passive - JB @ Gamma  # μ*, p*, higher Γ_i
@@ -152,9 +177,12 @@ def prioritized_torques(
         Jbar = JpPhi.T @ Lam.inverse  # (3.36)
         Nk_term = Jbar @ Jprio
         N_prec = N_prec - Nk_term  # (3.40)
-        if spec.dim and Lam.rank:
+        if not diagnostics:
+            sigma = np.zeros(0)
+            cond_J = float("nan")
+        elif spec.dim and Lam.rank:
             # Singular values of J*_{k|prec(k)} from the eigenvalues of J* J*ᵀ (m × m).
-            ev = np.linalg.eigvalsh(Jprio @ Jprio.T)[::-1]
+            ev = eigvals_desc(Jprio @ Jprio.T)
             sigma = np.sqrt(np.maximum(ev, 0.0))
             cond_J = condition_top(sigma, Lam.rank)
         else:
@@ -169,7 +197,7 @@ def prioritized_torques(
                 F=F,
                 Gamma=Gk,
                 cond_J=cond_J,
-                cond_Lambda_inv=Lam.condition,
+                cond_Lambda_inv=Lam.condition if diagnostics else float("nan"),
                 scale=scale,
                 singular_values=sigma,
                 N=(np.eye(n) - Nk_term) if keep_null_spaces else None,

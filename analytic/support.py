@@ -21,10 +21,10 @@ All matrices are dense numpy arrays; ``A`` is factored once per step (Cholesky) 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrs
 
 from .errors import NumericalFailure
-from .linalg import PsdInverse, psd_pinv, spectral_norm_sym
+from .linalg import PsdInverse, chol_inverse, psd_pinv, spectral_norm_sym
 
 
 class Support:
@@ -62,35 +62,49 @@ class Support:
         Js_drift: np.ndarray,
         n_actuated: int,
         rank_tol: float = 1e-10,
+        *,
+        spectrum: bool = True,
     ) -> None:
         nv = A.shape[0]
         n = int(n_actuated)
         self.nv, self.n, self.rank_tol = nv, n, rank_tol
         self.A, self.h = A, h
-        try:
-            self._cho = cho_factor(A, lower=True, check_finite=True)
-        except (np.linalg.LinAlgError, ValueError) as exc:
+        # A⁻¹ from the Cholesky factor (LAPACK potrf/potri), once per step: every later A⁻¹X
+        # is a product.
+        got = chol_inverse(A) if np.isfinite(A.sum()) else None
+        if got is None:
             raise NumericalFailure(
                 "the mass matrix Cholesky factor", "A is not positive definite at this q"
-            ) from exc
-        # A⁻¹ from the Cholesky factor, once per step: every later A⁻¹X is a product.
-        Ainv = cho_solve(self._cho, np.eye(nv), check_finite=False)
-        self.Ainv = 0.5 * (Ainv + Ainv.T)
+            )
+        self.Ainv, self._chol = got
         self.Js = Js
         self.Js_drift = Js_drift
         ms = Js.shape[0]
         self.ms = ms
+        self._Lambda_s_pinv: PsdInverse | None = None
         if ms:
             AinvJsT = self.Ainv @ Js.T  # nv × ms
             Lambda_s_inv = Js @ AinvJsT
-            self.Lambda_s_pinv = psd_pinv(Lambda_s_inv, None, rank_tol)
-            if self.Lambda_s_pinv.rank == ms:
-                # Independent contacts: a Cholesky solve is more accurate than the eigen
+            self._Lambda_s_inv = Lambda_s_inv
+            independent = False
+            if spectrum:
+                self._Lambda_s_pinv = psd_pinv(Lambda_s_inv, None, rank_tol)
+                independent = self._Lambda_s_pinv.rank == ms
+            else:
+                fast = psd_pinv(Lambda_s_inv, None, rank_tol, spectrum=False)
+                independent = fast.rank == ms
+                if not independent:
+                    self._Lambda_s_pinv = fast
+            got = chol_inverse(Lambda_s_inv) if independent else None
+            if got is not None:
+                # Independent contacts: a Cholesky inverse is more accurate than the eigen
                 # inverse (Js q̈ + J̇s v = 0 then holds to round-off even when Λs⁻¹ is poorly
                 # conditioned).
-                cho_s = cho_factor(Lambda_s_inv, lower=True, check_finite=False)
-                self.Lambda_s = cho_solve(cho_s, np.eye(ms), check_finite=False)
-                self.Jbar_s = cho_solve(cho_s, AinvJsT.T, check_finite=False).T  # (2.23)
+                self.Lambda_s = got[0]
+                JbarT, info = dpotrs(got[1], AinvJsT.T, lower=1)
+                if info != 0:
+                    raise NumericalFailure("J̄s", f"LAPACK dpotrs failed (info={info})")
+                self.Jbar_s = JbarT.T  # (2.23)
             else:  # redundant contacts (e.g. several points on one link): pseudo-inverse
                 self.Lambda_s = self.Lambda_s_pinv.inverse
                 self.Jbar_s = AinvJsT @ self.Lambda_s  # (2.23)
@@ -99,7 +113,7 @@ class Support:
             self._drift_force = Js.T @ (self.Lambda_s @ Js_drift)
         else:
             self.Lambda_s = np.zeros((0, 0))
-            self.Lambda_s_pinv = psd_pinv(self.Lambda_s, 0.0, rank_tol)
+            self._Lambda_s_pinv = psd_pinv(self.Lambda_s, 0.0, rank_tol)
             self.Jbar_s = np.zeros((nv, 0))
             self.Ns = np.eye(nv)
             self._drift_force = np.zeros(nv)
@@ -107,14 +121,25 @@ class Support:
         self.B = self.Ns @ self.Ainv[:, nv - n :]  # A⁻¹ (S Ns)ᵀ = Ns A⁻¹ Sᵀ (2.27), nv × n
         Phi = SNs @ self.B  # (2.42)
         self.Phi = 0.5 * (Phi + Phi.T)
-        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, None, rank_tol)
+        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, None, rank_tol, spectrum=spectrum)
         self.SNs_bar = self.B @ self.Phi_inv.inverse  # (2.40)
         self.qdd_passive = -self.Ainv @ (self.Ns.T @ h + self._drift_force)
+
+    @property
+    def Lambda_s_pinv(self) -> PsdInverse:
+        """Thresholded eigen pseudo-inverse of Λs⁻¹ (rank = number of independent contact
+        rows); computed on first access when the step did not need it."""
+        if self._Lambda_s_pinv is None:
+            self._Lambda_s_pinv = psd_pinv(self._Lambda_s_inv, None, self.rank_tol)
+        return self._Lambda_s_pinv
 
     # -- basic operations ---------------------------------------------------------------------
     def solve(self, X: np.ndarray) -> np.ndarray:
         """A⁻¹ X through the Cholesky factor of A (no explicit inverse)."""
-        return cho_solve(self._cho, X, check_finite=False)
+        out, info = dpotrs(self._chol, X, lower=1)
+        if info != 0:
+            raise NumericalFailure("A⁻¹ X", f"LAPACK dpotrs failed (info={info})")
+        return out
 
     def inertia_scale(self, J: np.ndarray) -> float:
         """‖J A⁻¹ Jᵀ‖₂, the unprojected inverse inertia of a task: the reference magnitude of

@@ -156,7 +156,7 @@ def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Cal
         if name == "analytic":
             from analytic import NullSpaceController
 
-            out["analytic"] = lambda: NullSpaceController(robot)
+            out["analytic"] = lambda: NullSpaceController(robot, diagnostics=False)
         elif name == "hqp":
             from hqp import HQPController, HQPOptions, available_solvers
 
