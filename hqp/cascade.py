@@ -150,7 +150,7 @@ class Cascade:
         nx = E.shape[1]
         if E.shape[0]:
             m = E.shape[0]
-            scale = max(float(np.linalg.norm(E)), 1e-300)
+            scale = max(_fro(E), 1e-300)
             # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
             # (e.g. redundant contacts).
             Q, R = np.linalg.qr(E.T, mode="complete")
@@ -201,14 +201,14 @@ class Cascade:
         else:
             act_up, act_lo = start
         n = w_free.shape[0]
-        thr = self.rank_tol * max(float(np.linalg.norm(P)), 1e-300)
+        thr = self.rank_tol * max(_fro(P), 1e-300)
         for it in range(1, max_iter + 1):
             act = act_up | act_lo
             idx = np.flatnonzero(act)
             if idx.size == 0 or idx.size > n:
                 return None
             Ca = C[idx]
-            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(float(np.linalg.norm(Ca)), 1e-300))
+            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
             if rank < idx.size:
                 # Degenerate (dependent active rows, e.g. a pyramid apex): keep an
                 # independent subset (pivoted QR); the others get zero multipliers and must
@@ -221,7 +221,7 @@ class Cascade:
                 dropped = idx[~sub]
                 idx = idx[sub]
                 Ca = C[idx]
-                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(float(np.linalg.norm(Ca)), 1e-300))
+                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
                 if rank < idx.size:
                     return None
                 act = act.copy()
@@ -277,7 +277,7 @@ class Cascade:
         if np.any(act):
             Ca = C[act]
             da = np.where(act_u[act], upper[act], lower[act]) - Ca @ w
-            scale = max(float(np.linalg.norm(Ca)), 1e-300)
+            scale = max(_fro(Ca), 1e-300)
             U, S, Vt, rank = _null_space(Ca, 1e-10 * scale)
             delta = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
             if np.linalg.norm(Ca @ delta - da) > 1e-8 * (1.0 + np.linalg.norm(da)):
@@ -287,9 +287,7 @@ class Cascade:
         if N.shape[1]:
             PN = P @ N
             s = r - P @ (w + delta)
-            U2, S2, Vt2, rank2 = _null_space(
-                PN, self.rank_tol * max(float(np.linalg.norm(P)), 1e-300)
-            )
+            U2, S2, Vt2, rank2 = _null_space(PN, self.rank_tol * max(_fro(P), 1e-300))
             delta = delta + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s) / S2[:rank2]))
         wp = w + delta
         if C.shape[0]:
@@ -340,12 +338,6 @@ class Cascade:
             elif ineq is not None:
                 candidate = x + B @ w
                 if ineq.violation(candidate) > self.feasibility_tol:
-                    H = P.T @ P
-                    if self.qp_regularization > 0 or self.backend.needs_pd:
-                        smax = float(S[0]) if S.size else 0.0
-                        eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
-                        H[np.diag_indices_from(H)] += eps
-                    g = -(P.T @ r)
                     CB = ineq.C @ B
                     Cx = ineq.C @ x
                     lo = ineq.lower - Cx
@@ -372,6 +364,13 @@ class Cascade:
                         qp = QPResult(guess[0], True, "solved", guess[1], 0.0)
                         method, iters = "active-set guess", guess[1]
                     else:
+                        # The QP's Hessian and gradient (only the backends need them).
+                        H = P.T @ P
+                        if self.qp_regularization > 0 or self.backend.needs_pd:
+                            smax = float(S[0]) if S.size else 0.0
+                            eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
+                            H.flat[:: H.shape[0] + 1] += eps
+                        g = -(P.T @ r)
                         prev = self._previous.get(k)
                         w0 = (
                             B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None

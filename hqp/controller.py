@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from scenarios.command import Command, LevelReport
 from scenarios.errors import InvalidInput, UnknownFrame
@@ -34,6 +35,8 @@ from .constraints import LevelZero, Step
 from .errors import LevelInfeasible
 from .levels import REGULARIZATIONS, Level, passive_acceleration, regularization_level, task_level
 from .solvers import available_solvers, make_backend
+
+_cholesky_lo = _umath_linalg.cholesky_lo
 
 
 @dataclass
@@ -328,7 +331,10 @@ class HQPController:
             levels.append(task_level(priority, terms, weights, nx, scale))
         # Regularization levels.
         M = kin.M
-        L = np.linalg.cholesky(M)
+        with np.errstate(invalid="ignore"):
+            L = _cholesky_lo(M, signature="d->d")  # np.linalg.cholesky's kernel, NaN if not PD
+        if not np.isfinite(L[-1, -1]):
+            L = np.linalg.cholesky(M)  # raises LinAlgError as before
         kinds = REGULARIZATIONS[o.regularization]
         qdd_p = passive_acceleration(M, kin.h, step.Jc, step.dc) if "gauss" in kinds else None
         reg_scale = o.regularization_weight if weighted else 1.0

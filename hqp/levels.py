@@ -23,9 +23,11 @@ same optimal set of the tasks and so breaks the equivalence (differences of O(10
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from scenarios.tasks import TaskTerm
 
@@ -87,6 +89,20 @@ def task_level(priority: int, terms, weights, nx: int, scale: float = 1.0) -> Le
     )
 
 
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for a 2-D ``b`` through NumPy's kernel directly (the same
+    LU, bit-identical, without the wrapper's overhead); the wrapper itself (which raises
+    ``LinAlgError``) when the result is not finite."""
+    with np.errstate(invalid="ignore"):
+        x = _umath_linalg.solve(a, b, signature="dd->d")
+    if not np.isfinite(x).all():
+        return np.linalg.solve(a, b)
+    return x
+
+
+_solve1 = functools.partial(_umath_linalg.solve1, signature="dd->d")
+
+
 def passive_acceleration(
     M: np.ndarray, h: np.ndarray, Jc: np.ndarray, dc: np.ndarray
 ) -> np.ndarray:
@@ -96,15 +112,13 @@ def passive_acceleration(
     """
     if Jc.shape[0] == 0:
         return -np.linalg.solve(M, h)
-    sol = np.linalg.solve(M, np.column_stack([h, Jc.T]))
+    sol = _solve(M, np.column_stack([h, Jc.T]))
     a_free, MiJt = -sol[:, 0], sol[:, 1:]
     Lam_inv = Jc @ MiJt
     rhs = -dc - Jc @ a_free
-    try:
-        f = np.linalg.solve(Lam_inv, rhs)
-        if not np.all(np.isfinite(f)):
-            raise np.linalg.LinAlgError
-    except np.linalg.LinAlgError:
+    with np.errstate(invalid="ignore"):
+        f = _solve1(Lam_inv, rhs)  # NaN when singular (np.linalg.solve would raise)
+    if not np.isfinite(f).all():
         f = np.linalg.lstsq(Lam_inv, rhs, rcond=1e-12)[0]
     return a_free + MiJt @ f
 
