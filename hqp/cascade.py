@@ -80,7 +80,7 @@ def _null_space(P: np.ndarray, threshold: float):
     ``np.linalg.svd`` itself (which raises ``LinAlgError``) only when they did not
     converge (NaN output)."""
     m, r = P.shape
-    if float(np.sqrt(np.einsum("ij,ij->", P, P))) <= threshold:
+    if _fro(P) <= threshold:
         return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
     U, S, Vt = (_svd_f if m < r else _svd_s)(P, signature="d->ddd")
     if S.size and S[0] != S[0]:

@@ -188,6 +188,7 @@ class Inequalities:
         self.upper = upper
         self._names = names
         self._cache: tuple[list[str], list[str]] | None = None
+        self._scales: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def lower_names(self) -> list[str]:
@@ -210,9 +211,12 @@ class Inequalities:
         if self.C.shape[0] == 0:
             return 0.0
         y = self.C @ x
+        if self._scales is None:  # 1 + |bound|, the same for every x of this step
+            self._scales = (1.0 + np.abs(self.upper), 1.0 + np.abs(self.lower))
+        su, sl = self._scales
         with np.errstate(invalid="ignore"):
-            over = (y - self.upper) / (1.0 + np.abs(self.upper))
-            under = (self.lower - y) / (1.0 + np.abs(self.lower))
+            over = (y - self.upper) / su
+            under = (self.lower - y) / sl
         # ±inf bounds give nan or -inf here, which max ignores through fmax.
         return float(np.fmax(np.fmax.reduce(over), np.fmax.reduce(under)))
 
