@@ -78,20 +78,28 @@ class LockBook:
             lo, hi = task.limits()
             q = kin.q[nq_base + idx]
             dq = kin.v[nv_base + idx]
-            for k, j in enumerate(idx):
-                key = (task.name, int(j))
-                up_lock, lo_lock = hi[k] - task.lock_offset, lo[k] + task.lock_offset
-                in_up = q[k] >= hi[k] - task.margin
-                in_lo = q[k] <= lo[k] + task.margin
-                if key in self.locks:
-                    if not (in_up or in_lo):
+            # Vectorized zone test; only joints in their zone (rare) are visited in Python.
+            in_up = q >= hi - task.margin
+            in_lo = q <= lo + task.margin
+            zone = in_up | in_lo
+            mine = [key for key in self.locks if key[0] == task.name]
+            if mine:
+                pos = {int(j): k for k, j in enumerate(idx)}
+                for key in mine:
+                    k = pos.get(key[1])
+                    if k is not None and not zone[k]:
                         del self.locks[key]
+            for k in np.flatnonzero(zone):
+                j = int(idx[k])
+                key = (task.name, j)
+                if key in self.locks:
                     continue
+                up_lock, lo_lock = hi[k] - task.lock_offset, lo[k] + task.lock_offset
                 name = kin.robot.joint_names[j]
-                if in_up and (dq[k] > 0 or q[k] >= up_lock):
-                    self.locks[key] = Lock(task.name, int(j), name, +1, up_lock)
-                elif in_lo and (dq[k] < 0 or q[k] <= lo_lock):
-                    self.locks[key] = Lock(task.name, int(j), name, -1, lo_lock)
+                if in_up[k] and (dq[k] > 0 or q[k] >= up_lock):
+                    self.locks[key] = Lock(task.name, j, name, +1, up_lock)
+                elif in_lo[k] and (dq[k] < 0 or q[k] <= lo_lock):
+                    self.locks[key] = Lock(task.name, j, name, -1, lo_lock)
 
     def release(self, keys: Sequence[tuple[str, int]]) -> None:
         """Unlock the given ``(task name, joint index)`` keys (hysteresis release, §5.1.2)."""

@@ -28,6 +28,8 @@ from scipy.linalg.lapack import dpotrf, dpotri, dpstrf, dsyevd
 _KEEP_MARGIN = 10.0
 _DROP_MARGIN = 10.0
 _ACCURACY = 1e-10
+# Up to this size the eigen pseudo-inverse (LAPACK dsyevd) is faster than the certificate.
+SMALL_EIGEN = 16
 
 
 def eigh_desc(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -227,6 +229,10 @@ def psd_pinv(
     if m == 0:
         return PsdInverse(np.zeros((0, 0)), 0, np.zeros(0), 0.0, np.zeros((0, 0)))
     Ms = 0.5 * (M + M.T)
+    if m <= SMALL_EIGEN:  # the eigen decomposition itself is cheapest
+        if callable(scale):
+            scale = scale()
+        return _eigen_pinv(Ms, scale, rank_tol)
     if spectrum:
         w = np.maximum(eigvals_desc(Ms), 0.0) if m > 1 else np.maximum(Ms[0], 0.0)
         s = float(w[0]) if scale is None else float(scale)

@@ -25,6 +25,7 @@ import numpy as np
 
 from .errors import NumericalFailure
 from .linalg import (
+    SMALL_EIGEN,
     PsdInverse,
     condition_top,
     eigvals_desc,
@@ -136,20 +137,25 @@ def prioritized_torques(
     """
     n = support.n
     Phi = support.Phi
-    N_prec = np.eye(n)  # N*_prec(1) = I
+    N_prec = None  # N*_prec(1) = I (not formed: products with it are skipped)
     Gamma = np.zeros(n)
     out: list[LevelSolution] = []
+    # One product J @ [SNs-bar | B | q̈_passive | A⁻¹] per level instead of four.
+    K = np.hstack([support.SNs_bar, support.B, support.qdd_passive[:, None], support.Ainv])
     for spec in levels:
         J = spec.J
-        Jstar = J @ support.SNs_bar  # (3.5)
-        Jprio = Jstar @ N_prec  # (3.14)
+        JK = J @ K
+        Jstar = JK[:, :n]  # (3.5)
+        JB = JK[:, n : 2 * n]
+        Jqdd_passive = JK[:, 2 * n]
+        JAJ = JK[:, 2 * n + 1 :] @ J.T  # J A⁻¹ Jᵀ
+        Jprio = Jstar if N_prec is None else Jstar @ N_prec  # (3.14)
         JpPhi = Jprio @ Phi
         Lambda_inv = JpPhi @ Jprio.T  # (3.19)
-        if diagnostics:
-            scale = support.inertia_scale(J)
+        if diagnostics or spec.dim <= SMALL_EIGEN:
+            scale = spectral_norm_sym(JAJ) if spec.dim else 0.0
             Lam = psd_pinv(Lambda_inv, scale, rank_tol)
         else:
-            JAJ = J @ support.Ainv @ J.T
             bounds = psd_norm_bounds(JAJ)
             Lam = psd_pinv(
                 Lambda_inv,
@@ -160,8 +166,7 @@ def prioritized_torques(
             )
             scale = Lam.threshold / rank_tol if rank_tol > 0 else bounds[1]
         # (3.26)–(3.28): Λ*(a_ref − J̇v − J q̈_passive − J A⁻¹(SNs)ᵀ Σ Γ_i)
-        JB = J @ support.B
-        comp = -spec.drift - J @ support.qdd_passive - JB @ Gamma  # μ*, p*, higher Γ_i
+        comp = -spec.drift - Jqdd_passive - JB @ Gamma  # μ*, p*, higher Γ_i
         if spec.Omega_f is None:
             F = Lam.inverse @ (spec.a_ref + comp)
         else:  # hybrid force/position control (2.68)
@@ -176,7 +181,7 @@ def prioritized_torques(
         Gamma = Gamma + Gk
         Jbar = JpPhi.T @ Lam.inverse  # (3.36)
         Nk_term = Jbar @ Jprio
-        N_prec = N_prec - Nk_term  # (3.40)
+        N_prec = (np.eye(n) if N_prec is None else N_prec) - Nk_term  # (3.40)
         if not diagnostics:
             sigma = np.zeros(0)
             cond_J = float("nan")
@@ -203,7 +208,7 @@ def prioritized_torques(
                 N=(np.eye(n) - Nk_term) if keep_null_spaces else None,
             )
         )
-    return PrioritizedSolution(Gamma, out, N_prec)
+    return PrioritizedSolution(Gamma, out, np.eye(n) if N_prec is None else N_prec)
 
 
 def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: float = 1e-10):
