@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.linalg import _umath_linalg
+from scipy.linalg.lapack import dgeqp3 as _geqp3
 
 from .constraints import Inequalities
 from .levels import Level
@@ -213,9 +214,9 @@ class Cascade:
                 # Degenerate (dependent active rows, e.g. a pyramid apex): keep an
                 # independent subset (pivoted QR); the others get zero multipliers and must
                 # hold by themselves (checked below with the feasibility test).
-                from scipy.linalg import qr
-
-                _, _, piv = qr(Ca.T, pivoting=True, mode="economic", check_finite=False)
+                # The column pivots of scipy.linalg.qr(Ca.T, pivoting=True): the same LAPACK
+                # geqp3 (unblocked at these sizes), without forming Q.
+                piv = _geqp3(Ca.T)[1] - 1
                 sub = np.zeros(idx.size, dtype=bool)
                 sub[piv[:rank]] = True
                 dropped = idx[~sub]
