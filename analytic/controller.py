@@ -7,6 +7,7 @@ computed in closed form at each step from the shared ``scenarios`` vocabulary.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -139,15 +140,12 @@ class NullSpaceController:
                 drifts.append(np.atleast_1d(d))
                 refs.append(np.atleast_1d(a))
                 rows.append((task.name, J.shape[0]))
+            if len(Js) == 1:  # a single task: copies, without the stacking calls
+                J, d, a = Js[0].copy(), drifts[0].copy(), refs[0].copy()
+            else:
+                J, d, a = np.vstack(Js), np.concatenate(drifts), np.concatenate(refs)
             levels.append(
-                LevelSpec(
-                    priority,
-                    tuple(t.name for t in tasks),
-                    np.vstack(Js),
-                    np.concatenate(drifts),
-                    np.concatenate(refs),
-                    rows=tuple(rows),
-                )
+                LevelSpec(priority, tuple(t.name for t in tasks), J, d, a, rows=tuple(rows))
             )
         return levels
 
@@ -247,12 +245,12 @@ class NullSpaceController:
     def _report(self, ls, qdd: np.ndarray) -> LevelReport:
         spec = ls.spec
         achieved = spec.J @ qdd + spec.drift
+        err = achieved - spec.a_ref
         residuals = {}
         row = 0
         for label, m in spec.rows:
-            residuals[label] = float(
-                np.linalg.norm(achieved[row : row + m] - spec.a_ref[row : row + m])
-            )
+            e = err[row : row + m]
+            residuals[label] = math.sqrt(float(e @ e))
             row += m
         full = ls.rank == spec.dim
         kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J

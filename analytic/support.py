@@ -24,7 +24,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrs
 
 from .errors import NumericalFailure
-from .linalg import PsdInverse, chol_inverse, psd_pinv, spectral_norm_sym
+from .linalg import PsdInverse, _fro, chol_inverse, psd_pinv, spectral_norm_sym
 
 
 class Support:
@@ -90,12 +90,18 @@ class Support:
             if spectrum:
                 self._Lambda_s_pinv = psd_pinv(Lambda_s_inv, None, rank_tol)
                 independent = self._Lambda_s_pinv.rank == ms
+                got = chol_inverse(Lambda_s_inv) if independent else None
             else:
-                fast = psd_pinv(Lambda_s_inv, None, rank_tol, spectrum=False)
-                independent = fast.rank == ms
-                if not independent:
-                    self._Lambda_s_pinv = fast
-            got = chol_inverse(Lambda_s_inv) if independent else None
+                # Full rank certified by the Cholesky inverse itself: λ_min ≥ 1/‖Λs‖_F and
+                # ‖Λs⁻¹‖₂ ≤ ‖Λs⁻¹‖_F, so λ_min > 10·rank_tol·‖Λs⁻¹‖₂ keeps every eigenvalue.
+                got = chol_inverse(Lambda_s_inv)
+                if got is not None and not (
+                    1.0 / _fro(got[0]) > 10.0 * rank_tol * _fro(Lambda_s_inv)
+                ):
+                    got = None
+                if got is None:
+                    independent = self.Lambda_s_pinv.rank == ms
+                    got = chol_inverse(Lambda_s_inv) if independent else None
             if got is not None:
                 # Independent contacts: a Cholesky inverse is more accurate than the eigen
                 # inverse (Js q̈ + J̇s v = 0 then holds to round-off even when Λs⁻¹ is poorly
