@@ -215,9 +215,9 @@ def psd_pinv(
         scale: Reference magnitude (e.g. ‖J A⁻¹ Jᵀ‖₂ of the unprojected task); None uses
             ‖M‖₂ itself (its largest eigenvalue).
         rank_tol: Relative threshold; eigenvalues ≤ rank_tol·scale are treated as zero.
-        spectrum: Compute the eigenvalues now (diagnostics: condition number, reports). When
-            False the rank is certified by a pivoted Cholesky factor and the eigenvalues are
-            computed only if accessed later.
+        spectrum: Compute the eigenvalues now (diagnostics: condition number, reports): the
+            eigen pseudo-inverse. When False (and m > ``SMALL_EIGEN``) the rank is certified
+            by a pivoted Cholesky factor and the eigenvalues are computed only if accessed.
         scale_bounds: (lo, hi) bounds of ``scale`` usable instead of its exact value for the
             certificate (only with ``spectrum=False``); ``scale`` may then be a callable
             returning the exact value, called only if the certificate fails.
@@ -229,19 +229,11 @@ def psd_pinv(
     if m == 0:
         return PsdInverse(np.zeros((0, 0)), 0, np.zeros(0), 0.0, np.zeros((0, 0)))
     Ms = 0.5 * (M + M.T)
-    if m <= SMALL_EIGEN:  # the eigen decomposition itself is cheapest
+    if spectrum or m <= SMALL_EIGEN:
+        # With the spectrum needed anyway, the eigen decomposition is cheaper than eigenvalues
+        # plus the Cholesky certificate; small matrices: the decomposition is cheapest.
         if callable(scale):
             scale = scale()
-        return _eigen_pinv(Ms, scale, rank_tol)
-    if spectrum:
-        w = np.maximum(eigvals_desc(Ms), 0.0) if m > 1 else np.maximum(Ms[0], 0.0)
-        s = float(w[0]) if scale is None else float(scale)
-        threshold = rank_tol * max(s, 0.0)
-        if threshold > 0.0:
-            rank = int(np.count_nonzero(w > threshold))
-            got = _certified_pinv(Ms, threshold, threshold)
-            if got is not None and got[1] == rank:
-                return PsdInverse(got[0], rank, w, threshold, None, Ms)
         return _eigen_pinv(Ms, scale, rank_tol)
     if scale_bounds is not None:
         lo, hi = scale_bounds
