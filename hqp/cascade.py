@@ -66,6 +66,8 @@ class CascadeResult:
 _DEBUG = bool(os.environ.get("HQP_DEBUG"))
 _svd_f = _umath_linalg.svd_f  # full Vt
 _svd_s = _umath_linalg.svd_s  # thin
+_qr_r_raw = _umath_linalg.qr_r_raw
+_qr_complete = _umath_linalg.qr_complete
 
 
 def _debug(*args):
@@ -154,11 +156,20 @@ class Cascade:
             scale = max(_fro(E), 1e-300)
             # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
             # (e.g. redundant contacts).
-            Q, R = np.linalg.qr(E.T, mode="complete")
-            d = np.abs(np.diag(R))
+            if m < nx:
+                # np.linalg.qr(E.T, mode="complete") through its two kernels (the same
+                # Householder QR, bit-identical; the wrapper's overhead is most of its cost).
+                a = E.T.astype(np.float64, copy=True)
+                tau = _qr_r_raw(a, signature="d->d")
+                Q = _qr_complete(a, tau, signature="dd->d")
+                Rm = np.triu(a[:m])  # R[:m]
+            else:
+                Q, R = np.linalg.qr(E.T, mode="complete")
+                Rm = R[:m]
+            d = np.abs(np.diag(Rm))
             if m <= E.shape[1] and d.min(initial=np.inf) > 1e3 * self.rank_tol * scale:
                 rank = m
-                x0 = Q[:, :m] @ np.linalg.solve(R[:m].T, e)
+                x0 = Q[:, :m] @ np.linalg.solve(Rm.T, e)
                 B0 = Q[:, m:]
             else:
                 U, S, Vt, rank = _null_space(E, self.rank_tol * scale)

@@ -260,6 +260,7 @@ class LevelZero:
         self._jnames = robot.joint_names
         self._layouts: dict = {}
         self._wmaps: dict = {}
+        self._blocks: dict = {}
 
     # -- layout ---------------------------------------------------------------------------------
     def _static(self, contacts, blocks, nx) -> dict:
@@ -324,6 +325,14 @@ class LevelZero:
         return W
 
     def layout(self, contacts: tuple[Contact, ...]) -> list[ContactBlock]:
+        # Cached per contact objects (the blocks keep them alive, so ids stay unique).
+        key = (self.options.contact_model, *map(id, contacts))
+        blocks = self._blocks.get(key)
+        if blocks is None:
+            blocks = self._blocks[key] = self._layout(contacts)
+        return blocks
+
+    def _layout(self, contacts: tuple[Contact, ...]) -> list[ContactBlock]:
         blocks = []
         start = self.nv
         corners = self.options.contact_model == "corners"

@@ -218,6 +218,7 @@ class HQPController:
             np.isfinite(robot.effort_limit) & (robot.effort_limit > 0), robot.effort_limit, np.inf
         )
         self.last: CascadeResult | None = None
+        self._min_norm: dict = {}
 
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
@@ -365,11 +366,14 @@ class HQPController:
             levels = [merged]
         else:
             levels.extend(regs)
-        levels.append(
-            regularization_level(
-                "min_norm", last_priority + 1 + len(kinds), nv, nx, scale=1e-6 if weighted else 1.0
-            )
-        )
+        key = (last_priority + 1 + len(kinds), nv, nx, 1e-6 if weighted else 1.0)
+        min_norm = self._min_norm.get(key)
+        if min_norm is None:  # constant rows: built once, read-only
+            min_norm = regularization_level("min_norm", key[0], nv, nx, scale=key[3])
+            min_norm.A.setflags(write=False)
+            min_norm.b.setflags(write=False)
+            self._min_norm[key] = min_norm
+        levels.append(min_norm)
         return _Prepared(levels, step, notes)
 
     # -- outputs --------------------------------------------------------------------------------
