@@ -19,7 +19,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf, dpotri, dpstrf, dsyevd
+from scipy.linalg.lapack import dpotrf, dpotri, dpotrs, dpstrf, dsyevd
 
 # Safety factors of the certificate (dimensionless): the smallest kept eigenvalue must exceed
 # the threshold by _KEEP_MARGIN, the dropped part must lie _DROP_MARGIN below it, and the
@@ -146,9 +146,10 @@ def _certified_pinv(M: np.ndarray, thr_lo: float, thr_hi: float) -> tuple[np.nda
     proves that the eigen threshold (somewhere in [thr_lo, thr_hi]) keeps exactly its rank.
 
     With Pᵀ M P = L Lᵀ + R (L: m × r, R the trailing Schur complement, PSD), Weyl gives
-    λ_r(M) ≥ λ_min(LᵀL) − ‖R‖ and λ_{r+1}(M) ≤ ‖R‖; λ_min(LᵀL) ≥ 1/‖(LᵀL)⁻¹‖_F and
-    ‖R‖₂ ≤ ‖R‖_F. The certificate asks λ_min(LᵀL) > 10·thr_hi, ‖R‖_F ≤ thr_lo/10 and
-    ‖R‖_F ≤ 1e-10·λ_min(LᵀL); then M⁺ (eigen, rank r) = L (LᵀL)⁻² Lᵀ up to round-off.
+    λ_r(M) ≥ λ_min(LᵀL) − ‖R‖ and λ_{r+1}(M) ≤ ‖R‖, with ‖R‖₂ ≤ ‖R‖_F and
+    λ_min(LᵀL) ≥ 1/‖W‖_F² for W = L (LᵀL)⁻¹ (WᵀW = (LᵀL)⁻¹; for r = m, 1/‖M⁻¹‖_F). The
+    certificate asks λ_min(LᵀL) > 10·thr_hi, ‖R‖_F ≤ thr_lo/10 and ‖R‖_F ≤ 1e-10·λ_min(LᵀL);
+    then M⁺ (eigen, rank r) = W Wᵀ = L (LᵀL)⁻² Lᵀ up to round-off.
 
     Returns:
         (M⁺, r), or None when the certificate fails (use the eigen pseudo-inverse).
@@ -171,19 +172,22 @@ def _certified_pinv(M: np.ndarray, thr_lo: float, thr_hi: float) -> tuple[np.nda
             return None
         return X[q[:, None], q], m
     L = np.where(_lower_mask(m), c, 0.0)[:, :r]
-    G = L.T @ L
-    got = chol_inverse(G)
-    if got is None:
+    cg, info = dpotrf(L.T @ L, lower=1, clean=1)
+    if info != 0:
         return None
-    Gi = got[0]
-    lam_lo = 1.0 / _fro(Gi)
+    WT, info = dpotrs(cg, L.T, lower=1)  # (LᵀL)⁻¹ Lᵀ
+    if info != 0:
+        return None
+    # W = L (LᵀL)⁻¹ has WᵀW = (LᵀL)⁻¹, so ‖(LᵀL)⁻¹‖₂ = ‖W‖₂² ≤ ‖W‖_F².
+    f = _fro(WT)
+    lam_lo = 1.0 / (f * f)
     R = M[p[:, None], p] - L @ L.T
     s = _fro(R)
     if not (
         lam_lo > _KEEP_MARGIN * thr_hi and _DROP_MARGIN * s <= thr_lo and s <= _ACCURACY * lam_lo
     ):
         return None
-    W = (L @ Gi)[q]  # rows back in the original order
+    W = WT.T[q]  # rows back in the original order
     return W @ W.T, r
 
 
