@@ -73,3 +73,13 @@ def test_readme_main_command_runs(tmp_path):
 def test_ci_runs_the_readme_test_command():
     assert "README.md" in (ROOT / ".ci" / "run").read_text()
     assert "pytest" in _readme_block("test-command")
+
+
+def test_readme_python_example_runs(capsys):
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)\n```", text, re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("NullSpaceController") and out[1].startswith("HQPController")
+    # Same torques from both controllers on this problem (no inequality active).
+    assert out[0].split(" ", 1)[1] == out[1].split(" ", 1)[1]
