@@ -41,17 +41,12 @@ def _cmd_show(args: argparse.Namespace) -> int:
     from PIL import Image
 
     from scenarios.scenario import load_scenario
-    from scenarios.sim import Simulator
 
     from .render import FrameRenderer
 
     scenario = load_scenario(args.scenario)
     robot = scenario.load_robot()
-    sim = Simulator(
-        robot, timestep=scenario.dt, friction=scenario.friction, obstacles=scenario.obstacles
-    )
-    state = scenario.initial_state(robot)
-    sim.reset(state.q, state.v)
+    sim = scenario.make_simulator(robot)
     renderer = FrameRenderer(sim.model, width=args.width, height=args.height)
     image = renderer.render(sim.data.qpos, mocap_pos=list(sim.data.mocap_pos))
     renderer.close()

@@ -25,7 +25,6 @@ from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
-from scenarios.sim import Simulator
 from scenarios.tasks import EffortTask
 
 from .controllers import make_controller
@@ -154,11 +153,8 @@ def simulate(
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
     stacks = {n: scenario.build_stack(robot) for n in names}
     probe = scenario.build_stack(robot)  # the harness's own view of the tasks
-    sim = Simulator(
-        robot, timestep=scenario.dt, friction=scenario.friction, obstacles=scenario.obstacles
-    )
-    state0 = scenario.initial_state(robot)
-    sim.reset(state0.q, state0.v)
+    sim = scenario.make_simulator(robot)
+    state0 = sim.state
     kin = Kinematics(robot)
     kin.update(state0.q, state0.v)
     for stack in (*stacks.values(), probe):

@@ -21,19 +21,12 @@ def keyframes(runs: list[Run], *, width: int = 400, height: int = 300) -> dict[s
     """Start, middle and end renders of each driver's run (headless MuJoCo)."""
     from PIL import Image
 
-    from scenarios.sim import Simulator
-
     from .render import FrameRenderer
 
     if not runs or not runs[0].qpos:
         return {}
     scenario = runs[0].scenario
-    sim = Simulator(
-        runs[0].robot,
-        timestep=scenario.dt,
-        friction=scenario.friction,
-        obstacles=scenario.obstacles,
-    )
+    sim = scenario.make_simulator(runs[0].robot)
     renderer = FrameRenderer(sim.model, width=width, height=height)
     out: dict[str, list[bytes]] = {}
     try:

@@ -6,8 +6,6 @@ from pathlib import Path
 
 import imageio.v2 as imageio
 
-from scenarios.sim import Simulator
-
 from .harness import Run
 from .render import FrameRenderer
 
@@ -19,9 +17,7 @@ def write_video(run: Run, path: str | Path, *, width: int = 640, height: int = 4
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     scenario = run.scenario
-    sim = Simulator(
-        run.robot, timestep=scenario.dt, friction=scenario.friction, obstacles=scenario.obstacles
-    )
+    sim = scenario.make_simulator(run.robot)
     renderer = FrameRenderer(sim.model, width=width, height=height)
     every = max(1, round(1.0 / (FPS * scenario.dt)))
     try:

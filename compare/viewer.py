@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 from scenarios.kinematics import Kinematics
-from scenarios.sim import Simulator
 
 from .controllers import make_controller
 
@@ -17,11 +16,8 @@ def run_viewer(scenario, controller: str, solver: str | None) -> None:
     robot = scenario.load_robot()
     ctrl = make_controller(controller, robot, scenario, solver=solver)
     stack = scenario.build_stack(robot)
-    sim = Simulator(
-        robot, timestep=scenario.dt, friction=scenario.friction, obstacles=scenario.obstacles
-    )
-    state = scenario.initial_state(robot)
-    sim.reset(state.q, state.v)
+    sim = scenario.make_simulator(robot)
+    state = sim.state
     kin = Kinematics(robot)
     kin.update(state.q, state.v)
     stack.start(kin)

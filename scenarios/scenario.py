@@ -24,6 +24,7 @@ from .goals import Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
 from .policies import Gains
 from .robot import Robot, load_robot
+from .sim import Simulator
 from .stack import Stack, State
 from .tasks import (
     ComTask,
@@ -186,6 +187,14 @@ class Scenario:
         else:
             joints = robot.joint_vector(self.initial_pose, base=robot.pose("stand"))
         return State(robot.standing_configuration(joints), np.zeros(robot.nv), 0.0)
+
+    def make_simulator(self, robot: Robot) -> Simulator:
+        """A MuJoCo simulation of this scenario's world (timestep, friction, obstacle spheres),
+        reset to the initial state."""
+        sim = Simulator(robot, timestep=self.dt, friction=self.friction, obstacles=self.obstacles)
+        state = self.initial_state(robot)
+        sim.reset(state.q, state.v)
+        return sim
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
