@@ -18,6 +18,8 @@ LIMIT_TOLERANCE = 1e-3  # rad or rad/s beyond a limit before it counts as a viol
 # same command in both (hqp: the effort criterion of eq. 4.44 is a posture law of the
 # analytic controller; PlaCo has no obstacle or effort counterpart).
 NOT_IMPLEMENTED = {"hqp": {"effort"}, "placo": {"effort", "obstacle"}}
+# Controllers whose law differs from the strict hierarchy by design: never expected equal.
+APPROXIMATE = {"placo": "placo weights the priorities (soft hierarchy, own ‖τ‖² cost)"}
 
 
 @dataclass
@@ -76,7 +78,7 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
         for c in (a, b)
         for name, kind in run.task_kinds.items()
         if kind in NOT_IMPLEMENTED.get(c, ())
-    ]
+    ] + [APPROXIMATE[c] for c in (a, b) if c in APPROXIMATE]
     reasons = [skipped + _reasons(ta, k) + _reasons(tb, k) for k in range(steps)]
     expected = np.array([not r for r in reasons], dtype=bool)
     tau_a, tau_b = np.asarray(ta.tau), np.asarray(tb.tau)

@@ -149,3 +149,16 @@ def test_cli_bad_file_names_key(tmp_path, capsys):
     assert main(["compare", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "'duration'" in err
+
+
+def test_placo_as_a_third_controller_is_never_expected_equal():
+    scenario = load_scenario("reach_gaze", duration=0.04)
+    names = ["analytic", "hqp", "placo"]
+    runs = compare_runs(scenario, controllers=names, mode="lockstep", reference="analytic")
+    summary = summarize(runs, names)
+    assert set(summary["controllers"]) == set(names)
+    pairs = {tuple(p["controllers"]): p for p in summary["pairs"]}
+    assert pairs[("analytic", "hqp")]["disagree"] == 0
+    for pair in (("analytic", "placo"), ("hqp", "placo")):
+        assert pairs[pair]["expected_equal_steps"] == 0
+        assert any("soft hierarchy" in r for r in pairs[pair]["reasons"])
