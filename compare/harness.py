@@ -72,6 +72,7 @@ class Run:
     v: list[np.ndarray] = field(default_factory=list)
     qdd_measured: list[np.ndarray] = field(default_factory=list)
     wrench_measured: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    contact_rotation: dict[str, list[np.ndarray]] = field(default_factory=dict)
     a_ref: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_error: dict[str, list[np.ndarray]] = field(default_factory=dict)
     achieved: dict[str, list[np.ndarray]] = field(default_factory=dict)
@@ -215,6 +216,8 @@ def simulate(
             run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
             run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
         origins = {f: kin.placement(fids[f]).translation.copy() for f in frames}
+        for f in frames:
+            run.contact_rotation.setdefault(f, []).append(kin.placement(fids[f]).rotation.copy())
         for frame, w in sim.contact_wrenches(origins).items():
             run.wrench_measured.setdefault(frame, []).append(w)
         for n in names:

@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from scenarios.contacts import SurfaceContact, cop_margin, friction_usage
-from scenarios.kinematics import Kinematics
+from scenarios.contacts import SurfaceContact, centre_of_pressure, cop_margin, friction_usage
 
 from .harness import ControllerTrack, Run
 
@@ -107,9 +106,7 @@ class ContactSeries:
 def contact_series(run: Run, controller: str) -> list[ContactSeries]:
     """Per contact: |f_t|/(μ f_n) and CoP margin of the controller's predicted wrenches and
     of MuJoCo's measured ones, along ``run``."""
-    robot = run.robot
-    declared = [c.bind(robot) for c in run.scenario.contacts]
-    kin = Kinematics(robot)
+    declared = [c.bind(run.robot) for c in run.scenario.contacts]
     track = run.tracks[controller]
     out = []
     series: dict[str, dict[str, list[float]]] = {
@@ -117,11 +114,10 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
     }
     cops: dict[str, list[np.ndarray]] = {c.frame: [] for c in declared}
     for k in range(run.steps):
-        kin.update(run.q[k], run.v[k])
         for c in declared:
-            R = kin.placement(robot.frame_id(c.frame)).rotation
+            R = run.contact_rotation[c.frame][k]
             n = R[:, 2]
-            wp = track.wrenches.get(c.frame, [np.zeros(6)] * run.steps)[k]
+            wp = track.wrenches[c.frame][k]
             wm = run.wrench_measured[c.frame][k]
             s = series[c.frame]
             s["up"].append(friction_usage(c, wp, n))
@@ -129,12 +125,9 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
             if isinstance(c, SurfaceContact):
                 s["cp"].append(cop_margin(c, wp, R))
                 s["cm"].append(cop_margin(c, wm, R))
-                f, tau = R.T @ wm[:3], R.T @ wm[3:]
-                if f[2] > 1e-6:
-                    z = c.sole.z  # type: ignore[union-attr]
-                    cops[c.frame].append(
-                        np.array([(-tau[1] + z * f[0]) / f[2], (tau[0] + z * f[1]) / f[2]])
-                    )
+                cop = centre_of_pressure(c, wm, R)
+                if cop is not None:
+                    cops[c.frame].append(cop)
     for frame, s in series.items():
         out.append(
             ContactSeries(

@@ -115,7 +115,7 @@ def conditioning(runs: list[Run], cutoff: float) -> bytes:
 def contacts(runs: list[Run]) -> bytes | None:
     """Friction usage |f_t|/(μ f_n) over time and measured CoP inside each sole."""
     run = runs[0]
-    series = {name: contact_series(r, name) for r in runs for name in [r.driver]}
+    series = {r.driver: contact_series(r, r.driver) for r in runs}
     frames = [c.frame for c in run.scenario.contacts]
     if not frames:
         return None

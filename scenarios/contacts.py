@@ -121,18 +121,28 @@ def friction_usage(contact: Contact, wrench: np.ndarray, normal: np.ndarray) -> 
     return ft / (contact.friction * fn)
 
 
-def cop_margin(contact: SurfaceContact, wrench: np.ndarray, rotation: np.ndarray) -> float:
-    """Signed distance (m) of the centre of pressure inside the sole rectangle (negative:
-    outside; -inf without normal force). ``wrench`` is world-aligned at the frame origin."""
+def centre_of_pressure(
+    contact: SurfaceContact, wrench: np.ndarray, rotation: np.ndarray
+) -> np.ndarray | None:
+    """CoP (x, y) in the sole plane, contact-frame coordinates (m); None without normal force.
+    ``wrench`` is world-aligned at the frame origin, ``rotation`` the frame's orientation."""
     if contact.sole is None:
         raise CrossWBCError(f"contact {contact.frame} is not bound to a robot")
     f = rotation.T @ wrench[:3]
     tau = rotation.T @ wrench[3:]
     if f[2] <= 1e-9:
-        return float("-inf")
+        return None
     z = contact.sole.z
     # Moment about the sole point p = (px, py, z): tau_p = tau - p x f; CoP: tau_p,xy = 0.
-    px = (-tau[1] + z * f[0]) / f[2]
-    py = (tau[0] + z * f[1]) / f[2]
-    (x0, x1), (y0, y1) = contact.sole.x, contact.sole.y
+    return np.array([(-tau[1] + z * f[0]) / f[2], (tau[0] + z * f[1]) / f[2]])
+
+
+def cop_margin(contact: SurfaceContact, wrench: np.ndarray, rotation: np.ndarray) -> float:
+    """Signed distance (m) of the centre of pressure inside the sole rectangle (negative:
+    outside; -inf without normal force). ``wrench`` is world-aligned at the frame origin."""
+    cop = centre_of_pressure(contact, wrench, rotation)
+    if cop is None:
+        return float("-inf")
+    px, py = cop
+    (x0, x1), (y0, y1) = contact.sole.x, contact.sole.y  # type: ignore[union-attr]
     return float(min(px - x0, x1 - px, py - y0, y1 - py))
