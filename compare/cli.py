@@ -76,14 +76,11 @@ class _Progress:
 
 
 def _controllers(text: str) -> list[str]:
-    from .controllers import FACTORIES
+    from .controllers import controller_factory
 
     names = [c.strip() for c in text.split(",") if c.strip()]
     for name in names:
-        if name not in FACTORIES:
-            from scenarios.errors import UnknownNameError
-
-            raise UnknownNameError("controller", name, FACTORIES)
+        controller_factory(name)  # unknown names fail before anything is simulated
     if not names:
         raise CrossWBCError("--controllers needs at least one name")
     return names

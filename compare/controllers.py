@@ -45,12 +45,16 @@ FACTORIES: dict[str, Callable[[Robot, Scenario, str | None], Controller]] = {
 }
 
 
+def controller_factory(name: str) -> Callable[[Robot, Scenario, str | None], Controller]:
+    """The factory of controller ``name``; raises UnknownNameError listing the valid names."""
+    try:
+        return FACTORIES[name]
+    except KeyError:
+        raise UnknownNameError("controller", name, FACTORIES) from None
+
+
 def make_controller(
     name: str, robot: Robot, scenario: Scenario, *, solver: str | None = None
 ) -> Controller:
     """A fresh controller instance (controllers keep state: warm starts, joint locks)."""
-    try:
-        factory = FACTORIES[name]
-    except KeyError:
-        raise UnknownNameError("controller", name, FACTORIES) from None
-    return factory(robot, scenario, solver)
+    return controller_factory(name)(robot, scenario, solver)
