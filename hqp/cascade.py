@@ -98,6 +98,41 @@ def _fro(A: np.ndarray) -> float:
     return math.sqrt(a @ a)
 
 
+def equality_basis(E: np.ndarray, e: np.ndarray, rank_tol: float):
+    """Level 0's equalities eliminated: ``x = x₀ + B₀ w`` solves ``E x = e`` (least squares
+    when inconsistent), ``B₀`` an orthonormal basis of ``null(E)``.
+
+    Returns ``(x0, B0, rank, residual)``; ranks are decided by ``rank_tol · ‖E‖_F``.
+    """
+    nx = E.shape[1]
+    if not E.shape[0]:
+        return np.zeros(nx), np.eye(nx), 0, 0.0
+    m = E.shape[0]
+    scale = max(_fro(E), 1e-300)
+    # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
+    # (e.g. redundant contacts).
+    if m < nx:
+        # np.linalg.qr(E.T, mode="complete") through its two kernels (the same
+        # Householder QR, bit-identical; the wrapper's overhead is most of its cost).
+        a = E.T.astype(np.float64, copy=True)
+        tau = _qr_r_raw(a, signature="d->d")
+        Q = _qr_complete(a, tau, signature="dd->d")
+        Rm = np.triu(a[:m])  # R[:m]
+    else:
+        Q, R = np.linalg.qr(E.T, mode="complete")
+        Rm = R[:m]
+    d = np.abs(np.diag(Rm))
+    if m <= nx and d.min(initial=np.inf) > 1e3 * rank_tol * scale:
+        rank = m
+        x0 = Q[:, :m] @ np.linalg.solve(Rm.T, e)
+        B0 = Q[:, m:]
+    else:
+        U, S, Vt, rank = _null_space(E, rank_tol * scale)
+        x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
+        B0 = Vt[rank:].T
+    return x0, B0, rank, float(np.linalg.norm(E @ x0 - e))
+
+
 class Cascade:
     """Lexicographic least squares over level-0 constraints.
 
@@ -150,34 +185,7 @@ class Cascade:
         *,
         fast_path: bool = True,
     ) -> CascadeResult:
-        nx = E.shape[1]
-        if E.shape[0]:
-            m = E.shape[0]
-            scale = max(_fro(E), 1e-300)
-            # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
-            # (e.g. redundant contacts).
-            if m < nx:
-                # np.linalg.qr(E.T, mode="complete") through its two kernels (the same
-                # Householder QR, bit-identical; the wrapper's overhead is most of its cost).
-                a = E.T.astype(np.float64, copy=True)
-                tau = _qr_r_raw(a, signature="d->d")
-                Q = _qr_complete(a, tau, signature="dd->d")
-                Rm = np.triu(a[:m])  # R[:m]
-            else:
-                Q, R = np.linalg.qr(E.T, mode="complete")
-                Rm = R[:m]
-            d = np.abs(np.diag(Rm))
-            if m <= E.shape[1] and d.min(initial=np.inf) > 1e3 * self.rank_tol * scale:
-                rank = m
-                x0 = Q[:, :m] @ np.linalg.solve(Rm.T, e)
-                B0 = Q[:, m:]
-            else:
-                U, S, Vt, rank = _null_space(E, self.rank_tol * scale)
-                x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
-                B0 = Vt[rank:].T
-            residual = float(np.linalg.norm(E @ x0 - e))
-        else:
-            x0, B0, rank, residual = np.zeros(nx), np.eye(nx), 0, 0.0
+        x0, B0, rank, residual = equality_basis(E, e, self.rank_tol)
         has_ineq = ineq is not None and ineq.size > 0
         record: list | None = None
         # Skip the closed-form pass when it failed at the previous step (inequalities

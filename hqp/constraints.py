@@ -21,6 +21,12 @@ the contact accelerations ``J_c q̈ + J̇_c v = 0``. Inequalities, each family s
 * unilaterality ``n·f ≥ f_min``; friction pyramid with ``k`` facets inscribed in Coulomb's
   cone, ``(cos θᵢ t₁ + sin θᵢ t₂ − μ cos(π/k) n)·f ≤ 0``;
 * centre of pressure inside the sole rectangle (surface contacts in the wrench model);
+* the yaw moment of a surface contact (wrench model) inside the contact wrench cone of its
+  rectangle: with half-sizes ``X, Y`` and the sole-centre wrench ``(f, τ)`` in the sole frame,
+  ``−μ(X+Y) f_z + |Y f_x − μ τ_x| + |X f_y − μ τ_y| ≤ τ_z ≤
+  μ(X+Y) f_z − |Y f_x + μ τ_x| − |X f_y + μ τ_y|`` (Caron, Pham, Nakamura, "Stability of
+  surface contacts for humanoid robots", ICRA 2015, eq. 15–16), eight rows per sole. Without
+  them the yaw moment is free, which no sole can deliver on a low-friction floor;
 * torque limits ``|τ| ≤ τ_max`` (URDF effort);
 * joint position/velocity bounds at the acceleration level in discrete time (Del Prete,
   "Joint Position and Velocity Bounds in Discrete-Time Acceleration/Torque Control of Robot
@@ -34,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scenarios.contacts import Contact, SurfaceContact
+from scenarios.contacts import Contact, SurfaceContact, yaw_rows
 from scenarios.kinematics import Kinematics
 
 INF = np.inf
@@ -179,13 +185,15 @@ class Inequalities:
     """Two-sided rows ``l ≤ C x ≤ u`` with a name for each side of each row.
 
     Names are built lazily (only when a report asks for the active rows): ``names`` is a
-    callable returning ``(lower_names, upper_names)``.
+    callable returning ``(lower_names, upper_names)``. ``groups`` maps each row family
+    (``"contact"``, ``"torque"``, ``"joint"``, ``"obstacle"``) to its rows.
     """
 
-    def __init__(self, C, lower, upper, names) -> None:
+    def __init__(self, C, lower, upper, names, groups: dict[str, slice] | None = None) -> None:
         self.C = C
         self.lower = lower
         self.upper = upper
+        self.groups = groups or {}
         self._names = names
         self._cache: tuple[list[str], list[str]] | None = None
         self._scales: tuple[np.ndarray, np.ndarray] | None = None
@@ -219,6 +227,12 @@ class Inequalities:
             under = (self.lower - y) / sl
         # ±inf bounds give nan or -inf here, which max ignores through fmax.
         return float(np.fmax(np.fmax.reduce(over), np.fmax.reduce(under)))
+
+    def with_bounds(self, lower: np.ndarray, upper: np.ndarray) -> Inequalities:
+        """The same rows (and names) with other bounds."""
+        out = Inequalities(self.C, lower, upper, self._names, self.groups)
+        out._cache = self._cache
+        return out
 
     def active(self, x: np.ndarray, tol: float = 1e-6) -> tuple[str, ...]:
         """Names of the rows at (or beyond) a bound."""
@@ -293,6 +307,14 @@ class LevelZero:
                 f = b.contact.frame
                 lo_n += [""] * 4
                 up_n += [f"{f}:cop_x_max", f"{f}:cop_x_min", f"{f}:cop_y_max", f"{f}:cop_y_min"]
+        if opt.torsion:
+            for b in blocks:
+                if b.corners or not isinstance(b.contact, SurfaceContact):
+                    continue
+                f = b.contact.frame
+                lo_n += [""] * 8
+                up_n += [f"{f}:yaw_max[{i}]" for i in range(4)]
+                up_n += [f"{f}:yaw_min[{i}]" for i in range(4)]
         if opt.torque_limits and self._torque_rows.size:
             lo_n += [f"{self._jnames[j]}:tau_min" for j in self._torque_rows]
             up_n += [f"{self._jnames[j]}:tau_max" for j in self._torque_rows]
@@ -413,6 +435,7 @@ class LevelZero:
         lower = np.full(m, -INF)
         upper = np.full(m, INF)
         row = 0
+        groups: dict[str, slice] = {}
         k = opt.friction_facets
         cos_t, sin_t = lay["cos"], lay["sin"]
         for col, c, R, share in force_maps:
@@ -434,7 +457,8 @@ class LevelZero:
                 sole = b.contact.sole
                 Rt = R.T
                 z = sole.z
-                (x0, x1), (y0, y1) = _shrink(sole.x, opt.cop_scale), _shrink(sole.y, opt.cop_scale)
+                scaled = sole.scaled(opt.cop_scale)
+                (x0, x1), (y0, y1) = scaled.x, scaled.y
                 zero = np.zeros(3)
                 px = np.concatenate([z * Rt[0], -Rt[1]])  # CoP x · f_z
                 py = np.concatenate([z * Rt[1], Rt[0]])
@@ -444,6 +468,16 @@ class LevelZero:
                 )
                 upper[row : row + 4] = 0.0
                 row += 4
+        if opt.torsion:
+            for b, R in zip(blocks, rotations, strict=True):
+                if b.corners or not isinstance(b.contact, SurfaceContact):
+                    continue
+                mu = b.contact.friction * np.cos(np.pi / k)
+                rows = yaw_rows(b.contact.sole.scaled(opt.cop_scale), R, mu)
+                C[row : row + 8, b.start : b.start + 6] = s * rows
+                upper[row : row + 8] = 0.0
+                row += 8
+        groups["contact"] = slice(0, row)
         fam = None
         if opt.torque_limits and self._torque_rows.size:
             r = self._torque_rows
@@ -452,6 +486,7 @@ class LevelZero:
             C[row : row + nr] = T[r]
             lower[row : row + nr] = -lim - t0[r]
             upper[row : row + nr] = lim - t0[r]
+            groups["torque"] = slice(row, row + nr)
             row += nr
         if lay["joint_rows"] is not None:
             robot = self.robot
@@ -484,7 +519,9 @@ class LevelZero:
                     viability=opt.joint_position_limits and opt.viability,
                 )[2:]
 
+            groups["joint"] = slice(row, row + n)
             row += n
+        groups["obstacle"] = slice(row, row + len(prox))
         prox_names = []
         for task, p in prox:
             lo, _, fl, _ = joint_acceleration_bounds(
@@ -515,7 +552,7 @@ class LevelZero:
             up_n += [""] * len(prox_names)
             return lo_n, up_n
 
-        ineq = Inequalities(C, lower, upper, names)
+        ineq = Inequalities(C, lower, upper, names, groups)
         return Step(nx, blocks, E, e, T, t0, ineq, wrench_maps, Jc, dc)
 
 
@@ -533,12 +570,6 @@ class Step:
     wrench_maps: list[tuple[str, np.ndarray]]
     Jc: np.ndarray
     dc: np.ndarray
-
-
-def _shrink(interval: tuple[float, float], scale: float) -> tuple[float, float]:
-    """The interval scaled about its centre."""
-    c, half = 0.5 * (interval[0] + interval[1]), 0.5 * (interval[1] - interval[0]) * scale
-    return c - half, c + half
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

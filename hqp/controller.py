@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ from .cascade import Cascade, CascadeResult
 from .constraints import LevelZero, Step
 from .errors import LevelInfeasible
 from .levels import REGULARIZATIONS, Level, passive_acceleration, regularization_level, task_level
+from .relax import ORDER, least_violation
 from .solvers import available_solvers, make_backend
 
 _cholesky_lo = _umath_linalg.cholesky_lo
@@ -64,6 +65,8 @@ class HQPOptions:
         cop: Centre-of-pressure rows for surface contacts (wrench model).
         cop_scale: The CoP is kept inside the sole rectangle scaled by this about its centre
             (0 < s ≤ 1): a CoP on the very edge lets the foot tip over in simulation.
+        torsion: Yaw-moment rows of the contact wrench cone for surface contacts (wrench
+            model; the corner model has them by construction).
         torque_limits: ``|τ| ≤`` URDF effort.
         joint_position_limits, joint_velocity_limits, viability: Del Prete 2018 bounds.
         dt: Horizon of the discrete-time bounds (s), normally the control period.
@@ -99,6 +102,7 @@ class HQPOptions:
     unilateral: bool = True
     cop: bool = True
     cop_scale: float = 0.8
+    torsion: bool = True
     torque_limits: bool = True
     joint_position_limits: bool = True
     joint_velocity_limits: bool = True
@@ -143,13 +147,12 @@ class HQPOptions:
 
     def without_inequalities(self) -> HQPOptions:
         """The same options with every inequality family off (pure equality cascade)."""
-        from dataclasses import replace
-
         return replace(
             self,
             friction=False,
             unilateral=False,
             cop=False,
+            torsion=False,
             torque_limits=False,
             joint_position_limits=False,
             joint_velocity_limits=False,
@@ -274,21 +277,7 @@ class HQPController:
             if self.on_failure == "raise":
                 raise LevelInfeasible(priority, tasks, res.failure_status)
             if res.failed_level < 0:
-                # Level 0 itself is infeasible: fall back on the equality-only cascade.
-                fallback = self.cascade.solve(step.E, step.e, prep.levels, None)
-                res = CascadeResult(
-                    fallback.x,
-                    fallback.levels,
-                    "fallback",
-                    res.failed_level,
-                    res.failure_status,
-                    fallback.level0_rank,
-                    fallback.level0_residual,
-                )
-                failure = (
-                    f"level 0 infeasible ({res.failure_status}): inequalities ignored, "
-                    "torques clipped to their limits"
-                )
+                res, prep.step, failure = self._level0_infeasible(step, prep, res)
             else:
                 failure = (
                     f"level {priority} ({', '.join(tasks)}) not solved ({res.failure_status}); "
@@ -296,6 +285,40 @@ class HQPController:
                 )
         self.last = res
         return self._command(kin, stack, prep, res, failure, t_start)
+
+    def _level0_infeasible(self, step: Step, prep: _Prepared, res: CascadeResult):
+        """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and rerun
+        the cascade on the relaxed rows; when no relaxation is found (the slack QPs failed),
+        run it without inequalities (τ clipped)."""
+        status = res.failure_status
+        relax = None
+        # The exact active-set fallback first: the slack QPs are degenerate (many rows at
+        # zero slack), where it is more reliable than the iterative backends.
+        for backend in (self.cascade.fallback, self.backend):
+            if relax is None and backend is not None:
+                relax = least_violation(
+                    step.E, step.e, step.ineq, backend, rank_tol=self.options.rank_tol
+                )
+        if relax is not None:
+            again = self.cascade.solve(step.E, step.e, prep.levels, relax.ineq, fast_path=False)
+            failure = (
+                f"level 0 infeasible ({status}): least violation in the order "
+                f"{' > '.join(ORDER)}; relaxed {relax.summary()}"
+            )
+            if again.failed_level is not None:  # a task level: keep the levels above it
+                level = prep.levels[again.failed_level]
+                failure += (
+                    f"; then level {level.priority} ({', '.join(level.tasks)}) not solved "
+                    f"({again.failure_status}), returning the solution of the levels above"
+                )
+            again.failed_level, again.failure_status = -1, f"relaxed: {relax.summary()}"
+            return again, replace(step, ineq=relax.ineq), failure
+        fallback = self.cascade.solve(step.E, step.e, prep.levels, None)
+        fallback.path, fallback.failed_level, fallback.failure_status = "fallback", -1, status
+        failure = (
+            f"level 0 infeasible ({status}): inequalities ignored, torques clipped to their limits"
+        )
+        return fallback, step, failure
 
     def _prepare(self, kin: Kinematics, stack: Stack, t: float) -> _Prepared:
         o = self.options

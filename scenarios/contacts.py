@@ -146,3 +146,65 @@ def cop_margin(contact: SurfaceContact, wrench: np.ndarray, rotation: np.ndarray
     px, py = cop
     (x0, x1), (y0, y1) = contact.sole.x, contact.sole.y  # type: ignore[union-attr]
     return float(min(px - x0, x1 - px, py - y0, y1 - py))
+
+
+def yaw_rows(sole: Sole, rotation: np.ndarray, mu: float) -> np.ndarray:
+    """Yaw-moment rows ``G w ≤ 0`` of a rectangular sole's contact wrench cone.
+
+    Caron, Pham, Nakamura, ICRA 2015, eq. (15)–(16): the wrench cone of four corner forces,
+    each in the square friction pyramid ``|f_x|, |f_y| ≤ μ f_z``, bounds the yaw moment about
+    the sole centre by ``μ(X+Y) f_z`` minus the moments the tangential forces and the tilting
+    moments already use.
+
+    Args:
+        sole: The sole rectangle (contact frame, m).
+        rotation: Rotation of the contact frame in the world.
+        mu: Friction coefficient of the pyramid (the QP passes ``μ cos(π/k)`` for ``k``
+            facets, inscribed in Coulomb's cone).
+
+    Returns:
+        8 × 6 rows acting on the world-aligned wrench ``[f; τ]`` (N, N·m) at the contact frame
+        origin: four for the upper yaw bound, four for the lower one.
+    """
+    X, Y = 0.5 * np.ptp(sole.x), 0.5 * np.ptp(sole.y)
+    rows = []
+    for sign in (1.0, -1.0):  # upper bound on τ_z, then lower bound (−τ_z ≤ …)
+        for s1, s2 in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            #       f_x     f_y     f_z            τ_x             τ_y             τ_z
+            rows.append([s1 * Y, s2 * X, -mu * (X + Y), s1 * sign * mu, s2 * sign * mu, sign])
+    return np.array(rows) @ _to_sole_centre(sole, rotation)
+
+
+def torsion_usage(contact: SurfaceContact, wrench: np.ndarray, rotation: np.ndarray) -> float:
+    """Where the yaw moment lies in the range the sole's friction allows (:func:`yaw_rows`
+    with μ): 0 in the middle, 1 on a bound, > 1 beyond it, inf when the tangential forces
+    and tilting moments alone already leave no range (or the sole is not pressed).
+    ``wrench`` is world-aligned at the frame origin (N, N·m)."""
+    if contact.sole is None:
+        raise CrossWBCError(f"contact {contact.frame} is not bound to a robot")
+    fx, fy, fz, tx, ty, tz = _to_sole_centre(contact.sole, rotation) @ wrench
+    if abs(fz) <= FORCE_TOL and abs(tz) <= FORCE_TOL:
+        return 0.0
+    X, Y = 0.5 * np.ptp(contact.sole.x), 0.5 * np.ptp(contact.sole.y)
+    mu = contact.friction
+    hi = mu * (X + Y) * fz - abs(Y * fx + mu * tx) - abs(X * fy + mu * ty)
+    lo = -mu * (X + Y) * fz + abs(Y * fx - mu * tx) + abs(X * fy - mu * ty)
+    if hi - lo <= 0.0:
+        return float("inf")
+    return float(abs(tz - 0.5 * (hi + lo)) / (0.5 * (hi - lo)))
+
+
+def _to_sole_centre(sole: Sole, rotation: np.ndarray) -> np.ndarray:
+    """6×6 map of a world-aligned wrench at the frame origin to the sole-frame wrench at the
+    sole's centre."""
+    centre = np.array([np.mean(sole.x), np.mean(sole.y), sole.z])
+    G = np.zeros((6, 6))
+    G[:3, :3] = rotation.T
+    G[3:, 3:] = rotation.T
+    G[3:, :3] = -_cross_matrix(centre) @ rotation.T
+    return G
+
+
+def _cross_matrix(p: np.ndarray) -> np.ndarray:
+    """``[p]×`` with ``[p]× v = p × v``."""
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])

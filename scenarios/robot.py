@@ -31,6 +31,15 @@ class Sole:
     y: tuple[float, float]
     z: float
 
+    def scaled(self, scale: float) -> Sole:
+        """The rectangle scaled by ``scale`` about its centre (same frame and plane)."""
+
+        def shrink(lo: float, hi: float) -> tuple[float, float]:
+            c, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
+            return c - half, c + half
+
+        return Sole(self.frame, shrink(*self.x), shrink(*self.y), self.z)
+
     def corners(self) -> np.ndarray:
         """The four corners (4×3, contact-frame coordinates, m), counter-clockwise."""
         (x0, x1), (y0, y1) = self.x, self.y

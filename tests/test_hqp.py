@@ -90,10 +90,10 @@ def test_bad_solver_settings_are_rejected(solver, settings):
 
 
 @functools.cache
-def _reference(robot_name: str, case: str):
+def _reference(robot_name: str, case: str, *, torsion: bool = True):
     robot = robot_named(robot_name)
     stack = _case_stack(robot, case)
-    opts = hqp.HQPOptions(active_set_guess=False)
+    opts = hqp.HQPOptions(active_set_guess=False, torsion=torsion)
     return hqp.HQPController(robot, solver="quadprog", options=opts).compute(standing(robot), stack)
 
 
@@ -144,9 +144,13 @@ def test_backends_agree(solver, case, robot_name):
             "(see test_backends_agree_with_the_default_fallback)"
         )
     robot = robot_named(robot_name)
-    ref = _reference(robot_name, case)
-    # No active-set guess and no fallback: every inequality level goes to this backend.
-    opts = hqp.HQPOptions(active_set_guess=False, fallback_solver=None)
+    ref = _reference(robot_name, case, torsion=False)
+    # No active-set guess and no fallback: every inequality level goes to this backend. The
+    # yaw rows of the wrench cone are off: where they meet the friction and CoP rows the
+    # active set is degenerate, and only the exact refinement settles the last levels (ProxQP
+    # alone stops at max_iter or 2e-2 away in ‖τ‖²); the default options are checked on them
+    # in test_backends_agree_with_the_default_fallback.
+    opts = hqp.HQPOptions(active_set_guess=False, fallback_solver=None, torsion=False)
     ctrl = hqp.HQPController(robot, solver=solver, options=opts)
     cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
     if case != "inactive":
