@@ -300,18 +300,13 @@ class LevelZero:
                 if opt.unilateral:
                     lo_n.append(f"{label}:normal")
                     up_n.append("")
+        soles = [b.contact.frame for b, _ in _wrench_soles(blocks, blocks)]
         if opt.cop:
-            for b in blocks:
-                if b.corners or not isinstance(b.contact, SurfaceContact):
-                    continue
-                f = b.contact.frame
+            for f in soles:
                 lo_n += [""] * 4
                 up_n += [f"{f}:cop_x_max", f"{f}:cop_x_min", f"{f}:cop_y_max", f"{f}:cop_y_min"]
         if opt.torsion:
-            for b in blocks:
-                if b.corners or not isinstance(b.contact, SurfaceContact):
-                    continue
-                f = b.contact.frame
+            for f in soles:
                 lo_n += [""] * 8
                 up_n += [f"{f}:yaw_max[{i}]" for i in range(4)]
                 up_n += [f"{f}:yaw_min[{i}]" for i in range(4)]
@@ -451,9 +446,7 @@ class LevelZero:
                 lower[row] = c.min_force * share
                 row += 1
         if opt.cop:
-            for b, R in zip(blocks, rotations, strict=True):
-                if b.corners or not isinstance(b.contact, SurfaceContact):
-                    continue
+            for b, R in _wrench_soles(blocks, rotations):
                 sole = b.contact.sole
                 Rt = R.T
                 z = sole.z
@@ -469,9 +462,7 @@ class LevelZero:
                 upper[row : row + 4] = 0.0
                 row += 4
         if opt.torsion:
-            for b, R in zip(blocks, rotations, strict=True):
-                if b.corners or not isinstance(b.contact, SurfaceContact):
-                    continue
+            for b, R in _wrench_soles(blocks, rotations):
                 mu = b.contact.friction * np.cos(np.pi / k)
                 rows = yaw_rows(b.contact.sole.scaled(opt.cop_scale), R, mu)
                 C[row : row + 8, b.start : b.start + 6] = s * rows
@@ -570,6 +561,16 @@ class Step:
     wrench_maps: list[tuple[str, np.ndarray]]
     Jc: np.ndarray
     dc: np.ndarray
+
+
+def _wrench_soles(blocks: list[ContactBlock], extra: list):
+    """``(block, item)`` for the surface contacts whose variables are their wrench (the CoP
+    and yaw rows apply to them; corner forces satisfy both by construction)."""
+    return [
+        (b, e)
+        for b, e in zip(blocks, extra, strict=True)
+        if not b.corners and isinstance(b.contact, SurfaceContact)
+    ]
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

@@ -176,7 +176,9 @@ class HQPController:
             ProxSuite path with warm-started per-level QP objects.
         options: :class:`HQPOptions`.
         on_failure: ``"keep_higher"`` (return the last solved level's command and set
-            ``Command.failure``) or ``"raise"`` (:class:`hqp.LevelInfeasible`).
+            ``Command.failure``; an infeasible level 0 is relaxed by its least violation,
+            :mod:`hqp.relax`) or ``"raise"`` (:class:`hqp.LevelInfeasible`, also for
+            level 0).
         solver_settings: Passed to the backend (validated; unknown keys raise InvalidInput).
 
     Raises:
