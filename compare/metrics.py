@@ -7,7 +7,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from scenarios.contacts import SurfaceContact, centre_of_pressure, cop_margin, friction_usage
+from scenarios.contacts import (
+    SurfaceContact,
+    centre_of_pressure,
+    cop_margin,
+    friction_usage,
+    torsion_usage,
+)
 
 from .harness import ControllerTrack, Run
 
@@ -93,7 +99,8 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
 
 @dataclass
 class ContactSeries:
-    """Friction usage and CoP margin of one contact along a run (predicted and measured)."""
+    """Friction usage, torsion usage (surface contacts) and CoP margin of one contact along
+    a run (predicted and measured)."""
 
     frame: str
     usage_predicted: np.ndarray
@@ -101,16 +108,19 @@ class ContactSeries:
     cop_margin_predicted: np.ndarray
     cop_margin_measured: np.ndarray
     cop_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    torsion_predicted: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torsion_measured: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def contact_series(run: Run, controller: str) -> list[ContactSeries]:
-    """Per contact: |f_t|/(μ f_n) and CoP margin of the controller's predicted wrenches and
-    of MuJoCo's measured ones, along ``run``."""
+    """Per contact: |f_t|/(μ f_n), the yaw moment's place in its friction range
+    (:func:`scenarios.contacts.torsion_usage`) and the CoP margin of the controller's
+    predicted wrenches and of MuJoCo's measured ones, along ``run``."""
     declared = [c.bind(run.robot) for c in run.scenario.contacts]
     track = run.tracks[controller]
     out = []
     series: dict[str, dict[str, list[float]]] = {
-        c.frame: {"up": [], "um": [], "cp": [], "cm": []} for c in declared
+        c.frame: {"up": [], "um": [], "cp": [], "cm": [], "tp": [], "tm": []} for c in declared
     }
     cops: dict[str, list[np.ndarray]] = {c.frame: [] for c in declared}
     for k in range(run.steps):
@@ -125,6 +135,8 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
             if isinstance(c, SurfaceContact):
                 s["cp"].append(cop_margin(c, wp, R))
                 s["cm"].append(cop_margin(c, wm, R))
+                s["tp"].append(torsion_usage(c, wp, R))
+                s["tm"].append(torsion_usage(c, wm, R))
                 cop = centre_of_pressure(c, wm, R)
                 if cop is not None:
                     cops[c.frame].append(cop)
@@ -137,6 +149,8 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
                 np.array(s["cp"]),
                 np.array(s["cm"]),
                 np.array(cops[frame]).reshape(-1, 2),
+                np.array(s["tp"]),
+                np.array(s["tm"]),
             )
         )
     return out
@@ -183,6 +197,12 @@ def controller_summary(run: Run, controller: str) -> dict:
         ),
         "max_friction_usage_measured": _finite_max(
             np.concatenate([c.usage_measured for c in contacts]) if contacts else np.zeros(0)
+        ),
+        "max_torsion_usage_predicted": _finite_max(
+            np.concatenate([c.torsion_predicted for c in contacts]) if contacts else np.zeros(0)
+        ),
+        "max_torsion_usage_measured": _finite_max(
+            np.concatenate([c.torsion_measured for c in contacts]) if contacts else np.zeros(0)
         ),
         "max_torque_usage": float(usage.max()) if usage.size else None,
         "joint_limit_violations": {

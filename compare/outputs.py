@@ -38,7 +38,7 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         "dt": scenario.dt,
         "duration": scenario.duration,
         "expect": {
-            "fall": scenario.expect.fall,
+            "fall": list(f) if isinstance(f := scenario.expect.fall, tuple) else f,
             "equivalence": scenario.expect.equivalence,
             "reason": scenario.expect.reason,
         },

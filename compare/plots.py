@@ -113,7 +113,8 @@ def conditioning(runs: list[Run], cutoff: float) -> bytes:
 
 
 def contacts(runs: list[Run]) -> bytes | None:
-    """Friction usage |f_t|/(μ f_n) over time and measured CoP inside each sole."""
+    """Friction usage |f_t|/(μ f_n) and torsion usage over time, and the measured CoP inside
+    each sole."""
     run = runs[0]
     series = {r.driver: contact_series(r, r.driver) for r in runs}
     frames = [c.frame for c in run.scenario.contacts]
@@ -138,6 +139,15 @@ def contacts(runs: list[Run]) -> bytes | None:
                 ls=":",
                 label=f"{r.driver} MuJoCo",
             )
+            if cs.torsion_predicted.size:
+                ax_u.plot(
+                    t,
+                    np.clip(cs.torsion_predicted, 0, 3),
+                    color=_color(r.driver),
+                    ls="--",
+                    lw=0.8,
+                    label=f"{r.driver} torsion predicted",
+                )
             if cs.cop_measured.size:
                 ax_c.plot(
                     cs.cop_measured[:, 0],
@@ -148,7 +158,7 @@ def contacts(runs: list[Run]) -> bytes | None:
                     label=r.driver,
                 )
         ax_u.axhline(1.0, color="k", ls="--", lw=0.8)
-        ax_u.set_title(f"{frame}: friction usage (1 = cone surface)", fontsize=9)
+        ax_u.set_title(f"{frame}: friction and torsion usage (1 = cone surface)", fontsize=9)
         ax_u.legend(fontsize=6)
         sole = run.robot.soles.get(frame)
         if sole is not None:

@@ -80,10 +80,12 @@ def _controller_rows(summary: dict) -> list[list[str]]:
         rows.append(
             [
                 name,
-                c["end"] + (f" at {c['fall_time']:.2f} s" if c["fall_time"] else ""),
+                _run_cell(name, c, summary["expect"]["fall"]),
                 task,
                 _fmt(c["max_friction_usage_predicted"]),
                 _fmt(c["max_friction_usage_measured"]),
+                _fmt(c["max_torsion_usage_predicted"]),
+                _fmt(c["max_torsion_usage_measured"]),
                 _fmt(c["max_torque_usage"]),
                 f"{c['joint_limit_violations']['count']} ({c['joint_limit_violations']['max']:.3g})",
                 "—"
@@ -92,6 +94,14 @@ def _controller_rows(summary: dict) -> list[list[str]]:
             ]
         )
     return rows
+
+
+def _run_cell(name: str, c: dict, fall: bool | list[str]) -> str:
+    """How the run ended; a fall says whether the scenario means it."""
+    if not c["fall_time"]:
+        return c["end"]
+    meant = fall is True or (isinstance(fall, list) and name in fall)
+    return f"{c['end']} at {c['fall_time']:.2f} s ({'meant to' if meant else 'not meant to'})"
 
 
 def _fmt(x) -> str:
@@ -108,6 +118,8 @@ CONTROLLER_HEADER = [
     "worst task RMS error",
     "max friction usage (pred.)",
     "max friction usage (MuJoCo)",
+    "max torsion usage (pred.)",
+    "max torsion usage (MuJoCo)",
     "max |τ|/τmax",
     "joint-limit violations",
     "solve µs median / p90 / max",

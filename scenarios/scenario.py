@@ -49,7 +49,7 @@ _TOP = {
     "decimation": "simulation steps per control step (int >= 1)",
     "seed": "an integer",
     "initial_pose": "a pose name or { joints = { joint = rad } }",
-    "expect": "{ fall = bool, reason = str, equivalence = bool }",
+    "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool }",
     "world": "a table { friction = float }",
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
@@ -106,11 +106,19 @@ class Phase:
 
 @dataclass(frozen=True)
 class Expectation:
-    """What a scenario is meant to show: a fall, or steps where the controllers differ."""
+    """What a scenario is meant to show: a fall, or steps where the controllers differ.
 
-    fall: bool = False
+    ``fall`` is ``True`` (every controller falls), ``False``, or the names of the
+    controllers meant to fall (e.g. ``("analytic",)`` where only the QP respects a limit).
+    """
+
+    fall: bool | tuple[str, ...] = False
     equivalence: bool = True
     reason: str = ""
+
+    def falls(self, controller: str) -> bool:
+        """Whether ``controller`` is meant to fall in this scenario."""
+        return self.fall is True or (isinstance(self.fall, tuple) and controller in self.fall)
 
 
 @dataclass(frozen=True)
@@ -284,7 +292,7 @@ class _Reader:
         value = self.table[k]
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        if isinstance(value, bool) and kind is not bool:
+        if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
             raise self.fail(k, expected, value)
         if not isinstance(value, kind):
             raise self.fail(k, expected, value)
@@ -351,8 +359,13 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         "expect",
         {"fall", "reason", "equivalence"},
     )
+    fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
+    if isinstance(fall, list):
+        if not all(isinstance(name, str) for name in fall):
+            raise ex.fail("fall", "true, false or a list of controller names", fall)
+        fall = tuple(fall)
     expect = Expectation(
-        fall=ex.get("fall", bool, "true or false", False),
+        fall=fall,
         equivalence=ex.get("equivalence", bool, "true or false", True),
         reason=ex.get("reason", str, "a string", ""),
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,20 +40,34 @@ def test_expected_equal_steps_agree(name, duration):
 
 
 def test_low_friction_differs_because_of_the_cone():
-    """mu = 0.15: the analytic forces leave the cone; the QP's stay in it on every step where
-    its level 0 is solved, and the steps are not expected equal because of the cone."""
-    runs, summary = _lockstep("low_friction", 0.5)
+    """mu = 0.2 and a fast torso twist: the analytic soles are asked for more yaw moment than
+    friction gives; the QP's wrenches stay inside the cones, and the steps are not expected
+    equal because of the cone's rows."""
+    runs, summary = _lockstep("low_friction", 0.8, reference="hqp")
     pair = summary["pairs"][0]
     assert pair["expected_equal_steps"] < pair["steps_compared"]
-    assert any("friction" in r for r in pair["reasons"]), pair["reasons"]
+    assert any("yaw" in r or "friction" in r for r in pair["reasons"]), pair["reasons"]
     assert pair["disagree"] == 0
     run = runs[0]
-    solved = np.array([f is None for f in run.tracks["hqp"].failure])
-    assert solved.sum() > 0.8 * run.steps
-    analytic = [c.usage_predicted.max() for c in contact_series(run, "analytic")]
-    hqp = [c.usage_predicted[solved].max() for c in contact_series(run, "hqp")]
-    assert max(analytic) > 1.0  # |f_t| > mu f_n: outside the cone
-    assert max(hqp) <= 1.0 + 1e-6
+    assert all(f is None for f in run.tracks["hqp"].failure)
+    analytic = contact_series(run, "analytic")
+    hqp = contact_series(run, "hqp")
+    assert max(c.torsion_predicted.max() for c in analytic) > 1.0  # outside the yaw range
+    assert max(c.torsion_predicted.max() for c in hqp) <= 1.0
+    assert max(c.usage_predicted.max() for c in hqp) <= 1.0 + 1e-6
+
+
+def test_low_friction_motion_is_expected_equal_at_mu_one(tmp_path):
+    """The same twist on a mu = 1 floor: no row binds, and both controllers agree on every
+    step (the difference above is the cone's alone)."""
+    text = Path(load_scenario("low_friction").file).read_text()
+    path = tmp_path / "twist.toml"
+    path.write_text(text.replace("friction = 0.2", "friction = 1.0"))
+    scenario = load_scenario(path, duration=0.8)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep", reference="hqp")
+    pair = summarize(runs, CONTROLLERS)["pairs"][0]
+    assert pair["expected_equal_steps"] == pair["steps_compared"], pair["reasons"]
+    assert pair["disagree"] == 0
 
 
 def test_outputs_hold_the_documented_keys(tmp_path):
@@ -80,6 +95,8 @@ def test_outputs_hold_the_documented_keys(tmp_path):
         for key in (
             "tasks",
             "max_friction_usage_predicted",
+            "max_torsion_usage_predicted",
+            "max_torsion_usage_measured",
             "max_torque_usage",
             "joint_limit_violations",
             "fall_time",

@@ -106,6 +106,11 @@ def test_initial_pose_table(tmp_path):
             "target has 1 values",
         ),
         (("[[contacts]]", "colour = 3\n[[contacts]]"), "colour", "one of the keys"),
+        (
+            ("[[contacts]]", "[expect]\nfall = [1]\n\n[[contacts]]"),
+            "expect.fall",
+            "list of controller names",
+        ),
     ],
 )
 def test_bad_files_name_file_key_and_choices(tmp_path, edit, key, expected):
@@ -115,6 +120,15 @@ def test_bad_files_name_file_key_and_choices(tmp_path, edit, key, expected):
     assert err.value.file == str(path)
     assert err.value.key == key
     assert expected in str(err.value)
+
+
+@pytest.mark.parametrize(("value", "analytic", "hqp"), [("true", 1, 1), ('["analytic"]', 1, 0)])
+def test_expected_falls_per_controller(tmp_path, value, analytic, hqp):
+    path = _write(
+        tmp_path, MINIMAL.replace("[[contacts]]", f"[expect]\nfall = {value}\n\n[[contacts]]", 1)
+    )
+    expect = load_scenario(path).expect
+    assert (expect.falls("analytic"), expect.falls("hqp")) == (bool(analytic), bool(hqp))
 
 
 def test_syntax_error_and_unknown_name(tmp_path):
