@@ -19,11 +19,10 @@ from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.stack import Stack, State
-from scenarios.tasks import EffortTask, JointLimitsTask
+from scenarios.tasks import JointLimitsTask
 
 from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .errors import NumericalFailure, StackMismatch
-from .posture import effort_level_rows
 from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques
 from .support import Support, support_jacobian
 
@@ -123,19 +122,15 @@ class NullSpaceController:
         )
 
     def task_levels(self, stack: Stack, t: float) -> list[LevelSpec]:
-        """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7).
-
-        ``EffortTask`` entries become criteria-based posture rows (4.25–4.33, 4.44)."""
+        """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7);
+        an ``EffortTask`` is a criteria-based posture like any other (4.25–4.33, 4.44)."""
         kin = self.kin
         levels = []
         for priority, tasks in stack.levels:
             Js, drifts, refs, rows = [], [], [], []
             for task in tasks:
-                if isinstance(task, EffortTask):
-                    J, d, a = effort_level_rows(kin, task)
-                else:
-                    term = task.evaluate(kin, t)
-                    J, d, a = term.J, term.drift, term.a_ref
+                term = task.evaluate(kin, t)
+                J, d, a = term.J, term.drift, term.a_ref
                 Js.append(J)
                 drifts.append(np.atleast_1d(d))
                 refs.append(np.atleast_1d(a))

@@ -7,9 +7,9 @@ are levels of :func:`analytic.prioritized.prioritized_torques`:
 
 * task-based postures and pose imitation, ``V = ‖q_p − q_pose‖²`` (4.10, 4.16): the
   ``scenarios.PostureTask`` with its own goal policy (low gains give compliant postures, 4.4);
-* criteria-based postures (4.25–4.33): gradient descent ``α_ref = −kv(q̇_p − ν ω_des)``,
-  ``ω_des = −(kp/kv) ∇V`` (4.37–4.38); here the effort criterion (4.44) with the analytic
-  gravity Jacobian ∂g/∂q (4.50–4.52, pinocchio's gravity derivatives).
+* criteria-based postures (4.25–4.33): gradient descent on a potential, here the effort
+  criterion (4.44), the ``scenarios.EffortTask`` (its gradient and descent reference are in
+  :mod:`scenarios.criteria`, shared with the QP controller).
 """
 
 from __future__ import annotations
@@ -17,75 +17,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-import pinocchio as pin
 
 from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
-from scenarios.tasks import EffortTask, PostureTask
+from scenarios.tasks import PostureTask
 
 from .prioritized import LevelSpec
-
-
-def effort_potential(kin: Kinematics, weights: np.ndarray, limits: np.ndarray) -> float:
-    """Effort potential V = Σ_i w_i g_i(q)² / Γ_B,i² (4.44), unitless.
-
-    Args:
-        kin: Kinematics at the current state (g(q) is read from it).
-        weights: w_i per actuated joint.
-        limits: Boundary torques Γ_B,i (N·m), the actuators' effort limits.
-    """
-    g = kin.gravity[kin.model.nv - len(weights) :]
-    return float(np.sum(weights * (g / limits) ** 2))
-
-
-def effort_gradient(kin: Kinematics, weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """∇V of (4.44) with respect to the actuated joints (n, 1/rad).
-
-    Uses the analytic gravity Jacobian J_g = ∂g/∂q (4.50–4.52) from
-    ``pinocchio.computeGeneralizedGravityDerivatives`` (tangent-space derivative): only its
-    actuated rows/columns enter, ∇V = 2 J_gᵀ diag(w/Γ_B²) g.
-    """
-    model, data = kin.model, kin.data
-    n = len(weights)
-    dg = pin.computeGeneralizedGravityDerivatives(model, data, kin.q)
-    g = kin.gravity[model.nv - n :]
-    Jg = dg[model.nv - n :, model.nv - n :]
-    return 2.0 * Jg.T @ (weights * g / limits**2)
-
-
-def gradient_descent_reference(
-    gradient: np.ndarray, velocity: np.ndarray, kp: float, kv: float, vmax: float | None
-) -> np.ndarray:
-    """α_ref = −kv (q̇_p − ν_v ω_des), ω_des = −(kp/kv)∇V, ν_v = min(1, ω_max/‖ω_des‖)
-    (4.37–4.38), rad/s²."""
-    if kv <= 0:
-        return -kp * gradient
-    w_des = -(kp / kv) * gradient
-    if vmax is not None:
-        norm = float(np.linalg.norm(w_des))
-        if norm > vmax:
-            w_des = w_des * (vmax / norm)
-    return -kv * (velocity - w_des)
-
-
-def effort_level_rows(
-    kin: Kinematics, task: EffortTask
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(J, J̇v, α_ref) of the effort-minimization posture (4.25–4.33 with 4.44).
-
-    J = S (all actuated joints, n × nv), drift 0, α_ref from :func:`gradient_descent_reference`
-    with the task's ``kp`` (step gain), damping ``kv`` and ``vmax``. Boundary torques are the
-    robot's effort limits; weights are ``task.joint_weights``.
-    """
-    robot = kin.robot
-    n, nv = robot.n, kin.model.nv
-    limits = np.where(robot.effort_limit > 0, robot.effort_limit, 1.0)
-    grad = effort_gradient(kin, task.joint_weights, limits)
-    J = np.zeros((n, nv))
-    J[np.arange(n), nv - n + np.arange(n)] = 1.0
-    gains = task.gains
-    a_ref = gradient_descent_reference(grad, kin.v[nv - n :], gains.kp, gains.damping, gains.vmax)
-    return J, np.zeros(n), a_ref
 
 
 def posture_level(name: str, priority: int, J, drift, a_ref) -> LevelSpec:

@@ -20,9 +20,8 @@ from .harness import ControllerTrack, Run
 LIMIT_TOLERANCE = 1e-3  # rad or rad/s beyond a limit before it counts as a violation
 
 # Task kinds a controller leaves out by design: a stack holding one of them cannot give the
-# same command in both (hqp: the effort criterion of eq. 4.44 is a posture law of the
-# analytic controller; PlaCo has no obstacle or effort counterpart).
-NOT_IMPLEMENTED = {"hqp": {"effort"}, "placo": {"effort", "obstacle"}}
+# same command in both (PlaCo has no obstacle or effort counterpart).
+NOT_IMPLEMENTED = {"placo": {"effort", "obstacle"}}
 # Controllers whose law differs from the strict hierarchy by design: never expected equal.
 APPROXIMATE = {"placo": "placo weights the priorities (soft hierarchy, own ‖τ‖² cost)"}
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ from scenarios.errors import InvalidInput, UnknownFrame
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.stack import Stack, State
-from scenarios.tasks import EffortTask, JointLimitsTask, ObstacleTask
+from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from .cascade import Cascade, CascadeResult
 from .constraints import LevelZero, Step
@@ -164,7 +164,6 @@ class HQPOptions:
 class _Prepared:
     levels: list[Level]
     step: Step
-    notes: list[str] = field(default_factory=list)
 
 
 class HQPController:
@@ -328,7 +327,6 @@ class HQPController:
         step = self.level0.build(kin, stack.contacts, obstacles, t)
         nx, nv = step.nx, self.robot.nv
         levels: list[Level] = []
-        notes: list[str] = []
         weighted = o.mode == "weighted"
         pw = dict(o.priority_weights or {})
         last_priority = 0
@@ -336,12 +334,6 @@ class HQPController:
             last_priority = priority
             terms, weights = [], []
             for task in tasks:
-                if isinstance(task, EffortTask):
-                    notes.append(
-                        f"{task.name}: EffortTask is not implemented by hqp (skipped); the "
-                        "Gauss/τ regularization levels already minimize effort in the null space"
-                    )
-                    continue
                 term = task.evaluate(kin, t)
                 if not (
                     np.isfinite(term.a_ref).all()
@@ -351,8 +343,6 @@ class HQPController:
                     _check_term(task.name, term, t)
                 terms.append(term)
                 weights.append(task.weight)
-            if not terms:
-                continue
             scale = pw.get(priority, 10.0 ** (-2 * i)) if weighted else 1.0
             levels.append(task_level(priority, terms, weights, nx, scale))
         # Regularization levels.
@@ -399,7 +389,7 @@ class HQPController:
             min_norm.b.setflags(write=False)
             self._min_norm[key] = min_norm
         levels.append(min_norm)
-        return _Prepared(levels, step, notes)
+        return _Prepared(levels, step)
 
     # -- outputs --------------------------------------------------------------------------------
     def _command(self, kin, stack, prep, res: CascadeResult, failure, t_start) -> Command:
@@ -459,8 +449,6 @@ class HQPController:
             if level.kind == "min_norm":
                 continue
             reports.append(self._report(level, lr, x, ineq, failure))
-        if prep.notes:
-            reports[0].note = "; ".join([reports[0].note, *prep.notes]).strip("; ")
         return Command(
             tau=tau,
             qdd=qdd,

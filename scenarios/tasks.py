@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .criteria import effort_gradient, gradient_descent_reference
 from .errors import InvalidInput, UnknownJoint
 from .goals import Target, Trajectory
 from .kinematics import Kinematics
@@ -612,7 +613,12 @@ class ObstacleTask(Task):
 class EffortTask(Task):
     """Effort minimization posture criterion (eq. 4.44–4.52): descend the gravity effort
     ``V = Σᵢ wᵢ (gᵢ / Γ_B,ᵢ)²`` (eq. 4.44; g the actuated gravity torques, Γ_B the torque
-    limits, w the joint weights) in the controllable posture directions with gain ``kp``."""
+    limits, w the joint weights) in the controllable posture directions with gain ``kp``.
+
+    Its term: ``J = S`` (all actuated joints), drift 0, ``a_ref`` the damped gradient descent
+    (4.37–4.38, :func:`scenarios.criteria.gradient_descent_reference`) with the gains' ``kp``,
+    damping and ``vmax``; ``error`` is the descent direction ``−∇V`` (1/rad), ``x`` and
+    ``x_des`` the actuated joint positions (the criterion has no goal value)."""
 
     kind = "effort"
 
@@ -637,6 +643,19 @@ class EffortTask(Task):
 
     def start(self, kin: Kinematics) -> None:
         """Nothing to anchor: the criterion has no goal value."""
+
+    def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
+        robot = kin.robot
+        n, nv = robot.n, kin.model.nv
+        limits = np.where(robot.effort_limit > 0, robot.effort_limit, 1.0)
+        grad = effort_gradient(kin, self._w, limits)
+        J = np.zeros((n, nv))
+        J[np.arange(n), nv - n + np.arange(n)] = 1.0
+        g = self.gains
+        velocity = kin.v[nv - n :].copy()
+        a_ref = gradient_descent_reference(grad, velocity, g.kp, g.damping, g.vmax)
+        q = kin.q[kin.model.nq - n :].copy()
+        return TaskTerm(self.name, J, np.zeros(n), a_ref, -grad, velocity, q, q)
 
     @property
     def joint_weights(self) -> np.ndarray:

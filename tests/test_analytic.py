@@ -21,7 +21,7 @@ from analytic import (
     free_floating_inverse,
     prioritized_torques,
 )
-from analytic.posture import effort_gradient, effort_potential
+from scenarios.criteria import effort_gradient, effort_potential
 from scenarios.errors import CrossWBCError, InvalidInput
 
 from .helpers import random_state, robot_named

@@ -451,19 +451,6 @@ def test_obstacle_distance_is_kept():
     assert cmd.level("hand").residuals["hand"] > 1.0  # the hand task gives way
 
 
-def test_effort_task_is_skipped_with_a_note():
-    from scenarios import EffortTask
-
-    g1 = robot_named("g1")
-    stack = Stack(
-        g1,
-        [ComTask("com", axes="xy"), EffortTask("effort", priority=2)],
-        [SurfaceContact(f) for f in g1.soles],
-    )
-    cmd = hqp.HQPController(g1).compute(standing(g1), stack)
-    assert cmd.failure is None and "EffortTask" in cmd.levels[0].note
-
-
 def test_proxqp_warm_start_modes_agree_over_steps():
     g1 = robot_named("g1")
     stack = four_level_stack(g1, friction=0.3, com=(0.01, 0.0))

@@ -14,6 +14,8 @@ import pytest
 import hqp
 from scenarios import (
     ComTask,
+    EffortTask,
+    Gains,
     OrientationTask,
     PoseTask,
     PositionTask,
@@ -46,6 +48,14 @@ def _tasks(robot, kind):
             OrientationTask("torso", frame=torso, priority=3),
             PostureTask("posture", priority=4, pose="stand"),
         ]
+    if kind == "effort":  # the effort criterion (4.44) as the lowest posture
+        return [
+            ComTask("com", axes="xy", priority=1, target=Target(relative=(0.02, -0.01))),
+            PositionTask(
+                "hand", frame=hand, priority=2, target=Target(relative=(0.05, -0.05, 0.1))
+            ),
+            EffortTask("effort", priority=3, gains=Gains(kp=5.0)),
+        ]
     # Rank-deficient: the pose's translation rows are already decided by "hand" above
     # (and conflict with them: another target), so level 3 has rank 3 of 6.
     return [
@@ -72,7 +82,7 @@ def rel(a, b):
 
 @pytest.mark.parametrize("robot_name", ["g1", "talos"])
 @pytest.mark.parametrize("support", ["double", "single", "free"])
-@pytest.mark.parametrize("kind", ["four_levels", "rank_deficient"])
+@pytest.mark.parametrize("kind", ["four_levels", "rank_deficient", "effort"])
 def test_hqp_reproduces_the_analytic_controller(robot_name, support, kind):
     robot = robot_named(robot_name)
     rng = np.random.default_rng(hash((robot_name, support, kind)) % 2**32)
