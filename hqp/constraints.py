@@ -308,8 +308,8 @@ class LevelZero:
         if opt.torsion:
             for f in soles:
                 lo_n += [""] * 8
-                up_n += [f"{f}:yaw_max[{i}]" for i in range(4)]
-                up_n += [f"{f}:yaw_min[{i}]" for i in range(4)]
+                up_n += [f"{f}:friction_yaw_max[{i}]" for i in range(4)]
+                up_n += [f"{f}:friction_yaw_min[{i}]" for i in range(4)]
         if opt.torque_limits and self._torque_rows.size:
             lo_n += [f"{self._jnames[j]}:tau_min" for j in self._torque_rows]
             up_n += [f"{self._jnames[j]}:tau_max" for j in self._torque_rows]

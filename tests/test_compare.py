@@ -46,7 +46,7 @@ def test_low_friction_differs_because_of_the_cone():
     runs, summary = _lockstep("low_friction", 0.8, reference="hqp")
     pair = summary["pairs"][0]
     assert pair["expected_equal_steps"] < pair["steps_compared"]
-    assert any("yaw" in r or "friction" in r for r in pair["reasons"]), pair["reasons"]
+    assert any("friction" in r for r in pair["reasons"]), pair["reasons"]
     assert pair["disagree"] == 0
     run = runs[0]
     assert all(f is None for f in run.tracks["hqp"].failure)
