@@ -353,6 +353,12 @@ class Cascade:
             U, S, Vt, rank = _null_space(P, threshold)
             w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
             status, iters, method = "solved", 0, "closed_form"
+            # The last levels only choose a point inside the tasks' optimal set, often over
+            # degenerate vertices (friction, CoP and yaw rows meeting): the exact active-set
+            # fallback goes first there, the chosen backend second.
+            primary, secondary = self.backend, self.fallback
+            if self.fallback is not None and level.kind in ("regularization", "min_norm"):
+                primary, secondary = self.fallback, self.backend
             if ineq is not None and rank == 0 and feasible:
                 w = np.zeros(r_dim)  # the level cannot move anything: keep the point
             elif ineq is not None:
@@ -386,7 +392,7 @@ class Cascade:
                     else:
                         # The QP's Hessian and gradient (only the backends need them).
                         H = P.T @ P
-                        if self.qp_regularization > 0 or self.backend.needs_pd:
+                        if self.qp_regularization > 0 or primary.needs_pd:
                             smax = float(S[0]) if S.size else 0.0
                             eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
                             H.flat[:: H.shape[0] + 1] += eps
@@ -395,13 +401,16 @@ class Cascade:
                         w0 = (
                             B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
                         )
-                        qp = self.backend.solve(k, H, g, CBn, lon, upn, w0)
-                        method, iters = "qp", qp.iterations
+                        qp = primary.solve(k, H, g, CBn, lon, upn, w0)
+                        method, iters = (
+                            "qp" if primary is self.backend else primary.name,
+                            qp.iterations,
+                        )
                     if not qp.ok and feasible and "MAX_ITER" not in qp.status:
                         # A feasible start (w = 0) and a failure: degenerate active sets or
                         # tolerances. Retry once with bounds relaxed 100 times more.
                         wide = 100.0 * self.relaxation
-                        qp = self.backend.solve(
+                        qp = primary.solve(
                             k,
                             H,
                             g,
@@ -411,9 +420,9 @@ class Cascade:
                             None,
                         )
                         method, iters = "qp (relaxed retry)", iters + qp.iterations
-                    if not qp.ok and self.fallback is not None:
-                        qp = self.fallback.solve(k, H, g, CBn, lon, upn, None)
-                        method, iters = f"qp (fallback {self.fallback.name})", iters + qp.iterations
+                    if not qp.ok and secondary is not None:
+                        qp = secondary.solve(k, H, g, CBn, lon, upn, None)
+                        method, iters = f"qp (fallback {secondary.name})", iters + qp.iterations
                     if not qp.ok and feasible and level.kind in ("min_norm", "regularization"):
                         # A regularization level only picks a point inside the optimal set
                         # of the tasks: keeping the current (feasible, task-optimal) point is
@@ -443,7 +452,13 @@ class Cascade:
                         w, polished = self._polish(
                             P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
                         )
-                    if not polished and self.fallback is not None and r_dim and rank:
+                    if (
+                        not polished
+                        and primary is self.backend
+                        and secondary is not None
+                        and r_dim
+                        and rank
+                    ):
                         # The iterate's active set is not exact (iterative solvers stop at
                         # their tolerance): refine with the exact active-set fallback.
                         ref = self.fallback.solve(k, H, g, CBn, lon, upn, None)
