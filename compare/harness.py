@@ -25,7 +25,8 @@ from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
-from scenarios.tasks import EffortTask
+from scenarios.stack import CONSTRAINT_TASKS
+from scenarios.tasks import EffortTask, TaskTerm
 
 from .controllers import make_controller
 
@@ -133,6 +134,21 @@ def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) 
         track.predicted.setdefault(term.name, []).append(term.J @ cmd.qdd + term.drift)
 
 
+def _inactive(term: TaskTerm) -> TaskTerm:
+    """A task term recorded while its task is not active: every value NaN."""
+    nan = np.nan
+    return TaskTerm(
+        term.name,
+        term.J,
+        np.full_like(term.drift, nan),
+        np.full_like(term.a_ref, nan),
+        np.full_like(term.error, nan),
+        np.full_like(term.velocity, nan),
+        np.full(np.shape(np.ravel(term.x)), nan),
+        np.full(np.shape(np.ravel(term.x_des)), nan),
+    )
+
+
 def _tilt_deg(q: np.ndarray) -> float:
     R = pin.Quaternion(q[3:7]).matrix()
     return float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
@@ -161,26 +177,38 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
-    run.task_kinds = {t.name: t.kind for _, tasks in probe.levels for t in tasks}
+    run.task_kinds = {t.name: t.kind for t in probe.pool if not isinstance(t, CONSTRAINT_TASKS)}
     # Criteria (effort) have no task coordinates to track.
-    tracked = [t for _, tasks in probe.levels for t in tasks if not isinstance(t, EffortTask)]
+    tracked = [t for t in probe.pool if not isinstance(t, (EffortTask, *CONSTRAINT_TASKS))]
+    active = {t.name for t in probe.tasks}
     frames = [c.frame for c in scenario.contacts]
     fids = {f: robot.frame_id(f) for f in frames}
     obstacle_tasks = [t for t in probe.constraints if hasattr(t, "sphere")]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
     steps = scenario.steps
-    in_force = probe.contacts
+    phase = scenario.phase_at(0.0)
     for k in range(steps):
         state = sim.state
         kin.update(state.q, state.v)
-        contacts = scenario.contacts_at(state.t)
-        if [c.frame for c in contacts] != [c.frame for c in in_force]:
-            # A phase change: same tasks (goals kept), other contacts.
-            stacks = {n: s.with_contacts(contacts) for n, s in stacks.items()}
-            probe = probe.with_contacts(contacts)
-            in_force = probe.contacts
-        terms = [task.evaluate(kin, state.t) for task in tracked]
+        if scenario.phase_at(state.t) is not phase:
+            # A phase change: other contacts and tasks. Tasks that stay keep their goals;
+            # tasks that become active start now (anchors, trajectory time origin).
+            phase = scenario.phase_at(state.t)
+            before = {t.name for t in probe.tasks}
+            stacks = {n: scenario.stack_at(s, state.t) for n, s in stacks.items()}
+            probe = scenario.stack_at(probe, state.t)
+            for stack in (*stacks.values(), probe):
+                for task in stack.tasks:
+                    if task.name not in before:
+                        task.start(kin, state.t)
+            active = {t.name for t in probe.tasks}
+        # Every task of the pool is recorded at every step (NaN while a phase leaves it out),
+        # so that the per-task series stay aligned with t.
+        terms = [
+            term if term.name in active else _inactive(term)
+            for term in (task.evaluate(kin, state.t) for task in tracked)
+        ]
         if k % scenario.decimation == 0:
             try:
                 for n in names:

@@ -175,7 +175,11 @@ def controller_summary(run: Run, controller: str) -> dict:
     tasks = {}
     for name, errors in run.task_error.items():
         e = np.linalg.norm(np.asarray(errors), axis=1)
-        tasks[name] = {"rms_error": float(np.sqrt(np.mean(e**2))), "max_error": float(e.max())}
+        e = e[np.isfinite(e)]  # NaN while a phase leaves the task out
+        tasks[name] = {
+            "rms_error": float(np.sqrt(np.mean(e**2))) if e.size else None,
+            "max_error": float(e.max()) if e.size else None,
+        }
     if run.steps:
         over_q = np.maximum(q[:, 7:] - robot.q_max, robot.q_min - q[:, 7:])
         over_v = np.abs(v[:, 6:]) - robot.v_max

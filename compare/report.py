@@ -74,7 +74,8 @@ def _verdict_rows(summary: dict) -> list[list[str]]:
 def _controller_rows(summary: dict) -> list[list[str]]:
     rows = []
     for name, c in summary["controllers"].items():
-        worst = max(c["tasks"].items(), key=lambda kv: kv[1]["rms_error"], default=(None, None))
+        rated = [(k, v) for k, v in c["tasks"].items() if v["rms_error"] is not None]
+        worst = max(rated, key=lambda kv: kv[1]["rms_error"], default=(None, None))
         task = "—" if worst[0] is None else f"{worst[0]} {worst[1]['rms_error']:.3g}"
         st = c["solve_time_us"]
         rows.append(

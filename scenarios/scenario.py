@@ -54,7 +54,7 @@ _TOP = {
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
     "pushes": "an array of tables [[pushes]]",
-    "phases": "an array of tables [[phases]] { start = s, contacts = [frames] }",
+    "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
 }
 _TASK_COMMON = {
@@ -98,10 +98,14 @@ class Push:
 @dataclass(frozen=True)
 class Phase:
     """From ``start`` (s) on, only the listed contact frames are in contact (a subset of the
-    scenario's ``[[contacts]]``; an empty list is free flight)."""
+    scenario's ``[[contacts]]``; an empty list is free flight) and only the listed tasks are
+    active (names from ``[[tasks]]``). ``None`` (the key omitted) means all of them. A task
+    that becomes active starts then: relative targets anchor, trajectories run from the
+    phase's start."""
 
     start: float
-    contacts: tuple[str, ...]
+    contacts: tuple[str, ...] | None = None
+    tasks: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -155,15 +159,29 @@ class Scenario:
         """All contacts the scenario declares (in force at t = 0 unless a phase says other)."""
         return self._contacts
 
-    def contacts_at(self, t: float) -> tuple[Contact, ...]:
-        """The contacts in force at time ``t`` (s) according to the phases."""
-        frames = None
+    def phase_at(self, t: float) -> Phase | None:
+        """The phase in force at time ``t`` (s); None before the first one."""
+        current = None
         for phase in self.phases:
             if t >= phase.start:
-                frames = phase.contacts
-        if frames is None:
+                current = phase
+        return current
+
+    def contacts_at(self, t: float) -> tuple[Contact, ...]:
+        """The contacts in force at time ``t`` (s) according to the phases."""
+        phase = self.phase_at(t)
+        if phase is None or phase.contacts is None:
             return self._contacts
-        return tuple(c for c in self._contacts if c.frame in frames)
+        return tuple(c for c in self._contacts if c.frame in phase.contacts)
+
+    def stack_at(self, stack: Stack, t: float) -> Stack:
+        """The view of ``stack`` (built by :meth:`build_stack`) in force at ``t``: the
+        phase's contacts and active tasks (goals kept)."""
+        phase = self.phase_at(t)
+        view = stack.with_contacts(self.contacts_at(t))
+        if phase is None or phase.tasks is None:
+            return view.with_tasks(task.name for task in stack.pool)
+        return view.with_tasks(phase.tasks)
 
     def build_stack(self, robot: Robot) -> Stack:
         """A new stack (fresh task objects) for one run; raises on unknown frames/joints with
@@ -184,7 +202,7 @@ class Scenario:
                     self.file, f"contacts[{i}]", f"a frame of {robot.name}", str(err)
                 ) from err
         try:
-            return Stack(robot, tasks, self.contacts_at(0.0))
+            return self.stack_at(Stack(robot, tasks, self._contacts), 0.0)
         except CrossWBCError as err:
             raise ScenarioError(self.file, "tasks", "a valid stack", str(err)) from err
 
@@ -387,7 +405,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     )
     frames = [c.frame for c in contacts]
     phases = tuple(
-        _parse_phase(file, p, i, frames)
+        _parse_phase(file, p, i, frames, names)
         for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
     )
     starts = [p.start for p in phases]
@@ -427,13 +445,21 @@ def _parse_contact(file: str, raw: Any, i: int, friction: float) -> Contact:
     raise r.fail("kind", "surface or point", kind)
 
 
-def _parse_phase(file: str, raw: Any, i: int, frames: list[str]) -> Phase:
-    r = _Reader(file, raw, f"phases[{i}]", {"start", "contacts"})
-    listed = r.get("contacts", list, "a list of contact frames")
-    for frame in listed:
-        if frame not in frames:
-            raise r.fail("contacts", "frames declared in [[contacts]]: " + ", ".join(frames), frame)
-    return Phase(start=r.number("start", minimum=0.0), contacts=tuple(listed))
+def _parse_phase(file: str, raw: Any, i: int, frames: list[str], tasks: list[str]) -> Phase:
+    r = _Reader(file, raw, f"phases[{i}]", {"start", "contacts", "tasks"})
+    listed = {}
+    for key, valid, what in (("contacts", frames, "contact frames"), ("tasks", tasks, "tasks")):
+        if key not in r.table:
+            listed[key] = None
+            continue
+        names = r.get(key, list, f"a list of {what}")
+        for name in names:
+            if name not in valid:
+                raise r.fail(key, f"{what} declared in [[{key}]]: " + ", ".join(valid), name)
+        listed[key] = tuple(names)
+    return Phase(
+        start=r.number("start", minimum=0.0), contacts=listed["contacts"], tasks=listed["tasks"]
+    )
 
 
 def _parse_push(file: str, raw: Any, i: int) -> Push:

@@ -37,14 +37,17 @@ class State:
 class Stack:
     """Tasks by priority and the contacts in force, bound to one robot.
 
-    Contacts may change between control steps (``with_contacts``) and tasks between phases:
-    a stack is cheap to rebuild; each task keeps its own anchored goal.
+    Contacts may change between control steps (:meth:`with_contacts`) and tasks between
+    phases (:meth:`with_tasks`): a stack is cheap to rebuild, each task keeps its own
+    anchored goal, and every view keeps the ``pool`` of all the tasks it was built with, so
+    a task dropped in one phase can come back in a later one.
     """
 
     robot: Robot
     tasks: tuple[Task, ...]
     contacts: tuple[Contact, ...] = ()
     constraints: tuple[Task, ...] = ()
+    pool: tuple[Task, ...] = ()
     _levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
 
     def __init__(
@@ -62,6 +65,10 @@ class Stack:
         frames = [c.frame for c in self.contacts]
         if len(set(frames)) != len(frames):
             raise InvalidInput(f"one contact per frame; got {frames}")
+        self.pool = self.tasks
+        self._sort()
+
+    def _sort(self) -> None:
         motion = [t for t in self.tasks if not isinstance(t, CONSTRAINT_TASKS)]
         self.constraints = tuple(t for t in self.tasks if isinstance(t, CONSTRAINT_TASKS))
         priorities = sorted({t.priority for t in motion})
@@ -77,20 +84,35 @@ class Stack:
         return self._levels
 
     def task(self, name: str) -> Task:
-        for task in self.tasks:
+        """The task ``name`` of the pool (active or not)."""
+        for task in self.pool:
             if task.name == name:
                 return task
-        raise UnknownNameError("task", name, [t.name for t in self.tasks])
+        raise UnknownNameError("task", name, [t.name for t in self.pool])
 
-    def start(self, kin: Kinematics) -> None:
-        """Anchor every task's goal at the current state (relative targets)."""
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
+        """Anchor every task's goal at the current state (relative targets); trajectories
+        run from ``t`` (s)."""
         for task in self.tasks:
-            task.start(kin)
+            task.start(kin, t)
 
     def with_contacts(self, contacts: Sequence[Contact]) -> Stack:
         """The same tasks (goals kept) with other contacts."""
         new = Stack.__new__(Stack)
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
-        new.constraints = self.constraints
+        new.constraints, new.pool = self.constraints, self.pool
         new.contacts = tuple(c.bind(self.robot) for c in contacts)
+        return new
+
+    def with_tasks(self, names: Iterable[str]) -> Stack:
+        """The same contacts with the named tasks of the pool active (goals kept; pool
+        order). Unknown names raise :class:`UnknownNameError` listing the pool's."""
+        wanted = set(names)
+        known = {t.name for t in self.pool}
+        for name in sorted(wanted - known):
+            raise UnknownNameError("task", name, [t.name for t in self.pool])
+        new = Stack.__new__(Stack)
+        new.robot, new.contacts, new.pool = self.robot, self.contacts, self.pool
+        new.tasks = tuple(t for t in self.pool if t.name in wanted)
+        new._sort()
         return new

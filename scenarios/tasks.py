@@ -95,6 +95,7 @@ class Task:
         self.trajectory = trajectory
         self.weight = float(weight)
         self._anchor: np.ndarray | None = None
+        self._t0 = 0.0  # time origin of the trajectory (s): when the task started
         self._robot: Robot | None = None
 
     # -- lifecycle ----------------------------------------------------------------------------
@@ -112,9 +113,11 @@ class Task:
                 f"{self._target_dim()}"
             )
 
-    def start(self, kin: Kinematics) -> None:
-        """Anchor the goal: absolute targets as given, relative ones at the current value."""
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
+        """Anchor the goal: absolute targets as given, relative ones at the current value;
+        the trajectory runs from ``t`` (s), e.g. the start of the phase that activates it."""
         self._anchor = self._anchor_from(kin)
+        self._t0 = float(t)
 
     @property
     def dim(self) -> int:
@@ -126,7 +129,7 @@ class Task:
     # -- evaluation ---------------------------------------------------------------------------
     def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
         """The task at the current state of ``kin`` and time ``t`` (s)."""
-        if self._anchor is None:
+        if self._anchor is None:  # not started: anchored now, trajectory in absolute time
             self.start(kin)
         J, drift, x = self._coordinates(kin)
         velocity = J @ kin.v
@@ -140,7 +143,7 @@ class Task:
         if self.trajectory is None:
             z = np.zeros(self.dim)
             return z, z, z
-        return self.trajectory.sample(t)
+        return self.trajectory.sample(t - self._t0)
 
     # Vector-space defaults; orientation-like tasks override.
     def _anchor_from(self, kin: Kinematics) -> np.ndarray:
@@ -382,7 +385,7 @@ class GazeTask(_FrameTask):
         if self.trajectory is None:
             return np.zeros(3), np.zeros(2), np.zeros(2)
         # The point's motion enters through the error; no task-space feed-forward.
-        return self.trajectory.sample(t)[0], np.zeros(2), np.zeros(2)
+        return self.trajectory.sample(t - self._t0)[0], np.zeros(2), np.zeros(2)
 
     def _display(self, x):
         return x[1][:, _AXES[self.axis]].copy()
@@ -583,7 +586,7 @@ class ObstacleTask(Task):
     def dim(self) -> int:
         return 1
 
-    def start(self, kin: Kinematics) -> None:
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
         """Nothing to anchor: the sphere's motion is given in absolute time."""
 
     def proximities(self, kin: Kinematics, t: float) -> list[Proximity]:
@@ -641,7 +644,7 @@ class EffortTask(Task):
             raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
         return self._robot.n
 
-    def start(self, kin: Kinematics) -> None:
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
         """Nothing to anchor: the criterion has no goal value."""
 
     def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:

@@ -14,6 +14,8 @@ from compare.metrics import contact_series
 from compare.outputs import dump_arrays, summarize
 from scenarios.scenario import load_scenario
 
+from .test_scenarios import MINIMAL
+
 CONTROLLERS = ["analytic", "hqp"]
 
 
@@ -179,3 +181,65 @@ def test_placo_as_a_third_controller_is_never_expected_equal():
     for pair in (("analytic", "placo"), ("hqp", "placo")):
         assert pairs[pair]["expected_equal_steps"] == 0
         assert any("soft hierarchy" in r for r in pairs[pair]["reasons"])
+
+
+# The minimal scenario (balance on the left sole) with the right sole, a hand task active in
+# the middle phase only, and a posture.
+PHASED = (
+    MINIMAL
+    + """
+[[contacts]]
+frame = "right_ankle_roll_link"
+
+[[tasks]]
+name = "hand"
+kind = "position"
+frame = "right_rubber_hand"
+priority = 2
+kp = 100.0
+target = { relative = [0.0, 0.0, 0.05] }
+
+[[tasks]]
+name = "posture"
+kind = "posture"
+priority = 3
+kp = 30.0
+
+[[phases]]
+start = 0.0
+tasks = ["balance", "posture"]
+
+[[phases]]
+start = 0.3
+tasks = ["balance", "hand", "posture"]
+
+[[phases]]
+start = 0.6
+tasks = ["balance", "posture"]
+"""
+)
+
+
+def test_phases_change_the_stack(tmp_path):
+    """A task active in one phase only: absent from the commands outside it (NaN in the
+    records), anchored when its phase starts, tracked while active; the controllers agree."""
+    path = tmp_path / "phased.toml"
+    path.write_text(PHASED)
+    scenario = load_scenario(path)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep", reference="hqp")
+    run = runs[0]
+    assert run.end == "completed", run.end_message
+    t = np.asarray(run.t)
+    inside = (t >= 0.3 - 1e-9) & (t < 0.6 - 1e-9)
+    for name in CONTROLLERS:
+        has_hand = np.array(
+            [any("hand" in lv.tasks for lv in rows) for rows in run.tracks[name].levels]
+        )
+        np.testing.assert_array_equal(has_hand, inside)
+    a_ref = np.asarray(run.a_ref["hand"])
+    assert np.isnan(a_ref[~inside]).all() and np.isfinite(a_ref[inside]).all()
+    error = np.linalg.norm(np.asarray(run.task_error["hand"])[inside], axis=1)
+    assert error[0] == pytest.approx(0.05, abs=1e-3)  # anchored at the phase's start
+    assert error[-1] < 0.5 * error[0]
+    pair = summarize(runs, CONTROLLERS)["pairs"][0]
+    assert pair["disagree"] == 0 and pair["expected_equal_steps"] > 0.9 * pair["steps_compared"]

@@ -7,7 +7,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from scenarios.errors import ScenarioError, UnknownScenario
+from scenarios.errors import ScenarioError, UnknownNameError, UnknownScenario
 from scenarios.scenario import library_names, load_scenario
 
 EXPECTED = {
@@ -144,3 +144,20 @@ def test_pushes_and_obstacles_parse():
     obstacles = load_scenario("obstacle").obstacles
     assert len(obstacles) == 1 and obstacles[0].radius == pytest.approx(0.08)
     assert np.isfinite(obstacles[0].position).all()
+
+
+def test_phase_tasks_are_checked_and_select_from_the_pool(tmp_path, g1):
+    bad = MINIMAL + '\n[[phases]]\nstart = 0.5\ntasks = ["balance", "wave"]\n'
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_write(tmp_path, bad))
+    assert err.value.key == "phases[0].tasks" and "balance" in str(err.value)
+    good = MINIMAL + "\n[[phases]]\nstart = 0.5\ntasks = []\n"
+    scenario = load_scenario(_write(tmp_path, good))
+    stack = scenario.build_stack(g1)
+    assert [t.name for t in stack.tasks] == ["balance"]
+    later = scenario.stack_at(stack, 0.6)
+    assert later.tasks == () and [t.name for t in later.pool] == ["balance"]
+    back = scenario.stack_at(later, 0.1)
+    assert back.tasks[0] is stack.tasks[0]  # the same task object: its goal is kept
+    with pytest.raises(UnknownNameError, match="balance"):
+        stack.with_tasks(["wave"])
