@@ -25,6 +25,7 @@ from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
+from scenarios.sim import Simulator
 from scenarios.stack import CONSTRAINT_TASKS
 from scenarios.tasks import EffortTask, TaskTerm
 
@@ -81,7 +82,7 @@ class Run:
     task_x_des: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_kinds: dict[str, str] = field(default_factory=dict)
     tracks: dict[str, ControllerTrack] = field(default_factory=dict)
-    end: str = "completed"  # or "fell", "controller error"
+    end: str = "completed"  # or "fell", "controller error", "stopped" (by a step hook)
     end_time: float | None = None
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
@@ -162,9 +163,12 @@ def simulate(
     mode: str,
     solver: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    step_hook: Callable[[Simulator], bool] | None = None,
 ) -> Run:
     """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
-    a command at each control step (the driver must be among them)."""
+    a command at each control step (the driver must be among them). ``step_hook(sim)`` is
+    called after every simulation step (e.g. an interactive viewer); returning False stops
+    the run (``end = "stopped"``)."""
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
@@ -257,6 +261,9 @@ def simulate(
             break
         if progress is not None:
             progress(k + 1, steps)
+        if step_hook is not None and not step_hook(sim):
+            run.end, run.end_time = "stopped", sim.time
+            break
     return run
 
 

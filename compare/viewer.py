@@ -4,26 +4,38 @@ from __future__ import annotations
 
 import time
 
-from scenarios.kinematics import Kinematics
+from scenarios.sim import Simulator
 
-from .controllers import make_controller
+from .harness import simulate
 
 
 def run_viewer(scenario, controller: str, solver: str | None) -> None:
-    """Simulate in real time in ``mujoco.viewer`` until the window closes or time runs out."""
+    """Simulate in real time in ``mujoco.viewer`` until the window closes or the scenario
+    ends; the run is the harness's (phases, pushes and obstacles included)."""
     import mujoco.viewer
 
-    robot = scenario.load_robot()
-    ctrl = make_controller(controller, robot, scenario, solver=solver)
-    stack = scenario.build_stack(robot)
-    sim = scenario.make_simulator(robot)
-    state = sim.state
-    kin = Kinematics(robot)
-    kin.update(state.q, state.v)
-    stack.start(kin)
-    with mujoco.viewer.launch_passive(sim.model, sim.data) as viewer:
-        while viewer.is_running() and sim.time < scenario.duration:
-            started = time.perf_counter()
-            sim.step(ctrl.compute(sim.state, stack).tau)
-            viewer.sync()
-            time.sleep(max(0.0, scenario.dt - (time.perf_counter() - started)))
+    shown: dict = {}
+
+    def show(sim: Simulator) -> bool:
+        if "viewer" not in shown:
+            shown["viewer"] = mujoco.viewer.launch_passive(sim.model, sim.data)
+            shown["wall"] = time.perf_counter() - sim.time
+        viewer = shown["viewer"]
+        if not viewer.is_running():
+            return False
+        viewer.sync()
+        time.sleep(max(0.0, shown["wall"] + sim.time - time.perf_counter()))
+        return True
+
+    try:
+        simulate(
+            scenario,
+            driver=controller,
+            evaluate=[controller],
+            mode="closed",
+            solver=solver,
+            step_hook=show,
+        )
+    finally:
+        if "viewer" in shown:
+            shown["viewer"].close()

@@ -243,3 +243,19 @@ def test_phases_change_the_stack(tmp_path):
     assert error[-1] < 0.5 * error[0]
     pair = summarize(runs, CONTROLLERS)["pairs"][0]
     assert pair["disagree"] == 0 and pair["expected_equal_steps"] > 0.9 * pair["steps_compared"]
+
+
+def test_a_step_hook_sees_every_step_and_can_stop_the_run():
+    """What the interactive viewer relies on: called after each simulation step."""
+    from compare.harness import simulate
+
+    seen = []
+    run = simulate(
+        load_scenario("reach_gaze", duration=0.1),
+        driver="analytic",
+        evaluate=["analytic"],
+        mode="closed",
+        step_hook=lambda sim: seen.append(sim.time) or len(seen) < 5,
+    )
+    assert run.end == "stopped" and run.steps == 5
+    assert seen == pytest.approx([0.002 * (k + 1) for k in range(5)])
