@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -17,6 +18,7 @@ from scenarios.contacts import (
 
 from .harness import ControllerTrack, Run
 
+_AMOUNT = re.compile(r" by [-+0-9.e]+")
 LIMIT_TOLERANCE = 1e-3  # rad or rad/s beyond a limit before it counts as a violation
 
 # Task kinds a controller leaves out by design: a stack holding one of them cannot give the
@@ -69,7 +71,9 @@ def _reasons(track: ControllerTrack, k: int) -> list[str]:
         if level.near_rank_change:
             out.append(f"level {level.priority} near a rank change ({track.name})")
     if track.failure[k]:
-        out.append(f"{track.name} degraded: {track.failure[k]}")
+        # Without the amounts ("relaxed …:viability_upper by 12.3"): steps that fail the same
+        # way count under one reason.
+        out.append(f"{track.name} degraded: {_AMOUNT.sub('', track.failure[k])}")
     return out
 
 

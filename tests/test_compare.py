@@ -259,3 +259,19 @@ def test_a_step_hook_sees_every_step_and_can_stop_the_run():
     )
     assert run.end == "stopped" and run.steps == 5
     assert seen == pytest.approx([0.002 * (k + 1) for k in range(5)])
+
+
+def test_degraded_steps_count_under_one_reason_whatever_the_amounts():
+    from compare.harness import ControllerTrack
+    from compare.metrics import _reasons
+
+    track = ControllerTrack("hqp")
+    for amount in ("12.3", "4.5e+02"):
+        track.active.append(())
+        track.levels.append([])
+        track.failure.append(f"level 0 infeasible: relaxed knee:viability_upper by {amount}")
+    assert (
+        _reasons(track, 0)
+        == _reasons(track, 1)
+        == ["hqp degraded: level 0 infeasible: relaxed knee:viability_upper"]
+    )
