@@ -275,3 +275,17 @@ def test_degraded_steps_count_under_one_reason_whatever_the_amounts():
         == _reasons(track, 1)
         == ["hqp degraded: level 0 infeasible: relaxed knee:viability_upper"]
     )
+
+
+def test_a_run_is_a_function_of_its_scenario():
+    """Twice the same closed runs (QPs active, warm starts, MuJoCo contacts): bit for bit the
+    same states and torques."""
+    scenario = load_scenario("torque_limited", duration=0.1)
+    first, second = (compare_runs(scenario, controllers=CONTROLLERS) for _ in range(2))
+    for a, b in zip(first, second, strict=True):
+        assert a.steps == b.steps > 0
+        np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
+        for name in CONTROLLERS:
+            np.testing.assert_array_equal(
+                np.asarray(a.tracks[name].tau), np.asarray(b.tracks[name].tau)
+            )
