@@ -289,8 +289,8 @@ class HQPController:
 
     def _level0_infeasible(self, step: Step, prep: _Prepared, res: CascadeResult):
         """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and rerun
-        the cascade on the relaxed rows; when no relaxation is found (the slack QPs failed),
-        run it without inequalities (τ clipped)."""
+        the cascade on the relaxed rows; when no relaxation is found (the slack QPs failed)
+        or it does not hold, run it without inequalities (τ clipped)."""
         status = res.failure_status
         relax = None
         # The exact active-set fallback first: the slack QPs are degenerate (many rows at
@@ -300,8 +300,10 @@ class HQPController:
                 relax = least_violation(
                     step.E, step.e, step.ineq, backend, rank_tol=self.options.rank_tol
                 )
+        again = None
         if relax is not None:
             again = self.cascade.solve(step.E, step.e, prep.levels, relax.ineq, fast_path=False)
+        if again is not None and again.failed_level != -1:  # the relaxed level 0 held
             failure = (
                 f"level 0 infeasible ({status}): least violation in the order "
                 f"{' > '.join(ORDER)}; relaxed {relax.summary()}"
