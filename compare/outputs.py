@@ -21,6 +21,7 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         driven = [r for r in runs if r.driver == name]
         run = driven[0] if driven else runs[0]
         per_controller[name] = controller_summary(run, name)
+        per_controller[name]["fall_meant"] = scenario.expect.falls(name)
         if not driven:
             per_controller[name]["note"] = f"evaluated on {run.driver}'s states (lockstep)"
     pairs = []

@@ -81,7 +81,7 @@ def _controller_rows(summary: dict) -> list[list[str]]:
         rows.append(
             [
                 name,
-                _run_cell(name, c, summary["expect"]["fall"]),
+                _run_cell(c),
                 task,
                 _fmt(c["max_friction_usage_predicted"]),
                 _fmt(c["max_friction_usage_measured"]),
@@ -97,12 +97,12 @@ def _controller_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
-def _run_cell(name: str, c: dict, fall: bool | list[str]) -> str:
+def _run_cell(c: dict) -> str:
     """How the run ended; a fall says whether the scenario means it."""
     if not c["fall_time"]:
         return c["end"]
-    meant = fall is True or (isinstance(fall, list) and name in fall)
-    return f"{c['end']} at {c['fall_time']:.2f} s ({'meant to' if meant else 'not meant to'})"
+    meant = "meant to" if c["fall_meant"] else "not meant to"
+    return f"{c['end']} at {c['fall_time']:.2f} s ({meant})"
 
 
 def _fmt(x) -> str:

@@ -102,6 +102,7 @@ def test_outputs_hold_the_documented_keys(tmp_path):
             "max_torque_usage",
             "joint_limit_violations",
             "fall_time",
+            "fall_meant",
             "solve_time_us",
         ):
             assert key in c
