@@ -187,7 +187,8 @@ def simulate(
     active = {t.name for t in probe.tasks}
     frames = [c.frame for c in scenario.contacts]
     fids = {f: robot.frame_id(f) for f in frames}
-    obstacle_tasks = [t for t in probe.constraints if hasattr(t, "sphere")]
+    # Obstacle spheres move in the world whether or not a phase watches them.
+    obstacle_tasks = [t for t in probe.pool if hasattr(t, "sphere")]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
     steps = scenario.steps

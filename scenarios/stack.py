@@ -108,9 +108,9 @@ class Stack:
         """The same contacts with the named tasks of the pool active (goals kept; pool
         order). Unknown names raise :class:`UnknownNameError` listing the pool's."""
         wanted = set(names)
-        known = {t.name for t in self.pool}
-        for name in sorted(wanted - known):
-            raise UnknownNameError("task", name, [t.name for t in self.pool])
+        unknown = sorted(wanted - {t.name for t in self.pool})
+        if unknown:
+            raise UnknownNameError("task", unknown[0], [t.name for t in self.pool])
         new = Stack.__new__(Stack)
         new.robot, new.contacts, new.pool = self.robot, self.contacts, self.pool
         new.tasks = tuple(t for t in self.pool if t.name in wanted)
