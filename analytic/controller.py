@@ -23,7 +23,7 @@ from scenarios.tasks import JointLimitsTask
 
 from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .errors import NumericalFailure, StackMismatch
-from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques
+from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques, stack_levels
 from .support import Support, support_jacobian
 
 _FEASIBILITY = ("lambda", "jacobian")
@@ -168,7 +168,7 @@ class NullSpaceController:
         sup = self.support(stack.contacts)
         levels = self.task_levels(stack, state.t)
         if self.hierarchy == "macro" and levels:
-            levels = [_stack_levels(levels)]
+            levels = [stack_levels(levels)]
 
         limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
         self.locks.update(kin, limit_tasks)
@@ -286,15 +286,3 @@ class NullSpaceController:
             rank_threshold=ls.Lambda.threshold,
             note="; ".join(notes),
         )
-
-
-def _stack_levels(levels: Sequence[LevelSpec]) -> LevelSpec:
-    """All levels as one macro task (2.71, 3.7)."""
-    return LevelSpec(
-        priority=min(s.priority for s in levels),
-        tasks=tuple(t for s in levels for t in s.tasks),
-        J=np.vstack([s.J for s in levels]),
-        drift=np.concatenate([s.drift for s in levels]),
-        a_ref=np.concatenate([s.a_ref for s in levels]),
-        rows=tuple(r for s in levels for r in s.rows),
-    )

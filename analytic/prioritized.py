@@ -219,7 +219,12 @@ def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: fl
     """
     if not levels:
         return prioritized_torques(support, [], rank_tol=rank_tol)
-    stacked = LevelSpec(
+    return prioritized_torques(support, [stack_levels(levels)], rank_tol=rank_tol)
+
+
+def stack_levels(levels: Sequence[LevelSpec]) -> LevelSpec:
+    """All levels as one macro task (2.71, 3.7): rows, references and names concatenated."""
+    return LevelSpec(
         priority=min(s.priority for s in levels),
         tasks=tuple(t for s in levels for t in s.tasks),
         J=np.vstack([s.J for s in levels]),
@@ -228,7 +233,6 @@ def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: fl
         active=tuple(a for s in levels for a in s.active),
         rows=tuple(r for s in levels for r in s.rows),
     )
-    return prioritized_torques(support, [stacked], rank_tol=rank_tol)
 
 
 def residual_null_space(solution: PrioritizedSolution) -> np.ndarray:

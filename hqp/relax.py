@@ -86,15 +86,16 @@ def least_violation(
     held = np.zeros(C.shape[0], dtype=bool)  # rows of the families already settled
     amounts_lo = np.zeros(C.shape[0])
     amounts_up = np.zeros(C.shape[0])
+    # The rows in the reduced space, normalized there; rows the equalities fix are left out.
+    CB = C @ B0
+    Cx0 = C @ x0
+    norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
+    live = norms > 1e-12 * max(1.0, float(norms.max(initial=0.0)))
     for family in ORDER:
         rows = ineq.groups.get(family)
         if rows is None or rows.stop <= rows.start:
             continue
         idx = np.arange(rows.start, rows.stop)
-        CB = C @ B0
-        Cx0 = C @ x0
-        norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
-        live = norms > 1e-12 * max(1.0, float(norms.max(initial=0.0)))
         g = idx[live[idx]]
         h = np.flatnonzero(held & live)
         m = g.size
