@@ -1,13 +1,14 @@
-"""Hierarchical QP whole-body torque control (lexicographic cascade with contacts, friction,
-torque and joint limits), QP backend chosen by name.
+"""Hierarchical QP whole-body torque control: the prioritized hierarchy with contacts,
+friction, torque and joint limits, strict or robust, solved in one call or level by level
+with a QP backend chosen by name.
 
 Public API: :class:`HQPController`, :class:`HQPOptions`, :func:`available_solvers`,
 :class:`SolverNotFound`, :class:`LevelInfeasible`, :func:`joint_acceleration_bounds`.
 """
 
-from .constraints import joint_acceleration_bounds
 from .controller import HQPController, HQPOptions
 from .errors import LevelInfeasible, SolverNotFound
+from .families import joint_acceleration_bounds
 from .solvers import available_solvers
 
 __all__ = [

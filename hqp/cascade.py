@@ -1,24 +1,26 @@
-"""The lexicographic solve: least squares with shrinking null-space bases, QPs where needed.
+"""The lexicographic cascade: one level at a time, a QP where an inequality binds.
 
-The hard equalities ``E x = e`` of level 0 are eliminated once: ``x = x₀ + B₀ w`` with ``B₀``
-an orthonormal basis of ``null(E)`` (SVD). Level k then minimizes ``‖P w − r‖²`` with
-``P = A_k B``, ``r = b_k − A_k x`` over the current basis ``B``, and its optimal set is kept
-for the lower levels by moving to ``x ← x + B w*`` and shrinking ``B ← B V₀`` to the null
-space of ``P`` (Escande, Mansard, Wieber, "Hierarchical quadratic programming", IJRR 2014;
-fixing the achieved task values ``A_k x = A_k x*`` as in Kanoun et al., "Kinematic control of
-redundant manipulators: generalizing the task-priority framework to inequality tasks",
-IEEE T-RO 2011). Because every objective is strictly convex in ``A_k x``, the optimal set of a
-level is exactly ``{x feasible : A_k x = A_k x*}``, so fixing the achieved values loses
-nothing.
+The cascade works on a step's :class:`hqp.hierarchy.Reduced` form: level 0's equalities are
+already eliminated and every level is its reduced rows ``R_k δ ≈ 0`` about the closed-form
+solution (``x = x_c + B₀ δ``). Level k minimizes ``‖P w − r‖²`` with ``P = R_k B``,
+``r = −R_k δ`` over the current basis ``B`` (orthonormal, the null space of the levels above),
+and its optimal set is kept for the lower levels by moving to ``δ ← δ + B w*`` and shrinking
+``B ← B V₀`` to the null space of ``P`` (Escande, Mansard, Wieber, "Hierarchical quadratic
+programming", IJRR 2014; fixing the achieved task values ``R_k δ = R_k δ*`` as in Kanoun et al.,
+"Kinematic control of redundant manipulators: generalizing the task-priority framework to
+inequality tasks", IEEE T-RO 2011). Because every objective is strictly convex in ``R_k δ``,
+the optimal set of a level is exactly ``{δ feasible : R_k δ = R_k δ*}``, so fixing the achieved
+values loses nothing.
 
-Inequalities ``l ≤ C x ≤ u`` only appear at level 0. Each level first tries its closed-form
-least-squares step (pseudo-inverse with the rank threshold); when that point satisfies every
-inequality it is optimal for the level (it is the unconstrained optimum and feasible), else
-the level becomes a QP in ``w`` — no equality constraints, warm-started. Before any of this
-the whole cascade is run in closed form (the *fast path*): when its final point satisfies
-all inequalities it is the lexicographic optimum (each level reached its unconstrained
-optimum) and no QP is solved. The final levels make the optimum unique, so both paths give
-the same point (tested in ``tests/test_hqp.py``).
+Each level first tries its closed-form least-squares step; when that point satisfies every
+inequality it is optimal for the level (it is the unconstrained optimum and feasible), else the
+level becomes a QP in ``w`` (backend by name, :mod:`hqp.solvers`) — no equality constraints,
+warm-started. A damped level (the robust hierarchy, :mod:`hqp.robust`) minimizes
+``‖P w − r‖² + λ²‖δ + B w‖²`` instead: the same machinery on the stacked rows ``[P; λI]``, while
+only ``P`` shrinks the basis.
+
+This is the reference solver (and the path of every per-level QP backend); the default
+backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`).
 """
 
 from __future__ import annotations
@@ -26,15 +28,14 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.linalg import _umath_linalg
 from scipy.linalg.lapack import dgeqp3 as _geqp3
 
-from .constraints import Inequalities
-from .levels import Level
-from .solvers import Backend, QPResult
+from .hierarchy import Reduced
+from .solvers import Backend
 
 
 @dataclass
@@ -48,26 +49,34 @@ class LevelResult:
     iterations: int = 0
     time: float = 0.0
     method: str = "closed_form"
-    x: np.ndarray | None = None  # the point after this level
+    x: np.ndarray | None = None  # the point after this level (in δ)
 
 
 @dataclass
 class CascadeResult:
-    x: np.ndarray
+    """The cascade's point ``delta`` (δ of :class:`hqp.hierarchy.Reduced`) and its levels.
+
+    Attributes:
+        failed_level: Index of the level that could not be solved (-1: level 0 itself, its
+            inequalities have no common point), None when every level was solved.
+    """
+
+    delta: np.ndarray
     levels: list[LevelResult]
-    path: str  # "fast" (no QP), "cascade"
-    failed_level: int | None = None  # index in the level list; -1: level 0 (constraints)
+    failed_level: int | None = None
     failure_status: str = ""
-    level0_rank: int = 0
-    level0_residual: float = 0.0
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.failed_level is None
+
+    @property
+    def iterations(self) -> int:
+        return sum(lv.iterations for lv in self.levels)
 
 
 _DEBUG = bool(os.environ.get("HQP_DEBUG"))
-_svd_f = _umath_linalg.svd_f  # full Vt
-_svd_s = _umath_linalg.svd_s  # thin
-_qr_r_raw = _umath_linalg.qr_r_raw
-_qr_complete = _umath_linalg.qr_complete
 
 
 def _debug(*args):
@@ -76,70 +85,27 @@ def _debug(*args):
 
 
 def _null_space(P: np.ndarray, threshold: float):
-    """SVD of P: (U, S, Vt, rank) with the full Vt (null space) but only the thin U.
-
-    NumPy's SVD kernels are called directly (what ``np.linalg.svd`` calls: bit-identical
-    factors, without its wrapper's overhead, which dominates on these small matrices);
-    ``np.linalg.svd`` itself (which raises ``LinAlgError``) only when they did not
-    converge (NaN output)."""
+    """SVD of P: ``(U, S, Vt, rank)`` with the full Vt (null space) and the thin U."""
     m, r = P.shape
     if _fro(P) <= threshold:
         return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
-    U, S, Vt = (_svd_f if m < r else _svd_s)(P, signature="d->ddd")
-    if S.size and S[0] != S[0]:
-        U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
+    U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
     rank = int(np.count_nonzero(threshold < S))
     return U, S, Vt, rank
 
 
 def _fro(A: np.ndarray) -> float:
-    """``np.linalg.norm(A)`` (Frobenius) without its dispatch overhead, same arithmetic."""
-    a = A.ravel(order="K")
-    return math.sqrt(a @ a)
-
-
-def equality_basis(E: np.ndarray, e: np.ndarray, rank_tol: float):
-    """Level 0's equalities eliminated: ``x = x₀ + B₀ w`` solves ``E x = e`` (least squares
-    when inconsistent), ``B₀`` an orthonormal basis of ``null(E)``.
-
-    Returns ``(x0, B0, rank, residual)``; ranks are decided by ``rank_tol · ‖E‖_F``.
-    """
-    nx = E.shape[1]
-    if not E.shape[0]:
-        return np.zeros(nx), np.eye(nx), 0, 0.0
-    m = E.shape[0]
-    scale = max(_fro(E), 1e-300)
-    # Complete QR of Eᵀ (half the cost of an SVD); SVD only when E is rank deficient
-    # (e.g. redundant contacts).
-    if m < nx:
-        # np.linalg.qr(E.T, mode="complete") through its two kernels (the same
-        # Householder QR, bit-identical; the wrapper's overhead is most of its cost).
-        a = E.T.astype(np.float64, copy=True)
-        tau = _qr_r_raw(a, signature="d->d")
-        Q = _qr_complete(a, tau, signature="dd->d")
-        Rm = np.triu(a[:m])  # R[:m]
-    else:
-        Q, R = np.linalg.qr(E.T, mode="complete")
-        Rm = R[:m]
-    d = np.abs(np.diag(Rm))
-    if m <= nx and d.min(initial=np.inf) > 1e3 * rank_tol * scale:
-        rank = m
-        x0 = Q[:, :m] @ np.linalg.solve(Rm.T, e)
-        B0 = Q[:, m:]
-    else:
-        U, S, Vt, rank = _null_space(E, rank_tol * scale)
-        x0 = Vt[:rank].T @ ((U[:, :rank].T @ e) / S[:rank])
-        B0 = Vt[rank:].T
-    return x0, B0, rank, float(np.linalg.norm(E @ x0 - e))
+    """Frobenius norm."""
+    a = A.ravel()
+    return math.sqrt(float(a @ a))
 
 
 class Cascade:
-    """Lexicographic least squares over level-0 constraints.
+    """Lexicographic least squares over level-0 inequalities, level by level.
 
     Args:
         backend: QP backend for the levels where inequalities bind.
-        rank_tol: Relative rank threshold: singular values of a projected level below
-            ``rank_tol · ‖A_k‖_F`` count as zero (the level is rank deficient there).
+        rank_tol: Relative rank threshold of a projected level (``rank_tol·‖R_k‖_F``).
         qp_regularization: ``ε`` added to the QP Hessian as ``ε·max(1, σ_max²)·I`` (0: only
             for backends that need a positive-definite Hessian, quadprog and daqp, with
             ε = 1e-9). The level's optimum moves by O(ε/σ²) — the polishing step then
@@ -150,6 +116,9 @@ class Cascade:
         fallback: Backend tried when ``backend`` fails on a level whose start is feasible
             (after one retry with 100× relaxed bounds).
         feasibility_tol: Inequalities count as satisfied up to ``tol·(1 + |bound|)``.
+        active_set_guess: Before a level's QP, try a few exact active-set iterations from the
+            rows its closed-form step violates and the rows active at this level at the
+            previous step (warm start).
     """
 
     def __init__(
@@ -172,38 +141,26 @@ class Cascade:
         self.feasibility_tol = feasibility_tol
         self.relaxation = relaxation
         self.active_tol = active_tol
-        self._previous: dict[int, np.ndarray] = {}
-        self._fast_failed = False
-        self._step = 0
+        self._previous: dict[int, np.ndarray] = {}  # per level, the point after it (in x)
+        self._working: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # its active rows
 
     def solve(
         self,
-        E: np.ndarray,
-        e: np.ndarray,
-        levels: list[Level],
-        ineq: Inequalities | None,
-        *,
-        fast_path: bool = True,
+        red: Reduced,
+        kinds: Sequence[str],
+        damping: Mapping[int, float] | None = None,
     ) -> CascadeResult:
-        x0, B0, rank, residual = equality_basis(E, e, self.rank_tol)
-        has_ineq = ineq is not None and ineq.size > 0
-        record: list | None = None
-        # Skip the closed-form pass when it failed at the previous step (inequalities
-        # usually stay active for a while); retry it every 10 steps. Same result either way.
-        self._step += 1
-        if fast_path and has_ineq and self._fast_failed and self._step % 10:
-            fast_path = False
-        if fast_path or not has_ineq:
-            record = []
-            res = self._run(x0, B0, levels, None, record)
-            self._fast_failed = has_ineq and ineq.violation(res.x) > self.feasibility_tol
-            if not self._fast_failed:
-                res.path = "fast"
-                res.level0_rank, res.level0_residual = rank, residual
-                return res
-        res = self._run(x0, B0, levels, ineq, None, record)
-        res.level0_rank, res.level0_residual = rank, residual
-        return res
+        """The lexicographic optimum of ``red``.
+
+        Args:
+            red: The step's reduced hierarchy.
+            kinds: Each level's kind (``"task"``, ``"regularization"``...): the last levels
+                only choose a point inside the tasks' optimal set, often over degenerate
+                vertices (friction, CoP and yaw rows meeting), where the exact active-set
+                fallback goes first and a failure keeps the point of the level above.
+            damping: Level index → λ² of its damped least squares (robust hierarchy).
+        """
+        return self._run(red, kinds, damping or {})
 
     def _guess(self, P, r, C, lower, upper, lo, up, w_free, max_iter: int = 8, start=None):
         """A small primal-dual active-set loop started from the rows the unconstrained
@@ -322,164 +279,175 @@ class Cascade:
             return w, False
         return wp, True
 
-    def _run(self, x, B, levels, ineq, record=None, reuse=None) -> CascadeResult:
-        """One pass over the levels. ``record``: list filled with each level's
-        ``(x, B, result)`` (closed-form pass); ``reuse``: such a list — its leading levels
-        whose closed-form point satisfies the inequalities are taken as they are (the
-        inequality pass would compute exactly the same)."""
+    def _run(self, red: Reduced, kinds, damping: Mapping[int, float]) -> CascadeResult:
+        ineq = red.ineq
+        n = red.n
+        delta = np.zeros(n)
+        B = np.eye(n)
         results: list[LevelResult] = []
-        feasible = ineq is None or ineq.violation(x) <= self.feasibility_tol
-        out = CascadeResult(x, results, "cascade")
-        start = 0
-        if reuse is not None and ineq is not None:
-            for xk, Bk, lr in reuse:
-                if ineq.violation(xk) > self.feasibility_tol:
-                    break
-                x, B, feasible = xk, Bk, True
-                results.append(lr)
-                start += 1
-        for k, level in enumerate(levels):
-            if k < start:
-                continue
+        out = CascadeResult(delta, results)
+        feasible = ineq.violation(delta) <= self.feasibility_tol
+        for k in range(len(red.ranks)):
             t0 = time.perf_counter()
-            r_dim = B.shape[1]
-            A = level.A
-            if r_dim == 0:
-                results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=x))
+            R = red.level_rows(k)
+            if R.shape[0] == 0 or B.shape[1] == 0:
+                results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))
                 continue
-            P = A @ B
-            r = level.b - A @ x
-            threshold = self.rank_tol * max(_fro(A), 1e-300)
+            r_dim = B.shape[1]
+            P_task = R @ B
+            r_task = -(R @ delta)
+            lam2 = float(damping.get(k, 0.0))
+            if lam2 > 0.0:  # damped least squares toward x_c: rows [P; λI]
+                lam = math.sqrt(lam2)
+                P = np.vstack([P_task, lam * np.eye(r_dim)])
+                r = np.concatenate([r_task, -lam * (B.T @ delta)])
+            else:
+                P, r = P_task, r_task
+            threshold = self.rank_tol * max(_fro(R), 1e-300)
             U, S, Vt, rank = _null_space(P, threshold)
             w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
             status, iters, method = "solved", 0, "closed_form"
-            # The last levels only choose a point inside the tasks' optimal set, often over
-            # degenerate vertices (friction, CoP and yaw rows meeting): the exact active-set
-            # fallback goes first there, the chosen backend second.
-            primary, secondary = self.backend, self.fallback
-            if self.fallback is not None and level.kind in ("regularization", "min_norm"):
-                primary, secondary = self.fallback, self.backend
-            if ineq is not None and rank == 0 and feasible:
+            candidate = delta + B @ w
+            if rank == 0 and feasible:
                 w = np.zeros(r_dim)  # the level cannot move anything: keep the point
-            elif ineq is not None:
-                candidate = x + B @ w
-                if ineq.violation(candidate) > self.feasibility_tol:
-                    CB = ineq.C @ B
-                    Cx = ineq.C @ x
-                    lo = ineq.lower - Cx
-                    up = ineq.upper - Cx
-                    # Normalize the rows in the reduced space (conditioning; first-order and
-                    # infeasibility-detecting solvers need it) and drop the rows the level
-                    # cannot change (e.g. joint bounds of joints already fixed above).
-                    norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
-                    keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
-                    inv = 1.0 / norms[keep]
-                    CBn = CB[keep] * inv[:, None]
-                    lon, upn = lo[keep] * inv, up[keep] * inv
-                    # Relax the bounds: the previous level's point (w = 0) is then strictly
-                    # feasible despite the solvers' own tolerances.
-                    # Relative to the original bound (a friction row's bound is 0 whatever
-                    # the current force), in the normalized units of the row.
-                    with np.errstate(invalid="ignore"):
-                        lon = lon - self.relaxation * (1.0 + np.abs(ineq.lower[keep])) * inv
-                        upn = upn + self.relaxation * (1.0 + np.abs(ineq.upper[keep])) * inv
-                    guess = None
-                    if feasible and self.active_set_guess:
-                        guess = self._guess(P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, w)
-                    if guess is not None:
-                        qp = QPResult(guess[0], True, "solved", guess[1], 0.0)
-                        method, iters = "active-set guess", guess[1]
-                    else:
-                        # The QP's Hessian and gradient (only the backends need them).
-                        H = P.T @ P
-                        if self.qp_regularization > 0 or primary.needs_pd:
-                            smax = float(S[0]) if S.size else 0.0
-                            eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
-                            H.flat[:: H.shape[0] + 1] += eps
-                        g = -(P.T @ r)
-                        prev = self._previous.get(k)
-                        w0 = (
-                            B.T @ (prev - x) if prev is not None and prev.shape == x.shape else None
+            elif ineq.violation(candidate) > self.feasibility_tol:
+                regularization = kinds[k] != "task" and kinds[k] != "weighted"
+                solved = self._qp_level(k, red, P, r, S, B, delta, w, feasible, regularization)
+                if solved is None:
+                    out.failed_level = k if feasible else -1
+                    out.failure_status = self._last_status
+                    results.append(
+                        LevelResult(
+                            rank,
+                            S,
+                            threshold,
+                            self._last_status,
+                            self._last_iters,
+                            time.perf_counter() - t0,
+                            self._last_method,
+                            delta,
                         )
-                        qp = primary.solve(k, H, g, CBn, lon, upn, w0)
-                        method, iters = (
-                            "qp" if primary is self.backend else primary.name,
-                            qp.iterations,
-                        )
-                    if not qp.ok and feasible and "MAX_ITER" not in qp.status:
-                        # A feasible start (w = 0) and a failure: degenerate active sets or
-                        # tolerances. Retry once with bounds relaxed 100 times more.
-                        wide = 100.0 * self.relaxation
-                        qp = primary.solve(
-                            k,
-                            H,
-                            g,
-                            CBn,
-                            lon - wide * (1.0 + np.abs(lon)),
-                            upn + wide * (1.0 + np.abs(upn)),
-                            None,
-                        )
-                        method, iters = "qp (relaxed retry)", iters + qp.iterations
-                    if not qp.ok and secondary is not None:
-                        qp = secondary.solve(k, H, g, CBn, lon, upn, None)
-                        method, iters = f"qp (fallback {secondary.name})", iters + qp.iterations
-                    if not qp.ok and feasible and level.kind in ("min_norm", "regularization"):
-                        # A regularization level only picks a point inside the optimal set
-                        # of the tasks: keeping the current (feasible, task-optimal) point is
-                        # a degraded but valid answer, reported in the level's status.
-                        qp.ok, qp.x = True, np.zeros(r_dim)
-                        qp.status = f"degraded ({qp.status}): kept the point of the level above"
-                    if not qp.ok:
-                        out.failed_level = k if feasible else -1
-                        out.failure_status = qp.status
-                        results.append(
-                            LevelResult(
-                                rank,
-                                S,
-                                threshold,
-                                qp.status,
-                                iters,
-                                time.perf_counter() - t0,
-                                method,
-                                x,
-                            )
-                        )
-                        out.x = x
-                        return out
-                    if guess is not None:  # already exact (KKT-certified)
-                        w, polished = guess[0], True
-                    else:
-                        w, polished = self._polish(
-                            P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, qp.x
-                        )
-                    if (
-                        not polished
-                        and primary is self.backend
-                        and secondary is not None
-                        and r_dim
-                        and rank
-                    ):
-                        # The iterate's active set is not exact (iterative solvers stop at
-                        # their tolerance): refine with the exact active-set fallback.
-                        ref = self.fallback.solve(k, H, g, CBn, lon, upn, None)
-                        if ref.ok:
-                            w, polished = self._polish(
-                                P, r, CBn, lo[keep] * inv, up[keep] * inv, lon, upn, ref.x
-                            )
-                            method = f"qp + {self.fallback.name} refinement"
-                            iters += ref.iterations
-                    status = "solved, polished" if polished else qp.status
-                    if qp.status.startswith("degraded"):
-                        status = qp.status
-                feasible = True
-            x = x + B @ w
-            if ineq is not None:
-                self._previous[k] = x
-            B = B @ Vt[rank:].T
+                    )
+                    out.delta = delta
+                    return out
+                w, status, iters, method = solved
+            feasible = True
+            delta = delta + B @ w
+            self._previous[k] = red.x(delta)
+            # Only the task rows fix their achieved values: the damping rows do not.
+            if lam2 > 0.0:
+                _, S_task, Vt_task, rank_task = _null_space(P_task, threshold)
+                B = B @ Vt_task[rank_task:].T
+                S, rank = S_task, rank_task
+            else:
+                B = B @ Vt[rank:].T
             results.append(
-                LevelResult(rank, S, threshold, status, iters, time.perf_counter() - t0, method, x)
+                LevelResult(
+                    rank, S, threshold, status, iters, time.perf_counter() - t0, method, delta
+                )
             )
-            if record is not None:
-                record.append((x, B, results[-1]))
-        out.x = x
+        out.delta = delta
         return out
+
+    def _qp_level(self, k, red, P, r, S, B, delta, w, feasible, regularization):
+        """Level k as a QP in w (its closed-form step ``w`` violates an inequality).
+
+        Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
+        ineq = red.ineq
+        r_dim = B.shape[1]
+        primary, secondary = self.backend, self.fallback
+        if regularization and secondary is not None:
+            primary, secondary = secondary, primary
+        CB = ineq.C @ B
+        Cx = ineq.C @ delta
+        lo = ineq.lower - Cx
+        up = ineq.upper - Cx
+        # Normalize the rows in the reduced space (conditioning; first-order and
+        # infeasibility-detecting solvers need it) and drop the rows the level cannot change
+        # (e.g. joint bounds of joints already fixed above).
+        norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
+        keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
+        inv = 1.0 / norms[keep]
+        CBn = CB[keep] * inv[:, None]
+        lo_k, up_k = lo[keep] * inv, up[keep] * inv
+        # Relax the bounds: the previous level's point (w = 0) is then strictly feasible
+        # despite the solvers' own tolerances; relative to the original bound (a friction
+        # row's bound is 0 whatever the current force), in the normalized units of the row.
+        with np.errstate(invalid="ignore"):
+            lon = lo_k - self.relaxation * (1.0 + np.abs(ineq.lower[keep])) * inv
+            upn = up_k + self.relaxation * (1.0 + np.abs(ineq.upper[keep])) * inv
+        guess = None
+        if feasible and self.active_set_guess:
+            guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w)
+            previous = self._working.get(k)
+            if guess is None and previous is not None and previous[0].shape == keep.shape:
+                start = (previous[0][keep] | (CBn @ w > upn), previous[1][keep] | (CBn @ w < lon))
+                guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w, start=start)
+        if guess is not None:
+            self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
+            return guess[0], "solved, polished", guess[1], "active-set guess"
+        # The QP's Hessian and gradient (only the backends need them).
+        H = P.T @ P
+        if self.qp_regularization > 0 or primary.needs_pd:
+            smax = float(S[0]) if S.size else 0.0
+            eps = max(self.qp_regularization, 1e-9) * max(1.0, smax * smax)
+            H.flat[:: H.shape[0] + 1] += eps
+        g = -(P.T @ r)
+        w0 = None
+        prev = self._previous.get(k)
+        if prev is not None and prev.shape == red.x_closed.shape:  # last step's point
+            w0 = B.T @ (red.B0.T @ (prev - red.x_closed) - delta)
+        qp = primary.solve(k, H, g, CBn, lon, upn, w0)
+        method = "qp" if primary is self.backend else f"qp ({primary.name})"
+        iters = qp.iterations
+        if not qp.ok and feasible and "MAX_ITER" not in qp.status:
+            # A feasible start (w = 0) and a failure: degenerate active sets or tolerances.
+            # Retry once with bounds relaxed 100 times more.
+            wide = 100.0 * self.relaxation
+            qp = primary.solve(
+                k,
+                H,
+                g,
+                CBn,
+                lon - wide * (1.0 + np.abs(lon)),
+                upn + wide * (1.0 + np.abs(upn)),
+                None,
+            )
+            method, iters = "qp (relaxed retry)", iters + qp.iterations
+        if not qp.ok and secondary is not None:
+            qp = secondary.solve(k, H, g, CBn, lon, upn, None)
+            method, iters = f"qp (fallback {secondary.name})", iters + qp.iterations
+        if not qp.ok and feasible and regularization:
+            # A regularization level only picks a point inside the optimal set of the tasks:
+            # keeping the current (feasible, task-optimal) point is a degraded but valid
+            # answer, reported in the level's status.
+            return (
+                np.zeros(r_dim),
+                f"degraded ({qp.status}): kept the point of the level above",
+                iters,
+                method,
+            )
+        if not qp.ok:
+            self._last_status, self._last_iters, self._last_method = qp.status, iters, method
+            return None
+        w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, qp.x)
+        if not polished and primary is self.backend and secondary is not None and r_dim:
+            # The iterate's active set is not exact (iterative solvers stop at their
+            # tolerance): refine with the exact active-set fallback.
+            ref = secondary.solve(k, H, g, CBn, lon, upn, None)
+            if ref.ok:
+                w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, ref.x)
+                method = f"qp + {secondary.name} refinement"
+                iters += ref.iterations
+        self._remember(k, keep, CBn @ w, lo_k, up_k)
+        return w, "solved, polished" if polished else qp.status, iters, method
+
+    def _remember(self, k, keep, y, lo, up) -> None:
+        """The rows active at level k's solution, for the next step's guess."""
+        tol = self.active_tol
+        act_up = np.zeros(keep.shape, dtype=bool)
+        act_lo = np.zeros(keep.shape, dtype=bool)
+        with np.errstate(invalid="ignore"):
+            act_up[keep] = y >= up - tol * (1.0 + np.abs(up))
+            act_lo[keep] = (y <= lo + tol * (1.0 + np.abs(lo))) & ~act_up[keep]
+        self._working[k] = (act_up, act_lo)

@@ -2,42 +2,50 @@
 
 Per control step (state → torques):
 
-1. rigid-body quantities at the state (:class:`scenarios.Kinematics`);
-2. level 0 — dynamics, contacts and inequalities (:mod:`hqp.constraints`);
-3. the stack's priority levels, then the regularization levels (:mod:`hqp.levels`);
-4. the lexicographic solve (:mod:`hqp.cascade`), closed form where no inequality binds,
-   QP (backend chosen by name, :mod:`hqp.solvers`) where one does;
+1. rigid-body quantities at the state (:class:`scenarios.Kinematics`) and the stack's task
+   terms;
+2. the step's rows written in place into the layout of its structure (:mod:`hqp.layout`):
+   level 0 (dynamics, contacts, the inequality families of :mod:`hqp.families`), the stack's
+   priority levels, the regularization levels (:mod:`hqp.levels`);
+3. the equality hierarchy in closed form (:mod:`hqp.hierarchy`, compiled kernels): when its
+   solution satisfies every inequality it is the answer (the *fast path*);
+4. otherwise the hierarchy with its inequalities — in one call (``solver="hidaqp"``,
+   :mod:`hqp.hidaqp`) or level by level (:mod:`hqp.cascade`, any per-level QP backend) —
+   strict, or robust (:mod:`hqp.robust`: a level the inequalities block is damped instead of
+   taking every degree of freedom from the levels below);
 5. τ from the actuated rows of the dynamics, contact wrenches, per-level reports.
 
 With the default ``regularization="gauss_then_tau"`` and no inequality active, the command
-equals Sentis's analytic prioritized controller (dissertation ch. 3) to rounding.
+equals Sentis's analytic prioritized controller (dissertation ch. 3) to rounding, in both
+hierarchy modes.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.linalg import _umath_linalg
 
-from scenarios.command import Command, LevelReport
-from scenarios.errors import InvalidInput, UnknownFrame
+from scenarios.command import Command
+from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.stack import Stack, State
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
-from .cascade import Cascade, CascadeResult
-from .constraints import LevelZero, Step
+from .cascade import Cascade, LevelResult
 from .errors import LevelInfeasible
-from .levels import REGULARIZATIONS, Level, passive_acceleration, regularization_level, task_level
+from .hidaqp import HierarchicalDaqp
+from .hierarchy import Reduced, reduce
+from .inequalities import Inequalities
+from .layout import Step, StepLayout
+from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
-from .solvers import available_solvers, make_backend
-
-_cholesky_lo = _umath_linalg.cholesky_lo
+from .robust import Blocked, solve_robust
+from .solvers import HIERARCHICAL, available_solvers, make_backend
 
 
 @dataclass
@@ -45,8 +53,14 @@ class HQPOptions:
     """Options of :class:`HQPController` (each inequality family can be switched off).
 
     Attributes:
-        mode: ``"strict"`` (lexicographic cascade) or ``"weighted"`` (one QP, levels weighted
-            by ``priority_weights``, for comparison with weighting-only controllers).
+        hierarchy: ``"robust"`` (default: a level the inequalities block is solved as
+            damped least squares, :mod:`hqp.robust`; identical to strict when no level is
+            blocked) or ``"strict"`` (the lexicographic optimum, level after level).
+        robust_damping: Dimensionless damping of a blocked level (:mod:`hqp.robust`).
+        robust_tol: A level is blocked when its reduced residual exceeds
+            ``robust_tol·(1 + ‖b_k‖)`` (relative).
+        mode: ``"strict"`` (a hierarchy) or ``"weighted"`` (one level, levels weighted by
+            ``priority_weights``, for comparison with weighting-only controllers).
         priority_weights: ``{priority: weight}`` for the weighted mode; missing priorities get
             ``10^(-2 i)`` for the i-th level (i = 0 highest).
         regularization: The final levels: ``"gauss_then_tau"`` (default; Gauss acceleration
@@ -75,23 +89,28 @@ class HQPOptions:
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
         obstacle_deceleration: ā for obstacle distances (m/s²).
-        fast_path: Solve in closed form first and keep it when every inequality holds.
+        fast_path: Keep the closed-form solution when every inequality holds (it is then
+            the optimum); ``False`` runs the solver on every step.
         rank_tol: Relative singular-value threshold of a projected level.
-        qp_regularization: ε of the QP Hessians (see :class:`hqp.cascade.Cascade`).
+        qp_regularization: ε of the cascade's QP Hessians (see :class:`hqp.cascade.Cascade`).
         feasibility_tol: Relative slack when checking inequalities.
-        cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False``.
-        fallback_solver: Backend for the levels the chosen one fails on although their
-            start point is feasible (degenerate active sets, false infeasibility
-            detection); ``None`` to disable. Active-set quadprog is exact there.
-        active_set_guess: Before a level's QP, try a few exact active-set iterations from
-            the rows its closed-form step violates (accepted only when feasible with
-            KKT multipliers of the right sign, i.e. optimal); the QP runs otherwise.
+        cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False`` (the
+            analytic controller's default, dissertation §5.1).
+        fallback_solver: Per-level backend for the cascade's levels the chosen one fails on
+            although their start point is feasible (degenerate active sets); ``None`` to
+            disable. Active-set quadprog is exact there.
+        active_set_guess: Before a cascade level's QP, try a few exact active-set iterations
+            from the rows its closed-form step violates and the rows active at the previous
+            step (accepted only when feasible with KKT multipliers of the right sign).
         diagnostics: Fill ``Command.levels`` (per-level reports: achieved values,
             residuals, singular values, active rows) and ``Command.active``. ``False``
             (benchmarks) skips them: τ, q̈, the contact wrenches and ``failure`` are the
             same, ``levels`` is empty and ``active`` is ``()``.
     """
 
+    hierarchy: str = "robust"
+    robust_damping: float = 0.1
+    robust_tol: float = 1e-4
     mode: str = "strict"
     priority_weights: Mapping[int, float] | None = None
     regularization: str = "gauss_then_tau"
@@ -116,13 +135,14 @@ class HQPOptions:
     rank_tol: float = 1e-9
     qp_regularization: float = 1e-6
     feasibility_tol: float = 1e-9
-    cond_cutoff: float = 1e6
+    cond_cutoff: float = 20.0
     fallback_solver: str | None = "quadprog"
     active_set_guess: bool = True
     diagnostics: bool = True
 
     def __post_init__(self) -> None:
         choices = {
+            "hierarchy": ("robust", "strict"),
             "mode": ("strict", "weighted"),
             "regularization": tuple(REGULARIZATIONS),
             "contact_model": ("wrench", "corners"),
@@ -136,7 +156,14 @@ class HQPOptions:
             raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
         if self.friction_facets < 3:
             raise InvalidInput(f"friction_facets must be >= 3, got {self.friction_facets}")
-        for key in ("dt", "max_deceleration", "position_factor", "obstacle_deceleration"):
+        for key in (
+            "dt",
+            "max_deceleration",
+            "position_factor",
+            "obstacle_deceleration",
+            "robust_damping",
+            "robust_tol",
+        ):
             value = getattr(self, key)
             if not np.isfinite(value) or value <= 0:
                 raise InvalidInput(f"HQPOptions.{key} must be a finite number > 0, got {value}")
@@ -144,9 +171,11 @@ class HQPOptions:
             value = getattr(self, key)
             if not np.isfinite(value) or value < 0:
                 raise InvalidInput(f"HQPOptions.{key} must be finite and >= 0, got {value}")
+        if not self.cond_cutoff > 1:
+            raise InvalidInput(f"HQPOptions.cond_cutoff must be > 1, got {self.cond_cutoff}")
 
     def without_inequalities(self) -> HQPOptions:
-        """The same options with every inequality family off (pure equality cascade)."""
+        """The same options with every inequality family off (pure equality hierarchy)."""
         return replace(
             self,
             friction=False,
@@ -161,9 +190,33 @@ class HQPOptions:
 
 
 @dataclass
-class _Prepared:
-    levels: list[Level]
-    step: Step
+class StepResult:
+    """How the last step was solved (``HQPController.last``).
+
+    Attributes:
+        path: ``"fast"`` (closed form), the hierarchical solver's name, ``"cascade"``, or
+            ``"fallback"`` (level 0 had no solution even relaxed: inequalities ignored).
+        x: The solution ``[q̈; y]``.
+        levels: The cascade's per-level results (empty for the fast path and one-call
+            solvers).
+        failed_level: Index of the level not solved (-1: level 0), None when all were.
+        failure_status: Why.
+        blocked: The levels the robust hierarchy found blocked, with their damping.
+        iterations: Solver iterations.
+        note: The failure message of a level-0 failure.
+        ineq: The level-0 inequalities the solution satisfies (relaxed ones after a
+            level-0 failure; None: the step's own).
+    """
+
+    path: str
+    x: np.ndarray
+    levels: list[LevelResult] = field(default_factory=list)
+    failed_level: int | None = None
+    failure_status: str = ""
+    blocked: Blocked = field(default_factory=Blocked)
+    iterations: int = 0
+    note: str = ""
+    ineq: Inequalities | None = None
 
 
 class HQPController:
@@ -171,8 +224,10 @@ class HQPController:
 
     Args:
         robot: The robot twin.
-        solver: QP backend name (:func:`hqp.available_solvers`); ``"proxqp"`` is the direct
-            ProxSuite path with warm-started per-level QP objects.
+        solver: ``"hidaqp"`` (default: the whole hierarchy in one DAQP call, the cascade
+            with ProxSuite as its fallback) or a per-level QP backend for the cascade
+            (:func:`hqp.available_solvers`; ``"proxqp"`` is the direct ProxSuite path with
+            warm-started per-level QP objects).
         options: :class:`HQPOptions`.
         on_failure: ``"keep_higher"`` (return the last solved level's command and set
             ``Command.failure``; an infeasible level 0 is relaxed by its least violation,
@@ -188,7 +243,7 @@ class HQPController:
         self,
         robot: Robot,
         *,
-        solver: str = "proxqp",
+        solver: str = "hidaqp",
         options: HQPOptions | None = None,
         on_failure: str = "keep_higher",
         solver_settings: Mapping[str, Any] | None = None,
@@ -196,13 +251,16 @@ class HQPController:
         if on_failure not in ("keep_higher", "raise"):
             raise InvalidInput(f"on_failure must be 'keep_higher' or 'raise', got {on_failure!r}")
         self.robot = robot
-        self.options = options or HQPOptions()
+        self.options = o = options or HQPOptions()
         self.on_failure = on_failure
         self.solver = solver
-        self.backend = make_backend(solver, solver_settings)
+        self.hierarchical: HierarchicalDaqp | None = None
+        if solver in HIERARCHICAL:
+            self.hierarchical = HIERARCHICAL[solver](solver_settings)
+            self.backend = make_backend("proxqp")
+        else:
+            self.backend = make_backend(solver, solver_settings)
         self.kin = Kinematics(robot)
-        self.level0 = LevelZero(robot, self.options)
-        o = self.options
         fallback = None
         if (
             o.fallback_solver
@@ -221,16 +279,14 @@ class HQPController:
         self._tau_max = np.where(
             np.isfinite(robot.effort_limit) & (robot.effort_limit > 0), robot.effort_limit, np.inf
         )
-        self.last: CascadeResult | None = None
-        self._min_norm: dict = {}
+        self.last: StepResult | None = None
+        self._layouts: dict = {}
+        self._bound: tuple[Stack, StepLayout] | None = None
 
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
         robot = self.robot
         state.check(robot)
-        for contact in stack.contacts:
-            if contact.frame not in robot._frame_ids:
-                raise UnknownFrame(contact.frame, robot.frame_names)
         if stack.robot is not robot and (
             stack.robot.name != robot.name or stack.robot.nv != robot.nv
         ):
@@ -238,11 +294,8 @@ class HQPController:
                 f"the stack was built for robot {stack.robot.name!r}, this controller drives "
                 f"{robot.name!r}; build the stack with the same robot"
             )
-        if not stack.levels:
-            raise InvalidInput(
-                "the stack has no motion task (only contacts/constraints); add at least one "
-                "task, e.g. PostureTask('posture') to hold the current posture"
-            )
+        for contact in stack.contacts:
+            robot.frame_id(contact.frame)  # raises UnknownFrame naming the closest frames
 
     # -- one control step -------------------------------------------------------------------------
     def compute(self, state: State, stack: Stack) -> Command:
@@ -250,13 +303,13 @@ class HQPController:
 
         Args:
             state: Robot state (pinocchio convention).
-            stack: Tasks, contacts and constraint tasks.
+            stack: Tasks, contacts and constraint specifications.
 
         Returns:
             The :class:`scenarios.Command` (τ in N·m, q̈, contact wrenches, per-level reports).
 
         Raises:
-            InvalidInput: NaN/inf in the state or in a task's reference; an empty stack.
+            InvalidInput: NaN/inf in the state or in a task's reference.
             UnknownFrame: a contact frame that is not on the robot.
             LevelInfeasible: a level could not be solved and ``on_failure="raise"``.
         """
@@ -264,33 +317,99 @@ class HQPController:
         self._check(state, stack)
         kin = self.kin
         kin.update(state.q, state.v)
-        prep = self._prepare(kin, stack, state.t)
-        step = prep.step
-        use_ineq = step.ineq if step.ineq.size else None
-        res = self.cascade.solve(
-            step.E, step.e, prep.levels, use_ineq, fast_path=self.options.fast_path
-        )
-        failure = None
-        if res.failed_level is not None:
-            lvl = prep.levels[res.failed_level] if res.failed_level >= 0 else None
-            priority = lvl.priority if lvl is not None else 0
-            tasks = lvl.tasks if lvl is not None else tuple(t.name for t in stack.constraints)
-            if self.on_failure == "raise":
-                raise LevelInfeasible(priority, tasks, res.failure_status)
-            if res.failed_level < 0:
-                res, prep.step, failure = self._level0_infeasible(step, prep, res)
-            else:
-                failure = (
-                    f"level {priority} ({', '.join(tasks)}) not solved ({res.failure_status}); "
-                    "returning the solution of the levels above"
-                )
-        self.last = res
-        return self._command(kin, stack, prep, res, failure, t_start)
+        layout = self._layout(stack)
+        step = layout.fill(kin, self._terms(stack, state.t), state.t)
+        o = self.options
+        red = reduce(step, rank_tol=o.rank_tol, spectra=o.diagnostics)
+        if o.fast_path and red.violation() <= o.feasibility_tol:
+            result = StepResult("fast", red.x_closed)
+        else:
+            result = self._solve(red, step)
+        failure = self._failure(result, step, stack)
+        self.last = result
+        return self._command(layout, step, red, result, failure, stack, t_start)
 
-    def _level0_infeasible(self, step: Step, prep: _Prepared, res: CascadeResult):
-        """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and rerun
-        the cascade on the relaxed rows; when no relaxation is found (the slack QPs failed)
-        or it does not hold, run it without inequalities (τ clipped)."""
+    def _terms(self, stack: Stack, t: float):
+        terms = []
+        for _, tasks in stack.levels:
+            level = []
+            for task in tasks:
+                term = task.evaluate(self.kin, t)
+                if not (
+                    np.isfinite(term.a_ref).all()
+                    and np.isfinite(term.J).all()
+                    and np.isfinite(term.drift).all()
+                ):
+                    _check_term(task.name, term, t)
+                level.append(term)
+            terms.append(tuple(level))
+        return terms
+
+    def _layout(self, stack: Stack) -> StepLayout:
+        """The layout of the stack's structure (built once per structure)."""
+        if self._bound is not None and self._bound[0] is stack:
+            return self._bound[1]
+        obstacles = tuple(c for c in stack.constraints if isinstance(c, ObstacleTask))
+        key = (
+            stack.contacts,
+            tuple(
+                (p, tuple((t.name, t.dim, t.weight) for t in tasks)) for p, tasks in stack.levels
+            ),
+            tuple(id(ob) for ob in obstacles),
+        )
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = StepLayout(self.robot, stack.contacts, stack.levels, obstacles, self.options)
+            if len(self._layouts) > 32:  # phases cycle through a few structures
+                self._layouts.clear()
+            self._layouts[key] = layout
+        self._bound = (stack, layout)
+        return layout
+
+    # -- the hierarchy with its inequalities ----------------------------------------------------
+    def _solve(self, red: Reduced, step: Step) -> StepResult:
+        kinds = [s.kind for s in step.levels]
+        path = self.hierarchical.name if self.hierarchical is not None else "cascade"
+
+        def run(damping, red=red):
+            if self.hierarchical is not None:
+                res = self.hierarchical.solve(red, damping)
+                if res.ok:
+                    return res
+            return self.cascade.solve(red, kinds, damping)
+
+        blocked = Blocked()
+        if self.options.hierarchy == "robust" and self.options.mode == "strict":
+            res, blocked = solve_robust(
+                red,
+                kinds,
+                step.b,
+                run,
+                damping=self.options.robust_damping,
+                tol=self.options.robust_tol,
+            )
+        else:
+            res = run({})
+        if not res.ok and getattr(res, "failed_level", None) == -1:
+            return self._level0_infeasible(red, step, kinds, res)
+        if res.levels:
+            path = "cascade"
+        if not res.ok:  # a task level failed: the point of the levels above
+            return StepResult(
+                path,
+                red.x(res.delta),
+                res.levels,
+                res.failed_level,
+                res.failure_status,
+                blocked,
+                res.iterations,
+            )
+        return StepResult(path, red.x(res.delta), res.levels, None, "", blocked, res.iterations)
+
+    def _level0_infeasible(self, red: Reduced, step: Step, kinds, res) -> StepResult:
+        """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and solve
+        again on the relaxed rows; when no relaxation is found (the slack QPs failed) or it
+        does not hold, solve without inequalities (τ clipped)."""
         status = res.failure_status
         relax = None
         # The exact active-set fallback first: the slack QPs are degenerate (many rows at
@@ -300,108 +419,60 @@ class HQPController:
                 relax = least_violation(
                     step.E, step.e, step.ineq, backend, rank_tol=self.options.rank_tol
                 )
-        again = None
         if relax is not None:
-            again = self.cascade.solve(step.E, step.e, prep.levels, relax.ineq, fast_path=False)
-        if again is not None and again.failed_level != -1:  # the relaxed level 0 held
-            failure = (
-                f"level 0 infeasible ({status}): least violation in the order "
-                f"{' > '.join(ORDER)}; relaxed {relax.summary()}"
-            )
-            if again.failed_level is not None:  # a task level: keep the levels above it
-                level = prep.levels[again.failed_level]
-                failure += (
-                    f"; then level {level.priority} ({', '.join(level.tasks)}) not solved "
-                    f"({again.failure_status}), returning the solution of the levels above"
+            relaxed = red.with_inequalities(relax.ineq)
+            again = self.cascade.solve(relaxed, kinds)
+            if again.failed_level != -1:  # the relaxed level 0 held
+                note = (
+                    f"level 0 infeasible ({status}): least violation in the order "
+                    f"{' > '.join(ORDER)}; relaxed {relax.summary()}"
                 )
-            again.failed_level, again.failure_status = -1, f"relaxed: {relax.summary()}"
-            return again, replace(step, ineq=relax.ineq), failure
-        fallback = self.cascade.solve(step.E, step.e, prep.levels, None)
-        fallback.path, fallback.failed_level, fallback.failure_status = "fallback", -1, status
-        failure = (
+                if again.failed_level is not None:
+                    level = step.levels[again.failed_level]
+                    note += (
+                        f"; then level {level.priority} ({', '.join(level.tasks)}) not solved "
+                        f"({again.failure_status}), returning the solution of the levels above"
+                    )
+                return StepResult(
+                    "relaxed",
+                    relaxed.x(again.delta),
+                    again.levels,
+                    -1,
+                    f"relaxed: {relax.summary()}",
+                    iterations=again.iterations,
+                    note=note,
+                    ineq=relax.ineq,
+                )
+        note = (
             f"level 0 infeasible ({status}): inequalities ignored, torques clipped to their limits"
         )
-        return fallback, step, failure
+        return StepResult("fallback", red.x_closed, [], -1, status, note=note)
 
-    def _prepare(self, kin: Kinematics, stack: Stack, t: float) -> _Prepared:
-        o = self.options
-        obstacles = [c for c in stack.constraints if isinstance(c, ObstacleTask)]
-        step = self.level0.build(kin, stack.contacts, obstacles, t)
-        nx, nv = step.nx, self.robot.nv
-        levels: list[Level] = []
-        weighted = o.mode == "weighted"
-        pw = dict(o.priority_weights or {})
-        last_priority = 0
-        for i, (priority, tasks) in enumerate(stack.levels):
-            last_priority = priority
-            terms, weights = [], []
-            for task in tasks:
-                term = task.evaluate(kin, t)
-                if not (
-                    np.isfinite(term.a_ref).all()
-                    and np.isfinite(term.J).all()
-                    and np.isfinite(term.drift).all()
-                ):
-                    _check_term(task.name, term, t)
-                terms.append(term)
-                weights.append(task.weight)
-            scale = pw.get(priority, 10.0 ** (-2 * i)) if weighted else 1.0
-            levels.append(task_level(priority, terms, weights, nx, scale))
-        # Regularization levels.
-        M = kin.M
-        with np.errstate(invalid="ignore"):
-            L = _cholesky_lo(M, signature="d->d")  # np.linalg.cholesky's kernel, NaN if not PD
-        if not np.isfinite(L[-1, -1]):
-            L = np.linalg.cholesky(M)  # raises LinAlgError as before
-        kinds = REGULARIZATIONS[o.regularization]
-        qdd_p = passive_acceleration(M, kin.h, step.Jc, step.dc) if "gauss" in kinds else None
-        reg_scale = o.regularization_weight if weighted else 1.0
-        regs = [
-            regularization_level(
-                kind,
-                last_priority + 1 + j,
-                nv,
-                nx,
-                L=L,
-                qdd_passive=qdd_p,
-                T=step.T,
-                t0=step.t0,
-                tau_max=self._tau_max,
-                scale=reg_scale,
+    def _failure(self, result: StepResult, step: Step, stack: Stack) -> str | None:
+        """``Command.failure`` of the step (raises with ``on_failure="raise"``)."""
+        if result.failed_level is None:
+            return None
+        k = result.failed_level
+        shape = step.levels[k] if k >= 0 else None
+        priority = shape.priority if shape is not None else 0
+        tasks = shape.tasks if shape is not None else tuple(t.name for t in stack.constraints)
+        if self.on_failure == "raise":
+            raise LevelInfeasible(priority, tasks, result.failure_status)
+        if k >= 0:
+            return (
+                f"level {priority} ({', '.join(tasks)}) not solved ({result.failure_status}); "
+                "returning the solution of the levels above"
             )
-            for j, kind in enumerate(kinds)
-        ]
-        if weighted:
-            merged = Level(
-                levels[0].priority if levels else 1,
-                tuple(name for lv in levels + regs for name in lv.tasks),
-                np.vstack([lv.A for lv in levels + regs]),
-                np.concatenate([lv.b for lv in levels + regs]),
-                kind="weighted",
-            )
-            merged.extra["parts"] = levels + regs
-            levels = [merged]
-        else:
-            levels.extend(regs)
-        key = (last_priority + 1 + len(kinds), nv, nx, 1e-6 if weighted else 1.0)
-        min_norm = self._min_norm.get(key)
-        if min_norm is None:  # constant rows: built once, read-only
-            min_norm = regularization_level("min_norm", key[0], nv, nx, scale=key[3])
-            min_norm.A.setflags(write=False)
-            min_norm.b.setflags(write=False)
-            self._min_norm[key] = min_norm
-        levels.append(min_norm)
-        return _Prepared(levels, step)
+        return result.note
 
     # -- outputs --------------------------------------------------------------------------------
-    def _command(self, kin, stack, prep, res: CascadeResult, failure, t_start) -> Command:
-        step = prep.step
+    def _command(self, layout, step, red, result, failure, stack, t_start) -> Command:
         nv = self.robot.nv
-        x = res.x
+        x = result.x
         qdd = x[:nv].copy()
         tau = step.T @ x + step.t0
-        if self.options.torque_limits or (failure is not None and res.path == "fallback"):
-            # The QP bounds are relaxed by ~1e-7 relative: clip that residue (and, after a
+        if self.options.torque_limits or result.path == "fallback":
+            # The bounds hold to the solvers' tolerances: clip that residue (and, after a
             # level-0 failure, whatever the equality-only fallback asks beyond the limits).
             tau = np.clip(tau, -self._tau_max, self._tau_max)
         if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qdd))):
@@ -409,130 +480,32 @@ class HQPController:
             tau = np.zeros(self.robot.n)
             qdd = np.zeros(nv)
             x = np.zeros_like(x)
-        wrenches = {frame: W @ x for frame, W in step.wrench_maps}
+        wrenches = self._wrenches(layout, step, x)
         if not self.options.diagnostics:
-            return Command(
-                tau=tau,
-                qdd=qdd,
-                contact_wrenches=wrenches,
-                levels=[],
-                active=(),
-                failure=failure,
-                solve_time=time.perf_counter() - t_start,
-            )
-        ineq = step.ineq
-        active = ineq.active(x) if ineq.size else ()
-        reports: list[LevelReport] = []
-        # Level 0: contacts, dynamics, constraint tasks.
-        reports.append(
-            LevelReport(
-                priority=0,
-                tasks=tuple(t.name for t in stack.constraints)
-                + tuple(f"contact:{c.frame}" for c in stack.contacts),
-                a_ref=np.zeros(0),
-                achieved=np.zeros(0),
-                rank=res.level0_rank,
-                cond_J=float("nan"),
-                cond_Lambda_inv=float("nan"),
-                feasible=res.failed_level != -1,
-                active=active,
-                status="solved" if res.failed_level != -1 else res.failure_status,
-                residuals={"equalities": res.level0_residual},
-                note=_level0_note(stack),
-            )
-        )
-        levels = prep.levels
-        solved = res.levels + [None] * (len(levels) - len(res.levels))
-        if levels[0].kind == "weighted":
-            shown = [(lv, solved[0]) for lv in levels[0].extra["parts"]]
-        else:
-            shown = list(zip(levels, solved, strict=True))
-        for level, lr in shown:
-            if level.kind == "min_norm":
-                continue
-            reports.append(self._report(level, lr, x, ineq, failure))
-        return Command(
-            tau=tau,
-            qdd=qdd,
-            contact_wrenches=wrenches,
-            levels=reports,
-            active=active,
-            failure=failure,
-            solve_time=time.perf_counter() - t_start,
-        )
+            return Command(tau, qdd, wrenches, [], (), failure, time.perf_counter() - t_start)
+        from .reports import level_reports
 
-    def _report(self, level: Level, lr, x, ineq, failure) -> LevelReport:
-        residuals: dict[str, float] = {}
-        if level.terms:
-            nv = self.robot.nv
-            qdd = x[:nv]
-            parts = [t.J @ qdd + t.drift for t in level.terms]
-            achieved = np.concatenate(parts) if len(parts) > 1 else parts[0]
-            a_ref = (
-                np.concatenate([t.a_ref for t in level.terms])
-                if len(parts) > 1
-                else level.terms[0].a_ref
-            )
-            for term, ach in zip(level.terms, parts, strict=True):
-                residuals[term.name] = float(np.linalg.norm(ach - term.a_ref))
-        else:
-            achieved_all = level.A @ x
-            achieved, a_ref = achieved_all, level.b
-            residuals[level.tasks[0]] = float(np.linalg.norm(achieved_all - level.b))
-        if lr is None:
-            return LevelReport(
-                level.priority,
-                level.tasks,
-                a_ref,
-                achieved,
-                0,
-                float("inf"),
-                float("inf"),
-                False,
-                (),
-                "not solved",
-                residuals=residuals,
-                note=failure or "",
-            )
-        S = lr.singular_values
-        rank = lr.rank
-        cond = float(S[0] / S[rank - 1]) if rank > 0 else float("inf")
-        dim = level.A.shape[0]
-        feasible = rank == dim and cond <= self.options.cond_cutoff
-        # Active rows at this level's point (QP levels only: a closed-form level moved
-        # strictly inside the feasible set, or the whole cascade took the fast path).
-        at = (
-            ineq.active(lr.x)
-            if (ineq.size and lr.x is not None and lr.method != "closed_form")
-            else ()
-        )
-        note = (
-            ""
-            if rank == dim
-            else f"rank deficient: rank {rank} < {dim} rows in the null space above"
-        )
-        return LevelReport(
-            priority=level.priority,
-            tasks=level.tasks,
-            a_ref=a_ref,
-            achieved=achieved,
-            rank=rank,
-            cond_J=cond,
-            cond_Lambda_inv=cond * cond,
-            feasible=feasible,
-            active=at,
-            status=f"{lr.status} ({lr.method})",
-            iterations=lr.iterations,
-            solve_time=lr.time,
-            residuals=residuals,
-            singular_values=S,
-            rank_threshold=lr.threshold,
-            note=note,
-        )
+        reports, active = level_reports(self, layout, step, red, result, x, failure, stack)
+        return Command(tau, qdd, wrenches, reports, active, failure, time.perf_counter() - t_start)
+
+    def _wrenches(self, layout: StepLayout, step: Step, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Contact wrenches ``[f; τ]`` at each contact frame origin, world-aligned (N, N·m)."""
+        s = layout.scale
+        out = {}
+        for b, P in zip(layout.blocks, step.corners, strict=True):
+            y = x[b.start : b.start + b.size]
+            if P is not None:
+                forces = s * y.reshape(4, 3)
+                out[b.contact.frame] = np.concatenate([forces.sum(0), np.cross(P, forces).sum(0)])
+            elif b.size == 6:
+                out[b.contact.frame] = s * y
+            else:
+                out[b.contact.frame] = np.concatenate([s * y, np.zeros(3)])
+        return out
 
 
 def _check_term(name: str, term, t: float) -> None:
-    """InvalidInput naming the first non-finite array of a task term (as before)."""
+    """InvalidInput naming the first non-finite array of a task term."""
     for what, arr in (("a_ref", term.a_ref), ("J", term.J), ("drift", term.drift)):
         if not np.all(np.isfinite(arr)):
             raise InvalidInput(
@@ -541,7 +514,8 @@ def _check_term(name: str, term, t: float) -> None:
             )
 
 
-def _level0_note(stack: Stack) -> str:
+def level0_note(stack: Stack) -> str:
+    """What level 0 does with the stack's constraint specifications."""
     notes = []
     for task in stack.constraints:
         if isinstance(task, JointLimitsTask):

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cascade import equality_basis
-from .constraints import Inequalities
+from .inequalities import Inequalities
+from .kernels import equality_elimination
 from .solvers import Backend
 
 # Kept hardest first: an actuator cannot exceed its limit, a sole that leaves its wrench cone
@@ -41,7 +41,7 @@ class Relaxation:
         ineq: The rows with relaxed bounds (names and families unchanged).
         relaxed: ``(row name, amount)`` per relaxed row side, largest first; amounts in the
             row's own units (N·m for torques, rad/s² for joint bounds, N for forces scaled
-            by the robot mass as in :mod:`hqp.constraints`).
+            by the robot mass as in :mod:`hqp.layout`).
     """
 
     ineq: Inequalities
@@ -79,7 +79,7 @@ def least_violation(
     Returns:
         The :class:`Relaxation`, or None when a slack QP fails (the caller then falls back).
     """
-    x0, B0, _, _ = equality_basis(E, e, rank_tol)
+    x0, B0, _, _ = equality_elimination(E, e, rank_tol)
     lower, upper = ineq.lower.copy(), ineq.upper.copy()
     C = ineq.C
     r = B0.shape[1]

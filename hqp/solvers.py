@@ -261,9 +261,19 @@ def _check_number(key: str, value: Any) -> None:
 
 # -- registry -------------------------------------------------------------------------------------
 _REGISTRY: dict[str, Callable[[Mapping[str, Any]], Backend]] = {}
+# Solvers of the whole hierarchy in one call (the controller's default), by name.
+HIERARCHICAL: dict[str, Callable[[Mapping[str, Any] | None], Any]] = {}
 
 
 def _fill_registry() -> None:
+    try:
+        import daqp  # noqa: F401
+
+        from .hidaqp import HierarchicalDaqp
+
+        HIERARCHICAL[HierarchicalDaqp.name] = HierarchicalDaqp
+    except ImportError:  # pragma: no cover - depends on the installation
+        pass
     try:
         import proxsuite  # noqa: F401
 
@@ -287,15 +297,24 @@ _fill_registry()
 
 
 def available_solvers() -> tuple[str, ...]:
-    """Names accepted by ``HQPController(solver=...)``: ``"proxqp"`` (direct ProxSuite) and
-    each installed qpsolvers backend (``"qpsolvers:proxqp"`` for ProxQP through qpsolvers)."""
+    """Names accepted by ``HQPController(solver=...)``: ``"hidaqp"`` (the whole hierarchy in
+    one DAQP call, the default), ``"proxqp"`` (the cascade with direct ProxSuite) and each
+    installed qpsolvers backend for the cascade (``"qpsolvers:proxqp"`` for ProxQP through
+    qpsolvers)."""
+    return (*HIERARCHICAL, *_REGISTRY)
+
+
+def cascade_solvers() -> tuple[str, ...]:
+    """The per-level QP backends of the cascade (:func:`available_solvers` without the
+    one-call hierarchical solvers)."""
     return tuple(_REGISTRY)
 
 
 def make_backend(name: str, settings: Mapping[str, Any] | None = None) -> Backend:
-    """Instantiate a backend; raises :class:`SolverNotFound` listing the installed ones."""
+    """Instantiate a per-level backend; raises :class:`SolverNotFound` listing the installed
+    solvers."""
     try:
         factory = _REGISTRY[name]
     except (KeyError, TypeError):
-        raise SolverNotFound(str(name), _REGISTRY) from None
+        raise SolverNotFound(str(name), available_solvers()) from None
     return factory(dict(settings or {}))

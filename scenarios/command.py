@@ -28,6 +28,8 @@ class LevelReport:
         iterations: Solver iterations (0 for closed-form levels).
         solve_time: Seconds spent on this level.
         residuals: ``{task: ‖J q̈ + J̇ v − a_ref‖}``.
+        blocked_by: The inequality rows that keep the level from its unconstrained optimum
+            (a level the robust hierarchy damped, or a strict level left with a residual).
         note: Human-readable diagnostics.
     """
 
@@ -46,6 +48,7 @@ class LevelReport:
     residuals: dict[str, float] = field(default_factory=dict)
     singular_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rank_threshold: float = 0.0
+    blocked_by: tuple[str, ...] = ()
     note: str = ""
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import hqp
-from hqp.constraints import Inequalities
+from hqp.inequalities import Inequalities
 from hqp.relax import ORDER, least_violation
 from hqp.solvers import make_backend
 from scenarios.contacts import friction_usage

@@ -1,0 +1,217 @@
+"""Joint position and velocity limits at the acceleration level, in discrete time (Del Prete,
+"Joint Position and Velocity Bounds in Discrete-Time Acceleration/Torque Control of Robot
+Manipulators", IEEE RA-L 2018): bounds on q̈ that keep the joints inside their limits after
+one control period and able to stop before them (viability). Rows act on the actuated
+columns of q̈ (rad/s²)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .base import INF, Family, StepData
+
+FAMILY_NAMES = ("position", "velocity", "viability")
+
+
+def joint_acceleration_bounds(
+    q: np.ndarray,
+    v: np.ndarray,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    *,
+    dt: float,
+    max_deceleration: float,
+    position_factor: float = 1.0,
+    position: bool = True,
+    velocity: bool = True,
+    viability: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Acceleration bounds keeping joints inside position and velocity limits (Del Prete 2018).
+
+    With one step of horizon ``dt`` (s) and the integrator ``v⁺ = v + dt q̈``,
+    ``q⁺ = q + dt v + c dt² q̈`` (``c = position_factor``: ½ for Del Prete's exact
+    integration, 1 for the semi-implicit Euler of MuJoCo):
+
+    * position: ``(q_min − q − dt v)/(c dt²) ≤ q̈ ≤ (q_max − q − dt v)/(c dt²)``;
+    * velocity: ``(−v_max − v)/dt ≤ q̈ ≤ (v_max − v)/dt``;
+    * viability: from ``q⁺, v⁺`` the joint can still stop before its limit with the maximum
+      deceleration ``ā`` (rad/s²): ``(v⁺)² ≤ 2 ā (q_max − q⁺)`` — the larger root of that
+      quadratic in q̈ (mirrored for the lower limit).
+
+    When the bounds conflict the position bounds win (Del Prete, §IV): the others are clipped
+    into the position interval.
+
+    Args:
+        q, v: Joint positions (rad) and velocities (rad/s).
+        q_min, q_max: Position limits (rad; ±inf for none).
+        v_max: Velocity limits (rad/s; inf for none).
+        dt: Horizon (s), normally the control period.
+        max_deceleration: ā (rad/s²).
+
+    Returns:
+        ``(lower, upper, lower_family, upper_family)`` — bounds on q̈ (rad/s²) and, per
+        joint, which family binds (0 position, 1 velocity, 2 viability, -1 none).
+    """
+    n = q.shape[0]
+    c = position_factor * dt * dt
+    fam_lo = np.full(n, -1)
+    fam_hi = np.full(n, -1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_lo = (q_min - q - dt * v) / c if position else np.full(n, -INF)
+        p_hi = (q_max - q - dt * v) / c if position else np.full(n, INF)
+        candidates_lo = [p_lo]
+        candidates_hi = [p_hi]
+        if velocity:
+            candidates_lo.append((-v_max - v) / dt)
+            candidates_hi.append((v_max - v) / dt)
+        else:
+            candidates_lo.append(np.full(n, -INF))
+            candidates_hi.append(np.full(n, INF))
+        if viability:
+            a = max_deceleration
+            # Upper: dt² q̈² + (2 dt v + 2 ā c) q̈ + v² − 2 ā (q_max − q − dt v) ≤ 0.
+            b = 2 * dt * v + 2 * a * c
+            D = q_max - q - dt * v
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            hi = np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), -v / dt)
+            hi = np.where(np.isfinite(D), hi, INF)
+            # Lower (mirror: q → −q): dt² q̈² − (2 dt v − 2 ā c) q̈ ... by symmetry.
+            b = -2 * dt * v + 2 * a * c
+            D = q - q_min + dt * v
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
+            lo = -np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), v / dt)
+            lo = np.where(np.isfinite(D), lo, -INF)
+            candidates_lo.append(lo)
+            candidates_hi.append(hi)
+        else:
+            candidates_lo.append(np.full(n, -INF))
+            candidates_hi.append(np.full(n, INF))
+    L = np.vstack(candidates_lo)
+    U = np.vstack(candidates_hi)
+    fam_lo = np.argmax(L, axis=0)
+    fam_hi = np.argmin(U, axis=0)
+    lower = L[fam_lo, np.arange(n)]
+    upper = U[fam_hi, np.arange(n)]
+    fam_lo = np.where(np.isfinite(lower), fam_lo, -1)
+    fam_hi = np.where(np.isfinite(upper), fam_hi, -1)
+    bad = lower > upper
+    if np.any(bad):
+        # Position wins: clip the other bounds into [p_lo, p_hi]; a degenerate interval
+        # keeps the value nearest to the (velocity/viability) request.
+        mid = np.clip(0.5 * (lower + upper), p_lo, p_hi)
+        lower = np.where(bad, mid, lower)
+        upper = np.where(bad, mid, upper)
+        fam_lo = np.where(bad, 0, fam_lo)
+        fam_hi = np.where(bad, 0, fam_hi)
+    return lower, upper, fam_lo, fam_hi
+
+
+@njit(cache=True)
+def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viability):
+    """The ``(lower, upper)`` of :func:`joint_acceleration_bounds` without the families (the
+    same arithmetic, compiled, one joint at a time; the families are only needed for
+    names)."""
+    n = q.shape[0]
+    lower = np.empty(n)
+    upper = np.empty(n)
+    dt2 = 2.0 * dt * dt
+    for i in range(n):
+        dtv = dt * v[i]
+        p_lo, p_hi = -np.inf, np.inf
+        if position:
+            p_lo = (q_min[i] - q[i] - dtv) / c
+            p_hi = (q_max[i] - q[i] - dtv) / c
+        lo, hi = p_lo, p_hi
+        if velocity:
+            lo = max(lo, (-v_max[i] - v[i]) / dt)
+            hi = min(hi, (v_max[i] - v[i]) / dt)
+        if viability:
+            D = q_max[i] - q[i] - dtv
+            if np.isfinite(D):
+                b = 2.0 * dtv + 2.0 * a * c
+                disc = b * b - 4.0 * dt * dt * (v[i] * v[i] - 2.0 * a * D)
+                h = (-b + np.sqrt(disc)) / dt2 if disc >= 0 else -v[i] / dt
+                hi = min(hi, h)
+            D = q[i] - q_min[i] + dtv
+            if np.isfinite(D):
+                b = -2.0 * dtv + 2.0 * a * c
+                disc = b * b - 4.0 * dt * dt * (v[i] * v[i] - 2.0 * a * D)
+                h = (-b + np.sqrt(disc)) / dt2 if disc >= 0 else v[i] / dt
+                lo = max(lo, -h)
+        if lo > hi:  # position wins (Del Prete §IV)
+            mid = min(max(0.5 * (lo + hi), p_lo), p_hi)
+            lo = hi = mid
+        lower[i] = lo
+        upper[i] = hi
+    return lower, upper
+
+
+class JointBounds(Family):
+    """Del Prete bounds on every actuated joint's acceleration.
+
+    Args:
+        robot: The robot (limits ``q_min``, ``q_max``, ``v_max``).
+        options: :class:`hqp.HQPOptions` (``dt``, ``max_deceleration``, ``position_factor``,
+            which limits are on).
+    """
+
+    group = "joint"
+
+    def __init__(self, robot, options) -> None:
+        n = robot.n
+        self._names = robot.joint_names
+        self._o = options
+        position = options.joint_position_limits
+        self._q_min = robot.q_min if position else np.full(n, -INF)
+        self._q_max = robot.q_max if position else np.full(n, INF)
+        self._v_max = robot.v_max if options.joint_velocity_limits else np.full(n, INF)
+        self._cols = 6 + np.arange(n)
+        self._args = None
+
+    @property
+    def rows(self) -> int:
+        return len(self._names)
+
+    def setup(self, C, lower, upper) -> None:
+        C[np.arange(self.rows), self._cols] = 1.0
+
+    def fill(self, step: StepData, C, lower, upper) -> None:
+        o = self._o
+        kin = step.kin
+        self._args = (kin.q[7:].copy(), kin.v[6:].copy())
+        lower[:], upper[:] = _joint_bounds(
+            *self._args,
+            self._q_min,
+            self._q_max,
+            self._v_max,
+            o.dt,
+            o.max_deceleration,
+            o.position_factor * o.dt * o.dt,
+            o.joint_position_limits,
+            o.joint_velocity_limits,
+            o.joint_position_limits and o.viability,
+        )
+
+    def names(self):
+        """Per joint, which bound binds at the last filled step (``…:viability_upper``)."""
+        o = self._o
+        if self._args is None:
+            fam_lo = fam_hi = np.zeros(self.rows, dtype=int)
+        else:
+            fam_lo, fam_hi = joint_acceleration_bounds(
+                *self._args,
+                self._q_min,
+                self._q_max,
+                self._v_max,
+                dt=o.dt,
+                max_deceleration=o.max_deceleration,
+                position_factor=o.position_factor,
+                position=o.joint_position_limits,
+                velocity=o.joint_velocity_limits,
+                viability=o.joint_position_limits and o.viability,
+            )[2:]
+        lower = [f"{j}:{FAMILY_NAMES[f]}_lower" for j, f in zip(self._names, fam_lo, strict=True)]
+        upper = [f"{j}:{FAMILY_NAMES[f]}_upper" for j, f in zip(self._names, fam_hi, strict=True)]
+        return lower, upper

@@ -1,0 +1,422 @@
+"""Compiled kernels of the hqp control step (numba, ``cache=True``).
+
+The lexicographic least squares of the equality levels, in closed form, with the rank decisions
+of a singular-value threshold: level 0's equalities ``E x = e`` are eliminated
+(``x = x₀ + B₀ w``, ``B₀`` an orthonormal basis of ``null(E)``), then every level ``k``
+(rows ``A_k x ≈ b_k``) is solved in the null space ``W`` of the levels above (Escande,
+Mansard, Wieber, "Hierarchical quadratic programming", IJRR 2014, §3: lexicographic least
+squares by nested complete orthogonal decompositions).
+
+Each projected level ``P = A_k B₀ W`` (m × r) is decomposed as ``P ≈ Q R Z_kᵀ`` (a complete
+orthogonal decomposition; Golub, Van Loan, "Matrix Computations", 4th ed., §5.4.2, §5.5.4):
+a row-pivoted Householder LQ factorization ``Π P = L Zᵀ`` reveals the rank k and gives the row
+space ``Z[:, :k]`` and the null space ``Z[:, k:]`` (``W ← W Z[:, k:]`` for the levels below);
+a QR of the kept part of ``L`` gives the orthonormal ``Q``. The rank is the number of singular
+values above ``rank_tol·‖A_k‖_F``. The factorization *certifies* it —
+``σ_k(P) ≥ σ_min(R) > 10·threshold`` and ``σ_{k+1}(P) ≤ ‖L₂₂‖_F ≤ threshold/10`` — else
+the level falls back to the SVD, whose threshold is the definition. The directions ``Q`` are
+orthonormal combinations of the level's rows that the levels above leave free; the others are
+implied by them whatever the inequalities do, so the *reduced rows* ``Qᵀ A_k B₀`` are an exact
+replacement of the level for a hierarchical solver: the same optimum, and no implied row.
+
+All loops run over rows of C-ordered arrays (contiguous inner loops). Units are whatever the
+rows carry (task accelerations in m/s² or rad/s², torques in N·m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
+
+
+@njit(cache=True)
+def _lq(A, pivot, drop):
+    """Householder LQ factorization of ``A`` (m × n, C-ordered, overwritten) from the right:
+    ``Π A = L Zᵀ`` with L lower trapezoidal (left in ``A``'s lower part) and the reflector
+    vectors of ``Z = H₀ H₁ …`` in ``A``'s strictly upper part (implicit unit first entry).
+
+    With ``pivot`` the remaining row of largest norm goes next (``Π``, a rank-revealing LQ,
+    the transpose of LAPACK's column-pivoted dgeqp3) and the factorization stops once the
+    remaining rows' Frobenius norm is ≤ ``drop``.
+
+    Returns ``(tau, perm, k, trailing)``: reflector factors, the row order, the number of
+    steps and the trailing rows' Frobenius norm ``‖L₂₂‖_F``."""
+    m, n = A.shape
+    kmax = min(m, n)
+    tau = np.zeros(kmax)
+    perm = np.arange(m)
+    norms = np.zeros(m)
+    if pivot:
+        for i in range(m):
+            s = 0.0
+            for j in range(n):
+                s += A[i, j] * A[i, j]
+            norms[i] = s
+    k = 0
+    while k < kmax:
+        if pivot:
+            total = 0.0
+            p = k
+            for i in range(k, m):
+                total += norms[i]
+                if norms[i] > norms[p]:
+                    p = i
+            if math.sqrt(total) <= drop:
+                break
+            if p != k:
+                for j in range(n):
+                    A[k, j], A[p, j] = A[p, j], A[k, j]
+                perm[k], perm[p] = perm[p], perm[k]
+                norms[k], norms[p] = norms[p], norms[k]
+        rk = A[k]
+        alpha = rk[k]
+        xnorm = 0.0
+        for j in range(k + 1, n):
+            xnorm += rk[j] * rk[j]
+        t = 0.0
+        if xnorm > 0.0:
+            beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
+            t = (beta - alpha) / beta
+            scale = 1.0 / (alpha - beta)
+            for j in range(k + 1, n):
+                rk[j] *= scale
+            rk[k] = beta
+            for i in range(k + 1, m):
+                ri = A[i]
+                s = ri[k]
+                for j in range(k + 1, n):
+                    s += ri[j] * rk[j]
+                s *= t
+                ri[k] -= s
+                for j in range(k + 1, n):
+                    ri[j] -= s * rk[j]
+        tau[k] = t
+        if pivot:
+            for i in range(k + 1, m):
+                s = 0.0
+                for j in range(k + 1, n):
+                    s += A[i, j] * A[i, j]
+                norms[i] = s
+        k += 1
+    trailing = 0.0
+    if pivot:
+        for i in range(k, m):
+            trailing += norms[i]
+    else:
+        for i in range(k, m):
+            for j in range(k, n):
+                trailing += A[i, j] * A[i, j]
+    return tau, perm, k, math.sqrt(trailing)
+
+
+@njit(cache=True)
+def _apply_z(A, tau, k, X):
+    """``X ← Z X`` with ``Z = H₀ … H_{k−1}`` from :func:`_lq` (X: n × p, rows contiguous)."""
+    n = X.shape[0]
+    p = X.shape[1]
+    s = np.zeros(p)
+    for j in range(k - 1, -1, -1):
+        t = tau[j]
+        if t == 0.0:
+            continue
+        v = A[j]
+        xj = X[j]
+        for c in range(p):
+            s[c] = xj[c]
+        for i in range(j + 1, n):
+            vi = v[i]
+            xi = X[i]
+            for c in range(p):
+                s[c] += vi * xi[c]
+        for c in range(p):
+            s[c] *= t
+            xj[c] -= s[c]
+        for i in range(j + 1, n):
+            vi = v[i]
+            xi = X[i]
+            for c in range(p):
+                xi[c] -= vi * s[c]
+
+
+@njit(cache=True)
+def _z_columns(A, tau, k, first, last, n):
+    """Columns ``first:last`` of ``Z`` (n × (last − first)) from :func:`_lq`'s reflectors.
+
+    Many reflectors: the compact WY form ``Z = I − V S Vᵀ`` (LAPACK dlarft; Schreiber,
+    Van Loan, SIAM J. Sci. Stat. Comput. 1989), one matrix product; few: applied one by one."""
+    p = last - first
+    if k < 4:
+        X = np.zeros((n, p))
+        for c in range(p):
+            X[first + c, c] = 1.0
+        _apply_z(A, tau, k, X)
+        return X
+    V = np.zeros((n, k))  # the reflector vectors as columns (unit first entry)
+    for j in range(k):
+        V[j, j] = 1.0
+        row = A[j]
+        for i in range(j + 1, n):
+            V[i, j] = row[i]
+    S = np.zeros((k, k))
+    u = np.zeros(k)
+    for j in range(k):
+        S[j, j] = tau[j]
+        if j == 0 or tau[j] == 0.0:
+            continue
+        row = A[j]
+        for i in range(j):  # u_i = v_iᵀ v_j over the support of v_j
+            acc = V[j, i]
+            for q in range(j + 1, n):
+                acc += V[q, i] * row[q]
+            u[i] = acc
+        for i in range(j):
+            acc = 0.0
+            for q in range(i, j):
+                acc += S[i, q] * u[q]
+            S[i, j] = -tau[j] * acc
+    Vt = np.ascontiguousarray(V[first:last].T)  # k × p
+    X = -(V @ (S @ Vt))
+    for c in range(p):
+        X[first + c, c] += 1.0
+    return X
+
+
+@njit(cache=True)
+def _lower_part(A, rows, k):
+    """The first ``rows`` rows and ``k`` columns of the lower-trapezoidal factor in ``A``."""
+    L = np.zeros((rows, k))
+    for i in range(rows):
+        for j in range(min(i + 1, k)):
+            L[i, j] = A[i, j]
+    return L
+
+
+@njit(cache=True)
+def _inverse_frobenius(T, lower):
+    """‖T⁻¹‖_F of a triangular matrix (inf when singular)."""
+    k = T.shape[0]
+    total = 0.0
+    for c in range(k):
+        e = np.zeros(k)
+        e[c] = 1.0
+        x = _tri_solve(T, e, lower)
+        for i in range(k):
+            total += x[i] * x[i]
+    return math.sqrt(total)
+
+
+@njit(cache=True)
+def _tri_solve(T, y, lower):
+    """``T⁻¹ y`` for a triangular ``T`` (lower or upper); inf/NaN when singular."""
+    k = T.shape[0]
+    out = np.zeros(k)
+    if lower:
+        for i in range(k):
+            s = y[i]
+            for j in range(i):
+                s -= T[i, j] * out[j]
+            out[i] = s / T[i, i]
+    else:
+        for i in range(k - 1, -1, -1):
+            s = y[i]
+            for j in range(i + 1, k):
+                s -= T[i, j] * out[j]
+            out[i] = s / T[i, i]
+    return out
+
+
+@njit(cache=True)
+def _decompose(P, threshold):
+    """The complete orthogonal decomposition ``P ≈ Q T Z[:, :k]ᵀ`` of rank k.
+
+    Returns ``(k, Q, T, lower, Zf, tau, certified)``: Q (m × k) orthonormal columns, T (k × k)
+    triangular (lower when ``lower``); ``Zf, tau`` hold Z in factored form (:func:`_apply_z`) when the
+    factorization certified the rank, else (``certified`` False, the SVD decided) ``Zf`` is
+    ``Vᵀ`` and T the diagonal of kept singular values. :func:`_row_space` reads either.
+    """
+    m, n = P.shape
+    A = np.ascontiguousarray(P).copy()
+    if m <= n:  # full row rank is the common case: one LQ, no pivoting, Q = I, T = L
+        tau, perm, k, _ = _lq(A, False, 0.0)
+        L = _lower_part(A, m, m)
+        if 1.0 / _inverse_frobenius(L, True) > _MARGIN * threshold:
+            return m, np.eye(m), L, True, A, tau, True
+        A = np.ascontiguousarray(P).copy()
+    tau, perm, k, trailing = _lq(A, True, threshold / _MARGIN)
+    if k == 0 and trailing <= threshold / _MARGIN:
+        return 0, np.zeros((m, 0)), np.zeros((0, 0)), False, A, tau, True
+    if k > 0:
+        # Π P = [L₁₁; L₂₁] Z_kᵀ + small: QR of the kept (m × k) part, rows back in order.
+        Lk = np.zeros((m, k))
+        Lp = _lower_part(A, m, k)
+        for i in range(m):
+            Lk[perm[i]] = Lp[i]
+        B = np.ascontiguousarray(Lk.T)  # its LQ is the QR of Lk
+        tau2, _, _, _ = _lq(B, False, 0.0)
+        R = _lower_part(B, k, k).T.copy()
+        if 1.0 / _inverse_frobenius(R, False) > _MARGIN * threshold:
+            return k, _z_columns(B, tau2, k, 0, k, m), R, False, A, tau, True
+    # Not certified (a singular value near the threshold): the SVD decides.
+    U, S, Vt = np.linalg.svd(P, full_matrices=True)
+    k = 0
+    for s in S:
+        if s > threshold:
+            k += 1
+    R = np.zeros((k, k))
+    for i in range(k):
+        R[i, i] = S[i]
+    return k, np.ascontiguousarray(U[:, :k]), R, False, np.ascontiguousarray(Vt), np.zeros(0), False
+
+
+@njit(cache=True)
+def _row_space(Zf, tau, certified, k, n):
+    """``(Z[:, :k], Z[:, k:])`` from :func:`_decompose`'s ``Z`` (factored or explicit Vᵀ)."""
+    if certified:
+        return _z_columns(Zf, tau, k, 0, k, n), _z_columns(Zf, tau, k, k, n, n)
+    V = Zf.T
+    return np.ascontiguousarray(V[:, :k]), np.ascontiguousarray(V[:, k:])
+
+
+@njit(cache=True)
+def _fro(A):
+    s = 0.0
+    for v in A.ravel():
+        s += v * v
+    return math.sqrt(s)
+
+
+@njit(cache=True)
+def equality_elimination(E, e, rank_tol):
+    """``x₀`` (min-norm least squares of ``E x = e``) and ``B₀`` (orthonormal basis of
+    ``null(E)``); ranks by ``rank_tol·‖E‖_F``.
+
+    Returns ``(x0, B0, rank, residual ‖E x₀ − e‖)``."""
+    nx = E.shape[1]
+    if E.shape[0] == 0:
+        return np.zeros(nx), np.eye(nx), 0, 0.0
+    thr = rank_tol * max(_fro(E), 1e-300)
+    k, Q, T, lower, Zf, tau, certified = _decompose(E, thr)
+    Zk, Zn = _row_space(Zf, tau, certified, k, nx)
+    x0 = Zk @ _tri_solve(T, Q.T @ e, lower)
+    r = E @ x0 - e
+    return x0, Zn, k, math.sqrt(r @ r)
+
+
+@njit(cache=True)
+def closed_form(E, e, A, b, offsets, rank_tol, spectra):
+    """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
+    ``E x = e``, in closed form (no inequality).
+
+    Args:
+        E, e: level-0 equalities (m₀ × nx).
+        A, b: all levels' rows, stacked (M × nx).
+        offsets: level row ranges (L + 1 ints).
+        rank_tol: a level's singular values ≤ ``rank_tol·‖A_k‖_F`` count as zero.
+        spectra: also return every level's singular values (diagnostics).
+
+    Returns:
+        ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0)``: the solution
+        ``x = x₀ + B₀ w``; ``red`` (M × n₀): per level, its first ``ranks[i]`` rows hold the
+        reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv`` (M): per level its singular
+        values in the null space above (descending, zero-padded; only with ``spectra``).
+    """
+    x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
+    n0 = B0.shape[1]
+    nl = offsets.shape[0] - 1
+    M = A.shape[0]
+    G = A @ B0  # rows in the reduced coordinates w
+    r0 = b - A @ x0
+    w = np.zeros(n0)
+    W = np.eye(n0)
+    red = np.zeros((M, n0))
+    ranks = np.zeros(nl, dtype=np.int64)
+    thresholds = np.zeros(nl)
+    sv = np.zeros(M)
+    for lv in range(nl):
+        lo, hi = offsets[lv], offsets[lv + 1]
+        r = W.shape[1]
+        if hi == lo or r == 0:
+            continue
+        Gk = np.ascontiguousarray(G[lo:hi])
+        thr = rank_tol * max(_fro(A[lo:hi]), 1e-300)
+        thresholds[lv] = thr
+        P = Gk @ W
+        if spectra:
+            s = np.linalg.svd(P, full_matrices=False)[1]
+            for i in range(min(s.shape[0], hi - lo)):
+                sv[lo + i] = s[i]
+        k, Q, T, lower, Zf, tau, certified = _decompose(P, thr)
+        ranks[lv] = k
+        if k == 0:
+            continue
+        Zk, Zn = _row_space(Zf, tau, certified, k, r)
+        res = Q.T @ (r0[lo:hi] - Gk @ w)
+        w = w + W @ (Zk @ _tri_solve(T, res, lower))
+        red[lo : lo + k] = Q.T @ Gk
+        W = W @ Zn
+    if W.shape[1] > 0:  # what no level decides: the least-norm x (x₀ ⊥ range(B₀))
+        w = w - W @ (W.T @ w)
+    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0
+
+
+@njit(cache=True)
+def passive_motion(M, h, Jc, dc):
+    """Cholesky factor ``L`` of ``M`` (``M = L Lᵀ``) and the passive acceleration ``q̈_p``:
+    ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` at τ = 0 (least-squares force for redundant
+    contacts). Returns ``(L, q̈_p, ok)``; ``ok`` False when M is not positive definite."""
+    nv = M.shape[0]
+    L = np.zeros((nv, nv))
+    for i in range(nv):  # Cholesky–Banachiewicz, row by row
+        for j in range(i + 1):
+            s = M[i, j]
+            for p in range(j):
+                s -= L[i, p] * L[j, p]
+            if i == j:
+                if not s > 0.0:
+                    return L, np.zeros(nv), False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    m = Jc.shape[0]
+    rhs = np.empty((nv, m + 1))
+    rhs[:, 0] = h
+    rhs[:, 1:] = Jc.T
+    sol = _chol_solve(L, rhs)
+    a_free = -sol[:, 0]
+    if m == 0:
+        return L, a_free, True
+    MiJt = np.ascontiguousarray(sol[:, 1:])
+    lam_inv = Jc @ MiJt
+    rhs1 = -dc - Jc @ a_free
+    f = np.linalg.solve(lam_inv, rhs1)
+    if not np.all(np.isfinite(f)):  # redundant contacts: the least-squares force
+        f = np.linalg.lstsq(lam_inv, rhs1, 1e-12)[0]
+    return L, a_free + MiJt @ f, True
+
+
+@njit(cache=True)
+def _chol_solve(L, Y):
+    """``(L Lᵀ)⁻¹ Y`` for a matrix ``Y`` (n × m), row-major substitutions."""
+    n, m = Y.shape
+    Z = Y.copy()
+    for i in range(n):
+        for j in range(i):
+            lij = L[i, j]
+            for c in range(m):
+                Z[i, c] -= lij * Z[j, c]
+        d = 1.0 / L[i, i]
+        for c in range(m):
+            Z[i, c] *= d
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            lji = L[j, i]
+            for c in range(m):
+                Z[i, c] -= lji * Z[j, c]
+        d = 1.0 / L[i, i]
+        for c in range(m):
+            Z[i, c] *= d
+    return Z

@@ -1,0 +1,383 @@
+"""The fixed layout of a control step: decision variables, level 0, objective levels.
+
+Decision variables ``x = [q̈ (nv); y]`` where ``y`` stacks the contact force variables, scaled
+by ``s`` = robot mass (kg) so that forces and accelerations have similar magnitudes: each
+contact wrench is ``w_c = s G_c y_c`` (world-aligned ``[force; torque]`` at the contact frame
+origin, N and N·m, the force on the robot):
+
+* surface contact, ``contact_model="wrench"``: ``y_c`` is the 6D wrench / s (``G = I``);
+* surface contact, ``contact_model="corners"``: ``y_c`` stacks one 3D force per sole corner
+  (``G = [I … I; [p₁]× … [p₄]×]``), each inside its friction pyramid, so that the centre of
+  pressure is inside the sole by construction;
+* point contact: ``y_c`` is the 3D force / s.
+
+The torques are eliminated through the actuated rows of the dynamics (the result is the same
+as keeping τ as a variable): ``τ = T x + t0 = M_a q̈ + h_a − K_aᵀ y`` with ``K_c = s G_cᵀ J_c``.
+Level 0 holds the equalities (dissertation eq. 2.1–2.4) — the unactuated dynamics
+``M_u q̈ + h_u = K_uᵀ y`` and the contact accelerations ``J_c q̈ + J̇_c v = 0`` — and the rows of
+the inequality families (:mod:`hqp.families`). The objective levels are the stack's priority
+levels, ``A = [√w J  0]``, ``b = √w (a_ref − J̇ v)`` stacked over the tasks of a priority, then
+the regularization levels (:mod:`hqp.levels`).
+
+A :class:`StepLayout` is built once per structure — the contacts, the stack's levels (task
+names and dimensions), the obstacle specifications and the options — and owns every array of
+the step; :meth:`StepLayout.fill` writes this step's numbers into them in place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios.contacts import Contact, SurfaceContact
+from scenarios.kinematics import Kinematics
+from scenarios.tasks import TaskTerm
+
+from . import kernels
+from .families import (
+    CentreOfPressure,
+    Family,
+    FrictionPyramid,
+    JointBounds,
+    ObstacleDistances,
+    StepData,
+    TorqueLimits,
+    YawMoment,
+)
+from .inequalities import Inequalities
+from .levels import REGULARIZATIONS, fill_regularization
+
+INF = np.inf
+
+
+@dataclass(frozen=True)
+class ContactBlock:
+    """Where one contact's variables sit in ``x`` and how they map to its wrench."""
+
+    contact: Contact
+    start: int  # first index of y_c in x
+    size: int
+    corners: bool
+
+
+@dataclass(frozen=True)
+class LevelShape:
+    """The structure of one objective level.
+
+    Attributes:
+        priority: The stack priority (regularization levels continue after the last one).
+        tasks: Task names (or the regularization's name).
+        dims: Rows of each task.
+        weights: Task weights inside the level.
+        kind: ``"task"``, ``"regularization"`` or ``"weighted"`` (all levels merged).
+    """
+
+    priority: int
+    tasks: tuple[str, ...]
+    dims: tuple[int, ...]
+    weights: tuple[float, ...] = ()
+    kind: str = "task"
+
+    @property
+    def rows(self) -> int:
+        return sum(self.dims)
+
+
+@dataclass
+class Step:
+    """This step's numbers, as views of the layout's arrays (valid until the next fill).
+
+    Attributes:
+        E, e: Level-0 equalities.
+        ineq: Level-0 inequalities (names and groups).
+        T, t0: Torques ``τ = T x + t0``.
+        A, b: Objective rows of every level, stacked; ``offsets`` their row ranges.
+        levels: The shape of each level (``offsets`` has one more entry).
+        task_levels: The shape of each of the stack's priority levels (the same as the first
+            ``levels`` unless the weighted mode merged them into one).
+        terms: Per priority level of the stack, its evaluated tasks.
+        Jc, dc: Stacked contact Jacobian and drift.
+        rotations: Each contact frame's rotation.
+        corners: Per corner-model contact, its corners relative to the frame origin
+            (world-aligned, 4 × 3); None for the others.
+    """
+
+    E: np.ndarray
+    e: np.ndarray
+    ineq: Inequalities
+    T: np.ndarray
+    t0: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    offsets: np.ndarray
+    levels: list[LevelShape]
+    task_levels: list[LevelShape]
+    terms: list[tuple[TaskTerm, ...]]
+    Jc: np.ndarray
+    dc: np.ndarray
+    rotations: list[np.ndarray]
+    corners: list[np.ndarray | None]
+
+    @property
+    def nx(self) -> int:
+        return self.E.shape[1]
+
+
+class StepLayout:
+    """Arrays and row layout of the control steps of one structure.
+
+    Args:
+        robot: The robot twin.
+        contacts: The contacts in force (bound).
+        levels: ``[(priority, tasks)]`` of the stack's motion levels.
+        obstacles: Obstacle specifications (inequality rows when ``options.obstacles``).
+        options: :class:`hqp.HQPOptions`.
+    """
+
+    def __init__(self, robot, contacts: Sequence[Contact], levels, obstacles, options) -> None:
+        self.robot = robot
+        self.options = options
+        self.nv, self.n = robot.nv, robot.n
+        self.scale = float(robot.mass)
+        self.blocks = self._blocks(contacts)
+        self.nx = self.nv + sum(b.size for b in self.blocks)
+        self.families = self._families(obstacles)
+        self._family_rows = []
+        row = 0
+        self.groups: dict[str, slice] = {}
+        for family in self.families:
+            self._family_rows.append(slice(row, row + family.rows))
+            group = self.groups.get(family.group)
+            start = group.start if group is not None else row
+            self.groups[family.group] = slice(start, row + family.rows)
+            row += family.rows
+        self.shapes = self._shapes(levels)
+        sizes = [shape.rows for shape in self.shapes]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        ny, nv, n, nx = self.nx - self.nv, self.nv, self.n, self.nx
+        ms = sum(b.contact.dim for b in self.blocks)
+        self._E = np.zeros((6 + ms, nx))
+        self._e = np.zeros(6 + ms)
+        self._T = np.zeros((n, nx))
+        self._K = np.zeros((ny, nv))
+        self._C = np.zeros((row, nx))
+        self._lower = np.full(row, -INF)
+        self._upper = np.full(row, INF)
+        for family, rows in zip(self.families, self._family_rows, strict=True):
+            family.setup(self._C[rows], self._lower[rows], self._upper[rows])
+        self._A = np.zeros((int(self.offsets[-1]), nx))
+        self._b = np.zeros(int(self.offsets[-1]))
+        self._Jc = np.zeros((ms, nv))
+        self._dc = np.zeros(ms)
+
+    # -- structure ----------------------------------------------------------------------------
+    def _blocks(self, contacts) -> list[ContactBlock]:
+        blocks = []
+        start = self.nv
+        corners = self.options.contact_model == "corners"
+        for c in contacts:
+            as_corners = corners and isinstance(c, SurfaceContact)
+            size = 12 if as_corners else c.dim
+            blocks.append(ContactBlock(c, start, size, as_corners))
+            start += size
+        return blocks
+
+    def _families(self, obstacles) -> list[Family]:
+        o = self.options
+        soles = [
+            (i, b)
+            for i, b in enumerate(self.blocks)
+            if not b.corners and isinstance(b.contact, SurfaceContact)
+        ]
+        out: list[Family] = []
+        if o.friction or o.unilateral:
+            out.append(
+                FrictionPyramid(
+                    self.blocks,
+                    facets=o.friction_facets,
+                    friction=o.friction,
+                    unilateral=o.unilateral,
+                )
+            )
+        if o.cop and soles:
+            out.append(CentreOfPressure(soles, scale=o.cop_scale))
+        if o.torsion and soles:
+            out.append(YawMoment(soles, scale=o.cop_scale, facets=o.friction_facets))
+        torque = TorqueLimits(self.robot.joint_names, self.robot.effort_limit)
+        if o.torque_limits and torque.rows:
+            out.append(torque)
+        if o.joint_position_limits or o.joint_velocity_limits:
+            out.append(JointBounds(self.robot, o))
+        if o.obstacles and obstacles:
+            out.append(ObstacleDistances(obstacles, o, self.nv))
+        return [f for f in out if f.rows]
+
+    def _shapes(self, levels) -> list[LevelShape]:
+        o = self.options
+        self._task_shapes = shapes = [
+            LevelShape(
+                priority,
+                tuple(t.name for t in tasks),
+                tuple(t.dim for t in tasks),
+                tuple(t.weight for t in tasks),
+            )
+            for priority, tasks in levels
+        ]
+        last = shapes[-1].priority if shapes else 0
+        regs = [
+            LevelShape(last + 1 + j, (name,), (rows,), (1.0,), "regularization")
+            for j, (name, rows) in enumerate(self._regularization_shapes())
+        ]
+        if o.mode == "weighted":
+            parts = shapes + regs
+            return [
+                LevelShape(
+                    shapes[0].priority if shapes else 1,
+                    tuple(t for s in parts for t in s.tasks),
+                    tuple(d for s in parts for d in s.dims),
+                    tuple(w for s in parts for w in s.weights),
+                    "weighted",
+                )
+            ]
+        return shapes + regs
+
+    def _regularization_shapes(self) -> list[tuple[str, int]]:
+        rows = {"gauss": self.nv, "tau": self.n, "tau_weighted": self.n, "qdd": self.nv}
+        rows["force"] = self.nx - self.nv
+        names = {
+            "gauss": "gauss_energy",
+            "tau": "torque",
+            "tau_weighted": "torque_weighted",
+            "qdd": "acceleration",
+            "force": "contact_force",
+        }
+        kinds = REGULARIZATIONS[self.options.regularization]
+        self._reg_rows = [rows[k] for k in kinds]
+        return [(names[k], rows[k]) for k in kinds]
+
+    def names(self) -> tuple[list[str], list[str]]:
+        """``(lower, upper)`` names of the level-0 inequality rows at the last filled step."""
+        lower, upper = [], []
+        for family in self.families:
+            lo, up = family.names()
+            lower += lo
+            upper += up
+        return lower, upper
+
+    # -- one step -----------------------------------------------------------------------------
+    def fill(self, kin: Kinematics, terms: list[tuple[TaskTerm, ...]], t: float) -> Step:
+        """This step's level 0 and objective rows at the state of ``kin``.
+
+        Args:
+            kin: Rigid-body quantities at the state.
+            terms: Per task level of the stack (``self.shapes`` order), its evaluated tasks.
+            t: Time (s).
+        """
+        rotations, corners = self._contacts(kin)
+        self._dynamics(kin)
+        step = StepData(kin, t, self.blocks, rotations, self._T, self._T_offset, self.scale)
+        C, lower, upper = self._C, self._lower, self._upper
+        for family, rows in zip(self.families, self._family_rows, strict=True):
+            family.fill(step, C[rows], lower[rows], upper[rows])
+        self._objectives(kin, terms)
+        ineq = Inequalities(C, lower, upper, self.names, self.groups)
+        return Step(
+            self._E,
+            self._e,
+            ineq,
+            self._T,
+            self._T_offset,
+            self._A,
+            self._b,
+            self.offsets,
+            self.shapes,
+            self._task_shapes,
+            list(terms),
+            self._Jc,
+            self._dc,
+            rotations,
+            corners,
+        )
+
+    def _contacts(self, kin: Kinematics):
+        """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y)."""
+        s, nv = self.scale, self.nv
+        K, Jc, dc = self._K, self._Jc, self._dc
+        rotations, corners = [], []
+        row = 0
+        for b in self.blocks:
+            c = b.contact
+            fid = self.robot.frame_id(c.frame)
+            d = c.dim
+            Jc[row : row + d] = c.jacobian(kin)
+            dc[row : row + d] = c.drift(kin)
+            R = kin.placement(fid).rotation
+            rotations.append(R)
+            r0 = b.start - nv
+            if b.corners:
+                J6 = kin.jacobian(fid)
+                P = c.corners_world(kin)  # 4 × 3, world-aligned, relative to the frame origin
+                for i in range(4):
+                    # Corner point Jacobian: J_lin − [p]× J_ang.
+                    K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
+                corners.append(P)
+            else:
+                K[r0 : r0 + d] = s * Jc[row : row + d]
+                corners.append(None)
+            row += d
+        return rotations, corners
+
+    def _dynamics(self, kin: Kinematics) -> None:
+        nv, K = self.nv, self._K
+        M, h = kin.M, kin.h
+        E, e, T = self._E, self._e, self._T
+        E[:6, :nv] = M[:6]
+        E[:6, nv:] = -K[:, :6].T
+        E[6:, :nv] = self._Jc
+        e[:6] = -h[:6]
+        e[6:] = -self._dc
+        T[:, :nv] = M[6:]
+        T[:, nv:] = -K[:, 6:].T
+        self._T_offset = h[6:].copy()
+
+    def _objectives(self, kin: Kinematics, terms) -> None:
+        """Rows of the task levels, then of the regularization levels."""
+        o = self.options
+        nv = self.nv
+        A, b = self._A, self._b
+        weighted = o.mode == "weighted"
+        pw = dict(o.priority_weights or {})
+        row = 0
+        for i, (shape, level_terms) in enumerate(zip(self._task_shapes, terms, strict=True)):
+            scale = pw.get(shape.priority, 10.0 ** (-2 * i)) if weighted else 1.0
+            for term, weight in zip(level_terms, shape.weights, strict=True):
+                d = term.dim
+                sw = np.sqrt(weight * scale)
+                A[row : row + d, :nv] = sw * term.J
+                A[row : row + d, nv:] = 0.0
+                b[row : row + d] = sw * (term.a_ref - term.drift)
+                row += d
+        L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
+        if not ok:
+            np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
+        reg_scale = o.regularization_weight if weighted else 1.0
+        for kind, rows in zip(REGULARIZATIONS[o.regularization], self._reg_rows, strict=True):
+            fill_regularization(
+                kind,
+                A[row : row + rows],
+                b[row : row + rows],
+                nv,
+                L=L,
+                qdd_passive=qdd_passive,
+                T=self._T,
+                t0=self._T_offset,
+                tau_max=self.robot.effort_limit,
+                scale=reg_scale,
+            )
+            row += rows
+
+
+def _skew(p: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])

@@ -1,0 +1,189 @@
+"""Per-level reports of an hqp step (``Command.levels``), built only with diagnostics on.
+
+A level's rank and singular values are those of its rows in the null space of the levels
+above (the closed-form pass, :mod:`hqp.hierarchy`): κ(J*) = σ₁/σ_rank over the kept ones, and
+κ(Λ*⁻¹) = κ(J*)² as for the analytic controller. A level the inequalities keep from its
+unconstrained optimum names the rows that block it: the active rows whose normal has a
+positive component along the level's descent direction ``−R_kᵀ R_k δ`` (moving toward the
+level's optimum would push them further across their bound).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios.command import LevelReport
+
+_BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
+
+
+def level_reports(ctrl, layout, step, red, result, x, failure, stack):
+    """``(reports, active)``: level 0 first, then each task and regularization level."""
+    ineq = result.ineq if result.ineq is not None else step.ineq
+    fast = result.path == "fast"
+    active = () if fast or not ineq.size else ineq.active(x)
+    reports = [_level_zero(ctrl, step, red, result, active, stack)]
+    delta = red.B0.T @ (x - red.x_closed)
+    rows_delta = red.ineq if result.ineq is None else red.with_inequalities(ineq).ineq
+    solved = len(result.levels) if result.levels else len(step.levels)
+    if result.failed_level is not None and result.failed_level >= 0:
+        solved = result.failed_level
+    weighted = step.levels and step.levels[0].kind == "weighted"
+    nv = ctrl.robot.nv
+    qdd = x[:nv]
+    for k, shape in enumerate(step.levels):
+        if weighted:  # the stack's levels, solved together: the merged level's rank
+            for terms, task_shape in zip(step.terms, step.task_levels, strict=True):
+                a_ref, achieved, residuals = _values(task_shape, terms, qdd)
+                reports.append(
+                    LevelReport(
+                        task_shape.priority,
+                        task_shape.tasks,
+                        a_ref,
+                        achieved,
+                        int(red.ranks[0]),
+                        float("nan"),
+                        float("nan"),
+                        True,
+                        status="solved (weighted)",
+                        residuals=residuals,
+                    )
+                )
+            break
+        terms = step.terms[k] if k < len(step.terms) else ()
+        if k >= solved:
+            reports.append(_unsolved(shape, terms, qdd, step, k, x, failure))
+            continue
+        status = _status(result, k)
+        report = _report(ctrl, shape, terms, qdd, red, k, status, failure, step=step, x=x)
+        if shape.kind == "task" and not fast and red.ranks[k]:
+            residual = red.residual(k, delta)
+            scale = float(np.linalg.norm(step.b[step.offsets[k] : step.offsets[k + 1]]))
+            if residual > ctrl.options.robust_tol * (1.0 + scale):
+                rows = _blocking(red, rows_delta, k, delta, x, ineq)
+                report.blocked_by = rows
+                damped = k in result.blocked.damping
+                report.note = (report.note + "; " if report.note else "") + (
+                    f"level {shape.priority} ({', '.join(shape.tasks)}): residual "
+                    f"{residual:.3g} beyond its unconstrained optimum"
+                    + (" (damped least squares, robust hierarchy)" if damped else "")
+                    + (f", blocked by {', '.join(rows)}" if rows else "")
+                )
+        reports.append(report)
+    return reports, active
+
+
+def _status(result, k: int) -> str:
+    if result.path == "fast":
+        return "solved (closed form)"
+    if result.levels and k < len(result.levels):
+        lr = result.levels[k]
+        status = f"{lr.status} ({lr.method})"
+    else:
+        status = f"solved ({result.path})"
+    if k in result.blocked.damping:
+        status = f"blocked, damped ({result.path})"
+    return status
+
+
+def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
+    from .controller import level0_note
+
+    ok = result.failed_level != -1
+    return LevelReport(
+        priority=0,
+        tasks=tuple(t.name for t in stack.constraints)
+        + tuple(f"contact:{c.frame}" for c in stack.contacts),
+        a_ref=np.zeros(0),
+        achieved=np.zeros(0),
+        rank=red.rank0,
+        cond_J=float("nan"),
+        cond_Lambda_inv=float("nan"),
+        feasible=ok,
+        active=active,
+        status="solved" if ok else result.failure_status,
+        residuals={"equalities": red.residual0},
+        note=level0_note(stack),
+    )
+
+
+def _values(shape, terms, qdd, step=None, k=None, x=None):
+    """(a_ref, achieved, residuals) of a level in its task coordinates."""
+    if terms:
+        parts = [t.J @ qdd + t.drift for t in terms]
+        achieved = np.concatenate(parts)
+        a_ref = np.concatenate([t.a_ref for t in terms])
+        residuals = {
+            t.name: float(np.linalg.norm(p - t.a_ref)) for t, p in zip(terms, parts, strict=True)
+        }
+        return a_ref, achieved, residuals
+    rows = slice(step.offsets[k], step.offsets[k + 1])
+    achieved = step.A[rows] @ x
+    a_ref = step.b[rows].copy()
+    return a_ref, achieved, {shape.tasks[0]: float(np.linalg.norm(achieved - a_ref))}
+
+
+def _report(ctrl, shape, terms, qdd, red, k, status, failure, *, step=None, x=None):
+    a_ref, achieved, residuals = _values(shape, terms, qdd, step, k, x)
+    rank = int(red.ranks[k])
+    dim = shape.rows
+    S = red.singular_values[red.offsets[k] : red.offsets[k] + dim].copy()
+    cond = float(S[0] / S[rank - 1]) if rank > 0 and S[rank - 1] > 0 else float("inf")
+    feasible = rank == dim and cond <= ctrl.options.cond_cutoff
+    note = (
+        "" if rank == dim else f"rank deficient: rank {rank} < {dim} rows in the null space above"
+    )
+    return LevelReport(
+        priority=shape.priority,
+        tasks=shape.tasks,
+        a_ref=a_ref,
+        achieved=achieved,
+        rank=rank,
+        cond_J=cond,
+        cond_Lambda_inv=cond * cond,
+        feasible=feasible,
+        status=status,
+        residuals=residuals,
+        singular_values=S,
+        rank_threshold=float(red.thresholds[k]),
+        note=note,
+    )
+
+
+def _unsolved(shape, terms, qdd, step, k, x, failure) -> LevelReport:
+    a_ref, achieved, residuals = _values(shape, terms, qdd, step, k, x)
+    return LevelReport(
+        shape.priority,
+        shape.tasks,
+        a_ref,
+        achieved,
+        0,
+        float("inf"),
+        float("inf"),
+        False,
+        (),
+        "not solved",
+        residuals=residuals,
+        note=failure or "",
+    )
+
+
+def _blocking(red, rows_delta, k, delta, x, ineq) -> tuple[str, ...]:
+    """Names of the active rows along the level's descent direction (see module doc)."""
+    if not ineq.size:
+        return ()
+    R = red.level_rows(k)
+    d = -(R.T @ (R @ delta))
+    dn = float(np.linalg.norm(d))
+    if dn == 0.0:
+        return ()
+    y = ineq.C @ x
+    tol = 1e-6
+    C = rows_delta.C
+    proj = (C @ d) / (np.linalg.norm(C, axis=1) * dn + 1e-300)
+    with np.errstate(invalid="ignore"):
+        up = (y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))) & (proj > _BLOCKING)
+        lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & (proj < -_BLOCKING)
+    names = [ineq.upper_names[i] for i in np.flatnonzero(up)]
+    names += [ineq.lower_names[i] for i in np.flatnonzero(lo)]
+    return tuple(names)

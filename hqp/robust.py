@@ -1,0 +1,119 @@
+"""The robust hierarchy: a level the inequalities block gives way by a bounded amount.
+
+In the strict lexicographic hierarchy a level that the inequalities keep from its optimum (a
+COG acceleration the friction cones cannot deliver) spends every remaining degree of freedom
+on the last fraction of its residual — more normal force through a vertical COM acceleration,
+more COG acceleration by spinning the upper body — and the levels below lose everything.
+
+The robust hierarchy solves such a *blocked* level as damped least squares, the adaptive
+regularization of Pfeiffer, Escande, Kheddar ("Singularity resolution in equality and
+inequality constrained hierarchical task-space control by adaptive nonlinear least squares",
+IEEE RA-L 2018) applied to infeasibility: levels that are met are solved exactly, and only a
+blocked level ``k`` minimizes ``‖R_k δ‖² + λ_k²‖δ‖²`` (Chiaverini's damped least squares,
+IEEE T-RA 1997) over the optimal set of the levels above, where ``δ`` is the departure from the
+unconstrained hierarchical solution ``x_c`` (:mod:`hqp.hierarchy`). Its achieved task values
+are then fixed for the levels below, as in the strict hierarchy. The residual it accepts is
+bounded: ``‖R_k δ_d‖² ≤ ‖R_k δ_s‖² + λ_k²‖δ_s‖²`` for the strict point ``δ_s``.
+
+Detection: a level is blocked when, at the strict solution, its reduced residual ``‖R_k δ‖``
+(the part of its error the levels above leave free — zero at its unconstrained optimum)
+exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked the strict solution is returned
+as it is: the two modes are then identical.
+
+``λ_k = robust_damping · ‖R_k‖_F / √rank_k`` (the level's RMS singular value): a move of
+size 1 in x costs as much as a task error of ``robust_damping`` times the level's own gain.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .hierarchy import Reduced
+
+
+@dataclass
+class Blocked:
+    """The levels a strict solve found blocked and the damping they got.
+
+    Attributes:
+        levels: Indices of the blocked task levels (in the step's level order).
+        residuals: Their reduced residuals at the strict solution (task units).
+        damping: Level index → λ² used in the robust solve.
+    """
+
+    levels: tuple[int, ...] = ()
+    residuals: tuple[float, ...] = ()
+    damping: dict[int, float] = field(default_factory=dict)
+
+
+def blocked_levels(
+    red: Reduced,
+    delta: np.ndarray,
+    kinds: Sequence[str],
+    b: np.ndarray,
+    *,
+    tol: float,
+) -> Blocked:
+    """The task levels whose reduced residual at ``delta`` exceeds ``tol·(1 + ‖b_k‖)``."""
+    levels, residuals = [], []
+    for k, kind in enumerate(kinds):
+        if kind != "task" or not red.ranks[k]:
+            continue
+        res = red.residual(k, delta)
+        scale = float(np.linalg.norm(b[red.offsets[k] : red.offsets[k + 1]]))
+        if res > tol * (1.0 + scale):
+            levels.append(k)
+            residuals.append(res)
+    return Blocked(tuple(levels), tuple(residuals))
+
+
+def damping_weights(red: Reduced, levels: Sequence[int], damping: float) -> dict[int, float]:
+    """λ_k² of each blocked level (see the module docstring)."""
+    out = {}
+    for k in levels:
+        R = red.level_rows(k)
+        rms = float(np.linalg.norm(R)) / math.sqrt(max(R.shape[0], 1))
+        out[k] = (damping * rms) ** 2
+    return out
+
+
+def solve_robust(
+    red: Reduced,
+    kinds: Sequence[str],
+    b: np.ndarray,
+    solve: Callable[[Mapping[int, float]], object],
+    *,
+    damping: float,
+    tol: float,
+):
+    """The robust hierarchy of one step.
+
+    Args:
+        red: The step's reduced hierarchy.
+        kinds: Each level's kind (only ``"task"`` levels are damped).
+        b: The step's objective right-hand sides (level scales).
+        solve: ``solve(damping) -> result`` with ``result.ok`` and ``result.delta``: one
+            hierarchical solve (strict when the damping map is empty).
+        damping: ``robust_damping`` (dimensionless).
+        tol: ``robust_tol`` (relative).
+
+    Returns:
+        ``(result, Blocked)``; the strict result when nothing is blocked or the damped solve
+        fails.
+    """
+    strict = solve({})
+    if not strict.ok:
+        return strict, Blocked()
+    found = blocked_levels(red, strict.delta, kinds, b, tol=tol)
+    if not found.levels:
+        return strict, found
+    found.damping = damping_weights(red, found.levels, damping)
+    robust = solve(found.damping)
+    if not robust.ok:
+        found.damping = {}
+        return strict, found
+    return robust, found
