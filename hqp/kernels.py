@@ -276,7 +276,8 @@ def _decompose(P, threshold):
 def _row_space(Zf, tau, certified, k, n):
     """``(Z[:, :k], Z[:, k:])`` from :func:`_decompose`'s ``Z`` (factored or explicit Vᵀ)."""
     if certified:
-        return _z_columns(Zf, tau, k, 0, k, n), _z_columns(Zf, tau, k, k, n, n)
+        Z = _z_columns(Zf, tau, k, 0, n, n)
+        return np.ascontiguousarray(Z[:, :k]), np.ascontiguousarray(Z[:, k:])
     V = Zf.T
     return np.ascontiguousarray(V[:, :k]), np.ascontiguousarray(V[:, k:])
 
