@@ -18,11 +18,11 @@ from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
-from scenarios.stack import Stack, State
+from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
 
 from .constraints import LockBook, SelfCollisionPair, constraint_level
-from .errors import NumericalFailure, StackMismatch
+from .errors import NumericalFailure
 from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques, stack_levels
 from .support import Support, support_jacobian
 
@@ -153,16 +153,19 @@ class NullSpaceController:
 
         Returns:
             A ``scenarios.Command``; ``levels`` starts with the constraint level (priority 0)
-            when a joint lock or obstacle repulsion is active.
+            when a joint lock or obstacle repulsion is active. A stack without motion tasks
+            (and no active constraint) gives the passive command Γ = 0 (eq. 3.30 summed over
+            no level), with q̈ the constrained acceleration under gravity alone.
 
         Raises:
+            InvalidInput: ``state``/``stack`` are not a State/Stack, or the state is not
+                usable (NaN, a non-unit base quaternion).
+            ShapeError: The state does not fit the robot.
             StackMismatch: The stack belongs to another robot.
             NumericalFailure: A quantity of the control law is not finite.
         """
         t0 = time.perf_counter()
-        if stack.robot is not self.robot and stack.robot.name != self.robot.name:
-            raise StackMismatch(self.robot.name, stack.robot.name)
-        state.check(self.robot)
+        check_step_inputs(self.robot, state, stack)
         kin = self.kin
         kin.update(state.q, state.v)
         sup = self.support(stack.contacts)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from scenarios.errors import ControllerError
+from scenarios.errors import ControllerError, StackMismatch
+
+__all__ = ["NumericalFailure", "StackMismatch"]  # StackMismatch lives in scenarios.errors
 
 
 class NumericalFailure(ControllerError):
@@ -17,15 +19,3 @@ class NumericalFailure(ControllerError):
         message = f"analytic controller: {what} is not finite"
         message += f"; {hint}" if hint else "; check the state (q, v) and the task gains"
         super().__init__(message)
-
-
-class StackMismatch(ControllerError):
-    """The stack was built for another robot than the controller's."""
-
-    def __init__(self, controller_robot: str, stack_robot: str) -> None:
-        self.controller_robot = controller_robot
-        self.stack_robot = stack_robot
-        super().__init__(
-            f"the stack is bound to robot {stack_robot!r} but the controller to "
-            f"{controller_robot!r}; build the Stack with the controller's robot"
-        )

@@ -1,18 +1,55 @@
 """The ``crosswbc`` command line.
 
-Exit codes: 0 success, 1 the run completed but equivalence failed on expected-equal steps,
-2 bad input (one-line message on stderr).
+Exit codes of ``crosswbc compare`` (``crosswbc compare --help`` and the README list them):
+
+- 0: success;
+- 1: the controllers disagreed on steps where they are expected to be equal;
+- 2: bad input (a file, key or flag; one line on stderr, no traceback) — every command;
+- 3: a claim declared in the scenario's ``[expect]`` does not hold;
+- 4: a run fell though the scenario does not declare it, or every run ended in a controller
+  error;
+- 130: interrupted (Ctrl-C): the steps computed so far are written.
+
+When several apply, the first of 2, 130, 4, 3, 1 is returned.
+
+Only light modules are imported here: :func:`main` sets the process environment
+(:func:`scenarios.environment.configure_environment`: single-threaded BLAS, headless GL)
+before numpy and MuJoCo are first imported.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
-from scenarios.errors import CrossWBCError
+import scenarios.environment
+from scenarios.errors import CrossWBCError, InvalidParameter
+
+EXIT_CODES = """exit codes:
+  0    success
+  1    the controllers disagreed on steps where they are expected to be equal
+  2    bad input: a file, key or flag (one line on stderr)
+  3    a claim declared in the scenario's [expect] does not hold
+  4    a run fell though the scenario does not declare it, or every run ended in a
+       controller error
+  130  interrupted (Ctrl-C): what was computed is written
+when several apply, the first of 2, 130, 4, 3, 1 is returned"""
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff", ".webp")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2), like every other bad input."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _version() -> str:
@@ -22,134 +59,217 @@ def _version() -> str:
         return "0+unknown"
 
 
+# -- argument types ----------------------------------------------------------------------------
+def _int_range(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in {lo}–{hi}, got {value}")
+        return value
+
+    return parse
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text}")
+    return value
+
+
+def _output_file(path: str | None, flag: str, suffixes: Sequence[str] = ()) -> Path | None:
+    """Check before any work that ``path`` can be written as a file."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        raise CrossWBCError(f"{flag} {path}: is a directory; give a file name")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise CrossWBCError(f"{flag} {path}: expected a file ending in {', '.join(suffixes)}")
+    _creatable(p.parent, flag, path)
+    return p
+
+
+def _output_dir(path: Path, flag: str) -> Path:
+    if path.exists() and not path.is_dir():
+        raise CrossWBCError(f"{flag} {path}: exists and is not a directory")
+    _creatable(path, flag, str(path))
+    return path
+
+
+def _creatable(folder: Path, flag: str, path: str) -> None:
+    """The nearest existing ancestor of ``folder`` is a writable directory."""
+    probe = folder.resolve()
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise CrossWBCError(f"{flag} {path}: {probe} is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise CrossWBCError(f"{flag} {path}: {probe} is not writable")
+
+
+def _write_error(flag: str, path: object, err: OSError) -> CrossWBCError:
+    return CrossWBCError(f"{flag} {path}: cannot write ({err.strerror or err})")
+
+
+# -- commands ----------------------------------------------------------------------------------
 def _cmd_list(args: argparse.Namespace) -> int:
     from scenarios.robot import available_robots
     from scenarios.scenario import library_names
 
-    print("robots:    " + ", ".join(available_robots()))
-    print("scenarios: " + ", ".join(library_names()))
+    from .controllers import REGISTRY
+
+    print("robots:      " + ", ".join(available_robots()))
+    print("scenarios:   " + ", ".join(library_names()))
+    print(
+        "controllers: "
+        + ", ".join(
+            name + "".join(f", {name}:{v}" for v in kind.variants)
+            for name, kind in REGISTRY.items()
+        )
+    )
     try:
         from hqp import available_solvers
 
-        print("solvers:   " + ", ".join(available_solvers()))
+        print("solvers:     " + ", ".join(available_solvers()))
     except ImportError:
-        print("solvers:   (hqp not installed)")
+        print("solvers:     (hqp not installed)")
     return 0
 
 
-def _cmd_show(args: argparse.Namespace) -> int:
-    from PIL import Image
-
+def _load(args: argparse.Namespace):
+    """The scenario of the command, its ``--duration`` override applied."""
     from scenarios.scenario import load_scenario
 
-    from .render import FrameRenderer
-
     scenario = load_scenario(args.scenario)
+    if getattr(args, "duration", None) is not None:
+        try:
+            scenario = scenario.with_duration(args.duration)
+        except InvalidParameter as err:
+            raise CrossWBCError(
+                f"--duration {args.duration:g}: expected {err.expected} for {scenario.name}"
+            ) from None
+    return scenario
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from .render import FrameRenderer, load_mujoco
+
+    out = _output_file(args.out, "--out", IMAGE_SUFFIXES) or Path("initial.png")
+    load_mujoco()
+    from PIL import Image
+
+    scenario = _load(args)
     robot = scenario.load_robot()
     sim = scenario.make_simulator(robot)
     renderer = FrameRenderer(sim.model, width=args.width, height=args.height)
-    image = renderer.render(sim.data.qpos, mocap_pos=list(sim.data.mocap_pos))
-    renderer.close()
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(image).save(out)
+    try:
+        image = renderer.render(sim.data.qpos, mocap_pos=list(sim.data.mocap_pos))
+    finally:
+        renderer.close()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(image).save(out)
+    except OSError as err:
+        raise _write_error("--out", out, err) from None
     print(f"{scenario.name}: initial state of {robot.name} rendered to {out}")
     return 0
 
 
-class _Progress:
-    """A one-line progress bar on stderr, for terminals only."""
-
-    def __init__(self) -> None:
-        self.enabled = sys.stderr.isatty()
-        self._last = -1
-
-    def __call__(self, label: str, k: int, n: int) -> None:
-        if not self.enabled or n < 500:
-            return
-        pct = int(100 * k / n)
-        if pct != self._last:
-            self._last = pct
-            bar = "#" * (pct // 4)
-            end = "\n" if k == n else ""
-            print(f"\r{label:>10} [{bar:<25}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
-
-
-def _controllers(text: str) -> list[str]:
-    from .controllers import controller_factory
-
-    names = [c.strip() for c in text.split(",") if c.strip()]
-    for name in names:
-        controller_factory(name)  # unknown names fail before anything is simulated
-    if not names:
-        raise CrossWBCError("--controllers needs at least one name")
-    return names
-
-
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from scenarios.scenario import load_scenario
+    from .controllers import parse_controllers
+    from .render import load_mujoco
 
-    from .harness import compare_runs
-    from .outputs import equivalence_failed, summarize, write_dump, write_json
-    from .report import write_report
-
-    scenario = load_scenario(args.scenario, duration=args.duration)
-    controllers = _controllers(args.controllers)
+    controllers = parse_controllers(args.controllers)
     if args.reference is not None and args.reference not in controllers:
         raise CrossWBCError(f"--reference {args.reference} is not among --controllers")
-    runs = compare_runs(
-        scenario,
-        controllers=controllers,
-        mode=args.mode,
-        reference=args.reference,
-        solver=args.solver,
-        progress=_Progress(),
-    )
+    json_path = _output_file(args.json, "--json", (".json",))
+    dump_path = _output_file(args.dump, "--dump", (".npz",))
+    load_mujoco()
+    scenario = _load(args)
+    out_dir = _output_dir(Path(args.out or Path("reports") / scenario.name), "--out")
+
+    from .harness import compare_runs
+    from .outputs import exit_code, summarize, write_dump, write_json
+    from .progress import Progress
+    from .report import write_report
+
+    progress = Progress()
+    try:
+        runs = compare_runs(
+            scenario,
+            controllers=controllers,
+            mode=args.mode,
+            reference=args.reference,
+            solver=args.solver,
+            progress=progress,
+        )
+    finally:
+        progress.close()
     summary = summarize(runs, controllers)
-    out_dir = Path(args.out or Path("reports") / scenario.name)
-    if args.json:
-        write_json(summary, args.json)
-    write_json(summary, out_dir / "summary.json")
-    if args.dump:
-        write_dump(runs, controllers, args.dump)
-    html_path, md_path = write_report(runs, summary, out_dir, render=not args.no_render)
+    try:
+        if json_path is not None:
+            write_json(summary, json_path)
+        write_json(summary, out_dir / "summary.json")
+        if dump_path is not None:
+            write_dump(runs, controllers, dump_path)
+        html_path, md_path = write_report(runs, summary, out_dir, render=not args.no_render)
+    except OSError as err:
+        raise _write_error("output", err.filename, err) from None
     print(md_path.read_text())
     print(f"report: {html_path}")
-    return 1 if equivalence_failed(summary) else 0
+    code = exit_code(summary)
+    if code == EXIT_INTERRUPTED:
+        print("crosswbc: interrupted; the steps computed so far are written", file=sys.stderr)
+    return code
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from scenarios.scenario import load_scenario
+    from .controllers import parse_controllers
+    from .render import load_mujoco
 
-    from .harness import simulate
-
-    scenario = load_scenario(args.scenario, duration=args.duration)
-    _controllers(args.controller)
+    (controller,) = parse_controllers([args.controller])
+    video = _output_file(args.video, "--video", (".mp4", ".gif"))
+    load_mujoco()
+    scenario = _load(args)
     if args.viewer:
-        return _viewer(scenario, args.controller, args.solver)
-    run = simulate(
-        scenario,
-        driver=args.controller,
-        evaluate=[args.controller],
-        mode="closed",
-        solver=args.solver,
-        progress=lambda k, n: _Progress()(args.controller, k, n),
-    )
+        return _viewer(scenario, controller, args.solver)
+    from .harness import simulate
+    from .progress import Progress
+
+    progress = Progress()
+    try:
+        run = simulate(
+            scenario,
+            driver=controller,
+            evaluate=[controller],
+            mode="closed",
+            solver=args.solver,
+            progress=lambda k, n: progress(controller, k, n),
+        )
+    finally:
+        progress.close()
     print(
-        f"{scenario.name} with {args.controller}: {run.end} after {run.steps} steps"
+        f"{scenario.name} with {controller}: {run.end} after {run.steps} steps"
         + (f" ({run.end_message})" if run.end_message else "")
     )
-    if args.video:
+    if video is not None and run.steps:
         from .video import write_video
 
-        path = write_video(run, args.video)
-        print(f"video: {path}")
-    return 0
+        try:
+            print(f"video: {write_video(run, video)}")
+        except OSError as err:
+            raise _write_error("--video", video, err) from None
+    return EXIT_INTERRUPTED if run.end == "interrupted" else 0
 
 
 def _viewer(scenario, controller: str, solver: str | None) -> int:
-    import os
-
     if not os.environ.get("DISPLAY") and os.environ.get("MUJOCO_GL") in ("egl", "osmesa"):
         raise CrossWBCError("--viewer needs a display (DISPLAY is not set); use --video FILE.mp4")
     from .viewer import run_viewer
@@ -161,77 +281,140 @@ def _viewer(scenario, controller: str, solver: str | None) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import machine, run_benchmark, write_json
 
-    print(f"machine: {machine()}")
+    json_path = _output_file(args.json, "--json", (".json",))
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
+    valid = ("standard", "levels", "robots", "support")
+    unknown = [s for s in sections if s not in valid]
+    if unknown or not sections:
+        raise CrossWBCError(
+            f"--sections {args.sections!r}: expected a comma-separated subset of "
+            + ", ".join(valid)
+        )
+    print(f"machine: {machine()}")
     rows = run_benchmark(robot=args.robot, stack=args.stack, steps=args.steps, sections=sections)
-    if args.json:
-        write_json(rows, args.json)
-        print(f"json: {args.json}")
+    if json_path is not None:
+        try:
+            write_json(rows, json_path)
+        except OSError as err:
+            raise _write_error("--json", json_path, err) from None
+        print(f"json: {json_path}")
     return 0
 
 
+# -- parser ------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    formatter = argparse.RawDescriptionHelpFormatter
+    parser = _Parser(
         prog="crosswbc",
         description="Whole-body torque control of humanoids: Sentis's prioritized "
         "operational-space control, analytic and hierarchical-QP, compared in MuJoCo.",
+        epilog=EXIT_CODES,
+        formatter_class=formatter,
     )
     parser.add_argument("--version", action="version", version=f"crosswbc {_version()}")
-    sub = parser.add_subparsers(dest="command")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
-    p = sub.add_parser("list", help="robots, scenarios and QP solvers available")
+    p = sub.add_parser("list", help="robots, scenarios, controllers and QP solvers available")
     p.set_defaults(func=_cmd_list)
 
     p = sub.add_parser("show", help="render a scenario's initial state (headless MuJoCo)")
-    p.add_argument("scenario", nargs="?", default="reach_gaze", help="name or FILE.toml")
-    p.add_argument("--out", default="initial.png", help="PNG file to write")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument(
+        "scenario", nargs="?", default="reach_gaze", help="name or FILE.toml (default reach_gaze)"
+    )
+    p.add_argument(
+        "--out",
+        default="initial.png",
+        help="image file to write (.png, .jpg, ...; default ./initial.png)",
+    )
+    size = _int_range(16, 4096)
+    p.add_argument("--width", type=size, default=640, help="pixels, 16–4096 (default 640)")
+    p.add_argument("--height", type=size, default=480, help="pixels, 16–4096 (default 480)")
     p.set_defaults(func=_cmd_show)
 
-    p = sub.add_parser("compare", help="run controllers on a scenario and compare them")
-    p.add_argument("scenario", nargs="?", default="reach_gaze", help="name or FILE.toml")
-    p.add_argument("--controllers", default="analytic,hqp", help="comma-separated names")
+    p = sub.add_parser(
+        "compare",
+        help="run controllers on a scenario and compare them",
+        epilog=EXIT_CODES,
+        formatter_class=formatter,
+    )
+    p.add_argument(
+        "scenario", nargs="?", default="reach_gaze", help="name or FILE.toml (default reach_gaze)"
+    )
+    p.add_argument(
+        "--controllers",
+        default="analytic,hqp",
+        help="comma-separated names, each once; a variant after a colon (see crosswbc list; "
+        "default analytic,hqp)",
+    )
     p.add_argument("--solver", default=None, help="QP backend of hqp (default proxqp)")
-    p.add_argument("--mode", choices=["closed", "lockstep"], default="closed")
-    p.add_argument("--reference", default=None, help="the driving controller in lockstep")
-    p.add_argument("--duration", type=float, default=None, help="override, seconds")
-    p.add_argument("--json", default=None, help="write the JSON summary here too")
-    p.add_argument("--dump", default=None, help="write per-step arrays to FILE.npz")
+    p.add_argument(
+        "--mode",
+        choices=["closed", "lockstep"],
+        default="closed",
+        help="closed: each controller drives its own run; lockstep: one drives (default closed)",
+    )
+    p.add_argument(
+        "--reference", default=None, help="the driving controller in lockstep (default the first)"
+    )
+    p.add_argument(
+        "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"
+    )
+    p.add_argument("--json", default=None, help="write the JSON summary to FILE.json too")
+    p.add_argument(
+        "--dump", default=None, help="write per-step arrays to FILE.npz (docs/outputs.md)"
+    )
     p.add_argument("--out", default=None, help="report folder (default reports/<scenario>)")
     p.add_argument("--no-render", action="store_true", help="skip the keyframe renders")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("run", help="run one controller on a scenario")
     p.add_argument("scenario", help="name or FILE.toml")
-    p.add_argument("--controller", default="analytic")
-    p.add_argument("--solver", default=None)
-    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--controller", default="analytic", help="controller name (default analytic)")
+    p.add_argument("--solver", default=None, help="QP backend of hqp (default proxqp)")
+    p.add_argument(
+        "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"
+    )
     p.add_argument("--video", default=None, help="write an MP4 (or GIF) of the run")
     p.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("bench", help="per-step cost of the controllers and their peers")
-    p.add_argument("--robot", choices=["g1", "talos", "talos_full"], default="g1")
-    p.add_argument("--stack", choices=["standard"], default="standard")
-    p.add_argument("--steps", type=int, default=300, help="timed steps per configuration")
-    p.add_argument("--sections", default="standard,levels,robots,support")
-    p.add_argument("--json", default=None, help="write the rows as JSON")
+    p.add_argument(
+        "--robot", choices=["g1", "talos", "talos_full"], default="g1", help="(default g1)"
+    )
+    p.add_argument("--stack", choices=["standard"], default="standard", help="(default standard)")
+    p.add_argument(
+        "--steps",
+        type=_int_range(1, 1_000_000),
+        default=300,
+        help="timed steps per configuration (default 300)",
+    )
+    p.add_argument(
+        "--sections",
+        default="standard,levels,robots,support",
+        help="comma-separated subset of standard, levels, robots, support (default all)",
+    )
+    p.add_argument("--json", default=None, help="write the rows to FILE.json")
     p.set_defaults(func=_cmd_bench)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    scenarios.environment.configure_environment()  # before numpy and MuJoCo load
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "func", None) is None:
-        parser.print_help()
-        return 0
     try:
+        args = parser.parse_args(argv)
+        if getattr(args, "func", None) is None:
+            parser.print_help()
+            return 0
         return int(args.func(args))
     except CrossWBCError as err:
         print(f"crosswbc: error: {err}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("crosswbc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

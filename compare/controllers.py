@@ -1,12 +1,17 @@
-"""The controllers the harness can run, by name, built for one robot and scenario."""
+"""The controllers the harness can run, by name, built for one robot and scenario.
+
+A name is a controller of :data:`REGISTRY`, optionally with one of its variants after a
+colon (``hqp:strict``): the full name is what runs, tracks and reports are keyed by.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Protocol
 
 from scenarios.command import Command
-from scenarios.errors import UnknownNameError
+from scenarios.errors import InvalidInput, UnknownNameError
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack, State
@@ -16,13 +21,16 @@ class Controller(Protocol):
     def compute(self, state: State, stack: Stack) -> Command: ...
 
 
-def _analytic(robot: Robot, scenario: Scenario, solver: str | None) -> Controller:
+Factory = Callable[[Robot, Scenario, str | None, str | None], Controller]
+
+
+def _analytic(robot: Robot, scenario: Scenario, solver: str | None, variant: str | None):
     from analytic import NullSpaceController
 
     return NullSpaceController(robot, cond_cutoff=scenario.cond_cutoff)
 
 
-def _hqp(robot: Robot, scenario: Scenario, solver: str | None) -> Controller:
+def _hqp(robot: Robot, scenario: Scenario, solver: str | None, variant: str | None):
     from hqp import HQPController, HQPOptions
 
     return HQPController(
@@ -32,29 +40,74 @@ def _hqp(robot: Robot, scenario: Scenario, solver: str | None) -> Controller:
     )
 
 
-def _placo(robot: Robot, scenario: Scenario, solver: str | None) -> Controller:
+def _placo(robot: Robot, scenario: Scenario, solver: str | None, variant: str | None):
     from .peers.placo_adapter import PlacoController
 
     return PlacoController(robot, dt=scenario.dt * scenario.decimation)
 
 
-FACTORIES: dict[str, Callable[[Robot, Scenario, str | None], Controller]] = {
-    "analytic": _analytic,
-    "hqp": _hqp,
-    "placo": _placo,
+@dataclass(frozen=True)
+class ControllerKind:
+    """A controller of the registry: its factory ``(robot, scenario, solver, variant)`` and
+    the variants it accepts after a colon."""
+
+    factory: Factory
+    variants: tuple[str, ...] = ()
+
+
+REGISTRY: dict[str, ControllerKind] = {
+    "analytic": ControllerKind(_analytic),
+    "hqp": ControllerKind(_hqp),
+    "placo": ControllerKind(_placo),
 }
 
 
-def controller_factory(name: str) -> Callable[[Robot, Scenario, str | None], Controller]:
-    """The factory of controller ``name``; raises UnknownNameError listing the valid names."""
-    try:
-        return FACTORIES[name]
-    except KeyError:
-        raise UnknownNameError("controller", name, FACTORIES) from None
+@dataclass(frozen=True)
+class ControllerName:
+    """A parsed controller name: ``base`` (a key of :data:`REGISTRY`) and ``variant``."""
+
+    base: str
+    variant: str | None = None
+
+    def __str__(self) -> str:
+        return self.base if self.variant is None else f"{self.base}:{self.variant}"
+
+
+def parse_controller(name: str) -> ControllerName:
+    """``"hqp"`` or ``"hqp:VARIANT"``; raises :class:`UnknownNameError` naming the valid
+    controllers or the controller's variants."""
+    base, sep, variant = name.strip().partition(":")
+    kind = REGISTRY.get(base)
+    if kind is None:
+        raise UnknownNameError("controller", base, REGISTRY)
+    if not sep:
+        return ControllerName(base)
+    if variant not in kind.variants:
+        raise UnknownNameError(f"variant of {base}", variant, kind.variants)
+    return ControllerName(base, variant)
+
+
+def parse_controllers(names: str | Iterable[str]) -> list[str]:
+    """A list of controller names (a comma-separated string or names), each checked by
+    :func:`parse_controller`; raises :class:`InvalidInput` when empty or when a name repeats."""
+    items = names.split(",") if isinstance(names, str) else list(names)
+    parsed = [str(parse_controller(n)) for n in items if n.strip()]
+    if not parsed:
+        raise InvalidInput("no controller named; valid controllers: " + ", ".join(REGISTRY))
+    repeated = sorted({n for n in parsed if parsed.count(n) > 1})
+    if repeated:
+        raise InvalidInput(f"controller {repeated[0]!r} is listed twice; name each one once")
+    return parsed
+
+
+def base_name(name: str) -> str:
+    """The registry controller of a full name (``hqp:strict`` → ``hqp``)."""
+    return name.partition(":")[0]
 
 
 def make_controller(
     name: str, robot: Robot, scenario: Scenario, *, solver: str | None = None
 ) -> Controller:
     """A fresh controller instance (controllers keep state: warm starts, joint locks)."""
-    return controller_factory(name)(robot, scenario, solver)
+    parsed = parse_controller(name)
+    return REGISTRY[parsed.base].factory(robot, scenario, solver, parsed.variant)

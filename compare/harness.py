@@ -26,8 +26,18 @@ from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.sim import Simulator
-from scenarios.stack import CONSTRAINT_TASKS
-from scenarios.tasks import EffortTask, TaskTerm
+from scenarios.tasks import (
+    ComTask,
+    EffortTask,
+    GazeTask,
+    ObstacleTask,
+    OrientationTask,
+    PoseTask,
+    PositionTask,
+    PostureTask,
+    Task,
+    TaskTerm,
+)
 
 from .controllers import make_controller
 
@@ -81,8 +91,10 @@ class Run:
     task_x: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_x_des: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_kinds: dict[str, str] = field(default_factory=dict)
+    task_axes: dict[str, tuple[str, ...]] = field(default_factory=dict)  # error coordinates
     tracks: dict[str, ControllerTrack] = field(default_factory=dict)
-    end: str = "completed"  # or "fell", "controller error", "stopped" (by a step hook)
+    # or "fell", "controller error", "stopped" (by a step hook), "interrupted" (Ctrl-C)
+    end: str = "completed"
     end_time: float | None = None
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
@@ -150,6 +162,22 @@ def _inactive(term: TaskTerm) -> TaskTerm:
     )
 
 
+def axis_labels(task: Task) -> tuple[str, ...]:
+    """Names of a task's error coordinates: axes (x, y, z; a pose's x, y, z, rx, ry, rz),
+    a gaze's two local axes, a posture's joints."""
+    if isinstance(task, PostureTask):
+        return task.joint_names
+    if isinstance(task, ComTask):
+        return tuple(task.axes)
+    if isinstance(task, PoseTask):
+        return ("x", "y", "z", "rx", "ry", "rz")
+    if isinstance(task, GazeTask):
+        return tuple(a for a in "xyz" if a != task.axis)
+    if isinstance(task, PositionTask | OrientationTask):
+        return ("x", "y", "z")
+    return tuple(f"e{i}" for i in range(task.dim))
+
+
 def _tilt_deg(q: np.ndarray) -> float:
     R = pin.Quaternion(q[3:7]).matrix()
     return float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
@@ -168,7 +196,9 @@ def simulate(
     """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
     a command at each control step (the driver must be among them). ``step_hook(sim)`` is
     called after every simulation step (e.g. an interactive viewer); returning False stops
-    the run (``end = "stopped"``)."""
+    the run (``end = "stopped"``). A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
+    run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
+    recorded whole or not at all)."""
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
@@ -181,91 +211,122 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
-    run.task_kinds = {t.name: t.kind for t in probe.pool if not isinstance(t, CONSTRAINT_TASKS)}
-    # Criteria (effort) have no task coordinates to track.
-    tracked = [t for t in probe.pool if not isinstance(t, (EffortTask, *CONSTRAINT_TASKS))]
+    run.task_kinds = {t.name: t.kind for t in probe.pool if isinstance(t, Task)}
+    # Criteria (effort) have no task coordinates to track; constraints are no tasks.
+    tracked = [t for t in probe.pool if isinstance(t, Task) and not isinstance(t, EffortTask)]
+    run.task_axes = {t.name: axis_labels(t) for t in tracked}
     active = {t.name for t in probe.tasks}
     frames = [c.frame for c in scenario.contacts]
     fids = {f: robot.frame_id(f) for f in frames}
     # Obstacle spheres move in the world whether or not a phase watches them.
-    obstacle_tasks = [t for t in probe.pool if hasattr(t, "sphere")]
+    obstacle_tasks = [t for t in probe.pool if isinstance(t, ObstacleTask)]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
-    for k in range(steps):
-        state = sim.state
-        kin.update(state.q, state.v)
-        if scenario.phase_at(state.t) is not phase:
-            # A phase change: other contacts and tasks. Tasks that stay keep their goals;
-            # tasks that become active start now (anchors, trajectory time origin).
-            phase = scenario.phase_at(state.t)
-            before = {t.name for t in probe.tasks}
-            stacks = {n: scenario.stack_at(s, state.t) for n, s in stacks.items()}
-            probe = scenario.stack_at(probe, state.t)
-            for stack in (*stacks.values(), probe):
-                for task in stack.tasks:
-                    if task.name not in before:
-                        task.start(kin, state.t)
-            active = {t.name for t in probe.tasks}
-        # Every task of the pool is recorded at every step (NaN while a phase leaves it out),
-        # so that the per-task series stay aligned with t.
-        terms = [
-            term if term.name in active else _inactive(term)
-            for term in (task.evaluate(kin, state.t) for task in tracked)
-        ]
-        if k % scenario.decimation == 0:
-            try:
-                for n in names:
-                    cmds[n] = controllers[n].compute(state, stacks[n])
-            except Exception as err:  # any controller failure ends the run, reported
-                kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
-                run.end, run.end_time = "controller error", state.t
-                run.end_message = f"{n}: {kind}{err}"
+    try:
+        for k in range(steps):
+            state = sim.state
+            kin.update(state.q, state.v)
+            if scenario.phase_at(state.t) is not phase:
+                # A phase change: other contacts and tasks. Tasks that stay keep their goals;
+                # tasks that become active start now (anchors, trajectory time origin).
+                phase = scenario.phase_at(state.t)
+                before = {t.name for t in probe.tasks}
+                stacks = {n: scenario.stack_at(s, state.t) for n, s in stacks.items()}
+                probe = scenario.stack_at(probe, state.t)
+                for stack in (*stacks.values(), probe):
+                    for task in stack.tasks:
+                        if task.name not in before:
+                            task.start(kin, state.t)
+                active = {t.name for t in probe.tasks}
+            # Every task of the pool is recorded at every step (NaN while a phase leaves it out),
+            # so that the per-task series stay aligned with t.
+            terms = [
+                term if term.name in active else _inactive(term)
+                for term in (task.evaluate(kin, state.t) for task in tracked)
+            ]
+            if k % scenario.decimation == 0:
+                try:
+                    for n in names:
+                        cmds[n] = controllers[n].compute(state, stacks[n])
+                except Exception as err:  # any controller failure ends the run, reported
+                    kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
+                    run.end, run.end_time = "controller error", state.t
+                    run.end_message = f"{n}: {kind}{err}"
+                    break
+            tau = cmds[driver].tau
+            if not np.all(np.isfinite(tau)):
+                run.end, run.end_time, run.end_message = (
+                    "controller error",
+                    state.t,
+                    "non-finite tau",
+                )
                 break
-        tau = cmds[driver].tau
-        if not np.all(np.isfinite(tau)):
-            run.end, run.end_time, run.end_message = "controller error", state.t, "non-finite tau"
-            break
-        for obstacle in obstacle_tasks:
-            sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
-        external = {
-            p.body: np.concatenate([p.force, np.zeros(3)])
-            for p in scenario.pushes
-            if p.active(state.t)
-        }
-        sim.step(tau, external=external)
-        measured = sim.last_acceleration
-        run.t.append(state.t)
-        run.q.append(state.q)
-        run.v.append(state.v)
-        run.qpos.append(sim.data.qpos.copy())
-        run.mocap.append(sim.data.mocap_pos.copy())
-        run.qdd_measured.append(measured.copy())
-        for term in terms:
-            run.a_ref.setdefault(term.name, []).append(term.a_ref)
-            run.task_error.setdefault(term.name, []).append(term.error)
-            run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
-            run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
-            run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
-        origins = {f: kin.placement(fids[f]).translation.copy() for f in frames}
-        for f in frames:
-            run.contact_rotation.setdefault(f, []).append(kin.placement(fids[f]).rotation.copy())
-        for frame, w in sim.contact_wrenches(origins).items():
-            run.wrench_measured.setdefault(frame, []).append(w)
-        for n in names:
-            _record(run.tracks[n], cmds[n], frames, terms)
-        q_next = sim.state.q
-        if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
-            run.end, run.end_time = "fell", sim.time
-            run.end_message = f"base height {q_next[2]:.2f} m, tilt {_tilt_deg(q_next):.0f} deg"
-            break
-        if progress is not None:
-            progress(k + 1, steps)
-        if step_hook is not None and not step_hook(sim):
-            run.end, run.end_time = "stopped", sim.time
-            break
+            for obstacle in obstacle_tasks:
+                sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
+            external = {
+                p.body: np.concatenate([p.force, np.zeros(3)])
+                for p in scenario.pushes
+                if p.active(state.t)
+            }
+            sim.step(tau, external=external)
+            measured = sim.last_acceleration
+            run.t.append(state.t)
+            run.q.append(state.q)
+            run.v.append(state.v)
+            run.qpos.append(sim.data.qpos.copy())
+            run.mocap.append(sim.data.mocap_pos.copy())
+            run.qdd_measured.append(measured.copy())
+            for term in terms:
+                run.a_ref.setdefault(term.name, []).append(term.a_ref)
+                run.task_error.setdefault(term.name, []).append(term.error)
+                run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
+                run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
+                run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
+            origins = {f: kin.placement(fids[f]).translation.copy() for f in frames}
+            for f in frames:
+                run.contact_rotation.setdefault(f, []).append(
+                    kin.placement(fids[f]).rotation.copy()
+                )
+            for frame, w in sim.contact_wrenches(origins).items():
+                run.wrench_measured.setdefault(frame, []).append(w)
+            for n in names:
+                _record(run.tracks[n], cmds[n], frames, terms)
+            q_next = sim.state.q
+            if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
+                run.end, run.end_time = "fell", sim.time
+                run.end_message = f"base height {q_next[2]:.2f} m, tilt {_tilt_deg(q_next):.0f} deg"
+                break
+            if progress is not None:
+                progress(k + 1, steps)
+            if step_hook is not None and not step_hook(sim):
+                run.end, run.end_time = "stopped", sim.time
+                break
+    except KeyboardInterrupt:  # Ctrl-C: stop cleanly and keep the steps recorded so far
+        _trim_to_whole_steps(run)
+        run.end, run.end_time = "interrupted", sim.time
+        run.end_message = f"interrupted by the user after {run.steps} steps"
     return run
+
+
+def _series(obj) -> list[list]:
+    """Every per-step list of a :class:`Run` or :class:`ControllerTrack`."""
+    out = []
+    for value in vars(obj).values():
+        if isinstance(value, list):
+            out.append(value)
+        elif isinstance(value, dict):
+            out += [v for v in value.values() if isinstance(v, list)]
+    return out
+
+
+def _trim_to_whole_steps(run: Run) -> None:
+    """Cut every series to the steps recorded in full (an interrupt may land mid-step)."""
+    series = _series(run) + [s for track in run.tracks.values() for s in _series(track)]
+    whole = min((len(s) for s in series), default=0)
+    for s in series:
+        del s[whole:]
 
 
 def compare_runs(
@@ -277,7 +338,8 @@ def compare_runs(
     solver: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> list[Run]:
-    """The runs of a comparison: one per controller (closed) or one (lockstep)."""
+    """The runs of a comparison: one per controller (closed) or one (lockstep). After a run
+    that was interrupted (Ctrl-C), the remaining ones are not started."""
     if mode not in ("closed", "lockstep"):
         raise CrossWBCError(f"mode must be 'closed' or 'lockstep', got {mode!r}")
     drivers = list(controllers) if mode == "closed" else [reference or controllers[0]]
@@ -298,4 +360,6 @@ def compare_runs(
                 progress=report,
             )
         )
+        if runs[-1].end == "interrupted":
+            break
     return runs

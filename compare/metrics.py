@@ -16,10 +16,25 @@ from scenarios.contacts import (
     torsion_usage,
 )
 
+from .controllers import base_name
 from .harness import ControllerTrack, Run
 
 _AMOUNT = re.compile(r" by [-+0-9.e]+")
 LIMIT_TOLERANCE = 1e-3  # rad or rad/s beyond a limit before it counts as a violation
+# A contact is loaded when its normal force exceeds this fraction of the robot's weight
+# (G1: 3.3 N); friction and torsion usage are ratios to the normal force, undefined (NaN)
+# on unloaded steps, and summarized over loaded steps only.
+LOADED_FRACTION = 0.01
+GRAVITY = 9.81
+# Units of the task coordinates (and errors) by kind; a pose is [m; rad].
+TASK_UNITS = {
+    "com": "m",
+    "position": "m",
+    "orientation": "rad",
+    "pose": "m, rad",
+    "gaze": "rad",
+    "posture": "rad",
+}
 
 # Task kinds a controller leaves out by design: a stack holding one of them cannot give the
 # same command in both (PlaCo has no obstacle or effort counterpart).
@@ -85,8 +100,8 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
         f"{name} ({kind}) not implemented by {c}"
         for c in (a, b)
         for name, kind in run.task_kinds.items()
-        if kind in NOT_IMPLEMENTED.get(c, ())
-    ] + [APPROXIMATE[c] for c in (a, b) if c in APPROXIMATE]
+        if kind in NOT_IMPLEMENTED.get(base_name(c), ())
+    ] + [APPROXIMATE[base_name(c)] for c in (a, b) if base_name(c) in APPROXIMATE]
     reasons = [skipped + _reasons(ta, k) + _reasons(tb, k) for k in range(steps)]
     expected = np.array([not r for r in reasons], dtype=bool)
     tau_a, tau_b = np.asarray(ta.tau), np.asarray(tb.tau)
@@ -103,7 +118,8 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
 @dataclass
 class ContactSeries:
     """Friction usage, torsion usage (surface contacts) and CoP margin of one contact along
-    a run (predicted and measured)."""
+    a run (predicted and measured). Usage is NaN on steps where the wrench does not load the
+    contact (normal force at most :func:`loaded_force`)."""
 
     frame: str
     usage_predicted: np.ndarray
@@ -115,12 +131,24 @@ class ContactSeries:
     torsion_measured: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
+def loaded_force(run: Run) -> float:
+    """The normal force (N) above which a contact counts as loaded: ``LOADED_FRACTION`` of
+    the robot's weight."""
+    return LOADED_FRACTION * run.robot.mass * GRAVITY
+
+
+def _if_loaded(value: float, wrench: np.ndarray, normal: np.ndarray, threshold: float) -> float:
+    return value if float(normal @ wrench[:3]) > threshold else float("nan")
+
+
 def contact_series(run: Run, controller: str) -> list[ContactSeries]:
     """Per contact: |f_t|/(μ f_n), the yaw moment's place in its friction range
-    (:func:`scenarios.contacts.torsion_usage`) and the CoP margin of the controller's
-    predicted wrenches and of MuJoCo's measured ones, along ``run``."""
+    (:func:`scenarios.contacts.torsion_usage`) — both on loaded steps only — and the CoP
+    margin of the controller's predicted wrenches and of MuJoCo's measured ones, along
+    ``run``."""
     declared = [c.bind(run.robot) for c in run.scenario.contacts]
     track = run.tracks[controller]
+    fmin = loaded_force(run)
     out = []
     series: dict[str, dict[str, list[float]]] = {
         c.frame: {"up": [], "um": [], "cp": [], "cm": [], "tp": [], "tm": []} for c in declared
@@ -133,13 +161,13 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
             wp = track.wrenches[c.frame][k]
             wm = run.wrench_measured[c.frame][k]
             s = series[c.frame]
-            s["up"].append(friction_usage(c, wp, n))
-            s["um"].append(friction_usage(c, wm, n))
+            s["up"].append(_if_loaded(friction_usage(c, wp, n), wp, n, fmin))
+            s["um"].append(_if_loaded(friction_usage(c, wm, n), wm, n, fmin))
             if isinstance(c, SurfaceContact):
                 s["cp"].append(cop_margin(c, wp, R))
                 s["cm"].append(cop_margin(c, wm, R))
-                s["tp"].append(torsion_usage(c, wp, R))
-                s["tm"].append(torsion_usage(c, wm, R))
+                s["tp"].append(_if_loaded(torsion_usage(c, wp, R), wp, n, fmin))
+                s["tm"].append(_if_loaded(torsion_usage(c, wm, R), wm, n, fmin))
                 cop = centre_of_pressure(c, wm, R)
                 if cop is not None:
                     cops[c.frame].append(cop)
@@ -160,13 +188,32 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
 
 
 def _finite_max(x: np.ndarray) -> float | None:
+    """The largest finite value (None when there is none: no loaded step)."""
     x = np.asarray(x, float)
-    if x.size == 0:
-        return None
     finite = x[np.isfinite(x)]
-    if finite.size < x.size:
-        return float("inf")
-    return float(finite.max())
+    return float(finite.max()) if finite.size else None
+
+
+def _beyond(x: np.ndarray) -> int:
+    """(contact, step) pairs, loaded, beyond the bound (usage > 1; inf: no admissible range)."""
+    x = np.asarray(x, float)
+    return int(np.sum(~np.isnan(x) & (x > 1.0)))
+
+
+def _task_errors(kind: str, errors: list[np.ndarray]) -> dict:
+    """RMS and max of a task's error norm over the steps where it is active, in the task's
+    unit (a pose: position part in m, orientation part in rad)."""
+    e = np.asarray(errors, float)
+    parts = {"": e} if kind != "pose" else {"": e[:, :3], "_angular": e[:, 3:]}
+    out: dict = {"unit": "m" if kind == "pose" else TASK_UNITS.get(kind, "")}
+    for suffix, part in parts.items():
+        norm = np.linalg.norm(part, axis=1) if part.size else np.zeros(0)
+        norm = norm[np.isfinite(norm)]  # NaN while a phase leaves the task out
+        out[f"rms_error{suffix}"] = float(np.sqrt(np.mean(norm**2))) if norm.size else None
+        out[f"max_error{suffix}"] = float(norm.max()) if norm.size else None
+    if kind == "pose":
+        out["unit_angular"] = "rad"
+    return out
 
 
 def controller_summary(run: Run, controller: str) -> dict:
@@ -176,21 +223,24 @@ def controller_summary(run: Run, controller: str) -> dict:
     q = np.asarray(run.q)
     v = np.asarray(run.v)
     tau = np.asarray(track.tau)
-    tasks = {}
-    for name, errors in run.task_error.items():
-        e = np.linalg.norm(np.asarray(errors), axis=1)
-        e = e[np.isfinite(e)]  # NaN while a phase leaves the task out
-        tasks[name] = {
-            "rms_error": float(np.sqrt(np.mean(e**2))) if e.size else None,
-            "max_error": float(e.max()) if e.size else None,
-        }
+    tasks = {
+        name: _task_errors(run.task_kinds.get(name, ""), errors)
+        for name, errors in run.task_error.items()
+    }
     if run.steps:
         over_q = np.maximum(q[:, 7:] - robot.q_max, robot.q_min - q[:, 7:])
         over_v = np.abs(v[:, 6:]) - robot.v_max
-        usage = np.abs(tau) / robot.effort_limit
+        torque_usage = np.abs(tau) / robot.effort_limit
     else:
-        over_q = over_v = usage = np.zeros((0, robot.n))
+        over_q = over_v = torque_usage = np.zeros((0, robot.n))
     contacts = contact_series(run, controller)
+    usage = {
+        "friction_predicted": [c.usage_predicted for c in contacts],
+        "friction_measured": [c.usage_measured for c in contacts],
+        "torsion_predicted": [c.torsion_predicted for c in contacts],
+        "torsion_measured": [c.torsion_measured for c in contacts],
+    }
+    usage = {k: np.concatenate(v) if v else np.zeros(0) for k, v in usage.items()}
     times = np.asarray(track.solve_time) * 1e6
     return {
         "driver": run.driver,
@@ -199,19 +249,14 @@ def controller_summary(run: Run, controller: str) -> dict:
         "fall_time": run.end_time if run.end == "fell" else None,
         "end_message": run.end_message,
         "tasks": tasks,
-        "max_friction_usage_predicted": _finite_max(
-            np.concatenate([c.usage_predicted for c in contacts]) if contacts else np.zeros(0)
-        ),
-        "max_friction_usage_measured": _finite_max(
-            np.concatenate([c.usage_measured for c in contacts]) if contacts else np.zeros(0)
-        ),
-        "max_torsion_usage_predicted": _finite_max(
-            np.concatenate([c.torsion_predicted for c in contacts]) if contacts else np.zeros(0)
-        ),
-        "max_torsion_usage_measured": _finite_max(
-            np.concatenate([c.torsion_measured for c in contacts]) if contacts else np.zeros(0)
-        ),
-        "max_torque_usage": float(usage.max()) if usage.size else None,
+        "max_friction_usage_predicted": _finite_max(usage["friction_predicted"]),
+        "max_friction_usage_measured": _finite_max(usage["friction_measured"]),
+        "max_torsion_usage_predicted": _finite_max(usage["torsion_predicted"]),
+        "max_torsion_usage_measured": _finite_max(usage["torsion_measured"]),
+        "loaded_force": loaded_force(run),
+        "beyond_bound": {k: _beyond(v) for k, v in usage.items()},
+        "max_torque_usage": float(torque_usage.max()) if torque_usage.size else None,
+        "limit_tolerance": LIMIT_TOLERANCE,
         "joint_limit_violations": {
             "count": int((over_q > LIMIT_TOLERANCE).any(axis=1).sum()),
             "max": float(max(0.0, over_q.max())) if over_q.size else 0.0,

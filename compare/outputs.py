@@ -1,4 +1,5 @@
-"""Machine-readable outputs of a comparison: the JSON summary and the NPZ dump."""
+"""Machine-readable outputs of a comparison: the JSON summary, the NPZ dump and the exit code
+of ``crosswbc compare``. Every key is described in ``docs/outputs.md``."""
 
 from __future__ import annotations
 
@@ -8,8 +9,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .harness import Run
+from .harness import ControllerTrack, Run
 from .metrics import controller_summary, pair_verdict
+
+# Exit codes of ``crosswbc compare``; when several apply, the first of BAD_INPUT,
+# INTERRUPTED, RUN_FAILED, CLAIM_FAILED, DISAGREE is returned.
+EXIT_OK = 0
+EXIT_DISAGREE = 1  # the controllers disagreed on expected-equal steps
+EXIT_BAD_INPUT = 2  # a bad file, key or flag (one line on stderr)
+EXIT_CLAIM_FAILED = 3  # a claim declared in the scenario's [expect] does not hold
+EXIT_RUN_FAILED = 4  # a fall the scenario does not declare, or every run a controller error
+EXIT_INTERRUPTED = 130  # Ctrl-C: what was computed is written
 
 
 def summarize(runs: list[Run], controllers: list[str]) -> dict:
@@ -23,7 +33,8 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         per_controller[name] = controller_summary(run, name)
         per_controller[name]["fall_meant"] = scenario.expect.falls(name)
         if not driven:
-            per_controller[name]["note"] = f"evaluated on {run.driver}'s states (lockstep)"
+            why = "lockstep" if run.mode == "lockstep" else "its own run was not started"
+            per_controller[name]["note"] = f"evaluated on {run.driver}'s states ({why})"
     pairs = []
     for i, a in enumerate(controllers):
         for b in controllers[i + 1 :]:
@@ -43,6 +54,17 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
             "equivalence": scenario.expect.equivalence,
             "reason": scenario.expect.reason,
         },
+        "runs": [
+            {
+                "driver": r.driver,
+                "steps": r.steps,
+                "end": r.end,
+                "end_time": r.end_time,
+                "end_message": r.end_message,
+                "fall_meant": scenario.expect.falls(r.driver),
+            }
+            for r in runs
+        ],
         "controllers": per_controller,
         "pairs": pairs,
     }
@@ -69,55 +91,97 @@ def equivalence_failed(summary: dict) -> bool:
     return any(p["disagree"] > 0 for p in summary["pairs"])
 
 
-def write_json(summary: dict, path: str | Path) -> None:
-    def clean(x):
-        if isinstance(x, float) and not math.isfinite(x):
-            return str(x)
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, list):
-            return [clean(v) for v in x]
-        return x
+def unmeant_falls(summary: dict) -> list[str]:
+    """Drivers whose run fell though the scenario does not declare it."""
+    return [r["driver"] for r in summary["runs"] if r["end"] == "fell" and not r["fall_meant"]]
 
+
+def exit_code(summary: dict) -> int:
+    """The exit code of ``crosswbc compare`` for a written summary (see the EXIT_ codes)."""
+    runs = summary["runs"]
+    if any(r["end"] == "interrupted" for r in runs):
+        return EXIT_INTERRUPTED
+    if unmeant_falls(summary) or all(r["end"] == "controller error" for r in runs):
+        return EXIT_RUN_FAILED
+    if any(c.get("holds") is False for c in summary.get("claims", ())):
+        return EXIT_CLAIM_FAILED
+    if equivalence_failed(summary):
+        return EXIT_DISAGREE
+    return EXIT_OK
+
+
+def _json_safe(x):
+    """NaN and ±inf become null (JSON has no such numbers; the value is undefined)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def write_json(summary: dict, path: str | Path) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(clean(summary), indent=2, allow_nan=False))
+    Path(path).write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False))
+
+
+def _steps(values: list, steps: int) -> np.ndarray:
+    """A (steps, m) array of per-step vectors ((0, 0) for a run without steps)."""
+    return np.asarray(values, float).reshape(steps, -1) if steps else np.zeros((0, 0))
+
+
+def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, np.ndarray]:
+    out = {
+        f"{prefix}__tau": _steps(track.tau, steps),
+        f"{prefix}__qdd": _steps(track.qdd, steps),
+        f"{prefix}__solve_time": np.asarray(track.solve_time, float),
+        f"{prefix}__active": np.asarray([",".join(a) for a in track.active], dtype=str),
+    }
+    for frame, values in track.wrenches.items():
+        out[f"{prefix}__wrench__{frame}"] = _steps(values, steps)
+    return out
 
 
 def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray]:
-    """The ``--dump`` arrays (pinocchio convention). Top-level ``t``, ``q``, ``v``,
-    ``a_ref__K``, ``expected_equal`` come from the first run (the reference in lockstep);
-    closed mode adds ``q__D``/``v__D``/``t__D`` for each driver D's run."""
+    """The ``--dump`` arrays (pinocchio convention), one group of keys per run, prefixed by
+    the run's driver ``D`` (closed mode: every controller; lockstep: the reference):
+
+    - the run itself: ``D__t``, ``D__q``, ``D__v``, ``D__qdd_measured`` (MuJoCo),
+      ``D__wrench_mujoco__F``, ``D__a_ref__K``, ``D__task_error__K``; what ``D`` commanded
+      and applied in its own run: ``D__tau``, ``D__qdd``, ``D__wrench__F``, ``D__active``,
+      ``D__solve_time``;
+    - the other controllers ``C`` evaluated on ``D``'s states without acting:
+      ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__solve_time``);
+    - per pair: ``D__expected_equal__A__B`` (bool per step);
+
+    and ``joint_names``, ``controllers``, ``drivers``, ``mode``."""
     first = runs[0]
     out: dict[str, np.ndarray] = {
-        "t": np.asarray(first.t),
-        "q": np.asarray(first.q).reshape(first.steps, -1),
-        "v": np.asarray(first.v).reshape(first.steps, -1),
-        "qdd_measured": np.asarray(first.qdd_measured).reshape(first.steps, -1),
         "joint_names": np.asarray(first.robot.joint_names),
+        "controllers": np.asarray(controllers),
+        "drivers": np.asarray([r.driver for r in runs]),
+        "mode": np.asarray(first.mode),
     }
-    for name, values in first.a_ref.items():
-        out[f"a_ref__{name}"] = np.asarray(values)
-    for name in controllers:
-        track = first.tracks[name]
-        out[f"tau__{name}"] = np.asarray(track.tau).reshape(first.steps, -1)
-        out[f"qdd__{name}"] = np.asarray(track.qdd).reshape(first.steps, -1)
-        for frame, values in track.wrenches.items():
-            out[f"wrench__{name}__{frame}"] = np.asarray(values)
-        out[f"active__{name}"] = np.asarray([",".join(a) for a in track.active], dtype=str)
-    for frame, values in first.wrench_measured.items():
-        out[f"wrench__mujoco__{frame}"] = np.asarray(values)
-    if len(controllers) >= 2:
-        verdict = pair_verdict(
-            first, controllers[0], controllers[1], tolerance=first.scenario.tolerance
-        )
-        out["expected_equal"] = verdict.expected_equal
-    else:
-        out["expected_equal"] = np.zeros(first.steps, dtype=bool)
-    if first.mode == "closed":
-        for run in runs:
-            out[f"t__{run.driver}"] = np.asarray(run.t)
-            out[f"q__{run.driver}"] = np.asarray(run.q).reshape(run.steps, -1)
-            out[f"v__{run.driver}"] = np.asarray(run.v).reshape(run.steps, -1)
+    for run in runs:
+        d, steps = run.driver, run.steps
+        out[f"{d}__t"] = np.asarray(run.t, float)
+        out[f"{d}__q"] = _steps(run.q, steps)
+        out[f"{d}__v"] = _steps(run.v, steps)
+        out[f"{d}__qdd_measured"] = _steps(run.qdd_measured, steps)
+        for frame, values in run.wrench_measured.items():
+            out[f"{d}__wrench_mujoco__{frame}"] = _steps(values, steps)
+        for name, values in run.a_ref.items():
+            out[f"{d}__a_ref__{name}"] = _steps(values, steps)
+        for name, values in run.task_error.items():
+            out[f"{d}__task_error__{name}"] = _steps(values, steps)
+        for name in controllers:
+            prefix = d if name == d else f"{d}__shadow__{name}"
+            out.update(_track_arrays(prefix, run.tracks[name], steps))
+        for i, a in enumerate(controllers):
+            for b in controllers[i + 1 :]:
+                verdict = pair_verdict(run, a, b, tolerance=run.scenario.tolerance)
+                out[f"{d}__expected_equal__{a}__{b}"] = verdict.expected_equal
     return out
 
 

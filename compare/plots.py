@@ -11,9 +11,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .harness import Run
-from .metrics import PairVerdict, contact_series
+from .metrics import TASK_UNITS, PairVerdict, contact_series
 
 COLORS = {"analytic": "tab:blue", "hqp": "tab:orange", "placo": "tab:green"}
+OTHER_COLORS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+AXIS_STYLES = ("-", "--", ":", "-.")
+KAPPA_MAX = 1e8  # κ plotted up to this value
+SHOWN_JOINTS = 4  # posture panels: the joints with the largest RMS error
 
 
 def _png(fig) -> bytes:
@@ -25,40 +29,107 @@ def _png(fig) -> bytes:
 
 
 def _color(name: str) -> str:
-    return COLORS.get(name, "tab:gray")
+    """One colour per controller name; variants (``hqp:strict``) get their own."""
+    if name in COLORS:
+        return COLORS[name]
+    return OTHER_COLORS[sum(map(ord, name)) % len(OTHER_COLORS)]
+
+
+def _shown_axes(run: Run, name: str) -> tuple[list[int], list[str]]:
+    """The coordinates a tracking panel shows (indices into the task's error) and their
+    labels: every axis, the position part of a pose, the worst joints of a posture."""
+    kind = run.task_kinds.get(name, "")
+    labels = list(run.task_axes.get(name, ()))
+    if kind == "posture":
+        e = np.asarray(run.task_error[name], float)
+        with np.errstate(invalid="ignore"):
+            rms = np.nan_to_num(np.sqrt(np.nanmean(e**2, axis=0)) if e.size else np.zeros(0))
+        shown = sorted(np.argsort(-rms)[:SHOWN_JOINTS].tolist())
+        return shown, [labels[j] for j in shown]
+    shown = list(range(3 if kind == "pose" else len(labels)))
+    return shown, [labels[j] for j in shown]
 
 
 def task_tracking(runs: list[Run]) -> bytes:
-    """Per task: desired vs achieved coordinates (≤ 3D) and the error norm, per driver."""
+    """Per task: the goal (dashed, black) and the achieved value per axis, with units, and
+    the error norm per driver. Orientation and gaze tasks show their error per axis against
+    the goal 0 (rotation vectors, rad); postures the joints with the largest RMS error."""
     names = list(runs[0].task_error)
-    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.6 * len(names)), squeeze=False)
+    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.8 * len(names)), squeeze=False)
     for row, name in enumerate(names):
         ax_x, ax_e = axes[row]
+        kind = runs[0].task_kinds.get(name, "")
+        unit = TASK_UNITS.get(kind, "")
+        shown, labels = _shown_axes(runs[0], name)
+        by_error = kind in ("orientation", "gaze")
         for run in runs:
             t = np.asarray(run.t)
-            err = np.linalg.norm(np.asarray(run.task_error[name]), axis=1)
-            ax_e.semilogy(t, np.maximum(err, 1e-12), color=_color(run.driver), label=run.driver)
-            x = np.asarray(run.task_x[name])
-            xd = np.asarray(run.task_x_des[name])
-            comparable = run.task_kinds.get(name) != "gaze"  # gaze: sight axis vs a point
-            if comparable and x.shape == xd.shape and x.shape[1] <= 3:
-                for j in range(x.shape[1]):
+            color = _color(run.driver)
+            e = np.asarray(run.task_error[name], float)
+            if kind == "pose":
+                ax_e.semilogy(
+                    t,
+                    np.maximum(np.linalg.norm(e[:, :3], axis=1), 1e-12),
+                    color=color,
+                    label=f"{run.driver} position [m]",
+                )
+                ax_e.semilogy(
+                    t,
+                    np.maximum(np.linalg.norm(e[:, 3:], axis=1), 1e-12),
+                    color=color,
+                    ls="--",
+                    label=f"{run.driver} orientation [rad]",
+                )
+            else:
+                ax_e.semilogy(
+                    t, np.maximum(np.linalg.norm(e, axis=1), 1e-12), color=color, label=run.driver
+                )
+            x = np.asarray(run.task_x[name], float)
+            xd = np.asarray(run.task_x_des[name], float)
+            for j, (axis, label) in enumerate(zip(shown, labels, strict=True)):
+                style = AXIS_STYLES[j % len(AXIS_STYLES)]
+                if by_error:
                     ax_x.plot(
                         t,
-                        x[:, j],
-                        color=_color(run.driver),
+                        e[:, axis],
+                        color=color,
+                        ls=style,
                         lw=1.2,
-                        label=f"{run.driver}" if j == 0 else None,
+                        label=f"{label} ({run.driver})",
                     )
-                    if run is runs[0]:
-                        ax_x.plot(t, xd[:, j], "k--", lw=0.8, label="goal" if j == 0 else None)
-            else:
-                ax_x.plot(t, err, color=_color(run.driver), label=run.driver)
-                ax_x.set_ylabel("|error|")
-        ax_x.set_title(f"{name}: goal (dashed) vs achieved", fontsize=9)
+                    continue
+                ax_x.plot(
+                    t, x[:, axis], color=color, ls=style, lw=1.2, label=f"{label} ({run.driver})"
+                )
+                if run is runs[0]:
+                    ax_x.plot(
+                        t,
+                        xd[:, axis],
+                        color="k",
+                        ls=style,
+                        lw=0.7,
+                        alpha=0.8,
+                        label=f"{label} goal",
+                    )
+            if by_error and run is runs[0]:
+                ax_x.axhline(0.0, color="k", lw=0.7, label="goal (0)")
+        if by_error:
+            ax_x.set_title(f"{name} ({kind}): error per axis vs goal 0", fontsize=9)
+            ax_x.set_ylabel("error [rad]")
+        else:
+            what = (
+                f"{len(shown)} joints with the largest RMS error"
+                if kind == "posture"
+                else "per axis"
+            )
+            ax_x.set_title(f"{name} ({kind}): goal (black) and achieved, {what}", fontsize=9)
+            ax_x.set_ylabel(f"position [{unit.split(',')[0]}]")
         ax_e.set_title(f"{name}: error norm", fontsize=9)
-        ax_x.legend(fontsize=7)
-        ax_e.set_xlabel("t [s]")
+        ax_e.set_ylabel("|error|" + ("" if kind == "pose" else f" [{unit}]"))
+        ax_x.legend(fontsize=6, ncol=2)
+        ax_e.legend(fontsize=6)
+        for ax in (ax_x, ax_e):
+            ax.set_xlabel("t [s]")
     return _png(fig)
 
 
@@ -84,29 +155,42 @@ def differences(verdicts: list[tuple[str, PairVerdict]], runs: list[Run]) -> byt
             )
         ax.set_ylim(1e-16, max(1e2, float(np.nanmax(np.r_[v.dtau, v.dqdd, 1.0])) * 10))
         ax.set_title(f"{v.a} vs {v.b} on {label}'s states", fontsize=9)
+        ax.set_ylabel("Δτ rel. [1], Δq̈ [rad/s², m/s²]")
         ax.legend(fontsize=7, loc="upper right")
         ax.set_xlabel("t [s]")
     return _png(fig)
 
 
 def conditioning(runs: list[Run], cutoff: float) -> bytes:
-    """κ(J*) per level and controller, with the feasibility cutoff (eq. 3.41)."""
+    """κ(J*) per level and controller (eq. 3.41), with the feasibility cutoff; steps a
+    controller reports infeasible are marked ×. A level with rank 0 at a step (every
+    direction already fixed by the levels above, e.g. hqp's Gauss-energy regularization
+    below a full posture) has no κ there: it is left out, and named in the legend."""
     names = list(runs[0].tracks)
-    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 3.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 3.4), squeeze=False)
     run = runs[0]
     t = np.asarray(run.t)
     for ax, name in zip(axes[0], names, strict=True):
         track = run.tracks[name]
         priorities = sorted({lv.priority for step in track.levels for lv in step})
         for p in priorities:
-            kappa = [
-                next((lv.cond_J for lv in step if lv.priority == p), np.nan)
-                for step in track.levels
-            ]
-            tasks = next((lv.tasks for step in track.levels for lv in step if lv.priority == p), ())
-            ax.semilogy(t, np.clip(kappa, 1, 1e8), label=f"p{p}: {','.join(tasks)}"[:40])
+            rows = [next((lv for lv in step if lv.priority == p), None) for step in track.levels]
+            kappa = np.array([np.nan if lv is None or lv.rank == 0 else lv.cond_J for lv in rows])
+            tasks = next(lv.tasks for lv in rows if lv is not None)
+            label = f"p{p}: {','.join(tasks)}"[:40]
+            if not np.isfinite(kappa).any():
+                ax.plot([], [], " ", label=f"{label} (rank 0 or no κ: not plotted)"[:60])
+                continue
+            (line,) = ax.semilogy(t, np.clip(kappa, 1, KAPPA_MAX), label=label)
+            bad = np.array([lv is not None and not lv.feasible for lv in rows])
+            if bad.any():
+                ax.semilogy(
+                    t[bad], np.clip(kappa[bad], 1, KAPPA_MAX), "x", ms=3, color=line.get_color()
+                )
         ax.axhline(cutoff, color="k", ls="--", lw=0.8, label=f"cutoff {cutoff:g}")
+        ax.plot([], [], "kx", ms=3, label="step reported infeasible")
         ax.set_title(f"κ(J*) per level — {name} (on {run.driver}'s states)", fontsize=9)
+        ax.set_ylabel("κ(J*) [1]")
         ax.legend(fontsize=6)
         ax.set_xlabel("t [s]")
     return _png(fig)
@@ -157,15 +241,21 @@ def contacts(runs: list[Run]) -> bytes | None:
                     color=_color(r.driver),
                     label=r.driver,
                 )
-        ax_u.axhline(1.0, color="k", ls="--", lw=0.8)
-        ax_u.set_title(f"{frame}: friction and torsion usage (1 = cone surface)", fontsize=9)
+        ax_u.axhline(1.0, color="k", ls="--", lw=0.8, label="cone surface")
+        ax_u.set_title(
+            f"{frame}: friction and torsion usage (loaded steps; 1 = cone surface)", fontsize=9
+        )
+        ax_u.set_ylabel("usage [1]")
+        ax_u.set_xlabel("t [s]")
         ax_u.legend(fontsize=6)
         sole = run.robot.soles.get(frame)
         if sole is not None:
             (x0, x1), (y0, y1) = sole.x, sole.y
             ax_c.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1)
         ax_c.set_aspect("equal", adjustable="datalim")
-        ax_c.set_title(f"{frame}: measured CoP in the sole (frame x–y, m)", fontsize=9)
+        ax_c.set_title(f"{frame}: measured CoP in the sole", fontsize=9)
+        ax_c.set_xlabel("x [m] (contact frame)")
+        ax_c.set_ylabel("y [m]")
         ax_c.legend(fontsize=6)
     return _png(fig)
 
@@ -195,9 +285,11 @@ def limits(runs: list[Run]) -> bytes:
             usage = (np.abs(tau[:, idx]) / robot.effort_limit[idx]).max(axis=1)
             ax.plot(t, usage, color=_color(run.driver), label=run.driver)
             ax.set_title(f"{group}: max |τ|/τ_max", fontsize=9)
+            ax.set_ylabel("|τ|/τ_max [1]")
             ax.axhline(1.0, color="k", ls="--", lw=0.8)
-    axes[0].axhline(0.0, color="k", ls="--", lw=0.8)
-    axes[0].set_title("smallest joint-limit margin [rad]", fontsize=9)
+    axes[0].axhline(0.0, color="k", ls="--", lw=0.8, label="limit")
+    axes[0].set_title("smallest joint-limit margin (negative: beyond)", fontsize=9)
+    axes[0].set_ylabel("margin [rad]")
     for ax in axes:
         ax.legend(fontsize=7)
         ax.set_xlabel("t [s]")

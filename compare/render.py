@@ -1,24 +1,66 @@
 """Headless MuJoCo rendering of robot states (keyframes for reports, ``crosswbc show``).
 
-The OpenGL backend is chosen when ``scenarios`` is imported (:mod:`scenarios.environment`). A 640×480 frame costs ~60 ms on CPU with shadows and reflections off; the
-renderer itself ~0.5–1 s, so one is created per report.
+The OpenGL backend is MuJoCo's choice from ``MUJOCO_GL`` (the ``crosswbc`` command sets
+``egl`` when there is no display, :func:`scenarios.environment.configure_environment`). A
+640×480 frame costs ~60 ms on CPU with shadows and reflections off; the renderer itself
+~0.5–1 s, so one is created per report.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from types import ModuleType
 
-import mujoco
 import numpy as np
+
+from scenarios.errors import RenderingUnavailable
+
+MAX_SIZE = 4096  # px, largest image width or height
+GL_HELP = (
+    "headless rendering works with MUJOCO_GL=egl (Debian packages libegl1 and "
+    "libgl1-mesa-dri) or MUJOCO_GL=osmesa (apt-get install libosmesa6); glfw and glx need a "
+    "display; unset MUJOCO_GL to let crosswbc choose egl"
+)
+
+
+def load_mujoco() -> ModuleType:
+    """``import mujoco``; raises :class:`RenderingUnavailable` when ``MUJOCO_GL`` names no
+    OpenGL backend MuJoCo knows (MuJoCo refuses to import then)."""
+    try:
+        import mujoco
+    except RuntimeError as err:
+        raise RenderingUnavailable(f"MuJoCo cannot start: {err}; {GL_HELP}") from None
+    return mujoco
 
 
 class FrameRenderer:
-    """Renders a MuJoCo model at given states from a camera looking at the robot."""
+    """Renders a MuJoCo model at given states from a camera looking at the robot.
+
+    Raises:
+        RenderingUnavailable: The OpenGL backend cannot create a context (say which work).
+    """
 
     def __init__(self, model, *, width: int = 640, height: int = 480) -> None:
+        mujoco = load_mujoco()
+        if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
+            raise RenderingUnavailable(
+                f"image size {width}×{height}: width and height must be 1–{MAX_SIZE} px"
+            )
+        self._mujoco = mujoco
         self.model = model
+        # The offscreen buffer must hold the image.
+        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+        model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
         self.data = mujoco.MjData(model)
-        self.renderer = mujoco.Renderer(model, height, width)
+        try:
+            self.renderer = mujoco.Renderer(model, height, width)
+        except Exception as err:  # the GL stacks raise their own types (FatalError, ...)
+            backend = os.environ.get("MUJOCO_GL", "(unset)")
+            raise RenderingUnavailable(
+                f"MuJoCo cannot render with MUJOCO_GL={backend} ({type(err).__name__}: "
+                f"{str(err).splitlines()[0] if str(err) else ''}); {GL_HELP}"
+            ) from None
         self.camera = mujoco.MjvCamera()
         self.camera.distance = 2.6
         self.camera.azimuth = 145.0
@@ -27,6 +69,7 @@ class FrameRenderer:
 
     def render(self, qpos: np.ndarray, *, mocap_pos: Sequence[np.ndarray] = ()) -> np.ndarray:
         """An RGB image (H×W×3, uint8) of the model at ``qpos`` (MuJoCo convention)."""
+        mujoco = self._mujoco
         self.data.qpos[:] = qpos
         for i, p in enumerate(mocap_pos):
             self.data.mocap_pos[i] = p

@@ -1,16 +1,22 @@
-"""The comparison report: one self-contained HTML file (images embedded) and a Markdown
-summary, written to ``reports/<scenario>/`` by default."""
+"""The comparison report: one self-contained HTML file (images embedded; layout in the
+Jinja2 template ``compare/templates/report.html.j2``) and a Markdown summary, written to
+``reports/<scenario>/`` by default."""
 
 from __future__ import annotations
 
 import base64
-import html
 import io
+import sys
+from dataclasses import dataclass
 from pathlib import Path
+
+import jinja2
+
+from scenarios.errors import RenderingUnavailable
 
 from . import plots
 from .harness import Run
-from .metrics import pair_verdict
+from .metrics import LIMIT_TOLERANCE, TASK_UNITS, pair_verdict
 
 
 def _b64(png: bytes) -> str:
@@ -31,6 +37,8 @@ def keyframes(runs: list[Run], *, width: int = 400, height: int = 300) -> dict[s
     out: dict[str, list[bytes]] = {}
     try:
         for run in runs:
+            if not run.steps:
+                continue
             frames = []
             for k in sorted({0, run.steps // 2, run.steps - 1}):
                 image = renderer.render(run.qpos[k], mocap_pos=list(run.mocap[k]))
@@ -46,6 +54,8 @@ def keyframes(runs: list[Run], *, width: int = 400, height: int = 300) -> dict[s
 def _verdict_rows(summary: dict) -> list[list[str]]:
     rows = []
     for p in summary["pairs"]:
+        per_run = p.get("per_run", {})
+        steps = " + ".join(str(r["steps_compared"]) for r in per_run.values()) or "0"
         a, b = p["controllers"]
         dt = p["max_dtau_expected_equal"]
         dq = p["max_dqdd_expected_equal"]
@@ -59,7 +69,7 @@ def _verdict_rows(summary: dict) -> list[list[str]]:
             [
                 f"{a} vs {b}",
                 verdict,
-                str(p["steps_compared"]),
+                steps,
                 str(p["expected_equal_steps"]),
                 str(p["agree"]),
                 str(p["disagree"]),
@@ -71,18 +81,30 @@ def _verdict_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+def _worst(tasks: dict, unit: str) -> str:
+    """The task with the largest RMS error in ``unit`` (m or rad; a pose counts in both)."""
+    rated = []
+    for name, v in tasks.items():
+        if v.get("unit") == unit and v.get("rms_error") is not None:
+            rated.append((v["rms_error"], name))
+        if v.get("unit_angular") == unit and v.get("rms_error_angular") is not None:
+            rated.append((v["rms_error_angular"], name))
+    if not rated:
+        return "—"
+    value, name = max(rated)
+    return f"{name} {value:.3g}"
+
+
 def _controller_rows(summary: dict) -> list[list[str]]:
     rows = []
     for name, c in summary["controllers"].items():
-        rated = [(k, v) for k, v in c["tasks"].items() if v["rms_error"] is not None]
-        worst = max(rated, key=lambda kv: kv[1]["rms_error"], default=(None, None))
-        task = "—" if worst[0] is None else f"{worst[0]} {worst[1]['rms_error']:.3g}"
         st = c["solve_time_us"]
         rows.append(
             [
                 name,
                 _run_cell(c),
-                task,
+                _worst(c["tasks"], "m"),
+                _worst(c["tasks"], "rad"),
                 _fmt(c["max_friction_usage_predicted"]),
                 _fmt(c["max_friction_usage_measured"]),
                 _fmt(c["max_torsion_usage_predicted"]),
@@ -116,19 +138,20 @@ def _fmt(x) -> str:
 CONTROLLER_HEADER = [
     "controller",
     "run",
-    "worst task RMS error",
+    "worst task RMS error [m]",
+    "worst task RMS error [rad]",
     "max friction usage (pred.)",
     "max friction usage (MuJoCo)",
     "max torsion usage (pred.)",
     "max torsion usage (MuJoCo)",
     "max |τ|/τmax",
-    "joint-limit violations",
+    f"steps beyond a joint limit by > {LIMIT_TOLERANCE:g} rad (max excess, rad)",
     "solve µs median / p90 / max",
 ]
 VERDICT_HEADER = [
     "pair",
     "verdict",
-    "steps",
+    "steps compared (per run)",
     "expected equal",
     "agree",
     "disagree",
@@ -147,50 +170,102 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def _html_table(header: list[str], rows: list[list[str]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows
+@dataclass(frozen=True)
+class Figure:
+    title: str
+    src: str  # data: URI of the PNG
+    caption: str = ""
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("compare", "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
     )
-    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+KAPPA_CAPTION = (
+    "κ(J*) of each level's prioritized Jacobian (eq. 3.41), clipped at {kmax:g}. The cutoff "
+    "{cutoff:g} is the scenario's; the analytic controller applies it to κ(Λ*⁻¹) (eq. 3.42, "
+    "the thesis' choice) and hqp to κ(J*), so a level may be flagged (×) below the line. "
+    "Levels with rank 0 (every direction fixed by the levels above, such as hqp's Gauss-"
+    "energy regularization below a full posture) have no κ and are not plotted."
+)
+
+
+def _notes(summary: dict, runs: list[Run]) -> list[str]:
+    scenario = runs[0].scenario
+    c = next(iter(summary["controllers"].values()))
+    units = ", ".join(f"{k} {v}" for k, v in TASK_UNITS.items())
+    return [
+        f"Task errors in the task's unit ({units}); a pose's position part counts in m, its "
+        "orientation part in rad.",
+        f"Friction and torsion usage over loaded steps only: a contact is loaded when its "
+        f"normal force exceeds {c['loaded_force']:.3g} N (1 % of the robot's weight).",
+        f"Joint-limit violations count steps where a joint is beyond its limit by more than "
+        f"{LIMIT_TOLERANCE:g} rad; the largest excess is in parentheses, tolerance or not.",
+        f"dt = {scenario.dt} s, duration = {scenario.duration} s, tolerance = "
+        f"{scenario.tolerance:g}, κ cutoff = {scenario.cond_cutoff:g}.",
+    ]
+
+
+def _figures(runs: list[Run], summary: dict) -> list[Figure]:
+    scenario = runs[0].scenario
+    controllers = list(summary["controllers"])
+    verdicts = []
+    if len(controllers) >= 2:
+        a, b = controllers[:2]
+        verdicts = [(r.driver, pair_verdict(r, a, b, tolerance=scenario.tolerance)) for r in runs]
+    out = [Figure("Task tracking", _b64(plots.task_tracking(runs)))]
+    if verdicts:
+        out.append(
+            Figure(
+                "Differences between controllers",
+                _b64(plots.differences(verdicts, runs)),
+                "Δτ / max(1, |τ|∞) and |Δq̈|∞ per step; green: steps expected equal.",
+            )
+        )
+    out.append(
+        Figure(
+            "Conditioning per level",
+            _b64(plots.conditioning(runs, scenario.cond_cutoff)),
+            KAPPA_CAPTION.format(kmax=plots.KAPPA_MAX, cutoff=scenario.cond_cutoff),
+        )
+    )
+    contact_fig = plots.contacts(runs)
+    if contact_fig is not None:
+        out.append(Figure("Contacts: friction and centre of pressure", _b64(contact_fig)))
+    out.append(Figure("Joint limits and torques", _b64(plots.limits(runs))))
+    out.append(Figure("Solve times", _b64(plots.solve_times(runs))))
+    return out
+
+
+def top_tables(summary: dict) -> list[dict]:
+    """Tables shown above the verdict: ``{title, header, rows}`` (none yet; claims go
+    here)."""
+    return []
 
 
 def write_report(
     runs: list[Run], summary: dict, out_dir: str | Path, *, render: bool = True
 ) -> tuple[Path, Path]:
-    """Write ``report.html`` and ``summary.md`` into ``out_dir``; returns their paths."""
+    """Write ``report.html`` and ``summary.md`` into ``out_dir``; returns their paths.
+    Keyframes are left out, with a note, when MuJoCo cannot render here."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario = runs[0].scenario
-    controllers = list(summary["controllers"])
-    verdicts = []
-    for run in runs:
-        if len(controllers) >= 2:
-            verdicts.append(
-                (
-                    run.driver,
-                    pair_verdict(run, controllers[0], controllers[1], tolerance=scenario.tolerance),
-                )
-            )
-    figures: list[tuple[str, bytes]] = [("Task tracking", plots.task_tracking(runs))]
-    if verdicts:
-        figures.append(("Differences between controllers", plots.differences(verdicts, runs)))
-    figures.append(("Conditioning per level", plots.conditioning(runs, scenario.cond_cutoff)))
-    contact_fig = plots.contacts(runs)
-    if contact_fig is not None:
-        figures.append(("Contacts: friction and centre of pressure", contact_fig))
-    figures.append(("Joint limits and torques", plots.limits(runs)))
-    figures.append(("Solve times", plots.solve_times(runs)))
-    frames = keyframes(runs) if render else {}
-
     expect = summary["expect"]
     intent = ""
     if not expect["equivalence"] or expect["fall"]:
         intent = "This scenario is meant to show: " + (expect["reason"] or "a difference") + "."
     verdict_rows = _verdict_rows(summary)
     controller_rows = _controller_rows(summary)
+    notes = _notes(summary, runs)
+    title = f"{scenario.name} — {summary['robot']}, {summary['mode']} mode"
     md = [
-        f"# {scenario.name} — {summary['robot']}, {summary['mode']} mode",
+        f"# {title}",
         "",
         scenario.description,
         "",
@@ -204,45 +279,44 @@ def write_report(
         "",
         _md_table(CONTROLLER_HEADER, controller_rows),
         "",
-        f"dt = {scenario.dt} s, duration = {scenario.duration} s, tolerance = "
-        f"{scenario.tolerance:g}, κ cutoff = {scenario.cond_cutoff:g}. Full report: report.html",
+        *[f"{n}" for n in notes],
+        "",
+        "Full report: report.html",
     ]
     md_path = out / "summary.md"
     md_path.write_text("\n".join(md) + "\n")
 
-    parts = [
-        "<!doctype html><html><head><meta charset='utf-8'>",
-        f"<title>crosswbc — {html.escape(scenario.name)}</title>",
-        "<style>body{font-family:sans-serif;max-width:1150px;margin:auto;padding:1em}"
-        "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;"
-        "padding:3px 7px;font-size:13px}th{background:#eee}img{max-width:100%}"
-        ".frames img{width:32%;margin-right:1%}</style></head><body>",
-        f"<h1>{html.escape(scenario.name)} — {html.escape(summary['robot'])}, "
-        f"{html.escape(summary['mode'])} mode</h1>",
-        f"<p>{html.escape(scenario.description)}</p>",
-        f"<p><b>{html.escape(intent)}</b></p>" if intent else "",
-        "<h2>Verdict</h2>",
-        _html_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "<p>one controller</p>",
-        "<h2>Controllers</h2>",
-        _html_table(CONTROLLER_HEADER, controller_rows),
-    ]
-    for driver, images in frames.items():
-        parts.append(f"<h3>Keyframes — {html.escape(driver)} (start, middle, end)</h3>")
-        parts.append(
-            "<div class='frames'>"
-            + "".join(f"<img src='{_b64(img)}'>" for img in images)
-            + "</div>"
+    frames, keyframe_note = {}, ""
+    if render:
+        try:
+            frames = keyframes(runs)
+        except RenderingUnavailable as err:
+            keyframe_note = f"Keyframes not rendered: {err}"
+            print(f"crosswbc: warning: {keyframe_note}", file=sys.stderr)
+    html_text = (
+        _environment()
+        .get_template("report.html.j2")
+        .render(
+            title=title,
+            description=scenario.description,
+            intent=intent,
+            top_tables=top_tables(summary),
+            verdict_header=VERDICT_HEADER,
+            verdict_rows=verdict_rows,
+            controller_header=CONTROLLER_HEADER,
+            controller_rows=controller_rows,
+            notes=notes,
+            keyframes=[(d, [_b64(img) for img in images]) for d, images in frames.items()],
+            keyframe_note=keyframe_note,
+            figures=_figures(runs, summary),
+            footer="Runs: "
+            + "; ".join(
+                f"{r.driver}: {r.end} after {r.steps} steps"
+                + (f" ({r.end_message})" if r.end_message else "")
+                for r in runs
+            ),
         )
-    for title, png in figures:
-        parts.append(f"<h2>{html.escape(title)}</h2><img src='{_b64(png)}'>")
-    parts.append(
-        f"<p>dt = {scenario.dt} s, steps = {max(r.steps for r in runs)}, tolerance = "
-        f"{scenario.tolerance:g}. Runs: "
-        + "; ".join(
-            f"{r.driver}: {r.end}" + (f" ({r.end_message})" if r.end_message else "") for r in runs
-        )
-        + "</p></body></html>"
     )
     html_path = out / "report.html"
-    html_path.write_text("\n".join(parts))
+    html_path.write_text(html_text)
     return html_path, md_path

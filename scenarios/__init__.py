@@ -1,43 +1,70 @@
-"""crosswbc's shared vocabulary: the robot twin, contacts, tasks, stacks and scenario files."""
+"""crosswbc's shared vocabulary: the robot twin, contacts, tasks, stacks and scenario files.
 
-from .environment import configure_environment
+Names are loaded on first use (PEP 562), so ``import scenarios`` (or one of its light
+modules, such as :mod:`scenarios.errors`) loads neither numpy nor pinocchio nor MuJoCo, and
+changes no process-wide setting. MuJoCo is loaded only by what needs it: the simulator, and a
+robot's MuJoCo model (:attr:`Robot.mj_model`). Process settings for benchmarks and headless
+rendering are an explicit call: :func:`scenarios.environment.configure_environment`.
+"""
 
-configure_environment()  # before anything imports mujoco or numpy
+from __future__ import annotations
 
-# ruff: noqa: E402
+import importlib
+from typing import TYPE_CHECKING, Any
 
-from .command import Command, LevelReport
-from .contacts import Contact, PointContact, SurfaceContact
-from .errors import CrossWBCError
-from .goals import Sine, Target, Waypoints
-from .kinematics import Kinematics
-from .policies import Gains
-from .robot import Robot, Sole, available_robots, load_robot
-from .sim import Simulator
-from .stack import Stack, State
-from .tasks import (
-    ComTask,
-    EffortTask,
-    GazeTask,
-    JointLimitsTask,
-    ObstacleTask,
-    OrientationTask,
-    PoseTask,
-    PositionTask,
-    PostureTask,
-    Sphere,
-    Task,
-    TaskTerm,
-)
+_EXPORTS = {
+    "Command": "command",
+    "LevelReport": "command",
+    "Contact": "contacts",
+    "PointContact": "contacts",
+    "SurfaceContact": "contacts",
+    "ControllerError": "errors",
+    "CrossWBCError": "errors",
+    "InvalidInput": "errors",
+    "ScenarioError": "errors",
+    "StackMismatch": "errors",
+    "Sine": "goals",
+    "Target": "goals",
+    "Waypoints": "goals",
+    "Kinematics": "kinematics",
+    "Gains": "policies",
+    "Robot": "robot",
+    "Sole": "robot",
+    "available_robots": "robot",
+    "load_robot": "robot",
+    "Scenario": "scenario",
+    "library_names": "scenario",
+    "load_scenario": "scenario",
+    "parse_scenario": "scenario",
+    "Simulator": "sim",
+    "Stack": "stack",
+    "State": "stack",
+    "ComTask": "tasks",
+    "ConstraintSpec": "tasks",
+    "EffortTask": "tasks",
+    "GazeTask": "tasks",
+    "JointLimitsTask": "tasks",
+    "ObstacleTask": "tasks",
+    "OrientationTask": "tasks",
+    "PoseTask": "tasks",
+    "PositionTask": "tasks",
+    "PostureTask": "tasks",
+    "Sphere": "tasks",
+    "Task": "tasks",
+    "TaskTerm": "tasks",
+}
 
 __all__ = [
     "ComTask",
     "Command",
+    "ConstraintSpec",
     "Contact",
+    "ControllerError",
     "CrossWBCError",
     "EffortTask",
     "Gains",
     "GazeTask",
+    "InvalidInput",
     "JointLimitsTask",
     "Kinematics",
     "LevelReport",
@@ -48,11 +75,14 @@ __all__ = [
     "PositionTask",
     "PostureTask",
     "Robot",
+    "Scenario",
+    "ScenarioError",
     "Simulator",
     "Sine",
     "Sole",
     "Sphere",
     "Stack",
+    "StackMismatch",
     "State",
     "SurfaceContact",
     "Target",
@@ -60,5 +90,49 @@ __all__ = [
     "TaskTerm",
     "Waypoints",
     "available_robots",
+    "library_names",
     "load_robot",
+    "load_scenario",
+    "parse_scenario",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'scenarios' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
+
+if TYPE_CHECKING:  # the names as static analysis sees them
+    from .command import Command, LevelReport
+    from .contacts import Contact, PointContact, SurfaceContact
+    from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
+    from .goals import Sine, Target, Waypoints
+    from .kinematics import Kinematics
+    from .policies import Gains
+    from .robot import Robot, Sole, available_robots, load_robot
+    from .scenario import Scenario, library_names, load_scenario, parse_scenario
+    from .sim import Simulator
+    from .stack import Stack, State
+    from .tasks import (
+        ComTask,
+        ConstraintSpec,
+        EffortTask,
+        GazeTask,
+        JointLimitsTask,
+        ObstacleTask,
+        OrientationTask,
+        PoseTask,
+        PositionTask,
+        PostureTask,
+        Sphere,
+        Task,
+        TaskTerm,
+    )

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import UnknownNameError
+
 
 @dataclass
 class LevelReport:
@@ -73,8 +75,9 @@ class Command:
     solve_time: float = 0.0
 
     def level(self, task: str) -> LevelReport:
-        """The level holding ``task``."""
+        """The level holding ``task``; raises :class:`UnknownNameError` naming the tasks that
+        have a level in this command."""
         for level in self.levels:
             if task in level.tasks:
                 return level
-        raise KeyError(task)
+        raise UnknownNameError("task", task, [t for lv in self.levels for t in lv.tasks])

@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .errors import CrossWBCError, InvalidInput
+from .errors import CrossWBCError, InvalidParameter, UnknownFrame
 from .kinematics import Kinematics
 from .robot import Robot, Sole
 
@@ -30,14 +30,22 @@ class Contact:
     dim: ClassVar[int] = 0
 
     def __post_init__(self) -> None:
+        owner = f"contact {self.frame!r}"
+        if not isinstance(self.frame, str) or not self.frame:
+            raise InvalidParameter("contact", "frame", "a frame name", self.frame)
         if not np.isfinite(self.friction) or self.friction <= 0:
-            raise InvalidInput(f"contact {self.frame}: friction must be > 0, got {self.friction}")
-        if self.min_force < 0:
-            raise InvalidInput(f"contact {self.frame}: min_force must be >= 0")
+            raise InvalidParameter(owner, "friction", "a finite number > 0", self.friction)
+        if not np.isfinite(self.min_force) or self.min_force < 0:
+            raise InvalidParameter(owner, "min_force", "a finite number >= 0 (N)", self.min_force)
 
     def bind(self, robot: Robot) -> Contact:
         """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`)."""
-        robot.frame_id(self.frame)
+        if not robot.has_frame(self.frame):
+            raise UnknownFrame(
+                self.frame,
+                robot.frame_names,
+                f"Frames with a sole on {robot.name}: {', '.join(robot.soles) or 'none'}",
+            ).at("frame")
         return self
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
@@ -63,7 +71,7 @@ class SurfaceContact(Contact):
     dim: ClassVar[int] = 6
 
     def bind(self, robot: Robot) -> SurfaceContact:
-        robot.frame_id(self.frame)
+        super().bind(robot)
         if self.sole is not None:
             return self
         if self.frame not in robot.soles:

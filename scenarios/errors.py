@@ -1,26 +1,66 @@
 """The exception family of crosswbc.
 
 Every error raised on purpose by crosswbc derives from :class:`CrossWBCError`. Subclasses carry
-the data needed to act on them (the unknown name and the valid ones, the file and the key, the
-level and its tasks) and their message says what to do.
+the data needed to act on them (the unknown name and the closest valid ones, the file and the
+key, the level and its tasks) and their message says what to do.
+
+An error about one argument or key of an object (a task's ``priority``, an obstacle sphere's
+``radius``) carries that key in :attr:`CrossWBCError.key`, so that a scenario file's parser
+can name the file and the dotted key (``tasks[2].priority``) without checking the value a
+second time.
 """
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
+
+SHOWN_NAMES = 8  # closest valid names listed in an unknown-name message
 
 
 class CrossWBCError(Exception):
-    """Root of all crosswbc errors."""
+    """Root of all crosswbc errors.
+
+    Attributes:
+        key: The argument or key the error is about (``"priority"``, ``"frame"``), or None.
+    """
+
+    key: str | None = None
+
+    def at(self, key: str) -> CrossWBCError:
+        """The same error, about argument/key ``key`` (returns ``self``)."""
+        self.key = key
+        return self
+
+
+def closest_names(name: str, valid: Iterable[str], n: int = 5) -> list[str]:
+    """The valid names closest to ``name`` (difflib), best first; names that contain ``name``
+    (or that it contains) come next, so ``knee`` finds ``left_knee_joint``."""
+    valid = list(valid)
+    close = difflib.get_close_matches(name, valid, n=n, cutoff=0.6)
+    low = name.lower()
+    for candidate in valid:
+        if len(close) >= n:
+            break
+        if (
+            candidate not in close
+            and low
+            and (low in candidate.lower() or candidate.lower() in low)
+        ):
+            close.append(candidate)
+    return close
 
 
 class UnknownNameError(CrossWBCError, KeyError):
     """A name (robot, frame, joint, scenario, solver, pose, ...) that does not exist.
 
+    The message lists every valid name when there are few, else the closest ones (difflib).
+
     Attributes:
         kind: What was looked up, e.g. ``"frame"``.
         name: The name that was asked for.
-        valid: The names that would have been accepted.
+        valid: Every name that would have been accepted (sorted).
+        closest: The valid names closest to ``name``, best first.
     """
 
     def __init__(self, kind: str, name: str, valid: Iterable[str], hint: str = "") -> None:
@@ -28,11 +68,29 @@ class UnknownNameError(CrossWBCError, KeyError):
         self.name = name
         self.valid = tuple(sorted(valid))
         self.hint = hint
-        shown = ", ".join(self.valid[:60]) + (", ..." if len(self.valid) > 60 else "")
-        message = f"unknown {kind} {name!r}; valid {kind}s: {shown}"
-        if hint:
-            message += f". {hint}"
-        super().__init__(message)
+        self.closest = tuple(closest_names(str(name), self.valid))
+        super().__init__(
+            f"unknown {kind} {name!r}; {self.suggestion}" + (f". {hint}" if hint else "")
+        )
+
+    @property
+    def suggestion(self) -> str:
+        """``valid Xs: a, b`` when there are few, else the closest ones and how many exist
+        (then the hint, if any)."""
+        return self._names() + (f". {self.hint}" if self.hint else "")
+
+    def _names(self) -> str:
+        if len(self.valid) <= SHOWN_NAMES:
+            return f"valid {self.kind}s: " + (", ".join(self.valid) or "none")
+        if self.closest:
+            return (
+                f"closest valid {self.kind}s: {', '.join(self.closest)} "
+                f"(of {len(self.valid)} {self.kind}s)"
+            )
+        return (
+            f"no {self.kind} has a similar name; valid {self.kind}s include "
+            f"{', '.join(self.valid[:SHOWN_NAMES])}, ... ({len(self.valid)} in all)"
+        )
 
     def __str__(self) -> str:  # KeyError would quote the whole message
         return str(self.args[0])
@@ -44,8 +102,13 @@ class UnknownRobot(UnknownNameError):
 
 
 class UnknownFrame(UnknownNameError):
+    def __init__(self, name: str, valid: Iterable[str], hint: str = "") -> None:
+        super().__init__("frame", name, valid, hint)
+
+
+class UnknownBody(UnknownNameError):
     def __init__(self, name: str, valid: Iterable[str]) -> None:
-        super().__init__("frame", name, valid)
+        super().__init__("body", name, valid)
 
 
 class UnknownJoint(UnknownNameError):
@@ -64,7 +127,8 @@ class UnknownScenario(UnknownNameError):
 
 
 class RobotFilesNotFound(CrossWBCError):
-    """The robot description files are missing from the installation."""
+    """The robot description files are missing from the installation (or a user URDF path
+    does not exist)."""
 
 
 class ScenarioError(CrossWBCError):
@@ -74,17 +138,29 @@ class ScenarioError(CrossWBCError):
         file: The file (or ``"<dict>"`` for in-memory scenarios).
         key: The dotted key, e.g. ``"tasks[2].kp"``.
         expected: What the key should hold.
+        got: The value found (None when the key is missing).
+        hint: What else may help (the closest valid names).
     """
 
-    def __init__(self, file: str, key: str, expected: str, got: object = None) -> None:
+    def __init__(
+        self, file: str, key: str, expected: str, got: object = None, *, hint: str = ""
+    ) -> None:
         self.file = file
         self.key = key
         self.expected = expected
         self.got = got
+        self.hint = hint
         message = f"{file}: key {key!r}: expected {expected}"
         if got is not None:
-            message += f", got {got!r}"
+            message += f", got {_short(got)}"
+        if hint:
+            message += f"; {hint}"
         super().__init__(message)
+
+
+def _short(value: object, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 5] + " ...>"
 
 
 class ShapeError(CrossWBCError, ValueError):
@@ -98,8 +174,42 @@ class ShapeError(CrossWBCError, ValueError):
 
 
 class InvalidInput(CrossWBCError, ValueError):
-    """A value that is not usable (NaN target, empty stack, negative gain, ...)."""
+    """A value that is not usable (NaN target, non-integer priority, negative gain, ...)."""
+
+
+class InvalidParameter(InvalidInput):
+    """One argument of an object that is not usable.
+
+    Attributes:
+        owner: What it belongs to, e.g. ``"task 'hand'"``.
+        key: The argument, e.g. ``"priority"``.
+        expected: What it should be, e.g. ``"an integer >= 1"``.
+        got: The value given.
+    """
+
+    def __init__(self, owner: str, key: str, expected: str, got: object) -> None:
+        self.owner = owner
+        self.key = key
+        self.expected = expected
+        self.got = got
+        super().__init__(f"{owner}: {key} must be {expected}, got {_short(got)}")
 
 
 class ControllerError(CrossWBCError):
     """A controller cannot produce a command for this state and stack."""
+
+
+class StackMismatch(ControllerError):
+    """The stack was built for another robot than the controller's."""
+
+    def __init__(self, controller_robot: str, stack_robot: str) -> None:
+        self.controller_robot = controller_robot
+        self.stack_robot = stack_robot
+        super().__init__(
+            f"the stack is bound to robot {stack_robot!r} but the controller to "
+            f"{controller_robot!r}; build the Stack with the controller's robot"
+        )
+
+
+class RenderingUnavailable(CrossWBCError):
+    """MuJoCo's offscreen rendering cannot start with the OpenGL backend in ``MUJOCO_GL``."""

@@ -7,11 +7,13 @@ task's tangent coordinates (m, rad; m/s; m/s²).
 
 from __future__ import annotations
 
+import functools
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInput
+from .errors import InvalidInput, InvalidParameter
 
 
 @dataclass(frozen=True)
@@ -25,9 +27,9 @@ class Target:
     def __post_init__(self) -> None:
         if (self.absolute is None) == (self.relative is None):
             raise InvalidInput("a Target needs exactly one of absolute= or relative=")
-        values = self.absolute if self.absolute is not None else self.relative
-        if not np.all(np.isfinite(np.asarray(values, dtype=float))):
-            raise InvalidInput(f"target values must be finite, got {values}")
+        key = "absolute" if self.absolute is not None else "relative"
+        values = _finite_tuple("target", key, getattr(self, key))
+        object.__setattr__(self, key, values)
 
     @classmethod
     def hold(cls, dim: int) -> Target:
@@ -41,6 +43,28 @@ class Target:
     @property
     def dim(self) -> int:
         return len(self.values)
+
+
+def _finite_tuple(owner: str, key: str, values: object) -> tuple[float, ...]:
+    """A non-empty tuple of finite floats (raises :class:`InvalidParameter` naming ``key``)."""
+    try:
+        out = tuple(float(x) for x in values)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InvalidParameter(owner, key, "a list of finite numbers", values) from None
+    if not out or not np.all(np.isfinite(out)):
+        raise InvalidParameter(owner, key, "a non-empty list of finite numbers", values)
+    return out
+
+
+def _finite(owner: str, key: str, value: object, minimum: float | None = None) -> float:
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        out = float("nan")
+    if not np.isfinite(out) or (minimum is not None and out < minimum):
+        bound = "" if minimum is None else f" >= {minimum:g}"
+        raise InvalidParameter(owner, key, f"a finite number{bound}", value)
+    return out
 
 
 class Trajectory:
@@ -69,15 +93,17 @@ class Sine(Trajectory):
     ramp: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.frequency < 0:
-            raise InvalidInput(f"sine frequency must be >= 0, got {self.frequency}")
-        if self.ramp < 0:
-            raise InvalidInput(f"sine ramp must be >= 0, got {self.ramp}")
-        if self.centre is not None and len(self.centre) != len(self.amplitude):
-            raise InvalidInput("sine centre and amplitude must have the same length")
-        values = [*self.amplitude, *(self.centre or ()), self.frequency, self.phase, self.ramp]
-        if not np.all(np.isfinite(np.asarray(values, float))):
-            raise InvalidInput(f"sine parameters must be finite, got {self}")
+        set_ = functools.partial(object.__setattr__, self)
+        set_("amplitude", _finite_tuple("sine", "amplitude", self.amplitude))
+        set_("frequency", _finite("sine", "frequency", self.frequency, 0.0))
+        set_("phase", _finite("sine", "phase", self.phase))
+        set_("ramp", _finite("sine", "ramp", self.ramp, 0.0))
+        if self.centre is not None:
+            set_("centre", _finite_tuple("sine", "centre", self.centre))
+            if len(self.centre) != len(self.amplitude):
+                raise InvalidParameter(
+                    "sine", "centre", f"{len(self.amplitude)} values (as amplitude)", self.centre
+                )
 
     @property
     def dim(self) -> int:  # type: ignore[override]
@@ -110,16 +136,22 @@ class Waypoints(Trajectory):
     points: tuple[tuple[float, ...], ...]
 
     def __post_init__(self) -> None:
-        if len(self.times) != len(self.points) or len(self.times) < 1:
-            raise InvalidInput("waypoints need as many times as points (at least one)")
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise InvalidInput(f"waypoint times must increase strictly, got {self.times}")
-        if len({len(p) for p in self.points}) != 1:
-            raise InvalidInput("all waypoints must have the same length")
-        if not np.all(np.isfinite(np.asarray(self.points, float))) or not np.all(
-            np.isfinite(np.asarray(self.times, float))
-        ):
-            raise InvalidInput("waypoint times and points must be finite")
+        times = _finite_tuple("waypoints", "times", self.times)
+        points = tuple(
+            _finite_tuple("waypoints", f"points[{j}]", p) for j, p in enumerate(self.points)
+        )
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "points", points)
+        if len(times) != len(points):
+            raise InvalidParameter(
+                "waypoints", "points", f"one point per time ({len(times)})", len(points)
+            )
+        if any(b <= a for a, b in itertools.pairwise(times)):
+            raise InvalidParameter("waypoints", "times", "strictly increasing times", times)
+        if len({len(p) for p in points}) != 1:
+            raise InvalidParameter(
+                "waypoints", "points", "points of the same length", [len(p) for p in points]
+            )
 
     @property
     def dim(self) -> int:  # type: ignore[override]

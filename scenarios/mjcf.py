@@ -12,9 +12,12 @@ import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
 
 FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
 # Foot–floor contacts: a stiff contact (time constant 4 ms = 2 dt at the default step, the
@@ -79,6 +82,8 @@ def build_spec(
     obstacles: Sequence[Obstacle] = (),
 ) -> mujoco.MjSpec:
     """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``)."""
+    import mujoco  # loaded by what builds a MuJoCo model, not by importing scenarios
+
     text = inject_mujoco_compiler(order_joints_like_pinocchio(urdf_text))
     spec = mujoco.MjSpec.from_string(text)
     spec.body(base_link).add_freejoint(name="root")
@@ -140,6 +145,8 @@ def build_spec(
 
 
 def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacle]) -> None:
+    import mujoco
+
     spec.add_texture(
         name="grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInput
+from .errors import InvalidInput, InvalidParameter
 
 
 @dataclass(frozen=True)
@@ -22,12 +22,23 @@ class Gains:
     amax: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kv", "vmax", "amax"):
+        for name, expected in (
+            ("kp", "a finite number >= 0"),
+            ("kv", "a finite number >= 0"),
+            ("vmax", "a finite number > 0"),
+            ("amax", "a finite number > 0"),
+        ):
             value = getattr(self, name)
-            if value is not None and (not math.isfinite(value) or value < 0):
-                raise InvalidInput(f"gain {name} must be a finite number >= 0, got {value}")
-        if (self.vmax is not None and self.vmax <= 0) or (self.amax is not None and self.amax <= 0):
-            raise InvalidInput("vmax and amax must be > 0")
+            if value is None and name != "kp":
+                continue
+            if (
+                not isinstance(value, int | float)
+                or isinstance(value, bool)
+                or not math.isfinite(value)
+                or value < 0
+                or (value == 0 and name in ("vmax", "amax"))
+            ):
+                raise InvalidParameter("gains", name, expected, value)
 
     @property
     def damping(self) -> float:

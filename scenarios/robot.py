@@ -2,20 +2,32 @@
 
 from __future__ import annotations
 
+import functools
+import types
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
 from . import convert
 from .builtin import BUILTIN, RobotSpec, SoleSpec
-from .errors import CrossWBCError, UnknownFrame, UnknownJoint, UnknownPose, UnknownRobot
+from .errors import (
+    CrossWBCError,
+    RobotFilesNotFound,
+    UnknownFrame,
+    UnknownJoint,
+    UnknownPose,
+    UnknownRobot,
+)
 from .mjcf import FOOT_RADIUS, FootGeoms, Obstacle, build_spec
 from .robot_files import resolve_packages, robots_dir
+
+if TYPE_CHECKING:
+    import mujoco
 
 
 @dataclass(frozen=True)
@@ -54,7 +66,8 @@ class Robot:
         name: Robot name (``"g1"``, ``"talos"``...).
         urdf_path: The URDF file both models were built from.
         pin_model: pinocchio model with a free-flyer root (armature included).
-        mj_model: MuJoCo model (free joint, floor, motors) at the default timestep.
+        mj_model: MuJoCo model (free joint, floor, motors) at the default timestep, compiled
+            on first use (MuJoCo is not loaded until then).
         joint_names: Actuated joints, in the order of ``q[7:]``, ``v[6:]``, ``tau`` and
             MuJoCo's ``qpos[7:]`` / ``ctrl``.
         effort_limit: |τ| bounds (N·m), URDF ``effort``.
@@ -78,19 +91,23 @@ class Robot:
     soles: dict[str, Sole]
     poses: dict[str, np.ndarray]
     foot_geoms: tuple[FootGeoms, ...]
-    mj_model: mujoco.MjModel = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.mj_model = self.make_mujoco()
-        mj_joints = tuple(self.mj_model.joint(i).name for i in range(1, self.mj_model.njnt))
+        self._frame_ids = {
+            f.name: i for i, f in enumerate(self.pin_model.frames) if f.name != "universe"
+        }
+
+    @functools.cached_property
+    def mj_model(self) -> mujoco.MjModel:
+        """The MuJoCo twin at the default world settings (compiled on first use)."""
+        model = self.make_mujoco()
+        mj_joints = tuple(model.joint(i).name for i in range(1, model.njnt))
         if mj_joints != self.joint_names:
             raise CrossWBCError(
                 f"{self.urdf_path}: MuJoCo and pinocchio order the joints differently "
                 f"({mj_joints[:4]}... vs {self.joint_names[:4]}...)"
             )
-        self._frame_ids = {
-            f.name: i for i, f in enumerate(self.pin_model.frames) if f.name != "universe"
-        }
+        return model
 
     # -- sizes and names ---------------------------------------------------------------------
     @property
@@ -114,8 +131,18 @@ class Robot:
     def frame_names(self) -> tuple[str, ...]:
         return tuple(self._frame_ids)
 
+    @property
+    def frame_ids(self) -> Mapping[str, int]:
+        """``{frame name: pinocchio frame index}`` (read-only)."""
+        return types.MappingProxyType(self._frame_ids)
+
+    def has_frame(self, name: str) -> bool:
+        """Whether ``name`` is a frame of this robot."""
+        return name in self._frame_ids
+
     def frame_id(self, name: str) -> int:
-        """pinocchio frame index of ``name``; raises :class:`UnknownFrame` listing all frames."""
+        """pinocchio frame index of ``name``; raises :class:`UnknownFrame` naming the closest
+        frames."""
         try:
             return self._frame_ids[name]
         except KeyError:
@@ -136,7 +163,8 @@ class Robot:
         friction: float = 1.0,
         obstacles: Sequence[Obstacle] = (),
     ) -> mujoco.MjModel:
-        """Compile a MuJoCo model of this robot on a floor with the given world settings."""
+        """Compile a MuJoCo model of this robot on a floor with the given world settings
+        (loads MuJoCo)."""
         spec = build_spec(
             self.urdf_text,
             base_link=self.base_link,
@@ -244,8 +272,11 @@ def load_robot(
         spec = BUILTIN[name]
         path = robots_dir() / spec.urdf
         arm = {}
-    text = resolve_packages(path.read_text(), path)
-    model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+    text = resolve_packages(_read_urdf(path), path)
+    try:
+        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError) as err:
+        raise CrossWBCError(f"{path}: pinocchio cannot read this URDF ({err})") from err
     joint_names = tuple(model.names[i] for i in range(2, model.njoints))
     if any(model.joints[i].nv != 1 for i in range(2, model.njoints)):
         raise CrossWBCError(f"{path}: only revolute/prismatic joints are supported below the base")
@@ -275,6 +306,8 @@ def load_robot(
     named.setdefault("stand", named["zero"])
 
     frame_names = {f.name for f in model.frames}
+    if spec.base_link not in frame_names:
+        raise UnknownFrame(spec.base_link, frame_names).at("base_link")
     sole_objs: dict[str, Sole] = {}
     feet: list[FootGeoms] = []
     for s in spec.soles:
@@ -306,6 +339,15 @@ def load_robot(
         poses=named,
         foot_geoms=tuple(feet),
     )
+
+
+def _read_urdf(path: Path) -> str:
+    try:
+        return path.read_text()
+    except FileNotFoundError:
+        raise RobotFilesNotFound(f"URDF file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise RobotFilesNotFound(f"cannot read the URDF file {path}: {err}") from err
 
 
 def _srdf_pose(srdf: Path, state: str, joint_names: Sequence[str]) -> np.ndarray:

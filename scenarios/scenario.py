@@ -2,32 +2,51 @@
 
 A scenario is declarative and deterministic: a run is a pure function of its file and seed.
 Built-in scenarios live in ``scenarios/library/*.toml``; users pass a path. Every key is
-validated; errors name the file, the key and what was expected (:class:`ScenarioError`).
+validated before anything is simulated; errors name the file, the dotted key and what was
+expected, with the closest valid names (:class:`ScenarioError`).
+
+Validation has one source of truth per rule: this module checks the file's structure (known
+keys, TOML types, finite numbers) and builds the objects through their constructors, which
+check the values (a task's priority, a sphere's radius, the gains); their errors carry the
+argument's name (:attr:`CrossWBCError.key`), reported here under the dotted key. Names that
+depend on the robot (frames, joints, poses, bodies) are checked by :func:`load_scenario`
+against the scenario's robot.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.resources
+import math
+import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .builtin import BUILTIN
 from .contacts import Contact, PointContact, SurfaceContact
-from .errors import CrossWBCError, ScenarioError, UnknownScenario
+from .errors import (
+    CrossWBCError,
+    InvalidParameter,
+    ScenarioError,
+    UnknownBody,
+    UnknownNameError,
+    UnknownScenario,
+    closest_names,
+)
 from .goals import Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
 from .policies import Gains
 from .robot import Robot, load_robot
-from .sim import Simulator
 from .stack import Stack, State
 from .tasks import (
     ComTask,
+    ConstraintSpec,
     EffortTask,
     GazeTask,
     JointLimitsTask,
@@ -40,8 +59,17 @@ from .tasks import (
     Task,
 )
 
+if TYPE_CHECKING:
+    from .sim import Simulator
+
+# A run longer than this many simulation steps is refused: at 1–4 ms of computation per
+# controller and step it would run for hours (500 s of simulated time at dt = 2 ms).
+MAX_STEPS = 250_000
+# A scenario name becomes a folder (reports/<name>): one safe path component.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
 _TOP = {
-    "name": "a string",
+    "name": "a name of letters, digits, '.', '_' or '-' (it names the report folder)",
     "description": "a string",
     "robot": 'a robot name or { urdf = "path", base_link = "link" }',
     "duration": "a duration in seconds (> 0)",
@@ -57,28 +85,26 @@ _TOP = {
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
 }
-_TASK_COMMON = {
-    "name",
-    "kind",
-    "priority",
-    "kp",
-    "kv",
-    "vmax",
-    "amax",
-    "weight",
-    "target",
-    "trajectory",
-}
+EXPECT_KEYS = {"fall", "reason", "equivalence"}
+_GAINS = {"kp", "kv", "vmax", "amax"}
+_MOTION = {"name", "kind", "priority", "weight", "target", "trajectory"} | _GAINS
+# The keys of each kind: the arguments of its constructor.
 _TASK_KEYS = {
-    "com": {"axes"},
-    "position": {"frame"},
-    "orientation": {"frame"},
-    "pose": {"frame"},
-    "gaze": {"frame", "axis"},
-    "posture": {"joints", "pose"},
-    "joint_limits": {"joints", "margin", "lock_offset"},
-    "obstacle": {"frames", "sphere", "safety"},
-    "effort": {"weights"},
+    "com": _MOTION | {"axes"},
+    "position": _MOTION | {"frame"},
+    "orientation": _MOTION | {"frame"},
+    "pose": _MOTION | {"frame"},
+    "gaze": _MOTION | {"frame", "axis"},
+    "posture": _MOTION | {"joints", "pose"},
+    "effort": {"name", "kind", "priority", "weight", "weights"} | _GAINS,
+    "joint_limits": {"name", "kind", "joints", "margin", "lock_offset"} | _GAINS,
+    "obstacle": {"name", "kind", "frames", "sphere", "safety"} | _GAINS,
+}
+_FRAME_TASKS = {
+    "position": PositionTask,
+    "orientation": OrientationTask,
+    "pose": PoseTask,
+    "gaze": GazeTask,
 }
 
 
@@ -121,7 +147,8 @@ class Expectation:
     reason: str = ""
 
     def falls(self, controller: str) -> bool:
-        """Whether ``controller`` is meant to fall in this scenario."""
+        """Whether ``controller`` (a name as given to ``--controllers``, variant included) is
+        meant to fall in this scenario."""
         return self.fall is True or (isinstance(self.fall, tuple) and controller in self.fall)
 
 
@@ -146,13 +173,14 @@ class Scenario:
     pushes: tuple[Push, ...]
     phases: tuple[Phase, ...]
     _contacts: tuple[Contact, ...] = field(repr=False)
-    _task_builders: tuple[Callable[[], Task], ...] = field(repr=False)
+    _task_builders: tuple[Callable[[], Task | ConstraintSpec], ...] = field(repr=False)
 
     def load_robot(self) -> Robot:
         """The scenario's robot (built-in robots are cached per process)."""
         if isinstance(self.robot_spec, str):
             return _cached_robot(self.robot_spec)
-        return load_robot(urdf=self.robot_spec["urdf"], base_link=self.robot_spec["base_link"])
+        with _keyed(self.file, "robot"):
+            return load_robot(urdf=self.robot_spec["urdf"], base_link=self.robot_spec["base_link"])
 
     @property
     def contacts(self) -> tuple[Contact, ...]:
@@ -184,39 +212,55 @@ class Scenario:
         return view.with_tasks(phase.tasks)
 
     def build_stack(self, robot: Robot) -> Stack:
-        """A new stack (fresh task objects) for one run; raises on unknown frames/joints with
-        the file and key named."""
+        """A new stack (fresh task objects) for one run; raises :class:`ScenarioError` naming
+        the file and key of an unknown frame, joint or pose."""
         tasks = [build() for build in self._task_builders]
         for i, task in enumerate(tasks):
-            try:
+            with _keyed(self.file, f"tasks[{i}]", robot.name):
                 task.bind(robot)
-            except CrossWBCError as err:
-                raise ScenarioError(
-                    self.file, f"tasks[{i}]", f"names valid on {robot.name}", str(err)
-                ) from err
         for i, contact in enumerate(self._contacts):
-            try:
+            with _keyed(self.file, f"contacts[{i}].frame", robot.name):
                 contact.bind(robot)
-            except CrossWBCError as err:
-                raise ScenarioError(
-                    self.file, f"contacts[{i}]", f"a frame of {robot.name}", str(err)
-                ) from err
-        try:
-            return self.stack_at(Stack(robot, tasks, self._contacts), 0.0)
-        except CrossWBCError as err:
-            raise ScenarioError(self.file, "tasks", "a valid stack", str(err)) from err
+        return self.stack_at(Stack(robot, tasks, self._contacts), 0.0)
+
+    def initial_joints(self, robot: Robot) -> np.ndarray:
+        """The joint vector (rad) of the initial pose; raises :class:`ScenarioError` for an
+        unknown pose or joint."""
+        with _keyed(self.file, "initial_pose", robot.name):
+            if isinstance(self.initial_pose, str):
+                return robot.pose(self.initial_pose)
+            with _keyed(self.file, "initial_pose.joints", robot.name):
+                return robot.joint_vector(self.initial_pose, base=robot.pose("stand"))
 
     def initial_state(self, robot: Robot) -> State:
         """Standing on the floor in the initial pose, at rest, t = 0."""
-        if isinstance(self.initial_pose, str):
-            joints = robot.pose(self.initial_pose)
-        else:
-            joints = robot.joint_vector(self.initial_pose, base=robot.pose("stand"))
+        joints = self.initial_joints(robot)
         return State(robot.standing_configuration(joints), np.zeros(robot.nv), 0.0)
+
+    def check(self, robot: Robot) -> None:
+        """Every name against ``robot`` (tasks, contacts, initial pose, pushed bodies): what
+        :func:`load_scenario` runs so that nothing fails after simulating has started."""
+        self.build_stack(robot)
+        self.initial_joints(robot)
+        if self.pushes:
+            model = robot.mj_model
+            bodies = [model.body(i).name for i in range(1, model.nbody)]
+            for i, push in enumerate(self.pushes):
+                if push.body not in bodies:
+                    err = UnknownBody(push.body, bodies)
+                    raise ScenarioError(
+                        self.file,
+                        f"pushes[{i}].body",
+                        f"a body of {robot.name}",
+                        push.body,
+                        hint=err.suggestion,
+                    )
 
     def make_simulator(self, robot: Robot) -> Simulator:
         """A MuJoCo simulation of this scenario's world (timestep, friction, obstacle spheres),
         reset to the initial state."""
+        from .sim import Simulator
+
         sim = Simulator(robot, timestep=self.dt, friction=self.friction, obstacles=self.obstacles)
         state = self.initial_state(robot)
         sim.reset(state.q, state.v)
@@ -235,12 +279,72 @@ class Scenario:
 
     @property
     def steps(self) -> int:
+        """Simulation steps of a full run."""
         return round(self.duration / self.dt)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """The same scenario run for ``duration`` s; raises :class:`InvalidParameter` (key
+        ``duration``) when it gives no control step or more than :data:`MAX_STEPS`."""
+        return replace(self, duration=check_duration(duration, self.dt, self.decimation))
+
+
+def check_duration(duration: object, dt: float, decimation: int) -> float:
+    """A run length (s): finite, at least one control step (dt·decimation) and at most
+    :data:`MAX_STEPS` simulation steps."""
+    owner = "scenario"
+    if (
+        not isinstance(duration, int | float)
+        or isinstance(duration, bool)
+        or not math.isfinite(duration)
+        or duration <= 0
+    ):
+        raise InvalidParameter(owner, "duration", "a finite number of seconds > 0", duration)
+    steps = duration / dt
+    if math.isfinite(steps) and round(steps) < decimation:
+        raise InvalidParameter(
+            owner,
+            "duration",
+            f"at least one control step ({dt * decimation:g} s at dt = {dt:g} s)",
+            duration,
+        )
+    if not math.isfinite(steps) or steps > MAX_STEPS:
+        raise InvalidParameter(
+            owner,
+            "duration",
+            f"at most {MAX_STEPS} simulation steps ({MAX_STEPS * dt:g} s at dt = {dt:g} s)",
+            duration,
+        )
+    return float(duration)
 
 
 @functools.cache
 def _cached_robot(name: str) -> Robot:
     return load_robot(name)
+
+
+@contextlib.contextmanager
+def _keyed(file: str, prefix: str, robot: str = "the robot") -> Iterator[None]:
+    """Turn the errors of a constructor or a name lookup into :class:`ScenarioError` at
+    ``prefix`` + the argument they name."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except UnknownNameError as err:
+        key = _join(prefix, err.key)
+        raise ScenarioError(
+            file, key, f"a {err.kind} of {robot}", err.name, hint=err.suggestion
+        ) from None
+    except InvalidParameter as err:
+        raise ScenarioError(file, _join(prefix, err.key), err.expected, err.got) from None
+    except CrossWBCError as err:
+        raise ScenarioError(file, _join(prefix, err.key), "a valid value", str(err)) from None
+
+
+def _join(prefix: str, key: str | None) -> str:
+    if not key or prefix.endswith(f".{key}"):
+        return prefix
+    return f"{prefix}.{key}" if prefix else key
 
 
 # -- lookup ------------------------------------------------------------------------------------
@@ -251,18 +355,18 @@ def library_names() -> tuple[str, ...]:
 
 
 def load_scenario(path_or_name: str | Path, *, duration: float | None = None) -> Scenario:
-    """Load a built-in scenario by name or a TOML file by path (``duration`` overrides)."""
+    """Load a built-in scenario by name or a TOML file by path (``duration`` overrides), and
+    check every name against its robot (:meth:`Scenario.check`)."""
     text, file = _read(path_or_name)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(file, "<syntax>", "valid TOML", str(err)) from err
     scenario = parse_scenario(raw, file=file)
-    scenario.build_stack(scenario.load_robot())  # unknown frames/joints fail here, not mid-run
+    scenario.check(scenario.load_robot())  # unknown names fail here, not mid-run
     if duration is not None:
-        if duration <= 0:
-            raise ScenarioError(file, "duration", "a duration in seconds (> 0)", duration)
-        scenario = replace(scenario, duration=float(duration))
+        with _keyed(file, ""):
+            scenario = scenario.with_duration(duration)
     return scenario
 
 
@@ -271,7 +375,15 @@ def _read(path_or_name: str | Path) -> tuple[str, str]:
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
             raise ScenarioError(str(p), "<file>", "an existing .toml file")
-        return p.read_text(), str(p)
+        try:
+            # utf-8-sig: a byte-order mark (which tomllib refuses) is dropped.
+            return p.read_bytes().decode("utf-8-sig"), str(p)
+        except UnicodeDecodeError as err:
+            raise ScenarioError(
+                str(p), "<file>", "a UTF-8 text file (TOML)", f"byte {err.start}: {err.reason}"
+            ) from None
+        except OSError as err:
+            raise ScenarioError(str(p), "<file>", "a readable file", err.strerror) from None
     name = str(path_or_name)
     if name not in library_names():
         raise UnknownScenario(name, library_names())
@@ -280,20 +392,26 @@ def _read(path_or_name: str | Path) -> tuple[str, str]:
 
 
 # -- parsing -----------------------------------------------------------------------------------
+def _is_number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
 class _Reader:
     """Typed access to a TOML table that reports errors with file and dotted key."""
 
-    def __init__(self, file: str, table: Mapping[str, Any], prefix: str, allowed: set[str]):
+    def __init__(self, file: str, table: Any, prefix: str, allowed: set[str]):
         self.file, self.table, self.prefix = file, table, prefix
         if not isinstance(table, Mapping):
             raise ScenarioError(file, prefix or "<root>", "a table", table)
         unknown = sorted(set(table) - allowed)
         if unknown:
+            close = closest_names(unknown[0], allowed, n=3)
             raise ScenarioError(
                 file,
                 self.key(unknown[0]),
                 "one of the keys " + ", ".join(sorted(allowed)),
                 unknown[0],
+                hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
             )
 
     def key(self, k: str) -> str:
@@ -302,104 +420,96 @@ class _Reader:
     def fail(self, k: str, expected: str, got: object = None) -> ScenarioError:
         return ScenarioError(self.file, self.key(k), expected, got)
 
+    def keyed(self, prefix: str = "") -> contextlib.AbstractContextManager[None]:
+        """Constructor errors reported under this table's key (+ ``prefix``)."""
+        return _keyed(self.file, _join(self.prefix, prefix))
+
     def get(self, k: str, kind: type | tuple[type, ...], expected: str, default: Any = ...):
         if k not in self.table:
             if default is ...:
                 raise self.fail(k, expected + " (required)")
             return default
         value = self.table[k]
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if isinstance(value, bool) and bool not in kinds:
             raise self.fail(k, expected, value)
         if not isinstance(value, kind):
             raise self.fail(k, expected, value)
         return value
 
-    def number(self, k: str, default: Any = ..., *, positive: bool = False, minimum=None):
-        expected = "a number" + (" > 0" if positive else "")
+    def number(self, k: str, default: Any = ..., *, expected: str = "a finite number"):
+        """A finite number (ranges are the constructors' to check)."""
         if k not in self.table and default is not ...:
             return default
-        value = self.get(k, float, expected)
-        if (
-            not np.isfinite(value)
-            or (positive and value <= 0)
-            or (minimum is not None and value < minimum)
-        ):
-            raise self.fail(k, expected if minimum is None else f"a number >= {minimum}", value)
-        return value
-
-    def vector(self, k: str, length: int | None, default: Any = ...) -> tuple[float, ...] | None:
-        expected = f"a list of {length} numbers" if length else "a list of numbers"
-        if k not in self.table and default is not ...:
-            return default
-        value = self.get(k, list, expected)
-        if (length is not None and len(value) != length) or not all(
-            isinstance(x, int | float) and not isinstance(x, bool) for x in value
-        ):
+        value = self.get(k, (int, float), expected)
+        if not math.isfinite(value):
             raise self.fail(k, expected, value)
-        return tuple(float(x) for x in value)
+        return float(value)
+
+    def integer(self, k: str, default: Any = ..., *, expected: str = "an integer"):
+        return self.get(k, int, expected, default)
+
+    def names(self, k: str, default: Any = ..., *, what: str = "names") -> tuple[str, ...] | None:
+        value = self.get(k, list, f"a list of {what}", default)
+        if value is None or value is default:
+            return value
+        if not all(isinstance(x, str) for x in value):
+            raise self.fail(k, f"a list of {what}", value)
+        return tuple(value)
+
+    def vector(self, k: str, length: int | None = None, default: Any = ...):
+        """A list of finite numbers (of ``length`` when given)."""
+        if k not in self.table and default is not ...:
+            return default
+        return _vector(self.file, self.key(k), self.get(k, list, _vector_kind(length)), length)
+
+
+def _vector_kind(length: int | None) -> str:
+    return f"a list of {length} finite numbers" if length else "a list of finite numbers"
+
+
+def _vector(file: str, key: str, value: Any, length: int | None = None) -> tuple[float, ...]:
+    if (
+        not isinstance(value, list)
+        or (length is not None and len(value) != length)
+        or not all(_is_number(x) and math.isfinite(x) for x in value)
+    ):
+        raise ScenarioError(file, key, _vector_kind(length), value)
+    return tuple(float(x) for x in value)
 
 
 def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
-    """Validate a scenario table (as read from TOML) into a :class:`Scenario`."""
+    """Validate a scenario table (as read from TOML) into a :class:`Scenario` (the names
+    that depend on the robot are checked by :meth:`Scenario.check`)."""
     top = _Reader(file, raw, "", set(_TOP))
     name = top.get("name", str, _TOP["name"])
-    robot_spec = top.get("robot", (str, dict), _TOP["robot"], "g1")
-    if isinstance(robot_spec, str):
-        if robot_spec not in BUILTIN:
-            raise top.fail(
-                "robot", "one of " + ", ".join(BUILTIN) + " or { urdf, base_link }", robot_spec
-            )
-    else:
-        rr = _Reader(file, robot_spec, "robot", {"urdf", "base_link"})
-        urdf = rr.get("urdf", str, "a URDF path")
-        if not Path(urdf).is_absolute():
-            urdf = str((Path(file).parent / urdf).resolve())
-        robot_spec = {"urdf": urdf, "base_link": rr.get("base_link", str, "the base link name")}
-    duration = top.number("duration", positive=True)
-    dt = top.number("dt", 0.002, positive=True)
-    decimation = top.get("decimation", int, _TOP["decimation"], 1)
+    if not NAME_PATTERN.fullmatch(name):
+        raise top.fail("name", _TOP["name"], name)
+    robot_spec = _parse_robot(file, top)
+    dt = top.number("dt", 0.002, expected=_TOP["dt"])
+    if dt <= 0:
+        raise top.fail("dt", _TOP["dt"], dt)
+    decimation = top.integer("decimation", 1, expected=_TOP["decimation"])
     if decimation < 1:
         raise top.fail("decimation", _TOP["decimation"], decimation)
-    seed = top.get("seed", int, _TOP["seed"], 0)
-    pose = top.get("initial_pose", (str, dict), _TOP["initial_pose"], "stand")
-    if isinstance(pose, dict):
-        pr = _Reader(file, pose, "initial_pose", {"joints"})
-        joints = pr.get("joints", dict, "a table { joint = rad }")
-        jr = _Reader(file, joints, "initial_pose.joints", set(joints))
-        pose = {j: jr.number(j) for j in joints}
+    duration = top.get("duration", (int, float), _TOP["duration"])
+    with _keyed(file, ""):
+        duration = check_duration(duration, dt, decimation)
     world = _Reader(file, top.get("world", dict, _TOP["world"], {}), "world", {"friction"})
-    friction = world.number("friction", 1.0, positive=True)
-    ex = _Reader(
-        file,
-        top.get("expect", dict, _TOP["expect"], {}),
-        "expect",
-        {"fall", "reason", "equivalence"},
-    )
-    fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
-    if isinstance(fall, list):
-        if not all(isinstance(name, str) for name in fall):
-            raise ex.fail("fall", "true, false or a list of controller names", fall)
-        fall = tuple(fall)
-    expect = Expectation(
-        fall=fall,
-        equivalence=ex.get("equivalence", bool, "true or false", True),
-        reason=ex.get("reason", str, "a string", ""),
-    )
+    friction = world.number("friction", 1.0)
+    if friction <= 0:
+        raise world.fail("friction", "a finite number > 0", friction)
     cmp = _Reader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
     )
-    contacts = tuple(
-        _parse_contact(file, c, i, friction)
-        for i, c in enumerate(top.get("contacts", list, _TOP["contacts"], []))
-    )
-    tasks_raw = top.get("tasks", list, _TOP["tasks"], [])
-    builders = tuple(_parse_task(file, t, i) for i, t in enumerate(tasks_raw))
+    tolerance, cutoff = cmp.number("tolerance", 1e-6), cmp.number("cond_cutoff", 20.0)
+    if tolerance <= 0:
+        raise cmp.fail("tolerance", "a finite number > 0", tolerance)
+    if cutoff <= 1:
+        raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
+    contacts = _parse_contacts(file, top.get("contacts", list, _TOP["contacts"], []), friction)
+    builders = _parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []))
     names = [b().name for b in builders]
-    for i, n in enumerate(names):
-        if n in names[:i]:
-            raise ScenarioError(file, f"tasks[{i}].name", "a name not used by another task", n)
     pushes = tuple(
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
     )
@@ -419,12 +529,12 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         duration=duration,
         dt=dt,
         decimation=decimation,
-        seed=seed,
-        initial_pose=pose,
+        seed=top.integer("seed", 0),
+        initial_pose=_parse_initial_pose(file, top),
         friction=friction,
-        expect=expect,
-        tolerance=cmp.number("tolerance", 1e-6, positive=True),
-        cond_cutoff=cmp.number("cond_cutoff", 20.0, positive=True),
+        expect=parse_expect(file, top.get("expect", dict, _TOP["expect"], {})),
+        tolerance=tolerance,
+        cond_cutoff=cutoff,
         pushes=pushes,
         phases=phases,
         _contacts=contacts,
@@ -432,43 +542,100 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     )
 
 
-def _parse_contact(file: str, raw: Any, i: int, friction: float) -> Contact:
-    r = _Reader(file, raw, f"contacts[{i}]", {"frame", "kind", "friction", "min_force"})
-    frame = r.get("frame", str, "a frame name")
-    kind = r.get("kind", str, "surface or point", "surface")
-    mu = r.number("friction", friction, positive=True)
-    fmin = r.number("min_force", 0.0, minimum=0.0)
-    if kind == "surface":
-        return SurfaceContact(frame, friction=mu, min_force=fmin)
-    if kind == "point":
-        return PointContact(frame, friction=mu, min_force=fmin)
-    raise r.fail("kind", "surface or point", kind)
+def parse_expect(file: str, raw: Any) -> Expectation:
+    """The ``[expect]`` table (keys :data:`EXPECT_KEYS`)."""
+    ex = _Reader(file, raw, "expect", EXPECT_KEYS)
+    fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
+    if isinstance(fall, list):
+        fall = ex.names("fall", what="controller names (true, false or a list)")
+    return Expectation(
+        fall=fall,
+        equivalence=ex.get("equivalence", bool, "true or false", True),
+        reason=ex.get("reason", str, "a string", ""),
+    )
+
+
+def _parse_robot(file: str, top: _Reader) -> str | dict[str, str]:
+    spec = top.get("robot", (str, dict), _TOP["robot"], "g1")
+    if isinstance(spec, str):
+        if spec not in BUILTIN:
+            raise ScenarioError(
+                file,
+                "robot",
+                "one of " + ", ".join(BUILTIN) + ' or { urdf = "path", base_link = "link" }',
+                spec,
+            )
+        return spec
+    rr = _Reader(file, spec, "robot", {"urdf", "base_link"})
+    urdf = Path(rr.get("urdf", str, "a URDF path"))
+    if not urdf.is_absolute():
+        urdf = (Path(file).parent / urdf).resolve()
+    if not urdf.is_file():
+        raise rr.fail("urdf", "an existing URDF file", str(urdf))
+    return {"urdf": str(urdf), "base_link": rr.get("base_link", str, "the base link name")}
+
+
+def _parse_initial_pose(file: str, top: _Reader) -> str | dict[str, float]:
+    pose = top.get("initial_pose", (str, dict), _TOP["initial_pose"], "stand")
+    if isinstance(pose, str):
+        return pose
+    joints = _Reader(file, pose, "initial_pose", {"joints"}).get(
+        "joints", dict, "a table { joint = rad }"
+    )
+    jr = _Reader(file, joints, "initial_pose.joints", set(joints))
+    return {j: jr.number(j, expected="an angle in rad") for j in joints}
+
+
+def _parse_contacts(file: str, raw: list, friction: float) -> tuple[Contact, ...]:
+    contacts: list[Contact] = []
+    for i, item in enumerate(raw):
+        r = _Reader(file, item, f"contacts[{i}]", {"frame", "kind", "friction", "min_force"})
+        frame = r.get("frame", str, "a frame name")
+        if frame in [c.frame for c in contacts]:
+            raise r.fail("frame", "a frame not used by another contact", frame)
+        kind = r.get("kind", str, "surface or point", "surface")
+        cls = {"surface": SurfaceContact, "point": PointContact}.get(kind)
+        if cls is None:
+            raise r.fail("kind", "surface or point", kind)
+        with r.keyed():
+            contacts.append(
+                cls(
+                    frame,
+                    friction=r.number("friction", friction),
+                    min_force=r.number("min_force", 0.0),
+                )
+            )
+    return tuple(contacts)
 
 
 def _parse_phase(file: str, raw: Any, i: int, frames: list[str], tasks: list[str]) -> Phase:
     r = _Reader(file, raw, f"phases[{i}]", {"start", "contacts", "tasks"})
-    listed = {}
+    listed: dict[str, tuple[str, ...] | None] = {}
     for key, valid, what in (("contacts", frames, "contact frames"), ("tasks", tasks, "tasks")):
-        if key not in r.table:
-            listed[key] = None
-            continue
-        names = r.get(key, list, f"a list of {what}")
-        for name in names:
+        names = r.names(key, None, what=what)
+        for name in names or ():
             if name not in valid:
                 raise r.fail(key, f"{what} declared in [[{key}]]: " + ", ".join(valid), name)
-        listed[key] = tuple(names)
-    return Phase(
-        start=r.number("start", minimum=0.0), contacts=listed["contacts"], tasks=listed["tasks"]
-    )
+        listed[key] = names
+    start = r.number("start", expected="a time in seconds >= 0")
+    if start < 0:
+        raise r.fail("start", "a time in seconds >= 0", start)
+    return Phase(start=start, contacts=listed["contacts"], tasks=listed["tasks"])
 
 
 def _parse_push(file: str, raw: Any, i: int) -> Push:
     r = _Reader(file, raw, f"pushes[{i}]", {"body", "start", "duration", "force"})
+    start = r.number("start", expected="a time in seconds >= 0")
+    duration = r.number("duration", expected="a duration in seconds > 0")
+    if start < 0:
+        raise r.fail("start", "a time in seconds >= 0", start)
+    if duration <= 0:
+        raise r.fail("duration", "a duration in seconds > 0", duration)
     return Push(
         body=r.get("body", str, "a body name"),
-        start=r.number("start", minimum=0.0),
-        duration=r.number("duration", positive=True),
-        force=r.vector("force", 3),  # type: ignore[arg-type]
+        start=start,
+        duration=duration,
+        force=r.vector("force", 3),
     )
 
 
@@ -477,28 +644,26 @@ def _parse_trajectory(r: _Reader) -> Trajectory | None:
     if raw is None:
         return None
     kind = raw.get("kind")
+    key = r.key("trajectory")
     if kind == "sine":
         tr = _Reader(
-            r.file,
-            raw,
-            r.key("trajectory"),
-            {"kind", "amplitude", "frequency", "centre", "phase", "ramp"},
+            r.file, raw, key, {"kind", "amplitude", "frequency", "centre", "phase", "ramp"}
         )
-        amp = tr.vector("amplitude", None)
-        return Sine(
-            amplitude=amp,  # type: ignore[arg-type]
-            frequency=tr.number("frequency", minimum=0.0),
-            centre=tr.vector("centre", len(amp), None),  # type: ignore[arg-type]
-            phase=tr.number("phase", 0.0),
-            ramp=tr.number("ramp", 0.0, minimum=0.0),
-        )
+        with tr.keyed():
+            return Sine(
+                amplitude=tr.vector("amplitude"),
+                frequency=tr.number("frequency"),
+                centre=tr.vector("centre", None, None),
+                phase=tr.number("phase", 0.0),
+                ramp=tr.number("ramp", 0.0),
+            )
     if kind == "waypoints":
-        tr = _Reader(r.file, raw, r.key("trajectory"), {"kind", "times", "points"})
-        times = tr.vector("times", None)
-        points = tr.get("points", list, "a list of lists of numbers")
-        if not all(isinstance(p, list) for p in points) or len(points) != len(times or ()):
-            raise tr.fail("points", "one list of numbers per time", points)
-        return Waypoints(times=times, points=tuple(tuple(float(x) for x in p) for p in points))  # type: ignore[arg-type]
+        tr = _Reader(r.file, raw, key, {"kind", "times", "points"})
+        times = tr.vector("times")
+        points = tr.get("points", list, "a list of lists of finite numbers")
+        rows = tuple(_vector(r.file, f"{key}.points[{j}]", p) for j, p in enumerate(points))
+        with tr.keyed():
+            return Waypoints(times=times, points=rows)
     raise r.fail("trajectory.kind", "sine or waypoints", kind)
 
 
@@ -509,109 +674,116 @@ def _parse_target(r: _Reader) -> Target | None:
     if raw is None:
         return None
     if isinstance(raw, list):
-        return Target(absolute=r.vector("target", None))
+        return Target(absolute=r.vector("target"))
     tr = _Reader(r.file, raw, r.key("target"), {"relative", "absolute"})
     if ("relative" in raw) == ("absolute" in raw):
         raise r.fail("target", "exactly one of relative or absolute", raw)
     key = "relative" if "relative" in raw else "absolute"
-    return Target(**{key: tr.vector(key, None)})
+    return Target(**{key: tr.vector(key)})
 
 
-def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task]:
+def _parse_gains(r: _Reader, default_kp: float) -> Gains:
+    with r.keyed():
+        return Gains(
+            kp=r.number("kp", default_kp),
+            kv=r.number("kv", None),
+            vmax=r.number("vmax", None),
+            amax=r.number("amax", None),
+        )
+
+
+def _parse_tasks(file: str, raw: list) -> tuple[Callable[[], Task | ConstraintSpec], ...]:
+    builders = tuple(_parse_task(file, t, i) for i, t in enumerate(raw))
+    specs = [b() for b in builders]
+    if not any(isinstance(s, Task) for s in specs):
+        raise ScenarioError(
+            file,
+            "tasks",
+            "at least one motion task [[tasks]] (com, position, orientation, pose, gaze, "
+            "posture or effort)",
+            [s.kind for s in specs] or None,
+        )
+    names = [s.name for s in specs]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise ScenarioError(file, f"tasks[{i}].name", "a name not used by another task", n)
+    return builders
+
+
+def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSpec]:
+    """A builder of fresh task objects (each run anchors its own goals), validated now."""
     prefix = f"tasks[{i}]"
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, prefix, "a table", raw)
     kind = raw.get("kind")
     if kind not in _TASK_KEYS:
-        raise ScenarioError(file, f"{prefix}.kind", "one of " + ", ".join(_TASK_KEYS), kind)
-    r = _Reader(file, raw, prefix, _TASK_COMMON | _TASK_KEYS[kind])
+        close = closest_names(str(kind), _TASK_KEYS, n=3) if isinstance(kind, str) else []
+        raise ScenarioError(
+            file,
+            f"{prefix}.kind",
+            "one of " + ", ".join(_TASK_KEYS),
+            kind,
+            hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
+        )
+    r = _Reader(file, raw, prefix, _TASK_KEYS[kind])
     name = r.get("name", str, "a task name")
-    default_kp = 400.0 if kind in ("joint_limits", "obstacle") else 100.0
-    gains = Gains(
-        kp=r.number("kp", default_kp, minimum=0.0),
-        kv=r.number("kv", None, minimum=0.0),
-        vmax=r.number("vmax", None, positive=True),
-        amax=r.number("amax", None, positive=True),
-    )
-    common: dict[str, Any] = {
-        "priority": r.get("priority", int, "an integer >= 1", 1),
-        "gains": gains,
-        "target": _parse_target(r),
-        "trajectory": _parse_trajectory(r),
-        "weight": r.number("weight", 1.0, positive=True),
-    }
-    if common["priority"] < 1:
-        raise r.fail("priority", "an integer >= 1", common["priority"])
-    extra: dict[str, Any] = {}
-    cls: type[Task]
+    constraint = kind in ("joint_limits", "obstacle")
+    args: dict[str, Any] = {"gains": _parse_gains(r, 400.0 if constraint else 100.0)}
+    if not constraint:
+        args["priority"] = r.integer("priority", 1, expected="an integer >= 1")
+        args["weight"] = r.number("weight", 1.0)
+    if kind != "effort" and not constraint:
+        args["target"] = _parse_target(r)
+        args["trajectory"] = _parse_trajectory(r)
+    cls: type[Task] | type[ConstraintSpec]
     if kind == "com":
         cls = ComTask
-        axes = r.get("axes", str, "a subset of 'xyz'", "xyz")
-        if not axes or any(a not in "xyz" for a in axes) or len(set(axes)) != len(axes):
-            raise r.fail("axes", "a subset of 'xyz'", axes)
-        extra["axes"] = axes
-    elif kind in ("position", "orientation", "pose", "gaze"):
-        cls = {
-            "position": PositionTask,
-            "orientation": OrientationTask,
-            "pose": PoseTask,
-            "gaze": GazeTask,
-        }[kind]
-        extra["frame"] = r.get("frame", str, "a frame name")
+        args["axes"] = r.get("axes", str, "a subset of 'xyz'", "xyz")
+    elif kind in _FRAME_TASKS:
+        cls = _FRAME_TASKS[kind]
+        args["frame"] = r.get("frame", str, "a frame name")
         if kind == "gaze":
-            axis = r.get("axis", str, "x, y or z", "z")
-            if axis not in ("x", "y", "z"):
-                raise r.fail("axis", "x, y or z", axis)
-            extra["axis"] = axis
-    elif kind in ("posture", "joint_limits"):
-        joints = r.get("joints", list, "a list of joint names", None)
-        if joints is not None and not all(isinstance(j, str) for j in joints):
-            raise r.fail("joints", "a list of joint names", joints)
-        extra["joints"] = joints
-        if kind == "posture":
-            cls = PostureTask
-            pose = r.get("pose", (str, dict), "a pose name or { joint = rad }", None)
-            if isinstance(pose, dict):
-                pr = _Reader(file, pose, r.key("pose"), set(pose))
-                pose = {j: pr.number(j) for j in pose}
-            extra["pose"] = pose
-        else:
-            cls = JointLimitsTask
-            extra["margin"] = r.number("margin", 0.1, positive=True)
-            extra["lock_offset"] = r.number("lock_offset", 0.05, positive=True)
-            if not 0 < extra["lock_offset"] < extra["margin"]:
-                raise r.fail("lock_offset", "a number between 0 and margin", extra["lock_offset"])
+            args["axis"] = r.get("axis", str, "x, y or z", "z")
+    elif kind == "posture":
+        cls = PostureTask
+        args["joints"] = r.names("joints", None, what="joint names")
+        pose = r.get("pose", (str, dict), "a pose name or { joint = rad }", None)
+        if isinstance(pose, dict):
+            pr = _Reader(file, pose, r.key("pose"), set(pose))
+            pose = {j: pr.number(j, expected="an angle in rad") for j in pose}
+        args["pose"] = pose
+    elif kind == "joint_limits":
+        cls = JointLimitsTask
+        args["joints"] = r.names("joints", None, what="joint names")
+        args["margin"] = r.number("margin", 0.1)
+        args["lock_offset"] = r.number("lock_offset", 0.05)
     elif kind == "obstacle":
         cls = ObstacleTask
-        frames = r.get("frames", list, "a list of frame names")
-        if not frames or not all(isinstance(f, str) for f in frames):
-            raise r.fail("frames", "a non-empty list of frame names", frames)
-        extra["frames"] = frames
+        args["frames"] = r.names("frames", what="frame names")
         sr = _Reader(
             file,
             r.get("sphere", dict, "a table { centre, radius, ... }"),
             r.key("sphere"),
             {"centre", "radius", "velocity", "amplitude", "frequency"},
         )
-        extra["sphere"] = Sphere(
-            centre=sr.vector("centre", 3),  # type: ignore[arg-type]
-            radius=sr.number("radius", positive=True),
-            velocity=sr.vector("velocity", 3, (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-            amplitude=sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-            frequency=sr.number("frequency", 0.0, minimum=0.0),
-        )
-        extra["safety"] = r.number("safety", 0.05, positive=True)
+        with sr.keyed():
+            args["sphere"] = Sphere(
+                centre=sr.vector("centre", 3),
+                radius=sr.number("radius"),
+                velocity=sr.vector("velocity", 3, (0.0, 0.0, 0.0)),
+                amplitude=sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),
+                frequency=sr.number("frequency", 0.0),
+            )
+        args["safety"] = r.number("safety", 0.05)
     else:
         cls = EffortTask
         weights = r.get("weights", dict, "a table { joint = weight }", {})
         wr = _Reader(file, weights, r.key("weights"), set(weights))
-        extra["weights"] = {j: wr.number(j, positive=True) for j in weights}
+        args["weights"] = {j: wr.number(j) for j in weights}
 
-    def build() -> Task:
-        try:
-            return cls(name, **common, **extra)
-        except CrossWBCError as err:
-            raise ScenarioError(file, prefix, f"a valid {kind} task", str(err)) from err
+    def build() -> Task | ConstraintSpec:
+        with _keyed(file, prefix):
+            return cls(name, **args)
 
     build()  # validate now, not at run time
     return build

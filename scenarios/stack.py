@@ -8,34 +8,88 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contacts import Contact
-from .errors import InvalidInput, ShapeError, UnknownNameError
+from .errors import InvalidInput, ShapeError, StackMismatch, UnknownNameError
 from .kinematics import Kinematics
 from .robot import Robot
-from .tasks import JointLimitsTask, ObstacleTask, Task
+from .tasks import ConstraintSpec, Task
 
-CONSTRAINT_TASKS = (JointLimitsTask, ObstacleTask)
+QUATERNION_TOL = 1e-6  # |‖quaternion‖ − 1| accepted in a state's base orientation
+
+
+def _array(what: str, value: object) -> np.ndarray:
+    try:
+        out = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{what} must be an array of numbers, got {value!r:.80}") from None
+    if out.ndim != 1:
+        raise ShapeError(what, (-1,), out.shape)
+    return out
 
 
 @dataclass(frozen=True)
 class State:
-    """Robot state in pinocchio convention: ``q`` (nq), ``v`` (nv), time ``t`` (s)."""
+    """Robot state in pinocchio convention: ``q`` (nq), ``v`` (nv), time ``t`` (s).
+
+    ``q`` and ``v`` are copied into float arrays (lists are accepted); the base quaternion
+    ``q[3:7]`` (x, y, z, w) must have unit norm (checked against a robot by :meth:`check`).
+    """
 
     q: np.ndarray
     v: np.ndarray
     t: float = 0.0
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q", _array("state.q", self.q))
+        object.__setattr__(self, "v", _array("state.v", self.v))
+        try:
+            t = float(self.t)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"state.t must be a time in seconds, got {self.t!r}") from None
+        if not np.isfinite(t):
+            raise InvalidInput(f"state.t must be finite, got {t}")
+        object.__setattr__(self, "t", t)
+
     def check(self, robot: Robot) -> None:
+        """Shapes for ``robot``, finite values, a unit base quaternion."""
         if self.q.shape != (robot.nq,):
             raise ShapeError("state.q", (robot.nq,), self.q.shape)
         if self.v.shape != (robot.nv,):
             raise ShapeError("state.v", (robot.nv,), self.v.shape)
         if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
             raise InvalidInput("state holds NaN or inf")
+        norm = float(np.linalg.norm(self.q[3:7]))
+        if abs(norm - 1.0) > QUATERNION_TOL:
+            raise InvalidInput(
+                f"state.q[3:7] (base quaternion x, y, z, w) must have unit norm, got norm "
+                f"{norm:.6g}; normalize it (pinocchio.Quaternion(...).normalized())"
+            )
+
+
+def check_step_inputs(robot: Robot, state: object, stack: object) -> None:
+    """What every controller's ``compute(state, stack)`` checks first: the argument types,
+    the stack's robot (:class:`StackMismatch`) and the state (:meth:`State.check`)."""
+    if not isinstance(state, State):
+        raise InvalidInput(f"state must be a scenarios.State, got {type(state).__name__}")
+    if not isinstance(stack, Stack):
+        raise InvalidInput(f"stack must be a scenarios.Stack, got {type(stack).__name__}")
+    if stack.robot is not robot and (stack.robot.name != robot.name or stack.robot.nv != robot.nv):
+        raise StackMismatch(robot.name, stack.robot.name)
+    state.check(robot)
+
+
+Spec = Task | ConstraintSpec
 
 
 @dataclass
 class Stack:
-    """Tasks by priority and the contacts in force, bound to one robot.
+    """Tasks by priority, constraint specifications and the contacts in force, bound to one
+    robot.
+
+    ``tasks`` may hold motion tasks (:class:`Task`) and constraint specifications
+    (:class:`ConstraintSpec`: joint limits, obstacles) together; the latter go to
+    :attr:`constraints`, the former to :attr:`levels`. A stack without any motion task is
+    valid: both controllers then return the passive command of their law (τ = 0 for the
+    analytic controller, eq. 3.30 summed over no level).
 
     Contacts may change between control steps (:meth:`with_contacts`) and tasks between
     phases (:meth:`with_tasks`): a stack is cheap to rebuild, each task keeps its own
@@ -44,17 +98,22 @@ class Stack:
     """
 
     robot: Robot
-    tasks: tuple[Task, ...]
+    tasks: tuple[Spec, ...]
     contacts: tuple[Contact, ...] = ()
-    constraints: tuple[Task, ...] = ()
-    pool: tuple[Task, ...] = ()
+    constraints: tuple[ConstraintSpec, ...] = ()
+    pool: tuple[Spec, ...] = ()
     _levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
 
     def __init__(
-        self, robot: Robot, tasks: Iterable[Task], contacts: Iterable[Contact] = ()
+        self, robot: Robot, tasks: Iterable[Spec], contacts: Iterable[Contact] = ()
     ) -> None:
         self.robot = robot
         self.tasks = tuple(tasks)
+        for task in self.tasks:
+            if not isinstance(task, Task | ConstraintSpec):
+                raise InvalidInput(
+                    f"a stack holds Task and ConstraintSpec objects, got {type(task).__name__}"
+                )
         names = [t.name for t in self.tasks]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
@@ -69,21 +128,22 @@ class Stack:
         self._sort()
 
     def _sort(self) -> None:
-        motion = [t for t in self.tasks if not isinstance(t, CONSTRAINT_TASKS)]
-        self.constraints = tuple(t for t in self.tasks if isinstance(t, CONSTRAINT_TASKS))
+        motion = [t for t in self.tasks if isinstance(t, Task)]
+        self.constraints = tuple(t for t in self.tasks if isinstance(t, ConstraintSpec))
         priorities = sorted({t.priority for t in motion})
         self._levels = [(p, tuple(t for t in motion if t.priority == p)) for p in priorities]
 
     @property
     def levels(self) -> list[tuple[int, tuple[Task, ...]]]:
-        """``[(priority, tasks)]`` of the motion tasks, from the highest priority (1) down.
+        """``[(priority, tasks)]`` of the motion tasks, from the highest priority (1) down
+        (empty when the stack has no motion task).
 
         Joint-limit and obstacle specifications are not in a level: they are in
         :attr:`constraints` (top-priority constraint tasks for the analytic controller,
         inequalities for the QP controller)."""
         return self._levels
 
-    def task(self, name: str) -> Task:
+    def task(self, name: str) -> Spec:
         """The task ``name`` of the pool (active or not)."""
         for task in self.pool:
             if task.name == name:

@@ -7,13 +7,21 @@ acceleration a_ref of its goal-based policy (§3.2.5). Frame tasks use ``[linear
 world-aligned coordinates at the frame origin (m, rad); ``com`` uses the listed axes in x, y, z
 order; ``posture`` the listed joints (rad).
 
-:class:`JointLimitsTask`, :class:`ObstacleTask` and :class:`EffortTask` are constraint/criterion
-specifications: the analytic controller turns them into locking, repulsion and effort
-postures (chapters 4–5), the QP controller into inequalities or a cost.
+:class:`EffortTask` is a criterion (a posture task whose reference descends a potential).
+:class:`JointLimitsTask` and :class:`ObstacleTask` are not tasks but constraint specifications
+(:class:`ConstraintSpec`): they never evaluate to a task term; the analytic controller turns
+them into joint locks and repulsions above every level (chapter 5), the QP controller into
+inequalities.
+
+Every argument is checked where it is given (constructor) or resolved (:meth:`Task.bind`); a
+bad one raises :class:`~scenarios.errors.InvalidParameter` or an unknown-name error whose
+``key`` names the argument, which scenario files report as ``tasks[i].<key>``.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -21,13 +29,65 @@ import numpy as np
 import pinocchio as pin
 
 from .criteria import effort_gradient, gradient_descent_reference
-from .errors import InvalidInput, UnknownJoint
+from .errors import InvalidInput, InvalidParameter, UnknownFrame, UnknownJoint, UnknownPose
 from .goals import Target, Trajectory
 from .kinematics import Kinematics
 from .policies import Gains, reference_acceleration
 from .robot import Robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def check_name(kind: str, name: object) -> str:
+    """A task or constraint name: a non-empty string."""
+    if not isinstance(name, str) or not name:
+        raise InvalidParameter(kind, "name", "a non-empty string", name)
+    return name
+
+
+def check_priority(owner: str, priority: object) -> int:
+    """A priority: an integer >= 1 (1 = highest)."""
+    if not isinstance(priority, numbers.Integral) or isinstance(priority, bool) or priority < 1:
+        raise InvalidParameter(owner, "priority", "an integer >= 1", priority)
+    return int(priority)
+
+
+def check_positive(owner: str, key: str, value: object, *, zero: bool = False) -> float:
+    """A finite number > 0 (>= 0 with ``zero``)."""
+    if not _is_number(value) or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+        raise InvalidParameter(owner, key, "a finite number " + (">= 0" if zero else "> 0"), value)
+    return float(value)
+
+
+def _check_type(owner: str, key: str, value: object, kind: type, expected: str) -> None:
+    if value is not None and not isinstance(value, kind):
+        raise InvalidParameter(owner, key, expected, value)
+
+
+def _check_names(owner: str, key: str, names: object, *, allow_empty: bool = True) -> tuple:
+    if (
+        isinstance(names, str)
+        or not isinstance(names, Sequence)
+        or not all(isinstance(n, str) for n in names)
+        or (not allow_empty and not names)
+    ):
+        what = "a list of names" if allow_empty else "a non-empty list of names"
+        raise InvalidParameter(owner, key, what, names)
+    return tuple(names)
+
+
+def _joint_indices(robot: Robot, names: Sequence[str] | None, key: str) -> np.ndarray:
+    """Indices in the actuated vector of ``names`` (every joint when None)."""
+    if names is None:
+        return np.arange(robot.n)
+    try:
+        return np.array([robot.joint_index(j) for j in names], dtype=int)
+    except UnknownJoint as err:
+        raise err.at(key) from None
 
 
 @dataclass(frozen=True)
@@ -84,16 +144,16 @@ class Task:
         trajectory: Trajectory | None = None,
         weight: float = 1.0,
     ) -> None:
-        if priority < 1:
-            raise InvalidInput(f"task {name}: priority must be >= 1, got {priority}")
-        if not np.isfinite(weight) or weight <= 0:
-            raise InvalidInput(f"task {name}: weight must be > 0, got {weight}")
-        self.name = name
-        self.priority = int(priority)
+        owner = f"task {name!r}"
+        self.name = check_name("task", name)
+        self.priority = check_priority(owner, priority)
+        _check_type(owner, "gains", gains, Gains, "a Gains")
+        _check_type(owner, "target", target, Target, "a Target (absolute= or relative=)")
+        _check_type(owner, "trajectory", trajectory, Trajectory, "a Sine or Waypoints")
+        self.weight = check_positive(owner, "weight", weight)
         self.gains = gains or Gains(kp=100.0)
         self.target = target
         self.trajectory = trajectory
-        self.weight = float(weight)
         self._anchor: np.ndarray | None = None
         self._t0 = 0.0  # time origin of the trajectory (s): when the task started
         self._robot: Robot | None = None
@@ -102,16 +162,28 @@ class Task:
     def bind(self, robot: Robot) -> None:
         """Resolve names against ``robot``; raises UnknownFrame/UnknownJoint/InvalidInput."""
         self._robot = robot
-        if self.target is not None and self.target.dim != self._target_dim():
-            raise InvalidInput(
-                f"task {self.name}: target has {self.target.dim} values, expected "
-                f"{self._target_dim()}"
-            )
-        if self.trajectory is not None and self.trajectory.dim != self._target_dim():
-            raise InvalidInput(
-                f"task {self.name}: trajectory has {self.trajectory.dim} values, expected "
-                f"{self._target_dim()}"
-            )
+        owner, dim = f"task {self.name!r}", self._target_dim()
+        if self.target is not None and self.target.dim != dim:
+            raise InvalidParameter(owner, "target", f"{dim} values", self.target.values.tolist())
+        if self.trajectory is not None and self.trajectory.dim != dim:
+            raise InvalidParameter(owner, "trajectory", f"{dim} values per point", self.trajectory)
+
+    @property
+    def robot(self) -> Robot | None:
+        """The robot the task is bound to (None before :meth:`bind`)."""
+        return self._robot
+
+    @property
+    def started(self) -> bool:
+        """Whether the goal is anchored (:meth:`start`, or the first :meth:`evaluate`)."""
+        return self._anchor is not None
+
+    def goal(self, t: float) -> tuple[object, np.ndarray, np.ndarray]:
+        """The goal at time ``t`` (s): desired coordinates (rotation matrices for orientations,
+        ``(p, R)`` for poses, the looked-at point for gaze), velocity and acceleration
+        feed-forward in task coordinates. Needs :meth:`start` first."""
+        offset, v_ff, a_ff = self._trajectory(t)
+        return self._desired(offset), v_ff, a_ff
 
     def start(self, kin: Kinematics, t: float = 0.0) -> None:
         """Anchor the goal: absolute targets as given, relative ones at the current value;
@@ -179,8 +251,13 @@ class ComTask(Task):
     kind = "com"
 
     def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
-        if not axes or any(a not in _AXES for a in axes) or len(set(axes)) != len(axes):
-            raise InvalidInput(f"task {name}: axes must be a subset of 'xyz', got {axes!r}")
+        if (
+            not isinstance(axes, str)
+            or not axes
+            or any(a not in _AXES for a in axes)
+            or len(set(axes)) != len(axes)
+        ):
+            raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
         self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
         self._rows = [_AXES[a] for a in self.axes]
         super().__init__(name, **kwargs)
@@ -196,13 +273,25 @@ class ComTask(Task):
 
 class _FrameTask(Task):
     def __init__(self, name: str, *, frame: str, **kwargs) -> None:
+        if not isinstance(frame, str) or not frame:
+            raise InvalidParameter(f"task {name!r}", "frame", "a frame name", frame)
         self.frame = frame
         self._fid = -1
         super().__init__(name, **kwargs)
 
     def bind(self, robot: Robot) -> None:
-        self._fid = robot.frame_id(self.frame)
+        try:
+            self._fid = robot.frame_id(self.frame)
+        except UnknownFrame as err:
+            raise err.at("frame") from None
         super().bind(robot)
+
+    @property
+    def frame_id(self) -> int:
+        """pinocchio index of the task's frame (after :meth:`bind`)."""
+        if self._fid < 0:
+            raise InvalidInput(f"task {self.name}: frame index unknown before bind(robot)")
+        return self._fid
 
 
 class PositionTask(_FrameTask):
@@ -331,8 +420,8 @@ class GazeTask(_FrameTask):
     kind = "gaze"
 
     def __init__(self, name: str, *, frame: str, axis: str = "z", **kwargs) -> None:
-        if axis not in _AXES:
-            raise InvalidInput(f"task {name}: gaze axis must be x, y or z, got {axis!r}")
+        if not isinstance(axis, str) or axis not in _AXES:
+            raise InvalidParameter(f"task {name!r}", "axis", "x, y or z", axis)
         self.axis = axis
         self._sel = [i for i in range(3) if i != _AXES[axis]]
         super().__init__(name, frame=frame, **kwargs)
@@ -406,14 +495,13 @@ class GazeTask(_FrameTask):
 
 class _JointSubsetTask(Task):
     def __init__(self, name: str, *, joints: Sequence[str] | None = None, **kwargs) -> None:
-        self.joints = tuple(joints) if joints is not None else None
+        self.joints = None if joints is None else _check_names(f"task {name!r}", "joints", joints)
         self._idx = np.zeros(0, dtype=int)
         self._selection: np.ndarray | None = None
         super().__init__(name, **kwargs)
 
     def bind(self, robot: Robot) -> None:
-        names = self.joints if self.joints is not None else robot.joint_names
-        self._idx = np.array([robot.joint_index(j) for j in names], dtype=int)
+        self._idx = _joint_indices(robot, self.joints, "joints")
         self._robot = robot
         super().bind(robot)
 
@@ -421,6 +509,13 @@ class _JointSubsetTask(Task):
     def joint_indices(self) -> np.ndarray:
         """Indices of the task's joints in the actuated vector (``q[7:]``, ``v[6:]``)."""
         return self._idx
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The task's joints, in its row order (after :meth:`bind`)."""
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: joints unknown before bind(robot)")
+        return tuple(self._robot.joint_names[i] for i in self._idx)
 
     @property
     def dim(self) -> int:
@@ -457,16 +552,30 @@ class PostureTask(_JointSubsetTask):
         pose: str | Mapping[str, float] | None = None,
         **kwargs,
     ) -> None:
+        owner = f"task {name!r}"
+        if isinstance(pose, Mapping):
+            if not all(isinstance(j, str) and _is_number(v) for j, v in pose.items()):
+                raise InvalidParameter(owner, "pose", "a table { joint = rad }", pose)
+            pose = {j: float(v) for j, v in pose.items()}
+            bad = [j for j, v in pose.items() if not math.isfinite(v)]
+            if bad:
+                raise InvalidParameter(
+                    owner, f"pose.{bad[0]}", "a finite angle (rad)", pose[bad[0]]
+                )
+        elif pose is not None and not isinstance(pose, str):
+            raise InvalidParameter(owner, "pose", "a pose name or { joint = rad }", pose)
         self.pose = pose
         super().__init__(name, joints=joints, **kwargs)
 
     def bind(self, robot: Robot) -> None:
         super().bind(robot)
+        if isinstance(self.pose, str) and self.pose not in robot.poses:
+            raise UnknownPose(self.pose, robot.poses).at("pose")
         if isinstance(self.pose, Mapping):
             names = self.joints if self.joints is not None else robot.joint_names
             for joint in self.pose:
                 if joint not in names:
-                    raise UnknownJoint(joint, names)
+                    raise UnknownJoint(joint, names).at(f"pose.{joint}")
 
     def _anchor_from(self, kin):
         if self.target is not None or self.pose is None:
@@ -481,7 +590,41 @@ class PostureTask(_JointSubsetTask):
         return start
 
 
-class JointLimitsTask(_JointSubsetTask):
+class ConstraintSpec:
+    """Base of the constraint specifications: what the robot must keep clear of (joint limits,
+    obstacles), not a motion to track.
+
+    A constraint has a name, a kind and the gains of its constraint policy (the analytic
+    controller's locking and repulsion tasks, eq. 5.16–5.17); it has no priority, target or
+    trajectory and never evaluates to a :class:`TaskTerm`. A :class:`~scenarios.Stack` keeps
+    the constraints apart from its levels (:attr:`Stack.constraints`).
+    """
+
+    kind = ""
+
+    def __init__(self, name: str, *, gains: Gains | None = None) -> None:
+        self.name = check_name("constraint", name)
+        _check_type(f"constraint {name!r}", "gains", gains, Gains, "a Gains")
+        self.gains = gains or Gains(kp=400.0)
+        self._robot: Robot | None = None
+
+    def bind(self, robot: Robot) -> None:
+        """Resolve names against ``robot``; raises UnknownFrame/UnknownJoint (with ``key``)."""
+        self._robot = robot
+
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
+        """Nothing to anchor: a constraint has no goal."""
+
+    @property
+    def robot(self) -> Robot | None:
+        """The robot the constraint is bound to (None before :meth:`bind`)."""
+        return self._robot
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+class JointLimitsTask(ConstraintSpec):
     """Joint-limit handling (dissertation §5.1, eq. 5.7–5.9, 5.31–5.33).
 
     Args:
@@ -489,6 +632,7 @@ class JointLimitsTask(_JointSubsetTask):
         margin: Width of the activation zone before each hard limit (rad).
         lock_offset: Lock position inside the zone, measured from the hard limit (rad,
             0 < lock_offset < margin).
+        gains: Gains of the lock's attraction policy (default kp = 400).
     """
 
     kind = "joint_limits"
@@ -497,35 +641,67 @@ class JointLimitsTask(_JointSubsetTask):
         self,
         name: str = "joint_limits",
         *,
+        joints: Sequence[str] | None = None,
         margin: float = 0.1,
         lock_offset: float = 0.05,
-        **kwargs,
+        gains: Gains | None = None,
     ) -> None:
-        if not 0 < lock_offset < margin:
-            raise InvalidInput(
-                f"task {name}: need 0 < lock_offset < margin, got {lock_offset}, {margin}"
+        owner = f"constraint {name!r}"
+        self.margin = check_positive(owner, "margin", margin)
+        lock = check_positive(owner, "lock_offset", lock_offset)
+        if not lock < self.margin:
+            raise InvalidParameter(
+                owner, "lock_offset", f"a number in (0, margin = {margin})", lock
             )
-        self.margin = float(margin)
-        self.lock_offset = float(lock_offset)
-        kwargs.setdefault("gains", Gains(kp=400.0))
-        super().__init__(name, **kwargs)
+        self.lock_offset = lock
+        self.joints = None if joints is None else _check_names(owner, "joints", joints)
+        self._idx = np.zeros(0, dtype=int)
+        super().__init__(name, gains=gains)
+
+    def bind(self, robot: Robot) -> None:
+        self._idx = _joint_indices(robot, self.joints, "joints")
+        super().bind(robot)
+
+    @property
+    def joint_indices(self) -> np.ndarray:
+        """Indices of the watched joints in the actuated vector (``q[7:]``, ``v[6:]``)."""
+        return self._idx
 
     def limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) hard limits of the watched joints (rad)."""
         if self._robot is None:
-            raise InvalidInput(f"task {self.name}: limits unknown before bind(robot)")
+            raise InvalidInput(f"constraint {self.name}: limits unknown before bind(robot)")
         return self._robot.q_min[self._idx], self._robot.q_max[self._idx]
+
+
+def _vector3(owner: str, key: str, value: object) -> tuple[float, float, float]:
+    try:
+        out = tuple(float(x) for x in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        out = ()
+    if len(out) != 3 or not all(math.isfinite(x) for x in out):
+        raise InvalidParameter(owner, key, "3 finite numbers (m)", value)
+    return out  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
 class Sphere:
-    """A spherical obstacle: ``centre(t) = centre + velocity·t + amplitude·sin(2π f t)``."""
+    """A spherical obstacle: ``centre(t) = centre + velocity·t + amplitude·sin(2π f t)``
+    (m, m/s, m, Hz; world frame)."""
 
     centre: tuple[float, float, float]
     radius: float
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frequency: float = 0.0
+
+    def __post_init__(self) -> None:
+        for key in ("centre", "velocity", "amplitude"):
+            object.__setattr__(self, key, _vector3("sphere", key, getattr(self, key)))
+        object.__setattr__(self, "radius", check_positive("sphere", "radius", self.radius))
+        object.__setattr__(
+            self, "frequency", check_positive("sphere", "frequency", self.frequency, zero=True)
+        )
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centre position (m), velocity (m/s), acceleration (m/s²) at time t."""
@@ -554,9 +730,16 @@ class Proximity:
     rate: float
 
 
-class ObstacleTask(Task):
+class ObstacleTask(ConstraintSpec):
     """Obstacle avoidance (eq. 5.10–5.13): keep robot frames ``safety`` metres away from a
-    moving sphere; a 1D task along the distance vector per frame within range."""
+    moving sphere; a 1D repulsion along the distance vector per frame within range.
+
+    Args:
+        frames: The robot frames watched (a non-empty list).
+        sphere: The obstacle.
+        safety: Safety distance to the sphere's surface (m, > 0).
+        gains: Gains of the repulsion policy (default kp = 400).
+    """
 
     kind = "obstacle"
 
@@ -567,27 +750,28 @@ class ObstacleTask(Task):
         frames: Sequence[str],
         sphere: Sphere,
         safety: float = 0.05,
-        **kwargs,
+        gains: Gains | None = None,
     ) -> None:
-        if safety <= 0 or sphere.radius <= 0:
-            raise InvalidInput(f"task {name}: safety distance and radius must be > 0")
-        self.frames = tuple(frames)
+        owner = f"constraint {name!r}"
+        self.frames = _check_names(owner, "frames", frames, allow_empty=False)
+        if not isinstance(sphere, Sphere):
+            raise InvalidParameter(owner, "sphere", "a Sphere", sphere)
         self.sphere = sphere
-        self.safety = float(safety)
+        self.safety = check_positive(owner, "safety", safety)
         self._fids: list[int] = []
-        kwargs.setdefault("gains", Gains(kp=400.0))
-        super().__init__(name, **kwargs)
+        super().__init__(name, gains=gains)
 
     def bind(self, robot: Robot) -> None:
-        self._fids = [robot.frame_id(f) for f in self.frames]
-        self._robot = robot
+        try:
+            self._fids = [robot.frame_id(f) for f in self.frames]
+        except UnknownFrame as err:
+            raise err.at("frames") from None
+        super().bind(robot)
 
     @property
-    def dim(self) -> int:
-        return 1
-
-    def start(self, kin: Kinematics, t: float = 0.0) -> None:
-        """Nothing to anchor: the sphere's motion is given in absolute time."""
+    def frame_ids(self) -> tuple[int, ...]:
+        """pinocchio indices of the watched frames (after :meth:`bind`)."""
+        return tuple(self._fids)
 
     def proximities(self, kin: Kinematics, t: float) -> list[Proximity]:
         """Distance, Jacobian and drift of every watched frame to the sphere's surface."""
@@ -626,17 +810,30 @@ class EffortTask(Task):
     kind = "effort"
 
     def __init__(
-        self, name: str = "effort", *, weights: Mapping[str, float] | None = None, **kwargs
+        self,
+        name: str = "effort",
+        *,
+        weights: Mapping[str, float] | None = None,
+        priority: int = 1,
+        gains: Gains | None = None,
+        weight: float = 1.0,
     ) -> None:
-        self.weights = dict(weights or {})
+        owner = f"task {name!r}"
+        weights = {} if weights is None else weights
+        if not isinstance(weights, Mapping) or not all(isinstance(j, str) for j in weights):
+            raise InvalidParameter(owner, "weights", "a table { joint = weight }", weights)
+        self.weights = {j: check_positive(owner, f"weights.{j}", w) for j, w in weights.items()}
         self._w = np.zeros(0)
-        super().__init__(name, **kwargs)
+        super().__init__(name, priority=priority, gains=gains, weight=weight)
 
     def bind(self, robot: Robot) -> None:
         self._w = np.ones(robot.n)
         for joint, value in self.weights.items():
-            self._w[robot.joint_index(joint)] = value
-        self._robot = robot
+            try:
+                self._w[robot.joint_index(joint)] = value
+            except UnknownJoint as err:
+                raise err.at(f"weights.{joint}") from None
+        super().bind(robot)
 
     @property
     def dim(self) -> int:
@@ -666,7 +863,7 @@ class EffortTask(Task):
         return self._w
 
 
-TASK_KINDS: dict[str, type[Task]] = {
+TASK_KINDS: dict[str, type[Task] | type[ConstraintSpec]] = {
     cls.kind: cls
     for cls in (
         ComTask,

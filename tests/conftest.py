@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
-import pytest
+import scenarios.environment
 
-from scenarios import Robot
+# The suite is a program like the CLI: headless GL and one BLAS thread, set before numpy and
+# MuJoCo load (importing the library itself sets nothing).
+scenarios.environment.configure_environment()
 
-from .helpers import ROBOTS, robot_named
+import pytest  # noqa: E402
+
+from scenarios import Robot  # noqa: E402
+
+from .helpers import ROBOTS, robot_named  # noqa: E402
 
 
 @pytest.fixture(params=ROBOTS)

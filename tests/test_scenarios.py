@@ -86,40 +86,162 @@ def test_initial_pose_table(tmp_path):
     assert q[7 + robot.joint_index("left_knee_joint")] == pytest.approx(0.9)
 
 
-@pytest.mark.parametrize(
-    ("edit", "key", "expected"),
-    [
-        (("duration = 1.0", 'duration = "long"'), "duration", "a number > 0"),
-        (("duration = 1.0", "duration = -1.0"), "duration", "> 0"),
-        (('axes = "xy"', 'axes = "xw"'), "tasks[0].axes", "subset"),
-        (('kind = "com"', 'kind = "teleport"'), "tasks[0].kind", "com, position"),
-        (("kp = 400.0", "kp = 400.0\nspeed = 3"), "tasks[0].speed", "one of the keys"),
-        (('robot = "g1"', 'robot = "asimo"'), "robot", "g1, talos"),
-        (
-            ('frame = "left_ankle_roll_link"', 'frame = "left_foot"'),
-            "contacts[0]",
-            "left_ankle_roll_link",
+HAND = """
+[[tasks]]
+name = "hand"
+kind = "position"
+frame = "right_rubber_hand"
+priority = 2
+"""
+SINE = 'trajectory = { kind = "sine", amplitude = [0.0, 0.01], frequency = 0.5 }'
+
+
+def _task(extra: str) -> tuple[str, str]:
+    return ("kp = 400.0", "kp = 400.0\n" + extra)
+
+
+# (edit of MINIMAL, or a text appended to it), the dotted key, a part of the message.
+BAD_FILES = [
+    (("duration = 1.0", 'duration = "long"'), "duration", "a duration in seconds"),
+    (("duration = 1.0", "duration = -1.0"), "duration", "> 0"),
+    (("duration = 1.0", "duration = 1.7e308"), "duration", "at most 250000 simulation steps"),
+    (("duration = 1.0", "duration = 1e12"), "duration", "at most 250000 simulation steps"),
+    (("duration = 1.0", "duration = 0.0001"), "duration", "at least one control step"),
+    (("duration = 1.0", "duration = nan"), "duration", "finite"),
+    (('axes = "xy"', 'axes = "xw"'), "tasks[0].axes", "subset"),
+    (('kind = "com"', 'kind = "teleport"'), "tasks[0].kind", "com, position"),
+    (('kind = "com"', 'kind = "posture_"'), "tasks[0].kind", "did you mean 'posture'"),
+    (_task("speed = 3"), "tasks[0].speed", "one of the keys"),
+    (_task("kpp = 3"), "tasks[0].kpp", "did you mean 'kp'"),
+    (('robot = "g1"', 'robot = "asimo"'), "robot", "g1, talos"),
+    (
+        ('robot = "g1"', 'robot = { urdf = "nope.urdf", base_link = "pelvis" }'),
+        "robot.urdf",
+        "existing URDF",
+    ),
+    (
+        ('frame = "left_ankle_roll_link"', 'frame = "left_foot"'),
+        "contacts[0].frame",
+        "left_ankle_roll_link",
+    ),
+    (
+        '\n[[contacts]]\nframe = "left_ankle_roll_link"\n',
+        "contacts[1].frame",
+        "not used by another contact",
+    ),
+    (_task("target = { relative = [0.0] }"), "tasks[0].target", "2 values"),
+    (_task("target = { relative = [nan, 0.0] }"), "tasks[0].target.relative", "finite"),
+    (("priority = 1", "priority = 1.5"), "tasks[0].priority", "an integer >= 1"),
+    (("priority = 1", "priority = 0"), "tasks[0].priority", "an integer >= 1"),
+    (_task("kv = -1.0"), "tasks[0].kv", ">= 0"),
+    (_task(SINE.replace("0.5", "nan")), "tasks[0].trajectory.frequency", "finite"),
+    (_task(SINE.replace("[0.0, 0.01]", "[0.0, inf]")), "tasks[0].trajectory.amplitude", "finite"),
+    (
+        _task('trajectory = { kind = "waypoints", times = [0, 1], points = [[0, 0], ["a", 0]] }'),
+        "tasks[0].trajectory.points[1]",
+        "finite numbers",
+    ),
+    (
+        _task('trajectory = { kind = "waypoints", times = [0, 1], points = [[0, 0], [[1], 0]] }'),
+        "tasks[0].trajectory.points[1]",
+        "finite numbers",
+    ),
+    (
+        _task('trajectory = { kind = "waypoints", times = [1, 0], points = [[0, 0], [1, 0]] }'),
+        "tasks[0].trajectory.times",
+        "increasing",
+    ),
+    (("[[contacts]]", "colour = 3\n[[contacts]]"), "colour", "one of the keys"),
+    (("[[contacts]]", "[expect]\nfall = [1]\n\n[[contacts]]"), "expect.fall", "controller names"),
+    (('name = "mini"', 'name = "../../../tmp/x"'), "name", "report folder"),
+    (('name = "mini"', 'name = ""'), "name", "report folder"),
+    (("dt = 0.002", 'dt = 0.002\ninitial_pose = "sitting"'), "initial_pose", "stand"),
+    (
+        ("dt = 0.002", "dt = 0.002\ninitial_pose = { joints = { knee = 0.3 } }"),
+        "initial_pose.joints",
+        "left_knee_joint",
+    ),
+    (
+        HAND.replace('frame = "right_rubber_hand"', 'frame = "right_rubber_hnd"'),
+        "tasks[1].frame",
+        "right_rubber_hand",
+    ),
+    (HAND + "kp = 30.0\n", "", ""),  # control: a valid file
+    (
+        HAND.replace('kind = "position"', 'kind = "posture"\npose = "sitting"').replace(
+            'frame = "right_rubber_hand"\n', ""
         ),
-        (
-            ("kp = 400.0", "kp = 400.0\ntarget = { relative = [0.0] }"),
-            "tasks[0]",
-            "target has 1 values",
-        ),
-        (("[[contacts]]", "colour = 3\n[[contacts]]"), "colour", "one of the keys"),
-        (
-            ("[[contacts]]", "[expect]\nfall = [1]\n\n[[contacts]]"),
-            "expect.fall",
-            "list of controller names",
-        ),
-    ],
-)
+        "tasks[1].pose",
+        "crouch",
+    ),
+    (
+        '\n[[pushes]]\nbody = "torso"\nstart = 0.1\nduration = 0.1\nforce = [1, 0, 0]\n',
+        "pushes[0].body",
+        "torso_link",
+    ),
+    (
+        '\n[[pushes]]\nbody = "torso_link"\nstart = 0.1\nduration = 0.1\nforce = [nan, 0, 0]\n',
+        "pushes[0].force",
+        "finite",
+    ),
+    (
+        '\n[[tasks]]\nname = "ball"\nkind = "obstacle"\nframes = ["right_rubber_hand"]\n'
+        "sphere = { centre = [nan, 0, 1], radius = 0.1 }\n",
+        "tasks[1].sphere.centre",
+        "finite",
+    ),
+    (
+        '\n[[tasks]]\nname = "ball"\nkind = "obstacle"\nframes = ["right_rubber_hand"]\n'
+        "sphere = { centre = [0, 0, 1], radius = 0.1 }\ntarget = [0, 0, 0, 0, 0]\n",
+        "tasks[1].target",
+        "one of the keys",
+    ),
+    (
+        '\n[[tasks]]\nname = "limits"\nkind = "joint_limits"\nmargin = 0.1\nlock_offset = 0.2\n',
+        "tasks[1].lock_offset",
+        "margin",
+    ),
+]
+
+
+@pytest.mark.parametrize(("edit", "key", "expected"), BAD_FILES)
 def test_bad_files_name_file_key_and_choices(tmp_path, edit, key, expected):
-    path = _write(tmp_path, MINIMAL.replace(*edit))
+    text = MINIMAL + edit if isinstance(edit, str) else MINIMAL.replace(*edit)
+    assert text != MINIMAL
+    path = _write(tmp_path, text)
+    if not key:  # the control case
+        load_scenario(path)
+        return
     with pytest.raises(ScenarioError) as err:
         load_scenario(path)
     assert err.value.file == str(path)
     assert err.value.key == key
     assert expected in str(err.value)
+    assert len(str(err.value)) < 400 and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["", '[[contacts]]\nframe = "left_ankle_roll_link"\n', "tasks = []\n"],
+)
+def test_files_without_motion_tasks_are_refused(tmp_path, text):
+    head = MINIMAL.split("[[contacts]]")[0]
+    body = text + '[[tasks]]\nname = "lim"\nkind = "joint_limits"\n' if text == "" else text
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_write(tmp_path, head + body))
+    assert err.value.key == "tasks" and "motion task" in str(err.value)
+
+
+def test_unreadable_files_are_scenario_errors(tmp_path):
+    junk = tmp_path / "junk.toml"
+    junk.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(ScenarioError, match="UTF-8"):
+        load_scenario(junk)
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + textwrap.dedent(MINIMAL).encode())
+    assert load_scenario(bom).name == "mini"  # a byte-order mark is dropped
+    with pytest.raises(ScenarioError, match="existing .toml file"):
+        load_scenario(tmp_path)
 
 
 @pytest.mark.parametrize(("value", "analytic", "hqp"), [("true", 1, 1), ('["analytic"]', 1, 0)])
