@@ -50,11 +50,13 @@ def _shown_axes(run: Run, name: str) -> tuple[list[int], list[str]]:
     return shown, [labels[j] for j in shown]
 
 
-def task_tracking(runs: list[Run]) -> bytes:
+def task_tracking(runs: list[Run]) -> bytes | None:
     """Per task: the goal (dashed, black) and the achieved value per axis, with units, and
     the error norm per driver. Orientation and gaze tasks show their error per axis against
     the goal 0 (rotation vectors, rad); postures the joints with the largest RMS error."""
     names = list(runs[0].task_error)
+    if not names:
+        return None
     fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.8 * len(names)), squeeze=False)
     for row, name in enumerate(names):
         ax_x, ax_e = axes[row]

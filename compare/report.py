@@ -218,7 +218,12 @@ def _figures(runs: list[Run], summary: dict) -> list[Figure]:
     if len(controllers) >= 2:
         a, b = controllers[:2]
         verdicts = [(r.driver, pair_verdict(r, a, b, tolerance=scenario.tolerance)) for r in runs]
-    out = [Figure("Task tracking", _b64(plots.task_tracking(runs)))]
+    if not any(r.steps for r in runs):
+        return []  # nothing was simulated (a controller failed at the first step)
+    out = []
+    tracking = plots.task_tracking(runs)
+    if tracking is not None:
+        out.append(Figure("Task tracking", _b64(tracking)))
     if verdicts:
         out.append(
             Figure(

@@ -674,12 +674,14 @@ def _parse_target(r: _Reader) -> Target | None:
     if raw is None:
         return None
     if isinstance(raw, list):
-        return Target(absolute=r.vector("target"))
+        with r.keyed("target"):
+            return Target(absolute=r.vector("target"))
     tr = _Reader(r.file, raw, r.key("target"), {"relative", "absolute"})
     if ("relative" in raw) == ("absolute" in raw):
         raise r.fail("target", "exactly one of relative or absolute", raw)
     key = "relative" if "relative" in raw else "absolute"
-    return Target(**{key: tr.vector(key)})
+    with tr.keyed():
+        return Target(**{key: tr.vector(key)})
 
 
 def _parse_gains(r: _Reader, default_kp: float) -> Gains:
@@ -716,8 +718,8 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSp
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, prefix, "a table", raw)
     kind = raw.get("kind")
-    if kind not in _TASK_KEYS:
-        close = closest_names(str(kind), _TASK_KEYS, n=3) if isinstance(kind, str) else []
+    if not isinstance(kind, str) or kind not in _TASK_KEYS:
+        close = closest_names(kind, _TASK_KEYS, n=3) if isinstance(kind, str) else []
         raise ScenarioError(
             file,
             f"{prefix}.kind",

@@ -20,9 +20,9 @@ def _array(what: str, value: object) -> np.ndarray:
     try:
         out = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidInput(f"{what} must be an array of numbers, got {value!r:.80}") from None
-    if out.ndim != 1:
-        raise ShapeError(what, (-1,), out.shape)
+        out = None
+    if out is None or out.ndim != 1:
+        raise InvalidInput(f"{what} must be a 1-D array of numbers, got {str(value)[:80]}")
     return out
 
 

@@ -83,3 +83,168 @@ def test_readme_python_example_runs(capsys):
     assert out[0].startswith("NullSpaceController") and out[1].startswith("HQPController")
     # Same torques from both controllers on this problem (no inequality active).
     assert out[0].split(" ", 1)[1] == out[1].split(" ", 1)[1]
+
+
+def _code(argv) -> int:
+    """main's exit code, argparse's SystemExit included."""
+    try:
+        return main(argv)
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
+
+
+def _bad_files(tmp_path):
+    junk = tmp_path / "junk.toml"
+    junk.write_bytes(bytes(range(256)))
+    nope = tmp_path / "nope.toml"
+    nope.write_text(
+        'name = "x"\nduration = 1.0\nrobot = { urdf = "nope.urdf", base_link = "pelvis" }\n'
+    )
+    return junk, nope
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["compare", "reach_gaze", "--duration", "inf"], "--duration"),
+        (["compare", "reach_gaze", "--duration", "nan"], "--duration"),
+        (["compare", "reach_gaze", "--duration", "-1"], "--duration"),
+        (["compare", "reach_gaze", "--duration", "0.0001"], "at least one control step"),
+        (["compare", "reach_gaze", "--duration", "1e12"], "at most 250000"),
+        (["compare", "reach_gaze", "--json", "/tmp"], "--json /tmp: is a directory"),
+        (["compare", "reach_gaze", "--out", "/etc/hostname"], "not a directory"),
+        (["compare", "reach_gaze", "--dump", "/tmp"], "--dump /tmp: is a directory"),
+        (["compare", "reach_gaze", "--controllers", "hqp,hqp"], "listed twice"),
+        (["compare", "reach_gaze", "--controllers", "hqp:nope"], "unknown variant of hqp"),
+        (["compare", "reach_gaze", "--controllers", ","], "no controller named"),
+        (["compare", "reach_gaze", "--mode", "open"], "invalid choice"),
+        (["show", "reach_gaze", "--width", "0"], "--width"),
+        (["show", "reach_gaze", "--width", "-5"], "--width"),
+        (["show", "reach_gaze", "--width", "20000"], "--width"),
+        (["show", "reach_gaze", "--height", "tall"], "--height"),
+        (["show", "reach_gaze", "--out", "x.jpgx"], "--out x.jpgx"),
+        (["bench", "--steps", "0"], "--steps"),
+        (["bench", "--steps", "-3"], "--steps"),
+        (["bench", "--sections", "fast"], "--sections"),
+        (["run", "reach_gaze", "--video", "/tmp"], "--video /tmp"),
+    ],
+)
+def test_bad_flags_exit_2_with_one_line(capsys, argv, message):
+    assert _code(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert message in err and "Traceback" not in err
+
+
+def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys):
+    for path in _bad_files(tmp_path):
+        assert _code(["compare", str(path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and str(path) in err, err
+
+
+def test_help_states_defaults_and_exit_codes(capsys):
+    for argv, words in (
+        (["--help"], ["exit codes", "130"]),
+        (["compare", "--help"], ["exit codes", "default analytic,hqp", "default reach_gaze"]),
+        (["run", "--help"], ["default analytic"]),
+        (["show", "--help"], ["default ./initial.png", "default 640"]),
+    ):
+        assert _code(argv) == 0
+        out = " ".join(capsys.readouterr().out.split())
+        for word in words:
+            assert word in out, (argv, word)
+
+
+def test_bogus_gl_backend_is_one_line_naming_the_working_ones(tmp_path):
+    env = {**__import__("os").environ, "MUJOCO_GL": "bogus"}
+    run = subprocess.run(
+        [sys.executable, "-m", "compare.cli", "show", "--out", str(tmp_path / "a.png")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 2
+    err = run.stderr.strip()
+    assert len(err.splitlines()) == 1 and "egl" in err and "osmesa" in err, err
+
+
+def test_ctrl_c_stops_cleanly_keeps_the_steps_and_exits_130(tmp_path, monkeypatch, capsys):
+    from scenarios.sim import Simulator
+
+    step = Simulator.step
+    calls = {"n": 0}
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 8:
+            raise KeyboardInterrupt
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(Simulator, "step", interrupted)
+    out = tmp_path / "rep"
+    argv = ["compare", "reach_gaze", "--duration", "0.1", "--out", str(out), "--no-render"]
+    assert main(argv) == 130
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "interrupted" in err
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["end"] for r in summary["runs"]] == ["interrupted"]  # hqp's run never started
+    assert summary["runs"][0]["steps"] == 7
+    assert summary["controllers"]["hqp"]["note"].startswith("evaluated on analytic's states")
+    assert (out / "report.html").is_file()
+
+
+def test_every_run_a_controller_error_exits_4(tmp_path, monkeypatch, capsys):
+    from analytic import NullSpaceController, NumericalFailure
+
+    def broken(self, state, stack):
+        raise NumericalFailure("Γ")
+
+    monkeypatch.setattr(NullSpaceController, "compute", broken)
+    argv = ["compare", "reach_gaze", "--controllers", "analytic", "--duration", "0.02"]
+    assert main([*argv, "--out", str(tmp_path), "--no-render"]) == 4
+
+
+def test_exit_code_precedence():
+    from compare.outputs import exit_code
+
+    def summary(ends, *, meant=False, claims=(), disagree=0):
+        return {
+            "runs": [
+                {"driver": f"c{i}", "end": e, "fall_meant": meant} for i, e in enumerate(ends)
+            ],
+            "claims": [{"holds": h} for h in claims],
+            "pairs": [{"disagree": disagree}],
+        }
+
+    assert exit_code(summary(["completed", "completed"])) == 0
+    assert exit_code(summary(["completed", "completed"], disagree=3)) == 1
+    assert exit_code(summary(["completed"], claims=[True, False], disagree=3)) == 3
+    assert exit_code(summary(["fell", "completed"], claims=[False], disagree=3)) == 4
+    assert exit_code(summary(["fell", "completed"], meant=True)) == 0
+    assert exit_code(summary(["controller error", "controller error"])) == 4
+    assert exit_code(summary(["controller error", "completed"])) == 0
+    assert exit_code(summary(["interrupted"], claims=[False])) == 130
+
+
+def test_progress_prints_lines_without_a_terminal():
+    import io
+
+    from compare.progress import Progress
+
+    buf = io.StringIO()
+    progress = Progress(buf, interval=0.0)
+    for k in range(1, 51):
+        progress("analytic", k, 50)
+    progress.close()
+    lines = buf.getvalue().splitlines()
+    assert lines and "\r" not in buf.getvalue()
+    assert lines[-1].startswith("analytic") and "100%" in lines[-1]
+    quiet = io.StringIO()
+    short = Progress(quiet)  # shorter than the interval: nothing printed
+    for k in range(1, 11):
+        short("hqp", k, 10)
+    assert quiet.getvalue() == ""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -120,18 +121,20 @@ def test_outputs_hold_the_documented_keys(tmp_path):
     ):
         assert key in pair
     data = np.load(tmp_path / "d.npz")
-    T = len(data["t"])
+    d = "analytic"  # the lockstep reference (the first controller)
+    T = len(data[f"{d}__t"])
     assert T == 30
-    assert data["q"].shape == (T, 36) and data["v"].shape == (T, 35)
-    for name in CONTROLLERS:
-        assert data[f"tau__{name}"].shape == (T, 29)
-        assert data[f"qdd__{name}"].shape == (T, 35)
-        assert data[f"wrench__{name}__left_ankle_roll_link"].shape == (T, 6)
-        assert data[f"active__{name}"].shape == (T,)
-    assert data["a_ref__right_hand"].shape == (T, 6)
-    assert data["a_ref__balance"].shape == (T, 2)
-    assert data["a_ref__posture"].shape == (T, 29)
-    assert data["expected_equal"].dtype == bool
+    assert data[f"{d}__q"].shape == (T, 36) and data[f"{d}__v"].shape == (T, 35)
+    for prefix in (d, f"{d}__shadow__hqp"):
+        assert data[f"{prefix}__tau"].shape == (T, 29)
+        assert data[f"{prefix}__qdd"].shape == (T, 35)
+        assert data[f"{prefix}__wrench__left_ankle_roll_link"].shape == (T, 6)
+        assert data[f"{prefix}__active"].shape == (T,)
+    assert data[f"{d}__a_ref__right_hand"].shape == (T, 6)
+    assert data[f"{d}__a_ref__balance"].shape == (T, 2)
+    assert data[f"{d}__a_ref__posture"].shape == (T, 29)
+    assert data[f"{d}__expected_equal__analytic__hqp"].dtype == bool
+    _assert_documented(data.files, summary)
     html = (out / "report.html").read_text()
     assert "data:image/png;base64" in html and "Verdict" in html
     assert (out / "summary.md").read_text().startswith("# reach_gaze")
@@ -145,7 +148,55 @@ def test_closed_mode_runs_each_controller_with_shadows():
         assert set(run.tracks) == set(CONTROLLERS)
         assert run.steps == 20
     arrays = dump_arrays(runs, CONTROLLERS)
-    assert "q__hqp" in arrays and arrays["q__hqp"].shape == (20, 36)
+    assert arrays["hqp__q"].shape == (20, 36)
+    # Each controller's own run under its own name: hqp's torque is the one it applied,
+    # the torque of hqp evaluated on analytic's states is the shadow's.
+    for run in runs:
+        np.testing.assert_array_equal(arrays[f"{run.driver}__tau"], run.tracks[run.driver].tau)
+    np.testing.assert_array_equal(arrays["analytic__shadow__hqp__tau"], runs[0].tracks["hqp"].tau)
+    assert not np.array_equal(arrays["hqp__tau"], arrays["analytic__shadow__hqp__tau"])
+    _assert_documented(arrays, None)
+
+
+def _documented() -> set[str]:
+    """The key patterns listed in docs/outputs.md (backticked, with D, C, A, B, F, K)."""
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    return set(re.findall(r"`([A-Za-z_]+(?:__[A-Za-z_]+)*)`", text))
+
+
+def _pattern(key: str) -> str:
+    """A dump key with its names replaced by the placeholders of docs/outputs.md: the driver
+    D, a controller C, a pair A__B, a contact frame F, a task K."""
+    parts = key.split("__")
+    if parts[0] not in CONTROLLERS:
+        return key
+    out = ["D"]
+    rest = parts[1:]
+    while rest:
+        part = rest.pop(0)
+        if part in ("wrench", "wrench_mujoco", "a_ref", "task_error"):
+            out += [part, "F" if part.startswith("wrench") else "K"]
+            rest = rest[1:]
+        elif part == "expected_equal":
+            out += [part, "A", "B"]
+            rest = rest[2:]
+        else:
+            out.append("C" if part in CONTROLLERS else part)
+    return "__".join(out)
+
+
+def _assert_documented(keys, summary) -> None:
+    """Every dump key and every summary key is in docs/outputs.md."""
+    documented = _documented()
+    for key in keys:
+        assert _pattern(key) in documented, f"{key} ({_pattern(key)}) not in docs/outputs.md"
+    if summary is None:
+        return
+    for key in summary:
+        assert key in documented, f"summary key {key} is not in docs/outputs.md"
+    for c in summary["controllers"].values():
+        for key in c:
+            assert key in documented, f"summary controllers.C.{key} is not in docs/outputs.md"
 
 
 @pytest.mark.parametrize(
@@ -290,3 +341,32 @@ def test_a_run_is_a_function_of_its_scenario():
             np.testing.assert_array_equal(
                 np.asarray(a.tracks[name].tau), np.asarray(b.tracks[name].tau)
             )
+
+
+def test_usage_is_over_loaded_steps_and_the_json_has_no_inf(tmp_path):
+    """A contact lifted by a phase carries no wrench: its friction and torsion usage are
+    undefined there (NaN), not infinite, and summary.json holds numbers or null only."""
+    text = MINIMAL + (
+        '\n[[contacts]]\nframe = "right_ankle_roll_link"\n'
+        '\n[[phases]]\nstart = 0.02\ncontacts = ["left_ankle_roll_link"]\n'
+    )
+    path = tmp_path / "lift.toml"
+    path.write_text(text)
+    scenario = load_scenario(path, duration=0.05)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="lockstep")
+    series = {c.frame: c for c in contact_series(runs[0], "analytic")}
+    lifted = series["right_ankle_roll_link"]
+    t = np.asarray(runs[0].t)
+    assert np.isnan(lifted.usage_predicted[t >= 0.021]).all()
+    assert np.isnan(lifted.torsion_predicted[t >= 0.021]).all()
+    assert np.isfinite(lifted.usage_predicted[t < 0.02]).all()
+    summary = summarize(runs, CONTROLLERS)
+    c = summary["controllers"]["analytic"]
+    assert c["max_friction_usage_predicted"] is not None
+    assert np.isfinite(c["max_friction_usage_predicted"])
+    from compare.outputs import write_json
+
+    write_json(summary, tmp_path / "s.json")
+    raw = (tmp_path / "s.json").read_text()
+    assert "Infinity" not in raw and "NaN" not in raw and '"inf"' not in raw
+    json.loads(raw)

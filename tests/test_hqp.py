@@ -387,14 +387,23 @@ def test_stack_without_tasks_is_invalid_input():
 
 
 def test_contact_frame_not_on_the_robot():
-    g1, talos = robot_named("g1"), robot_named("talos")
-    with pytest.raises(UnknownFrame):
+    g1 = robot_named("g1")
+    with pytest.raises(UnknownFrame, match="left_ankle_roll_link"):  # the sole frames
         Stack(g1, [PostureTask("posture")], [SurfaceContact("no_such_foot")])
-    # A stack built for another robot: its contact frames do not exist on G1.
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="hqp checks contact frames before the stack's robot; it should call "
+    "scenarios.stack.check_step_inputs as analytic does (issue 12, hqp side)",
+)
+def test_a_stack_of_another_robot_is_a_stack_mismatch():
+    from scenarios.errors import StackMismatch
+
+    g1, talos = robot_named("g1"), robot_named("talos")
     stack = Stack(talos, [PostureTask("posture")], [SurfaceContact(f) for f in talos.soles])
-    with pytest.raises(UnknownFrame) as err:
+    with pytest.raises(StackMismatch):
         hqp.HQPController(g1).compute(standing(g1), stack)
-    assert "left_ankle_roll_link" in str(err.value)
 
 
 def test_reports_name_levels_and_never_nan():

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import analytic  # an import error here must fail the suite, not skip the key test
 import hqp
 from scenarios import (
     ComTask,
@@ -27,10 +28,6 @@ from scenarios import (
 )
 
 from .helpers import random_state, robot_named
-
-analytic = pytest.importorskip("analytic", reason="the analytic controller is not available")
-if not hasattr(analytic, "NullSpaceController"):  # pragma: no cover - during development
-    pytest.skip("analytic.NullSpaceController is not available yet", allow_module_level=True)
 
 HAND = {"g1": "right_wrist_yaw_link", "talos": "arm_right_7_link"}
 TORSO = {"g1": "torso_link", "talos": "torso_2_link"}

@@ -39,10 +39,17 @@ def test_the_script_does_not_import_crosswbc():
         assert f"import {module}" not in text and f"from {module}" not in text
 
 
-@pytest.mark.skipif(
-    tsid_python() is None, reason="no TSID venv (see compare.peers.setup_tsid_venv)"
+TSID_SKIP = (
+    f"TSID is not set up here: set {ENV_VAR} to the python of a venv with TSID 1.7.1 "
+    f"(or create the default one, {tsid_bench.DEFAULT_VENV}, with "
+    "`python -c 'from compare.peers.tsid_bench import setup_tsid_venv; setup_tsid_venv()'`, "
+    "a few minutes, needs PyPI)"
 )
+
+
 def test_tsid_benchmark_returns_timings():
+    if tsid_python() is None:
+        pytest.skip(TSID_SKIP)
     result = run_tsid_benchmark("g1", steps=50)
     assert isinstance(result, dict), result
     assert result["steps"] == 50 and result["failures"] == 0

@@ -240,7 +240,7 @@ def test_unreadable_files_are_scenario_errors(tmp_path):
     bom = tmp_path / "bom.toml"
     bom.write_bytes(b"\xef\xbb\xbf" + textwrap.dedent(MINIMAL).encode())
     assert load_scenario(bom).name == "mini"  # a byte-order mark is dropped
-    with pytest.raises(ScenarioError, match="existing .toml file"):
+    with pytest.raises(ScenarioError, match=r"existing \.toml file"):
         load_scenario(tmp_path)
 
 

@@ -167,11 +167,14 @@ def test_trajectory_feedforward_tracks_sine(g1):
 
 
 def test_bad_task_inputs_are_named(g1):
-    with pytest.raises(UnknownFrame, match=r"valid frames: .*right_rubber_hand"):
+    with pytest.raises(UnknownFrame, match=r"closest valid frames: right_rubber_hand"):
+        Stack(g1, [PositionTask("hand", frame="right_rubber_hnd")])
+    with pytest.raises(UnknownFrame) as err:  # nothing close: a few names and the count
         Stack(g1, [PositionTask("hand", frame="no_such_frame")])
+    assert len(str(err.value)) < 300 and f"({len(g1.frame_names)} in all)" in str(err.value)
     with pytest.raises(UnknownJoint, match="left_knee_joint"):
         Stack(g1, [PostureTask("p", joints=["knee"])])
-    with pytest.raises(InvalidInput, match="target has 2 values"):
+    with pytest.raises(InvalidInput, match="target must be 3 values"):
         Stack(
             g1,
             [PositionTask("hand", frame="right_rubber_hand", target=Target(relative=(0.0, 1.0)))],

@@ -165,12 +165,6 @@ class _Built:
     weights: dict[str, float]
 
 
-def _goal(task: Task, t: float):
-    """(x_des, ẋ_des, ẍ_des) of a task's goal at time t (rotation matrices for orientations)."""
-    offset, v_ff, a_ff = task._trajectory(t)
-    return task._desired(offset), v_ff, a_ff
-
-
 class PlacoController:
     """PlaCo's dynamics solver behind crosswbc's controller interface.
 
@@ -316,7 +310,7 @@ class PlacoController:
         if native:  # goals need their anchors (relative targets) before the first step
             self.kin.update(state.q, state.v)
             for task in stack.tasks:
-                if getattr(task, "_anchor", None) is None:
+                if not task.started:
                     task.start(self.kin)
 
         mapped: list[_Mapped] = []
@@ -382,9 +376,7 @@ class PlacoController:
         if isinstance(task, PostureTask):
             h = solver.add_joints_task()
             h.configure(name, "soft", weight)
-            robot = task._robot
-            assert robot is not None
-            joints = tuple(robot.joint_names[i] for i in task.joint_indices)
+            joints = task.joint_names
             for joint in joints:
                 h.set_joint(joint, 0.0, 0.0, 0.0)
             return _Mapped(task, "posture", (h,), joints=joints)
@@ -406,7 +398,7 @@ class PlacoController:
             h.ddtarget_world = a[:3]
             m.handles[1].domega_world = a[3:]
         elif m.kind == "gaze":
-            R = kin.placement(m.task._fid).rotation
+            R = kin.placement(m.task.frame_id).rotation
             h.R_world_frame = R
             h.domega_world = R @ (m.sel.T @ a)
         elif m.kind == "posture":
@@ -416,7 +408,7 @@ class PlacoController:
 
     @staticmethod
     def _set_posture(m: _Mapped, t: float) -> None:
-        x, v, a = _goal(m.task, t)
+        x, v, a = m.task.goal(t)
         h = m.handles[0]
         for joint, xi, vi, ai in zip(m.joints, x, v, a, strict=True):
             h.set_joint(joint, float(xi), float(vi), float(ai))
@@ -427,7 +419,7 @@ class PlacoController:
         if m.kind == "posture":
             self._set_posture(m, t)
             return
-        x, v, a = _goal(m.task, t)
+        x, v, a = m.task.goal(t)
         h = m.handles[0]
         if m.kind == "com":
             full = np.zeros((3, 3))
