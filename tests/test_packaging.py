@@ -1,0 +1,83 @@
+"""The wheel holds every package and data file the installed program needs (an editable
+install hides what the wheel lacks), and pyproject's ranges agree with constraints.txt."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("scenarios", "analytic", "hqp", "compare")
+
+
+def _source_files() -> set[str]:
+    """The files a wheel must hold: every module of the packages and their data."""
+    out = set()
+    for package in PACKAGES:
+        for path in (ROOT / package).rglob("*"):
+            if path.suffix in (".py", ".toml", ".j2") and "__pycache__" not in path.parts:
+                out.add(path.relative_to(ROOT).as_posix())
+    return out
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    build = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+            str(ROOT),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stderr[-2000:]
+    (path,) = out.glob("crosswbc-*.whl")
+    return path
+
+
+def test_the_wheel_holds_every_module_and_data_file(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    missing = sorted(_source_files() - names)
+    assert not missing, f"not in the wheel: {missing}"
+    assert "compare/peers/placo_adapter.py" in names
+    assert "compare/templates/report.html.j2" in names
+    assert any(n.startswith("scenarios/library/") and n.endswith(".toml") for n in names)
+    assert not any(n.startswith("tests/") for n in names)
+    entry = next(n for n in names if n.endswith("entry_points.txt"))
+    assert "crosswbc = compare.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
+
+
+def test_constraints_pin_every_dependency_inside_its_range():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        line = line.split("#")[0].strip()
+        if line:
+            name, version = line.split("==")
+            pins[re.sub(r"[-_.]+", "-", name).lower()] = version
+    from packaging.requirements import Requirement
+
+    for spec in project["dependencies"] + project["optional-dependencies"]["test"]:
+        req = Requirement(spec)
+        name = re.sub(r"[-_.]+", "-", req.name).lower()
+        assert name in pins, f"{name} is not pinned in constraints.txt"
+        assert req.specifier.contains(pins[name], prereleases=True), (name, pins[name])
+    assert not any("==" in d for d in project["dependencies"]), "ranges, not pins"
+    names = [Requirement(d).name.lower() for d in project["dependencies"]]
+    assert len(names) == len(set(names)), "a dependency listed twice"
