@@ -189,7 +189,9 @@ def _environment() -> jinja2.Environment:
 KAPPA_CAPTION = (
     "κ(J*) of each level's prioritized Jacobian (eq. 3.41), clipped at {kmax:g}. The cutoff "
     "{cutoff:g} is the scenario's; the analytic controller applies it to κ(Λ*⁻¹) (eq. 3.42, "
-    "the thesis' choice) and hqp to κ(J*), so a level may be flagged (×) below the line. "
+    "the thesis' choice) and hqp to κ(J*), so a level may be flagged (×) below the line; a "
+    "rank-deficient level (a whole-body posture below higher tasks, hqp's torque level) is "
+    "flagged too, whatever its κ. "
     "Levels with rank 0 (every direction fixed by the levels above, such as hqp's Gauss-"
     "energy regularization below a full posture) have no κ and are not plotted."
 )

@@ -395,7 +395,7 @@ def test_contact_frame_not_on_the_robot():
 @pytest.mark.xfail(
     strict=True,
     reason="hqp checks contact frames before the stack's robot; it should call "
-    "scenarios.stack.check_step_inputs as analytic does (issue 12, hqp side)",
+    "scenarios.stack.check_step_inputs as analytic does",
 )
 def test_a_stack_of_another_robot_is_a_stack_mismatch():
     from scenarios.errors import StackMismatch

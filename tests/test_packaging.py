@@ -81,3 +81,17 @@ def test_constraints_pin_every_dependency_inside_its_range():
     assert not any("==" in d for d in project["dependencies"]), "ranges, not pins"
     names = [Requirement(d).name.lower() for d in project["dependencies"]]
     assert len(names) == len(set(names)), "a dependency listed twice"
+
+
+def test_code_speaks_of_the_project_only():
+    """No docstring or comment points at a session artefact (an issue number) or at a path
+    outside the project. hqp/ is being rewritten and is checked there."""
+    pattern = re.compile(r"\bissue \d+|/work/|shared/notes")
+    offenders = []
+    for package in ("scenarios", "analytic", "compare", "docs"):
+        for path in (ROOT / package).rglob("*"):
+            if path.suffix in (".py", ".md", ".toml", ".j2"):
+                for n, line in enumerate(path.read_text().splitlines(), 1):
+                    if pattern.search(line):
+                        offenders.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)

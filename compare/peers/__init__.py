@@ -1,10 +1,10 @@
-"""Peer whole-body controllers for benchmarks and comparisons (issue 6).
+"""Peer whole-body controllers for benchmarks and comparisons.
 
 * :class:`PlacoController` — PlaCo's ``DynamicsSolver`` behind crosswbc's controller interface
   (``compute(state, stack) -> scenarios.Command``).
 * :func:`run_tsid_benchmark` — TSID 1.7.1 timed in its own virtual environment (TSID needs
   pin 3.4.0 and cannot share crosswbc's interpreter), or the reason it was skipped.
-* :func:`standard_stack` — the benchmark stack of issue 6; :func:`time_placo` times PlaCo on it
+* :func:`standard_stack` — the benchmark stack of ``crosswbc bench``; :func:`time_placo` times PlaCo on it
   in closed loop.
 
 Neither peer is a hard dependency: this package imports without placo, and TSID is only

@@ -1,4 +1,4 @@
-"""The standard benchmark stack of issue 6, shared by the peer adapters and their tests.
+"""The standard benchmark stack of ``crosswbc bench``, shared by the peer adapters and their tests.
 
 Two surface contacts (the robot's soles), COG xy (priority 1), right-hand position (2), torso
 orientation (3), whole-body posture toward ``"stand"`` (4). Gains are unsaturated PD laws

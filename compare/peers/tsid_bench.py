@@ -1,7 +1,7 @@
 """TSID as a benchmark peer, timed in its own virtual environment.
 
 TSID 1.7.1 is the only TSID that runs on this kind of machine, and only with ``pin==3.4.0``,
-``cmeel-urdfdom>=4,<5`` and ``cmeel-tinyxml2<11`` (``/work/shared/notes/FACTS.md``), which
+``cmeel-urdfdom>=4,<5`` and ``cmeel-tinyxml2<11`` (measured on the development machine), which
 cannot share an interpreter with crosswbc (pin 3.8.0 for PlaCo). So TSID is never imported
 here: :func:`run_tsid_benchmark` writes a JSON spec of the standard stack (see
 :mod:`compare.peers.stacks`) for a robot and runs :mod:`compare.peers.tsid_script` with the

@@ -4,7 +4,7 @@ Usage: ``python tsid_script.py SPEC.json`` — prints one JSON object on stdout.
 
 The spec (written by :func:`compare.peers.tsid_bench.run_tsid_benchmark`) holds the URDF path,
 the rotor armature, the initial configuration, the sole rectangles, the task frames, gains and
-weights, the limits and the number of steps. The problem is the standard stack of issue 6 in
+weights, the limits and the number of steps. The problem is the standard stack of ``crosswbc bench`` in
 TSID's terms: two ``Contact6d`` with the four sole corners (hard, priority 0), the CoM xy,
 the right-hand position, the torso orientation and the posture as weighted tasks of priority
 level 1, actuation and joint (position/velocity/acceleration) bounds as hard constraints. The
