@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from scenarios import (
     ComTask,
+    FrameTask,
     Gains,
     JointLimitsTask,
     Kinematics,
@@ -34,7 +35,7 @@ from scenarios import (
     SurfaceContact,
     Target,
 )
-from scenarios.scenario import _cached_robot
+from scenarios.scenario import cached_robot
 
 FRAMES = {
     "g1": {
@@ -144,7 +145,7 @@ class Floor:
 
     def _frames(self, stack: Stack) -> list[int]:
         fids = [self.robot.frame_id(c.frame) for c in stack.contacts]
-        fids += [t._fid for t in stack.tasks if hasattr(t, "_fid")]
+        fids += [t.frame_id for t in stack.tasks if isinstance(t, FrameTask)]
         return fids
 
 
@@ -271,7 +272,7 @@ def run_benchmark(
 ) -> list[Row]:
     """All benchmark tables; prints each as it is measured."""
     rows: list[Row] = []
-    r = _cached_robot(robot)
+    r = cached_robot(robot)
     if "standard" in sections:
         table = measure(r, steps=steps, stack_name=stack)
         tsid, why = _tsid_row(robot, steps)
@@ -290,7 +291,7 @@ def run_benchmark(
         ),
         "robots": (
             "scaling with the robot (standard stack)",
-            [(_cached_robot(n), {}) for n in ("g1", "talos", "talos_full")],
+            [(cached_robot(n), {}) for n in ("g1", "talos", "talos_full")],
         ),
         "support": (
             f"double support, single support, free flight on {robot}",

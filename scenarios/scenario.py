@@ -178,7 +178,7 @@ class Scenario:
     def load_robot(self) -> Robot:
         """The scenario's robot (built-in robots are cached per process)."""
         if isinstance(self.robot_spec, str):
-            return _cached_robot(self.robot_spec)
+            return cached_robot(self.robot_spec)
         with _keyed(self.file, "robot"):
             return load_robot(urdf=self.robot_spec["urdf"], base_link=self.robot_spec["base_link"])
 
@@ -318,7 +318,8 @@ def check_duration(duration: object, dt: float, decimation: int) -> float:
 
 
 @functools.cache
-def _cached_robot(name: str) -> Robot:
+def cached_robot(name: str) -> Robot:
+    """A built-in robot, loaded once per process (scenarios and benchmarks share it)."""
     return load_robot(name)
 
 

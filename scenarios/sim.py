@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import mujoco
 import numpy as np
 
-from .errors import ShapeError, UnknownFrame
+from .errors import ShapeError, UnknownBody
 from .mjcf import Obstacle
 from .robot import Robot
 from .stack import State
@@ -91,7 +91,7 @@ class Simulator:
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
         if body < 0:
             names = [self.model.body(i).name for i in range(self.model.nbody)]
-            raise UnknownFrame(name, names)
+            raise UnknownBody(name, names)
         return body
 
     def contact_wrenches(self, frames: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

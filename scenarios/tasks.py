@@ -271,7 +271,9 @@ class ComTask(Task):
         return kin.Jcom[r], kin.com_drift[r], kin.com[r].copy()
 
 
-class _FrameTask(Task):
+class FrameTask(Task):
+    """Base of the tasks on one robot frame (position, orientation, pose, gaze)."""
+
     def __init__(self, name: str, *, frame: str, **kwargs) -> None:
         if not isinstance(frame, str) or not frame:
             raise InvalidParameter(f"task {name!r}", "frame", "a frame name", frame)
@@ -294,7 +296,7 @@ class _FrameTask(Task):
         return self._fid
 
 
-class PositionTask(_FrameTask):
+class PositionTask(FrameTask):
     """Frame origin position, world frame (m)."""
 
     kind = "position"
@@ -311,7 +313,7 @@ class PositionTask(_FrameTask):
         )
 
 
-class OrientationTask(_FrameTask):
+class OrientationTask(FrameTask):
     """Frame orientation; error ``log3(R_des Rᵀ)`` (rad, world frame); angular rows of J.
 
     Relative targets and trajectories are rotation vectors applied in the world frame:
@@ -350,7 +352,7 @@ class OrientationTask(_FrameTask):
         return pin.log3(x)
 
 
-class PoseTask(_FrameTask):
+class PoseTask(FrameTask):
     """Frame position and orientation (6D, ``[linear; angular]``, world-aligned)."""
 
     kind = "pose"
@@ -403,7 +405,7 @@ class PoseTask(_FrameTask):
         )
 
 
-class GazeTask(_FrameTask):
+class GazeTask(FrameTask):
     """Point the frame's sight axis at a world point (eq. 3.55–3.57), 2 DoF.
 
     The task coordinates are the angular velocity about the two local axes perpendicular to

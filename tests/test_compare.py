@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.resources
 import json
 import re
 from pathlib import Path
@@ -63,7 +64,7 @@ def test_low_friction_differs_because_of_the_cone():
 def test_low_friction_motion_is_expected_equal_at_mu_one(tmp_path):
     """The same twist on a mu = 1 floor: no row binds, and both controllers agree on every
     step (the difference above is the cone's alone)."""
-    text = Path(load_scenario("low_friction").file).read_text()
+    text = (importlib.resources.files("scenarios.library") / "low_friction.toml").read_text()
     path = tmp_path / "twist.toml"
     path.write_text(text.replace("friction = 0.2", "friction = 1.0"))
     scenario = load_scenario(path, duration=0.8)

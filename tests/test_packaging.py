@@ -4,6 +4,7 @@ install hides what the wheel lacks), and pyproject's ranges agree with constrain
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -14,6 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("scenarios", "analytic", "hqp", "compare")
+IGNORED = shutil.ignore_patterns("__pycache__", "*.pyc")
 
 
 def _source_files() -> set[str]:
@@ -28,6 +30,12 @@ def _source_files() -> set[str]:
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    """The wheel built from a clean copy of the sources (an in-tree build/ may hold stale
+    modules that would hide a missing one)."""
+    src = tmp_path_factory.mktemp("src")
+    for name in ("pyproject.toml", "README.md", *PACKAGES):
+        copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copy2
+        copy(ROOT / name, src / name, **({"ignore": IGNORED} if (ROOT / name).is_dir() else {}))
     out = tmp_path_factory.mktemp("wheel")
     build = subprocess.run(
         [
@@ -40,7 +48,7 @@ def wheel(tmp_path_factory) -> Path:
             "-q",
             "-w",
             str(out),
-            str(ROOT),
+            str(src),
         ],
         capture_output=True,
         text=True,
