@@ -40,3 +40,11 @@ def test_bench_cli_bad_robot_exits_2(capsys):
     except SystemExit as exit_:  # argparse rejects choices itself
         code = exit_.code
     assert code == 2
+
+
+def test_bench_standard_section_runs_every_controller():
+    """The section the README quotes, PlaCo (native goals, joint limits in the stack)
+    included: what a wheel install is checked with (`crosswbc bench --sections standard`)."""
+    rows = run_benchmark(steps=3, sections=("standard",), echo=lambda line: None)
+    controllers = {r.controller for r in rows}
+    assert {"analytic", "hqp", "placo", "floor"} <= controllers

@@ -248,3 +248,16 @@ def test_progress_prints_lines_without_a_terminal():
     for k in range(1, 11):
         short("hqp", k, 10)
     assert quiet.getvalue() == ""
+
+
+@pytest.mark.parametrize(("fall", "code"), [("false", 4), ('["analytic"]', 0)])
+def test_a_fall_the_scenario_does_not_declare_exits_4(tmp_path, monkeypatch, fall, code):
+    import compare.harness
+
+    from .test_scenarios import MINIMAL
+
+    monkeypatch.setattr(compare.harness, "_tilt_deg", lambda q: 90.0)  # every step "falls"
+    path = tmp_path / "s.toml"
+    path.write_text(MINIMAL.replace("[[contacts]]", f"[expect]\nfall = {fall}\n\n[[contacts]]"))
+    argv = ["compare", str(path), "--controllers", "analytic", "--duration", "0.01"]
+    assert main([*argv, "--out", str(tmp_path / "r"), "--no-render"]) == code

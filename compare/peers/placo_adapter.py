@@ -309,9 +309,10 @@ class PlacoController:
         native = self.reference == "native"
         if native:  # goals need their anchors (relative targets) before the first step
             self.kin.update(state.q, state.v)
-            for task in stack.tasks:
-                if not task.started:
-                    task.start(self.kin)
+            for _, tasks in stack.levels:  # motion tasks (constraints have no goal)
+                for task in tasks:
+                    if not task.started:
+                        task.start(self.kin)
 
         mapped: list[_Mapped] = []
         ignored: list[str] = []
