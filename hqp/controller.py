@@ -33,7 +33,7 @@ from scenarios.command import Command
 from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
-from scenarios.stack import Stack, State
+from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from .cascade import Cascade, LevelResult
@@ -285,17 +285,7 @@ class HQPController:
 
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
-        robot = self.robot
-        state.check(robot)
-        if stack.robot is not robot and (
-            stack.robot.name != robot.name or stack.robot.nv != robot.nv
-        ):
-            raise InvalidInput(
-                f"the stack was built for robot {stack.robot.name!r}, this controller drives "
-                f"{robot.name!r}; build the stack with the same robot"
-            )
-        for contact in stack.contacts:
-            robot.frame_id(contact.frame)  # raises UnknownFrame naming the closest frames
+        check_step_inputs(self.robot, state, stack)  # types, StackMismatch, the state
 
     # -- one control step -------------------------------------------------------------------------
     def compute(self, state: State, stack: Stack) -> Command:
@@ -310,7 +300,7 @@ class HQPController:
 
         Raises:
             InvalidInput: NaN/inf in the state or in a task's reference.
-            UnknownFrame: a contact frame that is not on the robot.
+            StackMismatch: the stack was built for another robot.
             LevelInfeasible: a level could not be solved and ``on_failure="raise"``.
         """
         t_start = time.perf_counter()

@@ -22,8 +22,8 @@ exact active-set backend (``HQPOptions.fallback_solver``, quadprog by default). 
 backends can therefore run at moderate tolerances (ProxSuite: ``eps_abs = 1e-7``; tighter
 ones stall at its residual floor) and still agree with the active-set ones to ~1e-9.
 Measured (tests/test_hqp.py): all backends agree to < 1e-5 on the G1/Talos 4-level stack with
-friction/CoP rows active; on the stiff low-friction case daqp (declares thin lower levels
-infeasible) and OSQP (first order, no convergence to 1e-9 in 2·10⁴ iterations) do not.
+friction/CoP rows active, except those :data:`ALONE_INACCURATE` lists for the cases where, used
+alone (no exact fallback), they do not.
 """
 
 from __future__ import annotations
@@ -41,6 +41,16 @@ from scenarios.errors import InvalidInput
 from .errors import SolverNotFound
 
 _BIG = 1e20  # ProxSuite's "infinite" bound
+
+# Per-level backends that, alone (no exact fallback), do not reach 1e-5 on the thin lower
+# levels of a low-friction stack: daqp declares them infeasible, OSQP (first order) does not
+# converge to 1e-9 in 2·10⁴ iterations, PIQP fails on Talos. Backend → such cases ("friction":
+# μ = 0.3, "stiff": μ = 0.1, see tests/test_hqp.py).
+ALONE_INACCURATE: dict[str, tuple[str, ...]] = {
+    "daqp": ("stiff",),
+    "osqp": ("friction", "stiff"),
+    "piqp": ("stiff",),
+}
 
 
 @dataclass

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hqp
-from hqp.solvers import cascade_solvers
+from hqp.solvers import ALONE_INACCURATE, cascade_solvers
 from scenarios import (
     ComTask,
     Gains,
@@ -35,12 +35,6 @@ warnings.filterwarnings("ignore", message="Converted matrix")
 HAND = {"g1": "right_wrist_yaw_link", "talos": "arm_right_7_link"}
 TORSO = {"g1": "torso_link", "talos": "torso_2_link"}
 SOLVERS = cascade_solvers()  # per-level QP backends of the cascade
-# Backends that, alone (no quadprog fallback), reach 1e-5 agreement on the stiff
-# low-friction case (thin feasible sets in the lower levels): daqp declares them infeasible,
-# OSQP (first order) does not converge in 2·10⁴ iterations, PIQP fails on Talos.
-ROBUST = tuple(s for s in SOLVERS if s not in ("daqp", "osqp", "piqp"))
-# OSQP alone does not solve the friction case either.
-ROBUST_FRICTION = tuple(s for s in SOLVERS if s != "osqp")
 
 
 def four_level_stack(robot, *, friction=1.0, com=(0.0, 0.0), kp=100.0, min_force=0.0):
@@ -150,9 +144,7 @@ def _case_stack(robot, case):
 @pytest.mark.parametrize("case", ["inactive", "friction", "stiff"])
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_backends_agree(solver, case, robot_name):
-    if (case == "stiff" and solver not in ROBUST) or (
-        case == "friction" and solver not in ROBUST_FRICTION
-    ):
+    if case in ALONE_INACCURATE.get(solver, ()):
         pytest.skip(
             f"{solver} alone cannot solve the thin lower levels of this case accurately "
             "(see test_backends_agree_with_the_default_fallback)"
@@ -407,12 +399,17 @@ def test_stack_without_tasks_gives_the_passive_command():
 
 
 def test_contact_frame_not_on_the_robot():
-    g1, talos = robot_named("g1"), robot_named("talos")
-    with pytest.raises(UnknownFrame):
+    g1 = robot_named("g1")
+    with pytest.raises(UnknownFrame, match="left_ankle_roll_link"):  # the sole frames
         Stack(g1, [PostureTask("posture")], [SurfaceContact("no_such_foot")])
-    # A stack built for another robot is refused as such, before any frame is looked up.
+
+
+def test_a_stack_of_another_robot_is_a_stack_mismatch():
+    from scenarios.errors import StackMismatch
+
+    g1, talos = robot_named("g1"), robot_named("talos")
     stack = Stack(talos, [PostureTask("posture")], [SurfaceContact(f) for f in talos.soles])
-    with pytest.raises(CrossWBCError, match="talos"):
+    with pytest.raises(StackMismatch):
         hqp.HQPController(g1).compute(standing(g1), stack)
 
 
