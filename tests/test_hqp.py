@@ -25,7 +25,7 @@ from scenarios import (
     Target,
 )
 from scenarios.contacts import cop_margin, friction_usage
-from scenarios.errors import CrossWBCError, InvalidInput, UnknownFrame
+from scenarios.errors import InvalidInput, UnknownFrame
 from scenarios.goals import Trajectory
 
 from .helpers import random_state, robot_named
