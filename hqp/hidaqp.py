@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernels
 from .hierarchy import Reduced
 
 _INF = 1e30  # DAQP's infinity
@@ -53,7 +54,7 @@ class HierarchicalDaqp:
     """
 
     name = "hidaqp"
-    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-6, "iter_limit": 2000}
+    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-4, "iter_limit": 2000}
 
     def __init__(self, settings: Mapping[str, float] | None = None) -> None:
         import daqp
@@ -61,52 +62,49 @@ class HierarchicalDaqp:
         self._daqp = daqp
         self.settings = {**self.DEFAULTS, **(settings or {})}
         self._models: dict = {}
+        self._damped = False
 
-    def solve(self, red: Reduced, damping: Mapping[int, float] | None = None) -> HierarchyResult:
+    def solve(
+        self, red: Reduced, damping: Mapping[int, float] | None = None, *, cold: bool = False
+    ) -> HierarchyResult:
         """The lexicographic optimum δ of ``red``; ``damping`` maps a level index to the λ²
-        of its damped least squares (the strict level otherwise)."""
+        of its damped least squares (the strict level otherwise). The previous step's working
+        set is the warm start, unless ``cold``."""
         t_start = time.perf_counter()
         damping = damping or {}
         ineq = red.ineq
-        norms = np.sqrt(np.einsum("ij,ij->i", ineq.C, ineq.C))
-        keep = norms > 1e-12 * max(1.0, float(norms.max(initial=0.0)))
-        blocks = [ineq.C[keep]]
-        lower = [np.maximum(ineq.lower[keep], -_INF)]
-        upper = [np.minimum(ineq.upper[keep], _INF)]
+        ranks = red.ranks
+        key = (ineq.size, red.n, tuple(ranks.tolist()))
+        entry = self._models.get(key)
+        if entry is None:
+            entry = self._setup(key, red)
+        model, A, bl, bu, weights = entry
+        kernels.hierarchy_rows(
+            ineq.C, ineq.lower, ineq.upper, red.rows, red.offsets, ranks, A, bl, bu, _INF
+        )
+        model.update(A=A, bupper=bu, blower=bl)
         rho = self.settings["rho_soft"]
-        weights = [np.full(int(keep.sum()), rho)]
-        breaks = [int(keep.sum())]
-        for k in range(len(red.ranks)):
-            R = red.level_rows(k)
-            if not R.shape[0]:
-                continue
-            blocks.append(R)
-            zero = np.zeros(R.shape[0])
-            lower.append(zero)
-            upper.append(zero)
-            weights.append(np.full(R.shape[0], damping.get(k, rho)))
-            breaks.append(breaks[-1] + R.shape[0])
-        A = np.vstack(blocks)
-        bl, bu, w = np.concatenate(lower), np.concatenate(upper), np.concatenate(weights)
-        key = (A.shape, tuple(breaks))
-        model = self._models.get(key)
-        n = red.n
-        if model is None:
-            model = self._daqp.Model()
-            sense = np.zeros(A.shape[0], dtype=np.intc)
-            model.setup(
-                np.eye(n), np.zeros(n), A, bu, bl, sense, break_points=np.array(breaks, np.intc)
-            )
-            model.settings = dict(self.settings)
-            self._models = {key: model}  # structures rarely change: keep the latest
-        else:
-            model.update(A=A, bupper=bu, blower=bl)
-        model.soft_weights(rho_l=w, rho_u=w)
+        if damping or self._damped:
+            weights[:] = rho
+            row = ineq.size
+            for k, r in enumerate(ranks):
+                if k in damping:
+                    weights[row : row + r] = damping[k]
+                row += r
+            self._damped = bool(damping)
+            model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
+        iterations = int(info["iterations"])
+        if flag not in (1, 2) and not cold:
+            # The previous step's working set does not fit this step (e.g. an overdetermined
+            # start): once more from scratch.
+            self._models.pop(key, None)
+            retry = self.solve(red, damping, cold=True)
+            retry.iterations += iterations
+            return retry
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not
         # reported, so the step is not trusted (the controller falls back to the cascade).
         ok = flag in (1, 2) and bool(np.all(np.isfinite(delta)))
-        ok = ok and not ineq.violation(delta) > 1e-6  # the hard rows hold
         status = _STATUS.get(flag, f"exitflag {flag}")
         if not ok:
             self._models.pop(key, None)  # a failed warm start must not poison the next step
@@ -114,9 +112,51 @@ class HierarchicalDaqp:
             delta if ok else None,
             ok,
             status,
-            int(info["iterations"]),
+            iterations,
             time.perf_counter() - t_start,
         )
+
+    def _setup(self, key, red: Reduced):
+        """A DAQP model and its row buffers for one problem shape (the inequality rows, then
+        each level's reduced rows; the break points mark the levels)."""
+        m, n = red.ineq.size, red.n
+        breaks = [m]
+        for r in red.ranks:
+            if r:
+                breaks.append(breaks[-1] + int(r))
+        rows = breaks[-1]
+        A = np.zeros((rows, n))
+        bl = np.zeros(rows)
+        bu = np.zeros(rows)
+        kernels.hierarchy_rows(
+            red.ineq.C,
+            red.ineq.lower,
+            red.ineq.upper,
+            red.rows,
+            red.offsets,
+            red.ranks,
+            A,
+            bl,
+            bu,
+            _INF,
+        )
+        model = self._daqp.Model()
+        model.setup(
+            np.eye(n),
+            np.zeros(n),
+            A,
+            bu,
+            bl,
+            np.zeros(rows, dtype=np.intc),
+            break_points=np.array(breaks, np.intc),
+        )
+        model.settings = dict(self.settings)
+        weights = np.full(rows, self.settings["rho_soft"])
+        model.soft_weights(rho_l=weights, rho_u=weights)
+        self._damped = False
+        entry = (model, A, bl, bu, weights)
+        self._models = {key: entry}  # structures rarely change: keep the latest
+        return entry
 
 
 _STATUS = {

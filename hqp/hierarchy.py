@@ -40,6 +40,8 @@ class Reduced:
         rank0, residual0: Rank and residual of level 0's equalities.
         ineq: The inequalities in δ (names and groups of the step's).
         ineq_x: The inequalities in x (the step's own).
+        closed_violation: Their largest violation at ``x_c`` (relative, as
+            :meth:`Inequalities.violation`; −inf without rows).
     """
 
     x_closed: np.ndarray
@@ -53,6 +55,7 @@ class Reduced:
     residual0: float
     ineq: Inequalities
     ineq_x: Inequalities
+    closed_violation: float = -np.inf
 
     @property
     def n(self) -> int:
@@ -75,13 +78,16 @@ class Reduced:
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
-        Cx = ineq_x.C @ self.x_closed
-        ineq = ineq_x.with_rows(ineq_x.C @ self.B0, ineq_x.lower - Cx, ineq_x.upper - Cx)
-        return replace(self, ineq=ineq, ineq_x=ineq_x)
+        CB, lo, up, worst = kernels.shift_inequalities(
+            ineq_x.C, ineq_x.lower, ineq_x.upper, self.x_closed, self.B0
+        )
+        return replace(
+            self, ineq=ineq_x.with_rows(CB, lo, up), ineq_x=ineq_x, closed_violation=worst
+        )
 
     def violation(self) -> float:
         """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
-        return self.ineq_x.violation(self.x_closed)
+        return self.closed_violation
 
 
 def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
@@ -89,10 +95,7 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
     x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
         step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
     )
-    ineq = step.ineq
-    Cx = ineq.C @ x
-    delta_ineq = ineq.with_rows(ineq.C @ B0, ineq.lower - Cx, ineq.upper - Cx)
-    return Reduced(
+    red = Reduced(
         x,
         B0,
         rows,
@@ -102,6 +105,7 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
         sv,
         int(rank0),
         float(residual0),
-        delta_ineq,
-        ineq,
+        step.ineq,
+        step.ineq,
     )
+    return red.with_inequalities(step.ineq)

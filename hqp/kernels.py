@@ -370,18 +370,10 @@ def passive_motion(M, h, Jc, dc):
     ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` at τ = 0 (least-squares force for redundant
     contacts). Returns ``(L, q̈_p, ok)``; ``ok`` False when M is not positive definite."""
     nv = M.shape[0]
-    L = np.zeros((nv, nv))
-    for i in range(nv):  # Cholesky–Banachiewicz, row by row
-        for j in range(i + 1):
-            s = M[i, j]
-            for p in range(j):
-                s -= L[i, p] * L[j, p]
-            if i == j:
-                if not s > 0.0:
-                    return L, np.zeros(nv), False
-                L[i, i] = math.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
+    for i in range(nv):
+        if not M[i, i] > 0.0:
+            return np.zeros((nv, nv)), np.zeros(nv), False
+    L = np.linalg.cholesky(M)  # LAPACK potrf; raises LinAlgError when not positive definite
     m = Jc.shape[0]
     rhs = np.empty((nv, m + 1))
     rhs[:, 0] = h
@@ -421,3 +413,84 @@ def _chol_solve(L, Y):
         for c in range(m):
             Z[i, c] *= d
     return Z
+
+
+@njit(cache=True)
+def shift_inequalities(C, lower, upper, x, B0):
+    """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
+    ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
+    ``1 + |bound|`` (as :meth:`hqp.inequalities.Inequalities.violation`; −inf without rows)."""
+    y = C @ x
+    m = C.shape[0]
+    lo = np.empty(m)
+    up = np.empty(m)
+    worst = -np.inf
+    for i in range(m):
+        lo[i] = lower[i] - y[i]
+        up[i] = upper[i] - y[i]
+        if np.isfinite(upper[i]):
+            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
+        if np.isfinite(lower[i]):
+            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
+    return C @ B0, lo, up, worst
+
+
+@njit(cache=True)
+def hierarchy_rows(CB, lo, up, rows, offsets, ranks, A, bl, bu, big):
+    """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the inequalities (a row with no
+    component in δ — fixed by the equalities — becomes a free dummy row, so that the row count
+    never changes), then each level's reduced rows with the target 0. Bounds are clipped to
+    ``±big`` (the solver's infinity)."""
+    m, n = CB.shape
+    scale = 0.0
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += CB[i, j] * CB[i, j]
+        scale = max(scale, s)
+    floor = 1e-24 * max(1.0, scale)
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += CB[i, j] * CB[i, j]
+        if s > floor:
+            A[i] = CB[i]
+            bl[i] = max(lo[i], -big)
+            bu[i] = min(up[i], big)
+        else:
+            A[i] = 0.0
+            A[i, 0] = 1.0
+            bl[i] = -big
+            bu[i] = big
+    row = m
+    for k in range(ranks.shape[0]):
+        r = ranks[k]
+        for i in range(r):
+            A[row] = rows[offsets[k] + i]
+            bl[row] = 0.0
+            bu[row] = 0.0
+            row += 1
+    return row
+
+
+@njit(cache=True)
+def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations, scale):
+    """Write contact rows that are constant in their contact frame (:class:`hqp.families.
+    ContactRows`): entry ``e`` puts ``s L_f Rᵀ`` (and ``s L_τ Rᵀ`` when ``torque[e]``) at rows
+    ``rows[e]…`` and columns ``cols[e]…`` of ``C``, with R the rotation of contact
+    ``blocks[e]``; ``L_f``, ``L_τ`` stack every entry's local rows (``counts[e]`` each)."""
+    src = 0
+    for e in range(rows.shape[0]):
+        R = rotations[blocks[e]]
+        r0, c0 = rows[e], cols[e]
+        for i in range(counts[e]):
+            for j in range(3):
+                f = 0.0
+                t = 0.0
+                for p in range(3):
+                    f += Lf[src + i, p] * R[j, p]
+                    t += Lt[src + i, p] * R[j, p]
+                C[r0 + i, c0 + j] = scale * f
+                if torque[e]:
+                    C[r0 + i, c0 + 3 + j] = scale * t
+        src += counts[e]

@@ -277,7 +277,16 @@ class StepLayout:
         """
         rotations, corners = self._contacts(kin)
         self._dynamics(kin)
-        step = StepData(kin, t, self.blocks, rotations, self._T, self._T_offset, self.scale)
+        step = StepData(
+            kin,
+            t,
+            self.blocks,
+            rotations,
+            self._T,
+            self._T_offset,
+            self.scale,
+            np.array(rotations) if rotations else np.zeros((0, 3, 3)),
+        )
         C, lower, upper = self._C, self._lower, self._upper
         for family, rows in zip(self.families, self._family_rows, strict=True):
             family.fill(step, C[rows], lower[rows], upper[rows])

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import kernels
+
 if TYPE_CHECKING:
     from scenarios.kinematics import Kinematics
 
@@ -33,6 +35,7 @@ class StepData:
         rotations: Each contact frame's rotation in the world (3 × 3), as ``blocks``.
         T, t0: Torques ``τ = T x + t0`` (N·m).
         scale: Force scaling s (kg): a contact force is ``s·y``.
+        rotation_stack: ``rotations`` as one array (contacts × 3 × 3).
     """
 
     kin: Kinematics
@@ -42,7 +45,7 @@ class StepData:
     T: np.ndarray
     t0: np.ndarray
     scale: float
-    extra: dict = field(default_factory=dict)
+    rotation_stack: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
 
 
 class Family:
@@ -78,20 +81,38 @@ class ContactRows(Family):
 
     Each entry holds rows ``L_f f_local + L_τ τ_local`` on a contact's local force (and
     torque) at its frame origin; in the world-aligned variables they are
-    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation — two small products per entry and
-    step. Subclasses fill ``self._entries`` with ``(first row, column in x, block index, L_f,
-    L_τ or None)`` and set the bounds in :meth:`setup`."""
+    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation (:func:`hqp.kernels.
+    rotate_contact_rows`, one compiled call per step). Subclasses call :meth:`_add` for each
+    entry and set the bounds in :meth:`setup`."""
 
     group = "contact"
 
     def __init__(self) -> None:
         self._entries: list[tuple[int, int, int, np.ndarray, np.ndarray | None]] = []
+        self._table: tuple | None = None
+
+    def _add(self, row: int, col: int, block: int, Lf: np.ndarray, Lt: np.ndarray | None):
+        """Rows ``row…`` act on the contact variables at column ``col`` of contact ``block``:
+        ``L_f`` on its force, ``L_τ`` on its torque (None: a 3D force)."""
+        self._entries.append((row, col, block, Lf, Lt))
+        self._table = None
+
+    def _compiled(self) -> tuple:
+        if self._table is None:
+            e = self._entries
+            self._table = (
+                np.array([r for r, *_ in e], dtype=np.int64),
+                np.array([c for _, c, *_ in e], dtype=np.int64),
+                np.array([b for _, _, b, *_ in e], dtype=np.int64),
+                np.array([Lf.shape[0] for *_, Lf, _ in e], dtype=np.int64),
+                np.vstack([Lf for *_, Lf, _ in e]),
+                np.vstack([np.zeros_like(Lf) if Lt is None else Lt for *_, Lf, Lt in e]),
+                np.array([Lt is not None for *_, Lt in e]),
+            )
+        return self._table
 
     def fill(self, step: StepData, C, lower, upper) -> None:
-        s = step.scale
-        for row, col, index, Lf, Lt in self._entries:
-            Rt = step.rotations[index].T
-            r = Lf.shape[0]
-            C[row : row + r, col : col + 3] = (s * Lf) @ Rt
-            if Lt is not None:
-                C[row : row + r, col + 3 : col + 6] = (s * Lt) @ Rt
+        rows, cols, blocks, counts, Lf, Lt, torque = self._compiled()
+        kernels.rotate_contact_rows(
+            C, rows, cols, blocks, counts, Lf, Lt, torque, step.rotation_stack, step.scale
+        )

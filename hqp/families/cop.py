@@ -33,7 +33,7 @@ class CentreOfPressure(ContactRows):
             py = np.array([0.0, z, 0.0, 1.0, 0.0, 0.0])
             fz = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
             L = np.vstack([px - x1 * fz, x0 * fz - px, py - y1 * fz, y0 * fz - py])
-            self._entries.append((4 * r, b.start, index, L[:, :3].copy(), L[:, 3:].copy()))
+            self._add(4 * r, b.start, index, L[:, :3].copy(), L[:, 3:].copy())
             self._frames.append(b.contact.frame)
 
     @property

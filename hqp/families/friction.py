@@ -42,7 +42,7 @@ class FrictionPyramid(ContactRows):
             if unilateral:
                 local.append(np.array([[0.0, 0.0, 1.0]]))
             L = np.vstack(local)
-            self._entries.append((row, col, block, L, None))
+            self._add(row, col, block, L, None)
             self._labels.append(label)
             self._min_force.append(contact.min_force * share)
             row += L.shape[0]

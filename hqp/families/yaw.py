@@ -27,7 +27,7 @@ class YawMoment(ContactRows):
         for r, (index, b) in enumerate(soles):
             mu = b.contact.friction * np.cos(np.pi / facets)
             L = yaw_rows(b.contact.sole.scaled(scale), np.eye(3), mu)
-            self._entries.append((8 * r, b.start, index, L[:, :3].copy(), L[:, 3:].copy()))
+            self._add(8 * r, b.start, index, L[:, :3].copy(), L[:, 3:].copy())
             self._frames.append(b.contact.frame)
 
     @property
