@@ -128,7 +128,7 @@ class Cascade:
         rank_tol: float = 1e-9,
         qp_regularization: float = 1e-10,
         feasibility_tol: float = 1e-9,
-        relaxation: float = 1e-7,
+        relaxation: float = 1e-10,
         active_tol: float = 1e-5,
         fallback: Backend | None = None,
         active_set_guess: bool = True,

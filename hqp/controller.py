@@ -365,6 +365,8 @@ class HQPController:
             if self.hierarchical is not None:
                 res = self.hierarchical.solve(red, damping)
                 if res.ok:
+                    if not damping:  # strict: exact on the solver's active set
+                        res.delta = red.polish(res.delta, rank_tol=self.options.rank_tol)
                     return res
             return self.cascade.solve(red, kinds, damping)
 

@@ -54,7 +54,7 @@ class HierarchicalDaqp:
     """
 
     name = "hidaqp"
-    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-4, "iter_limit": 2000}
+    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-6, "iter_limit": 2000}
 
     def __init__(self, settings: Mapping[str, float] | None = None) -> None:
         import daqp
@@ -62,7 +62,6 @@ class HierarchicalDaqp:
         self._daqp = daqp
         self.settings = {**self.DEFAULTS, **(settings or {})}
         self._models: dict = {}
-        self._damped = False
 
     def solve(
         self, red: Reduced, damping: Mapping[int, float] | None = None, *, cold: bool = False
@@ -83,21 +82,15 @@ class HierarchicalDaqp:
             ineq.C, ineq.lower, ineq.upper, red.rows, red.offsets, ranks, A, bl, bu, _INF
         )
         model.update(A=A, bupper=bu, blower=bl)
-        rho = self.settings["rho_soft"]
-        if damping or self._damped:
-            weights[:] = rho
-            row = ineq.size
-            for k, r in enumerate(ranks):
-                if k in damping:
-                    weights[row : row + r] = damping[k]
-                row += r
-            self._damped = bool(damping)
-            model.soft_weights(rho_l=weights, rho_u=weights)
+        # The strict weight first (a level is met up to rho_soft relative); where DAQP's
+        # levels fail with it (about 7% of the bench's states: its LDP gets ill-conditioned),
+        # once more from scratch with the weight 100 times larger.
+        rho = self.settings["rho_soft"] * (100.0 if cold else 1.0)
+        self._weights(red, damping, rho, weights)
+        model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
         iterations = int(info["iterations"])
         if flag not in (1, 2) and not cold:
-            # The previous step's working set does not fit this step (e.g. an overdetermined
-            # start): once more from scratch.
             self._models.pop(key, None)
             retry = self.solve(red, damping, cold=True)
             retry.iterations += iterations
@@ -115,6 +108,17 @@ class HierarchicalDaqp:
             iterations,
             time.perf_counter() - t_start,
         )
+
+    def _weights(
+        self, red: Reduced, damping: Mapping[int, float], rho: float, out: np.ndarray
+    ) -> None:
+        """Per-row soft weights: ``rho`` for a strict level, λ_k² for a damped one."""
+        out[:] = rho
+        row = red.ineq.size
+        for k, r in enumerate(red.ranks):
+            if k in damping:
+                out[row : row + r] = damping[k]
+            row += r
 
     def _setup(self, key, red: Reduced):
         """A DAQP model and its row buffers for one problem shape (the inequality rows, then
@@ -152,8 +156,6 @@ class HierarchicalDaqp:
         )
         model.settings = dict(self.settings)
         weights = np.full(rows, self.settings["rho_soft"])
-        model.soft_weights(rho_l=weights, rho_u=weights)
-        self._damped = False
         entry = (model, A, bl, bu, weights)
         self._models = {key: entry}  # structures rarely change: keep the latest
         return entry

@@ -89,6 +89,61 @@ class Reduced:
         """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
         return self.closed_violation
 
+    def polish(self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6) -> np.ndarray:
+        """The exact strict optimum on the active set of an approximate one.
+
+        A hierarchical solver that meets its levels up to a bias (DAQP's soft weights) finds
+        the active rows; with those rows held at their bounds, the equality hierarchy has the
+        same optimum (at the true optimum the active rows are at their bounds, and near it
+        the others do not matter: the problem is convex), so its closed form
+        (:func:`hqp.kernels.closed_form` in δ) is the optimum to rounding. Kept only when it
+        satisfies every row and no level is worse; otherwise ``delta`` is returned.
+
+        Args:
+            delta: The approximate optimum.
+            rank_tol: As the closed-form pass.
+            tol: Rows within ``tol·(1 + |bound|)`` of a bound are active; the polished point
+                may exceed a bound by ``tol·1e-3`` relative.
+
+        The comparison is lexicographic: the first level whose residual clearly differs
+        decides. A level may come out a little worse (``100·tol`` relative) without deciding:
+        the approximation met the levels above it only up to its bias, which left that level
+        a little more room; a wrong active set shows as a violated row or a clearly worse
+        level.
+        """
+        ineq = self.ineq
+        if not ineq.size:
+            return delta
+        y = ineq.C @ delta
+        with np.errstate(invalid="ignore"):
+            up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
+            lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
+        if not (up | lo).any():
+            return delta
+        zero = np.zeros(self.rows.shape[0])
+        for _ in range(3):  # rows the polished point violates join the active set
+            active = up | lo
+            E = np.ascontiguousarray(ineq.C[active])
+            e = np.where(up, ineq.upper, ineq.lower)[active]
+            polished = kernels.closed_form(E, e, self.rows, zero, self.offsets, rank_tol, False)[0]
+            y = ineq.C @ polished
+            scale = 1e-3 * tol
+            with np.errstate(invalid="ignore"):
+                over = y - ineq.upper > scale * (1.0 + np.abs(ineq.upper))
+                under = ineq.lower - y > scale * (1.0 + np.abs(ineq.lower))
+            if not (over.any() or under.any()):
+                break
+            up, lo = up | over, (lo | under) & ~(up | over)
+        else:
+            return delta
+        for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
+            before, after = self.residual(k, delta), self.residual(k, polished)
+            if after < before - tol * (1.0 + before):
+                break
+            if after > before + 100.0 * tol * (1.0 + before):
+                return delta
+        return polished
+
 
 def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
     """The closed-form pass of a step (see the module docstring)."""
