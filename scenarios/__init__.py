@@ -39,6 +39,7 @@ _EXPORTS = {
     "Simulator": "sim",
     "Stack": "stack",
     "State": "stack",
+    "AngularMomentumTask": "tasks",
     "ComTask": "tasks",
     "ConstraintSpec": "tasks",
     "EffortTask": "tasks",
@@ -53,9 +54,11 @@ _EXPORTS = {
     "Sphere": "tasks",
     "Task": "tasks",
     "TaskTerm": "tasks",
+    "balance_tasks": "tasks",
 }
 
 __all__ = [
+    "AngularMomentumTask",
     "ComTask",
     "Command",
     "ConstraintSpec",
@@ -92,6 +95,7 @@ __all__ = [
     "TaskTerm",
     "Waypoints",
     "available_robots",
+    "balance_tasks",
     "library_names",
     "load_robot",
     "load_scenario",

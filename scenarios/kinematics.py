@@ -35,6 +35,7 @@ class Kinematics:
         self._jac: dict[int, np.ndarray] = {}
         self._drift: dict[int, np.ndarray] = {}
         self._gravity: np.ndarray | None = None
+        self._centroidal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Compute M, h, CoM, joint Jacobians and frame placements at ``(q, v)``."""
@@ -56,6 +57,7 @@ class Kinematics:
         self._jac.clear()
         self._drift.clear()
         self._gravity = None
+        self._centroidal = None
 
     # -- CoM ----------------------------------------------------------------------------------
     @property
@@ -103,3 +105,18 @@ class Kinematics:
         if self._gravity is None:
             self._gravity = pin.computeGeneralizedGravity(self.model, self.data, self.q).copy()
         return self._gravity
+
+    # -- centroidal momentum ------------------------------------------------------------------
+    def centroidal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A_G, Ȧ_G v, h_G)``: the centroidal momentum matrix (6 × nv), its drift (6) and
+        the momentum ``h_G = A_G v`` (6), ``[linear (kg·m/s); angular (kg·m²/s)]`` about the
+        centre of mass, world axes (Orin, Goswami, Lee, "Centroidal dynamics of a humanoid
+        robot", Autonomous Robots 2013; pinocchio's ``ccrba`` and
+        ``computeCentroidalMomentumTimeVariation`` at q̈ = 0). Computed on first use."""
+        if self._centroidal is None:
+            model, data = self.model, self.data
+            Ag = pin.ccrba(model, data, self.q, self.v).copy()
+            hg = data.hg.vector.copy()
+            pin.computeCentroidalMomentumTimeVariation(model, data, self.q, self.v, self._zero)
+            self._centroidal = (Ag, data.dhg.vector.copy(), hg)
+        return self._centroidal

@@ -45,6 +45,7 @@ from .policies import Gains
 from .robot import Robot, load_robot
 from .stack import Stack, State
 from .tasks import (
+    AngularMomentumTask,
     ComTask,
     ConstraintSpec,
     EffortTask,
@@ -91,6 +92,7 @@ _MOTION = {"name", "kind", "priority", "weight", "target", "trajectory"} | _GAIN
 # The keys of each kind: the arguments of its constructor.
 _TASK_KEYS = {
     "com": _MOTION | {"axes"},
+    "angular_momentum": _MOTION | {"axes"},
     "position": _MOTION | {"frame"},
     "orientation": _MOTION | {"frame"},
     "pose": _MOTION | {"frame"},
@@ -731,7 +733,8 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSp
     r = _Reader(file, raw, prefix, _TASK_KEYS[kind])
     name = r.get("name", str, "a task name")
     constraint = kind in ("joint_limits", "obstacle")
-    args: dict[str, Any] = {"gains": _parse_gains(r, 400.0 if constraint else 100.0)}
+    default_kp = 400.0 if constraint else 10.0 if kind == "angular_momentum" else 100.0
+    args: dict[str, Any] = {"gains": _parse_gains(r, default_kp)}
     if not constraint:
         args["priority"] = r.integer("priority", 1, expected="an integer >= 1")
         args["weight"] = r.number("weight", 1.0)
@@ -739,8 +742,8 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSp
         args["target"] = _parse_target(r)
         args["trajectory"] = _parse_trajectory(r)
     cls: type[Task] | type[ConstraintSpec]
-    if kind == "com":
-        cls = ComTask
+    if kind in ("com", "angular_momentum"):
+        cls = ComTask if kind == "com" else AngularMomentumTask
         args["axes"] = r.get("axes", str, "a subset of 'xyz'", "xyz")
     elif kind in _FRAME_TASKS:
         cls = _FRAME_TASKS[kind]

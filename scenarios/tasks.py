@@ -271,6 +271,79 @@ class ComTask(Task):
         return kin.Jcom[r], kin.com_drift[r], kin.com[r].copy()
 
 
+class AngularMomentumTask(Task):
+    """Centroidal angular momentum ``k_G`` along ``axes`` (kg·m²/s, about the centre of mass,
+    world axes): a momentum (velocity-level) task. Its rows are those of the centroidal
+    momentum matrix, ``k_G = A_G,k v`` and ``k̇_G = A_G,k q̈ + Ȧ_G,k v`` (N·m; Orin, Goswami,
+    Lee, Autonomous Robots 2013), and its policy is first-order: ``k̇_ref = k̇_des + kp (k_des −
+    k_G)``, ``kp`` the damping rate (1/s). The goal is ``k_des = 0`` (momentum damping, as in
+    the momentum-based balance of Lee and Goswami, Autonomous Robots 2012) unless a target
+    says otherwise; a trajectory offsets it over time (its velocity is the feed-forward k̇_des).
+
+    Paired with the COG it keeps a balance task from spinning the upper body for the last
+    fraction of a COG acceleration the contacts cannot give (:func:`balance_tasks`).
+    ``TaskTerm.x`` is ``k_G``, ``velocity`` is ``k_G`` too (``J v``) and ``error`` is
+    ``k_des − k_G``.
+    """
+
+    kind = "angular_momentum"
+
+    def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
+        if (
+            not isinstance(axes, str)
+            or not axes
+            or any(a not in _AXES for a in axes)
+            or len(set(axes)) != len(axes)
+        ):
+            raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
+        self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
+        self._rows = [3 + _AXES[a] for a in self.axes]
+        kwargs.setdefault("gains", Gains(kp=10.0))
+        super().__init__(name, **kwargs)
+
+    @property
+    def dim(self) -> int:
+        return len(self._rows)
+
+    def _coordinates(self, kin):
+        Ag, drift, h = kin.centroidal()
+        r = self._rows
+        return Ag[r], drift[r], h[r].copy()
+
+    def _anchor_from(self, kin: Kinematics) -> np.ndarray:
+        if self.target is None:
+            return np.zeros(self.dim)
+        if self.target.absolute is not None:
+            return self.target.values
+        return self._coordinates(kin)[2] + self.target.values
+
+    def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
+        if self._anchor is None:
+            self.start(kin)
+        J, drift, k = self._coordinates(kin)
+        offset, k_dot_des, _ = self._trajectory(t)
+        k_des = self._desired(offset)
+        error = k_des - k
+        a_ref = k_dot_des + self.gains.kp * error
+        return TaskTerm(self.name, J, drift, a_ref, error, k, k, k_des)
+
+
+def balance_tasks(
+    *, priority: int = 1, com_kp: float = 400.0, momentum_kp: float = 10.0, **com
+) -> list[Task]:
+    """The recommended balance level: the COG over the feet (``ComTask`` on x, y, eq. 2.88)
+    and centroidal angular-momentum damping (:class:`AngularMomentumTask`), at one priority.
+
+    A COG acceleration beyond what the contacts allow (friction, CoP) then costs momentum
+    instead of taking it: the strict hierarchy can no longer buy the last fraction of the
+    COG task by spinning the upper body. ``com`` goes to the ``ComTask`` (target,
+    trajectory, weight...)."""
+    return [
+        ComTask("balance", axes="xy", priority=priority, gains=Gains(kp=com_kp), **com),
+        AngularMomentumTask("momentum", priority=priority, gains=Gains(kp=momentum_kp)),
+    ]
+
+
 class FrameTask(Task):
     """Base of the tasks on one robot frame (position, orientation, pose, gaze)."""
 
@@ -869,6 +942,7 @@ TASK_KINDS: dict[str, type[Task] | type[ConstraintSpec]] = {
     cls.kind: cls
     for cls in (
         ComTask,
+        AngularMomentumTask,
         PositionTask,
         OrientationTask,
         PoseTask,

@@ -25,6 +25,7 @@ from scenarios import (
     State,
     SurfaceContact,
     Target,
+    balance_tasks,
 )
 
 from .helpers import random_state, robot_named
@@ -44,6 +45,14 @@ def _tasks(robot, kind):
             ),
             OrientationTask("torso", frame=torso, priority=3),
             PostureTask("posture", priority=4, pose="stand"),
+        ]
+    if kind == "balance":  # the recommended balance level: COG and momentum damping
+        return [
+            *balance_tasks(priority=1, target=Target(relative=(0.02, -0.01))),
+            PositionTask(
+                "hand", frame=hand, priority=2, target=Target(relative=(0.05, -0.05, 0.1))
+            ),
+            PostureTask("posture", priority=3, pose="stand"),
         ]
     if kind == "effort":  # the effort criterion (4.44) as the lowest posture
         return [
@@ -79,7 +88,7 @@ def rel(a, b):
 
 @pytest.mark.parametrize("robot_name", ["g1", "talos"])
 @pytest.mark.parametrize("support", ["double", "single", "free"])
-@pytest.mark.parametrize("kind", ["four_levels", "rank_deficient", "effort"])
+@pytest.mark.parametrize("kind", ["four_levels", "rank_deficient", "effort", "balance"])
 def test_hqp_reproduces_the_analytic_controller(robot_name, support, kind):
     robot = robot_named(robot_name)
     rng = np.random.default_rng(hash((robot_name, support, kind)) % 2**32)

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from scenarios import (
+    AngularMomentumTask,
     ComTask,
     Gains,
     GazeTask,
@@ -21,6 +22,7 @@ from scenarios import (
     Stack,
     SurfaceContact,
     Target,
+    balance_tasks,
 )
 from scenarios.errors import InvalidInput, UnknownFrame, UnknownJoint
 from scenarios.tasks import ObstacleTask
@@ -220,3 +222,58 @@ def test_trajectories_reject_non_finite_values():
         Sine(amplitude=(float("nan"),), frequency=1.0)
     with pytest.raises(InvalidInput, match="finite"):
         Waypoints(times=(0.0, 1.0), points=((0.0,), (float("inf"),)))
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+def test_angular_momentum_rows_by_finite_differences_and_link_sums(robot_name):
+    """k_G = J v (linear in v: FD over v gives J), J̇ v is d/dt (J v) at q̈ = 0 (FD along the
+    motion), and k_G equals the sum over the links of I_i ω_i + m_i (c_i − c) × ċ_i, computed
+    here from pinocchio's link velocities independently of the centroidal routines."""
+    robot = robot_named(robot_name)
+    model = robot.pin_model
+    rng = np.random.default_rng(5)
+    task = AngularMomentumTask("momentum")
+    Stack(robot, [task])
+    kin, kp, km = Kinematics(robot), Kinematics(robot), Kinematics(robot)
+    data = model.createData()
+    for _ in range(4):
+        q, v = random_state(robot, rng)
+        kin.update(q, v)
+        J, drift, k = task._coordinates(kin)
+        delta = rng.normal(size=robot.nv)
+        kp.update(q, v + EPS * delta)
+        km.update(q, v - EPS * delta)
+        fd = (task._coordinates(kp)[2] - task._coordinates(km)[2]) / (2 * EPS)
+        np.testing.assert_allclose(fd, J @ delta, atol=1e-6)
+        kp.update(pin.integrate(model, q, EPS * v), v)
+        km.update(pin.integrate(model, q, -EPS * v), v)
+        fd = (task._coordinates(kp)[2] - task._coordinates(km)[2]) / (2 * EPS)
+        np.testing.assert_allclose(fd, drift, atol=1e-5)
+        pin.forwardKinematics(model, data, q, v)
+        com = pin.centerOfMass(model, data, q)
+        total = np.zeros(3)
+        for i in range(1, model.njoints):
+            oMi, inertia = data.oMi[i], model.inertias[i]
+            c = oMi.act(inertia.lever)
+            twist = data.v[i]  # local frame of joint i
+            omega = oMi.rotation @ twist.angular
+            c_dot = oMi.rotation @ (twist.linear + np.cross(twist.angular, inertia.lever))
+            I_world = oMi.rotation @ inertia.inertia @ oMi.rotation.T
+            total += I_world @ omega + inertia.mass * np.cross(c - com, c_dot)
+        np.testing.assert_allclose(k, total, atol=1e-9)
+
+
+def test_momentum_damping_reference_and_balance_level(g1):
+    """k̇_ref = kp (k_des − k); the default goal is zero momentum; balance_tasks puts the COG
+    and the momentum damping at one priority."""
+    tasks = balance_tasks(priority=2, momentum_kp=8.0)
+    Stack(g1, tasks)
+    assert [t.priority for t in tasks] == [2, 2]
+    kin = Kinematics(g1)
+    q, v = random_state(g1, np.random.default_rng(9))
+    kin.update(q, v)
+    term = tasks[1].evaluate(kin, 0.0)
+    np.testing.assert_allclose(term.a_ref, -8.0 * term.x)
+    held = AngularMomentumTask("held", target=Target(relative=(0.0, 0.0, 0.0)))
+    Stack(g1, [held])
+    np.testing.assert_allclose(held.evaluate(kin, 0.0).a_ref, 0.0, atol=1e-12)
