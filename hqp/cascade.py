@@ -16,7 +16,7 @@ Each level first tries its closed-form least-squares step; when that point satis
 inequality it is optimal for the level (it is the unconstrained optimum and feasible), else the
 level becomes a QP in ``w`` (backend by name, :mod:`hqp.solvers`) — no equality constraints,
 warm-started. A damped level (the robust hierarchy, :mod:`hqp.robust`) minimizes
-``‖P w − r‖² + λ²‖δ + B w‖²`` instead: the same machinery on the stacked rows ``[P; λI]``, while
+``‖P w − r‖² + λ²‖δ + B w − δ_ref‖²`` instead: the same machinery on the stacked rows ``[P; λI]``, while
 only ``P`` shrinks the basis.
 
 This is the reference solver (and the path of every per-level QP backend); the default
@@ -149,6 +149,7 @@ class Cascade:
         red: Reduced,
         kinds: Sequence[str],
         damping: Mapping[int, float] | None = None,
+        reference: np.ndarray | None = None,
     ) -> CascadeResult:
         """The lexicographic optimum of ``red``.
 
@@ -159,8 +160,10 @@ class Cascade:
                 vertices (friction, CoP and yaw rows meeting), where the exact active-set
                 fallback goes first and a failure keeps the point of the level above.
             damping: Level index → λ² of its damped least squares (robust hierarchy).
+            reference: The point (δ) a damped level is damped toward (0 when None).
         """
-        return self._run(red, kinds, damping or {})
+        ref = np.zeros(red.n) if reference is None else np.asarray(reference, float)
+        return self._run(red, kinds, damping or {}, ref)
 
     def _guess(self, P, r, C, lower, upper, lo, up, w_free, max_iter: int = 8, start=None):
         """A small primal-dual active-set loop started from the rows the unconstrained
@@ -279,7 +282,7 @@ class Cascade:
             return w, False
         return wp, True
 
-    def _run(self, red: Reduced, kinds, damping: Mapping[int, float]) -> CascadeResult:
+    def _run(self, red: Reduced, kinds, damping: Mapping[int, float], ref) -> CascadeResult:
         ineq = red.ineq
         n = red.n
         delta = np.zeros(n)
@@ -297,10 +300,10 @@ class Cascade:
             P_task = R @ B
             r_task = -(R @ delta)
             lam2 = float(damping.get(k, 0.0))
-            if lam2 > 0.0:  # damped least squares toward x_c: rows [P; λI]
+            if lam2 > 0.0:  # damped least squares toward the reference: rows [P; λI]
                 lam = math.sqrt(lam2)
                 P = np.vstack([P_task, lam * np.eye(r_dim)])
-                r = np.concatenate([r_task, -lam * (B.T @ delta)])
+                r = np.concatenate([r_task, -lam * (B.T @ (delta - ref))])
             else:
                 P, r = P_task, r_task
             threshold = self.rank_tol * max(_fro(R), 1e-300)

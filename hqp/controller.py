@@ -109,7 +109,7 @@ class HQPOptions:
     """
 
     hierarchy: str = "robust"
-    robust_damping: float = 0.1
+    robust_damping: float = 1.0
     robust_tol: float = 1e-4
     mode: str = "strict"
     priority_weights: Mapping[int, float] | None = None
@@ -361,14 +361,15 @@ class HQPController:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
 
-        def run(damping, red=red):
+        def run(damping, reference=None, red=red):
             if self.hierarchical is not None:
-                res = self.hierarchical.solve(red, damping)
-                if res.ok:
-                    if not damping:  # strict: exact on the solver's active set
-                        res.delta = red.polish(res.delta, rank_tol=self.options.rank_tol)
+                res = self.hierarchical.solve(red, damping, reference)
+                trusted = res.ok
+                if res.ok and not damping:  # strict: exact on the solver's active set
+                    res.delta, trusted = red.polish(res.delta, rank_tol=self.options.rank_tol)
+                if trusted:
                     return res
-            return self.cascade.solve(red, kinds, damping)
+            return self.cascade.solve(red, kinds, damping, reference)
 
         blocked = Blocked()
         if self.options.hierarchy == "robust" and self.options.mode == "strict":

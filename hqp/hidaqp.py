@@ -54,7 +54,7 @@ class HierarchicalDaqp:
     """
 
     name = "hidaqp"
-    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-6, "iter_limit": 2000}
+    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-4, "iter_limit": 2000}
 
     def __init__(self, settings: Mapping[str, float] | None = None) -> None:
         import daqp
@@ -63,12 +63,27 @@ class HierarchicalDaqp:
         self.settings = {**self.DEFAULTS, **(settings or {})}
         self._models: dict = {}
 
+    ATTEMPTS = 3
+
     def solve(
-        self, red: Reduced, damping: Mapping[int, float] | None = None, *, cold: bool = False
+        self,
+        red: Reduced,
+        damping: Mapping[int, float] | None = None,
+        reference: np.ndarray | None = None,
+        *,
+        attempt: int = 0,
     ) -> HierarchyResult:
         """The lexicographic optimum δ of ``red``; ``damping`` maps a level index to the λ²
-        of its damped least squares (the strict level otherwise). The previous step's working
-        set is the warm start, unless ``cold``."""
+        of its damped least squares toward ``reference`` (δ; 0 when None), the strict level
+        otherwise. The reference is the base cost ``½‖δ − reference‖²`` that every level sees
+        with its weight.
+
+        The first attempt starts from the previous step's working set with the strict weight
+        ``rho_soft`` (a level is met up to ``rho_soft`` relative). Where DAQP's levels fail
+        with it (its LDP gets ill-conditioned on thin feasible sets: 7% of the bench's
+        states, half of a μ = 0.08 floor's), the next attempts start from scratch with the
+        weight 100 and 10⁴ times larger; the controller then polishes the point on its active
+        set (:meth:`hqp.hierarchy.Reduced.polish`), which removes that bias."""
         t_start = time.perf_counter()
         damping = damping or {}
         ineq = red.ineq
@@ -77,22 +92,28 @@ class HierarchicalDaqp:
         entry = self._models.get(key)
         if entry is None:
             entry = self._setup(key, red)
+            if entry is None:  # DAQP refused the problem (e.g. a dependent start)
+                return HierarchyResult(
+                    None, False, "setup failed", 0, time.perf_counter() - t_start
+                )
         model, A, bl, bu, weights = entry
         kernels.hierarchy_rows(
             ineq.C, ineq.lower, ineq.upper, red.rows, red.offsets, ranks, A, bl, bu, _INF
         )
-        model.update(A=A, bupper=bu, blower=bl)
-        # The strict weight first (a level is met up to rho_soft relative); where DAQP's
-        # levels fail with it (about 7% of the bench's states: its LDP gets ill-conditioned),
-        # once more from scratch with the weight 100 times larger.
-        rho = self.settings["rho_soft"] * (100.0 if cold else 1.0)
+        f = np.zeros(red.n) if reference is None else -np.asarray(reference, float)
+        if model.update(f=f, A=A, bupper=bu, blower=bl) < 0:
+            self._models.pop(key, None)
+            if attempt + 1 < self.ATTEMPTS:
+                return self.solve(red, damping, reference, attempt=attempt + 1)
+            return HierarchyResult(None, False, "update failed", 0, time.perf_counter() - t_start)
+        rho = self.settings["rho_soft"] * 100.0**attempt
         self._weights(red, damping, rho, weights)
         model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
         iterations = int(info["iterations"])
-        if flag not in (1, 2) and not cold:
+        if flag not in (1, 2) and attempt + 1 < self.ATTEMPTS:
             self._models.pop(key, None)
-            retry = self.solve(red, damping, cold=True)
+            retry = self.solve(red, damping, reference, attempt=attempt + 1)
             retry.iterations += iterations
             return retry
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not
@@ -122,7 +143,8 @@ class HierarchicalDaqp:
 
     def _setup(self, key, red: Reduced):
         """A DAQP model and its row buffers for one problem shape (the inequality rows, then
-        each level's reduced rows; the break points mark the levels)."""
+        each level's reduced rows; the break points mark the levels), or None when DAQP
+        refuses it."""
         m, n = red.ineq.size, red.n
         breaks = [m]
         for r in red.ranks:
@@ -145,7 +167,7 @@ class HierarchicalDaqp:
             _INF,
         )
         model = self._daqp.Model()
-        model.setup(
+        flag, _ = model.setup(
             np.eye(n),
             np.zeros(n),
             A,
@@ -154,6 +176,8 @@ class HierarchicalDaqp:
             np.zeros(rows, dtype=np.intc),
             break_points=np.array(breaks, np.intc),
         )
+        if flag < 0:  # an unusable model: soft_weights or solve on it would crash DAQP
+            return None
         model.settings = dict(self.settings)
         weights = np.full(rows, self.settings["rho_soft"])
         entry = (model, A, bl, bu, weights)

@@ -89,15 +89,17 @@ class Reduced:
         """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
         return self.closed_violation
 
-    def polish(self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6) -> np.ndarray:
+    def polish(
+        self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
+    ) -> tuple[np.ndarray, bool]:
         """The exact strict optimum on the active set of an approximate one.
 
         A hierarchical solver that meets its levels up to a bias (DAQP's soft weights) finds
         the active rows; with those rows held at their bounds, the equality hierarchy has the
         same optimum (at the true optimum the active rows are at their bounds, and near it
         the others do not matter: the problem is convex), so its closed form
-        (:func:`hqp.kernels.closed_form` in δ) is the optimum to rounding. Kept only when it
-        satisfies every row and no level is worse; otherwise ``delta`` is returned.
+        (:func:`hqp.kernels.closed_form` in δ) is the optimum to rounding. Rows the polished
+        point violates join the active set (up to three rounds).
 
         Args:
             delta: The approximate optimum.
@@ -105,21 +107,24 @@ class Reduced:
             tol: Rows within ``tol·(1 + |bound|)`` of a bound are active; the polished point
                 may exceed a bound by ``tol·1e-3`` relative.
 
-        The comparison is lexicographic: the first level whose residual clearly differs
-        decides. A level may come out a little worse (``100·tol`` relative) without deciding:
-        the approximation met the levels above it only up to its bias, which left that level
-        a little more room; a wrong active set shows as a violated row or a clearly worse
-        level.
+        Returns:
+            ``(delta, trusted)``. The comparison with ``delta`` is lexicographic, level by
+            level: a level may come out a little worse (``100·tol`` relative) without
+            deciding — the approximation met the levels above it only up to its bias, which
+            left that level a little more room. When the polished point is clearly worse the
+            approximation is kept; when it is clearly *better* (by ``1e-3`` relative) the
+            approximation had missed a level, so its active set is not to be trusted either:
+            ``trusted`` is False and the caller should solve the step another way.
         """
         ineq = self.ineq
         if not ineq.size:
-            return delta
+            return delta, True
         y = ineq.C @ delta
         with np.errstate(invalid="ignore"):
             up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
             lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
         if not (up | lo).any():
-            return delta
+            return delta, True
         zero = np.zeros(self.rows.shape[0])
         for _ in range(3):  # rows the polished point violates join the active set
             active = up | lo
@@ -135,14 +140,16 @@ class Reduced:
                 break
             up, lo = up | over, (lo | under) & ~(up | over)
         else:
-            return delta
+            return delta, True
         for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
             before, after = self.residual(k, delta), self.residual(k, polished)
+            if after < before - 1e-3 * (1.0 + before):
+                return polished, False
             if after < before - tol * (1.0 + before):
                 break
             if after > before + 100.0 * tol * (1.0 + before):
-                return delta
-        return polished
+                return delta, True
+        return polished, True
 
 
 def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:

@@ -440,7 +440,9 @@ def hierarchy_rows(CB, lo, up, rows, offsets, ranks, A, bl, bu, big):
     """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the inequalities (a row with no
     component in δ — fixed by the equalities — becomes a free dummy row, so that the row count
     never changes), then each level's reduced rows with the target 0. Bounds are clipped to
-    ``±big`` (the solver's infinity)."""
+    ``±big`` (the solver's infinity). A degenerate interval (a joint whose position bound
+    meets its viability bound, Del Prete §IV) is opened by 1e-9 relative: DAQP takes equal
+    bounds for an equality and refuses a start with dependent ones."""
     m, n = CB.shape
     scale = 0.0
     for i in range(m):
@@ -457,6 +459,11 @@ def hierarchy_rows(CB, lo, up, rows, offsets, ranks, A, bl, bu, big):
             A[i] = CB[i]
             bl[i] = max(lo[i], -big)
             bu[i] = min(up[i], big)
+            gap = 1e-9 * (1.0 + abs(bl[i]))
+            if bu[i] - bl[i] < gap:
+                mid = 0.5 * (bl[i] + bu[i])
+                bl[i] = mid - gap
+                bu[i] = mid + gap
         else:
             A[i] = 0.0
             A[i, 0] = 1.0

@@ -34,6 +34,8 @@ import numpy as np
 
 from .hierarchy import Reduced
 
+RELEASED = 1e8  # the soft weight of a level left out: its rows count 1e-8 as much as δ
+
 
 @dataclass
 class Blocked:
@@ -111,8 +113,13 @@ def solve_robust(
     found = blocked_levels(red, strict.delta, kinds, b, tol=tol)
     if not found.levels:
         return strict, found
-    found.damping = damping_weights(red, found.levels, damping)
-    robust = solve(found.damping)
+    # The highest blocked level is damped toward what the hierarchy does without it (the
+    # levels below it, strict); the levels below are then solved strictly.
+    first = found.levels[0]
+    released = solve({first: RELEASED})
+    reference = released.delta if released.ok else None
+    found.damping = damping_weights(red, [first], damping)
+    robust = solve(found.damping, reference)
     if not robust.ok:
         found.damping = {}
         return strict, found
