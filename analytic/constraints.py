@@ -59,36 +59,50 @@ class LockBook:
     """The hysteresis memory of joint locks across control steps."""
 
     locks: dict[tuple[str, int], Lock] = field(default_factory=dict)
+    # Per watched task: (task, q indices, v indices, lower, upper) — constants of the robot.
+    _zones: dict[str, tuple] = field(default_factory=dict, repr=False)
 
     def clear(self) -> None:
         """Forget every lock."""
         self.locks.clear()
 
+    def _zone_data(self, kin: Kinematics, task: JointLimitsTask) -> tuple:
+        got = self._zones.get(task.name)
+        if got is None or got[0] is not task:
+            idx = task.joint_indices
+            lo, hi = task.limits()
+            nq_base = kin.model.nq - kin.robot.n
+            nv_base = kin.model.nv - kin.robot.n
+            got = (task, nq_base + idx, nv_base + idx, lo, hi)
+            self._zones[task.name] = got
+        return got
+
     def update(self, kin: Kinematics, tasks: Sequence[JointLimitsTask]) -> None:
         """Activate locks of joints entering their zone (5.31): q within ``margin`` of a hard
         limit and moving toward it, or already past the lock position; drop locks of joints
         that left the zone or whose task is gone."""
-        names = {t.name for t in tasks}
-        for key in [k for k in self.locks if k[0] not in names]:
-            del self.locks[key]
-        nq_base = kin.model.nq - kin.robot.n
-        nv_base = kin.model.nv - kin.robot.n
+        if self.locks:
+            names = {t.name for t in tasks}
+            for key in [k for k in self.locks if k[0] not in names]:
+                del self.locks[key]
         for task in tasks:
-            idx = task.joint_indices
-            lo, hi = task.limits()
-            q = kin.q[nq_base + idx]
-            dq = kin.v[nv_base + idx]
+            _, qi, vi, lo, hi = self._zone_data(kin, task)
+            q = kin.q[qi]
             # Vectorized zone test; only joints in their zone (rare) are visited in Python.
             in_up = q >= hi - task.margin
             in_lo = q <= lo + task.margin
             zone = in_up | in_lo
-            mine = [key for key in self.locks if key[0] == task.name]
+            mine = [key for key in self.locks if key[0] == task.name] if self.locks else ()
             if mine:
-                pos = {int(j): k for k, j in enumerate(idx)}
+                pos = {int(j): k for k, j in enumerate(task.joint_indices)}
                 for key in mine:
                     k = pos.get(key[1])
                     if k is not None and not zone[k]:
                         del self.locks[key]
+            if not zone.any():
+                continue
+            idx = task.joint_indices
+            dq = kin.v[vi]
             for k in np.flatnonzero(zone):
                 j = int(idx[k])
                 key = (task.name, j)
@@ -225,9 +239,11 @@ def constraint_level(
     """Level 0 of (5.6, 5.18): the active joint locks (5.31–5.33), obstacle repulsions
     (5.10–5.13) and self-collision repulsions (5.34–5.36) stacked as one macro constraint
     task, or None when nothing is active."""
-    limit_tasks = {c.name: c for c in constraints if isinstance(c, JointLimitsTask)}
-    obstacles = [c for c in constraints if isinstance(c, ObstacleTask)]
     locks = list(book.locks.values()) if include_locks else []
+    obstacles = [c for c in constraints if isinstance(c, ObstacleTask)]
+    if not (locks or obstacles or self_collision):
+        return None
+    limit_tasks = {c.name: c for c in constraints if isinstance(c, JointLimitsTask)}
     Jl, dl, al, nl = lock_rows(kin, locks, limit_tasks)
     Jo, do, ao, no = obstacle_rows(kin, obstacles, t)
     Jc, dc, ac, nc = self_collision_rows(kin, self_collision)

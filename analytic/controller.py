@@ -23,7 +23,8 @@ from scenarios.tasks import JointLimitsTask
 
 from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .errors import NumericalFailure, StackMismatch
-from .prioritized import LevelSpec, PrioritizedSolution, prioritized_torques, stack_levels
+from .layout import StepLayout, structure_key
+from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
 from .support import Support, support_jacobian
 
 _FEASIBILITY = ("lambda", "jacobian")
@@ -48,16 +49,23 @@ class NullSpaceController:
             as one non-prioritized macro task (2.71); constraints stay on top.
         self_collision: :class:`~analytic.constraints.SelfCollisionPair` s watched as
             top-priority repulsions (5.34–5.36).
-        diagnostics: Compute every level's spectrum (κ(Λ*⁻¹), κ(J*), eigenvalues and exact
-            rank threshold in the reports, as the comparison harness needs). When False
-            (benchmarks), Γ, q̈ and the contact wrenches are the same to round-off and the
-            ranks exact, but ``cond_J``/``cond_Lambda_inv`` are NaN, ``singular_values`` is
-            empty and a full-rank level counts as feasible.
+        diagnostics: Build the per-level reports with every level's spectrum (κ(Λ*⁻¹), κ(J*),
+            eigenvalues and exact rank threshold, as the comparison harness needs). When False
+            (benchmarks), Γ, q̈, the contact wrenches and ``active`` are the same to round-off
+            but ``Command.levels`` is empty (as for ``hqp`` without diagnostics);
+            :attr:`last_solution` still has every level's rank, with NaN condition numbers.
 
     Attributes:
         last_support: :class:`~analytic.support.Support` of the last step.
-        last_solution: :class:`~analytic.prioritized.PrioritizedSolution` of the last step.
+        last_solution: :class:`~analytic.prioritized.PrioritizedSolution` of the last step
+            (its level specs and the support Jacobian are views of the step's fixed layout,
+            overwritten by the next :meth:`compute`).
         locks: The joint-lock memory (:class:`~analytic.constraints.LockBook`).
+
+    The stacked arrays of a step (level Jacobians, drifts, references, Js) are allocated once
+    per stack structure (:class:`~analytic.layout.StepLayout`) and only refilled; everything
+    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`, compiled on
+    the first call, see :meth:`warm_up`).
     """
 
     def __init__(
@@ -97,6 +105,8 @@ class NullSpaceController:
         self.locks = LockBook()
         self.last_support: Support | None = None
         self.last_solution: PrioritizedSolution | None = None
+        self._layout: StepLayout | None = None
+        self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
 
     def reset(self) -> None:
         """Forget the joint-lock hysteresis state (call when a new run starts)."""
@@ -123,26 +133,23 @@ class NullSpaceController:
 
     def task_levels(self, stack: Stack, t: float) -> list[LevelSpec]:
         """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7);
-        an ``EffortTask`` is a criteria-based posture like any other (4.25–4.33, 4.44)."""
-        kin = self.kin
-        levels = []
-        for priority, tasks in stack.levels:
-            Js, drifts, refs, rows = [], [], [], []
-            for task in tasks:
-                term = task.evaluate(kin, t)
-                J, d, a = term.J, term.drift, term.a_ref
-                Js.append(J)
-                drifts.append(np.atleast_1d(d))
-                refs.append(np.atleast_1d(a))
-                rows.append((task.name, J.shape[0]))
-            if len(Js) == 1:  # a single task: copies, without the stacking calls
-                J, d, a = Js[0].copy(), drifts[0].copy(), refs[0].copy()
-            else:
-                J, d, a = np.vstack(Js), np.concatenate(drifts), np.concatenate(refs)
-            levels.append(
-                LevelSpec(priority, tuple(t.name for t in tasks), J, d, a, rows=tuple(rows))
-            )
-        return levels
+        an ``EffortTask`` is a criteria-based posture like any other (4.25–4.33, 4.44).
+        The levels own new arrays."""
+        layout = StepLayout(stack, self.kin.model.nv)
+        layout.fill(self.kin, stack, t)
+        return list(layout.levels.specs)
+
+    def layout(self, stack: Stack) -> StepLayout:
+        """The step's fixed layout for ``stack``'s structure (reused while the structure — the
+        levels' task names and dimensions, the contact frames — stays the same)."""
+        key = (stack.levels, stack.contacts)
+        layout = self._layout
+        if layout is not None and key[0] is self._layout_of[0] and key[1] is self._layout_of[1]:
+            return layout
+        if layout is None or layout.key != structure_key(stack):
+            layout = self._layout = StepLayout(stack, self.kin.model.nv)
+        self._layout_of = key
+        return layout
 
     def compute(self, state: State, stack: Stack) -> Command:
         """One control step: torques, predicted accelerations, contact wrenches, diagnostics.
@@ -165,10 +172,19 @@ class NullSpaceController:
         state.check(self.robot)
         kin = self.kin
         kin.update(state.q, state.v)
-        sup = self.support(stack.contacts)
-        levels = self.task_levels(stack, state.t)
-        if self.hierarchy == "macro" and levels:
-            levels = [stack_levels(levels)]
+        layout = self.layout(stack)
+        layout.fill(kin, stack, state.t)
+        sup = Support(
+            kin.M,
+            kin.h,
+            kin.v,
+            layout.Js,
+            layout.Js_drift,
+            self.robot.n,
+            self.rank_tol,
+            spectrum=self.diagnostics,
+        )
+        levels = layout.macro if self.hierarchy == "macro" else layout.levels
 
         limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
         self.locks.update(kin, limit_tasks)
@@ -177,17 +193,17 @@ class NullSpaceController:
         top = constraint_level(
             kin, stack.constraints, self.locks, state.t, self_collision=self.self_collision
         )
-        all_levels = ([top] if top is not None else []) + levels
+        if top is not None:
+            levels = levels.with_top(top)
         sol = prioritized_torques(
             sup,
-            all_levels,
+            levels,
             rank_tol=self.rank_tol,
             keep_null_spaces=self.keep_null_spaces,
             diagnostics=self.diagnostics,
         )
-        tau = sol.Gamma
-        qdd = sup.qdd(tau)
-        if not (np.isfinite(tau.sum()) and np.isfinite(qdd.sum())):
+        tau, qdd = sol.Gamma, sol.qdd
+        if not (math.isfinite(tau.sum()) and math.isfinite(qdd.sum())):
             raise NumericalFailure("Γ or q̈")
         forces = sup.contact_force(tau)
         wrenches = {}
@@ -195,12 +211,18 @@ class NullSpaceController:
         for c in stack.contacts:
             f = forces[row : row + c.dim]
             row += c.dim
-            wrenches[c.frame] = f.copy() if c.dim == 6 else np.concatenate([f, np.zeros(3)])
-        reports = [self._report(ls, qdd) for ls in sol.levels]
+            wrenches[c.frame] = f if c.dim == 6 else np.concatenate([f, np.zeros(3)])
+        reports = []
+        if self.diagnostics:
+            off = levels.offsets
+            reports = [
+                self._report(ls, sol.achieved[off[k] : off[k + 1]])
+                for k, ls in enumerate(sol.levels)
+            ]
         self.last_support, self.last_solution = sup, sol
         active = top.active if top is not None else ()
         return Command(
-            tau=tau.copy(),
+            tau=tau,
             qdd=qdd,
             contact_wrenches=wrenches,
             levels=reports,
@@ -209,8 +231,17 @@ class NullSpaceController:
             solve_time=time.perf_counter() - t0,
         )
 
+    def warm_up(self, stack: Stack, state: State) -> float:
+        """Compile the kernels (or load them from numba's cache) by one step at ``state``,
+        forgetting its lock memory afterwards. Returns the seconds it took (the first-call
+        cost that benchmarks report apart from the per-step figures)."""
+        t0 = time.perf_counter()
+        self.compute(state, stack)
+        self.reset()
+        return time.perf_counter() - t0
+
     # -----------------------------------------------------------------------------------------
-    def _release_locks(self, sup, kin, stack, levels, t) -> None:
+    def _release_locks(self, sup, kin, stack, levels: StackedLevels, t) -> None:
         """Hysteresis release (§5.1.2): solve without the locks; a locked joint whose unlocked
         acceleration points away from its limit (and which is not moving toward it) is freed."""
         top = constraint_level(
@@ -224,11 +255,11 @@ class NullSpaceController:
         # Only Γ of the trial is used: no spectra needed.
         trial = prioritized_torques(
             sup,
-            ([top] if top is not None else []) + levels,
+            levels.with_top(top) if top is not None else levels,
             rank_tol=self.rank_tol,
             diagnostics=False,
         )
-        qdd = sup.qdd(trial.Gamma)
+        qdd = trial.qdd
         nv_base = kin.model.nv - self.robot.n
         free = []
         for key, lock in self.locks.locks.items():
@@ -237,9 +268,9 @@ class NullSpaceController:
                 free.append(key)
         self.locks.release(free)
 
-    def _report(self, ls, qdd: np.ndarray) -> LevelReport:
+    def _report(self, ls, achieved: np.ndarray) -> LevelReport:
+        """The level's report; ``achieved`` is its J q̈ + J̇v."""
         spec = ls.spec
-        achieved = spec.J @ qdd + spec.drift
         err = achieved - spec.a_ref
         residuals = {}
         row = 0
@@ -249,7 +280,7 @@ class NullSpaceController:
             row += m
         full = ls.rank == spec.dim
         kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J
-        feasible = bool(full and not kappa > self.cond_cutoff)  # κ is NaN without diagnostics
+        feasible = bool(full and not kappa > self.cond_cutoff)
         notes = []
         if ls.rank == 0:
             status = "degraded"
@@ -282,7 +313,7 @@ class NullSpaceController:
             iterations=0,
             solve_time=0.0,
             residuals=residuals,
-            singular_values=ls.Lambda.eigenvalues.copy() if self.diagnostics else np.zeros(0),
+            singular_values=ls.Lambda.eigenvalues.copy(),
             rank_threshold=ls.Lambda.threshold,
             note="; ".join(notes),
         )

@@ -14,26 +14,27 @@ reference acceleration a_ref_k. The torque is Γ = Σ_k J*ᵀ_{k|prec(k)} F_k (3
 The pseudo-inverse drops eigenvalues of Λ*⁻¹ at or below ``rank_tol·‖J_k A⁻¹ J_kᵀ‖₂``: a level
 partly or fully determined by higher ones then gets the Euclidean least-squares acceleration
 in its reachable directions, and higher levels are untouched.
+
+The recursion runs in one compiled kernel (:func:`analytic.kernels.recursion_kernel`) over the
+levels stacked in one array (:class:`StackedLevels`); the controller keeps that array across
+steps (:mod:`analytic.layout`) and only refills its numbers.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import NumericalFailure
-from .linalg import (
-    SMALL_EIGEN,
-    PsdInverse,
-    condition_top,
-    eigvals_desc,
-    psd_norm_bounds,
-    psd_pinv,
-    spectral_norm_sym,
-)
+from .kernels import recursion_kernel
+from .linalg import PsdInverse, condition_top, eigvals_desc, spectral_norm_sym
 from .support import Support
+
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
 
 
 @dataclass
@@ -82,8 +83,10 @@ class LevelSolution:
         cond_J: κ(J*_{k|prec(k)}) over the kept rank (3.41).
         cond_Lambda_inv: κ(Λ*⁻¹_{k|prec(k)}) over the kept rank (3.42, 5.25).
         scale: ‖J_k A⁻¹ J_kᵀ‖₂, the reference of the rank threshold (without diagnostics an
-            upper bound, ‖J_k A⁻¹ J_kᵀ‖_F, unless the exact value was needed).
+            upper bound, ‖A⁻¹‖_F ‖J_k‖_F², unless the exact value was needed).
         N: N*_{k|prec(k)} = I − J̄* J* (3.33), kept only on request.
+
+    The arrays are views of the step's stacked results (one allocation per step).
     """
 
     spec: LevelSpec
@@ -103,18 +106,108 @@ class LevelSolution:
         return self.Lambda.rank
 
 
-@dataclass
 class PrioritizedSolution:
-    """Γ and the per-level quantities; ``N_prec`` is N*_prec after the last level (4.3)."""
+    """Γ and the per-level quantities of one step.
 
-    Gamma: np.ndarray
-    levels: list[LevelSolution]
-    N_prec: np.ndarray
+    Attributes:
+        Gamma: Γ (n, N·m).
+        qdd: q̈ = B Γ + q̈_passive (2.29).
+        achieved: The levels' task accelerations J q̈ + J̇v, rows stacked as the levels.
+        N_prec: N*_prec after the last level (4.3), n × n, formed on first access as
+            I − Σ_k J̄*_k J*_{k|prec(k)} (3.40).
+        levels: One :class:`LevelSolution` per level, built on first access (with the
+            spectra when the solution was computed with ``diagnostics``).
+    """
+
+    def __init__(self, support, stacked, raw, *, rank_tol: float, diagnostics: bool) -> None:
+        _, self.Gamma, self.qdd, self.achieved, *self._raw = raw
+        self._support, self._stacked = support, stacked
+        self._rank_tol, self._diagnostics = rank_tol, diagnostics
+        self._levels: list[LevelSolution] | None = None
+        self._N_prec: np.ndarray | None = None
+
+    @property
+    def N_prec(self) -> np.ndarray:
+        if self._N_prec is None:
+            JJ, LL = self._raw[0], self._raw[2]
+            JbarT = JJ[2].copy()
+            off = self._stacked.offsets
+            r1 = int(off[-1])
+            if r1:  # the last non-empty level's J̄*ᵀ = Λ* J*_{k|prec} Φ* (not kept by the kernel)
+                r0 = int(off[off < r1].max())
+                JbarT[r0:r1] = LL[0, r0:r1, r0:r1] @ JJ[1, r0:r1] @ self._support.Phi
+            self._N_prec = np.eye(self._support.n) - JbarT.T @ JJ[1]
+        return self._N_prec
+
+    @property
+    def levels(self) -> list[LevelSolution]:
+        if self._levels is None:
+            self._levels = _level_solutions(
+                self._stacked, self._raw, self._support.Ainv, self._rank_tol, self._diagnostics
+            )
+        return self._levels
+
+
+@dataclass
+class StackedLevels:
+    """Levels stacked row-wise for the compiled recursion: level k owns the rows
+    ``offsets[k]:offsets[k+1]`` of ``J``, ``drift``, ``a_ref`` and ``f_extra``.
+
+    ``a_ref`` holds the motion part Ωm a_ref of hybrid levels and ``f_extra`` their force part
+    Ωf F_ref (2.68); both are the plain reference and 0 for the others. The controller fills
+    the arrays of one instance in place at every step (:mod:`analytic.layout`); the
+    ``specs`` then are views of them.
+    """
+
+    specs: tuple[LevelSpec, ...]
+    J: np.ndarray
+    drift: np.ndarray
+    a_ref: np.ndarray
+    f_extra: np.ndarray
+    offsets: np.ndarray
+
+    @classmethod
+    def of(cls, levels: Sequence[LevelSpec], nv: int) -> StackedLevels:
+        """Stack ``levels`` (highest priority first) into new arrays."""
+        specs = tuple(levels)
+        offsets = np.zeros(len(specs) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([s.dim for s in specs])
+        if not specs:
+            z = np.zeros(0)
+            return cls(specs, np.zeros((0, nv)), z, z, z, offsets)
+        a_ref, f_extra = [], []
+        for s in specs:
+            if s.Omega_f is None:
+                a_ref.append(np.atleast_1d(s.a_ref))
+                f_extra.append(np.zeros(s.dim))
+            else:  # hybrid force/position control (2.68)
+                a_ref.append(s.a_ref - s.Omega_f @ s.a_ref)
+                f_extra.append(s.Omega_f @ s.F_ref)
+        return cls(
+            specs,
+            np.ascontiguousarray(np.vstack([s.J for s in specs]), dtype=float),
+            np.concatenate([np.atleast_1d(s.drift) for s in specs]).astype(float),
+            np.concatenate(a_ref).astype(float),
+            np.concatenate(f_extra).astype(float),
+            offsets,
+        )
+
+    def with_top(self, top: LevelSpec) -> StackedLevels:
+        """A new stack with ``top`` (the constraint level, no hybrid part) above these."""
+        m = top.dim
+        return StackedLevels(
+            (top, *self.specs),
+            np.vstack([top.J, self.J]),
+            np.concatenate([top.drift, self.drift]),
+            np.concatenate([top.a_ref, self.a_ref]),
+            np.concatenate([np.zeros(m), self.f_extra]),
+            np.concatenate([[0], self.offsets + m]).astype(np.int64),
+        )
 
 
 def prioritized_torques(
     support: Support,
-    levels: Sequence[LevelSpec],
+    levels: Sequence[LevelSpec] | StackedLevels,
     *,
     rank_tol: float = 1e-10,
     keep_null_spaces: bool = False,
@@ -124,91 +217,106 @@ def prioritized_torques(
 
     Args:
         support: The support quantities at this state.
-        levels: Levels, highest priority first.
+        levels: Levels, highest priority first (or already stacked).
         rank_tol: Eigenvalues of Λ*⁻¹_{k|prec(k)} ≤ rank_tol·‖J_k A⁻¹ J_kᵀ‖₂ count as zero.
         keep_null_spaces: Store N*_{k|prec(k)} (3.33) in each level (for checks of A.1).
-        diagnostics: Compute each level's spectrum now (κ(Λ*⁻¹), κ(J*), eigenvalues for the
-            reports). When False, Γ is the same (the rank is certified by a pivoted Cholesky
-            factor, falling back to the eigen decomposition) but ``cond_J`` and
-            ``cond_Lambda_inv`` are NaN and the eigenvalues are computed only if accessed.
+        diagnostics: Compute each level's spectrum (κ(Λ*⁻¹), κ(J*), eigenvalues and the exact
+            rank threshold for the reports). When False, Γ and the ranks are the same (the
+            rank is certified by a Cholesky factor, falling back to the eigen decomposition)
+            but ``cond_J`` and ``cond_Lambda_inv`` are NaN, ``scale`` and the threshold are
+            upper bounds unless the eigen route was taken, and the eigenvalues are computed
+            only if accessed.
 
     Returns:
-        The :class:`PrioritizedSolution` (Γ in N·m, actuated-joint order).
+        The :class:`PrioritizedSolution` (Γ in N·m, actuated-joint order); its ``qdd`` and
+        ``achieved`` are q̈ = B Γ + q̈_passive and the levels' J q̈ + J̇v (stacked rows).
+
+    Raises:
+        NumericalFailure: A level's control force is not finite.
     """
-    n = support.n
-    Phi = support.Phi
-    N_prec = None  # N*_prec(1) = I (not formed: products with it are skipped)
-    Gamma = np.zeros(n)
+    stacked = levels if isinstance(levels, StackedLevels) else StackedLevels.of(levels, support.nv)
+    raw = recursion_kernel(
+        support._K,
+        support.Ainv,
+        support.Phi,
+        support.Phi_inv.inverse,
+        stacked.J,
+        stacked.offsets,
+        stacked.drift,
+        stacked.a_ref,
+        stacked.f_extra,
+        float(rank_tol),
+        bool(keep_null_spaces),
+    )
+    failed = raw[0]
+    if failed >= 0:
+        spec = stacked.specs[failed]
+        raise NumericalFailure(
+            f"the control force of level {spec.priority} ({', '.join(spec.tasks)})",
+            "check the task's reference acceleration and gains",
+        )
+    return PrioritizedSolution(support, stacked, raw, rank_tol=rank_tol, diagnostics=diagnostics)
+
+
+def _level_solutions(
+    stacked: StackedLevels, raw: list, Ainv: np.ndarray, rank_tol: float, diagnostics: bool
+) -> list[LevelSolution]:
+    """The :class:`LevelSolution` s of the recursion's stacked outputs ``raw`` (views)."""
+    JJ, F, LL, G, info, N_levels = raw
+    Jstar, Jprio, Lam, Lam_inv = JJ[0], JJ[1], LL[0], LL[1]
+    ranks, thresholds, scales = info[0].astype(int).tolist(), info[1], info[2]
     out: list[LevelSolution] = []
-    # One product J @ [SNs-bar | B | q̈_passive | A⁻¹] per level instead of four.
-    K = np.hstack([support.SNs_bar, support.B, support.qdd_passive[:, None], support.Ainv])
-    for spec in levels:
-        J = spec.J
-        JK = J @ K
-        Jstar = JK[:, :n]  # (3.5)
-        JB = JK[:, n : 2 * n]
-        Jqdd_passive = JK[:, 2 * n]
-        JAJ = JK[:, 2 * n + 1 :] @ J.T  # J A⁻¹ Jᵀ
-        Jprio = Jstar if N_prec is None else Jstar @ N_prec  # (3.14)
-        JpPhi = Jprio @ Phi
-        Lambda_inv = JpPhi @ Jprio.T  # (3.19)
-        if diagnostics or spec.dim <= SMALL_EIGEN:
-            scale = spectral_norm_sym(JAJ) if spec.dim else 0.0
-            Lam = psd_pinv(Lambda_inv, scale, rank_tol)
-        else:
-            bounds = psd_norm_bounds(JAJ)
-            Lam = psd_pinv(
-                Lambda_inv,
-                lambda JAJ=JAJ: spectral_norm_sym(JAJ),
-                rank_tol,
-                spectrum=False,
-                scale_bounds=bounds,
+    off = stacked.offsets.tolist()
+    nan = math.nan
+    keep = N_levels.shape[0] > 0
+    for k, spec in enumerate(stacked.specs):
+        r0, r1 = off[k], off[k + 1]
+        rank = ranks[k]
+        block = Lam_inv[r0:r1, r0:r1]
+        if diagnostics:
+            J = spec.J
+            Lambda, scale, sigma, cond_J = _spectrum(
+                Lam[r0:r1, r0:r1], block, J @ Ainv @ J.T, Jprio[r0:r1], rank, rank_tol
             )
-            scale = Lam.threshold / rank_tol if rank_tol > 0 else bounds[1]
-        # (3.26)–(3.28): Λ*(a_ref − J̇v − J q̈_passive − J A⁻¹(SNs)ᵀ Σ Γ_i)
-        comp = -spec.drift - Jqdd_passive - JB @ Gamma  # μ*, p*, higher Γ_i
-        if spec.Omega_f is None:
-            F = Lam.inverse @ (spec.a_ref + comp)
-        else:  # hybrid force/position control (2.68)
-            a_m = spec.a_ref - spec.Omega_f @ spec.a_ref
-            F = Lam.inverse @ (a_m + comp) + spec.Omega_f @ spec.F_ref
-        Gk = Jprio.T @ F  # (3.20)
-        if not np.isfinite(Gk.sum()):  # one reduction: NaN/inf anywhere propagates
-            raise NumericalFailure(
-                f"the control force of level {spec.priority} ({', '.join(spec.tasks)})",
-                "check the task's reference acceleration and gains",
-            )
-        Gamma = Gamma + Gk
-        Jbar = JpPhi.T @ Lam.inverse  # (3.36)
-        Nk_term = Jbar @ Jprio
-        N_prec = (np.eye(n) if N_prec is None else N_prec) - Nk_term  # (3.40)
-        if not diagnostics:
-            sigma = np.zeros(0)
-            cond_J = float("nan")
-        elif spec.dim and Lam.rank:
-            # Singular values of J*_{k|prec(k)} from the eigenvalues of J* J*ᵀ (m × m).
-            ev = eigvals_desc(Jprio @ Jprio.T)
-            sigma = np.sqrt(np.maximum(ev, 0.0))
-            cond_J = condition_top(sigma, Lam.rank)
+            cond_Lambda_inv = Lambda.condition
         else:
-            sigma = np.zeros(0)
-            cond_J = float("inf")
+            Lambda = PsdInverse(Lam[r0:r1, r0:r1], rank, None, float(thresholds[k]), None, block)
+            scale, sigma, cond_J, cond_Lambda_inv = float(scales[k]), _EMPTY, nan, nan
         out.append(
             LevelSolution(
                 spec=spec,
-                Jstar=Jstar,
-                Jprio=Jprio,
-                Lambda=Lam,
-                F=F,
-                Gamma=Gk,
+                Jstar=Jstar[r0:r1],
+                Jprio=Jprio[r0:r1],
+                Lambda=Lambda,
+                F=F[r0:r1],
+                Gamma=G[k],
                 cond_J=cond_J,
-                cond_Lambda_inv=Lam.condition if diagnostics else float("nan"),
+                cond_Lambda_inv=cond_Lambda_inv,
                 scale=scale,
                 singular_values=sigma,
-                N=(np.eye(n) - Nk_term) if keep_null_spaces else None,
+                N=N_levels[k] if keep else None,
             )
         )
-    return PrioritizedSolution(Gamma, out, np.eye(n) if N_prec is None else N_prec)
+    return out
+
+
+def _spectrum(Lam, Lambda_inv, JAJ, Jprio, rank: int, rank_tol: float):
+    """A level's diagnostics: (the :class:`PsdInverse` with eigenvalues and the exact
+    threshold rank_tol·‖J A⁻¹ Jᵀ‖₂, that scale, σ(J*_{k|prec(k)}), κ(J*_{k|prec(k)}) (3.41))."""
+    m = Lambda_inv.shape[0]
+    if m == 0:
+        return PsdInverse(Lam, 0, _EMPTY, 0.0, np.zeros((0, 0)), Lambda_inv), 0.0, _EMPTY, math.inf
+    eigenvalues = np.maximum(eigvals_desc(Lambda_inv), 0.0)
+    scale = spectral_norm_sym(JAJ)
+    threshold = rank_tol * max(scale, 0.0)
+    if not threshold > 0.0:
+        threshold = np.finfo(float).tiny
+    Lambda = PsdInverse(Lam, rank, eigenvalues, threshold, None, Lambda_inv)
+    if not rank:
+        return Lambda, scale, _EMPTY, math.inf
+    # Singular values of J*_{k|prec(k)} from the eigenvalues of J* J*ᵀ (m × m).
+    sigma = np.sqrt(np.maximum(eigvals_desc(Jprio @ Jprio.T), 0.0))
+    return Lambda, scale, sigma, condition_top(sigma, rank)
 
 
 def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: float = 1e-10):

@@ -14,17 +14,27 @@ SNs-bar = S̄ = [−A_bb⁻¹ A_br; I] (6.29), J* = J S̄ the free-floating Jaco
 the prioritized law of :mod:`analytic.prioritized` is then (6.52–6.73). The CoM Jacobian
 satisfies J_com S̄ = 0: the CoM is uncontrollable and its level reports rank 0.
 
-All matrices are dense numpy arrays; ``A`` is factored once per step (Cholesky) and every
-``A⁻¹ X`` product is a triangular solve.
+All matrices are dense numpy arrays computed by one compiled kernel (:func:`support_kernel`,
+numba): ``A`` is factored once per step (Cholesky), A⁻¹ formed from the factor, and Φ*⁺ is
+inverted on the complement of its known null space (the internal-force directions, see
+:func:`phi_pinv`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dpotrs
 
 from .errors import NumericalFailure
-from .linalg import PsdInverse, _fro, chol_inverse, psd_pinv, spectral_norm_sym
+from .kernels import chol_solve, support_kernel
+from .linalg import PsdInverse, eigvals_desc, psd_pinv, spectral_norm_sym
+
+# Failures of :func:`support_kernel` (status codes) and what they mean.
+_FAILURES = {
+    1: ("the mass matrix Cholesky factor", "A is not positive definite at this q"),
+    2: ("the support Jacobian or its drift", "check the contact frames and the state"),
+    3: ("Λs", "the contact Jacobians are degenerate at this state"),
+    4: ("Φ*", "check the state (q, v)"),
+}
 
 
 class Support:
@@ -38,19 +48,25 @@ class Support:
         Js_drift: J̇s v (ms), classical accelerations at q̈ = 0 (m/s², rad/s²).
         n_actuated: Number of actuated joints n (S = [0_{n×(nv−n)} I_n]).
         rank_tol: Relative threshold of the pseudo-inverses of Λs⁻¹ and Φ*.
+        spectrum: Compute Φ*'s eigenvalues now, with the exact rank threshold (diagnostics);
+            otherwise on first access of ``Phi_inv.eigenvalues`` and ``Phi_inv.threshold`` is
+            an upper bound of the exact threshold.
 
     Attributes:
         Ainv: A⁻¹ from the Cholesky factor (formed once per step, symmetric).
         Lambda_s: Support inertia Λs = (Js A⁻¹ Jsᵀ)⁻¹ (2.22), ms × ms (pseudo-inverse when the
             contacts are redundant, e.g. several point contacts on one link).
         Jbar_s: Dynamically consistent inverse J̄s = A⁻¹ Jsᵀ Λs (2.23), nv × ms.
-        Ns: Support null space Ns = I − J̄s Js (2.25), nv × nv.
+        Ns: Support null space Ns = I − J̄s Js (2.25), nv × nv (formed on first access).
         B: A⁻¹ (S Ns)ᵀ = Ns A⁻¹ Sᵀ (nv × n): the map from torques to accelerations.
         Phi: Φ* = S Ns A⁻¹ (S Ns)ᵀ (2.42), n × n.
         Phi_inv: Thresholded pseudo-inverse of Φ* (:class:`PsdInverse`).
         SNs_bar: Support-consistent inverse of S Ns, A⁻¹(S Ns)ᵀ Φ*⁺ (2.40), nv × n; in free
-            flight equal to S̄ = [−A_bb⁻¹ A_br; I] (6.29).
+            flight equal to S̄ = [−A_bb⁻¹ A_br; I] (6.29) (formed on first access).
         qdd_passive: q̈ at Γ = 0, −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) (nv).
+
+    Raises:
+        NumericalFailure: A quantity is not finite (A not positive definite, NaN in the state).
     """
 
     def __init__(
@@ -69,72 +85,60 @@ class Support:
         n = int(n_actuated)
         self.nv, self.n, self.rank_tol = nv, n, rank_tol
         self.A, self.h = A, h
-        # A⁻¹ from the Cholesky factor (LAPACK potrf/potri), once per step: every later A⁻¹X
-        # is a product.
-        got = chol_inverse(A) if np.isfinite(A.sum()) else None
-        if got is None:
-            raise NumericalFailure(
-                "the mass matrix Cholesky factor", "A is not positive definite at this q"
-            )
-        self.Ainv, self._chol = got
-        self.Js = Js
-        self.Js_drift = Js_drift
-        ms = Js.shape[0]
-        self.ms = ms
+        self.Js, self.Js_drift = Js, Js_drift
+        self.ms = Js.shape[0]
+        (
+            status,
+            self._chol,
+            self.Ainv,
+            self._Lambda_s_inv,
+            self.Lambda_s,
+            self.Jbar_s,
+            self.Phi,
+            Phi_pinv,
+            rank,
+            threshold,
+            self._force0,
+            self._K,
+        ) = support_kernel(
+            np.ascontiguousarray(A, dtype=float),
+            np.ascontiguousarray(h, dtype=float),
+            np.ascontiguousarray(Js, dtype=float),
+            np.ascontiguousarray(Js_drift, dtype=float),
+            n,
+            float(rank_tol),
+        )
+        if status:
+            raise NumericalFailure(*_FAILURES[status])
+        K = self._K  # [B | q̈_passive]
+        self.B, self.qdd_passive = K[:, :n], K[:, n]
+        eigenvalues = None
+        if spectrum:
+            eigenvalues = np.maximum(eigvals_desc(self.Phi), 0.0)
+            threshold = rank_tol * float(eigenvalues[0]) or np.finfo(float).tiny
+        self.Phi_inv = PsdInverse(Phi_pinv, int(rank), eigenvalues, threshold, None, self.Phi)
         self._Lambda_s_pinv: PsdInverse | None = None
-        if ms:
-            AinvJsT = self.Ainv @ Js.T  # nv × ms
-            Lambda_s_inv = Js @ AinvJsT
-            self._Lambda_s_inv = Lambda_s_inv
-            independent = False
-            if spectrum:
-                self._Lambda_s_pinv = psd_pinv(Lambda_s_inv, None, rank_tol)
-                independent = self._Lambda_s_pinv.rank == ms
-                got = chol_inverse(Lambda_s_inv) if independent else None
-            else:
-                # Full rank certified by the Cholesky inverse itself: λ_min ≥ 1/‖Λs‖_F and
-                # ‖Λs⁻¹‖₂ ≤ ‖Λs⁻¹‖_F, so λ_min > 10·rank_tol·‖Λs⁻¹‖₂ keeps every eigenvalue.
-                got = chol_inverse(Lambda_s_inv)
-                if got is not None and not (
-                    1.0 / _fro(got[0]) > 10.0 * rank_tol * _fro(Lambda_s_inv)
-                ):
-                    got = None
-                if got is None:
-                    independent = self.Lambda_s_pinv.rank == ms
-                    got = chol_inverse(Lambda_s_inv) if independent else None
-            if got is not None:
-                # Independent contacts: a Cholesky inverse is more accurate than the eigen
-                # inverse (Js q̈ + J̇s v = 0 then holds to round-off even when Λs⁻¹ is poorly
-                # conditioned).
-                self.Lambda_s = got[0]
-                JbarT, info = dpotrs(got[1], AinvJsT.T, lower=1)
-                if info != 0:
-                    raise NumericalFailure("J̄s", f"LAPACK dpotrs failed (info={info})")
-                self.Jbar_s = JbarT.T  # (2.23)
-            else:  # redundant contacts (e.g. several points on one link): pseudo-inverse
-                self.Lambda_s = self.Lambda_s_pinv.inverse
-                self.Jbar_s = AinvJsT @ self.Lambda_s  # (2.23)
-            self.Ns = np.eye(nv) - self.Jbar_s @ Js  # (2.25)
-            # Support drift force Jsᵀ Λs J̇s v (2.29).
-            self._drift_force = Js.T @ (self.Lambda_s @ Js_drift)
-        else:
-            self.Lambda_s = np.zeros((0, 0))
-            self._Lambda_s_pinv = psd_pinv(self.Lambda_s, 0.0, rank_tol)
-            self.Jbar_s = np.zeros((nv, 0))
-            self.Ns = np.eye(nv)
-            self._drift_force = np.zeros(nv)
-        SNs = self.Ns[nv - n :, :]  # S Ns (n × nv)
-        self.B = self.Ns @ self.Ainv[:, nv - n :]  # A⁻¹ (S Ns)ᵀ = Ns A⁻¹ Sᵀ (2.27), nv × n
-        Phi = SNs @ self.B  # (2.42)
-        self.Phi = 0.5 * (Phi + Phi.T)
-        self.Phi_inv: PsdInverse = psd_pinv(self.Phi, None, rank_tol, spectrum=spectrum)
-        self.SNs_bar = self.B @ self.Phi_inv.inverse  # (2.40)
-        self.qdd_passive = -self.Ainv @ (self.Ns.T @ h + self._drift_force)
+        self._Ns: np.ndarray | None = None
+        self._SNs_bar: np.ndarray | None = None
+
+    @property
+    def Ns(self) -> np.ndarray:
+        """Support null space Ns = I − J̄s Js (2.25), nv × nv (formed on first access)."""
+        if self._Ns is None:
+            self._Ns = np.eye(self.nv) - self.Jbar_s @ self.Js
+        return self._Ns
+
+    @property
+    def SNs_bar(self) -> np.ndarray:
+        """SNs-bar = A⁻¹(S Ns)ᵀ Φ*⁺ = B Φ*⁺ (2.40), nv × n (formed on first access)."""
+        if self._SNs_bar is None:
+            self._SNs_bar = self.B @ self.Phi_inv.inverse
+        return self._SNs_bar
 
     @property
     def Lambda_s_pinv(self) -> PsdInverse:
         """Thresholded eigen pseudo-inverse of Λs⁻¹ (rank = number of independent contact
-        rows); computed on first access when the step did not need it."""
+        rows); computed on first access."""
         if self._Lambda_s_pinv is None:
             self._Lambda_s_pinv = psd_pinv(self._Lambda_s_inv, None, self.rank_tol)
         return self._Lambda_s_pinv
@@ -142,10 +146,9 @@ class Support:
     # -- basic operations ---------------------------------------------------------------------
     def solve(self, X: np.ndarray) -> np.ndarray:
         """A⁻¹ X through the Cholesky factor of A (no explicit inverse)."""
-        out, info = dpotrs(self._chol, X, lower=1)
-        if info != 0:
-            raise NumericalFailure("A⁻¹ X", f"LAPACK dpotrs failed (info={info})")
-        return out
+        X = np.asarray(X, dtype=float)
+        out = chol_solve(self._chol, np.ascontiguousarray(X.reshape(X.shape[0], -1)))
+        return out.reshape(X.shape)
 
     def inertia_scale(self, J: np.ndarray) -> float:
         """‖J A⁻¹ Jᵀ‖₂, the unprojected inverse inertia of a task: the reference magnitude of
@@ -179,9 +182,7 @@ class Support:
         """
         if self.ms == 0:
             return np.zeros(0)
-        rhs = self.h.copy()
-        rhs[self.nv - self.n :] -= tau
-        return self.Jbar_s.T @ rhs - self.Lambda_s @ self.Js_drift
+        return self._force0 - self.Jbar_s[self.nv - self.n :].T @ tau
 
     def contact_force_with_task(self, tau: np.ndarray, J: np.ndarray, Fc: np.ndarray) -> np.ndarray:
         """Reaction forces when a task point also feels a force ``Fc`` (2.55)::

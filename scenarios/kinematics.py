@@ -35,6 +35,11 @@ class Kinematics:
         self._jac: dict[int, np.ndarray] = {}
         self._drift: dict[int, np.ndarray] = {}
         self._gravity: np.ndarray | None = None
+        # Flat indices of the strict lower triangle of M and of their mirrors: crba fills the
+        # upper triangle only, and copying it through cached indices costs ~1 µs (np.triu ~12).
+        low_i, low_j = np.tril_indices(self.model.nv, -1)
+        self._lower = low_i * self.model.nv + low_j
+        self._upper = low_j * self.model.nv + low_i
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Compute M, h, CoM, joint Jacobians and frame placements at ``(q, v)``."""
@@ -45,8 +50,10 @@ class Kinematics:
             raise ShapeError("v", (model.nv,), v.shape)
         self.q = np.array(q, dtype=float)
         self.v = np.array(v, dtype=float)
-        M = pin.crba(model, data, self.q)
-        self.M = np.triu(M) + np.triu(M, 1).T
+        M = np.array(pin.crba(model, data, self.q))  # a new array each step
+        flat = M.ravel()
+        flat[self._lower] = flat[self._upper]
+        self.M = M
         self.h = pin.nonLinearEffects(model, data, self.q, self.v).copy()
         # Second-order kinematics with q̈ = 0: data.a holds the drift accelerations.
         pin.centerOfMass(model, data, self.q, self.v, self._zero)

@@ -29,7 +29,7 @@ class State:
             raise ShapeError("state.q", (robot.nq,), self.q.shape)
         if self.v.shape != (robot.nv,):
             raise ShapeError("state.v", (robot.nv,), self.v.shape)
-        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+        if not (np.isfinite(self.q).all() and np.isfinite(self.v).all()):
             raise InvalidInput("state holds NaN or inf")
 
 

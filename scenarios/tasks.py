@@ -191,6 +191,8 @@ class ComTask(Task):
 
     def _coordinates(self, kin):
         r = self._rows
+        if r[-1] - r[0] + 1 == len(r):  # contiguous axes ("xy", "z"...): views, no gather
+            r = slice(r[0], r[-1] + 1)
         return kin.Jcom[r], kin.com_drift[r], kin.com[r].copy()
 
 
@@ -252,6 +254,8 @@ class OrientationTask(_FrameTask):
     def _desired(self, offset):
         if self._anchor is None:
             raise InvalidInput(f"task {self.name} was evaluated before start()")
+        if self.trajectory is None:  # offset 0: exp3(0) = I
+            return self._anchor.copy()
         return pin.exp3(offset) @ self._anchor
 
     def _error(self, x, x_des):
