@@ -6,6 +6,14 @@ oscillating about the standing pose), and timings are interleaved — at step k 
 controller computes once, in an order rotated with k — so that machine drift hits all alike;
 ratios are taken pair by pair from the same run. TSID (optional, own venv) runs in a
 subprocess and therefore is not interleaved.
+
+Like for like: every row solves the same problem, the standard stack of
+:mod:`compare.peers.stacks` (same tasks, frames, gains, targets, contacts and joint-limit
+constraint) on the same states. What differs is how each controller treats it: the ``hier``
+column says whether the priorities are strict or weights, and ``missing`` lists the
+constraint families of :data:`FAMILIES` the row does not enforce. The first call of each
+controller (numba compiles or loads its kernels there) is timed apart (``1st ms``) and
+excluded from the per-step figures, as are the warm-up steps.
 """
 
 from __future__ import annotations
@@ -14,49 +22,39 @@ import json
 import platform
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from scenarios import (
-    ComTask,
-    Gains,
-    JointLimitsTask,
-    Kinematics,
-    OrientationTask,
-    PositionTask,
-    PostureTask,
-    Robot,
-    Stack,
-    State,
-    SurfaceContact,
-    Target,
-)
+from scenarios import JointLimitsTask, Kinematics, Robot, Stack, State
 from scenarios.scenario import _cached_robot
 
-FRAMES = {
-    "g1": {
-        "rhand": "right_rubber_hand",
-        "lhand": "left_rubber_hand",
-        "torso": "torso_link",
-        "head": "head_link",
-    },
-    "talos": {
-        "rhand": "arm_right_7_link",
-        "lhand": "arm_left_7_link",
-        "torso": "torso_2_link",
-        "head": "head_2_link",
-    },
-}
-FRAMES["talos_full"] = FRAMES["talos"]
-SUPPORTS = ("double", "single", "free")
+from .peers.stacks import SUPPORTS, standard_stack
+
 SCALING = ("analytic", "hqp/proxqp", "floor")  # controllers of the scaling tables
+TABLES = ("main", "levels", "robots", "support")
+# Constraint families of the standard problem: rigid sole contacts, friction pyramids, centre
+# of pressure in the sole, yaw moment in the sole's wrench cone, unilateral normal forces,
+# torque limits, joint position and joint velocity limits.
+FAMILIES = (
+    "contacts",
+    "friction",
+    "cop",
+    "yaw",
+    "unilateral",
+    "torque",
+    "joint_pos",
+    "joint_vel",
+)
 
 
 @dataclass
 class Row:
+    """One benchmark row (µs per control step; ``first_call_ms``: the controller's first
+    call, compilation included, not in the statistics)."""
+
     robot: str
     stack: str
     support: str
@@ -68,41 +66,45 @@ class Row:
     p99_us: float
     max_us: float
     steps: int
+    table: str = "main"
+    first_call_ms: float = float("nan")
+    hierarchy: str = "-"
+    families: list[str] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
 
 
-def standard_tasks(robot: Robot, levels: int = 4) -> list:
-    """COG xy (1), right-hand position (2), torso orientation (3), ... whole-body posture
-    (last), with joint-limit constraints. ``levels`` from 1 to 8 adds tasks before the
-    posture: left-hand position, right-hand orientation, head orientation, COG height."""
-    f = FRAMES[robot.name]
-    pool = [
-        lambda p: ComTask("cog", axes="xy", priority=p, gains=Gains(400.0)),
-        lambda p: PositionTask(
-            "right_hand", frame=f["rhand"], priority=p, target=Target(relative=(0.1, -0.05, 0.1))
-        ),
-        lambda p: OrientationTask("torso", frame=f["torso"], priority=p),
-        lambda p: PositionTask(
-            "left_hand", frame=f["lhand"], priority=p, target=Target(relative=(0.05, 0.05, 0.05))
-        ),
-        lambda p: OrientationTask("right_hand_rot", frame=f["rhand"], priority=p),
-        lambda p: OrientationTask("head", frame=f["head"], priority=p),
-        lambda p: ComTask("cog_z", axes="z", priority=p, gains=Gains(100.0)),
-    ]
-    if not 1 <= levels <= len(pool) + 1:
-        raise ValueError(f"levels must be in 1..{len(pool) + 1}")
-    tasks = [make(i + 1) for i, make in enumerate(pool[: levels - 1])]
-    tasks.append(PostureTask("posture", priority=levels, gains=Gains(30.0), pose="stand"))
-    tasks.append(JointLimitsTask(margin=0.1, lock_offset=0.05))
-    return tasks
+def _missing(families: set[str]) -> list[str]:
+    return [f for f in FAMILIES if f not in families]
 
 
-def contacts_for(robot: Robot, support: str) -> list[SurfaceContact]:
-    soles = list(robot.soles)
-    return {
-        "double": [SurfaceContact(s) for s in soles],
-        "single": [SurfaceContact(soles[0])],
-        "free": [],
-    }[support]
+def families_of(controller, stack: Stack) -> tuple[str, set[str]]:
+    """(hierarchy, constraint families) a controller instance enforces on ``stack``."""
+    from .peers.placo_adapter import PlacoController
+
+    limits = any(isinstance(c, JointLimitsTask) for c in stack.constraints)
+    if isinstance(controller, Floor):
+        return "-", set()
+    if isinstance(controller, PlacoController):
+        # Planar contacts: unilateral, CoP in the rectangle, friction pyramid; no yaw bound.
+        joint_pos, joint_vel, torque = controller.limits
+        on = {"joint_pos": joint_pos, "joint_vel": joint_vel, "torque": torque}
+        return "weighted", {"contacts", "friction", "cop", "unilateral"} | {
+            k for k, v in on.items() if v
+        }
+    options = getattr(controller, "options", None)
+    if options is not None:  # hqp
+        on = {
+            "friction": options.friction,
+            "cop": options.cop,
+            "yaw": options.torsion,
+            "unilateral": options.unilateral,
+            "torque": options.torque_limits,
+            "joint_pos": options.joint_position_limits and limits,
+            "joint_vel": options.joint_velocity_limits,
+        }
+        return options.mode, {"contacts"} | {k for k, v in on.items() if v}
+    # analytic: contacts are equality constraints; joint limits are locks (§5.1).
+    return "strict", {"contacts"} | ({"joint_pos"} if limits else set())
 
 
 def state_sequence(robot: Robot, steps: int, dt: float = 0.002, seed: int = 0) -> list[State]:
@@ -143,9 +145,9 @@ class Floor:
             pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
 
     def _frames(self, stack: Stack) -> list[int]:
-        fids = [self.robot.frame_id(c.frame) for c in stack.contacts]
-        fids += [t._fid for t in stack.tasks if hasattr(t, "_fid")]
-        return fids
+        frames = [c.frame for c in stack.contacts]
+        frames += [t.frame for t in stack.tasks if isinstance(getattr(t, "frame", None), str)]
+        return [self.robot.frame_id(f) for f in frames]
 
 
 def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Callable]:
@@ -193,18 +195,24 @@ def measure(
     warmup: int = 20,
     dt: float = 0.002,
     stack_name: str = "standard",
+    table: str = "main",
 ) -> list[Row]:
-    """Interleaved per-step timings of the given controllers on one configuration."""
+    """Interleaved per-step timings of the given controllers on one configuration; ``table``
+    (one of :data:`TABLES`) is recorded in the rows."""
+    if table not in TABLES:
+        raise ValueError(f"table must be one of {TABLES}, got {table!r}")
     factories = _controllers(robot, controllers, dt)
     states = state_sequence(robot, steps + warmup, dt)
-    instances = {}
-    stacks = {}
+    instances, stacks, first = {}, {}, {}
     for label, factory in factories.items():
         instances[label] = factory()
-        stacks[label] = Stack(robot, standard_tasks(robot, levels), contacts_for(robot, support))
+        stacks[label] = standard_stack(robot, levels=levels, support=support)
         kin = Kinematics(robot)
         kin.update(states[0].q, states[0].v)
         stacks[label].start(kin)
+        started = time.perf_counter()  # compiles (or loads) numba kernels, builds QPs...
+        instances[label].compute(states[0], stacks[label])
+        first[label] = (time.perf_counter() - started) * 1e3
     labels = list(instances)
     times: dict[str, list[float]] = {label: [] for label in labels}
     for k, state in enumerate(states):
@@ -219,6 +227,7 @@ def measure(
     for label in labels:
         us = np.asarray(times[label]) * 1e6
         controller, _, solver = label.partition("/")
+        hierarchy, families = families_of(instances[label], stacks[label])
         rows.append(
             Row(
                 robot.name,
@@ -232,6 +241,11 @@ def measure(
                 float(np.percentile(us, 99)),
                 float(us.max()),
                 len(us),
+                table=table,
+                first_call_ms=first[label],
+                hierarchy=hierarchy,
+                families=[f for f in FAMILIES if f in families],
+                missing=_missing(families) if controller != "floor" else [],
             )
         )
     return rows
@@ -243,6 +257,11 @@ def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
     result = run_tsid_benchmark(robot_name, steps=steps)
     if isinstance(result, str):
         return None, result
+    # Contact6d on the four sole corners: friction, CoP, yaw and unilateral by construction.
+    families = {"contacts", "friction", "cop", "yaw", "unilateral", "torque"}
+    limits = str(result.get("limits", ""))
+    families |= {"joint_pos"} if "position" in limits else set()
+    families |= {"joint_vel"} if "velocity" in limits else set()
     return (
         Row(
             robot_name,
@@ -256,6 +275,10 @@ def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
             float(result.get("p99_us", result["max_us"])),
             float(result["max_us"]),
             int(result["steps"]),
+            table="main",
+            hierarchy="weighted",
+            families=[f for f in FAMILIES if f in families],
+            missing=_missing(families),
         ),
         "",
     )
@@ -303,7 +326,14 @@ def run_benchmark(
         table = [
             row
             for model, options in configs
-            for row in measure(model, controllers=SCALING, steps=small, stack_name=stack, **options)
+            for row in measure(
+                model,
+                controllers=SCALING,
+                steps=small,
+                stack_name=stack,
+                table=section,
+                **options,
+            )
         ]
         echo(format_table(table, title))
         rows += table
@@ -311,16 +341,23 @@ def run_benchmark(
 
 
 def format_table(rows: list[Row], title: str) -> str:
+    """The rows as a text table; ``missing`` lists the families of :data:`FAMILIES` a row
+    does not enforce (``-``: none missing; the floor solves nothing)."""
     lines = [
         f"\n{title}",
         f"{'robot':<11}{'support':<8}{'lvl':>4}  {'controller':<11}{'solver':<17}"
-        f"{'median µs':>10}{'p90 µs':>9}{'p99 µs':>9}{'max µs':>9}{'steps/s':>9}",
+        f"{'median µs':>10}{'p90 µs':>9}{'p99 µs':>9}{'max µs':>9}{'steps/s':>9}"
+        f"{'1st ms':>9}  {'hier':<9}missing",
     ]
     for r in rows:
+        missing = ",".join(r.missing) or "-"
+        if r.controller == "floor":
+            missing = "(no solve)"
+        first = f"{r.first_call_ms:>9.1f}" if np.isfinite(r.first_call_ms) else f"{'-':>9}"
         lines.append(
             f"{r.robot:<11}{r.support:<8}{r.levels:>4}  {r.controller:<11}{r.solver:<17}"
             f"{r.median_us:>10.0f}{r.p90_us:>9.0f}{r.p99_us:>9.0f}{r.max_us:>9.0f}"
-            f"{1e6 / r.median_us:>9.0f}"
+            f"{1e6 / r.median_us:>9.0f}{first}  {r.hierarchy:<9}{missing}"
         )
     return "\n".join(lines)
 

@@ -2,9 +2,9 @@
 
 The fixture ``tests/data/analytic_regression.npz`` holds τ (N·m) and q̈ (pinocchio convention)
 of :class:`analytic.NullSpaceController` (``diagnostics=False``, the benchmark's setting) on
-the states of :func:`compare.bench.state_sequence` with the bench's standard stack
-(:func:`compare.bench.standard_tasks`, joint-limit constraints included), one controller per
-case stepping through the sequence in order (the joint-lock memory carries over), plus random
+the states of :func:`compare.bench.state_sequence` with the stack the benchmark used then
+(:func:`_tasks`, frozen here: joint-limit constraints included), one controller per case
+stepping through the sequence in order (the joint-lock memory carries over), plus random
 states that put joints inside their limit zones (the constraint level and its locks).
 
 It was produced with the controller *before* the compiled kernels of issue 10 (commit
@@ -25,8 +25,20 @@ import numpy as np
 import pytest
 
 from analytic import NullSpaceController
-from compare.bench import contacts_for, standard_tasks, state_sequence
-from scenarios import Kinematics, Stack, State
+from compare.bench import state_sequence
+from compare.peers.stacks import contacts_for
+from scenarios import (
+    ComTask,
+    Gains,
+    JointLimitsTask,
+    Kinematics,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    Stack,
+    State,
+    Target,
+)
 
 from .helpers import random_state, robot_named
 
@@ -44,6 +56,35 @@ CASES = {
 }
 
 
+FRAMES = {
+    "g1": ("right_rubber_hand", "left_rubber_hand", "torso_link", "head_link"),
+    "talos": ("arm_right_7_link", "arm_left_7_link", "torso_2_link", "head_2_link"),
+}
+
+
+def _tasks(robot, levels: int) -> list:
+    """The benchmark's stack when the fixture was recorded: COG xy (1), right hand (2),
+    torso (3), left hand, right-hand orientation, head, COG height, posture (last)."""
+    rhand, lhand, torso, head = FRAMES[robot.name]
+    pool = [
+        lambda p: ComTask("cog", axes="xy", priority=p, gains=Gains(400.0)),
+        lambda p: PositionTask(
+            "right_hand", frame=rhand, priority=p, target=Target(relative=(0.1, -0.05, 0.1))
+        ),
+        lambda p: OrientationTask("torso", frame=torso, priority=p),
+        lambda p: PositionTask(
+            "left_hand", frame=lhand, priority=p, target=Target(relative=(0.05, 0.05, 0.05))
+        ),
+        lambda p: OrientationTask("right_hand_rot", frame=rhand, priority=p),
+        lambda p: OrientationTask("head", frame=head, priority=p),
+        lambda p: ComTask("cog_z", axes="z", priority=p, gains=Gains(100.0)),
+    ]
+    tasks = [make(i + 1) for i, make in enumerate(pool[: levels - 1])]
+    tasks.append(PostureTask("posture", priority=levels, gains=Gains(30.0), pose="stand"))
+    tasks.append(JointLimitsTask(margin=0.1, lock_offset=0.05))
+    return tasks
+
+
 def _states(robot, count: int, source: str) -> list[State]:
     if source == "bench":
         return state_sequence(robot, count)
@@ -56,7 +97,7 @@ def run_case(name: str, *, diagnostics: bool = False) -> dict[str, np.ndarray]:
     robot_name, support, levels, count, source = CASES[name]
     robot = robot_named(robot_name)
     states = _states(robot, count, source)
-    stack = Stack(robot, standard_tasks(robot, levels), contacts_for(robot, support))
+    stack = Stack(robot, _tasks(robot, levels), contacts_for(robot, support))
     kin = Kinematics(robot)
     kin.update(states[0].q, states[0].v)
     stack.start(kin)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from compare.bench import run_benchmark, write_json
+from compare.bench import FAMILIES, format_table, measure, run_benchmark, write_json
 from compare.cli import main
 
 KEYS = {
@@ -18,6 +18,11 @@ KEYS = {
     "p90_us",
     "max_us",
     "steps",
+    "table",
+    "first_call_ms",
+    "hierarchy",
+    "families",
+    "missing",
 }
 
 
@@ -27,6 +32,7 @@ def test_bench_rows_and_json(tmp_path):
     assert {r.support for r in rows} == {"double", "single", "free"}
     assert {r.controller for r in rows} == {"analytic", "hqp", "floor"}
     assert all(r.median_us > 0 and r.steps == 2 for r in rows)  # sweeps: steps // 2
+    assert all(r.table == "support" and r.first_call_ms > 0 for r in rows)
     assert any("free flight" in line for line in lines)
     path = tmp_path / "bench.json"
     write_json(rows, path)
@@ -40,3 +46,19 @@ def test_bench_cli_bad_robot_exits_2(capsys):
     except SystemExit as exit_:  # argparse rejects choices itself
         code = exit_.code
     assert code == 2
+
+
+def test_main_table_rows_say_what_they_solve(g1):
+    """Every main-table row solves the standard stack; the families it leaves out are listed
+    (the analytic law has no inequalities; PlaCo bounds no yaw moment; hqp has them all)."""
+    rows = measure(g1, controllers=("analytic", "hqp/proxqp", "placo", "floor"), steps=2)
+    by = {r.controller: r for r in rows}
+    assert {r.table for r in rows} == {"main"}
+    assert by["hqp"].missing == [] and by["hqp"].hierarchy == "strict"
+    assert by["analytic"].families == ["contacts", "joint_pos"]
+    assert set(by["analytic"].missing) == set(FAMILIES) - {"contacts", "joint_pos"}
+    if "placo" in by:
+        assert by["placo"].missing == ["yaw"] and by["placo"].hierarchy == "weighted"
+    text = format_table(rows, "main")
+    header = text.splitlines()[2]  # a blank line, the title, then the header
+    assert "missing" in header and "1st ms" in header

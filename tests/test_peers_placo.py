@@ -52,7 +52,7 @@ def _dynamics_residual(robot, state, cmd, stack):
 
 def test_placo_model_equals_crosswbc_kinematics(any_robot):
     robot = any_robot
-    hand, torso = FRAMES[robot.name]
+    hand, torso = FRAMES[robot.name]["rhand"], FRAMES[robot.name]["torso"]
     ctrl = PlacoController(robot)
     stack = standard_stack(robot)
     state = _moving_state(robot, speed=1.0)

@@ -3,9 +3,10 @@
 TSID 1.7.1 is the only TSID that runs on this kind of machine, and only with ``pin==3.4.0``,
 ``cmeel-urdfdom>=4,<5`` and ``cmeel-tinyxml2<11`` (``/work/shared/notes/FACTS.md``), which
 cannot share an interpreter with crosswbc (pin 3.8.0 for PlaCo). So TSID is never imported
-here: :func:`run_tsid_benchmark` writes a JSON spec of the standard stack (see
-:mod:`compare.peers.stacks`) for a robot and runs :mod:`compare.peers.tsid_script` with the
-venv's interpreter, which times each control step (``computeProblemData`` + ``solve`` +
+here: :func:`run_tsid_benchmark` writes a JSON spec of a crosswbc stack (by default the
+benchmark's standard stack, :mod:`compare.peers.stacks`: the same tasks, frames, gains and
+targets as every other row) and runs :mod:`compare.peers.tsid_script` with the venv's
+interpreter, which times each control step (``computeProblemData`` + ``solve`` +
 ``getActuatorForces``) and prints the statistics.
 
 The venv is found through ``CROSSWBC_TSID_PYTHON`` (a python executable), else
@@ -21,15 +22,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .stacks import (
-    COM_KP,
-    COM_OFFSET,
-    FRAMES,
-    HAND_KP,
-    HAND_OFFSET,
-    POSTURE_KP,
-    TORSO_KP,
-)
+from scenarios import ComTask, JointLimitsTask, OrientationTask, PositionTask, PostureTask
+
+from .stacks import FRAMES, standard_stack
 
 ENV_VAR = "CROSSWBC_TSID_PYTHON"
 DEFAULT_VENV = Path.home() / ".cache" / "crosswbc" / "tsid-venv"
@@ -67,13 +62,52 @@ def setup_tsid_venv(venv: Path = DEFAULT_VENV, *, timeout: float = 1200.0) -> Pa
     return python
 
 
-def benchmark_spec(robot, *, steps: int, warmup: int = 20, dt: float = 0.002) -> dict:
-    """The JSON spec of the standard stack on ``robot`` for :mod:`tsid_script`."""
+class UnsupportedStack(ValueError):
+    """The stack holds something the TSID benchmark script does not express."""
+
+
+def _task_spec(task, level: int) -> dict:
+    """One motion task of the stack in the script's terms (relative targets only)."""
+    kinds = {ComTask: "com", PositionTask: "position", OrientationTask: "orientation"}
+    kind = "posture" if isinstance(task, PostureTask) else kinds.get(type(task))
+    absolute = task.target is not None and task.target.absolute is not None
+    if kind is None or task.trajectory is not None or absolute:
+        raise UnsupportedStack(
+            f"task {task.name!r} ({type(task).__name__}) is not a constant relative goal of "
+            "kind com/position/orientation/posture"
+        )
+    g = task.gains
+    if g.vmax is not None or g.amax is not None:
+        raise UnsupportedStack(f"task {task.name!r} has saturated gains (TSID's PD has none)")
+    spec = {"name": task.name, "kind": kind, "level": level, "kp": g.kp, "kd": g.damping}
+    offset = task.target.values.tolist() if task.target is not None else [0.0] * task.dim
+    if kind == "com":
+        spec.update(axes=task.axes, offset=offset)
+    elif kind in ("position", "orientation"):
+        spec.update(frame=task.frame, offset=offset)
+    elif task.joints is not None or task.pose != "stand" or task.target is not None:
+        raise UnsupportedStack(f"task {task.name!r}: only the whole-body 'stand' posture")
+    if kind == "orientation" and any(offset):
+        raise UnsupportedStack(f"task {task.name!r}: only a held orientation")
+    return spec
+
+
+def benchmark_spec(robot, *, stack=None, steps: int, warmup: int = 20, dt: float = 0.002) -> dict:
+    """The JSON spec of ``stack`` (default: the standard stack) on ``robot`` for
+    :mod:`tsid_script`. Raises :class:`UnsupportedStack` for what the script cannot express."""
     from .placo_adapter import _strip_geometry
 
-    hand, torso = FRAMES[robot.name]
-    levels = ("com", "right_hand", "torso", "posture")  # priorities 1..4
+    stack = standard_stack(robot) if stack is None else stack
+    levels = [tasks for _, tasks in stack.levels]
+    tasks = [_task_spec(t, i) for i, level in enumerate(levels) for t in level]
+    others = [c for c in stack.constraints if not isinstance(c, JointLimitsTask)]
+    if others:
+        raise UnsupportedStack(f"constraint {others[0].name!r} has no TSID counterpart here")
+    if {c.frame for c in stack.contacts} != set(robot.soles) or len(stack.contacts) != 2:
+        raise UnsupportedStack("the script models the robot's two soles as contacts")
     weight_base = 1e3
+    for t in tasks:  # priority → weight, as PlaCo's levels (one weighted TSID level)
+        t["weight"] = weight_base ** (len(levels) - 1 - t["level"])
     return {
         "urdf_text": _strip_geometry(robot.urdf_text),
         "dt": dt,
@@ -83,15 +117,11 @@ def benchmark_spec(robot, *, steps: int, warmup: int = 20, dt: float = 0.002) ->
         "armature": dict(robot.armature),
         "q0": robot.standing_configuration("stand").tolist(),
         "q_posture": robot.pose("stand").tolist(),
-        "soles": {f: s.corners().tolist() for f, s in robot.soles.items()},
-        "mu": 1.0,
+        "soles": {c.frame: c.sole.corners().tolist() for c in stack.contacts},
+        "mu": {c.frame: c.friction for c in stack.contacts},
         "w_force": 1e-5,
-        "hand_frame": hand,
-        "torso_frame": torso,
-        "com_offset": list(COM_OFFSET),
-        "hand_offset": list(HAND_OFFSET),
-        "kp": {"com": COM_KP, "right_hand": HAND_KP, "torso": TORSO_KP, "posture": POSTURE_KP},
-        "weights": {name: weight_base ** (len(levels) - 1 - i) for i, name in enumerate(levels)},
+        "tasks": tasks,
+        "joint_limits": any(isinstance(c, JointLimitsTask) for c in stack.constraints),
         "effort_limit": robot.effort_limit.tolist(),
         "q_min": robot.q_min.tolist(),
         "q_max": robot.q_max.tolist(),
@@ -126,7 +156,10 @@ def run_tsid_benchmark(
     robot = load_robot(robot_name)
     if robot.name not in FRAMES:
         return f"TSID skipped: no standard-stack frames for robot {robot.name!r}"
-    spec = benchmark_spec(robot, steps=steps)
+    try:
+        spec = benchmark_spec(robot, steps=steps)
+    except UnsupportedStack as why:
+        return f"TSID skipped: {why}"
     with tempfile.TemporaryDirectory(prefix="crosswbc-tsid-") as tmp:
         urdf = Path(tmp) / f"{robot.name}.urdf"
         urdf.write_text(spec.pop("urdf_text"))

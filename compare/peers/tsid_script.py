@@ -3,11 +3,12 @@
 Usage: ``python tsid_script.py SPEC.json`` — prints one JSON object on stdout.
 
 The spec (written by :func:`compare.peers.tsid_bench.run_tsid_benchmark`) holds the URDF path,
-the rotor armature, the initial configuration, the sole rectangles, the task frames, gains and
-weights, the limits and the number of steps. The problem is the standard stack of issue 6 in
-TSID's terms: two ``Contact6d`` with the four sole corners (hard, priority 0), the CoM xy,
-the right-hand position, the torso orientation and the posture as weighted tasks of priority
-level 1, actuation and joint (position/velocity/acceleration) bounds as hard constraints. The
+the rotor armature, the initial configuration, the sole rectangles, the stack's tasks (kind,
+frame, axes, relative offset, kp, kd, weight), the limits and the number of steps. The problem
+is crosswbc's stack in TSID's terms: two ``Contact6d`` with the four sole corners (hard,
+priority 0), every task weighted in priority level 1 (CoM axes, frame positions and
+orientations as masked ``TaskSE3Equality``, the posture), actuation and joint
+(position/velocity/acceleration) bounds as hard constraints. The
 state is integrated with TSID's own accelerations (semi-implicit Euler), and every control
 step is timed from new state to τ: ``computeProblemData`` + ``solve`` + ``getActuatorForces``.
 Only the standard library, numpy, pinocchio and tsid are imported.
@@ -53,7 +54,7 @@ def main(spec_path: str) -> dict:
         points = np.array(corners, float).T  # 3 × 4, in the contact frame
         contact = tsid.Contact6d(
             "contact_" + frame, robot, frame, points, np.array([0.0, 0.0, 1.0]),
-            float(spec["mu"]), 0.0, 1e4,
+            float(spec["mu"][frame]), 0.0, 1e4,
         )  # fmt: skip
         contact.setKp(np.zeros(6))
         contact.setKd(np.zeros(6))
@@ -61,40 +62,50 @@ def main(spec_path: str) -> dict:
         form.addRigidContact(contact, float(spec["w_force"]), 1.0, 0)
         contacts.append(contact)
 
-    kp, w = spec["kp"], spec["weights"]
+    def sample(x):
+        s = tsid.TrajectorySample(len(x))
+        s.value(x)
+        return s
 
-    def damp(k):
-        return 2.0 * np.sqrt(k)
-
-    com = tsid.TaskComEquality("com", robot)
-    com.setKp(kp["com"] * np.ones(3))
-    com.setKd(damp(kp["com"]) * np.ones(3))
-    com.setMask(np.array([1.0, 1.0, 0.0]))
-    com_ref = robot.com(data).copy()
-    com_ref[:2] += np.array(spec["com_offset"], float)
-    form.addMotionTask(com, w["com"], 1, 0.0)
-
-    hand = tsid.TaskSE3Equality("right_hand", robot, spec["hand_frame"])
-    hand.setKp(kp["right_hand"] * np.ones(6))
-    hand.setKd(damp(kp["right_hand"]) * np.ones(6))
-    hand.setMask(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]))
-    hand.useLocalFrame(False)
-    hand_ref = robot.framePosition(data, model.getFrameId(spec["hand_frame"])).copy()
-    hand_ref.translation = hand_ref.translation + np.array(spec["hand_offset"], float)
-    form.addMotionTask(hand, w["right_hand"], 1, 0.0)
-
-    torso = tsid.TaskSE3Equality("torso", robot, spec["torso_frame"])
-    torso.setKp(kp["torso"] * np.ones(6))
-    torso.setKd(damp(kp["torso"]) * np.ones(6))
-    torso.setMask(np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0]))
-    torso.useLocalFrame(False)
-    torso_ref = robot.framePosition(data, model.getFrameId(spec["torso_frame"])).copy()
-    form.addMotionTask(torso, w["torso"], 1, 0.0)
-
-    posture = tsid.TaskJointPosture("posture", robot)
-    posture.setKp(kp["posture"] * np.ones(n))
-    posture.setKd(damp(kp["posture"]) * np.ones(n))
-    form.addMotionTask(posture, w["posture"], 1, 0.0)
+    axes_index = {"x": 0, "y": 1, "z": 2}
+    motion = []  # (task, reference sample or SE3 trajectory, com axes or None)
+    for t in spec["tasks"]:
+        kp, kd, w = float(t["kp"]), float(t["kd"]), float(t["weight"])
+        if t["kind"] == "com":
+            task = tsid.TaskComEquality(t["name"], robot)
+            task.setKp(kp * np.ones(3))
+            task.setKd(kd * np.ones(3))
+            mask = np.zeros(3)
+            ref = robot.com(data).copy()
+            for axis, value in zip(t["axes"], t["offset"], strict=True):
+                mask[axes_index[axis]] = 1.0
+                ref[axes_index[axis]] += value
+            task.setMask(mask)
+            task.setReference(sample(ref))
+            motion.append((task, ref, list(t["axes"])))
+        elif t["kind"] in ("position", "orientation"):
+            task = tsid.TaskSE3Equality(t["name"], robot, t["frame"])
+            task.setKp(kp * np.ones(6))
+            task.setKd(kd * np.ones(6))
+            linear = t["kind"] == "position"
+            task.setMask(np.array([1.0] * 3 + [0.0] * 3 if linear else [0.0] * 3 + [1.0] * 3))
+            task.useLocalFrame(False)
+            ref = robot.framePosition(data, model.getFrameId(t["frame"])).copy()
+            if linear:
+                ref.translation = ref.translation + np.array(t["offset"], float)
+            traj = tsid.TrajectorySE3Constant(t["name"], ref)
+            task.setReference(traj.computeNext())
+            motion.append((task, None, None))
+        elif t["kind"] == "posture":
+            task = tsid.TaskJointPosture(t["name"], robot)
+            task.setKp(kp * np.ones(n))
+            task.setKd(kd * np.ones(n))
+            task.setReference(sample(np.array(spec["q_posture"], float)))
+            motion.append((task, None, None))
+        else:
+            raise RuntimeError(f"unknown task kind {t['kind']!r}")
+        form.addMotionTask(task, w, 1, 0.0)
+    com_tasks = [(ref, axes) for _, ref, axes in motion if axes is not None]
 
     effort = np.array(spec["effort_limit"], float)
     actuation = tsid.TaskActuationBounds("actuation_bounds", robot)
@@ -111,19 +122,18 @@ def main(spec_path: str) -> dict:
         v_max = np.array(spec["v_max"])
         bounds.setVelocityBounds(-v_max, v_max)
         limits = "joint velocity (TaskJointBounds)"
-    form.addMotionTask(bounds, 1.0, 0, 0.0)
+    if spec["joint_limits"]:
+        form.addMotionTask(bounds, 1.0, 0, 0.0)
+    else:
+        limits = "none"
 
-    def sample(x):
-        s = tsid.TrajectorySample(len(x))
-        s.value(x)
-        return s
-
-    com.setReference(sample(com_ref))
-    traj_hand = tsid.TrajectorySE3Constant("hand", hand_ref)
-    hand.setReference(traj_hand.computeNext())
-    traj_torso = tsid.TrajectorySE3Constant("torso", torso_ref)
-    torso.setReference(traj_torso.computeNext())
-    posture.setReference(sample(np.array(spec["q_posture"], float)))
+    def com_error():
+        """‖COM − its reference‖ over the first COM task's axes (0 without one)."""
+        if not com_tasks:
+            return 0.0
+        ref, axes = com_tasks[0]
+        idx = [axes_index[a] for a in axes]
+        return float(np.linalg.norm((ref - robot.com(form.data()))[idx]))
 
     solver = tsid.SolverHQuadProgFast("qp")
     solver.resize(form.nVar, form.nEq, form.nIn)
@@ -145,7 +155,7 @@ def main(spec_path: str) -> dict:
         dv = form.getAccelerations(sol)
         if k >= warmup:
             times.append((t1 - t0) / 1e3)
-        err = float(np.linalg.norm((com_ref - robot.com(form.data()))[:2]))
+        err = com_error()
         com_err0 = err if com_err0 is None else com_err0
         v = v + dt * dv
         q = pin.integrate(model, q, dt * v)
