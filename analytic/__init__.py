@@ -10,7 +10,9 @@ Public API:
 
 Modules: ``support`` (ch. 2, 6), ``prioritized`` (ch. 3), ``posture`` (ch. 4), ``constraints``
 (ch. 5), ``balance`` (COG/ZMP), ``hybrid`` (hybrid force/position, internal forces),
-``linalg`` (thresholded pseudo-inverses), ``controller`` (the control step).
+``linalg`` (the thresholded pseudo-inverse's definition, spectra), ``kernels`` (the compiled
+support quantities and recursion, numba), ``layout`` (the step's arrays, allocated once per
+stack structure), ``controller`` (the control step).
 """
 
 from .balance import ZmpBalanceTask

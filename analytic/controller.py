@@ -22,7 +22,7 @@ from scenarios.stack import Stack, State
 from scenarios.tasks import JointLimitsTask
 
 from .constraints import LockBook, SelfCollisionPair, constraint_level
-from .errors import NumericalFailure, StackMismatch
+from .errors import StackMismatch
 from .layout import StepLayout, structure_key
 from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
 from .support import Support, support_jacobian
@@ -64,8 +64,8 @@ class NullSpaceController:
 
     The stacked arrays of a step (level Jacobians, drifts, references, Js) are allocated once
     per stack structure (:class:`~analytic.layout.StepLayout`) and only refilled; everything
-    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`, compiled on
-    the first call, see :meth:`warm_up`).
+    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`, compiled or
+    loaded from numba's cache on the first call).
     """
 
     def __init__(
@@ -202,9 +202,7 @@ class NullSpaceController:
             keep_null_spaces=self.keep_null_spaces,
             diagnostics=self.diagnostics,
         )
-        tau, qdd = sol.Gamma, sol.qdd
-        if not (math.isfinite(tau.sum()) and math.isfinite(qdd.sum())):
-            raise NumericalFailure("Γ or q̈")
+        tau, qdd = sol.Gamma, sol.qdd  # finite: prioritized_torques checked them
         forces = sup.contact_force(tau)
         wrenches = {}
         row = 0
@@ -230,15 +228,6 @@ class NullSpaceController:
             failure=None,
             solve_time=time.perf_counter() - t0,
         )
-
-    def warm_up(self, stack: Stack, state: State) -> float:
-        """Compile the kernels (or load them from numba's cache) by one step at ``state``,
-        forgetting its lock memory afterwards. Returns the seconds it took (the first-call
-        cost that benchmarks report apart from the per-step figures)."""
-        t0 = time.perf_counter()
-        self.compute(state, stack)
-        self.reset()
-        return time.perf_counter() - t0
 
     # -----------------------------------------------------------------------------------------
     def _release_locks(self, sup, kin, stack, levels: StackedLevels, t) -> None:

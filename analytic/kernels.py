@@ -185,9 +185,11 @@ def pivoted_cholesky(M: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray,
         inv = 1.0 / d
         for i in range(j + 1, m):
             Lt[j, i] = S[j, i] * inv
+        # Rank-1 update of the trailing rows over whole rows (columns ≤ j only receive zeros
+        # or cancel to ~0 and are never read again): full-length loops vectorize.
         for i in range(j + 1, m):
             f = Lt[j, i]
-            for c in range(j + 1, m):
+            for c in range(m):
                 S[i, c] -= f * Lt[j, c]
         r = j + 1
     trailing = 0.0
@@ -348,16 +350,16 @@ def householder_qr(A: np.ndarray, tol: float, complement: bool) -> tuple[np.ndar
         if arg != j:
             for i in range(m):
                 Rt[j, i], Rt[arg, i] = Rt[arg, i], Rt[j, i]
-        v = V[j]
+        v = V[j]  # zero before j: the loops below run over whole rows (they vectorize)
         v[j:] = Rt[j, j:]
         norm = np.sqrt(best)
         v[j] += norm if v[j] >= 0.0 else -norm
         v /= fro(v)
         for c in range(j, k):  # R ← (I − 2vvᵀ) R, column by column
             s = 0.0
-            for i in range(j, m):
+            for i in range(m):
                 s += v[i] * Rt[c, i]
-            for i in range(j, m):
+            for i in range(m):
                 Rt[c, i] -= 2.0 * s * v[i]
         r = j + 1
     first, count = (r, m - r) if complement else (0, r)
@@ -368,9 +370,9 @@ def householder_qr(A: np.ndarray, tol: float, complement: bool) -> tuple[np.ndar
         for j in range(r - 1, -1, -1):
             v = V[j]
             s = 0.0
-            for i in range(j, m):
+            for i in range(m):
                 s += v[i] * q[i]
-            for i in range(j, m):
+            for i in range(m):
                 q[i] -= 2.0 * s * v[i]
     return np.ascontiguousarray(Qt.T), r
 
@@ -561,7 +563,8 @@ def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra,
     above by ‖A⁻¹‖_F ‖J‖_F²; its exact value is only computed when the certificate fails.
 
     Returns:
-        (failed level or −1, Γ, q̈ = B Γ + q̈_passive (2.29), J q̈ + J̇v (M),
+        (failed level, or L when Γ or q̈ is not finite, or −1; Γ, q̈ = B Γ + q̈_passive
+        (2.29), J q̈ + J̇v (M),
         [J*; J*_{k|prec}; J̄*ᵀ] (3 × M × n; J̄*ᵀ of the last level only with ``keep``), F (M), [Λ*; Λ*⁻¹] as M × M block diagonals
         (2 × M × M), Γ_k (L × n), [ranks; thresholds; scales] (3 × L), N*_{k|prec(k)}
         (L × n × n, or 0 × n × n)).
@@ -630,5 +633,7 @@ def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra,
         info[1, k] = threshold
         info[2, k] = scale
     qdd = np.ascontiguousarray(Kb[:, :n]) @ Gamma + Kb[:, n]  # (2.29)
+    if failed < 0 and not (all_finite(Gamma) and all_finite(qdd)):
+        failed = levels  # the sum overflowed
     achieved = J @ qdd + drift
     return failed, Gamma, qdd, achieved, JJ, F_all, LL, G_all, info, N_all

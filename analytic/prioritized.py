@@ -249,6 +249,8 @@ def prioritized_torques(
         bool(keep_null_spaces),
     )
     failed = raw[0]
+    if failed == len(stacked.specs):
+        raise NumericalFailure("Γ or q̈")
     if failed >= 0:
         spec = stacked.specs[failed]
         raise NumericalFailure(
