@@ -59,7 +59,8 @@ class LockBook:
     """The hysteresis memory of joint locks across control steps."""
 
     locks: dict[tuple[str, int], Lock] = field(default_factory=dict)
-    # Per watched task: (task, q indices, v indices, lower, upper) — constants of the robot.
+    # Per watched task: (task, margin, q indices, v indices, lower, upper, upper zone start,
+    # lower zone end) — constants of the robot and the task.
     _zones: dict[str, tuple] = field(default_factory=dict, repr=False)
 
     def clear(self) -> None:
@@ -68,12 +69,13 @@ class LockBook:
 
     def _zone_data(self, kin: Kinematics, task: JointLimitsTask) -> tuple:
         got = self._zones.get(task.name)
-        if got is None or got[0] is not task:
+        if got is None or got[0] is not task or got[1] != task.margin:
             idx = task.joint_indices
             lo, hi = task.limits()
             nq_base = kin.model.nq - kin.robot.n
             nv_base = kin.model.nv - kin.robot.n
-            got = (task, nq_base + idx, nv_base + idx, lo, hi)
+            zone = (hi - task.margin, lo + task.margin)
+            got = (task, task.margin, nq_base + idx, nv_base + idx, lo, hi, *zone)
             self._zones[task.name] = got
         return got
 
@@ -86,21 +88,21 @@ class LockBook:
             for key in [k for k in self.locks if k[0] not in names]:
                 del self.locks[key]
         for task in tasks:
-            _, qi, vi, lo, hi = self._zone_data(kin, task)
+            _, _, qi, vi, lo, hi, up_zone, lo_zone = self._zone_data(kin, task)
             q = kin.q[qi]
             # Vectorized zone test; only joints in their zone (rare) are visited in Python.
-            in_up = q >= hi - task.margin
-            in_lo = q <= lo + task.margin
-            zone = in_up | in_lo
+            in_up = q >= up_zone
+            in_lo = q <= lo_zone
             mine = [key for key in self.locks if key[0] == task.name] if self.locks else ()
+            if not (mine or in_up.any() or in_lo.any()):
+                continue
+            zone = in_up | in_lo
             if mine:
                 pos = {int(j): k for k, j in enumerate(task.joint_indices)}
                 for key in mine:
                     k = pos.get(key[1])
                     if k is not None and not zone[k]:
                         del self.locks[key]
-            if not zone.any():
-                continue
             idx = task.joint_indices
             dq = kin.v[vi]
             for k in np.flatnonzero(zone):
