@@ -55,7 +55,7 @@ class State:
             raise ShapeError("state.q", (robot.nq,), self.q.shape)
         if self.v.shape != (robot.nv,):
             raise ShapeError("state.v", (robot.nv,), self.v.shape)
-        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+        if not (np.isfinite(self.q).all() and np.isfinite(self.v).all()):
             raise InvalidInput("state holds NaN or inf")
         norm = float(np.linalg.norm(self.q[3:7]))
         if abs(norm - 1.0) > QUATERNION_TOL:

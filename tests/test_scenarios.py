@@ -109,7 +109,7 @@ BAD_FILES = [
     (("duration = 1.0", "duration = 0.0001"), "duration", "at least one control step"),
     (("duration = 1.0", "duration = nan"), "duration", "finite"),
     (('axes = "xy"', 'axes = "xw"'), "tasks[0].axes", "subset"),
-    (('kind = "com"', 'kind = "teleport"'), "tasks[0].kind", "com, position"),
+    (('kind = "com"', 'kind = "teleport"'), "tasks[0].kind", "com, angular_momentum, position"),
     (('kind = "com"', 'kind = "posture_"'), "tasks[0].kind", "did you mean 'posture'"),
     (_task("speed = 3"), "tasks[0].speed", "one of the keys"),
     (_task("kpp = 3"), "tasks[0].kpp", "did you mean 'kp'"),
