@@ -1,7 +1,8 @@
 """The ``crosswbc`` command line.
 
 Exit codes: 0 success, 1 the run completed but equivalence failed on expected-equal steps,
-2 bad input (one-line message on stderr).
+2 bad input (one-line message on stderr), 3 a claim of the scenario (``[[expect.claims]]``)
+does not hold. When several apply, the first of 2, 3, 1 is returned.
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from scenarios.scenario import load_scenario
 
     from .harness import compare_runs
-    from .outputs import equivalence_failed, summarize, write_dump, write_json
+    from .outputs import claims_failed, equivalence_failed, summarize, write_dump, write_json
     from .report import write_report
 
     scenario = load_scenario(args.scenario, duration=args.duration)
@@ -115,6 +116,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     html_path, md_path = write_report(runs, summary, out_dir, render=not args.no_render)
     print(md_path.read_text())
     print(f"report: {html_path}")
+    if claims_failed(summary):
+        return 3
     return 1 if equivalence_failed(summary) else 0
 
 

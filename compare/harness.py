@@ -87,6 +87,8 @@ class Run:
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
     qpos: list[np.ndarray] = field(default_factory=list)
+    # Per obstacle task: MuJoCo's least sphere-to-robot distance at each step (m).
+    obstacle_gap: dict[str, list[float]] = field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -241,6 +243,9 @@ def simulate(
         run.v.append(state.v)
         run.qpos.append(sim.data.qpos.copy())
         run.mocap.append(sim.data.mocap_pos.copy())
+        for obstacle in obstacle_tasks:
+            gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
+            run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
         run.qdd_measured.append(measured.copy())
         for term in terms:
             run.a_ref.setdefault(term.name, []).append(term.a_ref)

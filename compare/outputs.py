@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .claims import evaluate_claims
 from .harness import Run
 from .metrics import controller_summary, pair_verdict
 
@@ -45,6 +46,7 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         },
         "controllers": per_controller,
         "pairs": pairs,
+        "claims": [r.as_dict() for r in evaluate_claims(runs, controllers)],
     }
 
 
@@ -67,6 +69,11 @@ def _merge(summaries: list[dict]) -> dict:
 def equivalence_failed(summary: dict) -> bool:
     """True when some expected-equal step disagreed (exit code 1)."""
     return any(p["disagree"] > 0 for p in summary["pairs"])
+
+
+def claims_failed(summary: dict) -> bool:
+    """True when a claim of the scenario does not hold (exit code 3)."""
+    return any(c["holds"] is False for c in summary.get("claims", ()))
 
 
 def write_json(summary: dict, path: str | Path) -> None:

@@ -97,6 +97,35 @@ def _controller_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+def _claim_rows(summary: dict) -> list[list[str]]:
+    rows = []
+    for c in summary.get("claims", ()):
+        verdict = {True: "holds", False: "FAILS", None: "n/a"}[c["holds"]]
+        measured = c["measured"]
+        if isinstance(measured, list):
+            shown = " → ".join(str(m) for m in measured) or "—"
+        elif isinstance(measured, bool):
+            shown = "yes" if measured else "no"
+        else:
+            shown = _fmt(measured)
+        claim = c["claim"] + (" (implicit)" if c.get("implicit") else "")
+        rows.append([claim, c["controller"], c["expected"], shown, verdict, c["detail"]])
+    return rows
+
+
+def _claims_line(summary: dict) -> str:
+    claims = summary.get("claims", ())
+    failed = sum(c["holds"] is False for c in claims)
+    held = sum(c["holds"] is True for c in claims)
+    skipped = len(claims) - failed - held
+    text = f"{held} of {len(claims)} claims hold"
+    if failed:
+        text += f", {failed} FAIL"
+    if skipped:
+        text += f", {skipped} not applicable to this run"
+    return text + "."
+
+
 def _run_cell(c: dict) -> str:
     """How the run ended; a fall says whether the scenario means it."""
     if not c["fall_time"]:
@@ -125,6 +154,7 @@ CONTROLLER_HEADER = [
     "joint-limit violations",
     "solve µs median / p90 / max",
 ]
+CLAIM_HEADER = ["claim", "controller", "expected", "measured", "verdict", "where / why"]
 VERDICT_HEADER = [
     "pair",
     "verdict",
@@ -189,12 +219,19 @@ def write_report(
         intent = "This scenario is meant to show: " + (expect["reason"] or "a difference") + "."
     verdict_rows = _verdict_rows(summary)
     controller_rows = _controller_rows(summary)
+    claim_rows = _claim_rows(summary)
     md = [
         f"# {scenario.name} — {summary['robot']}, {summary['mode']} mode",
         "",
         scenario.description,
         "",
         intent,
+        "",
+        "## Claims",
+        "",
+        _claims_line(summary),
+        "",
+        _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
         "",
         "## Verdict",
         "",
@@ -221,6 +258,9 @@ def write_report(
         f"{html.escape(summary['mode'])} mode</h1>",
         f"<p>{html.escape(scenario.description)}</p>",
         f"<p><b>{html.escape(intent)}</b></p>" if intent else "",
+        "<h2>Claims</h2>",
+        f"<p>{html.escape(_claims_line(summary))}</p>",
+        _html_table(CLAIM_HEADER, claim_rows) if claim_rows else "<p>no claims</p>",
         "<h2>Verdict</h2>",
         _html_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "<p>one controller</p>",
         "<h2>Controllers</h2>",

@@ -3,7 +3,9 @@
 The MuJoCo model is compiled from the very URDF text pinocchio reads, so both hold the same
 links, joints, masses and inertias. On top of the URDF: a free joint on the base link, visual
 geoms kept, a floor plane, one torque motor per actuated joint (``ctrlrange`` = URDF effort
-limit), rotor armature, collisions restricted to foot–floor, elliptic friction cones.
+limit), rotor armature, elliptic friction cones. Collisions: the feet with the floor, and
+every robot geom (collision and visual meshes, as convex hulls) with the obstacle spheres; the
+robot never collides with itself.
 """
 
 from __future__ import annotations
@@ -21,6 +23,11 @@ FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack 
 # smallest MuJoCo recommends) so that the simulated feet come close to the rigid contacts the
 # controllers assume; MuJoCo's default 20 ms lets the feet sink and rock for tens of steps.
 CONTACT_SOLREF = (0.004, 1.0)
+# Collision bits: the floor collides with the feet (bit 0), obstacles with every robot geom
+# (bit 1). An obstacle reports its distance to robot geoms closer than OBSTACLE_MARGIN (m) as
+# inactive contacts (gap = margin: no force until they touch).
+FLOOR_BIT, OBSTACLE_BIT = 1, 2
+OBSTACLE_MARGIN = 0.1
 MUJOCO_COMPILER = (
     '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
 )
@@ -36,7 +43,8 @@ class FootGeoms:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A visual (non-colliding) sphere driven as a mocap body; ``name`` names its body."""
+    """A sphere driven as a mocap body (``name`` names its body) that collides with the
+    robot: it pushes whatever part of the body it touches."""
 
     name: str
     radius: float
@@ -95,10 +103,10 @@ def build_spec(
     foot_bodies = {f.body for f in feet}
     for geom in spec.geoms:
         geom.contype = 0
-        geom.conaffinity = 0
+        geom.conaffinity = OBSTACLE_BIT
         parent = geom.parent
         if parent.name in foot_bodies and geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
-            geom.contype = 1
+            geom.contype = FLOOR_BIT
             geom.friction = [friction, 0.005, 0.0001]
             geom.condim = 3
             geom.solref = list(CONTACT_SOLREF)
@@ -109,8 +117,8 @@ def build_spec(
                 type=mujoco.mjtGeom.mjGEOM_SPHERE,
                 size=[FOOT_RADIUS, 0, 0],
                 pos=list(corner),
-                contype=1,
-                conaffinity=0,
+                contype=FLOOR_BIT,
+                conaffinity=OBSTACLE_BIT,
                 condim=3,
                 friction=[friction, 0.005, 0.0001],
                 solref=list(CONTACT_SOLREF),
@@ -156,7 +164,7 @@ def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacl
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[0, 0, 0.05],
         contype=0,
-        conaffinity=1,
+        conaffinity=FLOOR_BIT,
         condim=3,
         friction=[friction, 0.005, 0.0001],
         solref=list(CONTACT_SOLREF),
@@ -168,7 +176,10 @@ def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacl
         body.add_geom(
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
             size=[obstacle.radius, 0, 0],
-            contype=0,
+            contype=OBSTACLE_BIT,
             conaffinity=0,
+            condim=3,
+            margin=OBSTACLE_MARGIN,
+            gap=OBSTACLE_MARGIN,
             rgba=[0.9, 0.2, 0.2, 0.6],
         )

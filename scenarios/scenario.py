@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 
 from .builtin import BUILTIN
+from .claims import Claim, check_claim_names, parse_claims
 from .contacts import Contact, PointContact, SurfaceContact
+from .criteria import EFFORT_MODELS
 from .errors import CrossWBCError, ScenarioError, UnknownScenario
 from .goals import Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
@@ -33,10 +35,12 @@ from .tasks import (
     JointLimitsTask,
     ObstacleTask,
     OrientationTask,
+    PoseSwitch,
     PoseTask,
     PositionTask,
     PostureTask,
     Sphere,
+    SwitchingPostureTask,
     Task,
 )
 
@@ -49,7 +53,8 @@ _TOP = {
     "decimation": "simulation steps per control step (int >= 1)",
     "seed": "an integer",
     "initial_pose": "a pose name or { joints = { joint = rad } }",
-    "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool }",
+    "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool, "
+    "short_duration = s, claims = [[expect.claims]] }",
     "world": "a table { friction = float }",
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
@@ -78,7 +83,8 @@ _TASK_KEYS = {
     "posture": {"joints", "pose"},
     "joint_limits": {"joints", "margin", "lock_offset"},
     "obstacle": {"frames", "sphere", "safety"},
-    "effort": {"weights"},
+    "effort": {"weights", "model", "supports"},
+    "switching_posture": {"joints", "switch"},
 }
 
 
@@ -114,11 +120,17 @@ class Expectation:
 
     ``fall`` is ``True`` (every controller falls), ``False``, or the names of the
     controllers meant to fall (e.g. ``("analytic",)`` where only the QP respects a limit).
+    ``claims`` are the checkable statements of :mod:`scenarios.claims`; ``horizon`` (s) is
+    the duration they were written for (the file's: the end of their default window), and
+    ``short_duration`` (s) the shortened run that still shows them (tests, quick checks).
     """
 
     fall: bool | tuple[str, ...] = False
     equivalence: bool = True
     reason: str = ""
+    claims: tuple[Claim, ...] = ()
+    horizon: float = float("inf")
+    short_duration: float | None = None
 
     def falls(self, controller: str) -> bool:
         """Whether ``controller`` is meant to fall in this scenario."""
@@ -258,7 +270,9 @@ def load_scenario(path_or_name: str | Path, *, duration: float | None = None) ->
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(file, "<syntax>", "valid TOML", str(err)) from err
     scenario = parse_scenario(raw, file=file)
-    scenario.build_stack(scenario.load_robot())  # unknown frames/joints fail here, not mid-run
+    robot = scenario.load_robot()
+    scenario.build_stack(robot)  # unknown frames/joints fail here, not mid-run
+    check_claim_names(scenario.expect.claims, robot, file=file)
     if duration is not None:
         if duration <= 0:
             raise ScenarioError(file, "duration", "a duration in seconds (> 0)", duration)
@@ -375,7 +389,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         file,
         top.get("expect", dict, _TOP["expect"], {}),
         "expect",
-        {"fall", "reason", "equivalence"},
+        {"fall", "reason", "equivalence", "claims", "short_duration"},
     )
     fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
     if isinstance(fall, list):
@@ -386,6 +400,8 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         fall=fall,
         equivalence=ex.get("equivalence", bool, "true or false", True),
         reason=ex.get("reason", str, "a string", ""),
+        horizon=duration,
+        short_duration=ex.number("short_duration", None, positive=True),
     )
     cmp = _Reader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
@@ -395,7 +411,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         for i, c in enumerate(top.get("contacts", list, _TOP["contacts"], []))
     )
     tasks_raw = top.get("tasks", list, _TOP["tasks"], [])
-    builders = tuple(_parse_task(file, t, i) for i, t in enumerate(tasks_raw))
+    builders = tuple(_parse_task(file, t, i, contacts) for i, t in enumerate(tasks_raw))
     names = [b().name for b in builders]
     for i, n in enumerate(names):
         if n in names[:i]:
@@ -411,6 +427,13 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     starts = [p.start for p in phases]
     if starts != sorted(starts):
         raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    claims = parse_claims(
+        ex.table.get("claims", []),
+        file=file,
+        tasks=dict(zip(names, (b().kind for b in builders), strict=True)),
+        contacts=frames,
+    )
+    expect = replace(expect, claims=claims)
     return Scenario(
         name=name,
         file=file,
@@ -472,6 +495,27 @@ def _parse_push(file: str, raw: Any, i: int) -> Push:
     )
 
 
+def _parse_switch(r: _Reader) -> PoseSwitch:
+    expected = "a table { frame, threshold, below = pose, above = pose, axis, hysteresis }"
+    sr = _Reader(
+        r.file,
+        r.get("switch", dict, expected),
+        r.key("switch"),
+        {"frame", "threshold", "below", "above", "axis", "hysteresis"},
+    )
+    axis = sr.get("axis", str, "x, y or z", "z")
+    if axis not in ("x", "y", "z"):
+        raise sr.fail("axis", "x, y or z", axis)
+    return PoseSwitch(
+        frame=sr.get("frame", str, "a frame name"),
+        threshold=sr.number("threshold"),
+        below=sr.get("below", str, "a pose name"),
+        above=sr.get("above", str, "a pose name"),
+        axis=axis,
+        hysteresis=sr.number("hysteresis", 0.0, minimum=0.0),
+    )
+
+
 def _parse_trajectory(r: _Reader) -> Trajectory | None:
     raw = r.get("trajectory", dict, "a table { kind = sine | waypoints, ... }", None)
     if raw is None:
@@ -517,7 +561,9 @@ def _parse_target(r: _Reader) -> Target | None:
     return Target(**{key: tr.vector(key, None)})
 
 
-def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task]:
+def _parse_task(
+    file: str, raw: Any, i: int, contacts: tuple[Contact, ...] = ()
+) -> Callable[[], Task]:
     prefix = f"tasks[{i}]"
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, prefix, "a table", raw)
@@ -563,12 +609,15 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task]:
             if axis not in ("x", "y", "z"):
                 raise r.fail("axis", "x, y or z", axis)
             extra["axis"] = axis
-    elif kind in ("posture", "joint_limits"):
+    elif kind in ("posture", "joint_limits", "switching_posture"):
         joints = r.get("joints", list, "a list of joint names", None)
         if joints is not None and not all(isinstance(j, str) for j in joints):
             raise r.fail("joints", "a list of joint names", joints)
         extra["joints"] = joints
-        if kind == "posture":
+        if kind == "switching_posture":
+            cls = SwitchingPostureTask
+            extra["rule"] = _parse_switch(r)
+        elif kind == "posture":
             cls = PostureTask
             pose = r.get("pose", (str, dict), "a pose name or { joint = rad }", None)
             if isinstance(pose, dict):
@@ -606,6 +655,17 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task]:
         weights = r.get("weights", dict, "a table { joint = weight }", {})
         wr = _Reader(file, weights, r.key("weights"), set(weights))
         extra["weights"] = {j: wr.number(j, positive=True) for j in weights}
+        extra["model"] = r.get("model", str, "one of " + ", ".join(EFFORT_MODELS), "support")
+        if extra["model"] not in EFFORT_MODELS:
+            raise r.fail("model", "one of " + ", ".join(EFFORT_MODELS), extra["model"])
+        frames = [c.frame for c in contacts]
+        supports = r.get("supports", list, "a list of contact frames", frames)
+        for frame in supports:
+            if frame not in frames:
+                raise r.fail(
+                    "supports", "contact frames of [[contacts]]: " + ", ".join(frames), frame
+                )
+        extra["supports"] = tuple(c for c in contacts if c.frame in supports)
 
     def build() -> Task:
         try:

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from .errors import ShapeError, UnknownFrame
-from .mjcf import Obstacle
+from .mjcf import OBSTACLE_MARGIN, Obstacle
 from .robot import Robot
 from .stack import State
 
@@ -20,7 +20,8 @@ class Simulator:
         robot: The twin.
         timestep: Simulation step (s).
         friction: Floor/foot Coulomb friction μ.
-        obstacles: Visual mocap spheres (moved with :meth:`move_obstacle`).
+        obstacles: Mocap spheres that collide with the robot (moved with
+            :meth:`move_obstacle`, distances from :meth:`obstacle_distance`).
     """
 
     def __init__(
@@ -86,6 +87,20 @@ class Simulator:
     def move_obstacle(self, name: str, position: np.ndarray) -> None:
         body = self._body_id(name)
         self.data.mocap_pos[self.model.body_mocapid[body]] = position
+
+    def obstacle_distance(self, name: str) -> float:
+        """Least distance (m) between the obstacle body ``name`` and the robot's geometry at
+        the last collision detection (the start of the last :meth:`step`); negative when
+        they interpenetrate, ``OBSTACLE_MARGIN`` when nothing is closer than that."""
+        body = self._body_id(name)
+        d = self.data
+        if d.ncon == 0:
+            return OBSTACLE_MARGIN
+        geoms = d.contact.geom[: d.ncon]
+        mine = (self._geom_body[geoms[:, 0]] == body) | (self._geom_body[geoms[:, 1]] == body)
+        if not mine.any():
+            return OBSTACLE_MARGIN
+        return float(min(OBSTACLE_MARGIN, d.contact.dist[: d.ncon][mine].min()))
 
     def _body_id(self, name: str) -> int:
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)

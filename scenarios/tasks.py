@@ -14,13 +14,14 @@ postures (chapters 4–5), the QP controller into inequalities or a cost.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .criteria import effort_gradient, gradient_descent_reference
+from .contacts import Contact
+from .criteria import EffortCriterion, gradient_descent_reference
 from .errors import InvalidInput, UnknownJoint
 from .goals import Target, Trajectory
 from .kinematics import Kinematics
@@ -481,6 +482,113 @@ class PostureTask(_JointSubsetTask):
         return start
 
 
+@dataclass(frozen=True)
+class PoseSwitch:
+    """A declarative pose-switching rule (4.41–4.43): the ``below`` pose while a frame's
+    world coordinate ``axis`` is under ``threshold`` (m), the ``above`` pose otherwise. Once
+    a pose is chosen, the coordinate must cross the threshold by ``hysteresis`` (m) to switch
+    back (no chattering about the threshold).
+
+    E.g. the thesis's fig. 4.8: the upright pose for reaching above 0.5 m, the crouching pose
+    below: ``PoseSwitch("right_rubber_hand", 0.5, below="crouch", above="stand")``.
+    """
+
+    frame: str
+    threshold: float
+    below: str
+    above: str
+    axis: str = "z"
+    hysteresis: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.axis not in _AXES:
+            raise InvalidInput(f"pose switch: axis must be x, y or z, got {self.axis!r}")
+        if not (np.isfinite(self.threshold) and np.isfinite(self.hysteresis)):
+            raise InvalidInput("pose switch: threshold and hysteresis must be finite")
+        if self.hysteresis < 0:
+            raise InvalidInput(f"pose switch: hysteresis must be >= 0, got {self.hysteresis}")
+
+    @property
+    def poses(self) -> tuple[str, str]:
+        return self.above, self.below
+
+    def choose(self, kin: Kinematics, current: str | None) -> str:
+        """The pose for the state of ``kin``, given the pose chosen last (None at start)."""
+        x = float(kin.placement(kin.robot.frame_id(self.frame)).translation[_AXES[self.axis]])
+        if current == self.below:
+            return self.above if x > self.threshold + self.hysteresis else self.below
+        if current == self.above:
+            return self.below if x < self.threshold - self.hysteresis else self.above
+        return self.below if x < self.threshold else self.above
+
+
+class SwitchingPostureTask(PostureTask):
+    """Pose imitation with switching between reference poses (4.41–4.43).
+
+    The potential is V_pose_i = ‖q − q_pose_i‖² (4.41, 4.42) for the pose selected at each
+    evaluation by ``rule``: a declarative :class:`PoseSwitch` (scenario files), or any
+    callable ``rule(kin) -> pose name``. Poses are the robot's named poses (``robot.poses``)
+    over the task's joints (rad). :attr:`active_pose` is the pose followed at the last
+    evaluation; the recorded ``x_des`` is that pose.
+
+    Args:
+        name: Task name.
+        rule: A :class:`PoseSwitch` or a callable choosing the pose from the kinematics.
+        poses: The candidate poses; by default those of the :class:`PoseSwitch`
+            (above first). The first is the pose before the first evaluation.
+        **kwargs: As :class:`scenarios.PostureTask` (joints, priority, gains...).
+    """
+
+    kind = "switching_posture"
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        rule: PoseSwitch | Callable[[Kinematics], str],
+        poses: Sequence[str] | None = None,
+        **kwargs,
+    ) -> None:
+        if poses is None:
+            if not isinstance(rule, PoseSwitch):
+                raise InvalidInput(f"task {name}: a rule callable needs the candidate poses")
+            poses = rule.poses
+        if not poses:
+            raise InvalidInput(f"task {name}: needs at least one pose")
+        if isinstance(rule, PoseSwitch) and not set(rule.poses) <= set(poses):
+            raise InvalidInput(f"task {name}: the rule's poses {rule.poses} are not in {poses}")
+        self.poses = tuple(poses)
+        self.rule = rule
+        self.active_pose = self.poses[0]
+        self._chosen: str | None = None
+        self._pose_vectors: dict[str, np.ndarray] = {}
+        super().__init__(name, pose=self.poses[0], **kwargs)
+
+    def bind(self, robot: Robot) -> None:
+        super().bind(robot)
+        if isinstance(self.rule, PoseSwitch):
+            robot.frame_id(self.rule.frame)
+        self._pose_vectors = {p: robot.pose(p)[self.joint_indices] for p in self.poses}
+
+    def start(self, kin: Kinematics, t: float = 0.0) -> None:
+        """Forget the last choice: the rule decides afresh (without hysteresis)."""
+        super().start(kin, t)
+        self._chosen = None
+
+    def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
+        if isinstance(self.rule, PoseSwitch):
+            choice = self.rule.choose(kin, self._chosen)
+        else:
+            choice = self.rule(kin)
+        if choice not in self._pose_vectors:
+            raise InvalidInput(
+                f"task {self.name}: rule chose pose {choice!r}; candidates: {', '.join(self.poses)}"
+            )
+        self._chosen = self.active_pose = choice
+        self._anchor = self._pose_vectors[choice]
+        return super().evaluate(kin, t)
+
+
 class JointLimitsTask(_JointSubsetTask):
     """Joint-limit handling (dissertation §5.1, eq. 5.7–5.9, 5.31–5.33).
 
@@ -614,9 +722,11 @@ class ObstacleTask(Task):
 
 
 class EffortTask(Task):
-    """Effort minimization posture criterion (eq. 4.44–4.52): descend the gravity effort
-    ``V = Σᵢ wᵢ (gᵢ / Γ_B,ᵢ)²`` (eq. 4.44; g the actuated gravity torques, Γ_B the torque
-    limits, w the joint weights) in the controllable posture directions with gain ``kp``.
+    """Effort minimization posture criterion (eq. 4.44–4.52): descend the effort
+    ``V = Σᵢ wᵢ (τᵢ(q) / Γ_B,ᵢ)²`` (eq. 4.44; Γ_B the torque limits, w the joint weights) in
+    the controllable posture directions with gain ``kp``. The torques τ(q) are those the
+    ``supports`` need against gravity (``model = "support"``, the default) or ``S g(q)``
+    with the base held (``"gravity"``, eq. 4.45): :class:`scenarios.criteria.EffortCriterion`.
 
     Its term: ``J = S`` (all actuated joints), drift 0, ``a_ref`` the damped gradient descent
     (4.37–4.38, :func:`scenarios.criteria.gradient_descent_reference`) with the gains' ``kp``,
@@ -626,17 +736,38 @@ class EffortTask(Task):
     kind = "effort"
 
     def __init__(
-        self, name: str = "effort", *, weights: Mapping[str, float] | None = None, **kwargs
+        self,
+        name: str = "effort",
+        *,
+        weights: Mapping[str, float] | None = None,
+        model: str = "support",
+        supports: Sequence[Contact] = (),
+        **kwargs,
     ) -> None:
         self.weights = dict(weights or {})
+        self.model = model
+        self.supports = tuple(supports)
         self._w = np.zeros(0)
+        self._criterion: EffortCriterion | None = None
         super().__init__(name, **kwargs)
 
     def bind(self, robot: Robot) -> None:
         self._w = np.ones(robot.n)
         for joint, value in self.weights.items():
             self._w[robot.joint_index(joint)] = value
+        self._criterion = EffortCriterion(robot, self._w, model=self.model, supports=self.supports)
         self._robot = robot
+
+    @property
+    def criterion(self) -> EffortCriterion:
+        """The bound criterion (torques, potential, gradients)."""
+        if self._criterion is None:
+            raise InvalidInput(f"task {self.name}: criterion unknown before bind(robot)")
+        return self._criterion
+
+    def potential(self, kin: Kinematics) -> float:
+        """The effort potential V (4.44) at the state of ``kin`` (unitless)."""
+        return self.criterion.potential(kin)
 
     @property
     def dim(self) -> int:
@@ -650,8 +781,7 @@ class EffortTask(Task):
     def evaluate(self, kin: Kinematics, t: float) -> TaskTerm:
         robot = kin.robot
         n, nv = robot.n, kin.model.nv
-        limits = np.where(robot.effort_limit > 0, robot.effort_limit, 1.0)
-        grad = effort_gradient(kin, self._w, limits)
+        grad = self.criterion.gradient(kin)
         J = np.zeros((n, nv))
         J[np.arange(n), nv - n + np.arange(n)] = 1.0
         g = self.gains
@@ -675,6 +805,7 @@ TASK_KINDS: dict[str, type[Task]] = {
         PoseTask,
         GazeTask,
         PostureTask,
+        SwitchingPostureTask,
         JointLimitsTask,
         ObstacleTask,
         EffortTask,

@@ -21,7 +21,7 @@ from analytic import (
     free_floating_inverse,
     prioritized_torques,
 )
-from scenarios.criteria import effort_gradient, effort_potential
+from scenarios.criteria import EffortCriterion
 from scenarios.errors import CrossWBCError, InvalidInput
 
 from .helpers import random_state, robot_named
@@ -346,15 +346,15 @@ def test_free_flight_com_uncontrollable(robot):
 
 
 def test_macro_task_and_effort_gradient(robot):
-    """Effort gradient (4.44–4.52, analytic gravity Jacobian) matches finite differences taken
-    with pin.integrate; the effort posture is a level like any other."""
+    """The S·g effort gradient (4.44–4.52, analytic gravity Jacobian) matches finite
+    differences taken with pin.integrate; the effort posture is a level like any other."""
     ctrl = NullSpaceController(robot)
     kin = ctrl.kin
     w = np.linspace(0.5, 1.5, robot.n)
-    limits = robot.effort_limit
+    criterion = EffortCriterion(robot, w, model="gravity")
     q, v = _states(robot, 61)[0]
     kin.update(q, v)
-    grad = effort_gradient(kin, w, limits)
+    grad = criterion.gradient(kin)
     eps = 1e-6
     fd = np.zeros(robot.n)
     for j in range(robot.n):
@@ -364,9 +364,11 @@ def test_macro_task_and_effort_gradient(robot):
         kp.update(pin.integrate(robot.pin_model, q, dv), v)
         km = sc.Kinematics(robot)
         km.update(pin.integrate(robot.pin_model, q, -dv), v)
-        fd[j] = (effort_potential(kp, w, limits) - effort_potential(km, w, limits)) / (2 * eps)
+        fd[j] = (criterion.potential(kp) - criterion.potential(km)) / (2 * eps)
     assert np.abs(grad - fd).max() < 1e-5 * (1 + np.abs(fd).max())
-    effort = sc.EffortTask("effort", priority=4, gains=sc.Gains(kp=5.0))
+    effort = sc.EffortTask(
+        "effort", priority=4, gains=sc.Gains(kp=5.0), supports=_contacts(robot, "double")
+    )
     stack = sc.Stack(robot, [sc.ComTask("com", axes="xy"), effort], _contacts(robot, "double"))
     cmd = ctrl.compute(sc.State(q, v), stack)
     assert cmd.level("effort").rank == robot.n - 6 - 2

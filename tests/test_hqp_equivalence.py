@@ -54,7 +54,7 @@ def _tasks(robot, kind):
             PositionTask(
                 "hand", frame=hand, priority=2, target=Target(relative=(0.05, -0.05, 0.1))
             ),
-            EffortTask("effort", priority=3, gains=Gains(kp=5.0)),
+            EffortTask("effort", priority=3, gains=Gains(kp=5.0), model="gravity"),
         ]
     # Rank-deficient: the pose's translation rows are already decided by "hand" above
     # (and conflict with them: another target), so level 3 has rank 3 of 6.
