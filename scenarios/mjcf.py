@@ -24,8 +24,9 @@ FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack 
 # controllers assume; MuJoCo's default 20 ms lets the feet sink and rock for tens of steps.
 CONTACT_SOLREF = (0.004, 1.0)
 # Collision bits: the floor collides with the feet (bit 0), obstacles with every robot geom
-# (bit 1). An obstacle reports its distance to robot geoms closer than OBSTACLE_MARGIN (m) as
-# inactive contacts (gap = margin: no force until they touch).
+# (bit 1). An obstacle's geom has margin 0 and gap OBSTACLE_MARGIN (m): MuJoCo reports robot
+# geoms closer than that as inactive contacts (their distance, no force) and pushes only once
+# they touch.
 FLOOR_BIT, OBSTACLE_BIT = 1, 2
 OBSTACLE_MARGIN = 0.1
 MUJOCO_COMPILER = (
@@ -179,7 +180,7 @@ def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacl
             contype=OBSTACLE_BIT,
             conaffinity=0,
             condim=3,
-            margin=OBSTACLE_MARGIN,
+            margin=0.0,
             gap=OBSTACLE_MARGIN,
             rgba=[0.9, 0.2, 0.2, 0.6],
         )

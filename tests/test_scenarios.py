@@ -17,6 +17,7 @@ EXPECTED = {
     "reach_unreachable",
     "upright_from_crouch",
     "effort_min",
+    "effort_stand_up",
     "posture_switching",
     "obstacle",
     "single_support",

@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 from scenarios import convert
+from scenarios.mjcf import FLOOR_BIT, OBSTACLE_BIT
 
 from .helpers import random_state, robot_named
 
@@ -106,10 +107,17 @@ def test_model_properties(any_robot):
     np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], any_robot.effort_limit)
     assert [m.joint(i + 1).name for i in range(any_robot.n)] == list(any_robot.joint_names)
     assert abs(sum(m.body_mass) - any_robot.mass) < 1e-9
-    colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
+    # The floor collides with the feet only; every robot geom collides with obstacle spheres
+    # (none in this model) and never with the robot itself (contype 0 off the feet).
+    on_floor = [
+        g for g in range(m.ngeom) if (m.geom_contype[g] | m.geom_conaffinity[g]) & FLOOR_BIT
+    ]
     foot_bodies = {f.body for f in any_robot.foot_geoms}
-    names = {m.body(m.geom_bodyid[g]).name for g in colliding}
+    names = {m.body(m.geom_bodyid[g]).name for g in on_floor}
     assert names == foot_bodies | {"world"}
+    robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]
+    assert all(m.geom_conaffinity[g] == OBSTACLE_BIT for g in robot)
+    assert all(m.geom_contype[g] in (0, FLOOR_BIT) for g in robot)
     visual = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
     assert visual, "visual meshes must be kept"
 
