@@ -93,7 +93,7 @@ class Evidence:
         return np.asarray(self.run.t)[self.steps]
 
     def at(self, i: int) -> str:
-        """ "at t s" of the i-th step of the window."""
+        """The words "at t s" for the i-th step of the window."""
         return f"at {self.times[i]:.3f} s"
 
     def _cached(self, what: str, make: Callable[[], Any]) -> Any:
@@ -115,8 +115,8 @@ class Evidence:
         )
 
     def kinematics(self, k: int) -> Kinematics:
-        """Kinematics at step ``k`` of the run."""
-        kin = Kinematics(self.run.robot)
+        """Kinematics at step ``k`` of the run (one object per run, updated in place)."""
+        kin = self._cached("kinematics", lambda: Kinematics(self.run.robot))
         kin.update(self.run.q[k], self.run.v[k])
         return kin
 

@@ -63,8 +63,8 @@ class Claim:
     """
 
     kind: ClassVar[str] = ""
-    about: ClassVar[str] = ""  # one line: what is measured
     task_kinds: ClassVar[tuple[str, ...]] = ()  # the task kinds a ``task`` field may name
+    subject_field: ClassVar[str] = ""  # the field naming what the claim is about
 
     controllers: tuple[str, ...]
     window: tuple[float, float] | None = None
@@ -80,7 +80,7 @@ class Claim:
     @property
     def subject(self) -> str:
         """What the claim is about (a task, a joint...), for its one-line description."""
-        return ""
+        return str(getattr(self, self.subject_field)) if self.subject_field else ""
 
     @property
     def prefix_safe(self) -> bool:
@@ -137,10 +137,10 @@ class Bounded(Claim):
     def expected(self) -> str:
         unit = f" {self.unit}" if self.unit else ""
         if self.min is None:
-            return f"≤ {self.max:g}{unit}"
+            return f"≤ {self.max:.10g}{unit}"
         if self.max is None:
-            return f"≥ {self.min:g}{unit}"
-        return f"in [{self.min:g}, {self.max:g}]{unit}"
+            return f"≥ {self.min:.10g}{unit}"
+        return f"in [{self.min:.10g}, {self.max:.10g}]{unit}"
 
     def holds(self, measured: Any) -> bool:
         if measured is None or isinstance(measured, bool):
@@ -163,7 +163,7 @@ class TaskError(Bounded):
     (steps where a phase leaves the task out are skipped)."""
 
     kind: ClassVar[str] = "task_error"
-    about: ClassVar[str] = "the norm of a task's error e = x_des − x"
+    subject_field: ClassVar[str] = "task"
     task_kinds: ClassVar[tuple[str, ...]] = (
         "com",
         "position",
@@ -178,10 +178,6 @@ class TaskError(Bounded):
     stat: Literal["final", "rms", "max", "mean"] = "rms"
 
     @property
-    def subject(self) -> str:
-        return self.task
-
-    @property
     def statistic(self) -> str:
         return self.stat
 
@@ -194,7 +190,6 @@ class Condition(Bounded):
     crosses a value."""
 
     kind: ClassVar[str] = "condition"
-    about: ClassVar[str] = "the condition number of the level holding a task"
     task_kinds: ClassVar[tuple[str, ...]] = (*TaskError.task_kinds, "effort")
 
     task: str
@@ -219,7 +214,6 @@ class ObstacleDistance(Bounded):
     regulate)."""
 
     kind: ClassVar[str] = "obstacle_distance"
-    about: ClassVar[str] = "the least distance to an obstacle sphere"
     task_kinds: ClassVar[tuple[str, ...]] = ("obstacle",)
     unit: ClassVar[str] = "m"
     extreme: ClassVar[str] = "min"
@@ -232,60 +226,58 @@ class ObstacleDistance(Bounded):
         return f"{self.task} ({self.of})"
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Occurrence(Claim):
+    """That something happens on some step of the window (or never); measured: the number
+    of steps it does."""
+
+    verb: ClassVar[str] = ""
+    flag: ClassVar[str] = ""  # the boolean field saying whether it should happen
+
+    @property
+    def wanted(self) -> bool:
+        return bool(getattr(self, self.flag))
+
+    @property
+    def prefix_safe(self) -> bool:
+        return not self.wanted
+
+    def expected(self) -> str:
+        return f"{self.verb} on some step" if self.wanted else f"never {self.verb}"
+
+    def holds(self, measured: Any) -> bool:
+        return measured is not None and (int(measured) > 0) == self.wanted
+
+
 @register
 @dataclass(frozen=True, kw_only=True)
-class Repulsion(Claim):
-    """Whether an obstacle task's repulsion rows were active on some step (the analytic
-    constraint level, the QP's binding distance rows); measured: the steps they were."""
+class Repulsion(_Occurrence):
+    """Whether an obstacle task's repulsion rows are active (the analytic constraint level,
+    the QP's binding distance rows)."""
 
     kind: ClassVar[str] = "repulsion"
-    about: ClassVar[str] = "steps where an obstacle's repulsion is active"
+    subject_field: ClassVar[str] = "task"
     task_kinds: ClassVar[tuple[str, ...]] = ("obstacle",)
+    verb: ClassVar[str] = "active"
+    flag: ClassVar[str] = "active"
 
     task: str
     active: bool = True
 
-    @property
-    def subject(self) -> str:
-        return self.task
-
-    @property
-    def prefix_safe(self) -> bool:
-        return not self.active
-
-    def expected(self) -> str:
-        return "active on some step" if self.active else "never active"
-
-    def holds(self, measured: Any) -> bool:
-        return measured is not None and (int(measured) > 0) == self.active
-
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class JointLock(Claim):
-    """Whether a joint's limit handling engaged on some step: an analytic lock (5.31–5.33)
-    or a binding QP bound on the joint (position, velocity, viability); measured: the
-    steps it did."""
+class JointLock(_Occurrence):
+    """Whether a joint's limit handling engages: an analytic lock (5.31–5.33) or a binding
+    QP bound on the joint (position, velocity, viability)."""
 
     kind: ClassVar[str] = "joint_lock"
-    about: ClassVar[str] = "steps where a joint's limit handling is engaged"
+    subject_field: ClassVar[str] = "joint"
+    verb: ClassVar[str] = "engaged"
+    flag: ClassVar[str] = "engaged"
 
     joint: str
     engaged: bool = True
-
-    @property
-    def subject(self) -> str:
-        return self.joint
-
-    @property
-    def prefix_safe(self) -> bool:
-        return not self.engaged
-
-    def expected(self) -> str:
-        return "engaged on some step" if self.engaged else "never engaged"
-
-    def holds(self, measured: Any) -> bool:
-        return measured is not None and (int(measured) > 0) == self.engaged
 
 
 @register
@@ -295,14 +287,10 @@ class EffortDecrease(Bounded):
     V(t0) / V(t1) (``min = 2`` says it at least halves)."""
 
     kind: ClassVar[str] = "effort_decrease"
-    about: ClassVar[str] = "V(t0)/V(t1) of an effort task's potential"
+    subject_field: ClassVar[str] = "task"
     task_kinds: ClassVar[tuple[str, ...]] = ("effort",)
 
     task: str
-
-    @property
-    def subject(self) -> str:
-        return self.task
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -328,7 +316,6 @@ class FrictionUsage(_ContactUsage):
     """|f_t| / (μ f_n): 1 on the friction cone."""
 
     kind: ClassVar[str] = "friction_usage"
-    about: ClassVar[str] = "|f_t|/(μ f_n) of the contact wrenches"
 
 
 @register
@@ -337,7 +324,6 @@ class TorsionUsage(_ContactUsage):
     """The yaw moment's place in the range the sole's friction allows (1 on a bound)."""
 
     kind: ClassVar[str] = "torsion_usage"
-    about: ClassVar[str] = "the yaw moment's use of its friction range"
 
 
 @register
@@ -347,42 +333,39 @@ class CopUsage(_ContactUsage):
     and half-width, the larger of the two (1 on the sole's edge): surface contacts only."""
 
     kind: ClassVar[str] = "cop_usage"
-    about: ClassVar[str] = "how far the CoP sits toward the sole's edge"
+
+
+@dataclass(frozen=True, kw_only=True)
+class _PerJoint(Bounded):
+    """The largest value over the window and the listed joints (every joint by default)."""
+
+    extreme: ClassVar[str] = "max"
+
+    joints: tuple[str, ...] | None = None
+
+    @property
+    def subject(self) -> str:
+        return ", ".join(self.joints) if self.joints else "all joints"
 
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class TorqueUsage(Bounded):
-    """max |τ_i| / τ_max,i of the commanded torques over the window and the listed joints."""
+class TorqueUsage(_PerJoint):
+    """max |τ_i| / τ_max,i of the commanded torques."""
 
     kind: ClassVar[str] = "torque_usage"
-    about: ClassVar[str] = "max |τ|/τ_max of the commanded torques"
-    extreme: ClassVar[str] = "max"
-
-    joints: tuple[str, ...] | None = None
-
-    @property
-    def subject(self) -> str:
-        return ", ".join(self.joints) if self.joints else "all joints"
 
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class JointLimits(Bounded):
-    """How far (rad) the listed joints (every joint by default) go past their position
-    limits over the window: 0 inside. By default at most ``LIMIT_TOLERANCE`` (1e-3 rad)."""
+class JointLimits(_PerJoint):
+    """How far (rad) the joints go past their position limits: 0 inside. By default at most
+    ``LIMIT_TOLERANCE`` (1e-3 rad)."""
 
     kind: ClassVar[str] = "joint_limits"
-    about: ClassVar[str] = "the largest joint position-limit overshoot"
     unit: ClassVar[str] = "rad"
-    extreme: ClassVar[str] = "max"
 
     max: float | None = LIMIT_TOLERANCE
-    joints: tuple[str, ...] | None = None
-
-    @property
-    def subject(self) -> str:
-        return ", ".join(self.joints) if self.joints else "all joints"
 
 
 @register
@@ -392,7 +375,6 @@ class Fall(Claim):
     tilted over 45°, the harness's test)."""
 
     kind: ClassVar[str] = "fall"
-    about: ClassVar[str] = "whether the robot falls"
 
     falls: bool = False
 
@@ -429,7 +411,6 @@ class Agreement(_Pair):
     tolerance): 0 by default."""
 
     kind: ClassVar[str] = "agreement"
-    about: ClassVar[str] = "expected-equal steps where two controllers disagree"
     unit: ClassVar[str] = "steps"
     extreme: ClassVar[str] = "count"
 
@@ -447,7 +428,6 @@ class ExpectedEqual(_Pair):
     inequality binds, no rank change...): ``min`` says the agreement is not vacuous."""
 
     kind: ClassVar[str] = "expected_equal"
-    about: ClassVar[str] = "the fraction of steps expected equal"
     extreme: ClassVar[str] = "fraction"
 
 
@@ -457,7 +437,6 @@ class SolveTime(Bounded):
     """Per-step solve time of the controller (ms): median, p90, max or mean over the window."""
 
     kind: ClassVar[str] = "solve_time"
-    about: ClassVar[str] = "the controller's solve time per step"
     unit: ClassVar[str] = "ms"
 
     stat: Literal["median", "p90", "max", "mean"] = "median"
@@ -473,7 +452,7 @@ class PoseSequence(Claim):
     """The poses a switching posture task followed, in order (consecutive repeats merged)."""
 
     kind: ClassVar[str] = "pose_sequence"
-    about: ClassVar[str] = "the poses a switching posture followed"
+    subject_field: ClassVar[str] = "task"
     task_kinds: ClassVar[tuple[str, ...]] = ("switching_posture",)
 
     task: str
@@ -483,10 +462,6 @@ class PoseSequence(Claim):
         super().__post_init__()
         if not self.poses:
             raise ClaimValueError("poses", "a non-empty list of pose names", [])
-
-    @property
-    def subject(self) -> str:
-        return self.task
 
     def expected(self) -> str:
         return " → ".join(self.poses)

@@ -236,7 +236,8 @@ class Scenario:
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
-        """Visual spheres of the scenario's obstacle tasks (MuJoCo mocap bodies)."""
+        """The spheres of the scenario's obstacle tasks (MuJoCo mocap bodies colliding with the
+        robot)."""
         out = []
         for build in self._task_builders:
             task = build()
