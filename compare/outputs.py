@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
 from .metrics import controller_summary, pair_verdict
 
@@ -67,6 +68,7 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         ],
         "controllers": per_controller,
         "pairs": pairs,
+        "claims": [r.as_dict() for r in evaluate_claims(runs, controllers)],
     }
 
 

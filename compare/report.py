@@ -119,6 +119,35 @@ def _controller_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+def _claim_rows(summary: dict) -> list[list[str]]:
+    rows = []
+    for c in summary.get("claims", ()):
+        verdict = {True: "holds", False: "FAILS", None: "n/a"}[c["holds"]]
+        measured = c["measured"]
+        if isinstance(measured, list):
+            shown = " → ".join(str(m) for m in measured) or "—"
+        elif isinstance(measured, bool):
+            shown = "yes" if measured else "no"
+        else:
+            shown = _fmt(measured)
+        claim = c["claim"] + (" (implicit)" if c.get("implicit") else "")
+        rows.append([claim, c["controller"], c["expected"], shown, verdict, c["detail"]])
+    return rows
+
+
+def _claims_line(summary: dict) -> str:
+    claims = summary.get("claims", ())
+    failed = sum(c["holds"] is False for c in claims)
+    held = sum(c["holds"] is True for c in claims)
+    skipped = len(claims) - failed - held
+    text = f"{held} of {len(claims)} claims hold"
+    if failed:
+        text += f", {failed} FAIL"
+    if skipped:
+        text += f", {skipped} not applicable to this run"
+    return text + "."
+
+
 def _run_cell(c: dict) -> str:
     """How the run ended; a fall says whether the scenario means it."""
     if not c["fall_time"]:
@@ -148,6 +177,7 @@ CONTROLLER_HEADER = [
     f"steps beyond a joint limit by > {LIMIT_TOLERANCE:g} rad (max excess, rad)",
     "solve µs median / p90 / max",
 ]
+CLAIM_HEADER = ["claim", "controller", "expected", "measured", "verdict", "where / why"]
 VERDICT_HEADER = [
     "pair",
     "verdict",
@@ -250,9 +280,15 @@ def _figures(runs: list[Run], summary: dict) -> list[Figure]:
 
 
 def top_tables(summary: dict) -> list[dict]:
-    """Tables shown above the verdict: ``{title, header, rows}`` (none yet; claims go
-    here)."""
-    return []
+    """Tables shown above the verdict: ``{title, note, header, rows}`` — the claims."""
+    return [
+        {
+            "title": "Claims",
+            "note": _claims_line(summary),
+            "header": CLAIM_HEADER,
+            "rows": _claim_rows(summary),
+        }
+    ]
 
 
 def write_report(
@@ -270,6 +306,7 @@ def write_report(
     verdict_rows = _verdict_rows(summary)
     controller_rows = _controller_rows(summary)
     notes = _notes(summary, runs)
+    claim_rows = _claim_rows(summary)
     title = f"{scenario.name} — {summary['robot']}, {summary['mode']} mode"
     md = [
         f"# {title}",
@@ -277,6 +314,12 @@ def write_report(
         scenario.description,
         "",
         intent,
+        "",
+        "## Claims",
+        "",
+        _claims_line(summary),
+        "",
+        _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
         "",
         "## Verdict",
         "",

@@ -15,7 +15,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-SHOWN_NAMES = 8  # closest valid names listed in an unknown-name message
+SHOWN_NAMES = 20  # up to this many valid names are all listed; more: the closest ones
 
 
 class CrossWBCError(Exception):
@@ -69,9 +69,7 @@ class UnknownNameError(CrossWBCError, KeyError):
         self.valid = tuple(sorted(valid))
         self.hint = hint
         self.closest = tuple(closest_names(str(name), self.valid))
-        super().__init__(
-            f"unknown {kind} {name!r}; {self.suggestion}" + (f". {hint}" if hint else "")
-        )
+        super().__init__(f"unknown {kind} {name!r}; {self.suggestion}")
 
     @property
     def suggestion(self) -> str:

@@ -21,7 +21,7 @@ import importlib.resources
 import math
 import re
 import tomllib
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,7 +29,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .builtin import BUILTIN
+from .claims import Claim, check_claim_names, parse_claims
 from .contacts import Contact, PointContact, SurfaceContact
+from .criteria import EFFORT_MODELS
 from .errors import (
     CrossWBCError,
     InvalidParameter,
@@ -53,10 +55,12 @@ from .tasks import (
     JointLimitsTask,
     ObstacleTask,
     OrientationTask,
+    PoseSwitch,
     PoseTask,
     PositionTask,
     PostureTask,
     Sphere,
+    SwitchingPostureTask,
     Task,
 )
 
@@ -78,7 +82,8 @@ _TOP = {
     "decimation": "simulation steps per control step (int >= 1)",
     "seed": "an integer",
     "initial_pose": "a pose name or { joints = { joint = rad } }",
-    "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool }",
+    "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool, "
+    "short_duration = s, claims = [[expect.claims]] }",
     "world": "a table { friction = float }",
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
@@ -86,7 +91,7 @@ _TOP = {
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
 }
-EXPECT_KEYS = {"fall", "reason", "equivalence"}
+EXPECT_KEYS = {"fall", "reason", "equivalence", "claims", "short_duration"}
 _GAINS = {"kp", "kv", "vmax", "amax"}
 _MOTION = {"name", "kind", "priority", "weight", "target", "trajectory"} | _GAINS
 # The keys of each kind: the arguments of its constructor.
@@ -98,7 +103,8 @@ _TASK_KEYS = {
     "pose": _MOTION | {"frame"},
     "gaze": _MOTION | {"frame", "axis"},
     "posture": _MOTION | {"joints", "pose"},
-    "effort": {"name", "kind", "priority", "weight", "weights"} | _GAINS,
+    "effort": {"name", "kind", "priority", "weight", "weights", "model", "supports"} | _GAINS,
+    "switching_posture": _MOTION | {"joints", "switch"},
     "joint_limits": {"name", "kind", "joints", "margin", "lock_offset"} | _GAINS,
     "obstacle": {"name", "kind", "frames", "sphere", "safety"} | _GAINS,
 }
@@ -142,11 +148,17 @@ class Expectation:
 
     ``fall`` is ``True`` (every controller falls), ``False``, or the names of the
     controllers meant to fall (e.g. ``("analytic",)`` where only the QP respects a limit).
+    ``claims`` are the checkable statements of :mod:`scenarios.claims`; ``horizon`` (s) is
+    the duration they were written for (the file's: the end of their default window), and
+    ``short_duration`` (s) the shortened run that still shows them (tests, quick checks).
     """
 
     fall: bool | tuple[str, ...] = False
     equivalence: bool = True
     reason: str = ""
+    claims: tuple[Claim, ...] = ()
+    horizon: float = float("inf")
+    short_duration: float | None = None
 
     def falls(self, controller: str) -> bool:
         """Whether ``controller`` (a name as given to ``--controllers``, variant included) is
@@ -270,7 +282,8 @@ class Scenario:
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
-        """Visual spheres of the scenario's obstacle tasks (MuJoCo mocap bodies)."""
+        """The spheres of the scenario's obstacle tasks (MuJoCo mocap bodies colliding with the
+        robot)."""
         out = []
         for build in self._task_builders:
             task = build()
@@ -366,7 +379,9 @@ def load_scenario(path_or_name: str | Path, *, duration: float | None = None) ->
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(file, "<syntax>", "valid TOML", str(err)) from err
     scenario = parse_scenario(raw, file=file)
-    scenario.check(scenario.load_robot())  # unknown names fail here, not mid-run
+    robot = scenario.load_robot()
+    scenario.check(robot)  # unknown names fail here, not mid-run
+    check_claim_names(scenario.expect.claims, robot, file=file)
     if duration is not None:
         with _keyed(file, ""):
             scenario = scenario.with_duration(duration)
@@ -511,7 +526,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     if cutoff <= 1:
         raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
     contacts = _parse_contacts(file, top.get("contacts", list, _TOP["contacts"], []), friction)
-    builders = _parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []))
+    builders = _parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
     names = [b().name for b in builders]
     pushes = tuple(
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
@@ -524,6 +539,13 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     starts = [p.start for p in phases]
     if starts != sorted(starts):
         raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    expect = parse_expect(
+        file,
+        top.get("expect", dict, _TOP["expect"], {}),
+        horizon=duration,
+        tasks=dict(zip(names, (b().kind for b in builders), strict=True)),
+        contacts=frames,
+    )
     return Scenario(
         name=name,
         file=file,
@@ -535,7 +557,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         seed=top.integer("seed", 0),
         initial_pose=_parse_initial_pose(file, top),
         friction=friction,
-        expect=parse_expect(file, top.get("expect", dict, _TOP["expect"], {})),
+        expect=expect,
         tolerance=tolerance,
         cond_cutoff=cutoff,
         pushes=pushes,
@@ -545,16 +567,33 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     )
 
 
-def parse_expect(file: str, raw: Any) -> Expectation:
-    """The ``[expect]`` table (keys :data:`EXPECT_KEYS`)."""
+def parse_expect(
+    file: str,
+    raw: Any,
+    *,
+    horizon: float = float("inf"),
+    tasks: Mapping[str, str] | None = None,
+    contacts: Sequence[str] = (),
+) -> Expectation:
+    """The ``[expect]`` table (keys :data:`EXPECT_KEYS`); its ``claims`` are parsed by
+    :func:`scenarios.claims.parse_claims` against the file's ``tasks`` (name → kind) and
+    contact frames, for a run of ``horizon`` seconds."""
     ex = _Reader(file, raw, "expect", EXPECT_KEYS)
     fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
     if isinstance(fall, list):
         fall = ex.names("fall", what="controller names (true, false or a list)")
+    short = ex.number("short_duration", None)
+    if short is not None and short <= 0:
+        raise ex.fail("short_duration", "a duration in seconds (> 0)", short)
     return Expectation(
         fall=fall,
         equivalence=ex.get("equivalence", bool, "true or false", True),
         reason=ex.get("reason", str, "a string", ""),
+        claims=parse_claims(
+            ex.table.get("claims", []), file=file, tasks=dict(tasks or {}), contacts=list(contacts)
+        ),
+        horizon=horizon,
+        short_duration=short,
     )
 
 
@@ -642,6 +681,30 @@ def _parse_push(file: str, raw: Any, i: int) -> Push:
     )
 
 
+def _parse_switch(r: _Reader) -> PoseSwitch:
+    expected = "a table { frame, threshold, below = pose, above = pose, axis, hysteresis }"
+    sr = _Reader(
+        r.file,
+        r.get("switch", dict, expected),
+        r.key("switch"),
+        {"frame", "threshold", "below", "above", "axis", "hysteresis"},
+    )
+    axis = sr.get("axis", str, "x, y or z", "z")
+    if axis not in ("x", "y", "z"):
+        raise sr.fail("axis", "x, y or z", axis)
+    hysteresis = sr.number("hysteresis", 0.0)
+    if hysteresis < 0:
+        raise sr.fail("hysteresis", "a distance in m (>= 0)", hysteresis)
+    return PoseSwitch(
+        frame=sr.get("frame", str, "a frame name"),
+        threshold=sr.number("threshold"),
+        below=sr.get("below", str, "a pose name"),
+        above=sr.get("above", str, "a pose name"),
+        axis=axis,
+        hysteresis=hysteresis,
+    )
+
+
 def _parse_trajectory(r: _Reader) -> Trajectory | None:
     raw = r.get("trajectory", dict, "a table { kind = sine | waypoints, ... }", None)
     if raw is None:
@@ -697,8 +760,10 @@ def _parse_gains(r: _Reader, default_kp: float) -> Gains:
         )
 
 
-def _parse_tasks(file: str, raw: list) -> tuple[Callable[[], Task | ConstraintSpec], ...]:
-    builders = tuple(_parse_task(file, t, i) for i, t in enumerate(raw))
+def _parse_tasks(
+    file: str, raw: list, contacts: tuple[Contact, ...] = ()
+) -> tuple[Callable[[], Task | ConstraintSpec], ...]:
+    builders = tuple(_parse_task(file, t, i, contacts) for i, t in enumerate(raw))
     specs = [b() for b in builders]
     if not any(isinstance(s, Task) for s in specs):
         raise ScenarioError(
@@ -715,7 +780,9 @@ def _parse_tasks(file: str, raw: list) -> tuple[Callable[[], Task | ConstraintSp
     return builders
 
 
-def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSpec]:
+def _parse_task(
+    file: str, raw: Any, i: int, contacts: tuple[Contact, ...] = ()
+) -> Callable[[], Task | ConstraintSpec]:
     """A builder of fresh task objects (each run anchors its own goals), validated now."""
     prefix = f"tasks[{i}]"
     if not isinstance(raw, Mapping):
@@ -750,6 +817,10 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSp
         args["frame"] = r.get("frame", str, "a frame name")
         if kind == "gaze":
             args["axis"] = r.get("axis", str, "x, y or z", "z")
+    elif kind == "switching_posture":
+        cls = SwitchingPostureTask
+        args["joints"] = r.names("joints", None, what="joint names")
+        args["rule"] = _parse_switch(r)
     elif kind == "posture":
         cls = PostureTask
         args["joints"] = r.names("joints", None, what="joint names")
@@ -786,6 +857,17 @@ def _parse_task(file: str, raw: Any, i: int) -> Callable[[], Task | ConstraintSp
         weights = r.get("weights", dict, "a table { joint = weight }", {})
         wr = _Reader(file, weights, r.key("weights"), set(weights))
         args["weights"] = {j: wr.number(j) for j in weights}
+        args["model"] = r.get("model", str, "one of " + ", ".join(EFFORT_MODELS), "support")
+        if args["model"] not in EFFORT_MODELS:
+            raise r.fail("model", "one of " + ", ".join(EFFORT_MODELS), args["model"])
+        frames = [c.frame for c in contacts]
+        supports = r.names("supports", tuple(frames), what="contact frames")
+        for frame in supports:
+            if frame not in frames:
+                raise r.fail(
+                    "supports", "contact frames of [[contacts]]: " + ", ".join(frames), frame
+                )
+        args["supports"] = tuple(c for c in contacts if c.frame in supports)
 
     def build() -> Task | ConstraintSpec:
         with _keyed(file, prefix):

@@ -239,7 +239,9 @@ def test_any_bad_value_is_a_scenario_error_at_its_key(path, value):
     except ScenarioError as err:
         assert err.file == "f.toml"
         top = path[0] if path[0] not in ("contacts", "tasks") else f"{path[0]}[{path[1]}]"
-        related = {"dt": ("duration",)}.get(top, ())  # a step longer than the run
+        related = {"dt": ("duration",), "decimation": ("duration",)}.get(
+            top, ()
+        )  # a step longer than the run
         assert err.key.startswith((top, *related)) or err.key == "tasks", (err.key, path)
         assert "\n" not in str(err)
     except CrossWBCError as err:  # pragma: no cover - the failure this test looks for
