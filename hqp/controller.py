@@ -56,7 +56,10 @@ class HQPOptions:
         hierarchy: ``"robust"`` (default: a level the inequalities block is solved as
             damped least squares, :mod:`hqp.robust`; identical to strict when no level is
             blocked) or ``"strict"`` (the lexicographic optimum, level after level).
-        robust_damping: Dimensionless damping of a blocked level (:mod:`hqp.robust`).
+        robust_damping: Dimensionless damping of a blocked level (:mod:`hqp.robust`): 0.3
+            keeps G1's posture within 0.16 rad RMS when its COG asks for twice the friction
+            or CoP the soles allow (``friction_limited_cog``, ``cop_limited_cog``); 0.1 and
+            1.0 gave the same within 0.03 rad.
         robust_tol: A level is blocked when its reduced residual exceeds
             ``robust_tol·(1 + ‖b_k‖)`` (relative).
         mode: ``"strict"`` (a hierarchy) or ``"weighted"`` (one level, levels weighted by
@@ -109,7 +112,7 @@ class HQPOptions:
     """
 
     hierarchy: str = "robust"
-    robust_damping: float = 1.0
+    robust_damping: float = 0.3
     robust_tol: float = 1e-4
     mode: str = "strict"
     priority_weights: Mapping[int, float] | None = None
@@ -361,12 +364,19 @@ class HQPController:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
 
-        def run(damping, reference=None, red=red):
+        def run(damping, reference=None):
             if self.hierarchical is not None:
-                res = self.hierarchical.solve(red, damping, reference)
+                if damping:
+                    ((level, lam2),) = damping.items()
+                    res = self.hierarchical.solve_damped(red, level, lam2, reference)
+                    target = (
+                        red.with_target(level, red.level_rows(level) @ res.delta) if res.ok else red
+                    )
+                else:
+                    res, target = self.hierarchical.solve(red), red
                 trusted = res.ok
-                if res.ok and not damping:  # strict: exact on the solver's active set
-                    res.delta, trusted = red.polish(res.delta, rank_tol=self.options.rank_tol)
+                if res.ok:  # exact (strict, on the solver's active set)
+                    res.delta, trusted = target.polish(res.delta, rank_tol=self.options.rank_tol)
                 if trusted:
                     return res
             return self.cascade.solve(red, kinds, damping, reference)

@@ -6,17 +6,19 @@ Mansard, Wieber, IJRR 2014) solves a lexicographic problem whose levels are mark
 ``break_points``: the rows before the first break point are hard, each later range is a soft
 level whose slacks it minimizes, then fixes, before the next. The problem passed here is the
 step's :class:`hqp.hierarchy.Reduced` form in δ (``x = x_c + B₀ δ``): level 0's inequalities
-hard, then one soft level per equality level with its reduced rows ``R_k δ = 0``.
+hard, then one soft level per equality level with its reduced rows ``R_k δ = t_k`` (t = 0: its
+unconstrained optimum).
 
 Two properties of DAQP 0.11 shape the call:
 
 * it normalizes rows; with per-row soft weights ``ρ`` (``Model.soft_weights``) a level
   minimizes ``Σ (R_k δ)ᵢ² / ρ`` on the rows as given — without them it would minimize the
   residuals of the normalized rows, another objective;
-* every level also sees the base cost ``½‖δ‖²`` with weight ``ρ``: a strict level is met up to
-  ``O(ρ)`` (``ρ = 1e-6``, far below the controllers' comparison tolerance), and a level given
-  a large ``ρ = λ²`` is the damped least squares ``min ‖R_k δ‖² + λ²‖δ‖²`` of the robust
-  hierarchy (:mod:`hqp.robust`).
+* every level also sees the base cost (``½‖δ‖²``) with weight ``ρ``: a level is met up to
+  ``O(ρ)`` relative, a bias the controller then removes by polishing the point on its active
+  set (:meth:`hqp.hierarchy.Reduced.polish`). The damped level of the robust hierarchy
+  (:mod:`hqp.robust`) is the base cost of a solve of the levels above it
+  (:meth:`HierarchicalDaqp.solve_damped`).
 """
 
 from __future__ import annotations
@@ -68,15 +70,18 @@ class HierarchicalDaqp:
     def solve(
         self,
         red: Reduced,
-        damping: Mapping[int, float] | None = None,
-        reference: np.ndarray | None = None,
         *,
+        cost: tuple[np.ndarray, np.ndarray] | None = None,
         attempt: int = 0,
     ) -> HierarchyResult:
-        """The lexicographic optimum δ of ``red``; ``damping`` maps a level index to the λ²
-        of its damped least squares toward ``reference`` (δ; 0 when None), the strict level
-        otherwise. The reference is the base cost ``½‖δ − reference‖²`` that every level sees
-        with its weight.
+        """The lexicographic optimum δ of ``red`` (its levels driven to their targets).
+
+        Args:
+            red: The step's reduced hierarchy.
+            cost: ``(H, f)`` of the base cost ``½ δᵀHδ + fᵀδ`` that decides what the levels
+                leave free (default ``½‖δ‖²``: toward the closed-form solution); every level
+                sees it with its weight ``rho_soft``.
+            attempt: Internal (the retry with larger weights).
 
         The first attempt starts from the previous step's working set with the strict weight
         ``rho_soft`` (a level is met up to ``rho_soft`` relative). Where DAQP's levels fail
@@ -85,7 +90,6 @@ class HierarchicalDaqp:
         weight 100 and 10⁴ times larger; the controller then polishes the point on its active
         set (:meth:`hqp.hierarchy.Reduced.polish`), which removes that bias."""
         t_start = time.perf_counter()
-        damping = damping or {}
         ineq = red.ineq
         ranks = red.ranks
         key = (ineq.size, red.n, tuple(ranks.tolist()))
@@ -98,22 +102,31 @@ class HierarchicalDaqp:
                 )
         model, A, bl, bu, weights = entry
         kernels.hierarchy_rows(
-            ineq.C, ineq.lower, ineq.upper, red.rows, red.offsets, ranks, A, bl, bu, _INF
+            ineq.C,
+            ineq.lower,
+            ineq.upper,
+            red.rows,
+            red.targets,
+            red.offsets,
+            ranks,
+            A,
+            bl,
+            bu,
+            _INF,
         )
-        f = np.zeros(red.n) if reference is None else -np.asarray(reference, float)
-        if model.update(f=f, A=A, bupper=bu, blower=bl) < 0:
+        H, f = cost if cost is not None else (self._eye(red.n), np.zeros(red.n))
+        if model.update(H=H, f=f, A=A, bupper=bu, blower=bl) < 0:
             self._models.pop(key, None)
             if attempt + 1 < self.ATTEMPTS:
-                return self.solve(red, damping, reference, attempt=attempt + 1)
+                return self.solve(red, cost=cost, attempt=attempt + 1)
             return HierarchyResult(None, False, "update failed", 0, time.perf_counter() - t_start)
-        rho = self.settings["rho_soft"] * 100.0**attempt
-        self._weights(red, damping, rho, weights)
+        weights[:] = self.settings["rho_soft"] * 100.0**attempt
         model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
         iterations = int(info["iterations"])
         if flag not in (1, 2) and attempt + 1 < self.ATTEMPTS:
             self._models.pop(key, None)
-            retry = self.solve(red, damping, reference, attempt=attempt + 1)
+            retry = self.solve(red, cost=cost, attempt=attempt + 1)
             retry.iterations += iterations
             return retry
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not
@@ -130,16 +143,31 @@ class HierarchicalDaqp:
             time.perf_counter() - t_start,
         )
 
-    def _weights(
-        self, red: Reduced, damping: Mapping[int, float], rho: float, out: np.ndarray
-    ) -> None:
-        """Per-row soft weights: ``rho`` for a strict level, λ_k² for a damped one."""
-        out[:] = rho
-        row = red.ineq.size
-        for k, r in enumerate(red.ranks):
-            if k in damping:
-                out[row : row + r] = damping[k]
-            row += r
+    def solve_damped(
+        self, red: Reduced, level: int, lam2: float, reference: np.ndarray
+    ) -> HierarchyResult:
+        """The robust hierarchy of :mod:`hqp.robust` in two calls: ``level`` as the damped
+        least squares ``min ‖R_k δ − t_k‖² + λ²‖δ − δ_ref‖²`` over the optimal set of the
+        levels above it (the base cost of a solve of those levels alone:
+        ``H = I + R_kᵀR_k/λ²``, ``f = −(δ_ref + R_kᵀt_k/λ²)``), then the whole hierarchy with
+        that level driven to its damped value. Soft weights stay uniform, which keeps DAQP's
+        levels well conditioned."""
+        R = red.level_rows(level)
+        t = red.level_targets(level)
+        H = self._eye(red.n) + (R.T @ R) / lam2
+        f = -(reference + R.T @ t / lam2)
+        first = self.solve(red.above(level), cost=(H, f))
+        if not first.ok:
+            return first
+        second = self.solve(red.with_target(level, R @ first.delta))
+        second.iterations += first.iterations
+        return second
+
+    def _eye(self, n: int) -> np.ndarray:
+        eye = getattr(self, "_identity", None)
+        if eye is None or eye.shape[0] != n:
+            eye = self._identity = np.eye(n)
+        return eye
 
     def _setup(self, key, red: Reduced):
         """A DAQP model and its row buffers for one problem shape (the inequality rows, then
@@ -159,6 +187,7 @@ class HierarchicalDaqp:
             red.ineq.lower,
             red.ineq.upper,
             red.rows,
+            red.targets,
             red.offsets,
             red.ranks,
             A,
@@ -181,7 +210,9 @@ class HierarchicalDaqp:
         model.settings = dict(self.settings)
         weights = np.full(rows, self.settings["rho_soft"])
         entry = (model, A, bl, bu, weights)
-        self._models = {key: entry}  # structures rarely change: keep the latest
+        if len(self._models) >= 8:  # a few shapes alternate (robust solves): keep 8
+            self._models.pop(next(iter(self._models)))
+        self._models[key] = entry
         return entry
 
 

@@ -42,6 +42,8 @@ class Reduced:
         ineq_x: The inequalities in x (the step's own).
         closed_violation: Their largest violation at ``x_c`` (relative, as
             :meth:`Inequalities.violation`; −inf without rows).
+        targets: The value each reduced row is driven to (0: the level's unconstrained
+            optimum; a robust step fixes a damped level at its achieved value).
     """
 
     x_closed: np.ndarray
@@ -56,6 +58,11 @@ class Reduced:
     ineq: Inequalities
     ineq_x: Inequalities
     closed_violation: float = -np.inf
+    targets: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.targets is None:
+            self.targets = np.zeros(self.rows.shape[0])
 
     @property
     def n(self) -> int:
@@ -71,10 +78,29 @@ class Reduced:
         """``x_c + B₀ δ``."""
         return self.x_closed + self.B0 @ delta
 
+    def level_targets(self, k: int) -> np.ndarray:
+        """The targets of ``R_k`` (0 unless :meth:`with_target`)."""
+        start = self.offsets[k]
+        return self.targets[start : start + self.ranks[k]]
+
     def residual(self, k: int, delta: np.ndarray) -> float:
-        """``‖R_k δ‖``: how far level k is from its unconstrained optimum (task units)."""
+        """``‖R_k δ − t_k‖``: how far level k is from its target — its unconstrained optimum
+        unless :meth:`with_target` moved it (task units)."""
         R = self.level_rows(k)
-        return float(np.linalg.norm(R @ delta)) if R.shape[0] else 0.0
+        return float(np.linalg.norm(R @ delta - self.level_targets(k))) if R.shape[0] else 0.0
+
+    def with_target(self, k: int, value: np.ndarray) -> Reduced:
+        """The same hierarchy with level k driven to ``value`` (its reduced rows' values)."""
+        targets = self.targets.copy()
+        start = self.offsets[k]
+        targets[start : start + self.ranks[k]] = value
+        return replace(self, targets=targets)
+
+    def above(self, k: int) -> Reduced:
+        """Only the levels before k."""
+        ranks = self.ranks.copy()
+        ranks[k:] = 0
+        return replace(self, ranks=ranks)
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
@@ -125,12 +151,13 @@ class Reduced:
             lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
         if not (up | lo).any():
             return delta, True
-        zero = np.zeros(self.rows.shape[0])
         for _ in range(3):  # rows the polished point violates join the active set
             active = up | lo
             E = np.ascontiguousarray(ineq.C[active])
             e = np.where(up, ineq.upper, ineq.lower)[active]
-            polished = kernels.closed_form(E, e, self.rows, zero, self.offsets, rank_tol, False)[0]
+            polished = kernels.closed_form(
+                E, e, self.rows, self.targets, self.offsets, rank_tol, False
+            )[0]
             y = ineq.C @ polished
             scale = 1e-3 * tol
             with np.errstate(invalid="ignore"):

@@ -436,10 +436,10 @@ def shift_inequalities(C, lower, upper, x, B0):
 
 
 @njit(cache=True)
-def hierarchy_rows(CB, lo, up, rows, offsets, ranks, A, bl, bu, big):
+def hierarchy_rows(CB, lo, up, rows, targets, offsets, ranks, A, bl, bu, big):
     """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the inequalities (a row with no
     component in δ — fixed by the equalities — becomes a free dummy row, so that the row count
-    never changes), then each level's reduced rows with the target 0. Bounds are clipped to
+    never changes), then each level's reduced rows with their targets. Bounds are clipped to
     ``±big`` (the solver's infinity). A degenerate interval (a joint whose position bound
     meets its viability bound, Del Prete §IV) is opened by 1e-9 relative: DAQP takes equal
     bounds for an equality and refuses a start with dependent ones."""
@@ -474,8 +474,8 @@ def hierarchy_rows(CB, lo, up, rows, offsets, ranks, A, bl, bu, big):
         r = ranks[k]
         for i in range(r):
             A[row] = rows[offsets[k] + i]
-            bl[row] = 0.0
-            bu[row] = 0.0
+            bl[row] = targets[offsets[k] + i]
+            bu[row] = targets[offsets[k] + i]
             row += 1
     return row
 

@@ -8,12 +8,18 @@ more COG acceleration by spinning the upper body — and the levels below lose e
 The robust hierarchy solves such a *blocked* level as damped least squares, the adaptive
 regularization of Pfeiffer, Escande, Kheddar ("Singularity resolution in equality and
 inequality constrained hierarchical task-space control by adaptive nonlinear least squares",
-IEEE RA-L 2018) applied to infeasibility: levels that are met are solved exactly, and only a
-blocked level ``k`` minimizes ``‖R_k δ‖² + λ_k²‖δ‖²`` (Chiaverini's damped least squares,
-IEEE T-RA 1997) over the optimal set of the levels above, where ``δ`` is the departure from the
-unconstrained hierarchical solution ``x_c`` (:mod:`hqp.hierarchy`). Its achieved task values
-are then fixed for the levels below, as in the strict hierarchy. The residual it accepts is
-bounded: ``‖R_k δ_d‖² ≤ ‖R_k δ_s‖² + λ_k²‖δ_s‖²`` for the strict point ``δ_s``.
+IEEE RA-L 2018) applied to infeasibility: levels that are met are solved exactly, and only the
+highest blocked level ``k`` minimizes ``‖R_k δ‖² + λ_k²‖δ‖²`` (Chiaverini's damped least
+squares, IEEE T-RA 1997) over the optimal set of the levels above, where ``δ`` is the departure
+from the unconstrained hierarchical solution ``x_c`` (:mod:`hqp.hierarchy`). Its achieved task
+values are then fixed for the levels below, which are solved strictly. The residual it accepts
+is bounded: ``‖R_k δ_d‖² ≤ ‖R_k δ_s‖² + λ_k²‖δ_s‖²`` for the strict point ``δ_s``.
+
+A level that the contacts cannot serve is only *blocked* when nothing else can serve it: a COG
+task on x and y alone is met exactly by bouncing the COM (more normal force, more friction) or
+spinning the upper body, which is not a residual this mode sees. The balance level of
+:func:`scenarios.tasks.balance_tasks` (COG x, y, z and angular-momentum damping at one
+priority) closes both ways, and then an unreachable COG acceleration shows as a blocked level.
 
 Detection: a level is blocked when, at the strict solution, its reduced residual ``‖R_k δ‖``
 (the part of its error the levels above leave free — zero at its unconstrained optimum)
@@ -27,14 +33,12 @@ size 1 in x costs as much as a task error of ``robust_damping`` times the level'
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .hierarchy import Reduced
-
-RELEASED = 1e8  # the soft weight of a level left out: its rows count 1e-8 as much as δ
 
 
 @dataclass
@@ -87,7 +91,7 @@ def solve_robust(
     red: Reduced,
     kinds: Sequence[str],
     b: np.ndarray,
-    solve: Callable[[Mapping[int, float]], object],
+    solve: Callable[..., object],
     *,
     damping: float,
     tol: float,
@@ -98,8 +102,9 @@ def solve_robust(
         red: The step's reduced hierarchy.
         kinds: Each level's kind (only ``"task"`` levels are damped).
         b: The step's objective right-hand sides (level scales).
-        solve: ``solve(damping) -> result`` with ``result.ok`` and ``result.delta``: one
-            hierarchical solve (strict when the damping map is empty).
+        solve: ``solve(damping, reference) -> result`` with ``result.ok`` and
+            ``result.delta``: one hierarchical solve (strict when the damping map is empty),
+            the damped level toward ``reference`` (δ).
         damping: ``robust_damping`` (dimensionless).
         tol: ``robust_tol`` (relative).
 
@@ -113,13 +118,11 @@ def solve_robust(
     found = blocked_levels(red, strict.delta, kinds, b, tol=tol)
     if not found.levels:
         return strict, found
-    # The highest blocked level is damped toward what the hierarchy does without it (the
-    # levels below it, strict); the levels below are then solved strictly.
+    # The highest blocked level is damped toward the unconstrained solution (δ = 0); the
+    # levels below it are then solved strictly.
     first = found.levels[0]
-    released = solve({first: RELEASED})
-    reference = released.delta if released.ok else None
     found.damping = damping_weights(red, [first], damping)
-    robust = solve(found.damping, reference)
+    robust = solve(found.damping, np.zeros(red.n))
     if not robust.ok:
         found.damping = {}
         return strict, found

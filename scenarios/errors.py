@@ -15,7 +15,8 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-SHOWN_NAMES = 20  # up to this many valid names are all listed; more: the closest ones
+ALL_NAMES = 16  # up to this many valid names are all listed; more: the closest ones
+SHOWN_NAMES = 8  # names listed when none is close
 
 
 class CrossWBCError(Exception):
@@ -78,7 +79,7 @@ class UnknownNameError(CrossWBCError, KeyError):
         return self._names() + (f". {self.hint}" if self.hint else "")
 
     def _names(self) -> str:
-        if len(self.valid) <= SHOWN_NAMES:
+        if len(self.valid) <= ALL_NAMES:
             return f"valid {self.kind}s: " + (", ".join(self.valid) or "none")
         if self.closest:
             return (

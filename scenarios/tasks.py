@@ -334,15 +334,19 @@ class AngularMomentumTask(Task):
 def balance_tasks(
     *, priority: int = 1, com_kp: float = 400.0, momentum_kp: float = 10.0, **com
 ) -> list[Task]:
-    """The recommended balance level: the COG over the feet (``ComTask`` on x, y, eq. 2.88)
-    and centroidal angular-momentum damping (:class:`AngularMomentumTask`), at one priority.
+    """The recommended balance level: the COG (``ComTask`` on x, y and z: over the feet,
+    eq. 2.88, at its height) and centroidal angular-momentum damping
+    (:class:`AngularMomentumTask`), at one priority — the six rows of the centroidal
+    dynamics, i.e. the total contact wrench.
 
-    A COG acceleration beyond what the contacts allow (friction, CoP) then costs momentum
-    instead of taking it: the strict hierarchy can no longer buy the last fraction of the
-    COG task by spinning the upper body. ``com`` goes to the ``ComTask`` (target,
-    trajectory, weight...)."""
+    A COG acceleration beyond what the contacts allow (friction, CoP) can then neither be
+    bought with more normal force (a vertical COM acceleration) nor by spinning the upper body:
+    the level is blocked, and the robust hierarchy (:mod:`hqp.robust`) damps it instead of
+    letting it take the posture. With ``axes="xy"`` alone, G1 on a μ = 0.08 floor flails
+    (posture RMS 2–4 rad) in both hierarchies. ``com`` goes to the ``ComTask`` (target,
+    trajectory, weight...): its values have three components."""
     return [
-        ComTask("balance", axes="xy", priority=priority, gains=Gains(kp=com_kp), **com),
+        ComTask("balance", axes="xyz", priority=priority, gains=Gains(kp=com_kp), **com),
         AngularMomentumTask("momentum", priority=priority, gains=Gains(kp=momentum_kp)),
     ]
 

@@ -48,7 +48,7 @@ def _tasks(robot, kind):
         ]
     if kind == "balance":  # the recommended balance level: COG and momentum damping
         return [
-            *balance_tasks(priority=1, target=Target(relative=(0.02, -0.01))),
+            *balance_tasks(priority=1, target=Target(relative=(0.02, -0.01, 0.0))),
             PositionTask(
                 "hand", frame=hand, priority=2, target=Target(relative=(0.05, -0.05, 0.1))
             ),
