@@ -85,6 +85,8 @@ def _reasons(track: ControllerTrack, k: int) -> list[str]:
     for level in track.levels[k]:
         if level.near_rank_change:
             out.append(f"level {level.priority} near a rank change ({track.name})")
+        if level.status.startswith("blocked"):  # the robust hierarchy gave it way (hqp)
+            out.append(f"level {level.priority} blocked and damped ({track.name})")
     if track.failure[k]:
         # Without the amounts ("relaxed …:viability_upper by 12.3"): steps that fail the same
         # way count under one reason.

@@ -61,7 +61,8 @@ class HQPOptions:
             or CoP the soles allow (``friction_limited_cog``, ``cop_limited_cog``); 0.1 and
             1.0 gave the same within 0.03 rad.
         robust_tol: A level is blocked when its reduced residual exceeds
-            ``robust_tol·(1 + ‖b_k‖)`` (relative).
+            ``robust_tol·(1 + ‖b_k‖)`` (relative; above the one-call solver's own bias, so
+            that blocking is read before the point is polished).
         mode: ``"strict"`` (a hierarchy) or ``"weighted"`` (one level, levels weighted by
             ``priority_weights``, for comparison with weighting-only controllers).
         priority_weights: ``{priority: weight}`` for the weighted mode; missing priorities get
@@ -99,6 +100,12 @@ class HQPOptions:
         feasibility_tol: Relative slack when checking inequalities.
         cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False`` (the
             analytic controller's default, dissertation §5.1).
+        exact_fallback: With ``solver="hidaqp"``: when the one-call solve had missed a level
+            (its point, polished on its active set, is better by 1 % of what a level asks),
+            solve the step again with the cascade (exact, 5–15 ms). ``False`` (default) keeps
+            the polished point: feasible and lexicographically better than the solver's, though
+            a lower level may lose a few percent to a suboptimal active set (measured on 1 of
+            1000 bench states on Talos: posture residual 96.5 against 93.1).
         fallback_solver: Per-level backend for the cascade's levels the chosen one fails on
             although their start point is feasible (degenerate active sets); ``None`` to
             disable. Active-set quadprog is exact there.
@@ -113,7 +120,7 @@ class HQPOptions:
 
     hierarchy: str = "robust"
     robust_damping: float = 0.3
-    robust_tol: float = 1e-4
+    robust_tol: float = 1e-3
     mode: str = "strict"
     priority_weights: Mapping[int, float] | None = None
     regularization: str = "gauss_then_tau"
@@ -139,6 +146,7 @@ class HQPOptions:
     qp_regularization: float = 1e-6
     feasibility_tol: float = 1e-9
     cond_cutoff: float = 20.0
+    exact_fallback: bool = False
     fallback_solver: str | None = "quadprog"
     active_set_guess: bool = True
     diagnostics: bool = True
@@ -313,7 +321,7 @@ class HQPController:
         layout = self._layout(stack)
         step = layout.fill(kin, self._terms(stack, state.t), state.t)
         o = self.options
-        red = reduce(step, rank_tol=o.rank_tol, spectra=o.diagnostics)
+        red = reduce(step, rank_tol=o.rank_tol)
         if o.fast_path and red.violation() <= o.feasibility_tol:
             result = StepResult("fast", red.x_closed)
         else:
@@ -365,21 +373,30 @@ class HQPController:
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
 
         def run(damping, reference=None):
+            """One hierarchical solve; a strict one-call result is left unpolished
+            (``finish`` makes it exact)."""
             if self.hierarchical is not None:
                 if damping:
                     ((level, lam2),) = damping.items()
-                    res = self.hierarchical.solve_damped(red, level, lam2, reference)
-                    target = (
-                        red.with_target(level, red.level_rows(level) @ res.delta) if res.ok else red
+                    res = self.hierarchical.solve_damped(
+                        red, level, lam2, reference, rank_tol=self.options.rank_tol
                     )
                 else:
-                    res, target = self.hierarchical.solve(red), red
-                trusted = res.ok
-                if res.ok:  # exact (strict, on the solver's active set)
-                    res.delta, trusted = target.polish(res.delta, rank_tol=self.options.rank_tol)
-                if trusted:
+                    res = self.hierarchical.solve(red)
+                    res.polished = False
+                if res.ok:
                     return res
             return self.cascade.solve(red, kinds, damping, reference)
+
+        def finish(res):
+            """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
+            if getattr(res, "polished", True):
+                return res
+            res.delta, trusted = red.polish(res.delta, rank_tol=self.options.rank_tol)
+            res.polished = True
+            if trusted or not self.options.exact_fallback:
+                return res
+            return self.cascade.solve(red, kinds)
 
         blocked = Blocked()
         if self.options.hierarchy == "robust" and self.options.mode == "strict":
@@ -390,9 +407,10 @@ class HQPController:
                 run,
                 damping=self.options.robust_damping,
                 tol=self.options.robust_tol,
+                finish=finish,
             )
         else:
-            res = run({})
+            res = finish(run({}))
         if not res.ok and getattr(res, "failed_level", None) == -1:
             return self._level0_infeasible(red, step, kinds, res)
         if res.levels:
@@ -484,12 +502,13 @@ class HQPController:
             qdd = np.zeros(nv)
             x = np.zeros_like(x)
         wrenches = self._wrenches(layout, step, x)
+        solve_time = time.perf_counter() - t_start  # state to torque: the reports come after
         if not self.options.diagnostics:
-            return Command(tau, qdd, wrenches, [], (), failure, time.perf_counter() - t_start)
+            return Command(tau, qdd, wrenches, [], (), failure, solve_time)
         from .reports import level_reports
 
         reports, active = level_reports(self, layout, step, red, result, x, failure, stack)
-        return Command(tau, qdd, wrenches, reports, active, failure, time.perf_counter() - t_start)
+        return Command(tau, qdd, wrenches, reports, active, failure, solve_time)
 
     def _wrenches(self, layout: StepLayout, step: Step, x: np.ndarray) -> dict[str, np.ndarray]:
         """Contact wrenches ``[f; τ]`` at each contact frame origin, world-aligned (N, N·m)."""

@@ -46,6 +46,7 @@ class HierarchyResult:
     iterations: int
     time: float
     levels: list = field(default_factory=list)
+    polished: bool = True  # exact on its active set (False: the raw one-call point)
 
 
 class HierarchicalDaqp:
@@ -144,14 +145,16 @@ class HierarchicalDaqp:
         )
 
     def solve_damped(
-        self, red: Reduced, level: int, lam2: float, reference: np.ndarray
+        self, red: Reduced, level: int, lam2: float, reference: np.ndarray, *, rank_tol: float
     ) -> HierarchyResult:
-        """The robust hierarchy of :mod:`hqp.robust` in two calls: ``level`` as the damped
-        least squares ``min ‖R_k δ − t_k‖² + λ²‖δ − δ_ref‖²`` over the optimal set of the
-        levels above it (the base cost of a solve of those levels alone:
-        ``H = I + R_kᵀR_k/λ²``, ``f = −(δ_ref + R_kᵀt_k/λ²)``), then the whole hierarchy with
-        that level driven to its damped value. Soft weights stay uniform, which keeps DAQP's
-        levels well conditioned."""
+        """The robust hierarchy of :mod:`hqp.robust`: ``level`` as the damped least squares
+        ``min ‖R_k δ − t_k‖² + λ²‖δ − δ_ref‖²`` over the optimal set of the levels above it
+        — the base cost of one solve of those levels alone, ``H = I + R_kᵀR_k/λ²``,
+        ``f = −(δ_ref + R_kᵀt_k/λ²)``, with uniform soft weights (damping through a level's
+        soft weight made DAQP fail on half of a CoP-limited run's steps) — then the levels
+        below with that level held at its damped value and the rows active there held at
+        their bounds (:meth:`hqp.hierarchy.Reduced.hold_active`; a second hierarchical call
+        failed on a third of those steps)."""
         R = red.level_rows(level)
         t = red.level_targets(level)
         H = self._eye(red.n) + (R.T @ R) / lam2
@@ -159,9 +162,12 @@ class HierarchicalDaqp:
         first = self.solve(red.above(level), cost=(H, f))
         if not first.ok:
             return first
-        second = self.solve(red.with_target(level, R @ first.delta))
-        second.iterations += first.iterations
-        return second
+        fixed = red.with_target(level, R @ first.delta)
+        delta = fixed.hold_active(first.delta, rank_tol=rank_tol)
+        first.delta, first.ok = delta, delta is not None
+        if delta is None:
+            first.status = "damped level: no point below it holds the active rows"
+        return first
 
     def _eye(self, n: int) -> np.ndarray:
         eye = getattr(self, "_identity", None)

@@ -44,6 +44,7 @@ class Reduced:
             :meth:`Inequalities.violation`; −inf without rows).
         targets: The value each reduced row is driven to (0: the level's unconstrained
             optimum; a robust step fixes a damped level at its achieved value).
+        scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
     """
 
     x_closed: np.ndarray
@@ -59,10 +60,13 @@ class Reduced:
     ineq_x: Inequalities
     closed_violation: float = -np.inf
     targets: np.ndarray | None = None
+    scales: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.targets is None:
             self.targets = np.zeros(self.rows.shape[0])
+        if self.scales is None:
+            self.scales = np.zeros(len(self.ranks))
 
     @property
     def n(self) -> int:
@@ -115,6 +119,50 @@ class Reduced:
         """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
         return self.closed_violation
 
+    def hold_active(
+        self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
+    ) -> np.ndarray | None:
+        """The equality hierarchy (every level driven to its target) with the rows active at
+        ``delta`` held at their bounds, in closed form (:func:`hqp.kernels.closed_form` in δ);
+        rows that point violates join the active set, up to three rounds. None when no such
+        point satisfies every row (within ``tol·1e-3`` relative).
+
+        Args:
+            delta: The point whose active rows (within ``tol·(1 + |bound|)``) are held.
+            rank_tol: As the closed-form pass.
+        """
+        ineq = self.ineq
+        if not ineq.size:
+            return kernels.closed_form(
+                np.zeros((0, self.n)),
+                np.zeros(0),
+                self.rows,
+                self.targets,
+                self.offsets,
+                rank_tol,
+                False,
+            )[0]
+        y = ineq.C @ delta
+        with np.errstate(invalid="ignore"):
+            up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
+            lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
+        for _ in range(3):
+            active = up | lo
+            E = np.ascontiguousarray(ineq.C[active])
+            e = np.where(up, ineq.upper, ineq.lower)[active]
+            point = kernels.closed_form(
+                E, e, self.rows, self.targets, self.offsets, rank_tol, False
+            )[0]
+            y = ineq.C @ point
+            scale = 1e-3 * tol
+            with np.errstate(invalid="ignore"):
+                over = y - ineq.upper > scale * (1.0 + np.abs(ineq.upper))
+                under = ineq.lower - y > scale * (1.0 + np.abs(ineq.lower))
+            if not (over.any() or under.any()):
+                return point
+            up, lo = up | over, (lo | under) & ~(up | over)
+        return None
+
     def polish(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
     ) -> tuple[np.ndarray, bool]:
@@ -124,8 +172,7 @@ class Reduced:
         the active rows; with those rows held at their bounds, the equality hierarchy has the
         same optimum (at the true optimum the active rows are at their bounds, and near it
         the others do not matter: the problem is convex), so its closed form
-        (:func:`hqp.kernels.closed_form` in δ) is the optimum to rounding. Rows the polished
-        point violates join the active set (up to three rounds).
+        (:meth:`hold_active`) is the optimum to rounding.
 
         Args:
             delta: The approximate optimum.
@@ -138,39 +185,17 @@ class Reduced:
             level: a level may come out a little worse (``100·tol`` relative) without
             deciding — the approximation met the levels above it only up to its bias, which
             left that level a little more room. When the polished point is clearly worse the
-            approximation is kept; when it is clearly *better* (by ``1e-3`` relative) the
-            approximation had missed a level, so its active set is not to be trusted either:
-            ``trusted`` is False and the caller should solve the step another way.
+            approximation is kept; when it is clearly *better* — by 1 % of what the level asks,
+            ``‖b_k‖``, far beyond the solver's bias — the approximation had missed a level, so
+            its active set is not to be trusted either: ``trusted`` is False and the caller
+            should solve the step another way.
         """
-        ineq = self.ineq
-        if not ineq.size:
-            return delta, True
-        y = ineq.C @ delta
-        with np.errstate(invalid="ignore"):
-            up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
-            lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
-        if not (up | lo).any():
-            return delta, True
-        for _ in range(3):  # rows the polished point violates join the active set
-            active = up | lo
-            E = np.ascontiguousarray(ineq.C[active])
-            e = np.where(up, ineq.upper, ineq.lower)[active]
-            polished = kernels.closed_form(
-                E, e, self.rows, self.targets, self.offsets, rank_tol, False
-            )[0]
-            y = ineq.C @ polished
-            scale = 1e-3 * tol
-            with np.errstate(invalid="ignore"):
-                over = y - ineq.upper > scale * (1.0 + np.abs(ineq.upper))
-                under = ineq.lower - y > scale * (1.0 + np.abs(ineq.lower))
-            if not (over.any() or under.any()):
-                break
-            up, lo = up | over, (lo | under) & ~(up | over)
-        else:
+        polished = self.hold_active(delta, rank_tol=rank_tol, tol=tol)
+        if polished is None:
             return delta, True
         for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
             before, after = self.residual(k, delta), self.residual(k, polished)
-            if after < before - 1e-3 * (1.0 + before):
+            if after < before - 1e-2 * (1.0 + self.scales[k]):
                 return polished, False
             if after < before - tol * (1.0 + before):
                 break
@@ -179,8 +204,9 @@ class Reduced:
         return polished, True
 
 
-def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
-    """The closed-form pass of a step (see the module docstring)."""
+def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
+    """The closed-form pass of a step (see the module docstring); ``spectra`` also fills
+    every level's singular values (diagnostics: :mod:`hqp.reports` asks for them)."""
     x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
         step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
     )
@@ -196,5 +222,11 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool) -> Reduced:
         float(residual0),
         step.ineq,
         step.ineq,
+        scales=np.array(
+            [
+                np.linalg.norm(step.b[a:b])
+                for a, b in zip(step.offsets[:-1], step.offsets[1:], strict=True)
+            ]
+        ),
     )
     return red.with_inequalities(step.ineq)

@@ -33,7 +33,7 @@ from numba import njit
 _MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lq(A, pivot, drop):
     """Householder LQ factorization of ``A`` (m × n, C-ordered, overwritten) from the right:
     ``Π A = L Zᵀ`` with L lower trapezoidal (left in ``A``'s lower part) and the reflector
@@ -113,7 +113,7 @@ def _lq(A, pivot, drop):
     return tau, perm, k, math.sqrt(trailing)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _apply_z(A, tau, k, X):
     """``X ← Z X`` with ``Z = H₀ … H_{k−1}`` from :func:`_lq` (X: n × p, rows contiguous)."""
     n = X.shape[0]
@@ -142,7 +142,7 @@ def _apply_z(A, tau, k, X):
                 xi[c] -= vi * s[c]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _z_columns(A, tau, k, first, last, n):
     """Columns ``first:last`` of ``Z`` (n × (last − first)) from :func:`_lq`'s reflectors.
 
@@ -185,7 +185,7 @@ def _z_columns(A, tau, k, first, last, n):
     return X
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lower_part(A, rows, k):
     """The first ``rows`` rows and ``k`` columns of the lower-trapezoidal factor in ``A``."""
     L = np.zeros((rows, k))
@@ -195,7 +195,7 @@ def _lower_part(A, rows, k):
     return L
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _inverse_frobenius(T, lower):
     """‖T⁻¹‖_F of a triangular matrix (inf when singular)."""
     k = T.shape[0]
@@ -209,7 +209,7 @@ def _inverse_frobenius(T, lower):
     return math.sqrt(total)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tri_solve(T, y, lower):
     """``T⁻¹ y`` for a triangular ``T`` (lower or upper); inf/NaN when singular."""
     k = T.shape[0]
@@ -229,7 +229,7 @@ def _tri_solve(T, y, lower):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _decompose(P, threshold):
     """The complete orthogonal decomposition ``P ≈ Q T Z[:, :k]ᵀ`` of rank k.
 
@@ -272,7 +272,7 @@ def _decompose(P, threshold):
     return k, np.ascontiguousarray(U[:, :k]), R, False, np.ascontiguousarray(Vt), np.zeros(0), False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _row_space(Zf, tau, certified, k, n):
     """``(Z[:, :k], Z[:, k:])`` from :func:`_decompose`'s ``Z`` (factored or explicit Vᵀ)."""
     if certified:
@@ -282,7 +282,7 @@ def _row_space(Zf, tau, certified, k, n):
     return np.ascontiguousarray(V[:, :k]), np.ascontiguousarray(V[:, k:])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fro(A):
     s = 0.0
     for v in A.ravel():
@@ -290,7 +290,7 @@ def _fro(A):
     return math.sqrt(s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def equality_elimination(E, e, rank_tol):
     """``x₀`` (min-norm least squares of ``E x = e``) and ``B₀`` (orthonormal basis of
     ``null(E)``); ranks by ``rank_tol·‖E‖_F``.
@@ -307,7 +307,7 @@ def equality_elimination(E, e, rank_tol):
     return x0, Zn, k, math.sqrt(r @ r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def closed_form(E, e, A, b, offsets, rank_tol, spectra):
     """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
     ``E x = e``, in closed form (no inequality).
@@ -364,7 +364,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
     return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def passive_motion(M, h, Jc, dc):
     """Cholesky factor ``L`` of ``M`` (``M = L Lᵀ``) and the passive acceleration ``q̈_p``:
     ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` at τ = 0 (least-squares force for redundant
@@ -391,7 +391,7 @@ def passive_motion(M, h, Jc, dc):
     return L, a_free + MiJt @ f, True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _chol_solve(L, Y):
     """``(L Lᵀ)⁻¹ Y`` for a matrix ``Y`` (n × m), row-major substitutions."""
     n, m = Y.shape
@@ -415,7 +415,7 @@ def _chol_solve(L, Y):
     return Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def shift_inequalities(C, lower, upper, x, B0):
     """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
     ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
@@ -435,7 +435,7 @@ def shift_inequalities(C, lower, upper, x, B0):
     return C @ B0, lo, up, worst
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hierarchy_rows(CB, lo, up, rows, targets, offsets, ranks, A, bl, bu, big):
     """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the inequalities (a row with no
     component in δ — fixed by the equalities — becomes a free dummy row, so that the row count
@@ -480,7 +480,7 @@ def hierarchy_rows(CB, lo, up, rows, targets, offsets, ranks, A, bl, bu, big):
     return row
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations, scale):
     """Write contact rows that are constant in their contact frame (:class:`hqp.families.
     ContactRows`): entry ``e`` puts ``s L_f Rᵀ`` (and ``s L_τ Rᵀ`` when ``torque[e]``) at rows

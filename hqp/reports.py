@@ -10,15 +10,22 @@ level's optimum would push them further across their bound).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from scenarios.command import LevelReport
+
+from .hierarchy import reduce
 
 _BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
 
 
 def level_reports(ctrl, layout, step, red, result, x, failure, stack):
-    """``(reports, active)``: level 0 first, then each task and regularization level."""
+    """``(reports, active)``: level 0 first, then each task and regularization level (their
+    spectra from a second closed-form pass with the singular values)."""
+    spectra = reduce(step, rank_tol=ctrl.options.rank_tol, spectra=True).singular_values
+    red = replace(red, singular_values=spectra)
     ineq = result.ineq if result.ineq is not None else step.ineq
     fast = result.path == "fast"
     active = () if fast or not ineq.size else ineq.active(x)

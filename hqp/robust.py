@@ -26,8 +26,11 @@ Detection: a level is blocked when, at the strict solution, its reduced residual
 exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked the strict solution is returned
 as it is: the two modes are then identical.
 
-``λ_k = robust_damping · ‖R_k‖_F / √rank_k`` (the level's RMS singular value): a move of
-size 1 in x costs as much as a task error of ``robust_damping`` times the level's own gain.
+``λ_k = robust_damping · σ̄_k · min(1, r_k/‖b_k‖)`` with ``σ̄_k = ‖R_k‖_F/√rank_k`` (the level's
+RMS singular value) and ``r_k/‖b_k‖`` the fraction of what the level asks that the strict
+solution leaves undone: the damping adapts to how infeasible the level is, as Pfeiffer's does
+to its singularity — a level blocked by a hair stays (almost) strict, one that asks twice what
+the contacts give trades a unit move in x for ``robust_damping`` times its own gain.
 """
 
 from __future__ import annotations
@@ -49,11 +52,13 @@ class Blocked:
         levels: Indices of the blocked task levels (in the step's level order).
         residuals: Their reduced residuals at the strict solution (task units).
         damping: Level index → λ² used in the robust solve.
+        scales: ``‖b_k‖`` of each, the magnitude of what the level asks.
     """
 
     levels: tuple[int, ...] = ()
     residuals: tuple[float, ...] = ()
     damping: dict[int, float] = field(default_factory=dict)
+    scales: tuple[float, ...] = ()
 
 
 def blocked_levels(
@@ -65,7 +70,7 @@ def blocked_levels(
     tol: float,
 ) -> Blocked:
     """The task levels whose reduced residual at ``delta`` exceeds ``tol·(1 + ‖b_k‖)``."""
-    levels, residuals = [], []
+    levels, residuals, scales = [], [], []
     for k, kind in enumerate(kinds):
         if kind != "task" or not red.ranks[k]:
             continue
@@ -74,16 +79,21 @@ def blocked_levels(
         if res > tol * (1.0 + scale):
             levels.append(k)
             residuals.append(res)
-    return Blocked(tuple(levels), tuple(residuals))
+            scales.append(scale)
+    return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales))
 
 
-def damping_weights(red: Reduced, levels: Sequence[int], damping: float) -> dict[int, float]:
-    """λ_k² of each blocked level (see the module docstring)."""
+def damping_weights(
+    red: Reduced, found: Blocked, damping: float, count: int = 1
+) -> dict[int, float]:
+    """λ_k² of the first ``count`` blocked levels (see the module docstring)."""
     out = {}
-    for k in levels:
+    for k, res, scale in list(zip(found.levels, found.residuals, found.scales, strict=True))[
+        :count
+    ]:
         R = red.level_rows(k)
         rms = float(np.linalg.norm(R)) / math.sqrt(max(R.shape[0], 1))
-        out[k] = (damping * rms) ** 2
+        out[k] = (damping * rms * min(1.0, res / max(scale, 1e-12))) ** 2
     return out
 
 
@@ -95,6 +105,7 @@ def solve_robust(
     *,
     damping: float,
     tol: float,
+    finish: Callable[[object], object] = lambda result: result,
 ):
     """The robust hierarchy of one step.
 
@@ -107,6 +118,8 @@ def solve_robust(
             the damped level toward ``reference`` (δ).
         damping: ``robust_damping`` (dimensionless).
         tol: ``robust_tol`` (relative).
+        finish: Makes a strict result exact (the one-call solver's polish); applied only to
+            the strict result that is returned, so that a blocked step does not pay for it.
 
     Returns:
         ``(result, Blocked)``; the strict result when nothing is blocked or the damped solve
@@ -117,13 +130,12 @@ def solve_robust(
         return strict, Blocked()
     found = blocked_levels(red, strict.delta, kinds, b, tol=tol)
     if not found.levels:
-        return strict, found
+        return finish(strict), found
     # The highest blocked level is damped toward the unconstrained solution (δ = 0); the
     # levels below it are then solved strictly.
-    first = found.levels[0]
-    found.damping = damping_weights(red, [first], damping)
+    found.damping = damping_weights(red, found, damping)
     robust = solve(found.damping, np.zeros(red.n))
     if not robust.ok:
         found.damping = {}
-        return strict, found
+        return finish(strict), found
     return robust, found

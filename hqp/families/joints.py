@@ -108,7 +108,7 @@ def joint_acceleration_bounds(
     return lower, upper, fam_lo, fam_hi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viability):
     """The ``(lower, upper)`` of :func:`joint_acceleration_bounds` without the families (the
     same arithmetic, compiled, one joint at a time; the families are only needed for
