@@ -22,6 +22,7 @@ hierarchy modes.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -36,8 +37,10 @@ from scenarios.robot import Robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
+from . import kernels
 from .cascade import Cascade, LevelResult
 from .errors import LevelInfeasible
+from .families.joints import warm_up as joint_bounds_warm_up
 from .hidaqp import HierarchicalDaqp
 from .hierarchy import Reduced, reduce
 from .inequalities import Inequalities
@@ -293,6 +296,7 @@ class HQPController:
         self.last: StepResult | None = None
         self._layouts: dict = {}
         self._bound: tuple[Stack, StepLayout] | None = None
+        _warm_up()
 
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
@@ -524,6 +528,13 @@ class HQPController:
             else:
                 out[b.contact.frame] = np.concatenate([s * y, np.zeros(3)])
         return out
+
+
+@functools.cache
+def _warm_up() -> None:
+    """The compiled kernels, loaded once per process before the first control step."""
+    kernels.warm_up()
+    joint_bounds_warm_up()
 
 
 def _check_term(name: str, term, t: float) -> None:

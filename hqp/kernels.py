@@ -501,3 +501,39 @@ def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations
                 if torque[e]:
                     C[r0 + i, c0 + 3 + j] = scale * t
         src += counts[e]
+
+
+def warm_up() -> None:
+    """Call every kernel once on a small problem: numba loads (or compiles) them here, not
+    inside the first control step (a cache load is ~60 ms; a first compile, seconds)."""
+    rng = np.random.default_rng(0)
+    E = rng.standard_normal((2, 5))
+    A = rng.standard_normal((4, 5))
+    b = rng.standard_normal(4)
+    offsets = np.array([0, 2, 4], dtype=np.int64)
+    for spectra in (False, True):
+        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra)
+    M = np.eye(3) * 2.0
+    passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
+    C = rng.standard_normal((3, 5))
+    CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
+    rows = np.zeros((4, 5))
+    ranks = np.array([1, 1], dtype=np.int64)
+    out = np.zeros((5, 5))
+    hierarchy_rows(
+        CB, lo, up, rows, np.zeros(4), offsets, ranks, out, np.zeros(5), np.zeros(5), 1e30
+    )
+    R = np.eye(3).reshape(1, 3, 3)
+    idx = np.zeros(1, dtype=np.int64)
+    rotate_contact_rows(
+        np.zeros((1, 6)),
+        idx,
+        idx,
+        idx,
+        np.ones(1, dtype=np.int64),
+        np.ones((1, 3)),
+        np.ones((1, 3)),
+        np.ones(1, dtype=np.bool_),
+        R,
+        1.0,
+    )

@@ -6,6 +6,10 @@ checked; prefix-safe ones over what was run) and requires that the short form st
 claims of its own, not only the implicit ones. The ``slow`` tests run the full durations and
 require every claim to apply and hold. Both read the claims from the scenario files, so they
 check whatever the files say after a change.
+
+Solve-time claims (``kind = "solve_time"``) are left to ``crosswbc compare`` and
+``crosswbc bench``: speed is measured by commands that print numbers on a quiet machine, not
+by tests that a loaded CI runner would fail by chance.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ def _results(name: str, *, short: bool) -> list[ClaimResult]:
     if short:
         scenario = load_scenario(name, duration=scenario.expect.short_duration)
     runs = compare_runs(scenario, controllers=CONTROLLERS)
-    return evaluate_claims(runs, CONTROLLERS)
+    return [r for r in evaluate_claims(runs, CONTROLLERS) if r.claim.kind != "solve_time"]
 
 
 def _report(results: list[ClaimResult]) -> str:

@@ -148,6 +148,12 @@ def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viabi
     return lower, upper
 
 
+def warm_up() -> None:
+    """Load (or compile) :func:`_joint_bounds` before the first control step."""
+    z = np.zeros(1)
+    _joint_bounds(z, z, z - 1.0, z + 1.0, z + 1.0, 0.002, 20.0, 4e-6, True, True, True)
+
+
 class JointBounds(Family):
     """Del Prete bounds on every actuated joint's acceleration.
 
