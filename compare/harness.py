@@ -54,6 +54,14 @@ class LevelRow:
     feasible: bool
     near_rank_change: bool
     status: str
+    residual: float = 0.0  # ‖J q̈ + J̇ v − a_ref‖ over the level's tasks (mixed units)
+    blocked_by: tuple[str, ...] = ()  # inequality rows that keep it from its optimum
+
+    @property
+    def blocked(self) -> bool:
+        """The level was kept from its unconstrained optimum (damped by the robust
+        hierarchy, or left with a residual by the strict one)."""
+        return bool(self.blocked_by) or self.status.startswith("blocked")
 
 
 @dataclass
@@ -139,6 +147,8 @@ def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) 
                 bool(lv.feasible),
                 near_rank_change(lv.singular_values, lv.rank_threshold),
                 lv.status,
+                float(np.sqrt(sum(r * r for r in lv.residuals.values()))),
+                tuple(lv.blocked_by),
             )
             for lv in cmd.levels
         ]

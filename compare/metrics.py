@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.command import row_family
 from scenarios.contacts import (
     SurfaceContact,
     centre_of_pressure,
@@ -87,6 +88,8 @@ def _reasons(track: ControllerTrack, k: int) -> list[str]:
             out.append(f"level {level.priority} near a rank change ({track.name})")
         if level.status.startswith("blocked"):  # the robust hierarchy gave it way (hqp)
             out.append(f"level {level.priority} blocked and damped ({track.name})")
+        elif level.blocked_by:  # the strict hierarchy left it a residual
+            out.append(f"level {level.priority} blocked ({track.name})")
     if track.failure[k]:
         # Without the amounts ("relaxed …:viability_upper by 12.3"): steps that fail the same
         # way count under one reason.
@@ -218,6 +221,30 @@ def _task_errors(kind: str, errors: list[np.ndarray]) -> dict:
     return out
 
 
+def blocked_levels(track: ControllerTrack) -> dict[str, dict]:
+    """Per priority (as a string key), over the steps where that level was kept from its
+    unconstrained optimum (:attr:`LevelRow.blocked`): ``tasks``, ``steps``, ``max_residual``
+    and ``families`` — how many of those steps each row family (:func:`row_family`) blocked.
+    Levels never blocked are left out."""
+    out: dict[str, dict] = {}
+    for step in track.levels:
+        for level in step:
+            if not level.blocked:
+                continue
+            entry = out.setdefault(
+                str(level.priority),
+                {"tasks": list(level.tasks), "steps": 0, "max_residual": 0.0, "families": {}},
+            )
+            entry["steps"] += 1
+            if np.isfinite(level.residual):
+                entry["max_residual"] = max(entry["max_residual"], level.residual)
+            for family in sorted({row_family(r) for r in level.blocked_by}):
+                entry["families"][family] = entry["families"].get(family, 0) + 1
+    for entry in out.values():
+        entry["families"] = dict(sorted(entry["families"].items(), key=lambda kv: -kv[1]))
+    return dict(sorted(out.items(), key=lambda kv: int(kv[0])))
+
+
 def controller_summary(run: Run, controller: str) -> dict:
     """Per-controller numbers along a run it drove (task errors, limits, friction, timing)."""
     robot = run.robot
@@ -267,6 +294,7 @@ def controller_summary(run: Run, controller: str) -> dict:
             "count": int((over_v > LIMIT_TOLERANCE).any(axis=1).sum()),
             "max": float(max(0.0, over_v.max())) if over_v.size else 0.0,
         },
+        "blocked_levels": blocked_levels(track),
         "solve_time_us": {
             "median": float(np.median(times)) if times.size else None,
             "p90": float(np.percentile(times, 90)) if times.size else None,

@@ -133,12 +133,18 @@ def _steps(values: list, steps: int) -> np.ndarray:
     return np.asarray(values, float).reshape(steps, -1) if steps else np.zeros((0, 0))
 
 
+def _blocked_cell(levels) -> str:
+    """``"2=row,row;3=row"``: each blocked level's priority and the rows that block it."""
+    return ";".join(f"{lv.priority}=" + ",".join(lv.blocked_by) for lv in levels if lv.blocked)
+
+
 def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, np.ndarray]:
     out = {
         f"{prefix}__tau": _steps(track.tau, steps),
         f"{prefix}__qdd": _steps(track.qdd, steps),
         f"{prefix}__solve_time": np.asarray(track.solve_time, float),
         f"{prefix}__active": np.asarray([",".join(a) for a in track.active], dtype=str),
+        f"{prefix}__blocked": np.asarray([_blocked_cell(step) for step in track.levels], dtype=str),
     }
     for frame, values in track.wrenches.items():
         out[f"{prefix}__wrench__{frame}"] = _steps(values, steps)
@@ -152,9 +158,10 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
     - the run itself: ``D__t``, ``D__q``, ``D__v``, ``D__qdd_measured`` (MuJoCo),
       ``D__wrench_mujoco__F``, ``D__a_ref__K``, ``D__task_error__K``; what ``D`` commanded
       and applied in its own run: ``D__tau``, ``D__qdd``, ``D__wrench__F``, ``D__active``,
-      ``D__solve_time``;
+      ``D__blocked``, ``D__solve_time``;
     - the other controllers ``C`` evaluated on ``D``'s states without acting:
-      ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__solve_time``);
+      ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__blocked``,
+      ``__solve_time``);
     - per pair: ``D__expected_equal__A__B`` (bool per step);
 
     and ``joint_names``, ``controllers``, ``drivers``, ``mode``."""

@@ -198,6 +198,39 @@ def conditioning(runs: list[Run], cutoff: float) -> bytes:
     return _png(fig)
 
 
+RESIDUAL_FLOOR = 1e-12  # a met level's residual is drawn here (log scale)
+
+
+def level_residuals(runs: list[Run]) -> bytes:
+    """‖J q̈ + J̇ v − a_ref‖ per task level and controller over the run it drove (the first
+    run when it drove none); steps where the inequalities blocked the level are marked ×."""
+    names = list(runs[0].tracks)
+    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 3.4), squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        run = next((r for r in runs if r.driver == name), runs[0])
+        track = run.tracks[name]
+        t = np.asarray(run.t)
+        priorities = sorted({lv.priority for step in track.levels for lv in step if lv.priority})
+        for p in priorities:
+            rows = [next((lv for lv in step if lv.priority == p), None) for step in track.levels]
+            r = np.array([np.nan if lv is None else lv.residual for lv in rows])
+            tasks = next(lv.tasks for lv in rows if lv is not None)
+            (line,) = ax.semilogy(
+                t, np.maximum(r, RESIDUAL_FLOOR), lw=0.8, label=f"p{p}: {','.join(tasks)}"[:40]
+            )
+            bad = np.array([lv is not None and lv.blocked for lv in rows])
+            if bad.any():
+                ax.semilogy(
+                    t[bad], np.maximum(r[bad], RESIDUAL_FLOOR), "x", ms=3, color=line.get_color()
+                )
+        ax.plot([], [], "kx", ms=3, label="blocked by inequalities")
+        ax.set_title(f"level residual — {name} ({run.driver}'s run)", fontsize=9)
+        ax.set_ylabel("‖J q̈ + J̇ v − a_ref‖ [m/s², rad/s²]")
+        ax.legend(fontsize=6)
+        ax.set_xlabel("t [s]")
+    return _png(fig)
+
+
 def contacts(runs: list[Run]) -> bytes | None:
     """Friction usage |f_t|/(μ f_n) and torsion usage over time, and the measured CoP inside
     each sole."""

@@ -135,6 +135,46 @@ def _claim_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+RESIDUAL_CAPTION = (
+    "How far each task level is from its reference acceleration, in its own units (mixed "
+    "m/s² and rad/s² for a level of several tasks); values under {floor:g} are drawn at "
+    "{floor:g}. A level below a full-rank one has no room and keeps its residual."
+)
+BLOCKED_NOTE = (
+    "Steps where a level could not reach its unconstrained optimum under the inequalities "
+    "(the robust hierarchy damps it, the strict one leaves the residual), its largest "
+    "residual ‖J q̈ + J̇ v − a_ref‖ (the level's units), and how many of those steps each row "
+    "family blocked it."
+)
+BLOCKED_HEADER = ["controller", "level", "steps blocked", "max residual", "blocking rows"]
+
+
+def _blocked_rows(summary: dict) -> list[list[str]]:
+    """One row per (controller, level) the inequalities kept from its optimum."""
+    rows = []
+    for name, c in summary["controllers"].items():
+        steps = c["steps"]
+        for priority, entry in c.get("blocked_levels", {}).items():
+            families = ", ".join(f"{f} ×{n}" for f, n in entry["families"].items())
+            rows.append(
+                [
+                    name,
+                    f"{priority} ({', '.join(entry['tasks'])})",
+                    f"{entry['steps']} of {steps}",
+                    _fmt(entry["max_residual"]),
+                    families or "—",
+                ]
+            )
+    return rows
+
+
+def _md_blocked(summary: dict) -> list[str]:
+    rows = _blocked_rows(summary)
+    if not rows:
+        return []
+    return ["## Blocked levels", "", BLOCKED_NOTE, "", _md_table(BLOCKED_HEADER, rows), ""]
+
+
 def _claims_line(summary: dict) -> str:
     claims = summary.get("claims", ())
     failed = sum(c["holds"] is False for c in claims)
@@ -271,6 +311,13 @@ def _figures(runs: list[Run], summary: dict) -> list[Figure]:
             KAPPA_CAPTION.format(kmax=plots.KAPPA_MAX, cutoff=scenario.cond_cutoff),
         )
     )
+    out.append(
+        Figure(
+            "Level residuals",
+            _b64(plots.level_residuals(runs)),
+            RESIDUAL_CAPTION.format(floor=plots.RESIDUAL_FLOOR),
+        )
+    )
     contact_fig = plots.contacts(runs)
     if contact_fig is not None:
         out.append(Figure("Contacts: friction and centre of pressure", _b64(contact_fig)))
@@ -280,8 +327,9 @@ def _figures(runs: list[Run], summary: dict) -> list[Figure]:
 
 
 def top_tables(summary: dict) -> list[dict]:
-    """Tables shown above the verdict: ``{title, note, header, rows}`` — the claims."""
-    return [
+    """Tables shown above the verdict: ``{title, note, header, rows}`` — the claims, and the
+    levels the inequalities blocked when there are any."""
+    tables = [
         {
             "title": "Claims",
             "note": _claims_line(summary),
@@ -289,6 +337,17 @@ def top_tables(summary: dict) -> list[dict]:
             "rows": _claim_rows(summary),
         }
     ]
+    blocked = _blocked_rows(summary)
+    if blocked:
+        tables.append(
+            {
+                "title": "Blocked levels",
+                "note": BLOCKED_NOTE,
+                "header": BLOCKED_HEADER,
+                "rows": blocked,
+            }
+        )
+    return tables
 
 
 def write_report(
@@ -321,6 +380,7 @@ def write_report(
         "",
         _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
         "",
+        *_md_blocked(summary),
         "## Verdict",
         "",
         _md_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "(one controller only)",

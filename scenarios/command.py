@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,18 @@ class LevelReport:
     rank_threshold: float = 0.0
     blocked_by: tuple[str, ...] = ()
     note: str = ""
+
+
+_SIDE = re.compile(r"(\[\d+\])?$")
+_BOUND_SIDE = re.compile(r"_(min|max|lower|upper)$")
+
+
+def row_family(row: str) -> str:
+    """The family of an inequality row's name (``"left_foot:cop_x_min"`` → ``"cop_x"``,
+    ``"l_wrist:tau_max"`` → ``"tau"``, ``"left_foot:friction[3]"`` → ``"friction"``): the
+    part after the owner, without its index and side."""
+    kind = row.rsplit(":", 1)[-1]
+    return _BOUND_SIDE.sub("", _SIDE.sub("", kind)) or kind
 
 
 @dataclass

@@ -14,6 +14,8 @@ from compare.cli import main
 from compare.harness import compare_runs
 from compare.metrics import contact_series
 from compare.outputs import dump_arrays, summarize
+from compare.report import write_report
+from scenarios.command import row_family
 from scenarios.scenario import load_scenario
 
 from .test_scenarios import MINIMAL
@@ -105,9 +107,11 @@ def test_outputs_hold_the_documented_keys(tmp_path):
             "joint_limit_violations",
             "fall_time",
             "fall_meant",
+            "blocked_levels",
             "solve_time_us",
         ):
             assert key in c
+        assert c["blocked_levels"] == {}  # nothing binds while reaching
         assert set(c["solve_time_us"]) == {"median", "p90", "max"}
         assert {"rms_error", "max_error"} <= set(c["tasks"]["right_hand"])
     pair = summary["pairs"][0]
@@ -131,6 +135,7 @@ def test_outputs_hold_the_documented_keys(tmp_path):
         assert data[f"{prefix}__qdd"].shape == (T, 35)
         assert data[f"{prefix}__wrench__left_ankle_roll_link"].shape == (T, 6)
         assert data[f"{prefix}__active"].shape == (T,)
+        assert data[f"{prefix}__blocked"].shape == (T,)
     assert data[f"{d}__a_ref__right_hand"].shape == (T, 6)
     assert data[f"{d}__a_ref__balance"].shape == (T, 2)
     assert data[f"{d}__a_ref__posture"].shape == (T, 29)
@@ -371,3 +376,46 @@ def test_usage_is_over_loaded_steps_and_the_json_has_no_inf(tmp_path):
     raw = (tmp_path / "s.json").read_text()
     assert "Infinity" not in raw and "NaN" not in raw and '"inf"' not in raw
     json.loads(raw)
+
+
+@pytest.mark.parametrize(
+    ("row", "family"),
+    [
+        ("left_ankle_roll_link:cop_x_min", "cop_x"),
+        ("right_wrist_yaw_joint:tau_max", "tau"),
+        ("left_ankle_roll_link:friction[3]", "friction"),
+        ("left_ankle_roll_link:friction_yaw_max[2]", "friction_yaw"),
+        ("left_ankle_roll_link:normal", "normal"),
+        ("left_knee_joint:viability_upper", "viability"),
+    ],
+)
+def test_row_family_drops_owner_index_and_side(row, family):
+    assert row_family(row) == family
+
+
+def test_blocked_levels_are_counted_per_level_and_row_family(tmp_path):
+    """The CoP-limited sine blocks the balance level on the soles' cop_x rows, in both
+    hierarchies; the report's table, the JSON and the dump say so."""
+    scenario = load_scenario("cop_limited_cog", duration=0.4)
+    controllers = ["hqp", "hqp:strict"]
+    runs = compare_runs(scenario, controllers=controllers, mode="lockstep", reference="hqp")
+    summary = summarize(runs, controllers)
+    for name in controllers:
+        blocked = summary["controllers"][name]["blocked_levels"]
+        assert list(blocked) == ["1"], blocked
+        level = blocked["1"]
+        assert level["tasks"] == ["balance", "momentum"]
+        assert 0 < level["steps"] < runs[0].steps
+        assert level["families"]["cop_x"] == level["steps"]
+        assert level["max_residual"] > 1e-3
+    cells = dump_arrays(runs, controllers)["hqp__blocked"]
+    assert (
+        sum(bool(c) for c in cells) == summary["controllers"]["hqp"]["blocked_levels"]["1"]["steps"]
+    )
+    assert all(c.startswith("1=") and "cop_x" in c for c in cells if c)
+    reasons = summary["pairs"][0]["reasons"]
+    assert "level 1 blocked and damped (hqp)" in reasons
+    assert "level 1 blocked (hqp:strict)" in reasons
+    _, md = write_report(runs, summary, tmp_path, render=False)
+    text = md.read_text()
+    assert "## Blocked levels" in text and "cop_x ×" in text
