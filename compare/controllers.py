@@ -31,11 +31,12 @@ def _analytic(robot: Robot, scenario: Scenario, solver: str | None, variant: str
 
 
 def _hqp(robot: Robot, scenario: Scenario, solver: str | None, variant: str | None):
-    """hqp in its default robust hierarchy, or ``hqp:strict`` (the lexicographic one)."""
+    """hqp in the scenario's hierarchy (``[hqp] hierarchy``, robust by default), or the one
+    its variant names (``hqp:strict``, ``hqp:robust``)."""
     from hqp import HQPController, HQPOptions
 
     options = HQPOptions(
-        hierarchy=variant or "robust",
+        hierarchy=variant or scenario.hierarchy,
         dt=scenario.dt * scenario.decimation,
         cond_cutoff=scenario.cond_cutoff,
     )

@@ -55,8 +55,13 @@ class LevelReport:
     note: str = ""
 
 
-_SIDE = re.compile(r"(\[\d+\])?$")
-_BOUND_SIDE = re.compile(r"_(min|max|lower|upper)$")
+# How a hierarchical controller treats a level the inequalities keep from its optimum:
+# "robust" accepts a bounded residual there so the levels below keep room (hqp.robust);
+# "strict" keeps every level's optimum exactly, whatever it costs the levels below.
+HIERARCHIES = ("robust", "strict")
+
+_INDEX = re.compile(r"(\[\d+\])?$")
+_SIDE = re.compile(r"_(min|max|lower|upper)$")
 
 
 def row_family(row: str) -> str:
@@ -64,7 +69,7 @@ def row_family(row: str) -> str:
     ``"l_wrist:tau_max"`` → ``"tau"``, ``"left_foot:friction[3]"`` → ``"friction"``): the
     part after the owner, without its index and side."""
     kind = row.rsplit(":", 1)[-1]
-    return _BOUND_SIDE.sub("", _SIDE.sub("", kind)) or kind
+    return _SIDE.sub("", _INDEX.sub("", kind)) or kind
 
 
 @dataclass

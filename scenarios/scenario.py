@@ -30,6 +30,7 @@ import numpy as np
 
 from .builtin import BUILTIN
 from .claims import Claim, check_claim_names, parse_claims
+from .command import HIERARCHIES
 from .contacts import Contact, PointContact, SurfaceContact
 from .criteria import EFFORT_MODELS
 from .errors import (
@@ -90,6 +91,7 @@ _TOP = {
     "pushes": "an array of tables [[pushes]]",
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
+    "hqp": 'a table { hierarchy = "robust" or "strict" }',
 }
 EXPECT_KEYS = {"fall", "reason", "equivalence", "claims", "short_duration"}
 _GAINS = {"kp", "kv", "vmax", "amax"}
@@ -184,6 +186,7 @@ class Scenario:
     expect: Expectation
     tolerance: float
     cond_cutoff: float
+    hierarchy: str
     pushes: tuple[Push, ...]
     phases: tuple[Phase, ...]
     _contacts: tuple[Contact, ...] = field(repr=False)
@@ -525,6 +528,10 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         raise cmp.fail("tolerance", "a finite number > 0", tolerance)
     if cutoff <= 1:
         raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
+    hqp = _Reader(file, top.get("hqp", dict, _TOP["hqp"], {}), "hqp", {"hierarchy"})
+    hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
+    if hierarchy not in HIERARCHIES:
+        raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
     contacts = _parse_contacts(file, top.get("contacts", list, _TOP["contacts"], []), friction)
     builders = _parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
     names = [b().name for b in builders]
@@ -560,6 +567,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         expect=expect,
         tolerance=tolerance,
         cond_cutoff=cutoff,
+        hierarchy=hierarchy,
         pushes=pushes,
         phases=phases,
         _contacts=contacts,

@@ -154,6 +154,11 @@ BAD_FILES = [
     ),
     (("[[contacts]]", "colour = 3\n[[contacts]]"), "colour", "one of the keys"),
     (("[[contacts]]", "[expect]\nfall = [1]\n\n[[contacts]]"), "expect.fall", "controller names"),
+    (
+        ("[[contacts]]", '[hqp]\nhierarchy = "lexicographic"\n\n[[contacts]]'),
+        "hqp.hierarchy",
+        "robust or strict",
+    ),
     (('name = "mini"', 'name = "../../../tmp/x"'), "name", "report folder"),
     (('name = "mini"', 'name = ""'), "name", "report folder"),
     (("dt = 0.002", 'dt = 0.002\ninitial_pose = "sitting"'), "initial_pose", "stand"),
@@ -284,3 +289,24 @@ def test_phase_tasks_are_checked_and_select_from_the_pool(tmp_path, g1):
     assert back.tasks[0] is stack.tasks[0]  # the same task object: its goal is kept
     with pytest.raises(UnknownNameError, match="balance"):
         stack.with_tasks(["wave"])
+
+
+@pytest.mark.parametrize(
+    ("declared", "name", "runs"),
+    [
+        ("", "hqp", "robust"),
+        ('[hqp]\nhierarchy = "strict"\n\n', "hqp", "strict"),
+        ('[hqp]\nhierarchy = "strict"\n\n', "hqp:robust", "robust"),
+        ("", "hqp:strict", "strict"),
+    ],
+)
+def test_the_scenario_chooses_hqps_hierarchy_and_a_variant_overrides_it(
+    tmp_path, declared, name, runs
+):
+    from compare.controllers import make_controller
+
+    scenario = load_scenario(
+        _write(tmp_path, MINIMAL.replace("[[contacts]]", declared + "[[contacts]]", 1))
+    )
+    controller = make_controller(name, scenario.load_robot(), scenario)
+    assert controller.options.hierarchy == runs
