@@ -346,7 +346,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated names, each once; a variant after a colon (see crosswbc list; "
         "default analytic,hqp)",
     )
-    p.add_argument("--solver", default=None, help="QP backend of hqp (default proxqp)")
+    p.add_argument(
+        "--solver",
+        default=None,
+        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+    )
     p.add_argument(
         "--mode",
         choices=["closed", "lockstep"],
@@ -370,7 +374,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run one controller on a scenario")
     p.add_argument("scenario", help="name or FILE.toml")
     p.add_argument("--controller", default="analytic", help="controller name (default analytic)")
-    p.add_argument("--solver", default=None, help="QP backend of hqp (default proxqp)")
+    p.add_argument(
+        "--solver",
+        default=None,
+        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+    )
     p.add_argument(
         "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"
     )
