@@ -29,12 +29,16 @@ import numpy as np
 import pinocchio as pin
 
 from scenarios import FrameTask, JointLimitsTask, Kinematics, Robot, Stack, State
-from scenarios.scenario import cached_robot
+from scenarios.scenario import cached_robot, load_scenario
 
 from .peers.stacks import SUPPORTS, standard_stack
 
-SCALING = ("analytic", "hqp/proxqp", "floor")  # controllers of the scaling tables
-TABLES = ("main", "levels", "robots", "support")
+SCALING = ("analytic", "hqp/hidaqp", "floor")  # controllers of the scaling tables
+TABLES = ("main", "levels", "robots", "support", "binding")
+SECTIONS = ("standard", "levels", "robots", "support", "binding")
+# The binding table: a motion the soles' CoP limits cut short, replayed in lockstep.
+BINDING_SCENARIO = "cop_limited_cog"
+BINDING_CONTROLLERS = ("hqp", "hqp:strict", "analytic")
 # Constraint families of the standard problem: rigid sole contacts, friction pyramids, centre
 # of pressure in the sole, yaw moment in the sole's wrench cone, unilateral normal forces,
 # torque limits, joint position and joint velocity limits.
@@ -251,6 +255,62 @@ def measure(
     return rows
 
 
+def measure_binding(
+    *, scenario: str = BINDING_SCENARIO, duration: float | None = None, warmup: int = 20
+) -> tuple[list[Row], str]:
+    """``(rows, note)``: per-step cost where the inequalities bind. The scenario (the CoP-
+    limited COG sine by default, full length unless ``duration``) runs in lockstep driven by
+    hqp (robust), the others evaluated on the same states at every step (interleaved); times
+    are each controller's own state-to-torque time (``Command.solve_time``, reports apart),
+    the first ``warmup`` steps left out (numba loads its kernels in the first). ``note`` says
+    on how many steps hqp left its closed-form fast path and a level was blocked."""
+    from .controllers import make_controller
+    from .harness import compare_runs
+
+    sc = load_scenario(scenario, duration=duration)
+    names = list(BINDING_CONTROLLERS)
+    (run,) = compare_runs(sc, controllers=names, mode="lockstep", reference=names[0])
+    stack = sc.build_stack(run.robot)
+    rows = []
+    for name in names:
+        us = np.asarray(run.tracks[name].solve_time[warmup:]) * 1e6
+        hierarchy, families = families_of(make_controller(name, run.robot, sc), stack)
+        base, _, variant = name.partition(":")
+        if base == "hqp":
+            hierarchy = variant or sc.hierarchy
+        rows.append(
+            Row(
+                run.robot.name,
+                sc.name,
+                "double",
+                len(stack.levels),
+                name,
+                "hidaqp" if base == "hqp" else "-",
+                float(np.median(us)),
+                float(np.percentile(us, 90)),
+                float(np.percentile(us, 99)),
+                float(us.max()),
+                len(us),
+                table="binding",
+                hierarchy=hierarchy,
+                families=[f for f in FAMILIES if f in families],
+                missing=_missing(families),
+            )
+        )
+    levels = run.tracks[names[0]].levels[warmup:]
+    qp = sum(
+        any(lv.priority and not lv.status.startswith("solved (closed") for lv in step)
+        for step in levels
+    )
+    blocked = sum(any(lv.blocked for lv in step) for step in levels)
+    note = (
+        f"{sc.name}: {len(levels)} steps driven by {names[0]}; its QP ran on {qp} "
+        f"({100 * qp / max(1, len(levels)):.0f} %), a level was blocked on {blocked} "
+        f"({100 * blocked / max(1, len(levels)):.0f} %)"
+    )
+    return rows, note
+
+
 def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
     from .peers.tsid_bench import run_tsid_benchmark
 
@@ -289,7 +349,7 @@ def run_benchmark(
     robot: str = "g1",
     stack: str = "standard",
     steps: int = 300,
-    sections: Sequence[str] = ("standard", "levels", "robots", "support"),
+    sections: Sequence[str] = SECTIONS,
     echo: Callable[[str], None] = print,
 ) -> list[Row]:
     """All benchmark tables; prints each as it is measured."""
@@ -337,6 +397,14 @@ def run_benchmark(
         ]
         echo(format_table(table, title))
         rows += table
+    if "binding" in sections:
+        if robot == "g1":
+            table, note = measure_binding()
+            echo(format_table(table, "where the inequalities bind (lockstep, own solve times)"))
+            echo(note)
+            rows += table
+        else:
+            echo(f"binding: skipped — {BINDING_SCENARIO} is a G1 scenario")
     return rows
 
 

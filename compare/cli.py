@@ -279,16 +279,15 @@ def _viewer(scenario, controller: str, solver: str | None) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import machine, run_benchmark, write_json
+    from .bench import SECTIONS, machine, run_benchmark, write_json
 
     json_path = _output_file(args.json, "--json", (".json",))
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    valid = ("standard", "levels", "robots", "support")
-    unknown = [s for s in sections if s not in valid]
+    unknown = [s for s in sections if s not in SECTIONS]
     if unknown or not sections:
         raise CrossWBCError(
             f"--sections {args.sections!r}: expected a comma-separated subset of "
-            + ", ".join(valid)
+            + ", ".join(SECTIONS)
         )
     print(f"machine: {machine()}")
     rows = run_benchmark(robot=args.robot, stack=args.stack, steps=args.steps, sections=sections)
@@ -399,8 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--sections",
-        default="standard,levels,robots,support",
-        help="comma-separated subset of standard, levels, robots, support (default all)",
+        default="standard,levels,robots,support,binding",
+        help="comma-separated subset of standard, levels, robots, support, binding (default all)",
     )
     p.add_argument("--json", default=None, help="write the rows to FILE.json")
     p.set_defaults(func=_cmd_bench)

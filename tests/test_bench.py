@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 import json
+import re
 
-from compare.bench import FAMILIES, format_table, measure, run_benchmark, write_json
+from compare.bench import (
+    BINDING_CONTROLLERS,
+    FAMILIES,
+    format_table,
+    measure,
+    measure_binding,
+    run_benchmark,
+    write_json,
+)
 from compare.cli import main
 
 KEYS = {
@@ -70,3 +79,16 @@ def test_main_table_rows_say_what_they_solve(g1):
     text = format_table(rows, "main")
     header = text.splitlines()[2]  # a blank line, the title, then the header
     assert "missing" in header and "1st ms" in header
+
+
+def test_binding_table_times_every_controller_on_the_drivers_states():
+    """The CoP-limited motion, replayed in lockstep: one row per controller, each timed on
+    the same steps; the note counts the QP and blocked steps of the driver."""
+    rows, note = measure_binding(duration=0.4, warmup=2)
+    assert [r.controller for r in rows] == list(BINDING_CONTROLLERS)
+    assert {r.table for r in rows} == {"binding"} and {r.steps for r in rows} == {198}
+    by = {r.controller: r for r in rows}
+    assert by["hqp"].hierarchy == "robust" and by["hqp:strict"].hierarchy == "strict"
+    assert "cop" in by["hqp"].families and "cop" in by["analytic"].missing
+    qp, blocked = (int(n) for n in re.findall(r"on (\d+) \(", note))
+    assert 0 < blocked <= qp < 198, note
