@@ -40,7 +40,7 @@ def _hqp(robot: Robot, scenario: Scenario, solver: str | None, variant: str | No
         dt=scenario.dt * scenario.decimation,
         cond_cutoff=scenario.cond_cutoff,
     )
-    return HQPController(robot, solver=solver or "hidaqp", options=options)
+    return HQPController(robot, solver="hidaqp" if solver is None else solver, options=options)
 
 
 def _placo(robot: Robot, scenario: Scenario, solver: str | None, variant: str | None):
@@ -85,6 +85,8 @@ def parse_controller(name: str) -> ControllerName:
         raise UnknownNameError("controller", base, REGISTRY)
     if not sep:
         return ControllerName(base)
+    if not kind.variants:
+        raise InvalidInput(f"controller {base!r} takes no variant (got {name.strip()!r})")
     if variant not in kind.variants:
         raise UnknownNameError(f"variant of {base}", variant, kind.variants)
     return ControllerName(base, variant)

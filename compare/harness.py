@@ -27,6 +27,7 @@ from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.sim import Simulator
 from scenarios.tasks import (
+    AngularMomentumTask,
     ComTask,
     EffortTask,
     GazeTask,
@@ -175,11 +176,11 @@ def _inactive(term: TaskTerm) -> TaskTerm:
 
 
 def axis_labels(task: Task) -> tuple[str, ...]:
-    """Names of a task's error coordinates: axes (x, y, z; a pose's x, y, z, rx, ry, rz),
-    a gaze's two local axes, a posture's joints."""
+    """Names of a task's error coordinates: axes (x, y, z of a COG or a momentum; a pose's x,
+    y, z, rx, ry, rz), a gaze's two local axes, a posture's joints."""
     if isinstance(task, PostureTask):
         return task.joint_names
-    if isinstance(task, ComTask):
+    if isinstance(task, ComTask | AngularMomentumTask):
         return tuple(task.axes)
     if isinstance(task, PoseTask):
         return ("x", "y", "z", "rx", "ry", "rz")

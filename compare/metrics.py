@@ -35,6 +35,7 @@ TASK_UNITS = {
     "pose": "m, rad",
     "gaze": "rad",
     "posture": "rad",
+    "angular_momentum": "kg·m²/s",
 }
 
 # Task kinds a controller leaves out by design: a stack holding one of them cannot give the

@@ -125,7 +125,8 @@ def task_tracking(runs: list[Run]) -> bytes | None:
                 else "per axis"
             )
             ax_x.set_title(f"{name} ({kind}): goal (black) and achieved, {what}", fontsize=9)
-            ax_x.set_ylabel(f"position [{unit.split(',')[0]}]")
+            quantity = {"angular_momentum": "momentum", "posture": "angle"}.get(kind, "position")
+            ax_x.set_ylabel(f"{quantity} [{unit.split(',')[0]}]")
         ax_e.set_title(f"{name}: error norm", fontsize=9)
         ax_e.set_ylabel("|error|" + ("" if kind == "pose" else f" [{unit}]"))
         ax_x.legend(fontsize=6, ncol=2)

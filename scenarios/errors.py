@@ -52,6 +52,17 @@ def closest_names(name: str, valid: Iterable[str], n: int = 5) -> list[str]:
     return close
 
 
+def plural(kind: str) -> str:
+    """``body`` → ``bodies``, ``QP solver`` → ``QP solvers``, ``variant of hqp`` →
+    ``variants of hqp``: the plural of a name's kind (its noun: the word before "of", else
+    the last)."""
+    head, sep, tail = kind.partition(" of ")
+    front, _, word = head.rpartition(" ")
+    if word.endswith("y") and word[-2:-1] not in "aeiou":
+        word = word[:-1] + "ie"
+    return f"{front} " * bool(front) + f"{word}s{sep}{tail}"
+
+
 class UnknownNameError(CrossWBCError, KeyError):
     """A name (robot, frame, joint, scenario, solver, pose, ...) that does not exist.
 
@@ -79,15 +90,15 @@ class UnknownNameError(CrossWBCError, KeyError):
         return self._names() + (f". {self.hint}" if self.hint else "")
 
     def _names(self) -> str:
+        kinds = plural(self.kind)
         if len(self.valid) <= ALL_NAMES:
-            return f"valid {self.kind}s: " + (", ".join(self.valid) or "none")
+            return f"valid {kinds}: " + (", ".join(self.valid) or "none")
         if self.closest:
             return (
-                f"closest valid {self.kind}s: {', '.join(self.closest)} "
-                f"(of {len(self.valid)} {self.kind}s)"
+                f"closest valid {kinds}: {', '.join(self.closest)} (of {len(self.valid)} {kinds})"
             )
         return (
-            f"no {self.kind} has a similar name; valid {self.kind}s include "
+            f"no {self.kind} has a similar name; valid {kinds} include "
             f"{', '.join(self.valid[:SHOWN_NAMES])}, ... ({len(self.valid)} in all)"
         )
 

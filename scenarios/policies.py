@@ -2,6 +2,10 @@
 
 Gains are per task: ``kp`` (s⁻²), ``kv`` (s⁻¹, default 2√kp: critically damped), optional
 ``vmax`` and ``amax`` saturations in task units per s and per s².
+
+``kp`` and ``kv`` are bounded by :data:`MAX_KP` and :data:`MAX_KV`: past them an explicit PD
+loop is unstable at any control rate up to 10 kHz (``kp·dt² > 1``, ``kv·dt > 10``), and the
+reference accelerations would overflow the solvers long before a run could show anything.
 """
 
 from __future__ import annotations
@@ -13,6 +17,9 @@ import numpy as np
 
 from .errors import InvalidInput, InvalidParameter
 
+MAX_KP = 1e8  # s⁻²
+MAX_KV = 1e5  # s⁻¹
+
 
 @dataclass(frozen=True)
 class Gains:
@@ -22,11 +29,11 @@ class Gains:
     amax: float | None = None
 
     def __post_init__(self) -> None:
-        for name, expected in (
-            ("kp", "a finite number >= 0"),
-            ("kv", "a finite number >= 0"),
-            ("vmax", "a finite number > 0"),
-            ("amax", "a finite number > 0"),
+        for name, expected, most in (
+            ("kp", f"a number in [0, {MAX_KP:g}] (s⁻²)", MAX_KP),
+            ("kv", f"a number in [0, {MAX_KV:g}] (s⁻¹)", MAX_KV),
+            ("vmax", "a finite number > 0", math.inf),
+            ("amax", "a finite number > 0", math.inf),
         ):
             value = getattr(self, name)
             if value is None and name != "kp":
@@ -36,6 +43,7 @@ class Gains:
                 or isinstance(value, bool)
                 or not math.isfinite(value)
                 or value < 0
+                or value > most
                 or (value == 0 and name in ("vmax", "amax"))
             ):
                 raise InvalidParameter("gains", name, expected, value)

@@ -93,6 +93,9 @@ _TOP = {
     "compare": "a table { tolerance = float, cond_cutoff = float }",
     "hqp": 'a table { hierarchy = "robust" or "strict" }',
 }
+# A push beyond this (N) is no disturbance to balance against but a numerical hazard: MuJoCo's
+# accelerations overflow and every run "falls" at once (a humanoid weighs 0.3-1 kN).
+MAX_PUSH = 1e5
 EXPECT_KEYS = {"fall", "reason", "equivalence", "claims", "short_duration"}
 _GAINS = {"kp", "kv", "vmax", "amax"}
 _MOTION = {"name", "kind", "priority", "weight", "target", "trajectory"} | _GAINS
@@ -681,12 +684,10 @@ def _parse_push(file: str, raw: Any, i: int) -> Push:
         raise r.fail("start", "a time in seconds >= 0", start)
     if duration <= 0:
         raise r.fail("duration", "a duration in seconds > 0", duration)
-    return Push(
-        body=r.get("body", str, "a body name"),
-        start=start,
-        duration=duration,
-        force=r.vector("force", 3),
-    )
+    force = r.vector("force", 3)
+    if float(np.linalg.norm(force)) > MAX_PUSH:
+        raise r.fail("force", f"a force of at most {MAX_PUSH:g} N", list(force))
+    return Push(body=r.get("body", str, "a body name"), start=start, duration=duration, force=force)
 
 
 def _parse_switch(r: _Reader) -> PoseSwitch:

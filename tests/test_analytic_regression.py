@@ -7,7 +7,7 @@ the states of :func:`compare.bench.state_sequence` with the stack the benchmark 
 stepping through the sequence in order (the joint-lock memory carries over), plus random
 states that put joints inside their limit zones (the constraint level and its locks).
 
-It was produced with the controller *before* the compiled kernels of issue 10 (commit
+It was produced with the controller *before* its compiled kernels (commit
 a812904, NumPy/LAPACK code) and must only be regenerated when a change of the control law is
 meant to change the result::
 

@@ -212,6 +212,9 @@ def _assert_documented(keys, summary) -> None:
         (["compare", "reach_gaze", "--controllers", "analytic,mpc"], "unknown controller 'mpc'"),
         (["compare", "reach_gaze", "--solver", "gurobi", "--duration", "0.01"], "gurobi"),
         (["run", "reach_gaze", "--controller", "nope"], "valid controllers"),
+        (["compare", "reach_gaze", "--solver", "", "--duration", "0.01"], "valid QP solvers"),
+        (["compare", "--controllers", "placo:fast", "--duration", "0.01"], "takes no variant"),
+        (["compare", "--controllers", "hqp:lexico", "--duration", "0.01"], "variants of hqp"),
     ],
 )
 def test_cli_bad_input_exits_2(capsys, argv, message):

@@ -103,6 +103,13 @@ def _task(extra: str) -> tuple[str, str]:
 
 # (edit of MINIMAL, or a text appended to it), the dotted key, a part of the message.
 BAD_FILES = [
+    (("kp = 400.0", "kp = 1e300"), "tasks[0].kp", "a number in [0, 1e+08]"),
+    (("kp = 400.0", "kp = 400.0\nkv = 1e9"), "tasks[0].kv", "a number in [0, 100000]"),
+    (
+        '\n[[pushes]]\nbody = "torso_link"\nstart = 0.1\nduration = 0.1\nforce = [1e300, 0, 0]\n',
+        "pushes[0].force",
+        "at most 100000 N",
+    ),
     (("duration = 1.0", 'duration = "long"'), "duration", "a duration in seconds"),
     (("duration = 1.0", "duration = -1.0"), "duration", "> 0"),
     (("duration = 1.0", "duration = 1.7e308"), "duration", "at most 250000 simulation steps"),
@@ -134,7 +141,7 @@ BAD_FILES = [
     (_task("target = { relative = [nan, 0.0] }"), "tasks[0].target.relative", "finite"),
     (("priority = 1", "priority = 1.5"), "tasks[0].priority", "an integer >= 1"),
     (("priority = 1", "priority = 0"), "tasks[0].priority", "an integer >= 1"),
-    (_task("kv = -1.0"), "tasks[0].kv", ">= 0"),
+    (_task("kv = -1.0"), "tasks[0].kv", "a number in [0, "),
     (_task(SINE.replace("0.5", "nan")), "tasks[0].trajectory.frequency", "finite"),
     (_task(SINE.replace("[0.0, 0.01]", "[0.0, inf]")), "tasks[0].trajectory.amplitude", "finite"),
     (
