@@ -131,7 +131,8 @@ class NullSpaceController:
         )
 
     def task_levels(self, stack: Stack, t: float) -> list[LevelSpec]:
-        """Evaluate the stack's motion tasks into levels (equal priorities stacked, 3.7);
+        """Evaluate the stack's equality tasks into levels (equal priorities stacked, 3.7;
+        bound tasks have no counterpart in this law: :attr:`Stack.equality_levels`);
         an ``EffortTask`` is a criteria-based posture like any other (4.25–4.33, 4.44).
         The levels own new arrays."""
         layout = StepLayout(stack, self.kin.model.nv)
@@ -141,7 +142,7 @@ class NullSpaceController:
     def layout(self, stack: Stack) -> StepLayout:
         """The step's fixed layout for ``stack``'s structure (reused while the structure — the
         levels' task names and dimensions, the contact frames — stays the same)."""
-        key = (stack.levels, stack.contacts)
+        key = (stack.equality_levels, stack.contacts)
         layout = self._layout
         if layout is not None and key[0] is self._layout_of[0] and key[1] is self._layout_of[1]:
             return layout

@@ -1,6 +1,7 @@
 """The fixed layout of the control step: arrays allocated once per stack structure.
 
-A stack's motion levels and its contacts fix the shapes of everything the step stacks: the
+A stack's equality levels (:attr:`scenarios.Stack.equality_levels`: the analytic law has no
+inequality tasks, so bound tasks are left out) and its contacts fix the shapes of everything the step stacks: the
 levels' Jacobians, drifts and references (one array each, level k owning a block of rows) and
 the support Jacobian Js with its drift. :class:`StepLayout` allocates them once and
 :meth:`StepLayout.fill` writes only numbers at each step. The layout is keyed on the
@@ -24,10 +25,10 @@ from .prioritized import LevelSpec, StackedLevels
 
 
 def structure_key(stack: Stack) -> Hashable:
-    """What fixes a stack's layout: ``((priority, ((task, dim), …)), …)`` and the contacts'
-    ``(frame, dim)``."""
+    """What fixes a stack's layout: ``((priority, ((task, dim), …)), …)`` of its equality
+    levels and the contacts' ``(frame, dim)``."""
     return (
-        tuple((p, tuple((t.name, t.dim) for t in tasks)) for p, tasks in stack.levels),
+        tuple((p, tuple((t.name, t.dim) for t in tasks)) for p, tasks in stack.equality_levels),
         tuple((c.frame, c.dim) for c in stack.contacts),
     )
 
@@ -52,11 +53,12 @@ class StepLayout:
 
     def __init__(self, stack: Stack, nv: int) -> None:
         self.key = structure_key(stack)
-        tasks = [t for _, level in stack.levels for t in level]
+        levels = stack.equality_levels
+        tasks = [t for _, level in levels for t in level]
         self._task_rows = _row_blocks([t.dim for t in tasks])
         M = self._task_rows[-1].stop if tasks else 0
         J, drift, a_ref, f_extra = np.zeros((M, nv)), np.zeros(M), np.zeros(M), np.zeros(M)
-        level_rows = _row_blocks([sum(t.dim for t in level) for _, level in stack.levels])
+        level_rows = _row_blocks([sum(t.dim for t in level) for _, level in levels])
         specs = tuple(
             LevelSpec(
                 priority,
@@ -66,7 +68,7 @@ class StepLayout:
                 a_ref[r],
                 rows=tuple((t.name, t.dim) for t in level),
             )
-            for (priority, level), r in zip(stack.levels, level_rows, strict=True)
+            for (priority, level), r in zip(levels, level_rows, strict=True)
         )
         offsets = np.array([0, *(r.stop for r in level_rows)], dtype=np.int64)
         self.levels = StackedLevels(specs, J, drift, a_ref, f_extra, offsets)
@@ -95,7 +97,7 @@ class StepLayout:
         state of ``kin`` and time ``t`` (s) into the layout's arrays."""
         J, drift, a_ref = self.levels.J, self.levels.drift, self.levels.a_ref
         rows = iter(self._task_rows)
-        for _, tasks in stack.levels:
+        for _, tasks in stack.equality_levels:
             for task in tasks:
                 term = task.evaluate(kin, t)
                 r = next(rows)

@@ -1,8 +1,10 @@
 """Goals of tasks: a target (absolute or relative to the start value) and an optional
-trajectory about it (sine, piecewise-linear waypoints).
+trajectory about it (sine, piecewise-linear waypoints), or a bound instead of both.
 
 A goal yields, at time t (s), the desired value, velocity and acceleration offsets in the
-task's tangent coordinates (m, rad; m/s; m/s²).
+task's tangent coordinates (m, rad; m/s; m/s²). A :class:`Bound` is an interval of the task's
+coordinates instead: an inequality task (Escande, Mansard, Wieber, "Hierarchical quadratic
+programming", IJRR 2014), kept at the task's priority by the QP controller.
 """
 
 from __future__ import annotations
@@ -43,6 +45,57 @@ class Target:
     @property
     def dim(self) -> int:
         return len(self.values)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """An interval ``lower ≤ x ≤ upper`` of a task's coordinates (task units: m, rad).
+
+    Either side may be left out (no bound on that side) and any entry may be ``±inf``; NaN is
+    refused, and ``lower ≤ upper`` entry by entry. A task with a bound has no target or
+    trajectory: it asks for nothing while inside its interval.
+    """
+
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.lower is None and self.upper is None:
+            raise InvalidParameter("bound", "lower", "lower, upper or both (a list each)", None)
+        for key in ("lower", "upper"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _number_tuple("bound", key, getattr(self, key)))
+        if self.lower is not None and self.upper is not None:
+            if len(self.lower) != len(self.upper):
+                raise InvalidParameter(
+                    "bound", "upper", f"{len(self.lower)} values (as lower)", self.upper
+                )
+            if any(lo > up for lo, up in zip(self.lower, self.upper, strict=True)):
+                raise InvalidParameter(
+                    "bound", "upper", "values >= lower, entry by entry", self.upper
+                )
+
+    @property
+    def dim(self) -> int:
+        return len(self.lower if self.lower is not None else self.upper)  # type: ignore[arg-type]
+
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` as arrays, a missing side ``∓inf``."""
+        n = self.dim
+        lower = np.full(n, -np.inf) if self.lower is None else np.asarray(self.lower, float)
+        upper = np.full(n, np.inf) if self.upper is None else np.asarray(self.upper, float)
+        return lower, upper
+
+
+def _number_tuple(owner: str, key: str, values: object) -> tuple[float, ...]:
+    """A non-empty tuple of floats, ±inf allowed, NaN refused."""
+    try:
+        out = tuple(float(x) for x in values)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InvalidParameter(owner, key, "a list of numbers (±inf allowed)", values) from None
+    if not out or any(np.isnan(out)):
+        raise InvalidParameter(owner, key, "a non-empty list of numbers, no NaN", values)
+    return out
 
 
 def _finite_tuple(owner: str, key: str, values: object) -> tuple[float, ...]:

@@ -41,7 +41,7 @@ from .errors import (
     UnknownScenario,
     closest_names,
 )
-from .goals import Sine, Target, Trajectory, Waypoints
+from .goals import Bound, Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
 from .policies import Gains
 from .robot import Robot, load_robot
@@ -93,7 +93,9 @@ _TOP = {
 }
 EXPECT_KEYS = {"fall", "reason", "equivalence", "claims", "short_duration"}
 _GAINS = {"kp", "kv", "vmax", "amax"}
-_MOTION = {"name", "kind", "priority", "weight", "target", "trajectory"} | _GAINS
+# "bound" is a key of every motion kind: the task refuses it where it does not apply, with a
+# message that says which kinds take one.
+_MOTION = {"name", "kind", "priority", "weight", "target", "trajectory", "bound"} | _GAINS
 # The keys of each kind: the arguments of its constructor.
 _TASK_KEYS = {
     "com": _MOTION | {"axes"},
@@ -750,6 +752,25 @@ def _parse_target(r: _Reader) -> Target | None:
         return Target(**{key: tr.vector(key)})
 
 
+def _parse_bound(r: _Reader) -> Bound | None:
+    """``bound = { lower = [...], upper = [...] }`` (either side may be left out; ``inf`` and
+    ``-inf`` are numbers in TOML)."""
+    raw = r.get("bound", dict, "a table { lower = [...], upper = [...] }", None)
+    if raw is None:
+        return None
+    br = _Reader(r.file, raw, r.key("bound"), {"lower", "upper"})
+    if not raw:
+        raise r.fail("bound", "a table with lower, upper or both", raw)
+    sides = {}
+    for side in ("lower", "upper"):
+        value = br.get(side, list, "a list of numbers (inf and -inf allowed)", None)
+        if value is not None and not all(_is_number(x) for x in value):
+            raise br.fail(side, "a list of numbers (inf and -inf allowed)", value)
+        sides[side] = None if value is None else tuple(float(x) for x in value)
+    with br.keyed():
+        return Bound(**sides)
+
+
 def _parse_gains(r: _Reader, default_kp: float) -> Gains:
     with r.keyed():
         return Gains(
@@ -808,6 +829,9 @@ def _parse_task(
     if kind != "effort" and not constraint:
         args["target"] = _parse_target(r)
         args["trajectory"] = _parse_trajectory(r)
+        bound = _parse_bound(r)
+        if bound is not None:  # only the kinds that take one (the others refuse it)
+            args["bound"] = bound
     cls: type[Task] | type[ConstraintSpec]
     if kind in ("com", "angular_momentum"):
         cls = ComTask if kind == "com" else AngularMomentumTask

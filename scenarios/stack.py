@@ -103,6 +103,7 @@ class Stack:
     constraints: tuple[ConstraintSpec, ...] = ()
     pool: tuple[Spec, ...] = ()
     _levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
+    _equality_levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
 
     def __init__(
         self, robot: Robot, tasks: Iterable[Spec], contacts: Iterable[Contact] = ()
@@ -132,6 +133,11 @@ class Stack:
         self.constraints = tuple(t for t in self.tasks if isinstance(t, ConstraintSpec))
         priorities = sorted({t.priority for t in motion})
         self._levels = [(p, tuple(t for t in motion if t.priority == p)) for p in priorities]
+        self._equality_levels = [
+            (p, kept)
+            for p, tasks in self._levels
+            if (kept := tuple(t for t in tasks if not t.is_bound))
+        ]
 
     @property
     def levels(self) -> list[tuple[int, tuple[Task, ...]]]:
@@ -142,6 +148,13 @@ class Stack:
         :attr:`constraints` (top-priority constraint tasks for the analytic controller,
         inequalities for the QP controller)."""
         return self._levels
+
+    @property
+    def equality_levels(self) -> list[tuple[int, tuple[Task, ...]]]:
+        """:attr:`levels` without the bound tasks (:class:`scenarios.goals.Bound`), and
+        without the levels that held only bound tasks: the levels of a law that has no
+        inequality tasks (the analytic controller)."""
+        return self._equality_levels
 
     def task(self, name: str) -> Spec:
         """The task ``name`` of the pool (active or not)."""
@@ -160,6 +173,7 @@ class Stack:
         """The same tasks (goals kept) with other contacts."""
         new = Stack.__new__(Stack)
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
+        new._equality_levels = self._equality_levels
         new.constraints, new.pool = self.constraints, self.pool
         new.contacts = tuple(c.bind(self.robot) for c in contacts)
         return new

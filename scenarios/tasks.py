@@ -3,7 +3,11 @@
 A task has a name, a priority (1 = highest; tasks of equal priority form one macro task,
 eq. 3.7), a dimension, and evaluates at a state to a :class:`TaskTerm`: coordinates, Jacobian
 J (m×nv), drift J̇v (classical acceleration at q̈ = 0, LOCAL_WORLD_ALIGNED), and the reference
-acceleration a_ref of its goal-based policy (§3.2.5). Frame tasks use ``[linear; angular]``
+acceleration a_ref of its goal-based policy (§3.2.5). A vector-coordinate task (``com``,
+``position``, ``posture``) may hold a :class:`~scenarios.goals.Bound` instead of a goal: an
+inequality task (Escande, Mansard, Wieber, IJRR 2014) that asks for nothing inside its
+interval; the QP controller keeps it at its priority, the analytic law has no counterpart and
+leaves it out (:attr:`scenarios.Stack.equality_levels`). Frame tasks use ``[linear; angular]``
 world-aligned coordinates at the frame origin (m, rad); ``com`` uses the listed axes in x, y, z
 order; ``posture`` the listed joints (rad).
 
@@ -31,7 +35,7 @@ import pinocchio as pin
 from .contacts import Contact
 from .criteria import EffortCriterion, gradient_descent_reference
 from .errors import InvalidInput, InvalidParameter, UnknownFrame, UnknownJoint, UnknownPose
-from .goals import Target, Trajectory
+from .goals import Bound, Target, Trajectory
 from .kinematics import Kinematics
 from .policies import Gains, reference_acceleration
 from .robot import Robot
@@ -103,7 +107,11 @@ class TaskTerm:
         error: e = x_des − x in tangent coordinates (m).
         velocity: ẋ = J v (m).
         x: Current coordinates (rotation vector log3(R) for orientations).
-        x_des: Desired coordinates at this time (same representation as ``x``).
+        x_des: Desired coordinates at this time (same representation as ``x``); for a bound
+            task the nearest point of its interval.
+        lower, upper: A bound task's interval (task units, ±inf where open); None for the
+            others. Its ``a_ref`` is 0 and its ``error`` ``x_des − x``: how far ``x`` is
+            outside the interval (0 inside).
     """
 
     name: str
@@ -114,10 +122,17 @@ class TaskTerm:
     velocity: np.ndarray
     x: np.ndarray
     x_des: np.ndarray
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
 
     @property
     def dim(self) -> int:
         return self.J.shape[0]
+
+    @property
+    def is_bound(self) -> bool:
+        """Whether the term is an inequality (a bound task)."""
+        return self.lower is not None
 
 
 class Task:
@@ -131,9 +146,13 @@ class Task:
         target: Absolute or relative target; default: hold the start value.
         trajectory: Optional offset about the target over time.
         weight: Weight inside its priority level (QP weighting; analytic macro tasks ignore it).
+        bound: Keep the coordinates inside an interval instead of tracking a goal (no target
+            or trajectory then; only the kinds whose ``accepts_bound`` is true: ``com``,
+            ``position``, ``posture``).
     """
 
     kind = ""
+    accepts_bound = False
 
     def __init__(
         self,
@@ -144,6 +163,7 @@ class Task:
         target: Target | None = None,
         trajectory: Trajectory | None = None,
         weight: float = 1.0,
+        bound: Bound | None = None,
     ) -> None:
         owner = f"task {name!r}"
         self.name = check_name("task", name)
@@ -151,10 +171,24 @@ class Task:
         _check_type(owner, "gains", gains, Gains, "a Gains")
         _check_type(owner, "target", target, Target, "a Target (absolute= or relative=)")
         _check_type(owner, "trajectory", trajectory, Trajectory, "a Sine or Waypoints")
+        _check_type(owner, "bound", bound, Bound, "a Bound (lower=, upper=)")
+        if bound is not None and not self.accepts_bound:
+            raise InvalidParameter(
+                owner,
+                "bound",
+                f"absent: {self.kind} tasks take no bound (com, position and posture tasks do)",
+                bound,
+            )
+        if bound is not None and (target is not None or trajectory is not None):
+            raise InvalidParameter(
+                owner, "bound", "alone: a bound task has no target or trajectory", bound
+            )
         self.weight = check_positive(owner, "weight", weight)
         self.gains = gains or Gains(kp=100.0)
         self.target = target
         self.trajectory = trajectory
+        self.bound = bound
+        self._limits: tuple[np.ndarray, np.ndarray] | None = None
         self._anchor: np.ndarray | None = None
         self._t0 = 0.0  # time origin of the trajectory (s): when the task started
         self._robot: Robot | None = None
@@ -168,6 +202,27 @@ class Task:
             raise InvalidParameter(owner, "target", f"{dim} values", self.target.values.tolist())
         if self.trajectory is not None and self.trajectory.dim != dim:
             raise InvalidParameter(owner, "trajectory", f"{dim} values per point", self.trajectory)
+        if self.bound is not None:
+            if self.bound.dim != dim:
+                side = "lower" if self.bound.lower is not None else "upper"
+                got = getattr(self.bound, side)
+                raise InvalidParameter(owner, f"bound.{side}", f"{dim} values", list(got or ()))
+            lower, upper = self.bound.limits()
+            lower.setflags(write=False)
+            upper.setflags(write=False)
+            self._limits = (lower, upper)
+
+    @property
+    def is_bound(self) -> bool:
+        """Whether the task is an inequality (it holds a :class:`Bound`)."""
+        return self.bound is not None
+
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """A bound task's ``(lower, upper)`` (task units, ±inf where open; after
+        :meth:`bind`)."""
+        if self._limits is None:
+            raise InvalidInput(f"task {self.name}: no bound, or not bound to a robot yet")
+        return self._limits
 
     @property
     def robot(self) -> Robot | None:
@@ -206,11 +261,28 @@ class Task:
             self.start(kin)
         J, drift, x = self._coordinates(kin)
         velocity = J @ kin.v
+        if self._limits is not None:
+            return self._bound_term(J, drift, x, velocity)
         offset, v_ff, a_ff = self._trajectory(t)
         x_des = self._desired(offset)
         error = self._error(x, x_des)
         a_ref = reference_acceleration(error, v_ff - velocity, a_ff, self.gains, velocity)
         return TaskTerm(self.name, J, drift, a_ref, error, velocity, self._display(x), x_des)
+
+    def _bound_term(self, J, drift, x, velocity) -> TaskTerm:
+        """The term of a bound task: ``a_ref = 0``, ``x_des`` the nearest point of the
+        interval, ``error = x_des − x`` (0 inside)."""
+        lower, upper = self._limits  # type: ignore[misc]
+        nearest = np.clip(x, lower, upper)
+        return TaskTerm(
+            self.name, J, drift, np.zeros(len(x)), nearest - x, velocity, x, nearest, lower, upper
+        )
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """A name for each task coordinate (row names of a bound task: ``x``, ``y``, ``z``
+        or joint names; after :meth:`bind`)."""
+        return tuple(str(i) for i in range(self.dim))
 
     def _trajectory(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self.trajectory is None:
@@ -250,6 +322,7 @@ class ComTask(Task):
     """Centre of mass position along ``axes`` (subset of "xyz"), world frame (m)."""
 
     kind = "com"
+    accepts_bound = True
 
     def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
         if (
@@ -266,6 +339,10 @@ class ComTask(Task):
     @property
     def dim(self) -> int:
         return len(self._rows)
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return tuple(self.axes)
 
     def _coordinates(self, kin):
         r = self._rows
@@ -380,10 +457,15 @@ class PositionTask(FrameTask):
     """Frame origin position, world frame (m)."""
 
     kind = "position"
+    accepts_bound = True
 
     @property
     def dim(self) -> int:
         return 3
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return ("x", "y", "z")
 
     def _coordinates(self, kin):
         return (
@@ -602,6 +684,10 @@ class _JointSubsetTask(Task):
         return tuple(self._robot.joint_names[i] for i in self._idx)
 
     @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return self.joint_names
+
+    @property
     def dim(self) -> int:
         if self._robot is None:
             raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
@@ -627,6 +713,7 @@ class PostureTask(_JointSubsetTask):
     """
 
     kind = "posture"
+    accepts_bound = True
 
     def __init__(
         self,
@@ -648,6 +735,8 @@ class PostureTask(_JointSubsetTask):
                 )
         elif pose is not None and not isinstance(pose, str):
             raise InvalidParameter(owner, "pose", "a pose name or { joint = rad }", pose)
+        if pose is not None and kwargs.get("bound") is not None and self.accepts_bound:
+            raise InvalidParameter(owner, "bound", "alone: a bound task has no pose", pose)
         self.pose = pose
         super().__init__(name, joints=joints, **kwargs)
 
@@ -732,6 +821,7 @@ class SwitchingPostureTask(PostureTask):
     """
 
     kind = "switching_posture"
+    accepts_bound = False
 
     def __init__(
         self,
