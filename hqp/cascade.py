@@ -283,59 +283,53 @@ class Cascade:
         return wp, True
 
     def _run(self, red: Reduced, kinds, damping: Mapping[int, float], ref) -> CascadeResult:
-        ineq = red.ineq
         n = red.n
         delta = np.zeros(n)
         B = np.eye(n)
         results: list[LevelResult] = []
         out = CascadeResult(delta, results)
-        feasible = ineq.violation(delta) <= self.feasibility_tol
+        hard = _Rows(red.ineq.C, red.ineq.lower, red.ineq.upper)  # + the fixed soft rows
+        feasible = hard.violation(delta) <= self.feasibility_tol
         for k in range(len(red.ranks)):
             t0 = time.perf_counter()
             R = red.level_rows(k)
-            if R.shape[0] == 0 or B.shape[1] == 0:
+            soft = _Rows(*red.level_bounds(k))
+            if (R.shape[0] == 0 and not soft.size) or B.shape[1] == 0:
+                hard = hard.joined(soft.widened(delta))
                 results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))
                 continue
             r_dim = B.shape[1]
             P_task = R @ B
-            r_task = -(R @ delta)
+            threshold = self.rank_tol * max(_fro(R), 1e-300)
+            regularization = kinds[k] != "task" and kinds[k] != "weighted"
             lam2 = float(damping.get(k, 0.0))
+            if lam2 > 0.0 and soft.size:
+                # The damped level's soft rows are not damped: solved first, then fixed.
+                empty = np.zeros((0, r_dim))
+                solved = self._level(
+                    k, red, empty, np.zeros(0), 0.0, B, delta, feasible, regularization, hard, soft
+                )
+                if isinstance(solved, LevelResult):
+                    return self._failed(out, k, feasible, solved, delta)
+                delta = delta + B @ solved[0]
+                hard, soft, feasible = hard.joined(soft.widened(delta)), _Rows.none(n), True
+            r_task = -(R @ delta)
             if lam2 > 0.0:  # damped least squares toward the reference: rows [P; λI]
                 lam = math.sqrt(lam2)
                 P = np.vstack([P_task, lam * np.eye(r_dim)])
                 r = np.concatenate([r_task, -lam * (B.T @ (delta - ref))])
             else:
                 P, r = P_task, r_task
-            threshold = self.rank_tol * max(_fro(R), 1e-300)
-            U, S, Vt, rank = _null_space(P, threshold)
-            w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
-            status, iters, method = "solved", 0, "closed_form"
-            candidate = delta + B @ w
-            if rank == 0 and feasible:
-                w = np.zeros(r_dim)  # the level cannot move anything: keep the point
-            elif ineq.violation(candidate) > self.feasibility_tol:
-                regularization = kinds[k] != "task" and kinds[k] != "weighted"
-                solved = self._qp_level(k, red, P, r, S, B, delta, w, feasible, regularization)
-                if solved is None:
-                    out.failed_level = k if feasible else -1
-                    out.failure_status = self._last_status
-                    results.append(
-                        LevelResult(
-                            rank,
-                            S,
-                            threshold,
-                            self._last_status,
-                            self._last_iters,
-                            time.perf_counter() - t0,
-                            self._last_method,
-                            delta,
-                        )
-                    )
-                    out.delta = delta
-                    return out
-                w, status, iters, method = solved
+            solved = self._level(
+                k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft
+            )
+            if isinstance(solved, LevelResult):
+                solved.time = time.perf_counter() - t0
+                return self._failed(out, k, feasible, solved, delta)
+            w, status, iters, method, S, rank, Vt = solved
             feasible = True
             delta = delta + B @ w
+            hard = hard.joined(soft.widened(delta))
             self._previous[k] = red.x(delta)
             # Only the task rows fix their achieved values: the damping rows do not.
             if lam2 > 0.0:
@@ -352,19 +346,74 @@ class Cascade:
         out.delta = delta
         return out
 
-    def _qp_level(self, k, red, P, r, S, B, delta, w, feasible, regularization):
+    def _failed(self, out: CascadeResult, k: int, feasible: bool, level: LevelResult, delta):
+        """The cascade's result when level k could not be solved (-1: level 0, when its
+        start was not even feasible)."""
+        out.failed_level = k if feasible else -1
+        out.failure_status = level.status
+        out.levels.append(level)
+        out.delta = delta
+        return out
+
+    def _level(self, k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft):
+        """Level k's step ``w`` in the basis B: its closed-form least squares when that point
+        satisfies the hard rows and the level's soft rows, else its QP.
+
+        Returns ``(w, status, iterations, method, S, rank, Vt)`` (the SVD of P) or, when the
+        QP failed, a :class:`LevelResult` saying why."""
+        U, S, Vt, rank = _null_space(P, threshold)
+        w = Vt[:rank].T @ ((U[:, :rank].T @ r) / S[:rank])
+        status, iters, method = "solved", 0, "closed_form"
+        candidate = delta + B @ w
+        tol = self.feasibility_tol
+        if rank == 0 and feasible and soft.violation(delta) <= tol:
+            w = np.zeros(B.shape[1])  # the level cannot move anything: keep the point
+        elif hard.violation(candidate) > tol or soft.violation(candidate) > tol:
+            solved = self._qp_level(
+                k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft
+            )
+            if solved is None:
+                return LevelResult(
+                    rank,
+                    S,
+                    threshold,
+                    self._last_status,
+                    self._last_iters,
+                    0.0,
+                    self._last_method,
+                    delta,
+                )
+            w, status, iters, method = solved
+        return w, status, iters, method, S, rank, Vt
+
+    def _qp_level(self, k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft):
         """Level k as a QP in w (its closed-form step ``w`` violates an inequality).
 
+        With soft rows (the level's bound tasks) the QP is in ``(w, v)``:
+        ``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u`` — the
+        slacks v are the rows' violations (Escande et al. 2014) — and only w is returned.
+
         Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
-        ineq = red.ineq
         r_dim = B.shape[1]
         primary, secondary = self.backend, self.fallback
         if regularization and secondary is not None:
             primary, secondary = secondary, primary
-        CB = ineq.C @ B
-        Cx = ineq.C @ delta
-        lo = ineq.lower - Cx
-        up = ineq.upper - Cx
+        CB = hard.C @ B
+        Cx = hard.C @ delta
+        lo = hard.lower - Cx
+        up = hard.upper - Cx
+        bound_lo, bound_up = hard.lower, hard.upper
+        ns = soft.size
+        if ns:  # the slack variables v, one per soft row
+            Gx = soft.C @ delta
+            CB = np.block([[CB, np.zeros((CB.shape[0], ns))], [soft.C @ B, np.eye(ns)]])
+            lo = np.concatenate([lo, soft.lower - Gx])
+            up = np.concatenate([up, soft.upper - Gx])
+            bound_lo = np.concatenate([bound_lo, soft.lower])
+            bound_up = np.concatenate([bound_up, soft.upper])
+            P = np.block([[P, np.zeros((P.shape[0], ns))], [np.zeros((ns, r_dim)), np.eye(ns)]])
+            r = np.concatenate([r, np.zeros(ns)])
+            w = np.concatenate([w, np.zeros(ns)])
         # Normalize the rows in the reduced space (conditioning; first-order and
         # infeasibility-detecting solvers need it) and drop the rows the level cannot change
         # (e.g. joint bounds of joints already fixed above).
@@ -377,8 +426,8 @@ class Cascade:
         # despite the solvers' own tolerances; relative to the original bound (a friction
         # row's bound is 0 whatever the current force), in the normalized units of the row.
         with np.errstate(invalid="ignore"):
-            lon = lo_k - self.relaxation * (1.0 + np.abs(ineq.lower[keep])) * inv
-            upn = up_k + self.relaxation * (1.0 + np.abs(ineq.upper[keep])) * inv
+            lon = lo_k - self.relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
+            upn = up_k + self.relaxation * (1.0 + np.abs(bound_up[keep])) * inv
         guess = None
         if feasible and self.active_set_guess:
             guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w)
@@ -388,7 +437,7 @@ class Cascade:
                 guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w, start=start)
         if guess is not None:
             self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
-            return guess[0], "solved, polished", guess[1], "active-set guess"
+            return guess[0][:r_dim], "solved, polished", guess[1], "active-set guess"
         # The QP's Hessian and gradient (only the backends need them).
         H = P.T @ P
         if self.qp_regularization > 0 or primary.needs_pd:
@@ -400,6 +449,55 @@ class Cascade:
         prev = self._previous.get(k)
         if prev is not None and prev.shape == red.x_closed.shape:  # last step's point
             w0 = B.T @ (red.B0.T @ (prev - red.x_closed) - delta)
+            if ns:  # the slacks that point needs
+                y0 = soft.C @ (delta + B @ w0)
+                w0 = np.concatenate([w0, np.clip(y0, soft.lower, soft.upper) - y0])
+        solved = self._qp_solve(
+            k,
+            P,
+            r,
+            H,
+            g,
+            CBn,
+            lo_k,
+            up_k,
+            lon,
+            upn,
+            keep,
+            w0,
+            feasible,
+            regularization,
+            primary,
+            secondary,
+        )
+        if solved is None:
+            return None
+        z, status, iters, method = solved
+        return z[:r_dim], status, iters, method
+
+    def _qp_solve(
+        self,
+        k,
+        P,
+        r,
+        H,
+        g,
+        CBn,
+        lo_k,
+        up_k,
+        lon,
+        upn,
+        keep,
+        w0,
+        feasible,
+        regularization,
+        primary,
+        secondary,
+    ):
+        """The QP of a level with its backends: retry relaxed, fall back, polish.
+
+        Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
+        n = H.shape[0]
         qp = primary.solve(k, H, g, CBn, lon, upn, w0)
         method = "qp" if primary is self.backend else f"qp ({primary.name})"
         iters = qp.iterations
@@ -425,7 +523,7 @@ class Cascade:
             # keeping the current (feasible, task-optimal) point is a degraded but valid
             # answer, reported in the level's status.
             return (
-                np.zeros(r_dim),
+                np.zeros(n),
                 f"degraded ({qp.status}): kept the point of the level above",
                 iters,
                 method,
@@ -434,7 +532,7 @@ class Cascade:
             self._last_status, self._last_iters, self._last_method = qp.status, iters, method
             return None
         w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, qp.x)
-        if not polished and primary is self.backend and secondary is not None and r_dim:
+        if not polished and primary is self.backend and secondary is not None and n:
             # The iterate's active set is not exact (iterative solvers stop at their
             # tolerance): refine with the exact active-set fallback.
             ref = secondary.solve(k, H, g, CBn, lon, upn, None)
@@ -454,3 +552,47 @@ class Cascade:
             act_up[keep] = y >= up - tol * (1.0 + np.abs(up))
             act_lo[keep] = (y <= lo + tol * (1.0 + np.abs(lo))) & ~act_up[keep]
         self._working[k] = (act_up, act_lo)
+
+
+class _Rows:
+    """Two-sided rows ``l ≤ C δ ≤ u`` in δ (the cascade's hard rows, a level's soft rows)."""
+
+    def __init__(self, C: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.C, self.lower, self.upper = C, lower, upper
+
+    @classmethod
+    def none(cls, n: int) -> _Rows:
+        return cls(np.zeros((0, n)), np.zeros(0), np.zeros(0))
+
+    @property
+    def size(self) -> int:
+        return self.C.shape[0]
+
+    def violation(self, delta: np.ndarray) -> float:
+        """Largest violation at δ scaled by ``1 + |bound|`` (as
+        :meth:`hqp.inequalities.Inequalities.violation`; 0 without rows)."""
+        if not self.size:
+            return 0.0
+        y = self.C @ delta
+        with np.errstate(invalid="ignore"):
+            over = (y - self.upper) / (1.0 + np.abs(self.upper))
+            under = (self.lower - y) / (1.0 + np.abs(self.lower))
+        return float(np.fmax(np.fmax.reduce(over), np.fmax.reduce(under)))
+
+    def widened(self, delta: np.ndarray) -> _Rows:
+        """The same rows with each interval widened to the value it reaches at δ: a solved
+        level's soft rows, kept for the levels below (Escande et al. 2014)."""
+        if not self.size:
+            return self
+        y = self.C @ delta
+        return _Rows(self.C, np.minimum(self.lower, y), np.maximum(self.upper, y))
+
+    def joined(self, other: _Rows) -> _Rows:
+        """These rows and ``other``'s."""
+        if not other.size:
+            return self
+        return _Rows(
+            np.vstack([self.C, other.C]),
+            np.concatenate([self.lower, other.lower]),
+            np.concatenate([self.upper, other.upper]),
+        )

@@ -96,6 +96,9 @@ class HQPOptions:
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
         obstacle_deceleration: ā for obstacle distances (m/s²).
+        bound_deceleration: ā of the viability bound of a bound task's interval
+            (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
+            ``posture``). 5.0 lets a hand at 0.5 m/s stop 2.5 cm above a table plane.
         fast_path: Keep the closed-form solution when every inequality holds (it is then
             the optimum); ``False`` runs the solver on every step.
         rank_tol: Relative singular-value threshold of a projected level.
@@ -144,6 +147,7 @@ class HQPOptions:
     position_factor: float = 1.0
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
+    bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
     qp_regularization: float = 1e-6
@@ -175,6 +179,7 @@ class HQPOptions:
             "max_deceleration",
             "position_factor",
             "obstacle_deceleration",
+            "bound_deceleration",
             "robust_damping",
             "robust_tol",
         ):
@@ -358,7 +363,8 @@ class HQPController:
         key = (
             stack.contacts,
             tuple(
-                (p, tuple((t.name, t.dim, t.weight) for t in tasks)) for p, tasks in stack.levels
+                (p, tuple((t.name, t.dim, t.weight, t.bound) for t in tasks))
+                for p, tasks in stack.levels
             ),
             tuple(id(ob) for ob in obstacles),
         )

@@ -6,8 +6,11 @@ Mansard, Wieber, IJRR 2014) solves a lexicographic problem whose levels are mark
 ``break_points``: the rows before the first break point are hard, each later range is a soft
 level whose slacks it minimizes, then fixes, before the next. The problem passed here is the
 step's :class:`hqp.hierarchy.Reduced` form in δ (``x = x_c + B₀ δ``): level 0's inequalities
-hard, then one soft level per equality level with its reduced rows ``R_k δ = t_k`` (t = 0: its
-unconstrained optimum).
+hard, then one soft level per level with its reduced rows ``R_k δ = t_k`` (t = 0: its
+unconstrained optimum) and its soft inequality rows ``l_k ≤ G_k δ ≤ u_k`` (its bound tasks).
+DAQP minimizes the slacks of a soft level's rows — for an inequality row, its violation — and
+keeps their optimal values for the levels below: with uniform weights a level minimizes
+``‖R_k δ − t_k‖² + ‖violation‖²``, the objective of Escande et al.'s inequality levels.
 
 Two properties of DAQP 0.11 shape the call:
 
@@ -93,7 +96,7 @@ class HierarchicalDaqp:
         t_start = time.perf_counter()
         ineq = red.ineq
         ranks = red.ranks
-        key = (ineq.size, red.n, tuple(ranks.tolist()))
+        key = (ineq.size, red.n, tuple(ranks.tolist()), tuple(red.bound_counts.tolist()))
         entry = self._models.get(key)
         if entry is None:
             entry = self._setup(key, red)
@@ -102,19 +105,7 @@ class HierarchicalDaqp:
                     None, False, "setup failed", 0, time.perf_counter() - t_start
                 )
         model, A, bl, bu, weights = entry
-        kernels.hierarchy_rows(
-            ineq.C,
-            ineq.lower,
-            ineq.upper,
-            red.rows,
-            red.targets,
-            red.offsets,
-            ranks,
-            A,
-            bl,
-            bu,
-            _INF,
-        )
+        _fill(red, A, bl, bu)
         H, f = cost if cost is not None else (self._eye(red.n), np.zeros(red.n))
         if model.update(H=H, f=f, A=A, bupper=bu, blower=bl) < 0:
             self._models.pop(key, None)
@@ -154,15 +145,16 @@ class HierarchicalDaqp:
         soft weight made DAQP fail on half of a CoP-limited run's steps) — then the levels
         below with that level held at its damped value and the rows active there held at
         their bounds (:meth:`hqp.hierarchy.Reduced.hold_active`; a second hierarchical call
-        failed on a third of those steps)."""
+        failed on a third of those steps). The damped level's soft rows are not damped: they
+        are a soft level of their own just before its damped rows."""
         R = red.level_rows(level)
         t = red.level_targets(level)
         H = self._eye(red.n) + (R.T @ R) / lam2
         f = -(reference + R.T @ t / lam2)
-        first = self.solve(red.above(level), cost=(H, f))
+        first = self.solve(red.above(level, bounds=True), cost=(H, f))
         if not first.ok:
             return first
-        fixed = red.with_target(level, R @ first.delta)
+        fixed = red.fixed(level, first.delta)
         delta = fixed.hold_active(first.delta, rank_tol=rank_tol)
         first.delta, first.ok = delta, delta is not None
         if delta is None:
@@ -181,26 +173,14 @@ class HierarchicalDaqp:
         refuses it."""
         m, n = red.ineq.size, red.n
         breaks = [m]
-        for r in red.ranks:
+        for r in red.ranks + red.bound_counts:
             if r:
                 breaks.append(breaks[-1] + int(r))
         rows = breaks[-1]
         A = np.zeros((rows, n))
         bl = np.zeros(rows)
         bu = np.zeros(rows)
-        kernels.hierarchy_rows(
-            red.ineq.C,
-            red.ineq.lower,
-            red.ineq.upper,
-            red.rows,
-            red.targets,
-            red.offsets,
-            red.ranks,
-            A,
-            bl,
-            bu,
-            _INF,
-        )
+        _fill(red, A, bl, bu)
         model = self._daqp.Model()
         flag, _ = model.setup(
             np.eye(n),
@@ -220,6 +200,29 @@ class HierarchicalDaqp:
             self._models.pop(next(iter(self._models)))
         self._models[key] = entry
         return entry
+
+
+def _fill(red: Reduced, A: np.ndarray, bl: np.ndarray, bu: np.ndarray) -> None:
+    """DAQP's rows of ``red`` into the model's buffers (:func:`hqp.kernels.hierarchy_rows`)."""
+    ineq, b = red.ineq, red.bounds
+    kernels.hierarchy_rows(
+        ineq.C,
+        ineq.lower,
+        ineq.upper,
+        red.rows,
+        red.targets,
+        red.offsets,
+        red.ranks,
+        b.C,
+        b.lower,
+        b.upper,
+        red.bound_offsets,
+        red.bound_counts,
+        A,
+        bl,
+        bu,
+        _INF,
+    )
 
 
 _STATUS = {

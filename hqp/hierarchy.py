@@ -6,8 +6,15 @@ problem about that solution ``x_c``: ``x = x_c + B₀ δ`` with ``B₀`` an orth
 null space of the equalities. In δ every equality level ``k`` becomes ``R_k δ ≈ 0`` with ``R_k``
 its reduced rows (full row rank, no row implied by the levels above: the implied part of a
 level is constant on the optimal set of the levels above, whatever the inequalities do), and
-the inequalities ``l − C x_c ≤ C B₀ δ ≤ u − C x_c``. When ``x_c`` satisfies every inequality it
-is the lexicographic optimum (each level reached its unconstrained optimum): the *fast path*.
+the inequalities ``l − C x_c ≤ C B₀ δ ≤ u − C x_c``. A level may also hold soft inequality rows
+(its bound tasks, :mod:`hqp.bounds`), ``l_k − G_k x_c ≤ G_k B₀ δ ≤ u_k − G_k x_c``: the level then
+minimizes ``‖R_k δ − t_k‖² + ‖v_k‖²`` over the slacks ``v_k`` that bring its rows inside their
+intervals (their squared violation), and the levels below keep its optimal set — ``R_k δ`` at
+its achieved value, each bound row's interval widened to the value it reached where it is
+violated (Escande, Mansard, Wieber, IJRR 2014, §III: on a level's optimal set the equality
+values and the violation of each row are constant, since both terms are strictly convex in
+them outside the interval). When ``x_c`` satisfies every inequality, soft rows included, it is
+the lexicographic optimum (each level reached its unconstrained optimum): the *fast path*.
 
 This is what makes a one-call hierarchical solver usable: a row that is implied by the levels
 above but passed explicitly reaches the solver as rounding noise, which its independence tests
@@ -45,6 +52,11 @@ class Reduced:
         targets: The value each reduced row is driven to (0: the level's unconstrained
             optimum; a robust step fixes a damped level at its achieved value).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
+        bounds: The levels' soft inequality rows in δ (``G B₀``, bounds minus ``G x_c``;
+            names of the step's bound rows), grouped by level.
+        bound_offsets: Row range of each level in ``bounds``.
+        bound_counts: Rows of each level in play (:meth:`above` drops those below).
+        bound_violation: Their largest violation at ``x_c`` (relative; −inf without rows).
     """
 
     x_closed: np.ndarray
@@ -61,12 +73,23 @@ class Reduced:
     closed_violation: float = -np.inf
     targets: np.ndarray | None = None
     scales: np.ndarray | None = None
+    bounds: Inequalities | None = None
+    bound_offsets: np.ndarray | None = None
+    bound_counts: np.ndarray | None = None
+    bound_violation: float = -np.inf
 
     def __post_init__(self) -> None:
         if self.targets is None:
             self.targets = np.zeros(self.rows.shape[0])
         if self.scales is None:
             self.scales = np.zeros(len(self.ranks))
+        if self.bounds is None:
+            n = self.B0.shape[1]
+            self.bounds = Inequalities(np.zeros((0, n)), np.zeros(0), np.zeros(0), _no_names)
+        if self.bound_offsets is None:
+            self.bound_offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
+        if self.bound_counts is None:
+            self.bound_counts = np.diff(self.bound_offsets)
 
     @property
     def n(self) -> int:
@@ -88,10 +111,36 @@ class Reduced:
         return self.targets[start : start + self.ranks[k]]
 
     def residual(self, k: int, delta: np.ndarray) -> float:
-        """``‖R_k δ − t_k‖``: how far level k is from its target — its unconstrained optimum
-        unless :meth:`with_target` moved it (task units)."""
+        """``‖R_k δ − t_k‖``: how far level k's equality rows are from their target — their
+        unconstrained optimum unless :meth:`with_target` moved it (task units)."""
         R = self.level_rows(k)
         return float(np.linalg.norm(R @ delta - self.level_targets(k))) if R.shape[0] else 0.0
+
+    def level_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(G_k, l_k, u_k)`` of level k's soft rows in play (in δ)."""
+        start = self.bound_offsets[k]
+        rows = slice(start, start + self.bound_counts[k])
+        b = self.bounds
+        return b.C[rows], b.lower[rows], b.upper[rows]
+
+    def bound_excess(self, k: int, delta: np.ndarray) -> np.ndarray:
+        """How far each of level k's soft rows is outside its interval at δ (≥ 0)."""
+        G, lower, upper = self.level_bounds(k)
+        if not G.shape[0]:
+            return np.zeros(0)
+        y = G @ delta
+        return np.maximum(y - upper, 0.0) + np.maximum(lower - y, 0.0)
+
+    def level_cost(self, k: int, delta: np.ndarray) -> float:
+        """Level k's whole residual ``√(‖R_k δ − t_k‖² + ‖excess‖²)``: its equality rows'
+        residual and its soft rows' violation (task units; 0 at its unconstrained
+        optimum)."""
+        excess = self.bound_excess(k, delta)
+        return float(np.hypot(self.residual(k, delta), np.linalg.norm(excess)))
+
+    def has_rows(self, k: int) -> bool:
+        """Whether level k has anything to solve (reduced equality rows or soft rows)."""
+        return bool(self.ranks[k] or self.bound_counts[k])
 
     def with_target(self, k: int, value: np.ndarray) -> Reduced:
         """The same hierarchy with level k driven to ``value`` (its reduced rows' values)."""
@@ -100,11 +149,47 @@ class Reduced:
         targets[start : start + self.ranks[k]] = value
         return replace(self, targets=targets)
 
-    def above(self, k: int) -> Reduced:
-        """Only the levels before k."""
+    def above(self, k: int, *, bounds: bool = False) -> Reduced:
+        """Only the levels before k (and level k's soft rows with ``bounds``: a level of
+        their own just before the rest of level k)."""
         ranks = self.ranks.copy()
         ranks[k:] = 0
-        return replace(self, ranks=ranks)
+        counts = self.bound_counts.copy()
+        counts[k + 1 :] = 0
+        if not bounds:
+            counts[k] = 0
+        return replace(self, ranks=ranks, bound_counts=counts)
+
+    def fixed(self, k: int, delta: np.ndarray) -> Reduced:
+        """The same hierarchy with level k held on the optimal set δ belongs to: its
+        reduced rows driven to their values at δ, its soft rows' intervals widened to the
+        values they reach there (Escande et al. 2014). A solve of the levels below then keeps
+        what level k achieved at δ."""
+        out = self.with_target(k, self.level_rows(k) @ delta)
+        G, _, _ = self.level_bounds(k)
+        if not G.shape[0]:
+            return out
+        start = self.bound_offsets[k]
+        rows = slice(start, start + self.bound_counts[k])
+        y = G @ delta
+        lower, upper = self.bounds.lower.copy(), self.bounds.upper.copy()
+        lower[rows] = np.minimum(lower[rows], y)
+        upper[rows] = np.maximum(upper[rows], y)
+        return replace(out, bounds=self.bounds.with_bounds(lower, upper))
+
+    def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""
+        parts = [self.level_bounds(k) for k in range(len(self.ranks))]
+        level = np.repeat(np.arange(len(self.ranks)), self.bound_counts)
+        if level.size == self.bounds.size:  # every row in play: the arrays themselves
+            b = self.bounds
+            return b.C, b.lower, b.upper, level
+        return (
+            np.vstack([p[0] for p in parts]) if parts else np.zeros((0, self.n)),
+            np.concatenate([p[1] for p in parts]) if parts else np.zeros(0),
+            np.concatenate([p[2] for p in parts]) if parts else np.zeros(0),
+            level,
+        )
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
@@ -116,23 +201,29 @@ class Reduced:
         )
 
     def violation(self) -> float:
-        """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
-        return self.closed_violation
+        """Largest violation of an inequality at ``x_c``, soft rows included (relative, see
+        Inequalities)."""
+        return max(self.closed_violation, self.bound_violation)
 
     def hold_active(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
     ) -> np.ndarray | None:
         """The equality hierarchy (every level driven to its target) with the rows active at
-        ``delta`` held at their bounds, in closed form (:func:`hqp.kernels.closed_form` in δ);
-        rows that point violates join the active set, up to three rounds. None when no such
-        point satisfies every row (within ``tol·1e-3`` relative).
+        ``delta`` held, in closed form (:func:`hqp.kernels.closed_form` in δ): a hard row at a
+        bound (within ``tol·(1 + |bound|)``) and a soft row at a bound are held at it; a soft
+        row beyond its bound is one more least-squares row of its level, driven to that bound
+        (its squared violation is then part of the level's objective, exactly); a soft row
+        inside its interval is free. Rows that point violates join the held rows, up to three
+        rounds. None when no such point satisfies every hard row (within ``tol·1e-3``
+        relative).
 
         Args:
-            delta: The point whose active rows (within ``tol·(1 + |bound|)``) are held.
+            delta: The point whose active rows are held.
             rank_tol: As the closed-form pass.
         """
         ineq = self.ineq
-        if not ineq.size:
+        G, gl, gu, level = self.soft_rows()
+        if not ineq.size and not G.shape[0]:
             return kernels.closed_form(
                 np.zeros((0, self.n)),
                 np.zeros(0),
@@ -142,26 +233,56 @@ class Reduced:
                 rank_tol,
                 False,
             )[0]
-        y = ineq.C @ delta
+        up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
+        y = G @ delta
+        s_up, s_lo = _at_bounds(y, gl, gu, tol)  # held at a bound
         with np.errstate(invalid="ignore"):
-            up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
-            lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
+            over = (y > gu) & ~(s_up | s_lo)  # beyond: least squares toward the bound
+            under = (y < gl) & ~(s_up | s_lo | over)
+        scale = 1e-3 * tol
         for _ in range(3):
-            active = up | lo
-            E = np.ascontiguousarray(ineq.C[active])
-            e = np.where(up, ineq.upper, ineq.lower)[active]
-            point = kernels.closed_form(
-                E, e, self.rows, self.targets, self.offsets, rank_tol, False
-            )[0]
-            y = ineq.C @ point
-            scale = 1e-3 * tol
+            held = s_up | s_lo
+            E = np.ascontiguousarray(np.vstack([ineq.C[up | lo], G[held]]))
+            e = np.concatenate(
+                [np.where(up, ineq.upper, ineq.lower)[up | lo], np.where(s_up, gu, gl)[held]]
+            )
+            rows, targets, offsets = self._with_rows(G, np.where(over, gu, gl), over | under, level)
+            point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False)[0]
+            h_over, h_under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
+            y = G @ point
+            free = ~(held | over | under)
+            f_over, f_under = _outside(y, gl, gu, scale)
             with np.errstate(invalid="ignore"):
-                over = y - ineq.upper > scale * (1.0 + np.abs(ineq.upper))
-                under = ineq.lower - y > scale * (1.0 + np.abs(ineq.lower))
-            if not (over.any() or under.any()):
+                inside = (over & (y < gu - scale * (1.0 + np.abs(gu)))) | (
+                    under & (y > gl + scale * (1.0 + np.abs(gl)))
+                )
+            f_over, f_under = f_over & free, f_under & free
+            if not (h_over.any() or h_under.any() or f_over.any() or f_under.any() or inside.any()):
                 return point
-            up, lo = up | over, (lo | under) & ~(up | over)
+            up, lo = up | h_over, (lo | h_under) & ~(up | h_over)
+            # A free soft row pushed outside, or a least-squares one that ended inside, is held
+            # at the bound it crossed (or was driven to).
+            s_up = s_up | f_over | (inside & over)
+            s_lo = (s_lo | f_under | (inside & under)) & ~s_up
+            over, under = over & ~inside, under & ~inside
         return None
+
+    def _with_rows(self, G, targets, chosen, level):
+        """``(rows, targets, offsets)`` of the levels with the ``chosen`` soft rows appended
+        to their level as least-squares rows (driven to ``targets``)."""
+        if not chosen.any():
+            return self.rows, self.targets, self.offsets
+        blocks, values, offsets = [], [], [0]
+        for k in range(len(self.ranks)):
+            extra = chosen & (level == k)
+            blocks += [self.level_rows(k), G[extra]]
+            values += [self.level_targets(k), targets[extra]]
+            offsets.append(offsets[-1] + int(self.ranks[k]) + int(extra.sum()))
+        return (
+            np.ascontiguousarray(np.vstack(blocks)),
+            np.concatenate(values),
+            np.array(offsets, dtype=np.int64),
+        )
 
     def polish(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
@@ -194,7 +315,7 @@ class Reduced:
         if polished is None:
             return delta, True
         for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
-            before, after = self.residual(k, delta), self.residual(k, polished)
+            before, after = self.level_cost(k, delta), self.level_cost(k, polished)
             if after < before - 1e-2 * (1.0 + self.scales[k]):
                 return polished, False
             if after < before - tol * (1.0 + before):
@@ -210,6 +331,8 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
     x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
         step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
     )
+    b = step.bounds
+    GB, lo, up, worst = kernels.shift_inequalities(b.C, b.lower, b.upper, x, B0)
     red = Reduced(
         x,
         B0,
@@ -228,5 +351,39 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
                 for a, b in zip(step.offsets[:-1], step.offsets[1:], strict=True)
             ]
         ),
+        bounds=b.with_rows(GB, lo, up),
+        bound_offsets=step.bound_offsets,
+        bound_violation=float(worst),
     )
     return red.with_inequalities(step.ineq)
+
+
+def _no_names() -> tuple[list[str], list[str]]:
+    return [], []
+
+
+def _active(y, lower, upper, tol):
+    """Rows at or beyond their upper bound, and at or beyond their lower bound (not the upper),
+    within ``tol·(1 + |bound|)``."""
+    with np.errstate(invalid="ignore"):
+        up = y >= upper - tol * (1.0 + np.abs(upper))
+        lo = (y <= lower + tol * (1.0 + np.abs(lower))) & ~up
+    return up, lo
+
+
+def _at_bounds(y, lower, upper, tol):
+    """Rows at their upper bound, and at their lower bound (not the upper), within
+    ``tol·(1 + |bound|)`` on either side."""
+    with np.errstate(invalid="ignore"):
+        up = (np.abs(y - upper) <= tol * (1.0 + np.abs(upper))) & np.isfinite(upper)
+        lo = (np.abs(y - lower) <= tol * (1.0 + np.abs(lower))) & np.isfinite(lower) & ~up
+    return up, lo
+
+
+def _outside(y, lower, upper, scale):
+    """Rows beyond their upper bound, and below their lower bound, by more than
+    ``scale·(1 + |bound|)``."""
+    with np.errstate(invalid="ignore"):
+        over = y - upper > scale * (1.0 + np.abs(upper))
+        under = lower - y > scale * (1.0 + np.abs(lower))
+    return over, under

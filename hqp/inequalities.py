@@ -62,6 +62,14 @@ class Inequalities:
         out._cache = self._cache
         return out
 
+    def select(self, rows: slice) -> Inequalities:
+        """The rows in ``rows`` with their names (no groups)."""
+
+        def names() -> tuple[list[str], list[str]]:
+            return self.lower_names[rows], self.upper_names[rows]
+
+        return Inequalities(self.C[rows], self.lower[rows], self.upper[rows], names)
+
     def active(self, x: np.ndarray, tol: float = 1e-6) -> tuple[str, ...]:
         """Names of the rows at (or beyond) a bound."""
         if self.C.shape[0] == 0:

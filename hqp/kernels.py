@@ -436,40 +436,52 @@ def shift_inequalities(C, lower, upper, x, B0):
 
 
 @njit(cache=True, error_model="numpy")
-def hierarchy_rows(CB, lo, up, rows, targets, offsets, ranks, A, bl, bu, big):
-    """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the inequalities (a row with no
-    component in δ — fixed by the equalities — becomes a free dummy row, so that the row count
-    never changes), then each level's reduced rows with their targets. Bounds are clipped to
-    ``±big`` (the solver's infinity). A degenerate interval (a joint whose position bound
-    meets its viability bound, Del Prete §IV) is opened by 1e-9 relative: DAQP takes equal
-    bounds for an equality and refuses a start with dependent ones."""
-    m, n = CB.shape
+def _inequality_rows(C, lo, up, first, count, A, bl, bu, row, big):
+    """Rows ``first … first + count`` of ``l ≤ C δ ≤ u`` into ``A, bl, bu`` from ``row`` on
+    (see :func:`hierarchy_rows`); returns the next row."""
+    n = C.shape[1]
     scale = 0.0
-    for i in range(m):
+    for i in range(first, first + count):
         s = 0.0
         for j in range(n):
-            s += CB[i, j] * CB[i, j]
+            s += C[i, j] * C[i, j]
         scale = max(scale, s)
     floor = 1e-24 * max(1.0, scale)
-    for i in range(m):
+    for i in range(first, first + count):
         s = 0.0
         for j in range(n):
-            s += CB[i, j] * CB[i, j]
+            s += C[i, j] * C[i, j]
         if s > floor:
-            A[i] = CB[i]
-            bl[i] = max(lo[i], -big)
-            bu[i] = min(up[i], big)
-            gap = 1e-9 * (1.0 + abs(bl[i]))
-            if bu[i] - bl[i] < gap:
-                mid = 0.5 * (bl[i] + bu[i])
-                bl[i] = mid - gap
-                bu[i] = mid + gap
+            A[row] = C[i]
+            bl[row] = max(lo[i], -big)
+            bu[row] = min(up[i], big)
+            gap = 1e-9 * (1.0 + abs(bl[row]))
+            if bu[row] - bl[row] < gap:
+                mid = 0.5 * (bl[row] + bu[row])
+                bl[row] = mid - gap
+                bu[row] = mid + gap
         else:
-            A[i] = 0.0
-            A[i, 0] = 1.0
-            bl[i] = -big
-            bu[i] = big
-    row = m
+            A[row] = 0.0
+            A[row, 0] = 1.0
+            bl[row] = -big
+            bu[row] = big
+        row += 1
+    return row
+
+
+@njit(cache=True, error_model="numpy")
+def hierarchy_rows(
+    CB, lo, up, rows, targets, offsets, ranks, GB, glo, gup, boffsets, bcounts, A, bl, bu, big
+):
+    """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the hard inequalities (a row
+    with no component in δ — fixed by the equalities — becomes a free dummy row, so that the
+    row count never changes), then each level's reduced rows with their targets followed by
+    its soft rows ``l ≤ G δ ≤ u`` (``bcounts[k]`` rows from ``boffsets[k]``; dummies alike).
+    Bounds are clipped to ``±big`` (the solver's infinity). A degenerate interval (a joint
+    whose position bound meets its viability bound, Del Prete §IV) is opened by 1e-9
+    relative: DAQP takes equal bounds for an equality and refuses a start with dependent
+    ones."""
+    row = _inequality_rows(CB, lo, up, 0, CB.shape[0], A, bl, bu, 0, big)
     for k in range(ranks.shape[0]):
         r = ranks[k]
         for i in range(r):
@@ -477,6 +489,8 @@ def hierarchy_rows(CB, lo, up, rows, targets, offsets, ranks, A, bl, bu, big):
             bl[row] = targets[offsets[k] + i]
             bu[row] = targets[offsets[k] + i]
             row += 1
+        if bcounts[k]:
+            row = _inequality_rows(GB, glo, gup, boffsets[k], bcounts[k], A, bl, bu, row, big)
     return row
 
 
@@ -519,9 +533,25 @@ def warm_up() -> None:
     CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
     rows = np.zeros((4, 5))
     ranks = np.array([1, 1], dtype=np.int64)
-    out = np.zeros((5, 5))
+    boffsets = np.array([0, 1, 1], dtype=np.int64)
+    out = np.zeros((6, 5))
     hierarchy_rows(
-        CB, lo, up, rows, np.zeros(4), offsets, ranks, out, np.zeros(5), np.zeros(5), 1e30
+        CB,
+        lo,
+        up,
+        rows,
+        np.zeros(4),
+        offsets,
+        ranks,
+        CB[:1],
+        lo[:1],
+        up[:1],
+        boffsets,
+        np.diff(boffsets),
+        out,
+        np.zeros(6),
+        np.zeros(6),
+        1e30,
     )
     R = np.eye(3).reshape(1, 3, 3)
     idx = np.zeros(1, dtype=np.int64)

@@ -17,7 +17,9 @@ Level 0 holds the equalities (dissertation eq. 2.1–2.4) — the unactuated dyn
 ``M_u q̈ + h_u = K_uᵀ y`` and the contact accelerations ``J_c q̈ + J̇_c v = 0`` — and the rows of
 the inequality families (:mod:`hqp.families`). The objective levels are the stack's priority
 levels, ``A = [√w J  0]``, ``b = √w (a_ref − J̇ v)`` stacked over the tasks of a priority, then
-the regularization levels (:mod:`hqp.levels`).
+the regularization levels (:mod:`hqp.levels`). A bound task has no objective row: its
+inequality rows sit at its level among the step's bound rows (:mod:`hqp.bounds`), grouped by
+level (``bound_offsets``).
 
 A :class:`StepLayout` is built once per structure — the contacts, the stack's levels (task
 names and dimensions), the obstacle specifications and the options — and owns every array of
@@ -36,6 +38,7 @@ from scenarios.kinematics import Kinematics
 from scenarios.tasks import TaskTerm
 
 from . import kernels
+from .bounds import TaskBounds
 from .families import (
     CentreOfPressure,
     Family,
@@ -69,7 +72,7 @@ class LevelShape:
     Attributes:
         priority: The stack priority (regularization levels continue after the last one).
         tasks: Task names (or the regularization's name).
-        dims: Rows of each task.
+        dims: Objective rows of each task (0 for a bound task: its rows are inequalities).
         weights: Task weights inside the level.
         kind: ``"task"``, ``"regularization"`` or ``"weighted"`` (all levels merged).
     """
@@ -94,6 +97,9 @@ class Step:
         ineq: Level-0 inequalities (names and groups).
         T, t0: Torques ``τ = T x + t0``.
         A, b: Objective rows of every level, stacked; ``offsets`` their row ranges.
+        bounds: The bound tasks' rows (soft inequalities, in x), grouped by level;
+            ``bound_offsets`` their row ranges per level (as ``offsets``).
+        task_bounds: Where each bound task's rows sit, and their acceleration intervals.
         levels: The shape of each level (``offsets`` has one more entry).
         task_levels: The shape of each of the stack's priority levels (the same as the first
             ``levels`` unless the weighted mode merged them into one).
@@ -112,6 +118,9 @@ class Step:
     A: np.ndarray
     b: np.ndarray
     offsets: np.ndarray
+    bounds: Inequalities
+    bound_offsets: np.ndarray
+    task_bounds: TaskBounds
     levels: list[LevelShape]
     task_levels: list[LevelShape]
     terms: list[tuple[TaskTerm, ...]]
@@ -156,6 +165,15 @@ class StepLayout:
         self.shapes = self._shapes(levels)
         sizes = [shape.rows for shape in self.shapes]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        weighted = options.mode == "weighted"
+        self.bounds = TaskBounds(
+            levels,
+            level_of=(lambda i: 0) if weighted else (lambda i: i),
+            n_levels=len(self.shapes),
+            nv=self.nv,
+            nx=self.nx,
+            options=options,
+        )
         ny, nv, n, nx = self.nx - self.nv, self.nv, self.n, self.nx
         ms = sum(b.contact.dim for b in self.blocks)
         self._E = np.zeros((6 + ms, nx))
@@ -220,7 +238,7 @@ class StepLayout:
             LevelShape(
                 priority,
                 tuple(t.name for t in tasks),
-                tuple(t.dim for t in tasks),
+                tuple(0 if t.is_bound else t.dim for t in tasks),
                 tuple(t.weight for t in tasks),
             )
             for priority, tasks in levels
@@ -301,6 +319,9 @@ class StepLayout:
             self._A,
             self._b,
             self.offsets,
+            self.bounds.ineq,
+            self.bounds.offsets,
+            self.bounds,
             self.shapes,
             self._task_shapes,
             list(terms),
@@ -359,9 +380,16 @@ class StepLayout:
         weighted = o.mode == "weighted"
         pw = dict(o.priority_weights or {})
         row = 0
-        for i, (shape, level_terms) in enumerate(zip(self._task_shapes, terms, strict=True)):
-            scale = pw.get(shape.priority, 10.0 ** (-2 * i)) if weighted else 1.0
+        scales = [
+            pw.get(shape.priority, 10.0 ** (-2 * i)) if weighted else 1.0
+            for i, shape in enumerate(self._task_shapes)
+        ]
+        if self.bounds.rows:
+            self.bounds.fill(terms, scales)
+        for shape, level_terms, scale in zip(self._task_shapes, terms, scales, strict=True):
             for term, weight in zip(level_terms, shape.weights, strict=True):
+                if term.is_bound:
+                    continue
                 d = term.dim
                 sw = np.sqrt(weight * scale)
                 A[row : row + d, :nv] = sw * term.J

@@ -4,8 +4,12 @@ A level's rank and singular values are those of its rows in the null space of th
 above (the closed-form pass, :mod:`hqp.hierarchy`): κ(J*) = σ₁/σ_rank over the kept ones, and
 κ(Λ*⁻¹) = κ(J*)² as for the analytic controller. A level the inequalities keep from its
 unconstrained optimum names the rows that block it: the active rows whose normal has a
-positive component along the level's descent direction ``−R_kᵀ R_k δ`` (moving toward the
-level's optimum would push them further across their bound).
+positive component along the level's descent direction (moving toward the level's optimum would push them further
+across their bound): level 0's rows and the bound rows of the levels above it.
+
+A bound task's report: ``a_ref`` the nearest point of its acceleration interval to what the
+command achieves, so that its residual is how far the command leaves that interval (0 inside;
+task units/s²); its level's ``active`` lists its rows at or beyond a bound.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     fast = result.path == "fast"
     active = () if fast or not ineq.size else ineq.active(x)
     reports = [_level_zero(ctrl, step, red, result, active, stack)]
+    bound_active = _bound_active(step, x) if not fast and step.bounds.size else {}
+    active = active + tuple(name for k in sorted(bound_active) for name in bound_active[k])
     delta = red.B0.T @ (x - red.x_closed)
     rows_delta = red.ineq if result.ineq is None else red.with_inequalities(ineq).ineq
     solved = len(result.levels) if result.levels else len(step.levels)
@@ -41,7 +47,7 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     for k, shape in enumerate(step.levels):
         if weighted:  # the stack's levels, solved together: the merged level's rank
             for terms, task_shape in zip(step.terms, step.task_levels, strict=True):
-                a_ref, achieved, residuals = _values(task_shape, terms, qdd)
+                a_ref, achieved, residuals = _values(task_shape, terms, qdd, step)
                 reports.append(
                     LevelReport(
                         task_shape.priority,
@@ -63,11 +69,12 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
             continue
         status = _status(result, k)
         report = _report(ctrl, shape, terms, qdd, red, k, status, failure, step=step, x=x)
-        if shape.kind == "task" and not fast and red.ranks[k]:
-            residual = red.residual(k, delta)
+        report.active = bound_active.get(k, ())
+        if shape.kind == "task" and not fast and red.has_rows(k):
+            residual = red.level_cost(k, delta)
             scale = float(np.linalg.norm(step.b[step.offsets[k] : step.offsets[k + 1]]))
             if residual > ctrl.options.robust_tol * (1.0 + scale):
-                rows = _blocking(red, rows_delta, k, delta, x, ineq)
+                rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
                 report.blocked_by = rows
                 damped = k in result.blocked.damping
                 report.note = (report.note + "; " if report.note else "") + (
@@ -114,14 +121,41 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
     )
 
 
+def _bound_active(step, x) -> dict[int, tuple[str, ...]]:
+    """Per level, the names of its bound rows at or beyond a bound at x."""
+    b, offsets = step.bounds, step.bound_offsets
+    out: dict[int, tuple[str, ...]] = {}
+    for k in range(len(offsets) - 1):
+        rows = slice(offsets[k], offsets[k + 1])
+        if rows.stop > rows.start:
+            names = b.select(rows).active(x)
+            if names:
+                out[k] = names
+    return out
+
+
+def _reference(term, achieved, step):
+    """The reference a level report shows for a term: its ``a_ref``, or for a bound task the
+    nearest point of its acceleration interval to ``achieved``."""
+    if not term.is_bound:
+        return term.a_ref
+    ref = achieved.copy()
+    rows = step.task_bounds.by_task.get(term.name)
+    if rows is not None:
+        lower, upper = step.task_bounds.accelerations[term.name]
+        ref[rows.axes] = np.clip(achieved[rows.axes], lower, upper)
+    return ref
+
+
 def _values(shape, terms, qdd, step=None, k=None, x=None):
     """(a_ref, achieved, residuals) of a level in its task coordinates."""
     if terms:
         parts = [t.J @ qdd + t.drift for t in terms]
+        refs = [_reference(t, p, step) for t, p in zip(terms, parts, strict=True)]
         achieved = np.concatenate(parts)
-        a_ref = np.concatenate([t.a_ref for t in terms])
+        a_ref = np.concatenate(refs)
         residuals = {
-            t.name: float(np.linalg.norm(p - t.a_ref)) for t, p in zip(terms, parts, strict=True)
+            t.name: float(np.linalg.norm(p - r)) for t, p, r in zip(terms, parts, refs, strict=True)
         }
         return a_ref, achieved, residuals
     rows = slice(step.offsets[k], step.offsets[k + 1])
@@ -135,8 +169,11 @@ def _report(ctrl, shape, terms, qdd, red, k, status, failure, *, step=None, x=No
     rank = int(red.ranks[k])
     dim = shape.rows
     S = red.singular_values[red.offsets[k] : red.offsets[k] + dim].copy()
-    cond = float(S[0] / S[rank - 1]) if rank > 0 and S[rank - 1] > 0 else float("inf")
-    feasible = rank == dim and cond <= ctrl.options.cond_cutoff
+    if dim == 0:  # bound tasks only: no equality row to condition
+        cond = float("nan")
+    else:
+        cond = float(S[0] / S[rank - 1]) if rank > 0 and S[rank - 1] > 0 else float("inf")
+    feasible = rank == dim and (dim == 0 or cond <= ctrl.options.cond_cutoff)
     note = (
         "" if rank == dim else f"rank deficient: rank {rank} < {dim} rows in the null space above"
     )
@@ -175,22 +212,35 @@ def _unsolved(shape, terms, qdd, step, k, x, failure) -> LevelReport:
     )
 
 
-def _blocking(red, rows_delta, k, delta, x, ineq) -> tuple[str, ...]:
-    """Names of the active rows along the level's descent direction (see module doc)."""
-    if not ineq.size:
-        return ()
+def _blocking(red, rows_delta, k, delta, x, ineq, step) -> tuple[str, ...]:
+    """Names of the active rows along the level's descent direction (see module doc): level
+    0's rows, then the bound rows of the levels above k."""
     R = red.level_rows(k)
-    d = -(R.T @ (R @ delta))
+    d = -(R.T @ (R @ delta - red.level_targets(k)))
+    G, lower, upper = red.level_bounds(k)
+    if G.shape[0]:  # the gradient of the rows' squared violation
+        y = G @ delta
+        d -= G.T @ (np.maximum(y - upper, 0.0) - np.maximum(lower - y, 0.0))
     dn = float(np.linalg.norm(d))
     if dn == 0.0:
         return ()
+    names = _along(ineq, rows_delta.C, x, d, dn) if ineq.size else []
+    above = slice(0, int(step.bound_offsets[k]))
+    if above.stop:
+        b = step.bounds
+        names += _along(b.select(above), red.bounds.C[above], x, d, dn)
+    return tuple(names)
+
+
+def _along(ineq, C, x, d, dn) -> list[str]:
+    """Names of the rows of ``ineq`` (in x; ``C`` the same rows in δ) active at x whose
+    normal points along d."""
     y = ineq.C @ x
     tol = 1e-6
-    C = rows_delta.C
     proj = (C @ d) / (np.linalg.norm(C, axis=1) * dn + 1e-300)
     with np.errstate(invalid="ignore"):
         up = (y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))) & (proj > _BLOCKING)
         lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & (proj < -_BLOCKING)
     names = [ineq.upper_names[i] for i in np.flatnonzero(up)]
     names += [ineq.lower_names[i] for i in np.flatnonzero(lo)]
-    return tuple(names)
+    return names

@@ -21,10 +21,16 @@ spinning the upper body, which is not a residual this mode sees. The balance lev
 :func:`scenarios.tasks.balance_tasks` (COG x, y, z and angular-momentum damping at one
 priority) closes both ways, and then an unreachable COG acceleration shows as a blocked level.
 
-Detection: a level is blocked when, at the strict solution, its reduced residual ``‖R_k δ‖``
-(the part of its error the levels above leave free — zero at its unconstrained optimum)
-exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked the strict solution is returned
-as it is: the two modes are then identical.
+Detection: a level is blocked when, at the strict solution, its whole residual
+(:meth:`hqp.hierarchy.Reduced.level_cost`: its reduced residual ``‖R_k δ‖`` — the part of its
+error the levels above leave free, zero at its unconstrained optimum — and the violation of
+its soft rows, its bound tasks) exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked
+the strict solution is returned as it is: the two modes are then identical. Only equality rows
+are damped: the damped level is the highest blocked level whose reduced residual alone exceeds
+that tolerance; a level blocked through its bound rows alone is reported but stays strict
+(there is nothing to trade: its rows are already as close to their intervals as the levels
+above allow), and the damped level's own bound rows keep their strict place just before its
+damped rows.
 
 ``λ_k = robust_damping · σ̄_k · min(1, r_k/‖b_k‖)`` with ``σ̄_k = ‖R_k‖_F/√rank_k`` (the level's
 RMS singular value) and ``r_k/‖b_k‖`` the fraction of what the level asks that the strict
@@ -59,6 +65,7 @@ class Blocked:
     residuals: tuple[float, ...] = ()
     damping: dict[int, float] = field(default_factory=dict)
     scales: tuple[float, ...] = ()
+    equality: tuple[float, ...] = ()  # the reduced residual of each (its equality rows)
 
 
 def blocked_levels(
@@ -69,28 +76,33 @@ def blocked_levels(
     *,
     tol: float,
 ) -> Blocked:
-    """The task levels whose reduced residual at ``delta`` exceeds ``tol·(1 + ‖b_k‖)``."""
-    levels, residuals, scales = [], [], []
+    """The task levels whose whole residual at ``delta`` (equality and bound rows) exceeds
+    ``tol·(1 + ‖b_k‖)``."""
+    levels, residuals, scales, equality = [], [], [], []
     for k, kind in enumerate(kinds):
-        if kind != "task" or not red.ranks[k]:
+        if kind != "task" or not red.has_rows(k):
             continue
-        res = red.residual(k, delta)
+        res = red.level_cost(k, delta)
         scale = float(np.linalg.norm(b[red.offsets[k] : red.offsets[k + 1]]))
         if res > tol * (1.0 + scale):
             levels.append(k)
             residuals.append(res)
             scales.append(scale)
-    return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales))
+            equality.append(red.residual(k, delta))
+    return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales), equality=tuple(equality))
 
 
 def damping_weights(
-    red: Reduced, found: Blocked, damping: float, count: int = 1
+    red: Reduced, found: Blocked, damping: float, *, tol: float, count: int = 1
 ) -> dict[int, float]:
-    """λ_k² of the first ``count`` blocked levels (see the module docstring)."""
+    """λ_k² of the first ``count`` blocked levels whose reduced residual alone exceeds
+    ``tol·(1 + ‖b_k‖)`` (see the module docstring)."""
     out = {}
-    for k, res, scale in list(zip(found.levels, found.residuals, found.scales, strict=True))[
-        :count
-    ]:
+    for k, res, scale in zip(found.levels, found.equality, found.scales, strict=True):
+        if len(out) == count:
+            break
+        if res <= tol * (1.0 + scale):
+            continue
         R = red.level_rows(k)
         rms = float(np.linalg.norm(R)) / math.sqrt(max(R.shape[0], 1))
         out[k] = (damping * rms * min(1.0, res / max(scale, 1e-12))) ** 2
@@ -133,7 +145,9 @@ def solve_robust(
         return finish(strict), found
     # The highest blocked level is damped toward the unconstrained solution (δ = 0); the
     # levels below it are then solved strictly.
-    found.damping = damping_weights(red, found, damping)
+    found.damping = damping_weights(red, found, damping, tol=tol)
+    if not found.damping:  # blocked through bound rows alone: nothing to damp
+        return finish(strict), found
     robust = solve(found.damping, np.zeros(red.n))
     if not robust.ok:
         found.damping = {}
