@@ -6,9 +6,11 @@ Per control step (state → torques):
    terms;
 2. the step's rows written in place into the layout of its structure (:mod:`hqp.layout`):
    level 0 (dynamics, contacts, the inequality families of :mod:`hqp.families`), the stack's
-   priority levels, the regularization levels (:mod:`hqp.levels`);
+   priority levels (a bound task's rows are soft inequalities at its level, :mod:`hqp.bounds`),
+   the regularization levels (:mod:`hqp.levels`);
 3. the equality hierarchy in closed form (:mod:`hqp.hierarchy`, compiled kernels): when its
-   solution satisfies every inequality it is the answer (the *fast path*);
+   solution satisfies every inequality, bound rows included, it is the answer (the *fast
+   path*; a bound task is then inactive and the command is the hierarchy without it);
 4. otherwise the hierarchy with its inequalities — in one call (``solver="hidaqp"``,
    :mod:`hqp.hidaqp`) or level by level (:mod:`hqp.cascade`, any per-level QP backend) —
    strict, or robust (:mod:`hqp.robust`: a level the inequalities block is damped instead of

@@ -146,7 +146,13 @@ class HierarchicalDaqp:
         below with that level held at its damped value and the rows active there held at
         their bounds (:meth:`hqp.hierarchy.Reduced.hold_active`; a second hierarchical call
         failed on a third of those steps). The damped level's soft rows are not damped: they
-        are a soft level of their own just before its damped rows."""
+        are a soft level of their own just before its damped rows. With soft rows below the
+        damped level the solve is refused (``ok`` False: the controller's cascade solves the
+        step), since that completion cannot know their active set."""
+        if red.bound_counts[level + 1 :].any():
+            # The closed-form completion holds the rows active at the damped point, where the
+            # levels below were not solved: it cannot guess their soft rows' active set.
+            return HierarchyResult(None, False, "bound rows below the damped level", 0, 0.0)
         R = red.level_rows(level)
         t = red.level_targets(level)
         H = self._eye(red.n) + (R.T @ R) / lam2

@@ -214,8 +214,8 @@ class Reduced:
         row beyond its bound is one more least-squares row of its level, driven to that bound
         (its squared violation is then part of the level's objective, exactly); a soft row
         inside its interval is free. Rows that point violates join the held rows, up to three
-        rounds. None when no such point satisfies every hard row (within ``tol·1e-3``
-        relative).
+        rounds. None when no such point satisfies every hard row and every held soft row
+        (within ``tol·1e-3`` relative).
 
         Args:
             delta: The point whose active rows are held.
@@ -252,6 +252,8 @@ class Reduced:
             y = G @ point
             free = ~(held | over | under)
             f_over, f_under = _outside(y, gl, gu, scale)
+            if ((f_over | f_under) & held).any():
+                return None  # the held rows have no common point
             with np.errstate(invalid="ignore"):
                 inside = (over & (y < gu - scale * (1.0 + np.abs(gu)))) | (
                     under & (y > gl + scale * (1.0 + np.abs(gl)))

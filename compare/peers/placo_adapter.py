@@ -320,6 +320,9 @@ class PlacoController:
         defaults = self.level_weights(len(stack.levels))
         for index, (_, tasks) in enumerate(stack.levels):
             for task in tasks:
+                if task.is_bound:
+                    self._unsupported(task, ignored, "is a bound (an inequality task)")
+                    continue
                 if native and isinstance(task, GazeTask):
                     self._unsupported(task, ignored, "is not supported with reference='native'")
                     continue
