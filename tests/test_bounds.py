@@ -13,6 +13,8 @@ from scipy import sparse
 
 import analytic
 import hqp
+from compare.harness import compare_runs
+from compare.outputs import summarize
 from hqp.cascade import Cascade
 from hqp.hidaqp import HierarchicalDaqp
 from hqp.hierarchy import reduce
@@ -536,3 +538,49 @@ def test_a_joint_range_preference_gives_way_to_a_higher_task(solver):
     )
     assert held.qdd[j] <= 1e-6
     assert held.level("elbow").residuals["elbow"] > 29.0
+
+
+TABLE = """
+name = "table"
+robot = "g1"
+duration = 0.3
+
+[[contacts]]
+frame = "left_ankle_roll_link"
+
+[[contacts]]
+frame = "right_ankle_roll_link"
+
+[[tasks]]
+name = "balance"
+kind = "com"
+target = { relative = [0.0, 0.0, -0.02] }
+
+[[tasks]]
+name = "hand_above_table"
+kind = "position"
+frame = "right_wrist_yaw_link"
+priority = 2
+bound = { lower = [-inf, -inf, 0.702] }   # 5 mm under the standing hand
+
+[[tasks]]
+name = "posture"
+kind = "posture"
+priority = 3
+pose = "stand"
+"""
+
+
+def test_the_verdict_names_the_bound_row_where_it_binds(tmp_path):
+    """Lockstep on hqp's states: before the hand reaches the plane both controllers agree;
+    once the row binds the steps are not expected equal, and the reason names it."""
+    path = tmp_path / "table.toml"
+    path.write_text(textwrap.dedent(TABLE))
+    runs = compare_runs(
+        load_scenario(path), controllers=["analytic", "hqp"], mode="lockstep", reference="hqp"
+    )
+    pair = summarize(runs, ["analytic", "hqp"])["pairs"][0]
+    assert runs[0].end == "completed", runs[0].end_message
+    assert "hand_above_table:z_lower active (hqp)" in pair["reasons"], pair["reasons"]
+    assert 0 < pair["expected_equal_steps"] < pair["steps_compared"]
+    assert pair["disagree"] == 0
