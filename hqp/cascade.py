@@ -452,53 +452,22 @@ class Cascade:
             if ns:  # the slacks that point needs
                 y0 = soft.C @ (delta + B @ w0)
                 w0 = np.concatenate([w0, np.clip(y0, soft.lower, soft.upper) - y0])
-        solved = self._qp_solve(
-            k,
-            P,
-            r,
-            H,
-            g,
-            CBn,
-            lo_k,
-            up_k,
-            lon,
-            upn,
-            keep,
-            w0,
-            feasible,
-            regularization,
-            primary,
-            secondary,
-        )
+        qp = _LevelQP(P, r, H, g, CBn, lo_k, up_k, lon, upn, keep, w0)
+        solved = self._qp_solve(k, qp, feasible, regularization, primary, secondary)
         if solved is None:
             return None
         z, status, iters, method = solved
         return z[:r_dim], status, iters, method
 
-    def _qp_solve(
-        self,
-        k,
-        P,
-        r,
-        H,
-        g,
-        CBn,
-        lo_k,
-        up_k,
-        lon,
-        upn,
-        keep,
-        w0,
-        feasible,
-        regularization,
-        primary,
-        secondary,
-    ):
-        """The QP of a level with its backends: retry relaxed, fall back, polish.
+    def _qp_solve(self, k, level, feasible, regularization, primary, secondary):
+        """The QP of a level (a :class:`_LevelQP`) with its backends: retry relaxed, fall
+        back, polish.
 
         Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
+        P, r, H, g, CBn = level.P, level.r, level.H, level.g, level.C
+        lo_k, up_k, lon, upn = level.lower, level.upper, level.relaxed_lower, level.relaxed_upper
         n = H.shape[0]
-        qp = primary.solve(k, H, g, CBn, lon, upn, w0)
+        qp = primary.solve(k, H, g, CBn, lon, upn, level.w0)
         method = "qp" if primary is self.backend else f"qp ({primary.name})"
         iters = qp.iterations
         if not qp.ok and feasible and "MAX_ITER" not in qp.status:
@@ -540,7 +509,7 @@ class Cascade:
                 w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, ref.x)
                 method = f"qp + {secondary.name} refinement"
                 iters += ref.iterations
-        self._remember(k, keep, CBn @ w, lo_k, up_k)
+        self._remember(k, level.keep, CBn @ w, lo_k, up_k)
         return w, "solved, polished" if polished else qp.status, iters, method
 
     def _remember(self, k, keep, y, lo, up) -> None:
@@ -552,6 +521,25 @@ class Cascade:
             act_up[keep] = y >= up - tol * (1.0 + np.abs(up))
             act_lo[keep] = (y <= lo + tol * (1.0 + np.abs(lo))) & ~act_up[keep]
         self._working[k] = (act_up, act_lo)
+
+
+@dataclass
+class _LevelQP:
+    """A level's QP ``min ½ wᵀHw + gᵀw`` s.t. ``lower ≤ C w ≤ upper`` (its rows normalized,
+    ``keep`` those kept of the rows given) with the least-squares rows ``‖P w − r‖`` it comes
+    from, the bounds relaxed for the backends and a warm start ``w0``."""
+
+    P: np.ndarray
+    r: np.ndarray
+    H: np.ndarray
+    g: np.ndarray
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    relaxed_lower: np.ndarray
+    relaxed_upper: np.ndarray
+    keep: np.ndarray
+    w0: np.ndarray | None
 
 
 class _Rows:

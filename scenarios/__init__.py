@@ -23,6 +23,7 @@ _EXPORTS = {
     "InvalidInput": "errors",
     "ScenarioError": "errors",
     "StackMismatch": "errors",
+    "Bound": "goals",
     "Sine": "goals",
     "Target": "goals",
     "Waypoints": "goals",
@@ -61,6 +62,7 @@ _EXPORTS = {
 
 __all__ = [
     "AngularMomentumTask",
+    "Bound",
     "ComTask",
     "Command",
     "ConstraintSpec",
@@ -124,7 +126,7 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .command import Command, LevelReport
     from .contacts import Contact, PointContact, SurfaceContact
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
-    from .goals import Sine, Target, Waypoints
+    from .goals import Bound, Sine, Target, Waypoints
     from .kinematics import Kinematics
     from .policies import Gains
     from .robot import Robot, Sole, available_robots, load_robot

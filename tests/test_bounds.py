@@ -21,6 +21,7 @@ from hqp.hierarchy import reduce
 from hqp.inequalities import Inequalities
 from hqp.solvers import make_backend
 from scenarios import (
+    Bound,
     ComTask,
     Gains,
     Kinematics,
@@ -34,7 +35,6 @@ from scenarios import (
     Target,
 )
 from scenarios.errors import InvalidParameter, ScenarioError
-from scenarios.goals import Bound
 from scenarios.scenario import load_scenario
 
 from .helpers import robot_named
@@ -112,17 +112,24 @@ def test_the_equality_levels_leave_bound_tasks_out(g1):
 
 
 # -- scenario files ---------------------------------------------------------------------------
-FILE = """
-name = "bounds"
+def _header(name: str, duration: float) -> str:
+    """A G1 scenario file's top keys, standing on both feet."""
+    return f"""
+name = "{name}"
 robot = "g1"
-duration = 0.1
+duration = {duration}
 
 [[contacts]]
 frame = "left_ankle_roll_link"
 
 [[contacts]]
 frame = "right_ankle_roll_link"
+"""
 
+
+FILE = (
+    _header("bounds", 0.1)
+    + """
 [[tasks]]
 name = "balance"
 kind = "com"
@@ -139,6 +146,7 @@ kind = "position"
 frame = "right_wrist_yaw_link"
 priority = 2
 """
+)
 
 
 def _load(tmp_path, line: str):
@@ -540,17 +548,9 @@ def test_a_joint_range_preference_gives_way_to_a_higher_task(solver):
     assert held.level("elbow").residuals["elbow"] > 29.0
 
 
-TABLE = """
-name = "table"
-robot = "g1"
-duration = 0.3
-
-[[contacts]]
-frame = "left_ankle_roll_link"
-
-[[contacts]]
-frame = "right_ankle_roll_link"
-
+TABLE = (
+    _header("table", 0.3)
+    + """
 [[tasks]]
 name = "balance"
 kind = "com"
@@ -569,6 +569,7 @@ kind = "posture"
 priority = 3
 pose = "stand"
 """
+)
 
 
 def test_the_verdict_names_the_bound_row_where_it_binds(tmp_path):
