@@ -89,7 +89,7 @@ class Reduced:
         if self.bound_offsets is None:
             self.bound_offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
         if self.bound_counts is None:
-            self.bound_counts = np.diff(self.bound_offsets)
+            self.bound_counts = self.bound_offsets[1:] - self.bound_offsets[:-1]
 
     @property
     def n(self) -> int:
@@ -135,6 +135,8 @@ class Reduced:
         """Level k's whole residual ``√(‖R_k δ − t_k‖² + ‖excess‖²)``: its equality rows'
         residual and its soft rows' violation (task units; 0 at its unconstrained
         optimum)."""
+        if not self.bound_counts[k]:
+            return self.residual(k, delta)
         excess = self.bound_excess(k, delta)
         return float(np.hypot(self.residual(k, delta), np.linalg.norm(excess)))
 
@@ -222,8 +224,8 @@ class Reduced:
             rank_tol: As the closed-form pass.
         """
         ineq = self.ineq
-        G, gl, gu, level = self.soft_rows()
-        if not ineq.size and not G.shape[0]:
+        soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
+        if not ineq.size and soft is None:
             return kernels.closed_form(
                 np.zeros((0, self.n)),
                 np.zeros(0),
@@ -234,57 +236,23 @@ class Reduced:
                 False,
             )[0]
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
-        y = G @ delta
-        s_up, s_lo = _at_bounds(y, gl, gu, tol)  # held at a bound
-        with np.errstate(invalid="ignore"):
-            over = (y > gu) & ~(s_up | s_lo)  # beyond: least squares toward the bound
-            under = (y < gl) & ~(s_up | s_lo | over)
         scale = 1e-3 * tol
+        rows, targets, offsets = self.rows, self.targets, self.offsets
         for _ in range(3):
-            held = s_up | s_lo
-            E = np.ascontiguousarray(np.vstack([ineq.C[up | lo], G[held]]))
-            e = np.concatenate(
-                [np.where(up, ineq.upper, ineq.lower)[up | lo], np.where(s_up, gu, gl)[held]]
-            )
-            rows, targets, offsets = self._with_rows(G, np.where(over, gu, gl), over | under, level)
+            E = np.ascontiguousarray(ineq.C[up | lo])
+            e = np.where(up, ineq.upper, ineq.lower)[up | lo]
+            if soft is not None:
+                E, e = soft.held_rows(E, e)
+                rows, targets, offsets = soft.levels(self)
             point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False)[0]
-            h_over, h_under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
-            y = G @ point
-            free = ~(held | over | under)
-            f_over, f_under = _outside(y, gl, gu, scale)
-            if ((f_over | f_under) & held).any():
-                return None  # the held rows have no common point
-            with np.errstate(invalid="ignore"):
-                inside = (over & (y < gu - scale * (1.0 + np.abs(gu)))) | (
-                    under & (y > gl + scale * (1.0 + np.abs(gl)))
-                )
-            f_over, f_under = f_over & free, f_under & free
-            if not (h_over.any() or h_under.any() or f_over.any() or f_under.any() or inside.any()):
+            over, under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
+            changed = soft.update(point, scale) if soft is not None else False
+            if changed is None:
+                return None  # the held soft rows have no common point
+            if not (over.any() or under.any() or changed):
                 return point
-            up, lo = up | h_over, (lo | h_under) & ~(up | h_over)
-            # A free soft row pushed outside, or a least-squares one that ended inside, is held
-            # at the bound it crossed (or was driven to).
-            s_up = s_up | f_over | (inside & over)
-            s_lo = (s_lo | f_under | (inside & under)) & ~s_up
-            over, under = over & ~inside, under & ~inside
+            up, lo = up | over, (lo | under) & ~(up | over)
         return None
-
-    def _with_rows(self, G, targets, chosen, level):
-        """``(rows, targets, offsets)`` of the levels with the ``chosen`` soft rows appended
-        to their level as least-squares rows (driven to ``targets``)."""
-        if not chosen.any():
-            return self.rows, self.targets, self.offsets
-        blocks, values, offsets = [], [], [0]
-        for k in range(len(self.ranks)):
-            extra = chosen & (level == k)
-            blocks += [self.level_rows(k), G[extra]]
-            values += [self.level_targets(k), targets[extra]]
-            offsets.append(offsets[-1] + int(self.ranks[k]) + int(extra.sum()))
-        return (
-            np.ascontiguousarray(np.vstack(blocks)),
-            np.concatenate(values),
-            np.array(offsets, dtype=np.int64),
-        )
 
     def polish(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
@@ -333,8 +301,12 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
     x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
         step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
     )
-    b = step.bounds
-    GB, lo, up, worst = kernels.shift_inequalities(b.C, b.lower, b.upper, x, B0)
+    soft = step.bounds
+    if soft.size:
+        GB, lo, up, worst = kernels.shift_inequalities(soft.C, soft.lower, soft.upper, x, B0)
+        soft = soft.with_rows(GB, lo, up)
+    else:
+        soft, worst = None, -np.inf
     red = Reduced(
         x,
         B0,
@@ -353,7 +325,7 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
                 for a, b in zip(step.offsets[:-1], step.offsets[1:], strict=True)
             ]
         ),
-        bounds=b.with_rows(GB, lo, up),
+        bounds=soft,
         bound_offsets=step.bound_offsets,
         bound_violation=float(worst),
     )
@@ -362,6 +334,70 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
 
 def _no_names() -> tuple[list[str], list[str]]:
     return [], []
+
+
+class _SoftHold:
+    """The soft rows of :meth:`Reduced.hold_active`: which are held at a bound (``s_up``,
+    ``s_lo``), which are least-squares rows of their level driven to the bound they cross
+    (``over``, ``under``), the others free."""
+
+    def __init__(self, red: Reduced, delta: np.ndarray, tol: float) -> None:
+        self.G, self.lower, self.upper, self.level = red.soft_rows()
+        y = self.G @ delta
+        self.s_up, self.s_lo = _at_bounds(y, self.lower, self.upper, tol)
+        held = self.s_up | self.s_lo
+        with np.errstate(invalid="ignore"):
+            self.over = (y > self.upper) & ~held
+            self.under = (y < self.lower) & ~held & ~self.over
+
+    def held_rows(self, E: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The held equalities ``E, e`` with the held soft rows appended."""
+        held = self.s_up | self.s_lo
+        if not held.any():
+            return E, e
+        value = np.where(self.s_up, self.upper, self.lower)[held]
+        return np.ascontiguousarray(np.vstack([E, self.G[held]])), np.concatenate([e, value])
+
+    def levels(self, red: Reduced) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, targets, offsets)`` of the levels with the least-squares soft rows
+        appended to their level."""
+        chosen = self.over | self.under
+        if not chosen.any():
+            return red.rows, red.targets, red.offsets
+        bound = np.where(self.over, self.upper, self.lower)
+        blocks, values, offsets = [], [], [0]
+        for k in range(len(red.ranks)):
+            extra = chosen & (self.level == k)
+            blocks += [red.level_rows(k), self.G[extra]]
+            values += [red.level_targets(k), bound[extra]]
+            offsets.append(offsets[-1] + int(red.ranks[k]) + int(extra.sum()))
+        return (
+            np.ascontiguousarray(np.vstack(blocks)),
+            np.concatenate(values),
+            np.array(offsets, dtype=np.int64),
+        )
+
+    def update(self, point: np.ndarray, scale: float) -> bool | None:
+        """After a closed-form point: a free row pushed outside, or a least-squares one that
+        ended inside, is held at the bound it crossed (or was driven to). Returns whether
+        anything changed, None when a held row is violated (no common point)."""
+        y = self.G @ point
+        out_up, out_lo = _outside(y, self.lower, self.upper, scale)
+        held = self.s_up | self.s_lo
+        if ((out_up | out_lo) & held).any():
+            return None
+        free = ~(held | self.over | self.under)
+        with np.errstate(invalid="ignore"):
+            inside = (self.over & (y < self.upper - scale * (1.0 + np.abs(self.upper)))) | (
+                self.under & (y > self.lower + scale * (1.0 + np.abs(self.lower)))
+            )
+        out_up, out_lo = out_up & free, out_lo & free
+        if not (out_up.any() or out_lo.any() or inside.any()):
+            return False
+        self.s_up = self.s_up | out_up | (inside & self.over)
+        self.s_lo = (self.s_lo | out_lo | (inside & self.under)) & ~self.s_up
+        self.over, self.under = self.over & ~inside, self.under & ~inside
+        return True
 
 
 def _active(y, lower, upper, tol):

@@ -82,13 +82,14 @@ def blocked_levels(
     for k, kind in enumerate(kinds):
         if kind != "task" or not red.has_rows(k):
             continue
-        res = red.level_cost(k, delta)
+        eq = red.residual(k, delta)
+        res = red.level_cost(k, delta) if red.bound_counts[k] else eq
         scale = float(np.linalg.norm(b[red.offsets[k] : red.offsets[k + 1]]))
         if res > tol * (1.0 + scale):
             levels.append(k)
             residuals.append(res)
             scales.append(scale)
-            equality.append(red.residual(k, delta))
+            equality.append(eq)
     return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales), equality=tuple(equality))
 
 
