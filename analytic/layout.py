@@ -1,10 +1,10 @@
 """The fixed layout of the control step: arrays allocated once per stack structure.
 
 A stack's equality levels (:attr:`scenarios.Stack.equality_levels`: the analytic law has no
-inequality tasks, so bound tasks are left out) and its contacts fix the shapes of everything the step stacks: the
-levels' Jacobians, drifts and references (one array each, level k owning a block of rows) and
-the support Jacobian Js with its drift. :class:`StepLayout` allocates them once and
-:meth:`StepLayout.fill` writes only numbers at each step. The layout is keyed on the
+inequality tasks, so bound tasks are left out) and its contacts fix the shapes of everything
+the step stacks: the levels' Jacobians, drifts and references (one array each, level k owning
+a block of rows) and the support Jacobian Js with its drift. :class:`StepLayout` allocates
+them once and :meth:`StepLayout.fill` writes only numbers at each step. The layout is keyed on the
 *structure* (the priorities with their task names and dimensions, the contact frames with their
 dimensions), not on the stack object: the views ``Stack.with_contacts`` / ``with_tasks`` that a
 scenario builds at every step reuse it, and a phase that switches contacts or tasks gets a new

@@ -15,9 +15,15 @@ values loses nothing.
 Each level first tries its closed-form least-squares step; when that point satisfies every
 inequality it is optimal for the level (it is the unconstrained optimum and feasible), else the
 level becomes a QP in ``w`` (backend by name, :mod:`hqp.solvers`) — no equality constraints,
-warm-started. A damped level (the robust hierarchy, :mod:`hqp.robust`) minimizes
-``‖P w − r‖² + λ²‖δ + B w − δ_ref‖²`` instead: the same machinery on the stacked rows ``[P; λI]``, while
-only ``P`` shrinks the basis.
+warm-started. A level with soft rows (its bound tasks, :mod:`hqp.bounds`) is the QP in ``(w, v)``:
+``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u``; afterwards its rows
+join the hard rows of the levels below, each interval widened to the value the row reached
+where it is violated (Escande et al. 2014: on the level's optimal set that value is constant).
+
+A damped level (the robust hierarchy, :mod:`hqp.robust`) minimizes
+``‖P w − r‖² + λ²‖δ + B w − δ_ref‖²`` instead: the same machinery on the stacked rows
+``[P; λI]``, while only ``P`` shrinks the basis; its soft rows are not damped, but solved (and
+fixed) first.
 
 This is the reference solver (and the path of every per-level QP backend); the default
 backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`).

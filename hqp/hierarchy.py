@@ -181,15 +181,15 @@ class Reduced:
 
     def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""
-        parts = [self.level_bounds(k) for k in range(len(self.ranks))]
         level = np.repeat(np.arange(len(self.ranks)), self.bound_counts)
         if level.size == self.bounds.size:  # every row in play: the arrays themselves
             b = self.bounds
             return b.C, b.lower, b.upper, level
+        parts = [self.level_bounds(k) for k in range(len(self.ranks))]
         return (
-            np.vstack([p[0] for p in parts]) if parts else np.zeros((0, self.n)),
-            np.concatenate([p[1] for p in parts]) if parts else np.zeros(0),
-            np.concatenate([p[2] for p in parts]) if parts else np.zeros(0),
+            np.vstack([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]),
             level,
         )
 

@@ -4,8 +4,9 @@ A level's rank and singular values are those of its rows in the null space of th
 above (the closed-form pass, :mod:`hqp.hierarchy`): κ(J*) = σ₁/σ_rank over the kept ones, and
 κ(Λ*⁻¹) = κ(J*)² as for the analytic controller. A level the inequalities keep from its
 unconstrained optimum names the rows that block it: the active rows whose normal has a
-positive component along the level's descent direction (moving toward the level's optimum would push them further
-across their bound): level 0's rows and the bound rows of the levels above it.
+positive component along the level's descent direction (moving toward the level's optimum
+would push them further across their bound): level 0's rows and the bound rows of the levels
+above it.
 
 A bound task's report: ``a_ref`` the nearest point of its acceleration interval to what the
 command achieves, so that its residual is how far the command leaves that interval (0 inside;
