@@ -6,8 +6,15 @@ problem about that solution ``x_c``: ``x = x_c + B₀ δ`` with ``B₀`` an orth
 null space of the equalities. In δ every equality level ``k`` becomes ``R_k δ ≈ 0`` with ``R_k``
 its reduced rows (full row rank, no row implied by the levels above: the implied part of a
 level is constant on the optimal set of the levels above, whatever the inequalities do), and
-the inequalities ``l − C x_c ≤ C B₀ δ ≤ u − C x_c``. When ``x_c`` satisfies every inequality it
-is the lexicographic optimum (each level reached its unconstrained optimum): the *fast path*.
+the inequalities ``l − C x_c ≤ C B₀ δ ≤ u − C x_c``. A level may also hold soft inequality rows
+(its bound tasks, :mod:`hqp.bounds`), ``l_k − G_k x_c ≤ G_k B₀ δ ≤ u_k − G_k x_c``: the level then
+minimizes ``‖R_k δ − t_k‖² + ‖v_k‖²`` over the slacks ``v_k`` that bring its rows inside their
+intervals (their squared violation), and the levels below keep its optimal set — ``R_k δ`` at
+its achieved value, each bound row's interval widened to the value it reached where it is
+violated (Escande, Mansard, Wieber, IJRR 2014, §III: on a level's optimal set the equality
+values and the violation of each row are constant, since both terms are strictly convex in
+them outside the interval). When ``x_c`` satisfies every inequality, soft rows included, it is
+the lexicographic optimum (each level reached its unconstrained optimum): the *fast path*.
 
 This is what makes a one-call hierarchical solver usable: a row that is implied by the levels
 above but passed explicitly reaches the solver as rounding noise, which its independence tests
@@ -45,6 +52,11 @@ class Reduced:
         targets: The value each reduced row is driven to (0: the level's unconstrained
             optimum; a robust step fixes a damped level at its achieved value).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
+        bounds: The levels' soft inequality rows in δ (``G B₀``, bounds minus ``G x_c``;
+            names of the step's bound rows), grouped by level.
+        bound_offsets: Row range of each level in ``bounds``.
+        bound_counts: Rows of each level in play (:meth:`above` drops those below).
+        bound_violation: Their largest violation at ``x_c`` (relative; −inf without rows).
     """
 
     x_closed: np.ndarray
@@ -61,12 +73,23 @@ class Reduced:
     closed_violation: float = -np.inf
     targets: np.ndarray | None = None
     scales: np.ndarray | None = None
+    bounds: Inequalities | None = None
+    bound_offsets: np.ndarray | None = None
+    bound_counts: np.ndarray | None = None
+    bound_violation: float = -np.inf
 
     def __post_init__(self) -> None:
         if self.targets is None:
             self.targets = np.zeros(self.rows.shape[0])
         if self.scales is None:
             self.scales = np.zeros(len(self.ranks))
+        if self.bounds is None:
+            n = self.B0.shape[1]
+            self.bounds = Inequalities(np.zeros((0, n)), np.zeros(0), np.zeros(0), _no_names)
+        if self.bound_offsets is None:
+            self.bound_offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
+        if self.bound_counts is None:
+            self.bound_counts = self.bound_offsets[1:] - self.bound_offsets[:-1]
 
     @property
     def n(self) -> int:
@@ -88,10 +111,38 @@ class Reduced:
         return self.targets[start : start + self.ranks[k]]
 
     def residual(self, k: int, delta: np.ndarray) -> float:
-        """``‖R_k δ − t_k‖``: how far level k is from its target — its unconstrained optimum
-        unless :meth:`with_target` moved it (task units)."""
+        """``‖R_k δ − t_k‖``: how far level k's equality rows are from their target — their
+        unconstrained optimum unless :meth:`with_target` moved it (task units)."""
         R = self.level_rows(k)
         return float(np.linalg.norm(R @ delta - self.level_targets(k))) if R.shape[0] else 0.0
+
+    def level_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(G_k, l_k, u_k)`` of level k's soft rows in play (in δ)."""
+        start = self.bound_offsets[k]
+        rows = slice(start, start + self.bound_counts[k])
+        b = self.bounds
+        return b.C[rows], b.lower[rows], b.upper[rows]
+
+    def bound_excess(self, k: int, delta: np.ndarray) -> np.ndarray:
+        """How far each of level k's soft rows is outside its interval at δ (≥ 0)."""
+        G, lower, upper = self.level_bounds(k)
+        if not G.shape[0]:
+            return np.zeros(0)
+        y = G @ delta
+        return np.maximum(y - upper, 0.0) + np.maximum(lower - y, 0.0)
+
+    def level_cost(self, k: int, delta: np.ndarray) -> float:
+        """Level k's whole residual ``√(‖R_k δ − t_k‖² + ‖excess‖²)``: its equality rows'
+        residual and its soft rows' violation (task units; 0 at its unconstrained
+        optimum)."""
+        if not self.bound_counts[k]:
+            return self.residual(k, delta)
+        excess = self.bound_excess(k, delta)
+        return float(np.hypot(self.residual(k, delta), np.linalg.norm(excess)))
+
+    def has_rows(self, k: int) -> bool:
+        """Whether level k has anything to solve (reduced equality rows or soft rows)."""
+        return bool(self.ranks[k] or self.bound_counts[k])
 
     def with_target(self, k: int, value: np.ndarray) -> Reduced:
         """The same hierarchy with level k driven to ``value`` (its reduced rows' values)."""
@@ -100,11 +151,47 @@ class Reduced:
         targets[start : start + self.ranks[k]] = value
         return replace(self, targets=targets)
 
-    def above(self, k: int) -> Reduced:
-        """Only the levels before k."""
+    def above(self, k: int, *, bounds: bool = False) -> Reduced:
+        """Only the levels before k (and level k's soft rows with ``bounds``: a level of
+        their own just before the rest of level k)."""
         ranks = self.ranks.copy()
         ranks[k:] = 0
-        return replace(self, ranks=ranks)
+        counts = self.bound_counts.copy()
+        counts[k + 1 :] = 0
+        if not bounds:
+            counts[k] = 0
+        return replace(self, ranks=ranks, bound_counts=counts)
+
+    def fixed(self, k: int, delta: np.ndarray) -> Reduced:
+        """The same hierarchy with level k held on the optimal set δ belongs to: its
+        reduced rows driven to their values at δ, its soft rows' intervals widened to the
+        values they reach there (Escande et al. 2014). A solve of the levels below then keeps
+        what level k achieved at δ."""
+        out = self.with_target(k, self.level_rows(k) @ delta)
+        G, _, _ = self.level_bounds(k)
+        if not G.shape[0]:
+            return out
+        start = self.bound_offsets[k]
+        rows = slice(start, start + self.bound_counts[k])
+        y = G @ delta
+        lower, upper = self.bounds.lower.copy(), self.bounds.upper.copy()
+        lower[rows] = np.minimum(lower[rows], y)
+        upper[rows] = np.maximum(upper[rows], y)
+        return replace(out, bounds=self.bounds.with_bounds(lower, upper))
+
+    def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""
+        level = np.repeat(np.arange(len(self.ranks)), self.bound_counts)
+        if level.size == self.bounds.size:  # every row in play: the arrays themselves
+            b = self.bounds
+            return b.C, b.lower, b.upper, level
+        parts = [self.level_bounds(k) for k in range(len(self.ranks))]
+        return (
+            np.vstack([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]),
+            level,
+        )
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
@@ -116,23 +203,29 @@ class Reduced:
         )
 
     def violation(self) -> float:
-        """Largest violation of an inequality at ``x_c`` (relative, see Inequalities)."""
-        return self.closed_violation
+        """Largest violation of an inequality at ``x_c``, soft rows included (relative, see
+        Inequalities)."""
+        return max(self.closed_violation, self.bound_violation)
 
     def hold_active(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
     ) -> np.ndarray | None:
         """The equality hierarchy (every level driven to its target) with the rows active at
-        ``delta`` held at their bounds, in closed form (:func:`hqp.kernels.closed_form` in δ);
-        rows that point violates join the active set, up to three rounds. None when no such
-        point satisfies every row (within ``tol·1e-3`` relative).
+        ``delta`` held, in closed form (:func:`hqp.kernels.closed_form` in δ): a hard row at a
+        bound (within ``tol·(1 + |bound|)``) and a soft row at a bound are held at it; a soft
+        row beyond its bound is one more least-squares row of its level, driven to that bound
+        (its squared violation is then part of the level's objective, exactly); a soft row
+        inside its interval is free. Rows that point violates join the held rows, up to three
+        rounds. None when no such point satisfies every hard row and every held soft row
+        (within ``tol·1e-3`` relative).
 
         Args:
-            delta: The point whose active rows (within ``tol·(1 + |bound|)``) are held.
+            delta: The point whose active rows are held.
             rank_tol: As the closed-form pass.
         """
         ineq = self.ineq
-        if not ineq.size:
+        soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
+        if not ineq.size and soft is None:
             return kernels.closed_form(
                 np.zeros((0, self.n)),
                 np.zeros(0),
@@ -142,23 +235,21 @@ class Reduced:
                 rank_tol,
                 False,
             )[0]
-        y = ineq.C @ delta
-        with np.errstate(invalid="ignore"):
-            up = y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))
-            lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & ~up
+        up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
+        scale = 1e-3 * tol
+        rows, targets, offsets = self.rows, self.targets, self.offsets
         for _ in range(3):
-            active = up | lo
-            E = np.ascontiguousarray(ineq.C[active])
-            e = np.where(up, ineq.upper, ineq.lower)[active]
-            point = kernels.closed_form(
-                E, e, self.rows, self.targets, self.offsets, rank_tol, False
-            )[0]
-            y = ineq.C @ point
-            scale = 1e-3 * tol
-            with np.errstate(invalid="ignore"):
-                over = y - ineq.upper > scale * (1.0 + np.abs(ineq.upper))
-                under = ineq.lower - y > scale * (1.0 + np.abs(ineq.lower))
-            if not (over.any() or under.any()):
+            E = np.ascontiguousarray(ineq.C[up | lo])
+            e = np.where(up, ineq.upper, ineq.lower)[up | lo]
+            if soft is not None:
+                E, e = soft.held_rows(E, e)
+                rows, targets, offsets = soft.levels(self)
+            point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False)[0]
+            over, under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
+            changed = soft.update(point, scale) if soft is not None else False
+            if changed is None:
+                return None  # the held soft rows have no common point
+            if not (over.any() or under.any() or changed):
                 return point
             up, lo = up | over, (lo | under) & ~(up | over)
         return None
@@ -194,7 +285,7 @@ class Reduced:
         if polished is None:
             return delta, True
         for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
-            before, after = self.residual(k, delta), self.residual(k, polished)
+            before, after = self.level_cost(k, delta), self.level_cost(k, polished)
             if after < before - 1e-2 * (1.0 + self.scales[k]):
                 return polished, False
             if after < before - tol * (1.0 + before):
@@ -210,6 +301,12 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
     x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
         step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
     )
+    soft = step.bounds
+    if soft.size:
+        GB, lo, up, worst = kernels.shift_inequalities(soft.C, soft.lower, soft.upper, x, B0)
+        soft = soft.with_rows(GB, lo, up)
+    else:
+        soft, worst = None, -np.inf
     red = Reduced(
         x,
         B0,
@@ -228,5 +325,103 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
                 for a, b in zip(step.offsets[:-1], step.offsets[1:], strict=True)
             ]
         ),
+        bounds=soft,
+        bound_offsets=step.bound_offsets,
+        bound_violation=float(worst),
     )
     return red.with_inequalities(step.ineq)
+
+
+def _no_names() -> tuple[list[str], list[str]]:
+    return [], []
+
+
+class _SoftHold:
+    """The soft rows of :meth:`Reduced.hold_active`: which are held at a bound (``s_up``,
+    ``s_lo``), which are least-squares rows of their level driven to the bound they cross
+    (``over``, ``under``), the others free."""
+
+    def __init__(self, red: Reduced, delta: np.ndarray, tol: float) -> None:
+        self.G, self.lower, self.upper, self.level = red.soft_rows()
+        y = self.G @ delta
+        self.s_up, self.s_lo = _at_bounds(y, self.lower, self.upper, tol)
+        held = self.s_up | self.s_lo
+        with np.errstate(invalid="ignore"):
+            self.over = (y > self.upper) & ~held
+            self.under = (y < self.lower) & ~held & ~self.over
+
+    def held_rows(self, E: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The held equalities ``E, e`` with the held soft rows appended."""
+        held = self.s_up | self.s_lo
+        if not held.any():
+            return E, e
+        value = np.where(self.s_up, self.upper, self.lower)[held]
+        return np.ascontiguousarray(np.vstack([E, self.G[held]])), np.concatenate([e, value])
+
+    def levels(self, red: Reduced) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, targets, offsets)`` of the levels with the least-squares soft rows
+        appended to their level."""
+        chosen = self.over | self.under
+        if not chosen.any():
+            return red.rows, red.targets, red.offsets
+        bound = np.where(self.over, self.upper, self.lower)
+        blocks, values, offsets = [], [], [0]
+        for k in range(len(red.ranks)):
+            extra = chosen & (self.level == k)
+            blocks += [red.level_rows(k), self.G[extra]]
+            values += [red.level_targets(k), bound[extra]]
+            offsets.append(offsets[-1] + int(red.ranks[k]) + int(extra.sum()))
+        return (
+            np.ascontiguousarray(np.vstack(blocks)),
+            np.concatenate(values),
+            np.array(offsets, dtype=np.int64),
+        )
+
+    def update(self, point: np.ndarray, scale: float) -> bool | None:
+        """After a closed-form point: a free row pushed outside, or a least-squares one that
+        ended inside, is held at the bound it crossed (or was driven to). Returns whether
+        anything changed, None when a held row is violated (no common point)."""
+        y = self.G @ point
+        out_up, out_lo = _outside(y, self.lower, self.upper, scale)
+        held = self.s_up | self.s_lo
+        if ((out_up | out_lo) & held).any():
+            return None
+        free = ~(held | self.over | self.under)
+        with np.errstate(invalid="ignore"):
+            inside = (self.over & (y < self.upper - scale * (1.0 + np.abs(self.upper)))) | (
+                self.under & (y > self.lower + scale * (1.0 + np.abs(self.lower)))
+            )
+        out_up, out_lo = out_up & free, out_lo & free
+        if not (out_up.any() or out_lo.any() or inside.any()):
+            return False
+        self.s_up = self.s_up | out_up | (inside & self.over)
+        self.s_lo = (self.s_lo | out_lo | (inside & self.under)) & ~self.s_up
+        self.over, self.under = self.over & ~inside, self.under & ~inside
+        return True
+
+
+def _active(y, lower, upper, tol):
+    """Rows at or beyond their upper bound, and at or beyond their lower bound (not the upper),
+    within ``tol·(1 + |bound|)``."""
+    with np.errstate(invalid="ignore"):
+        up = y >= upper - tol * (1.0 + np.abs(upper))
+        lo = (y <= lower + tol * (1.0 + np.abs(lower))) & ~up
+    return up, lo
+
+
+def _at_bounds(y, lower, upper, tol):
+    """Rows at their upper bound, and at their lower bound (not the upper), within
+    ``tol·(1 + |bound|)`` on either side."""
+    with np.errstate(invalid="ignore"):
+        up = (np.abs(y - upper) <= tol * (1.0 + np.abs(upper))) & np.isfinite(upper)
+        lo = (np.abs(y - lower) <= tol * (1.0 + np.abs(lower))) & np.isfinite(lower) & ~up
+    return up, lo
+
+
+def _outside(y, lower, upper, scale):
+    """Rows beyond their upper bound, and below their lower bound, by more than
+    ``scale·(1 + |bound|)``."""
+    with np.errstate(invalid="ignore"):
+        over = y - upper > scale * (1.0 + np.abs(upper))
+        under = lower - y > scale * (1.0 + np.abs(lower))
+    return over, under
