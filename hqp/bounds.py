@@ -10,7 +10,11 @@ each bounded coordinate gives one row
 where ``(a_lo, a_hi)`` is the discrete-time viability bound of the interval (Del Prete, IEEE
 RA-L 2018: :func:`hqp.families.joints.joint_acceleration_bounds` applied to ``x``, ``ẋ`` with
 ``ā = HQPOptions.bound_deceleration`` and no velocity limit): after one control period the
-coordinate is inside its interval and can still stop before either end. As the task's
+coordinate is inside its interval and can still stop before either end. A coordinate already
+*outside* its interval is asked back at the rate of the task's own PD gains instead
+(``a ≥ kp (lower − x) − kv ẋ`` below, mirrored above): the one-period bound would ask
+``(lower − x − dt ẋ)/(c dt²)`` — 2.5·10³ units/s² for a 1 cm excess at 500 Hz — and a soft
+preference that starts outside would then take the torque limits and every level below. As the task's
 equality rows would be, the rows are multiplied by ``√weight`` (and by the priority weight in
 the weighted mode). They are *soft*: their level minimizes their squared violation together
 with the squared residual of its equality rows, and the levels below keep what it achieved
@@ -46,6 +50,7 @@ class BoundRows:
         axes: The coordinates that have a row (at least one finite side).
         weight: The task's weight inside its level.
         lower_names, upper_names: The rows' names.
+        kp, kv: The task's gains (s⁻², s⁻¹): the return rate from outside the interval.
     """
 
     task: str
@@ -56,6 +61,8 @@ class BoundRows:
     weight: float
     lower_names: tuple[str, ...]
     upper_names: tuple[str, ...]
+    kp: float = 0.0
+    kv: float = 0.0
 
 
 class TaskBounds:
@@ -109,6 +116,8 @@ class TaskBounds:
                             f"{task.name}:{names[a]}_upper" if np.isfinite(upper[a]) else ""
                             for a in axes
                         ),
+                        task.gains.kp,
+                        task.gains.damping,
                     )
                 )
                 per_level[level_of(i)] += axes.size
@@ -156,9 +165,26 @@ class TaskBounds:
                 position_factor=o.position_factor,
                 velocity=False,
             )
+            _return_from_outside(e, term, lo, up)
             self.accelerations[e.task] = (lo, up)
             sw = float(np.sqrt(e.weight * scales[e.level]))
             drift = term.drift[axes]
             self.C[e.rows, :nv] = sw * term.J[axes]
             self.lower[e.rows] = sw * (lo - drift)
             self.upper[e.rows] = sw * (up - drift)
+
+
+def _return_from_outside(e: BoundRows, term: TaskTerm, lo: np.ndarray, up: np.ndarray) -> None:
+    """Where a coordinate is outside its interval, its bound becomes the PD return
+    ``kp (bound − x) − kv ẋ`` (in place; see the module doc)."""
+    x, v = term.x[e.axes], term.velocity[e.axes]
+    lower, upper = term.lower[e.axes], term.upper[e.axes]
+    below, above = x < lower, x > upper
+    if below.any():
+        pd = e.kp * (lower - x) - e.kv * v
+        lo[below] = np.minimum(lo, pd)[below]
+        up[below] = np.maximum(up, lo)[below]
+    if above.any():
+        pd = e.kp * (upper - x) - e.kv * v
+        up[above] = np.maximum(up, pd)[above]
+        lo[above] = np.minimum(lo, up)[above]

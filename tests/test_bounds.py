@@ -478,8 +478,9 @@ def test_a_bound_not_reached_leaves_the_analytic_law(solver):
 
 
 def test_closed_loop_the_hand_does_not_cross_the_table():
-    """MuJoCo, 0.3 s: the COM goes 6 cm down; the hand stops on a plane 1 cm under it
-    (measured), where without the bound it goes 4 cm below the plane."""
+    """MuJoCo, 0.3 s: the COM goes 6 cm down; the hand stops on a plane 1 cm under it (to
+    0.1 mm: what the model's prediction misses it returns from at its PD rate), where without
+    the bound it goes 4 cm below the plane."""
     g1 = robot_named("g1")
     q0 = g1.standing_configuration("stand")
     table = _hand_height(g1, State(q0, np.zeros(g1.nv))) - 0.01
@@ -500,8 +501,37 @@ def test_closed_loop_the_hand_does_not_cross_the_table():
         lowest[name] = min(heights) - table
         if plane is not None:
             assert "hand_above_table:z_lower" in seen
-    assert lowest["bound"] > -1e-5
+    assert lowest["bound"] > -1e-4
     assert lowest["free"] < -0.02
+
+
+@pytest.mark.parametrize("solver", ["hidaqp", "proxqp"])
+def test_a_preference_that_starts_outside_its_range_returns_at_its_pd_rate(solver):
+    """The elbow 0.2 rad past a preferred range's upper end, at rest: the range level asks
+    ``kp·0.2`` back, not the one-period bound ``0.2/dt²`` (5·10⁴ rad/s²) that would take the
+    torque limits and the posture below it."""
+    g1 = robot_named("g1")
+    q = g1.standing_configuration("stand")
+    j = g1.joint_index(ELBOW)
+    end = float(q[7 + j]) - 0.2
+    kp = 50.0
+    tasks = [
+        ComTask("com", axes="xy", priority=1),
+        PostureTask(
+            "elbow_range",
+            priority=2,
+            joints=(ELBOW,),
+            bound=Bound(lower=(-INF,), upper=(end,)),
+            gains=Gains(kp),
+        ),
+        PostureTask("posture", priority=3, pose="stand"),
+    ]
+    stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
+    cmd = hqp.HQPController(g1, solver=solver).compute(State(q, np.zeros(g1.nv), 0.0), stack)
+    assert cmd.failure is None
+    assert cmd.qdd[6 + j] == pytest.approx(-kp * 0.2, rel=1e-6)
+    assert "elbow_range:right_elbow_joint_upper" in cmd.active
+    assert cmd.level("elbow_range").residuals["elbow_range"] < 1e-6
 
 
 def _elbow_stack(robot, *, range_priority: int) -> Stack:
