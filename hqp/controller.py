@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from scenarios.command import Command
+from scenarios.command import HIERARCHIES, Command
 from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
@@ -162,7 +162,7 @@ class HQPOptions:
 
     def __post_init__(self) -> None:
         choices = {
-            "hierarchy": ("robust", "strict"),
+            "hierarchy": HIERARCHIES,
             "mode": ("strict", "weighted"),
             "regularization": tuple(REGULARIZATIONS),
             "contact_model": ("wrench", "corners"),
