@@ -115,6 +115,7 @@ _TASK_KEYS = {
     "joint_limits": {"name", "kind", "joints", "margin", "lock_offset"} | _GAINS,
     "obstacle": {"name", "kind", "frames", "sphere", "safety"} | _GAINS,
 }
+TASK_KINDS = tuple(_TASK_KEYS)  # the ``kind`` values a file's [[tasks]] may take
 _FRAME_TASKS = {
     "position": PositionTask,
     "orientation": OrientationTask,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,3 +318,12 @@ def test_the_scenario_chooses_hqps_hierarchy_and_a_variant_overrides_it(
     )
     controller = make_controller(name, scenario.load_robot(), scenario)
     assert controller.options.hierarchy == runs
+
+
+def test_every_task_kind_is_documented():
+    """docs/scenarios.md lists every kind the parser accepts, in its table of kinds."""
+    from scenarios.scenario import TASK_KINDS
+
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    for kind in TASK_KINDS:
+        assert f"| `{kind}` |" in docs, kind
