@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 import scenarios as sc
 from analytic import NullSpaceController
+from hqp import HQPController, HQPOptions
 from scenarios.errors import (
     CrossWBCError,
     InvalidInput,
@@ -48,11 +49,15 @@ def test_command_level_of_an_unknown_task_is_a_named_error(g1):
         cmd.level("nope")
 
 
-def test_states_accept_lists_and_refuse_what_is_not_a_state(g1):
+CONTROLLERS = {"analytic": NullSpaceController, "hqp": HQPController}
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_states_accept_lists_and_refuse_what_is_not_a_state(g1, name):
     q0 = g1.standing_configuration("stand")
     state = sc.State(list(q0), [0.0] * g1.nv)
     assert isinstance(state.q, np.ndarray) and state.q.dtype == float
-    controller = NullSpaceController(g1)
+    controller = CONTROLLERS[name](g1)
     controller.compute(state, _stack(g1))  # lists are fine
     with pytest.raises(InvalidInput, match=r"scenarios\.State"):
         controller.compute(None, None)
@@ -62,12 +67,21 @@ def test_states_accept_lists_and_refuse_what_is_not_a_state(g1):
         sc.State(None, None)
 
 
+@pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("quaternion", [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0]])
-def test_base_quaternions_must_be_unit(g1, quaternion):
+def test_base_quaternions_must_be_unit(g1, quaternion, name):
     q = g1.standing_configuration("stand")
     q[3:7] = quaternion
     with pytest.raises(InvalidInput, match="unit norm"):
-        NullSpaceController(g1).compute(sc.State(q, np.zeros(g1.nv)), _stack(g1))
+        CONTROLLERS[name](g1).compute(sc.State(q, np.zeros(g1.nv)), _stack(g1))
+
+
+def test_both_controllers_default_to_the_thesis_cutoff():
+    """κ = 20 by default in both (eq. 3.41–3.42), so hand-built comparisons judge alike."""
+    import inspect
+
+    cutoff = inspect.signature(NullSpaceController).parameters["cond_cutoff"].default
+    assert cutoff == HQPOptions().cond_cutoff == 20.0
 
 
 @pytest.mark.parametrize("priority", [1.5, 0, -1, True, "1"])

@@ -422,3 +422,36 @@ def test_blocked_levels_are_counted_per_level_and_row_family(tmp_path):
     _, md = write_report(runs, summary, tmp_path, render=False)
     text = md.read_text()
     assert "## Blocked levels" in text and "cop_x ×" in text
+
+
+def test_report_panels_have_goals_units_and_legends(monkeypatch, tmp_path):
+    """The audit's report items: every tracking panel plots the goal beside the achieved value
+    with a unit on its axis and a legend; the tables keep m and rad apart, state the joint-limit
+    tolerance, count steps per run and explain κ."""
+    from compare import plots
+
+    scenario = load_scenario("cop_limited_cog", duration=0.1)
+    runs = compare_runs(scenario, controllers=CONTROLLERS, mode="closed")
+    figures = []
+    monkeypatch.setattr(plots, "_png", lambda fig: figures.append(fig) or b"")
+    plots.task_tracking(runs)
+    (fig,) = figures
+    axes = fig.axes
+    assert len(axes) == 2 * len(runs[0].task_error)
+    for value, norm in zip(axes[::2], axes[1::2], strict=True):
+        for ax in (value, norm):
+            assert re.search(r"\[.+\]", ax.get_ylabel()), ax.get_title()
+            assert ax.get_legend() is not None and ax.get_legend().get_texts(), ax.get_title()
+        labels = [t.get_text() for t in value.get_legend().get_texts()]
+        assert any("goal" in label for label in labels), value.get_title()
+    momentum = next(ax for ax in axes[::2] if "angular_momentum" in ax.get_title())
+    assert momentum.get_ylabel() == "momentum [kg·m²/s]"
+    summary = summarize(runs, CONTROLLERS)
+    _, md = write_report(runs, summary, tmp_path, render=False)
+    text = md.read_text()
+    assert "worst task RMS error [m]" in text and "worst task RMS error [rad]" in text
+    assert "by > 0.001 rad" in text
+    steps = [r.steps for r in runs]
+    assert f"{steps[0]} + {steps[1]}" in text  # the verdict counts per run
+    html = (tmp_path / "report.html").read_text()
+    assert "κ" in html and "cutoff" in html
