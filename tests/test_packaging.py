@@ -3,6 +3,7 @@ install hides what the wheel lacks), and pyproject's ranges agree with constrain
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -103,3 +104,35 @@ def test_code_speaks_of_the_project_only():
                     if pattern.search(line):
                         offenders.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
     assert not offenders, "\n".join(offenders)
+
+
+def test_the_installed_wheel_runs_the_bench_and_placo(wheel, tmp_path):
+    """The wheel installed on its own (not the source tree, not the editable install) runs
+    ``crosswbc bench`` and a comparison with the PlaCo controller."""
+    target = tmp_path / "site"
+    install = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), wheel],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert install.returncode == 0, install.stderr[-2000:]
+    script = (
+        "import sys, compare; from compare.cli import main\n"
+        f"assert compare.__file__.startswith({str(target)!r}), compare.__file__\n"
+        "code = main(['bench', '--sections', 'standard', '--steps', '3'])\n"
+        "code = code or main(['compare', 'reach_gaze', '--controllers', 'analytic,placo',"
+        " '--duration', '0.02', '--no-render', '--out', 'out'])\n"
+        "sys.exit(code)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    run = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert run.returncode == 0, (run.stdout[-1500:], run.stderr[-1500:])
+    assert "placo" in run.stdout and (tmp_path / "out" / "report.html").is_file()
