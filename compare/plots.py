@@ -164,6 +164,15 @@ def differences(verdicts: list[tuple[str, PairVerdict]], runs: list[Run]) -> byt
     return _png(fig)
 
 
+def _levels_by_priority(track, skip: tuple[int, ...] = ()) -> dict[int, list]:
+    """``{priority: [the level's row at each step, or None where it has none]}``."""
+    priorities = sorted({lv.priority for step in track.levels for lv in step} - set(skip))
+    return {
+        p: [next((lv for lv in step if lv.priority == p), None) for step in track.levels]
+        for p in priorities
+    }
+
+
 def conditioning(runs: list[Run], cutoff: float) -> bytes:
     """κ(J*) per level and controller (eq. 3.41), with the feasibility cutoff; steps a
     controller reports infeasible are marked ×. A level with rank 0 at a step (every
@@ -175,9 +184,7 @@ def conditioning(runs: list[Run], cutoff: float) -> bytes:
     t = np.asarray(run.t)
     for ax, name in zip(axes[0], names, strict=True):
         track = run.tracks[name]
-        priorities = sorted({lv.priority for step in track.levels for lv in step})
-        for p in priorities:
-            rows = [next((lv for lv in step if lv.priority == p), None) for step in track.levels]
+        for p, rows in _levels_by_priority(track).items():
             kappa = np.array([np.nan if lv is None or lv.rank == 0 else lv.cond_J for lv in rows])
             tasks = next(lv.tasks for lv in rows if lv is not None)
             label = f"p{p}: {','.join(tasks)}"[:40]
@@ -211,9 +218,7 @@ def level_residuals(runs: list[Run]) -> bytes:
         run = next((r for r in runs if r.driver == name), runs[0])
         track = run.tracks[name]
         t = np.asarray(run.t)
-        priorities = sorted({lv.priority for step in track.levels for lv in step if lv.priority})
-        for p in priorities:
-            rows = [next((lv for lv in step if lv.priority == p), None) for step in track.levels]
+        for p, rows in _levels_by_priority(track, skip=(0,)).items():
             r = np.array([np.nan if lv is None else lv.residual for lv in rows])
             tasks = next(lv.tasks for lv in rows if lv is not None)
             (line,) = ax.semilogy(
