@@ -60,7 +60,7 @@ class LevelRow:
 
     @property
     def blocked(self) -> bool:
-        """The level was kept from its unconstrained optimum (damped by the robust
+        """The level was kept from its unconstrained optimum (relaxed by the robust
         hierarchy, or left with a residual by the strict one)."""
         return bool(self.blocked_by) or self.status.startswith("blocked")
 

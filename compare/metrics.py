@@ -88,7 +88,7 @@ def _reasons(track: ControllerTrack, k: int) -> list[str]:
         if level.near_rank_change:
             out.append(f"level {level.priority} near a rank change ({track.name})")
         if level.status.startswith("blocked"):  # the robust hierarchy gave it way (hqp)
-            out.append(f"level {level.priority} blocked and damped ({track.name})")
+            out.append(f"level {level.priority} blocked and relaxed ({track.name})")
         elif level.blocked_by:  # the strict hierarchy left it a residual
             out.append(f"level {level.priority} blocked ({track.name})")
     if track.failure[k]:

@@ -142,7 +142,7 @@ RESIDUAL_CAPTION = (
 )
 BLOCKED_NOTE = (
     "Steps where a level could not reach its unconstrained optimum under the inequalities "
-    "(the robust hierarchy damps it, the strict one leaves the residual), its largest "
+    "(the robust hierarchy relaxes it, the strict one leaves the residual), its largest "
     "residual ‖J q̈ + J̇ v − a_ref‖ (the level's units), and how many of those steps each row "
     "family blocked it."
 )

@@ -20,11 +20,6 @@ warm-started. A level with soft rows (its bound tasks, :mod:`hqp.bounds`) is the
 join the hard rows of the levels below, each interval widened to the value the row reached
 where it is violated (Escande et al. 2014: on the level's optimal set that value is constant).
 
-A damped level (the robust hierarchy, :mod:`hqp.robust`) minimizes
-``‖P w − r‖² + λ²‖δ + B w − δ_ref‖²`` instead: the same machinery on the stacked rows
-``[P; λI]``, while only ``P`` shrinks the basis; its soft rows are not damped, but solved (and
-fixed) first.
-
 This is the reference solver (and the path of every per-level QP backend); the default
 backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`).
 """
@@ -34,7 +29,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,13 +145,7 @@ class Cascade:
         self._previous: dict[int, np.ndarray] = {}  # per level, the point after it (in x)
         self._working: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # its active rows
 
-    def solve(
-        self,
-        red: Reduced,
-        kinds: Sequence[str],
-        damping: Mapping[int, float] | None = None,
-        reference: np.ndarray | None = None,
-    ) -> CascadeResult:
+    def solve(self, red: Reduced, kinds: Sequence[str]) -> CascadeResult:
         """The lexicographic optimum of ``red``.
 
         Args:
@@ -165,11 +154,8 @@ class Cascade:
                 only choose a point inside the tasks' optimal set, often over degenerate
                 vertices (friction, CoP and yaw rows meeting), where the exact active-set
                 fallback goes first and a failure keeps the point of the level above.
-            damping: Level index → λ² of its damped least squares (robust hierarchy).
-            reference: The point (δ) a damped level is damped toward (0 when None).
         """
-        ref = np.zeros(red.n) if reference is None else np.asarray(reference, float)
-        return self._run(red, kinds, damping or {}, ref)
+        return self._run(red, kinds)
 
     def _guess(self, P, r, C, lower, upper, lo, up, w_free, max_iter: int = 8, start=None):
         """A small primal-dual active-set loop started from the rows the unconstrained
@@ -288,7 +274,7 @@ class Cascade:
             return w, False
         return wp, True
 
-    def _run(self, red: Reduced, kinds, damping: Mapping[int, float], ref) -> CascadeResult:
+    def _run(self, red: Reduced, kinds) -> CascadeResult:
         n = red.n
         delta = np.zeros(n)
         B = np.eye(n)
@@ -304,28 +290,9 @@ class Cascade:
                 hard = hard.joined(soft.widened(delta))
                 results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))
                 continue
-            r_dim = B.shape[1]
-            P_task = R @ B
             threshold = self.rank_tol * max(_fro(R), 1e-300)
             regularization = kinds[k] != "task" and kinds[k] != "weighted"
-            lam2 = float(damping.get(k, 0.0))
-            if lam2 > 0.0 and soft.size:
-                # The damped level's soft rows are not damped: solved first, then fixed.
-                empty = np.zeros((0, r_dim))
-                solved = self._level(
-                    k, red, empty, np.zeros(0), 0.0, B, delta, feasible, regularization, hard, soft
-                )
-                if isinstance(solved, LevelResult):
-                    return self._failed(out, k, feasible, solved, delta)
-                delta = delta + B @ solved[0]
-                hard, soft, feasible = hard.joined(soft.widened(delta)), _Rows.none(n), True
-            r_task = -(R @ delta)
-            if lam2 > 0.0:  # damped least squares toward the reference: rows [P; λI]
-                lam = math.sqrt(lam2)
-                P = np.vstack([P_task, lam * np.eye(r_dim)])
-                r = np.concatenate([r_task, -lam * (B.T @ (delta - ref))])
-            else:
-                P, r = P_task, r_task
+            P, r = R @ B, -(R @ delta)
             solved = self._level(
                 k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft
             )
@@ -337,13 +304,7 @@ class Cascade:
             delta = delta + B @ w
             hard = hard.joined(soft.widened(delta))
             self._previous[k] = red.x(delta)
-            # Only the task rows fix their achieved values: the damping rows do not.
-            if lam2 > 0.0:
-                _, S_task, Vt_task, rank_task = _null_space(P_task, threshold)
-                B = B @ Vt_task[rank_task:].T
-                S, rank = S_task, rank_task
-            else:
-                B = B @ Vt[rank:].T
+            B = B @ Vt[rank:].T
             results.append(
                 LevelResult(
                     rank, S, threshold, status, iters, time.perf_counter() - t0, method, delta

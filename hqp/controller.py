@@ -13,8 +13,8 @@ Per control step (state → torques):
    path*; a bound task is then inactive and the command is the hierarchy without it);
 4. otherwise the hierarchy with its inequalities — in one call (``solver="hidaqp"``,
    :mod:`hqp.hidaqp`) or level by level (:mod:`hqp.cascade`, any per-level QP backend) —
-   strict, or robust (:mod:`hqp.robust`: a level the inequalities block is damped instead of
-   taking every degree of freedom from the levels below);
+   strict, or robust (:mod:`hqp.robust`: a level the inequalities block gives way by a
+   bounded tolerance instead of taking every degree of freedom from the levels below);
 5. τ from the actuated rows of the dynamics, contact wrenches, per-level reports.
 
 With the default ``regularization="gauss_then_tau"`` and no inequality active, the command
@@ -58,13 +58,16 @@ class HQPOptions:
     """Options of :class:`HQPController` (each inequality family can be switched off).
 
     Attributes:
-        hierarchy: ``"robust"`` (default: a level the inequalities block is solved as
-            damped least squares, :mod:`hqp.robust`; identical to strict when no level is
-            blocked) or ``"strict"`` (the lexicographic optimum, level after level).
-        robust_damping: Dimensionless damping of a blocked level (:mod:`hqp.robust`): 0.3
-            keeps G1's posture within 0.16 rad RMS when its COG asks for twice the friction
-            or CoP the soles allow (``friction_limited_cog``, ``cop_limited_cog``); 0.1 and
-            1.0 gave the same within 0.03 rad.
+        hierarchy: ``"robust"`` (default: the optimum of the highest level the inequalities
+            block is relaxed by a tolerance, so that the levels below keep room,
+            :mod:`hqp.robust`; identical to strict when no level is blocked) or ``"strict"``
+            (the lexicographic optimum, level after level).
+        robust_relaxation: How far a blocked level may give way (:mod:`hqp.robust`): its
+            task error may grow by this fraction of its strict error (dimensionless).
+            On G1 whose COG asks for about twice the friction or CoP the soles allow, 0.3
+            gives a posture RMS error of 0.017 rad (``friction_limited_cog``; strict 0.074)
+            and 0.075 rad (``cop_limited_cog``; strict 0.077); 0.1 gave 0.036 and 0.075,
+            1.0 gave 0.017 and 0.091.
         robust_tol: A level is blocked when its reduced residual exceeds
             ``robust_tol·(1 + ‖b_k‖)`` (relative; above the one-call solver's own bias, so
             that blocking is read before the point is polished).
@@ -127,7 +130,7 @@ class HQPOptions:
     """
 
     hierarchy: str = "robust"
-    robust_damping: float = 0.3
+    robust_relaxation: float = 0.3
     robust_tol: float = 1e-3
     mode: str = "strict"
     priority_weights: Mapping[int, float] | None = None
@@ -182,7 +185,7 @@ class HQPOptions:
             "position_factor",
             "obstacle_deceleration",
             "bound_deceleration",
-            "robust_damping",
+            "robust_relaxation",
             "robust_tol",
         ):
             value = getattr(self, key)
@@ -222,7 +225,7 @@ class StepResult:
             solvers).
         failed_level: Index of the level not solved (-1: level 0), None when all were.
         failure_status: Why.
-        blocked: The levels the robust hierarchy found blocked, with their damping.
+        blocked: The levels the robust hierarchy found blocked, and the one it relaxed.
         iterations: Solver iterations.
         note: The failure message of a level-0 failure.
         ineq: The level-0 inequalities the solution satisfies (relaxed ones after a
@@ -384,45 +387,41 @@ class HQPController:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
 
-        def run(damping, reference=None):
-            """One hierarchical solve; a strict one-call result is left unpolished
+        def run(reduced: Reduced):
+            """One strict hierarchical solve; a one-call result is left unpolished
             (``finish`` makes it exact)."""
             if self.hierarchical is not None:
-                if damping:
-                    ((level, lam2),) = damping.items()
-                    res = self.hierarchical.solve_damped(
-                        red, level, lam2, reference, rank_tol=self.options.rank_tol
-                    )
-                else:
-                    res = self.hierarchical.solve(red)
-                    res.polished = False
+                res = self.hierarchical.solve(reduced)
+                res.polished = False
                 if res.ok:
                     return res
-            return self.cascade.solve(red, kinds, damping, reference)
+            return self.cascade.solve(reduced, kinds)
 
-        def finish(res):
+        def finish(res, reduced: Reduced):
             """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
             if getattr(res, "polished", True):
                 return res
-            res.delta, trusted = red.polish(res.delta, rank_tol=self.options.rank_tol)
+            res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
             res.polished = True
             if trusted or not self.options.exact_fallback:
                 return res
-            return self.cascade.solve(red, kinds)
+            return self.cascade.solve(reduced, kinds)
 
         blocked = Blocked()
         if self.options.hierarchy == "robust" and self.options.mode == "strict":
-            res, blocked = solve_robust(
+            robust = solve_robust(
                 red,
+                step,
                 kinds,
-                step.b,
                 run,
-                damping=self.options.robust_damping,
+                finish,
+                relaxation=self.options.robust_relaxation,
                 tol=self.options.robust_tol,
-                finish=finish,
+                rank_tol=self.options.rank_tol,
             )
+            res, red, blocked = robust.result, robust.reduced, robust.blocked
         else:
-            res = finish(run({}))
+            res = finish(run(red), red)
         if not res.ok and getattr(res, "failed_level", None) == -1:
             return self._level0_infeasible(red, step, kinds, res)
         if res.levels:

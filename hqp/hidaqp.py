@@ -1,4 +1,4 @@
-"""The strict (or damped) hierarchy in one call: DAQP's hierarchical mode.
+"""The lexicographic hierarchy in one call: DAQP's hierarchical mode.
 
 DAQP (Arnström, Bemporad, Axehill, "A dual active-set solver for embedded quadratic
 programming using recursive LDLᵀ updates", IEEE TAC 2022; hierarchical mode after Escande,
@@ -19,9 +19,7 @@ Two properties of DAQP 0.11 shape the call:
   residuals of the normalized rows, another objective;
 * every level also sees the base cost (``½‖δ‖²``) with weight ``ρ``: a level is met up to
   ``O(ρ)`` relative, a bias the controller then removes by polishing the point on its active
-  set (:meth:`hqp.hierarchy.Reduced.polish`). The damped level of the robust hierarchy
-  (:mod:`hqp.robust`) is the base cost of a solve of the levels above it
-  (:meth:`HierarchicalDaqp.solve_damped`).
+  set (:meth:`hqp.hierarchy.Reduced.polish`).
 """
 
 from __future__ import annotations
@@ -75,16 +73,12 @@ class HierarchicalDaqp:
         self,
         red: Reduced,
         *,
-        cost: tuple[np.ndarray, np.ndarray] | None = None,
         attempt: int = 0,
     ) -> HierarchyResult:
         """The lexicographic optimum δ of ``red`` (its levels driven to their targets).
 
         Args:
             red: The step's reduced hierarchy.
-            cost: ``(H, f)`` of the base cost ``½ δᵀHδ + fᵀδ`` that decides what the levels
-                leave free (default ``½‖δ‖²``: toward the closed-form solution); every level
-                sees it with its weight ``rho_soft``.
             attempt: Internal (the retry with larger weights).
 
         The first attempt starts from the previous step's working set with the strict weight
@@ -106,11 +100,12 @@ class HierarchicalDaqp:
                 )
         model, A, bl, bu, weights = entry
         _fill(red, A, bl, bu)
-        H, f = cost if cost is not None else (self._eye(red.n), np.zeros(red.n))
+        # The base cost ½‖δ‖² (toward the closed form) decides what the levels leave free.
+        H, f = self._eye(red.n), np.zeros(red.n)
         if model.update(H=H, f=f, A=A, bupper=bu, blower=bl) < 0:
             self._models.pop(key, None)
             if attempt + 1 < self.ATTEMPTS:
-                return self.solve(red, cost=cost, attempt=attempt + 1)
+                return self.solve(red, attempt=attempt + 1)
             return HierarchyResult(None, False, "update failed", 0, time.perf_counter() - t_start)
         weights[:] = self.settings["rho_soft"] * 100.0**attempt
         model.soft_weights(rho_l=weights, rho_u=weights)
@@ -118,7 +113,7 @@ class HierarchicalDaqp:
         iterations = int(info["iterations"])
         if flag not in (1, 2) and attempt + 1 < self.ATTEMPTS:
             self._models.pop(key, None)
-            retry = self.solve(red, cost=cost, attempt=attempt + 1)
+            retry = self.solve(red, attempt=attempt + 1)
             retry.iterations += iterations
             return retry
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not
@@ -134,38 +129,6 @@ class HierarchicalDaqp:
             iterations,
             time.perf_counter() - t_start,
         )
-
-    def solve_damped(
-        self, red: Reduced, level: int, lam2: float, reference: np.ndarray, *, rank_tol: float
-    ) -> HierarchyResult:
-        """The robust hierarchy of :mod:`hqp.robust`: ``level`` as the damped least squares
-        ``min ‖R_k δ − t_k‖² + λ²‖δ − δ_ref‖²`` over the optimal set of the levels above it
-        — the base cost of one solve of those levels alone, ``H = I + R_kᵀR_k/λ²``,
-        ``f = −(δ_ref + R_kᵀt_k/λ²)``, with uniform soft weights (damping through a level's
-        soft weight made DAQP fail on half of a CoP-limited run's steps) — then the levels
-        below with that level held at its damped value and the rows active there held at
-        their bounds (:meth:`hqp.hierarchy.Reduced.hold_active`; a second hierarchical call
-        failed on a third of those steps). The damped level's soft rows are not damped: they
-        are a soft level of their own just before its damped rows. With soft rows below the
-        damped level the solve is refused (``ok`` False: the controller's cascade solves the
-        step), since that completion cannot know their active set."""
-        if red.bound_counts[level + 1 :].any():
-            # The closed-form completion holds the rows active at the damped point, where the
-            # levels below were not solved: it cannot guess their soft rows' active set.
-            return HierarchyResult(None, False, "bound rows below the damped level", 0, 0.0)
-        R = red.level_rows(level)
-        t = red.level_targets(level)
-        H = self._eye(red.n) + (R.T @ R) / lam2
-        f = -(reference + R.T @ t / lam2)
-        first = self.solve(red.above(level, bounds=True), cost=(H, f))
-        if not first.ok:
-            return first
-        fixed = red.fixed(level, first.delta)
-        delta = fixed.hold_active(first.delta, rank_tol=rank_tol)
-        first.delta, first.ok = delta, delta is not None
-        if delta is None:
-            first.status = "damped level: no point below it holds the active rows"
-        return first
 
     def _eye(self, n: int) -> np.ndarray:
         eye = getattr(self, "_identity", None)

@@ -50,7 +50,7 @@ class Reduced:
         closed_violation: Their largest violation at ``x_c`` (relative, as
             :meth:`Inequalities.violation`; −inf without rows).
         targets: The value each reduced row is driven to (0: the level's unconstrained
-            optimum; a robust step fixes a damped level at its achieved value).
+            optimum).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
         bounds: The levels' soft inequality rows in δ (``G B₀``, bounds minus ``G x_c``;
             names of the step's bound rows), grouped by level.
@@ -106,13 +106,13 @@ class Reduced:
         return self.x_closed + self.B0 @ delta
 
     def level_targets(self, k: int) -> np.ndarray:
-        """The targets of ``R_k`` (0 unless :meth:`with_target`)."""
+        """The targets of ``R_k``."""
         start = self.offsets[k]
         return self.targets[start : start + self.ranks[k]]
 
     def residual(self, k: int, delta: np.ndarray) -> float:
         """``‖R_k δ − t_k‖``: how far level k's equality rows are from their target — their
-        unconstrained optimum unless :meth:`with_target` moved it (task units)."""
+        unconstrained optimum (task units)."""
         R = self.level_rows(k)
         return float(np.linalg.norm(R @ delta - self.level_targets(k))) if R.shape[0] else 0.0
 
@@ -143,41 +143,6 @@ class Reduced:
     def has_rows(self, k: int) -> bool:
         """Whether level k has anything to solve (reduced equality rows or soft rows)."""
         return bool(self.ranks[k] or self.bound_counts[k])
-
-    def with_target(self, k: int, value: np.ndarray) -> Reduced:
-        """The same hierarchy with level k driven to ``value`` (its reduced rows' values)."""
-        targets = self.targets.copy()
-        start = self.offsets[k]
-        targets[start : start + self.ranks[k]] = value
-        return replace(self, targets=targets)
-
-    def above(self, k: int, *, bounds: bool = False) -> Reduced:
-        """Only the levels before k (and level k's soft rows with ``bounds``: a level of
-        their own just before the rest of level k)."""
-        ranks = self.ranks.copy()
-        ranks[k:] = 0
-        counts = self.bound_counts.copy()
-        counts[k + 1 :] = 0
-        if not bounds:
-            counts[k] = 0
-        return replace(self, ranks=ranks, bound_counts=counts)
-
-    def fixed(self, k: int, delta: np.ndarray) -> Reduced:
-        """The same hierarchy with level k held on the optimal set δ belongs to: its
-        reduced rows driven to their values at δ, its soft rows' intervals widened to the
-        values they reach there (Escande et al. 2014). A solve of the levels below then keeps
-        what level k achieved at δ."""
-        out = self.with_target(k, self.level_rows(k) @ delta)
-        G, _, _ = self.level_bounds(k)
-        if not G.shape[0]:
-            return out
-        start = self.bound_offsets[k]
-        rows = slice(start, start + self.bound_counts[k])
-        y = G @ delta
-        lower, upper = self.bounds.lower.copy(), self.bounds.upper.copy()
-        lower[rows] = np.minimum(lower[rows], y)
-        upper[rows] = np.maximum(upper[rows], y)
-        return replace(out, bounds=self.bounds.with_bounds(lower, upper))
 
     def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""

@@ -1,4 +1,4 @@
-"""Rows of the regularization levels, and the objective level the cascade solves.
+"""Rows of the regularization levels.
 
 A level is a least-squares objective ``‖A x − b‖²`` in ``x = [q̈; y]`` (:mod:`hqp.layout`):
 
@@ -19,8 +19,6 @@ same optimal set of the tasks and so breaks the equivalence (differences of O(10
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 REGULARIZATIONS = {
@@ -29,27 +27,6 @@ REGULARIZATIONS = {
     "tau_weighted": ("tau_weighted", "qdd"),
     "force": ("force", "qdd"),
 }
-
-
-@dataclass
-class Level:
-    """One objective level of the cascade: rows ``A x ≈ b``.
-
-    Attributes:
-        priority: The stack priority (regularization levels continue after the last one).
-        tasks: Task names (or the regularization's name).
-        A, b: Rows, already multiplied by √weight.
-        kind: ``"task"``, ``"regularization"`` or ``"weighted"``.
-        damping: λ² of the damped least squares of a blocked level in the robust hierarchy
-            (:mod:`hqp.robust`); 0 for the strict lexicographic level.
-    """
-
-    priority: int
-    tasks: tuple[str, ...]
-    A: np.ndarray
-    b: np.ndarray
-    kind: str = "task"
-    damping: float = 0.0
 
 
 def fill_regularization(

@@ -75,13 +75,18 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
             residual = red.level_cost(k, delta)
             scale = float(np.linalg.norm(step.b[step.offsets[k] : step.offsets[k + 1]]))
             if residual > ctrl.options.robust_tol * (1.0 + scale):
-                rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
+                relaxed = result.blocked.relaxed.get(k)
+                at = x if relaxed is None else result.blocked.strict_x  # inside its box at x
+                rows = _blocking(red, rows_delta, k, red.B0.T @ (at - red.x_closed), at, ineq, step)
                 report.blocked_by = rows
-                damped = k in result.blocked.damping
                 report.note = (report.note + "; " if report.note else "") + (
                     f"level {shape.priority} ({', '.join(shape.tasks)}): residual "
                     f"{residual:.3g} beyond its unconstrained optimum"
-                    + (" (damped least squares, robust hierarchy)" if damped else "")
+                    + (
+                        f" (relaxed by ±{relaxed:.3g} per row, robust hierarchy)"
+                        if relaxed is not None
+                        else ""
+                    )
                     + (f", blocked by {', '.join(rows)}" if rows else "")
                 )
         reports.append(report)
@@ -96,8 +101,8 @@ def _status(result, k: int) -> str:
         status = f"{lr.status} ({lr.method})"
     else:
         status = f"solved ({result.path})"
-    if k in result.blocked.damping:
-        status = f"blocked, damped ({result.path})"
+    if k in result.blocked.relaxed:
+        status = f"blocked, relaxed ({result.path})"
     return status
 
 

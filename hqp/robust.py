@@ -1,71 +1,75 @@
 """The robust hierarchy: a level the inequalities block gives way by a bounded amount.
 
 In the strict lexicographic hierarchy a level that the inequalities keep from its optimum (a
-COG acceleration the friction cones cannot deliver) spends every remaining degree of freedom
-on the last fraction of its residual — more normal force through a vertical COM acceleration,
-more COG acceleration by spinning the upper body — and the levels below lose everything.
+COG acceleration the CoP or friction limits cannot deliver) holds the levels below it to its
+single optimal task value: whatever that value costs them — an upper body bent to buy the last
+fraction of a COG acceleration — they pay.
 
-The robust hierarchy solves such a *blocked* level as damped least squares, the adaptive
-regularization of Pfeiffer, Escande, Kheddar ("Singularity resolution in equality and
-inequality constrained hierarchical task-space control by adaptive nonlinear least squares",
-IEEE RA-L 2018) applied to infeasibility: levels that are met are solved exactly, and only the
-highest blocked level ``k`` minimizes ``‖R_k δ‖² + λ_k²‖δ‖²`` (Chiaverini's damped least
-squares, IEEE T-RA 1997) over the optimal set of the levels above, where ``δ`` is the departure
-from the unconstrained hierarchical solution ``x_c`` (:mod:`hqp.hierarchy`). Its achieved task
-values are then fixed for the levels below, which are solved strictly. The residual it accepts
-is bounded: ``‖R_k δ_d‖² ≤ ‖R_k δ_s‖² + λ_k²‖δ_s‖²`` for the strict point ``δ_s``.
+The robust hierarchy relaxes the optimum of the *highest blocked* level ``k`` by a tolerance,
+the hierarchical optimization method with tolerances of Waltz ("An engineering approach:
+hierarchical optimization criteria", IEEE T-AC 12(2), 1967; the lexicographic method with
+relaxation in Miettinen, *Nonlinear Multiobjective Optimization*, Kluwer 1999, §4.3): at the
+strict solution ``x_s`` the level's task error is ``e_s = A_k x_s − b_k`` (its task units,
+e.g. m/s²); the levels below it are then solved with
 
-A level that the contacts cannot serve is only *blocked* when nothing else can serve it: a COG
-task on x and y alone is met exactly by bouncing the COM (more normal force, more friction) or
-spinning the upper body, which is not a residual this mode sees. The balance level of
-:func:`scenarios.tasks.balance_tasks` (COG x, y, z and angular-momentum damping at one
-priority) closes both ways, and then an unreachable COG acceleration shows as a blocked level.
+    |A_k x − A_k x_s| ≤ w  (every row),   w = relaxation · ‖e_s‖ / √m_k
+
+instead of ``A_k x = A_k x_s`` — hard inequality rows at level 0 in place of the level's
+objective rows, the levels below reduced again without the level (:func:`relaxed_step`), so
+that they can use its directions. The levels above ``k`` are met (that is why ``k`` is the
+highest blocked one) and stay exact. Bounds, from the box:
+
+* the blocked level's error grows by at most ``‖w‖₂ = relaxation·‖e_s‖``: ``‖e‖ ≤
+  (1 + relaxation)‖e_s‖``;
+* the first level below it does at least as well as in the strict hierarchy (``x_s`` lies
+  in the box), and the levels after it in the lexicographic order;
+* a level blocked by a hair (``‖e_s‖`` → 0) stays (almost) strict: the box shrinks with the
+  residual, so the mode is continuous in the demand.
 
 Detection: a level is blocked when, at the strict solution, its whole residual
 (:meth:`hqp.hierarchy.Reduced.level_cost`: its reduced residual ``‖R_k δ‖`` — the part of its
 error the levels above leave free, zero at its unconstrained optimum — and the violation of
 its soft rows, its bound tasks) exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked
-the strict solution is returned as it is: the two modes are then identical. Only equality rows
-are damped: the damped level is the highest blocked level whose reduced residual alone exceeds
-that tolerance; a level blocked through its bound rows alone is reported but stays strict
-(there is nothing to trade: its rows are already as close to their intervals as the levels
-above allow), and the damped level's own bound rows keep their strict place just before its
-damped rows.
-
-``λ_k = robust_damping · σ̄_k · min(1, r_k/‖b_k‖)`` with ``σ̄_k = ‖R_k‖_F/√rank_k`` (the level's
-RMS singular value) and ``r_k/‖b_k‖`` the fraction of what the level asks that the strict
-solution leaves undone: the damping adapts to how infeasible the level is, as Pfeiffer's does
-to its singularity — a level blocked by a hair stays (almost) strict, one that asks twice what
-the contacts give trades a unit move in x for ``robust_damping`` times its own gain.
+the strict solution is returned as it is: the two modes are then identical. Only a level with
+equality rows beyond that tolerance is relaxed; a level blocked through its bound rows alone
+is reported but stays strict (its rows are already as close to their intervals as the levels
+above allow).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .hierarchy import Reduced
+from .hierarchy import Reduced, reduce
+from .inequalities import Inequalities, stack_inequalities
+from .layout import Step
 
 
 @dataclass
 class Blocked:
-    """The levels a strict solve found blocked and the damping they got.
+    """The levels a strict solve found blocked and the relaxation they got.
 
     Attributes:
         levels: Indices of the blocked task levels (in the step's level order).
-        residuals: Their reduced residuals at the strict solution (task units).
-        damping: Level index → λ² used in the robust solve.
+        residuals: Their whole residuals at the strict solution (task units).
+        relaxed: Level index → the half-width ``w`` of its box (task units) in the robust
+            solve; empty when the strict solution was returned.
         scales: ``‖b_k‖`` of each, the magnitude of what the level asks.
+        equality: The reduced residual of each (its equality rows).
+        strict_x: The strict solution ``x_s`` where the relaxed level was blocked (the
+            rows that block it are read there: the relaxed point sits inside its box).
     """
 
     levels: tuple[int, ...] = ()
     residuals: tuple[float, ...] = ()
-    damping: dict[int, float] = field(default_factory=dict)
+    relaxed: dict[int, float] = field(default_factory=dict)
     scales: tuple[float, ...] = ()
-    equality: tuple[float, ...] = ()  # the reduced residual of each (its equality rows)
+    equality: tuple[float, ...] = ()
+    strict_x: np.ndarray | None = None
 
 
 def blocked_levels(
@@ -93,64 +97,90 @@ def blocked_levels(
     return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales), equality=tuple(equality))
 
 
-def damping_weights(
-    red: Reduced, found: Blocked, damping: float, *, tol: float, count: int = 1
-) -> dict[int, float]:
-    """λ_k² of the first ``count`` blocked levels whose reduced residual alone exceeds
-    ``tol·(1 + ‖b_k‖)`` (see the module docstring)."""
-    out = {}
+def level_to_relax(found: Blocked, *, tol: float) -> int | None:
+    """The highest blocked level whose reduced (equality) residual alone exceeds
+    ``tol·(1 + ‖b_k‖)``, or None."""
     for k, res, scale in zip(found.levels, found.equality, found.scales, strict=True):
-        if len(out) == count:
-            break
-        if res <= tol * (1.0 + scale):
-            continue
-        R = red.level_rows(k)
-        rms = float(np.linalg.norm(R)) / math.sqrt(max(R.shape[0], 1))
-        out[k] = (damping * rms * min(1.0, res / max(scale, 1e-12))) ** 2
-    return out
+        if res > tol * (1.0 + scale):
+            return k
+    return None
+
+
+def relaxed_step(step: Step, k: int, x: np.ndarray, relaxation: float) -> tuple[Step, float]:
+    """``(step, w)``: the step with level k's objective rows replaced by the hard rows
+    ``|A_k x' − A_k x| ≤ w`` (named ``task:relaxed[i]``), ``w = relaxation·‖A_k x − b_k‖/√m_k``
+    (see the module docstring). The step's arrays are copied, not changed."""
+    rows = slice(step.offsets[k], step.offsets[k + 1])
+    A_k = step.A[rows].copy()
+    y = A_k @ x
+    width = relaxation * float(np.linalg.norm(y - step.b[rows])) / math.sqrt(A_k.shape[0])
+    A, b = step.A.copy(), step.b.copy()
+    A[rows] = 0.0
+    b[rows] = 0.0
+    label = "+".join(step.levels[k].tasks)
+
+    def names(m: int = A_k.shape[0]) -> tuple[list[str], list[str]]:
+        side = [f"{label}:relaxed[{i}]" for i in range(m)]
+        return side, side
+
+    box = Inequalities(A_k, y - width, y + width, names)
+    return replace(step, A=A, b=b, ineq=stack_inequalities([step.ineq, box])), width
+
+
+@dataclass
+class RobustResult:
+    """The robust hierarchy's answer: the solver's result, the reduced hierarchy its δ
+    lives in (the step's own, or the relaxed one), and what was found blocked."""
+
+    result: object
+    reduced: Reduced
+    blocked: Blocked
 
 
 def solve_robust(
     red: Reduced,
+    step: Step,
     kinds: Sequence[str],
-    b: np.ndarray,
-    solve: Callable[..., object],
+    solve: Callable[[Reduced], object],
+    finish: Callable[[object, Reduced], object],
     *,
-    damping: float,
+    relaxation: float,
     tol: float,
-    finish: Callable[[object], object] = lambda result: result,
-):
+    rank_tol: float,
+) -> RobustResult:
     """The robust hierarchy of one step.
 
     Args:
         red: The step's reduced hierarchy.
-        kinds: Each level's kind (only ``"task"`` levels are damped).
-        b: The step's objective right-hand sides (level scales).
-        solve: ``solve(damping, reference) -> result`` with ``result.ok`` and
-            ``result.delta``: one hierarchical solve (strict when the damping map is empty),
-            the damped level toward ``reference`` (δ).
-        damping: ``robust_damping`` (dimensionless).
+        step: The step (its rows, for the relaxed hierarchy).
+        kinds: Each level's kind (only ``"task"`` levels are relaxed).
+        solve: ``solve(red) -> result`` with ``result.ok`` and ``result.delta``: one strict
+            hierarchical solve of a reduced hierarchy.
+        finish: ``finish(result, red)`` makes a result exact (the one-call solver's polish);
+            blocking is read before it, and the box is centred on the point before it (the
+            one-call solver's bias, ``O(rho_soft)``, is far inside the box), so that a
+            relaxed step pays for one polish.
+        relaxation: ``robust_relaxation`` (dimensionless).
         tol: ``robust_tol`` (relative).
-        finish: Makes a strict result exact (the one-call solver's polish); applied only to
-            the strict result that is returned, so that a blocked step does not pay for it.
+        rank_tol: As the closed-form pass (:func:`hqp.hierarchy.reduce`).
 
     Returns:
-        ``(result, Blocked)``; the strict result when nothing is blocked or the damped solve
-        fails.
+        The strict result when nothing is blocked or the relaxed solve fails.
     """
-    strict = solve({})
+    strict = solve(red)
     if not strict.ok:
-        return strict, Blocked()
-    found = blocked_levels(red, strict.delta, kinds, b, tol=tol)
-    if not found.levels:
-        return finish(strict), found
-    # The highest blocked level is damped toward the unconstrained solution (δ = 0); the
-    # levels below it are then solved strictly.
-    found.damping = damping_weights(red, found, damping, tol=tol)
-    if not found.damping:  # blocked through bound rows alone: nothing to damp
-        return finish(strict), found
-    robust = solve(found.damping, np.zeros(red.n))
+        return RobustResult(strict, red, Blocked())
+    found = blocked_levels(red, strict.delta, kinds, step.b, tol=tol)
+    k = level_to_relax(found, tol=tol) if found.levels else None
+    if k is None:  # nothing blocked, or blocked through bound rows alone
+        return RobustResult(finish(strict, red), red, found)
+    x_strict = red.x(strict.delta)
+    relaxed, width = relaxed_step(step, k, x_strict, relaxation)
+    red_relaxed = reduce(relaxed, rank_tol=rank_tol)
+    robust = solve(red_relaxed)
+    if robust.ok:
+        robust = finish(robust, red_relaxed)
     if not robust.ok:
-        found.damping = {}
-        return finish(strict), found
-    return robust, found
+        return RobustResult(finish(strict, red), red, found)
+    found.relaxed, found.strict_x = {k: width}, x_strict
+    return RobustResult(robust, red_relaxed, found)

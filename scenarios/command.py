@@ -32,7 +32,7 @@ class LevelReport:
         solve_time: Seconds spent on this level.
         residuals: ``{task: ‖J q̈ + J̇ v − a_ref‖}``.
         blocked_by: The inequality rows that keep the level from its unconstrained optimum
-            (a level the robust hierarchy damped, or a strict level left with a residual).
+            (a level the robust hierarchy relaxed, or a strict level left with a residual).
         note: Human-readable diagnostics.
     """
 

@@ -418,7 +418,7 @@ def balance_tasks(
 
     A COG acceleration beyond what the contacts allow (friction, CoP) can then neither be
     bought with more normal force (a vertical COM acceleration) nor by spinning the upper body:
-    the level is blocked, and the robust hierarchy (:mod:`hqp.robust`) damps it instead of
+    the level is blocked, and the robust hierarchy (:mod:`hqp.robust`) relaxes it instead of
     letting it take the posture. With ``axes="xy"`` alone, G1 on a μ = 0.08 floor flails
     (posture RMS 2–4 rad) in both hierarchies. ``com`` goes to the ``ComTask`` (target,
     trajectory, weight...): its values have three components."""

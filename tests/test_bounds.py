@@ -567,7 +567,7 @@ def test_a_joint_range_preference_gives_way_to_a_higher_task(solver):
     assert cmd.level("elbow").residuals["elbow"] < 1e-6
     assert "elbow_range:right_elbow_joint_upper" in cmd.active
     assert cmd.level("elbow_range").residuals["elbow_range"] == pytest.approx(30.0, rel=1e-6)
-    # Robust: the range level is blocked through its bound alone, so nothing is damped.
+    # Robust: the range level is blocked through its bound alone, so nothing is relaxed.
     robust = hqp.HQPController(g1, solver=solver).compute(state, _elbow_stack(g1, range_priority=3))
     assert np.array_equal(robust.tau, cmd.tau)
     # Above the elbow task the same preference holds it (0 rad/s² at the range's end, from rest).

@@ -417,7 +417,7 @@ def test_blocked_levels_are_counted_per_level_and_row_family(tmp_path):
     )
     assert all(c.startswith("1=") and "cop_x" in c for c in cells if c)
     reasons = summary["pairs"][0]["reasons"]
-    assert "level 1 blocked and damped (hqp)" in reasons
+    assert "level 1 blocked and relaxed (hqp)" in reasons
     assert "level 1 blocked (hqp:strict)" in reasons
     _, md = write_report(runs, summary, tmp_path, render=False)
     text = md.read_text()

@@ -456,7 +456,7 @@ def test_obstacle_distance_is_kept():
     stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
     v = np.zeros(g1.nv)
     # A small ā: the viability bound on d̈ binds before the position one. Strict: the hand
-    # level is blocked by the row, and the robust hierarchy would damp it away from the ball.
+    # level is blocked by the row, and the robust hierarchy would relax it away from the ball.
     opts = hqp.HQPOptions(hierarchy="strict", obstacle_deceleration=0.5)
     cmd = hqp.HQPController(g1, options=opts).compute(State(st.q, v, 0.0), stack)
     assert cmd.failure is None
