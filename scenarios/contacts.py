@@ -13,9 +13,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from .errors import CrossWBCError, InvalidParameter, UnknownFrame
+from .errors import CrossWBCError, InvalidParameter, UnknownFrame, is_number
 from .kinematics import Kinematics
 from .robot import Robot, Sole
+
+# Coulomb's μ of real contacts is below 2; above 100 a contact does not slip anyway, and at
+# 1e300 MuJoCo's accelerations overflow at the first step.
+MAX_FRICTION = 100.0
+FRICTION_EXPECTED = f"a number in (0, {MAX_FRICTION:g}] (Coulomb's μ)"
 
 
 @dataclass(frozen=True)
@@ -33,9 +38,9 @@ class Contact:
         owner = f"contact {self.frame!r}"
         if not isinstance(self.frame, str) or not self.frame:
             raise InvalidParameter("contact", "frame", "a frame name", self.frame)
-        if not np.isfinite(self.friction) or self.friction <= 0:
-            raise InvalidParameter(owner, "friction", "a finite number > 0", self.friction)
-        if not np.isfinite(self.min_force) or self.min_force < 0:
+        if not is_number(self.friction) or not 0 < self.friction <= MAX_FRICTION:
+            raise InvalidParameter(owner, "friction", FRICTION_EXPECTED, self.friction)
+        if not is_number(self.min_force) or not 0 <= self.min_force < np.inf:
             raise InvalidParameter(owner, "min_force", "a finite number >= 0 (N)", self.min_force)
 
     def bind(self, robot: Robot) -> Contact:

@@ -13,6 +13,7 @@ second time.
 from __future__ import annotations
 
 import difflib
+import numbers
 from collections.abc import Iterable
 
 ALL_NAMES = 16  # up to this many valid names are all listed; more: the closest ones
@@ -32,6 +33,11 @@ class CrossWBCError(Exception):
         """The same error, about argument/key ``key`` (returns ``self``)."""
         self.key = key
         return self
+
+
+def is_number(value: object) -> bool:
+    """A real number (int, float, numpy scalar), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def closest_names(name: str, valid: Iterable[str], n: int = 5) -> list[str]:

@@ -17,6 +17,13 @@ import numpy as np
 
 from .errors import InvalidInput, InvalidParameter
 
+# A goal coordinate beyond this (m, rad, kg·m²/s) is no goal for a humanoid but a numerical
+# hazard: an amplitude of 1e300 overflows the feed-forward and stalls the QP backends.
+MAX_COORDINATE = 1e3
+# Hz: a sine faster than this is no motion at a 2 ms control step (it aliases), and its
+# feed-forward acceleration A·(2πf)² overflows for large f.
+MAX_FREQUENCY = 100.0
+
 
 @dataclass(frozen=True)
 class Target:
@@ -30,7 +37,7 @@ class Target:
         if (self.absolute is None) == (self.relative is None):
             raise InvalidInput("a Target needs exactly one of absolute= or relative=")
         key = "absolute" if self.absolute is not None else "relative"
-        values = _finite_tuple("target", key, getattr(self, key))
+        values = coordinates("target", key, getattr(self, key))
         object.__setattr__(self, key, values)
 
     @classmethod
@@ -98,24 +105,35 @@ def _number_tuple(owner: str, key: str, values: object) -> tuple[float, ...]:
     return out
 
 
-def _finite_tuple(owner: str, key: str, values: object) -> tuple[float, ...]:
-    """A non-empty tuple of finite floats (raises :class:`InvalidParameter` naming ``key``)."""
+def _finite_tuple(owner: str, key: str, values: object, most: float = np.inf) -> tuple[float, ...]:
+    """A non-empty tuple of finite floats of magnitude at most ``most`` (raises
+    :class:`InvalidParameter` naming ``key``)."""
     try:
         out = tuple(float(x) for x in values)  # type: ignore[union-attr]
     except (TypeError, ValueError):
         raise InvalidParameter(owner, key, "a list of finite numbers", values) from None
     if not out or not np.all(np.isfinite(out)):
         raise InvalidParameter(owner, key, "a non-empty list of finite numbers", values)
+    if max(abs(x) for x in out) > most:
+        raise InvalidParameter(owner, key, f"numbers of magnitude at most {most:g}", values)
     return out
 
 
-def _finite(owner: str, key: str, value: object, minimum: float | None = None) -> float:
+def coordinates(owner: str, key: str, values: object) -> tuple[float, ...]:
+    """Goal coordinates: finite, of magnitude at most :data:`MAX_COORDINATE`."""
+    return _finite_tuple(owner, key, values, MAX_COORDINATE)
+
+
+def _finite(
+    owner: str, key: str, value: object, minimum: float | None = None, most: float = np.inf
+) -> float:
     try:
         out = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         out = float("nan")
-    if not np.isfinite(out) or (minimum is not None and out < minimum):
+    if not np.isfinite(out) or (minimum is not None and out < minimum) or out > most:
         bound = "" if minimum is None else f" >= {minimum:g}"
+        bound += "" if most == np.inf else f" and <= {most:g}"
         raise InvalidParameter(owner, key, f"a finite number{bound}", value)
     return out
 
@@ -147,12 +165,12 @@ class Sine(Trajectory):
 
     def __post_init__(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
-        set_("amplitude", _finite_tuple("sine", "amplitude", self.amplitude))
-        set_("frequency", _finite("sine", "frequency", self.frequency, 0.0))
+        set_("amplitude", coordinates("sine", "amplitude", self.amplitude))
+        set_("frequency", _finite("sine", "frequency", self.frequency, 0.0, MAX_FREQUENCY))
         set_("phase", _finite("sine", "phase", self.phase))
         set_("ramp", _finite("sine", "ramp", self.ramp, 0.0))
         if self.centre is not None:
-            set_("centre", _finite_tuple("sine", "centre", self.centre))
+            set_("centre", coordinates("sine", "centre", self.centre))
             if len(self.centre) != len(self.amplitude):
                 raise InvalidParameter(
                     "sine", "centre", f"{len(self.amplitude)} values (as amplitude)", self.centre
@@ -191,7 +209,7 @@ class Waypoints(Trajectory):
     def __post_init__(self) -> None:
         times = _finite_tuple("waypoints", "times", self.times)
         points = tuple(
-            _finite_tuple("waypoints", f"points[{j}]", p) for j, p in enumerate(self.points)
+            coordinates("waypoints", f"points[{j}]", p) for j, p in enumerate(self.points)
         )
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "points", points)

@@ -19,6 +19,7 @@ import contextlib
 import functools
 import importlib.resources
 import math
+import os
 import re
 import tomllib
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -31,16 +32,24 @@ import numpy as np
 from .builtin import BUILTIN
 from .claims import Claim, check_claim_names, parse_claims
 from .command import HIERARCHIES
-from .contacts import Contact, PointContact, SurfaceContact
+from .contacts import (
+    FRICTION_EXPECTED,
+    MAX_FRICTION,
+    Contact,
+    PointContact,
+    SurfaceContact,
+)
 from .criteria import EFFORT_MODELS
 from .errors import (
     CrossWBCError,
+    InvalidInput,
     InvalidParameter,
     ScenarioError,
     UnknownBody,
     UnknownNameError,
     UnknownScenario,
     closest_names,
+    is_number,
 )
 from .goals import Bound, Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
@@ -116,6 +125,7 @@ _TASK_KEYS = {
     "obstacle": {"name", "kind", "frames", "sphere", "safety"} | _GAINS,
 }
 TASK_KINDS = tuple(_TASK_KEYS)  # the ``kind`` values a file's [[tasks]] may take
+_CONSTRAINT_KINDS = ("joint_limits", "obstacle")  # the ConstraintSpec kinds: no motion task
 _FRAME_TASKS = {
     "position": PositionTask,
     "orientation": OrientationTask,
@@ -398,6 +408,10 @@ def load_scenario(path_or_name: str | Path, *, duration: float | None = None) ->
 
 
 def _read(path_or_name: str | Path) -> tuple[str, str]:
+    if not isinstance(path_or_name, str | os.PathLike):
+        raise InvalidInput(
+            f"a scenario is a name or a path, got {type(path_or_name).__name__}: {path_or_name!r}"
+        )
     p = Path(path_or_name)
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
@@ -419,10 +433,6 @@ def _read(path_or_name: str | Path) -> tuple[str, str]:
 
 
 # -- parsing -----------------------------------------------------------------------------------
-def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
-
-
 class _Reader:
     """Typed access to a TOML table that reports errors with file and dotted key."""
 
@@ -499,7 +509,7 @@ def _vector(file: str, key: str, value: Any, length: int | None = None) -> tuple
     if (
         not isinstance(value, list)
         or (length is not None and len(value) != length)
-        or not all(_is_number(x) and math.isfinite(x) for x in value)
+        or not all(is_number(x) and math.isfinite(x) for x in value)
     ):
         raise ScenarioError(file, key, _vector_kind(length), value)
     return tuple(float(x) for x in value)
@@ -524,8 +534,8 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         duration = check_duration(duration, dt, decimation)
     world = _Reader(file, top.get("world", dict, _TOP["world"], {}), "world", {"friction"})
     friction = world.number("friction", 1.0)
-    if friction <= 0:
-        raise world.fail("friction", "a finite number > 0", friction)
+    if not 0 < friction <= MAX_FRICTION:
+        raise world.fail("friction", FRICTION_EXPECTED, friction)
     cmp = _Reader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
     )
@@ -688,7 +698,7 @@ def _parse_push(file: str, raw: Any, i: int) -> Push:
     if duration <= 0:
         raise r.fail("duration", "a duration in seconds > 0", duration)
     force = r.vector("force", 3)
-    if float(np.linalg.norm(force)) > MAX_PUSH:
+    if max(map(abs, force)) > MAX_PUSH or float(np.linalg.norm(force)) > MAX_PUSH:
         raise r.fail("force", f"a force of at most {MAX_PUSH:g} N", list(force))
     return Push(body=r.get("body", str, "a body name"), start=start, duration=duration, force=force)
 
@@ -751,9 +761,11 @@ def _parse_target(r: _Reader) -> Target | None:
     )
     if raw is None:
         return None
-    if isinstance(raw, list):
-        with r.keyed("target"):
+    if isinstance(raw, list):  # the plain list is the absolute target, under its own key
+        try:
             return Target(absolute=r.vector("target"))
+        except InvalidParameter as err:
+            raise r.fail("target", err.expected, err.got) from None
     tr = _Reader(r.file, raw, r.key("target"), {"relative", "absolute"})
     if ("relative" in raw) == ("absolute" in raw):
         raise r.fail("target", "exactly one of relative or absolute", raw)
@@ -774,7 +786,7 @@ def _parse_bound(r: _Reader) -> Bound | None:
     sides = {}
     for side in ("lower", "upper"):
         value = br.get(side, list, "a list of numbers (inf and -inf allowed)", None)
-        if value is not None and not all(_is_number(x) for x in value):
+        if value is not None and not all(is_number(x) for x in value):
             raise br.fail(side, "a list of numbers (inf and -inf allowed)", value)
         sides[side] = None if value is None else tuple(float(x) for x in value)
     with br.keyed():
@@ -800,8 +812,9 @@ def _parse_tasks(
         raise ScenarioError(
             file,
             "tasks",
-            "at least one motion task [[tasks]] (com, position, orientation, pose, gaze, "
-            "posture or effort)",
+            "at least one motion task [[tasks]] ("
+            + ", ".join(k for k in TASK_KINDS if k not in _CONSTRAINT_KINDS)
+            + ")",
             [s.kind for s in specs] or None,
         )
     names = [s.name for s in specs]
@@ -830,7 +843,7 @@ def _parse_task(
         )
     r = _Reader(file, raw, prefix, _TASK_KEYS[kind])
     name = r.get("name", str, "a task name")
-    constraint = kind in ("joint_limits", "obstacle")
+    constraint = kind in _CONSTRAINT_KINDS
     default_kp = 400.0 if constraint else 10.0 if kind == "angular_momentum" else 100.0
     args: dict[str, Any] = {"gains": _parse_gains(r, default_kp)}
     if not constraint:

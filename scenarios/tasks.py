@@ -34,17 +34,20 @@ import pinocchio as pin
 
 from .contacts import Contact
 from .criteria import EffortCriterion, gradient_descent_reference
-from .errors import InvalidInput, InvalidParameter, UnknownFrame, UnknownJoint, UnknownPose
-from .goals import Bound, Target, Trajectory
+from .errors import (
+    InvalidInput,
+    InvalidParameter,
+    UnknownFrame,
+    UnknownJoint,
+    UnknownPose,
+    is_number,
+)
+from .goals import MAX_FREQUENCY, Bound, Target, Trajectory, coordinates
 from .kinematics import Kinematics
 from .policies import Gains, reference_acceleration
 from .robot import Robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def check_name(kind: str, name: object) -> str:
@@ -63,7 +66,7 @@ def check_priority(owner: str, priority: object) -> int:
 
 def check_positive(owner: str, key: str, value: object, *, zero: bool = False) -> float:
     """A finite number > 0 (>= 0 with ``zero``)."""
-    if not _is_number(value) or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+    if not is_number(value) or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
         raise InvalidParameter(owner, key, "a finite number " + (">= 0" if zero else "> 0"), value)
     return float(value)
 
@@ -725,7 +728,7 @@ class PostureTask(_JointSubsetTask):
     ) -> None:
         owner = f"task {name!r}"
         if isinstance(pose, Mapping):
-            if not all(isinstance(j, str) and _is_number(v) for j, v in pose.items()):
+            if not all(isinstance(j, str) and is_number(v) for j, v in pose.items()):
                 raise InvalidParameter(owner, "pose", "a table { joint = rad }", pose)
             pose = {j: float(v) for j, v in pose.items()}
             bad = [j for j, v in pose.items() if not math.isfinite(v)]
@@ -956,13 +959,15 @@ class JointLimitsTask(ConstraintSpec):
 
 
 def _vector3(owner: str, key: str, value: object) -> tuple[float, float, float]:
-    try:
-        out = tuple(float(x) for x in value)  # type: ignore[union-attr]
-    except (TypeError, ValueError):
-        out = ()
-    if len(out) != 3 or not all(math.isfinite(x) for x in out):
+    out = coordinates(owner, key, value)
+    if len(out) != 3:
         raise InvalidParameter(owner, key, "3 finite numbers (m)", value)
     return out  # type: ignore[return-value]
+
+
+# m: an obstacle sphere larger than this is no obstacle near a humanoid; MuJoCo cannot build
+# a contact frame against a radius of 1e300 (mju_makeFrame aborts the run).
+MAX_RADIUS = 10.0
 
 
 @dataclass(frozen=True)
@@ -979,10 +984,16 @@ class Sphere:
     def __post_init__(self) -> None:
         for key in ("centre", "velocity", "amplitude"):
             object.__setattr__(self, key, _vector3("sphere", key, getattr(self, key)))
-        object.__setattr__(self, "radius", check_positive("sphere", "radius", self.radius))
-        object.__setattr__(
-            self, "frequency", check_positive("sphere", "frequency", self.frequency, zero=True)
-        )
+        radius = check_positive("sphere", "radius", self.radius)
+        if radius > MAX_RADIUS:
+            raise InvalidParameter("sphere", "radius", f"at most {MAX_RADIUS:g} m", radius)
+        frequency = check_positive("sphere", "frequency", self.frequency, zero=True)
+        if frequency > MAX_FREQUENCY:
+            raise InvalidParameter(
+                "sphere", "frequency", f"at most {MAX_FREQUENCY:g} Hz", frequency
+            )
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "frequency", frequency)
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centre position (m), velocity (m/s), acceleration (m/s²) at time t."""

@@ -215,6 +215,33 @@ BAD_FILES = [
         "tasks[1].lock_offset",
         "margin",
     ),
+    # Finite values past any physical meaning overflow or stall the run after it started.
+    ("\n[world]\nfriction = 1e300\n", "world.friction", "(0, 100]"),
+    (
+        ('frame = "left_ankle_roll_link"', 'frame = "left_ankle_roll_link"\nfriction = 1e300'),
+        "contacts[0].friction",
+        "(0, 100]",
+    ),
+    (_task(SINE.replace("[0.0, 0.01]", "[0.0, 1e300]")), "tasks[0].trajectory.amplitude", "1000"),
+    (_task(SINE.replace("0.5", "1e300")), "tasks[0].trajectory.frequency", "<= 100"),
+    (_task("target = [1e300, 0.0]"), "tasks[0].target", "magnitude at most 1000"),
+    (
+        _task('trajectory = { kind = "waypoints", times = [0, 1], points = [[0, 0], [1e300, 0]] }'),
+        "tasks[0].trajectory.points[1]",
+        "magnitude at most 1000",
+    ),
+    (
+        '\n[[tasks]]\nname = "ball"\nkind = "obstacle"\nframes = ["right_rubber_hand"]\n'
+        "sphere = { centre = [0, 0, 1], radius = 1e300 }\n",
+        "tasks[1].sphere.radius",
+        "at most 10 m",
+    ),
+    (
+        '\n[[tasks]]\nname = "ball"\nkind = "obstacle"\nframes = ["right_rubber_hand"]\n'
+        "sphere = { centre = [1e300, 0, 1], radius = 0.1 }\n",
+        "tasks[1].sphere.centre",
+        "magnitude at most 1000",
+    ),
 ]
 
 
@@ -244,6 +271,8 @@ def test_files_without_motion_tasks_are_refused(tmp_path, text):
     with pytest.raises(ScenarioError) as err:
         load_scenario(_write(tmp_path, head + body))
     assert err.value.key == "tasks" and "motion task" in str(err.value)
+    for kind in ("com", "angular_momentum", "switching_posture", "effort"):  # every motion kind
+        assert kind in str(err.value)
 
 
 def test_unreadable_files_are_scenario_errors(tmp_path):
