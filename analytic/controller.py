@@ -15,9 +15,9 @@ import numpy as np
 
 from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
-from scenarios.errors import InvalidInput
+from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
-from scenarios.robot import Robot
+from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
 
@@ -80,10 +80,11 @@ class NullSpaceController:
         self_collision: Sequence[SelfCollisionPair] = (),
         diagnostics: bool = True,
     ) -> None:
-        if not cond_cutoff > 1.0:
-            raise InvalidInput(f"cond_cutoff must be > 1, got {cond_cutoff}")
-        if not 0.0 < rank_tol < 1.0:
-            raise InvalidInput(f"rank_tol must be in (0, 1), got {rank_tol}")
+        check_robot(robot, "NullSpaceController")
+        if not is_number(cond_cutoff) or not cond_cutoff > 1.0:
+            raise InvalidInput(f"cond_cutoff must be a number > 1, got {cond_cutoff!r}")
+        if not is_number(rank_tol) or not 0.0 < rank_tol < 1.0:
+            raise InvalidInput(f"rank_tol must be a number in (0, 1), got {rank_tol!r}")
         if feasibility not in _FEASIBILITY:
             raise InvalidInput(f"feasibility must be one of {_FEASIBILITY}, got {feasibility!r}")
         if hierarchy not in ("prioritized", "macro"):

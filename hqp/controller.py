@@ -25,17 +25,18 @@ hierarchy modes.
 from __future__ import annotations
 
 import functools
+import numbers
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
 from scenarios.command import HIERARCHIES, Command
-from scenarios.errors import InvalidInput
+from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
-from scenarios.robot import Robot
+from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
@@ -50,7 +51,7 @@ from .layout import Step, StepLayout
 from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
 from .robust import Blocked, solve_robust
-from .solvers import HIERARCHICAL, available_solvers, make_backend
+from .solvers import HIERARCHICAL, make_backend
 
 
 @dataclass
@@ -172,10 +173,32 @@ class HQPOptions:
                 raise InvalidInput(
                     f"HQPOptions.{key} must be one of {valid}, got {getattr(self, key)!r}"
                 )
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "bool" and not isinstance(value, bool | np.bool_):
+                raise InvalidInput(f"HQPOptions.{f.name} must be True or False, got {value!r}")
+            if f.type in ("float", "int") and not is_number(value):
+                raise InvalidInput(f"HQPOptions.{f.name} must be a number, got {value!r}")
+        weights = self.priority_weights
+        if weights is not None and (
+            not isinstance(weights, Mapping)
+            or not all(is_number(w) and np.isfinite(w) and w > 0 for w in weights.values())
+        ):
+            raise InvalidInput(
+                f"HQPOptions.priority_weights must be {{priority: weight > 0}} or None, got "
+                f"{weights!r}"
+            )
+        if self.fallback_solver is not None and not isinstance(self.fallback_solver, str):
+            raise InvalidInput(
+                f"HQPOptions.fallback_solver must be a solver name or None, got "
+                f"{self.fallback_solver!r}"
+            )
         if not 0 < self.cop_scale <= 1:
             raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
-        if self.friction_facets < 3:
-            raise InvalidInput(f"friction_facets must be >= 3, got {self.friction_facets}")
+        if not isinstance(self.friction_facets, numbers.Integral) or self.friction_facets < 3:
+            raise InvalidInput(
+                f"friction_facets must be an integer >= 3, got {self.friction_facets}"
+            )
         for key in (
             "dt",
             "max_deceleration",
@@ -271,7 +294,9 @@ class HQPController:
     ) -> None:
         if on_failure not in ("keep_higher", "raise"):
             raise InvalidInput(f"on_failure must be 'keep_higher' or 'raise', got {on_failure!r}")
-        self.robot = robot
+        if options is not None and not isinstance(options, HQPOptions):
+            raise InvalidInput(f"options must be an HQPOptions, got {type(options).__name__}")
+        self.robot = check_robot(robot, "HQPController")
         self.options = o = options or HQPOptions()
         self.on_failure = on_failure
         self.solver = solver
@@ -283,12 +308,8 @@ class HQPController:
             self.backend = make_backend(solver, solver_settings)
         self.kin = Kinematics(robot)
         fallback = None
-        if (
-            o.fallback_solver
-            and o.fallback_solver != solver
-            and o.fallback_solver in available_solvers()
-        ):
-            fallback = make_backend(o.fallback_solver)
+        if o.fallback_solver and o.fallback_solver != solver:
+            fallback = make_backend(o.fallback_solver)  # an unknown name: SolverNotFound
         self.cascade = Cascade(
             self.backend,
             fallback=fallback,

@@ -17,7 +17,10 @@ from . import convert
 from .builtin import BUILTIN, RobotSpec, SoleSpec
 from .errors import (
     CrossWBCError,
+    InvalidInput,
+    InvalidParameter,
     RobotFilesNotFound,
+    ShapeError,
     UnknownFrame,
     UnknownJoint,
     UnknownPose,
@@ -202,9 +205,25 @@ class Robot:
         self, values: Mapping[str, float], base: np.ndarray | None = None
     ) -> np.ndarray:
         """A joint vector (n) from ``{joint: value}``, other joints from ``base`` (or zero)."""
-        out = np.zeros(self.n) if base is None else np.array(base, dtype=float)
+        out = np.zeros(self.n) if base is None else self.joints_array(base, "base")
         for name, value in values.items():
-            out[self.joint_index(name)] = float(value)
+            index = self.joint_index(name)
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise InvalidParameter(f"robot {self.name!r}", name, "an angle in rad", value)
+            out[index] = float(value)
+        return out
+
+    def joints_array(self, joints: object, what: str = "joints") -> np.ndarray:
+        """``joints`` as a float vector of the actuated joints (n); raises
+        :class:`InvalidInput` (not numbers) or :class:`ShapeError` (another length)."""
+        try:
+            out = np.array(joints, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"{what} must be {self.n} numbers (rad), got {joints!r:.80}"
+            ) from None
+        if out.shape != (self.n,):
+            raise ShapeError(what, (self.n,), out.shape)
         return out
 
     def pose(self, name: str = "stand") -> np.ndarray:
@@ -217,7 +236,7 @@ class Robot:
     def standing_configuration(self, joints: np.ndarray | str = "stand") -> np.ndarray:
         """Full ``q`` (pinocchio) with the given joints, the base upright above the origin and
         placed so that the lowest sole corner touches the floor (z = 0)."""
-        qj = self.pose(joints) if isinstance(joints, str) else np.asarray(joints, dtype=float)
+        qj = self.pose(joints) if isinstance(joints, str) else self.joints_array(joints)
         q = np.concatenate([np.zeros(3), [0.0, 0.0, 0.0, 1.0], qj])
         data = self.pin_model.createData()
         pin.framesForwardKinematics(self.pin_model, data, q)
@@ -233,6 +252,16 @@ class Robot:
         q[:2] = -centre
         q[2] = -lowest
         return q
+
+
+def check_robot(robot: object, what: str) -> Robot:
+    """``robot`` if it is a :class:`Robot`; raises :class:`InvalidInput` naming ``what``
+    needs one."""
+    if not isinstance(robot, Robot):
+        raise InvalidInput(
+            f"{what} needs a scenarios.Robot (scenarios.load_robot), got {type(robot).__name__}"
+        )
+    return robot
 
 
 # ---------------------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import numpy as np
 from .contacts import Contact
 from .errors import InvalidInput, ShapeError, StackMismatch, UnknownNameError
 from .kinematics import Kinematics
-from .robot import Robot
+from .robot import Robot, check_robot
 from .tasks import ConstraintSpec, Task
 
 QUATERNION_TOL = 1e-6  # |‖quaternion‖ − 1| accepted in a state's base orientation
@@ -80,6 +80,28 @@ def check_step_inputs(robot: Robot, state: object, stack: object) -> None:
 Spec = Task | ConstraintSpec
 
 
+def _sequence(what: str, items: object) -> tuple:
+    if isinstance(items, str | bytes) or not isinstance(items, Iterable):
+        raise InvalidInput(f"{what} must be a list, got {type(items).__name__}")
+    return tuple(items)
+
+
+def _bind_contacts(robot: Robot, contacts: object) -> tuple[Contact, ...]:
+    """Contact objects, one per frame, bound to ``robot``."""
+    out = _sequence("contacts", contacts)
+    for contact in out:
+        if not isinstance(contact, Contact):
+            raise InvalidInput(
+                "contacts must be SurfaceContact or PointContact objects, got "
+                + type(contact).__name__
+            )
+    bound = tuple(c.bind(robot) for c in out)
+    frames = [c.frame for c in bound]
+    if len(set(frames)) != len(frames):
+        raise InvalidInput(f"one contact per frame; got {frames}")
+    return bound
+
+
 @dataclass
 class Stack:
     """Tasks by priority, constraint specifications and the contacts in force, bound to one
@@ -108,8 +130,8 @@ class Stack:
     def __init__(
         self, robot: Robot, tasks: Iterable[Spec], contacts: Iterable[Contact] = ()
     ) -> None:
-        self.robot = robot
-        self.tasks = tuple(tasks)
+        self.robot = check_robot(robot, "a Stack")
+        self.tasks = _sequence("tasks", tasks)
         for task in self.tasks:
             if not isinstance(task, Task | ConstraintSpec):
                 raise InvalidInput(
@@ -121,10 +143,7 @@ class Stack:
             raise InvalidInput(f"task names must be unique; repeated: {', '.join(duplicates)}")
         for task in self.tasks:
             task.bind(robot)
-        self.contacts = tuple(c.bind(robot) for c in contacts)
-        frames = [c.frame for c in self.contacts]
-        if len(set(frames)) != len(frames):
-            raise InvalidInput(f"one contact per frame; got {frames}")
+        self.contacts = _bind_contacts(robot, contacts)
         self.pool = self.tasks
         self._sort()
 
@@ -175,7 +194,7 @@ class Stack:
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
         new._equality_levels = self._equality_levels
         new.constraints, new.pool = self.constraints, self.pool
-        new.contacts = tuple(c.bind(self.robot) for c in contacts)
+        new.contacts = _bind_contacts(self.robot, contacts)
         return new
 
     def with_tasks(self, names: Iterable[str]) -> Stack:

@@ -84,6 +84,37 @@ def test_both_controllers_default_to_the_thesis_cutoff():
     assert cutoff == HQPOptions().cond_cutoff == 20.0
 
 
+BAD_CALLS = {
+    "analytic without a robot": lambda g1: NullSpaceController(None),
+    "hqp without a robot": lambda g1: HQPController("g1"),
+    "a cutoff that is no number": lambda g1: NullSpaceController(g1, cond_cutoff="20"),
+    "options that are a dict": lambda g1: HQPController(g1, options={"mode": "strict"}),
+    "an unknown fallback backend": lambda g1: HQPController(
+        g1, options=HQPOptions(fallback_solver="quadprg")
+    ),
+    "a number option that is a string": lambda g1: HQPOptions(dt="0.002"),
+    "a number option that is None": lambda g1: HQPOptions(cop_scale=None),
+    "facets that are no integer": lambda g1: HQPOptions(friction_facets=4.5),
+    "a switch that is a string": lambda g1: HQPOptions(torque_limits="no"),
+    "a negative priority weight": lambda g1: HQPOptions(mode="weighted", priority_weights={1: -1}),
+    "a stack without a robot": lambda g1: sc.Stack(None, [sc.ComTask("c")]),
+    "a stack of None tasks": lambda g1: sc.Stack(g1, None),
+    "a contact that is no Contact": lambda g1: sc.Stack(g1, [sc.ComTask("c")], ["left_foot"]),
+    "a contact friction that is a string": lambda g1: sc.SurfaceContact("f", friction="1"),
+    "joints of the wrong length": lambda g1: g1.standing_configuration(np.zeros(3)),
+    "a joint value that is a string": lambda g1: g1.joint_vector({"left_knee_joint": "a"}),
+    "a scenario that is a number": lambda g1: sc.load_scenario(3),
+}
+
+
+@pytest.mark.parametrize("call", BAD_CALLS.values(), ids=BAD_CALLS)
+def test_constructors_refuse_wrong_types_with_named_errors(g1, call):
+    """Wrong types at the API's entry points are named errors, not AttributeError or a
+    TypeError from deep inside (nor accepted, to fail at the first step)."""
+    with pytest.raises(CrossWBCError):
+        call(g1)
+
+
 @pytest.mark.parametrize("priority", [1.5, 0, -1, True, "1"])
 def test_priorities_are_integers_from_one(priority):
     with pytest.raises(InvalidParameter) as err:
