@@ -183,10 +183,15 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .controllers import parse_controllers
+    from .controllers import check_solver, parse_controllers
     from .render import load_mujoco
 
     controllers = parse_controllers(args.controllers)
+    check_solver(args.solver, controllers)
+    if args.reference is not None and args.mode != "lockstep":
+        raise CrossWBCError(
+            f"--reference {args.reference}: only --mode lockstep has one driving controller"
+        )
     if args.reference is not None and args.reference not in controllers:
         raise CrossWBCError(f"--reference {args.reference} is not among --controllers")
     json_path = _output_file(args.json, "--json", (".json",))
@@ -231,10 +236,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .controllers import parse_controllers
+    from .controllers import check_solver, parse_controllers
     from .render import load_mujoco
 
     (controller,) = parse_controllers([args.controller])
+    check_solver(args.solver, [controller])
     video = _output_file(args.video, "--video", (".mp4", ".gif"))
     load_mujoco()
     scenario = _load(args)

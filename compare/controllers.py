@@ -51,16 +51,17 @@ def _placo(robot: Robot, scenario: Scenario, solver: str | None, variant: str | 
 
 @dataclass(frozen=True)
 class ControllerKind:
-    """A controller of the registry: its factory ``(robot, scenario, solver, variant)`` and
-    the variants it accepts after a colon."""
+    """A controller of the registry: its factory ``(robot, scenario, solver, variant)``, the
+    variants it accepts after a colon, and whether it takes a QP backend (``--solver``)."""
 
     factory: Factory
     variants: tuple[str, ...] = ()
+    takes_solver: bool = False
 
 
 REGISTRY: dict[str, ControllerKind] = {
     "analytic": ControllerKind(_analytic),
-    "hqp": ControllerKind(_hqp, ("strict", "robust")),
+    "hqp": ControllerKind(_hqp, ("strict", "robust"), takes_solver=True),
     "placo": ControllerKind(_placo),
 }
 
@@ -103,6 +104,17 @@ def parse_controllers(names: str | Iterable[str]) -> list[str]:
     if repeated:
         raise InvalidInput(f"controller {repeated[0]!r} is listed twice; name each one once")
     return parsed
+
+
+def check_solver(solver: str | None, controllers: Iterable[str]) -> None:
+    """A ``--solver`` must have a controller that uses it: raises :class:`InvalidInput`
+    otherwise (it would be ignored)."""
+    users = [n for n, kind in REGISTRY.items() if kind.takes_solver]
+    if solver is not None and not any(base_name(c) in users for c in controllers):
+        raise InvalidInput(
+            f"--solver {solver}: only {', '.join(users)} takes a QP backend, and none of the "
+            "controllers is one"
+        )
 
 
 def base_name(name: str) -> str:

@@ -127,6 +127,10 @@ def _bad_files(tmp_path):
         (["bench", "--steps", "-3"], "--steps"),
         (["bench", "--sections", "fast"], "--sections"),
         (["run", "reach_gaze", "--video", "/tmp"], "--video /tmp"),
+        # Flags that would be ignored: no controller takes the backend, no run has a driver.
+        (["compare", "reach_gaze", "--controllers", "analytic", "--solver", "osqp"], "--solver"),
+        (["run", "reach_gaze", "--solver", "gurobi"], "only hqp takes a QP backend"),
+        (["compare", "reach_gaze", "--reference", "hqp"], "only --mode lockstep"),
     ],
 )
 def test_bad_flags_exit_2_with_one_line(capsys, argv, message):
