@@ -292,12 +292,13 @@ def contacts(runs: list[Run]) -> bytes | None:
         sole = run.robot.soles.get(frame)
         if sole is not None:
             (x0, x1), (y0, y1) = sole.x, sole.y
-            ax_c.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1)
+            ax_c.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1, label="sole")
         ax_c.set_aspect("equal", adjustable="datalim")
         ax_c.set_title(f"{frame}: measured CoP in the sole", fontsize=9)
         ax_c.set_xlabel("x [m] (contact frame)")
         ax_c.set_ylabel("y [m]")
-        ax_c.legend(fontsize=6)
+        if ax_c.get_legend_handles_labels()[0]:  # a point contact with no CoP: nothing to name
+            ax_c.legend(fontsize=6)
     return _png(fig)
 
 

@@ -455,3 +455,19 @@ def test_report_panels_have_goals_units_and_legends(monkeypatch, tmp_path):
     assert f"{steps[0]} + {steps[1]}" in text  # the verdict counts per run
     html = (tmp_path / "report.html").read_text()
     assert "κ" in html and "cutoff" in html
+
+
+def test_contact_panels_without_a_measured_cop_draw_without_warnings():
+    """A sole MuJoCo never loads (a run that falls at once) has no measured CoP: its panel is
+    still drawn with the sole's outline, and matplotlib has no empty legend to warn about."""
+    import warnings
+
+    from compare import plots
+
+    (run,) = compare_runs(load_scenario("reach_gaze", duration=0.01), controllers=["analytic"])
+    for frame, wrenches in run.wrench_measured.items():
+        run.wrench_measured[frame] = [np.zeros(6) for _ in wrenches]
+    assert all(c.cop_measured.size == 0 for c in contact_series(run, "analytic"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert plots.contacts([run])
