@@ -144,6 +144,14 @@ class Reduced:
         """Whether level k has anything to solve (reduced equality rows or soft rows)."""
         return bool(self.ranks[k] or self.bound_counts[k])
 
+    def above(self, k: int) -> Reduced:
+        """Only the levels before k (their equality and soft rows)."""
+        ranks = self.ranks.copy()
+        ranks[k:] = 0
+        counts = self.bound_counts.copy()
+        counts[k:] = 0
+        return replace(self, ranks=ranks, bound_counts=counts)
+
     def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""
         level = np.repeat(np.arange(len(self.ranks)), self.bound_counts)

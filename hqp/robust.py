@@ -155,7 +155,8 @@ def solve_robust(
         step: The step (its rows, for the relaxed hierarchy).
         kinds: Each level's kind (only ``"task"`` levels are relaxed).
         solve: ``solve(red) -> result`` with ``result.ok`` and ``result.delta``: one strict
-            hierarchical solve of a reduced hierarchy.
+            hierarchical solve of a reduced hierarchy (possibly of its task levels alone,
+            which is enough to find the blocked level and centre its box).
         finish: ``finish(result, red)`` makes a result exact (the one-call solver's polish);
             blocking is read before it, and the box is centred on the point before it (the
             one-call solver's bias, ``O(rho_soft)``, is far inside the box), so that a
