@@ -44,7 +44,7 @@ from .cascade import Cascade, LevelResult
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
 from .hidaqp import HierarchicalDaqp
-from .hierarchy import Reduced, reduce
+from .hierarchy import Reduced, closed_form, closed_violation, reduce
 from .inequalities import Inequalities
 from .layout import Step, StepLayout
 from .levels import REGULARIZATIONS
@@ -332,14 +332,19 @@ class HQPController:
         layout = self._layout(stack)
         step = layout.fill(kin, self._terms(stack, state.t), state.t)
         o = self.options
-        red = reduce(step, rank_tol=o.rank_tol)
-        if o.fast_path and red.violation() <= o.feasibility_tol:
-            result = StepResult("fast", red.x_closed)
+        # The reduced rows only serve the solvers: computed with the closed form when the
+        # last step needed them (the path changes rarely), else only if this one does.
+        qp_last = self.last is not None and self.last.path != "fast"
+        closed = closed_form(step, rank_tol=o.rank_tol, reduced=qp_last)
+        red = None
+        if o.fast_path and closed_violation(step, closed[0]) <= o.feasibility_tol:
+            result = StepResult("fast", closed[0])
         else:
+            red = reduce(step, rank_tol=o.rank_tol, closed=closed)
             result = self._solve(red, step)
         failure = self._failure(result, step, stack)
         self.last = result
-        return self._command(layout, step, red, result, failure, stack, t_start)
+        return self._command(layout, step, red, closed, result, failure, stack, t_start)
 
     def _terms(self, stack: Stack, t: float):
         terms = []
@@ -499,7 +504,7 @@ class HQPController:
         return result.note
 
     # -- outputs --------------------------------------------------------------------------------
-    def _command(self, layout, step, red, result, failure, stack, t_start) -> Command:
+    def _command(self, layout, step, red, closed, result, failure, stack, t_start) -> Command:
         nv = self.robot.nv
         x = result.x
         qdd = x[:nv].copy()
@@ -519,6 +524,8 @@ class HQPController:
             return Command(tau, qdd, wrenches, [], (), failure, solve_time)
         from .reports import level_reports
 
+        if red is None:  # the fast path: the reports read the reduced hierarchy
+            red = reduce(step, rank_tol=self.options.rank_tol, closed=closed)
         reports, active = level_reports(self, layout, step, red, result, x, failure, stack)
         return Command(tau, qdd, wrenches, reports, active, failure, solve_time)
 

@@ -234,6 +234,7 @@ class Reduced:
                 self.offsets,
                 rank_tol,
                 False,
+                False,
             )[0]
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
         scale = 1e-3 * tol
@@ -244,7 +245,7 @@ class Reduced:
             if soft is not None:
                 E, e = soft.held_rows(E, e)
                 rows, targets, offsets = soft.levels(self)
-            point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False)[0]
+            point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False, False)[0]
             over, under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
             changed = soft.update(point, scale) if soft is not None else False
             if changed is None:
@@ -295,12 +296,33 @@ class Reduced:
         return polished, True
 
 
-def reduce(step: Step, *, rank_tol: float, spectra: bool = False) -> Reduced:
-    """The closed-form pass of a step (see the module docstring); ``spectra`` also fills
-    every level's singular values (diagnostics: :mod:`hqp.reports` asks for them)."""
-    x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = kernels.closed_form(
-        step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra
+def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False):
+    """:func:`hqp.kernels.closed_form` of a step's levels (``reduced``: with the reduced
+    rows, which only :func:`reduce` needs)."""
+    return kernels.closed_form(
+        step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra, reduced
     )
+
+
+def closed_violation(step: Step, x: np.ndarray) -> float:
+    """The largest violation at ``x`` of the step's inequalities, soft rows included
+    (relative, as :meth:`Reduced.violation` of :func:`reduce` at ``x = x_c``): the fast path
+    holds when it is within the feasibility tolerance."""
+    ineq, soft = step.ineq, step.bounds
+    worst = kernels.violation(ineq.C, ineq.lower, ineq.upper, x)
+    if soft.size:
+        worst = max(worst, kernels.violation(soft.C, soft.lower, soft.upper, x))
+    return float(worst)
+
+
+def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -> Reduced:
+    """The closed-form pass of a step (see the module docstring); ``spectra`` also fills
+    every level's singular values (diagnostics: :mod:`hqp.reports` asks for them).
+    ``closed``: the step's :func:`closed_form` when already computed with its reduced rows
+    (without spectra)."""
+    if closed is None or spectra or closed[4].shape[0] != step.A.shape[0]:
+        closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
+    x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = closed
     soft = step.bounds
     if soft.size:
         GB, lo, up, worst = kernels.shift_inequalities(soft.C, soft.lower, soft.upper, x, B0)

@@ -308,7 +308,7 @@ def equality_elimination(E, e, rank_tol):
 
 
 @njit(cache=True, error_model="numpy")
-def closed_form(E, e, A, b, offsets, rank_tol, spectra):
+def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced):
     """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
     ``E x = e``, in closed form (no inequality).
 
@@ -318,12 +318,15 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
         offsets: level row ranges (L + 1 ints).
         rank_tol: a level's singular values ≤ ``rank_tol·‖A_k‖_F`` count as zero.
         spectra: also return every level's singular values (diagnostics).
+        reduced: also return the reduced rows (only the solvers need them; the fast path,
+            whose ``x`` satisfies every inequality, does not).
 
     Returns:
         ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0)``: the solution
-        ``x = x₀ + B₀ w``; ``red`` (M × n₀): per level, its first ``ranks[i]`` rows hold the
-        reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv`` (M): per level its singular
-        values in the null space above (descending, zero-padded; only with ``spectra``).
+        ``x = x₀ + B₀ w``; ``red`` (M × n₀, 0 × n₀ without ``reduced``): per level, its first
+        ``ranks[i]`` rows hold the reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv``
+        (M): per level its singular values in the null space above (descending, zero-padded;
+        only with ``spectra``).
     """
     x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
     n0 = B0.shape[1]
@@ -333,7 +336,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
     r0 = b - A @ x0
     w = np.zeros(n0)
     W = np.eye(n0)
-    red = np.zeros((M, n0))
+    red = np.zeros((M if reduced else 0, n0))
     ranks = np.zeros(nl, dtype=np.int64)
     thresholds = np.zeros(nl)
     sv = np.zeros(M)
@@ -357,7 +360,8 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
         Zk, Zn = _row_space(Zf, tau, certified, k, r)
         res = Q.T @ (r0[lo:hi] - Gk @ w)
         w = w + W @ (Zk @ _tri_solve(T, res, lower))
-        red[lo : lo + k] = Q.T @ Gk
+        if reduced:
+            red[lo : lo + k] = Q.T @ Gk
         W = W @ Zn
     if W.shape[1] > 0:  # what no level decides: the least-norm x (x₀ ⊥ range(B₀))
         w = w - W @ (W.T @ w)
@@ -416,6 +420,25 @@ def _chol_solve(L, Y):
 
 
 @njit(cache=True, error_model="numpy")
+def _worst(y, lower, upper):
+    """The largest violation of ``l ≤ y ≤ u`` scaled by ``1 + |bound|`` (−inf without
+    rows)."""
+    worst = -np.inf
+    for i in range(y.shape[0]):
+        if np.isfinite(upper[i]):
+            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
+        if np.isfinite(lower[i]):
+            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
+def violation(C, lower, upper, x):
+    """The largest violation of ``l ≤ C x ≤ u`` at ``x`` (as :func:`shift_inequalities`)."""
+    return _worst(C @ x, lower, upper)
+
+
+@njit(cache=True, error_model="numpy")
 def shift_inequalities(C, lower, upper, x, B0):
     """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
     ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
@@ -424,15 +447,10 @@ def shift_inequalities(C, lower, upper, x, B0):
     m = C.shape[0]
     lo = np.empty(m)
     up = np.empty(m)
-    worst = -np.inf
     for i in range(m):
         lo[i] = lower[i] - y[i]
         up[i] = upper[i] - y[i]
-        if np.isfinite(upper[i]):
-            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
-        if np.isfinite(lower[i]):
-            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
-    return C @ B0, lo, up, worst
+    return C @ B0, lo, up, _worst(y, lower, upper)
 
 
 @njit(cache=True, error_model="numpy")
@@ -526,7 +544,8 @@ def warm_up() -> None:
     b = rng.standard_normal(4)
     offsets = np.array([0, 2, 4], dtype=np.int64)
     for spectra in (False, True):
-        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra)
+        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True)
+    closed_form(E, b[:2], A, b, offsets, 1e-9, False, False)
     M = np.eye(3) * 2.0
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))
