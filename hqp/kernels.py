@@ -535,6 +535,47 @@ def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations
         src += counts[e]
 
 
+@njit(cache=True, error_model="numpy")
+def dynamics_rows(M, h, K, Jc, dc, E, e, T, t0):
+    """Level 0's equalities and the torque map of :mod:`hqp.layout` in place (dissertation
+    eq. 2.1–2.4 with ``τ`` eliminated): ``E = [M_u −K_uᵀ; J_c 0]``, ``e = [−h_u; −J̇_c v]``,
+    ``T = [M_a −K_aᵀ]``, ``t0 = h_a`` (u: the 6 unactuated rows, a: the actuated ones).
+    """
+    nv = M.shape[0]
+    ny = K.shape[0]
+    ms = Jc.shape[0]
+    for i in range(6):
+        for j in range(nv):
+            E[i, j] = M[i, j]
+        for j in range(ny):
+            E[i, nv + j] = -K[j, i]
+        e[i] = -h[i]
+    for i in range(ms):
+        for j in range(nv):
+            E[6 + i, j] = Jc[i, j]
+        e[6 + i] = -dc[i]
+    for i in range(nv - 6):
+        for j in range(nv):
+            T[i, j] = M[6 + i, j]
+        for j in range(ny):
+            T[i, nv + j] = -K[j, 6 + i]
+        t0[i] = h[6 + i]
+
+
+@njit(cache=True, error_model="numpy")
+def gauss_rows(L, qdd_passive, A, b):
+    """The Gauss level of :mod:`hqp.levels` in place: ``A = [Lᵀ 0]``, ``b = Lᵀ q̈_p``
+    (``M = L Lᵀ``; b by BLAS, as NumPy's product)."""
+    nv = L.shape[0]
+    nx = A.shape[1]
+    b[:] = L.T @ qdd_passive
+    for i in range(nv):
+        for j in range(nv):
+            A[i, j] = L[j, i]
+        for j in range(nv, nx):
+            A[i, j] = 0.0
+
+
 def warm_up() -> None:
     """Call every kernel once on a small problem: numba loads (or compiles) them here, not
     inside the first control step (a cache load is ~60 ms; a first compile, seconds)."""
@@ -572,6 +613,10 @@ def warm_up() -> None:
         np.zeros(6),
         1e30,
     )
+    M7, h7, J7 = np.eye(7), np.ones(7), np.ones((1, 7))
+    E7, T7 = np.zeros((7, 8)), np.zeros((1, 8))
+    dynamics_rows(M7, h7, J7, J7, np.zeros(1), E7, np.zeros(7), T7, np.zeros(1))
+    gauss_rows(np.eye(3), np.ones(3), np.zeros((3, 4)), np.zeros(3))
     R = np.eye(3).reshape(1, 3, 3)
     idx = np.zeros(1, dtype=np.int64)
     rotate_contact_rows(

@@ -189,6 +189,14 @@ class StepLayout:
         self._b = np.zeros(int(self.offsets[-1]))
         self._Jc = np.zeros((ms, nv))
         self._dc = np.zeros(ms)
+        self._t0 = np.zeros(n)
+        self._scales = self._level_scales(len(levels))
+        self._task_rows = self._task_views(levels)
+        self._reg_views = []
+        row = self._task_end
+        for kind, rows in zip(REGULARIZATIONS[options.regularization], self._reg_rows, strict=True):
+            self._reg_views.append((kind, self._A[row : row + rows], self._b[row : row + rows]))
+            row += rows
 
     # -- structure ----------------------------------------------------------------------------
     def _blocks(self, contacts) -> list[ContactBlock]:
@@ -261,6 +269,33 @@ class StepLayout:
             ]
         return shapes + regs
 
+    def _level_scales(self, count: int) -> list[float]:
+        """Per task level, the factor of its weights: the priority weight in the weighted
+        mode (``10^(-2 i)`` unless given), else 1."""
+        o = self.options
+        if o.mode != "weighted":
+            return [1.0] * count
+        pw = dict(o.priority_weights or {})
+        return [
+            pw.get(shape.priority, 10.0 ** (-2 * i)) for i, shape in enumerate(self._task_shapes)
+        ]
+
+    def _task_views(self, levels) -> list[tuple[int, int, float, np.ndarray, np.ndarray]]:
+        """``(level, index, √(w·scale), A rows, b rows)`` of each task with objective rows:
+        fixed views of ``A[:, :nv]`` and ``b`` (the force columns of task rows stay 0)."""
+        out = []
+        row = 0
+        for i, ((_, tasks), scale) in enumerate(zip(levels, self._scales, strict=True)):
+            for j, task in enumerate(tasks):
+                if task.is_bound:
+                    continue
+                rows = slice(row, row + task.dim)
+                sw = np.sqrt(task.weight * scale)
+                out.append((i, j, sw, self._A[rows, : self.nv], self._b[rows]))
+                row += task.dim
+        self._task_end = row  # the regularization rows follow
+        return out
+
     def _regularization_shapes(self) -> list[tuple[str, int]]:
         rows = {"gauss": self.nv, "tau": self.n, "tau_weighted": self.n, "qdd": self.nv}
         rows["force"] = self.nx - self.nv
@@ -301,7 +336,7 @@ class StepLayout:
             self.blocks,
             rotations,
             self._T,
-            self._T_offset,
+            self._t0,
             self.scale,
             np.array(rotations) if rotations else np.zeros((0, 3, 3)),
         )
@@ -315,7 +350,7 @@ class StepLayout:
             self._e,
             ineq,
             self._T,
-            self._T_offset,
+            self._t0,
             self._A,
             self._b,
             self.offsets,
@@ -360,60 +395,38 @@ class StepLayout:
         return rotations, corners
 
     def _dynamics(self, kin: Kinematics) -> None:
-        nv, K = self.nv, self._K
-        M, h = kin.M, kin.h
-        E, e, T = self._E, self._e, self._T
-        E[:6, :nv] = M[:6]
-        E[:6, nv:] = -K[:, :6].T
-        E[6:, :nv] = self._Jc
-        e[:6] = -h[:6]
-        e[6:] = -self._dc
-        T[:, :nv] = M[6:]
-        T[:, nv:] = -K[:, 6:].T
-        self._T_offset = h[6:].copy()
+        kernels.dynamics_rows(
+            kin.M, kin.h, self._K, self._Jc, self._dc, self._E, self._e, self._T, self._t0
+        )
 
     def _objectives(self, kin: Kinematics, terms) -> None:
         """Rows of the task levels, then of the regularization levels."""
         o = self.options
-        nv = self.nv
-        A, b = self._A, self._b
         weighted = o.mode == "weighted"
-        pw = dict(o.priority_weights or {})
-        row = 0
-        scales = [
-            pw.get(shape.priority, 10.0 ** (-2 * i)) if weighted else 1.0
-            for i, shape in enumerate(self._task_shapes)
-        ]
         if self.bounds.rows:
-            self.bounds.fill(terms, scales)
-        for shape, level_terms, scale in zip(self._task_shapes, terms, scales, strict=True):
-            for term, weight in zip(level_terms, shape.weights, strict=True):
-                if term.is_bound:
-                    continue
-                d = term.dim
-                sw = np.sqrt(weight * scale)
-                A[row : row + d, :nv] = sw * term.J
-                A[row : row + d, nv:] = 0.0
-                b[row : row + d] = sw * (term.a_ref - term.drift)
-                row += d
+            self.bounds.fill(terms, self._scales)
+        for i, j, sw, J, target in self._task_rows:
+            term = terms[i][j]
+            np.multiply(term.J, sw, out=J)
+            np.subtract(term.a_ref, term.drift, out=target)
+            target *= sw
         L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
         if not ok:
             np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
         reg_scale = o.regularization_weight if weighted else 1.0
-        for kind, rows in zip(REGULARIZATIONS[o.regularization], self._reg_rows, strict=True):
+        for kind, A, b in self._reg_views:
             fill_regularization(
                 kind,
-                A[row : row + rows],
-                b[row : row + rows],
-                nv,
+                A,
+                b,
+                self.nv,
                 L=L,
                 qdd_passive=qdd_passive,
                 T=self._T,
-                t0=self._T_offset,
+                t0=self._t0,
                 tau_max=self.robot.effort_limit,
                 scale=reg_scale,
             )
-            row += rows
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

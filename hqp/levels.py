@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
+
 REGULARIZATIONS = {
     "gauss_then_tau": ("gauss", "tau"),
     "qdd": ("qdd", "tau"),
@@ -69,13 +71,12 @@ def fill_regularization(
     level (see the module docstring); ``scale`` multiplies its weight (the weighted mode)."""
     sw = np.sqrt(scale)
     if kind == "gauss":
-        A[:, :nv] = L.T
-        A[:, nv:] = 0.0
-        b[:] = L.T @ qdd_passive
-    elif kind in ("tau", "tau_weighted"):
-        w = np.ones(T.shape[0])
-        if kind == "tau_weighted":
-            w = 1.0 / np.where(np.isfinite(tau_max) & (tau_max > 0), tau_max, 1.0)
+        kernels.gauss_rows(L, qdd_passive, A, b)
+    elif kind == "tau":
+        A[:] = T
+        np.negative(t0, out=b)
+    elif kind == "tau_weighted":
+        w = 1.0 / np.where(np.isfinite(tau_max) & (tau_max > 0), tau_max, 1.0)
         A[:] = w[:, None] * T
         b[:] = -w * t0
     elif kind == "qdd":

@@ -67,3 +67,63 @@ def test_the_fast_path_reads_the_closed_form_without_reducing(g1):
     again = reduce(step, rank_tol=1e-9, closed=closed_form(step, rank_tol=1e-9, reduced=True))
     assert np.array_equal(again.rows, red.rows)
     assert np.array_equal(again.ineq.C, red.ineq.C)
+
+
+def test_dynamics_rows_are_the_blocks_of_level_zero():
+    rng = np.random.default_rng(2)
+    nv, ny, ms = 9, 5, 4
+    M, h = rng.standard_normal((nv, nv)), rng.standard_normal(nv)
+    K, Jc, dc = (
+        rng.standard_normal((ny, nv)),
+        rng.standard_normal((ms, nv)),
+        rng.standard_normal(ms),
+    )
+    E, e = np.full((6 + ms, nv + ny), 7.0), np.zeros(6 + ms)
+    E[6:, nv:] = 0.0  # never written: the contact rows have no force columns
+    T, t0 = np.zeros((nv - 6, nv + ny)), np.zeros(nv - 6)
+    kernels.dynamics_rows(M, h, K, Jc, dc, E, e, T, t0)
+    assert np.array_equal(E[:6], np.hstack([M[:6], -K[:, :6].T]))
+    assert np.array_equal(E[6:], np.hstack([Jc, np.zeros((ms, ny))]))
+    assert np.array_equal(e, np.concatenate([-h[:6], -dc]))
+    assert np.array_equal(T, np.hstack([M[6:], -K[:, 6:].T]))
+    assert np.array_equal(t0, h[6:])
+
+
+def test_gauss_rows_are_the_transposed_factor_and_the_passive_target():
+    rng = np.random.default_rng(3)
+    nv, nx = 8, 11
+    X = rng.standard_normal((nv, nv))
+    L = np.linalg.cholesky(X @ X.T + nv * np.eye(nv))
+    qp = rng.standard_normal(nv)
+    A, b = np.full((nv, nx), 3.0), np.zeros(nv)
+    kernels.gauss_rows(L, qp, A, b)
+    assert np.array_equal(A, np.hstack([L.T, np.zeros((nv, nx - nv))]))
+    assert np.allclose(b, L.T @ qp, rtol=0, atol=1e-14)
+
+
+def test_passive_motion_reports_an_indefinite_inertia_instead_of_nan():
+    M = -np.eye(7)
+    L, qdd, ok = kernels.passive_motion(M, np.ones(7), np.ones((1, 7)), np.zeros(1))
+    assert not ok
+    assert np.all(np.isfinite(L)) and np.all(np.isfinite(qdd))
+
+
+def test_the_filled_rows_are_their_numpy_definitions(g1):
+    step = _step(g1)
+    nv = g1.nv
+    row = 0
+    for shape, terms in zip(step.task_levels, step.terms, strict=True):
+        for term, weight in zip(terms, shape.weights, strict=True):
+            d = term.dim
+            sw = np.sqrt(weight)
+            assert np.array_equal(step.A[row : row + d, :nv], sw * term.J)
+            assert not step.A[row : row + d, nv:].any()
+            assert np.array_equal(step.b[row : row + d], sw * (term.a_ref - term.drift))
+            row += d
+    gauss = slice(row, row + nv)
+    M = step.E[:6, :nv]
+    L = step.A[gauss, :nv].T
+    assert np.allclose((L @ L.T)[:6], M, rtol=0, atol=1e-12)
+    tau = slice(row + nv, row + nv + g1.n)
+    assert np.array_equal(step.A[tau], step.T)
+    assert np.array_equal(step.b[tau], -step.t0)
