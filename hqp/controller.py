@@ -25,6 +25,7 @@ hierarchy modes.
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -300,6 +301,7 @@ class HQPController:
         self._tau_max = np.where(
             np.isfinite(robot.effort_limit) & (robot.effort_limit > 0), robot.effort_limit, np.inf
         )
+        self._tau_min = -self._tau_max
         self.last: StepResult | None = None
         self._layouts: dict = {}
         self._bound: tuple[Stack, StepLayout] | None = None
@@ -330,7 +332,12 @@ class HQPController:
         kin = self.kin
         kin.update(state.q, state.v)
         layout = self._layout(stack)
-        step = layout.fill(kin, self._terms(stack, state.t), state.t)
+        terms = self._terms(stack, state.t)
+        step = layout.fill(kin, terms, state.t)
+        if not layout.objectives_finite():  # which task: InvalidInput names it
+            for (_, tasks), level in zip(stack.levels, terms, strict=True):
+                for task, term in zip(tasks, level, strict=True):
+                    _check_term(task.name, term, state.t)
         o = self.options
         # The reduced rows only serve the solvers: computed with the closed form when the
         # last step needed them (the path changes rarely), else only if this one does.
@@ -347,16 +354,14 @@ class HQPController:
         return self._command(layout, step, red, closed, result, failure, stack, t_start)
 
     def _terms(self, stack: Stack, t: float):
+        """The stack's task terms per level; a bound task's are checked here, the others
+        once for all in their objective rows (:meth:`StepLayout.objectives_finite`)."""
         terms = []
         for _, tasks in stack.levels:
             level = []
             for task in tasks:
                 term = task.evaluate(self.kin, t)
-                if not (
-                    np.isfinite(term.a_ref).all()
-                    and np.isfinite(term.J).all()
-                    and np.isfinite(term.drift).all()
-                ):
+                if term.is_bound:
                     _check_term(task.name, term, t)
                 level.append(term)
             terms.append(tuple(level))
@@ -512,8 +517,8 @@ class HQPController:
         if self.options.torque_limits or result.path == "fallback":
             # The bounds hold to the solvers' tolerances: clip that residue (and, after a
             # level-0 failure, whatever the equality-only fallback asks beyond the limits).
-            tau = np.clip(tau, -self._tau_max, self._tau_max)
-        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qdd))):
+            np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
+        if not (math.isfinite(tau.sum() + qdd.sum()) or _finite(tau, qdd)):  # sum: one test
             failure = (failure + "; " if failure else "") + "non-finite solution replaced by zero"
             tau = np.zeros(self.robot.n)
             qdd = np.zeros(nv)
@@ -550,6 +555,11 @@ def _warm_up() -> None:
     """The compiled kernels, loaded once per process before the first control step."""
     kernels.warm_up()
     joint_bounds_warm_up()
+
+
+def _finite(*arrays: np.ndarray) -> bool:
+    """Whether every entry is finite (a sum overflowing to inf is no proof of the contrary)."""
+    return all(np.isfinite(a).all() for a in arrays)
 
 
 def _check_term(name: str, term, t: float) -> None:

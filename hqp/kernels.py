@@ -576,6 +576,18 @@ def gauss_rows(L, qdd_passive, A, b):
             A[i, j] = 0.0
 
 
+@njit(cache=True, error_model="numpy")
+def finite_rows(A, b, rows):
+    """Whether the first ``rows`` rows of ``A`` and entries of ``b`` are all finite."""
+    for i in range(rows):
+        if not np.isfinite(b[i]):
+            return False
+        for v in A[i]:
+            if not np.isfinite(v):
+                return False
+    return True
+
+
 def warm_up() -> None:
     """Call every kernel once on a small problem: numba loads (or compiles) them here, not
     inside the first control step (a cache load is ~60 ms; a first compile, seconds)."""
@@ -617,6 +629,7 @@ def warm_up() -> None:
     E7, T7 = np.zeros((7, 8)), np.zeros((1, 8))
     dynamics_rows(M7, h7, J7, J7, np.zeros(1), E7, np.zeros(7), T7, np.zeros(1))
     gauss_rows(np.eye(3), np.ones(3), np.zeros((3, 4)), np.zeros(3))
+    finite_rows(E7, np.zeros(7), 7)
     R = np.eye(3).reshape(1, 3, 3)
     idx = np.zeros(1, dtype=np.int64)
     rotate_contact_rows(

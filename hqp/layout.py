@@ -366,6 +366,12 @@ class StepLayout:
             corners,
         )
 
+    def objectives_finite(self) -> bool:
+        """Whether the tasks' objective rows of the last fill are finite — then so are the
+        tasks' J, a_ref and J̇v they are made of (``√w J``, ``√w (a_ref − J̇v)`` with
+        ``w > 0``); False also when a product overflowed (the caller checks the terms)."""
+        return kernels.finite_rows(self._A, self._b, self._task_end)
+
     def _contacts(self, kin: Kinematics):
         """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y)."""
         s, nv = self.scale, self.nv

@@ -127,3 +127,16 @@ def test_the_filled_rows_are_their_numpy_definitions(g1):
     tau = slice(row + nv, row + nv + g1.n)
     assert np.array_equal(step.A[tau], step.T)
     assert np.array_equal(step.b[tau], -step.t0)
+
+
+def test_finite_rows_reads_only_the_rows_asked():
+    A, b = np.ones((4, 3)), np.ones(4)
+    assert kernels.finite_rows(A, b, 4)
+    for bad in (np.nan, np.inf, -np.inf):
+        A2, b2 = A.copy(), b.copy()
+        A2[2, 1] = bad
+        assert not kernels.finite_rows(A2, b, 4)
+        assert kernels.finite_rows(A2, b, 2)  # rows 2… are not the tasks'
+        b2[3] = bad
+        assert not kernels.finite_rows(A, b2, 4)
+        assert kernels.finite_rows(A, b2, 3) == bool(np.isfinite(A[:3]).all())
