@@ -235,6 +235,8 @@ class Reduced:
                 rank_tol,
                 False,
                 False,
+                -1,
+                0,
             )[0]
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
         scale = 1e-3 * tol
@@ -245,7 +247,9 @@ class Reduced:
             if soft is not None:
                 E, e = soft.held_rows(E, e)
                 rows, targets, offsets = soft.levels(self)
-            point = kernels.closed_form(E, e, rows, targets, offsets, rank_tol, False, False)[0]
+            point = kernels.closed_form(
+                E, e, rows, targets, offsets, rank_tol, False, False, -1, 0
+            )[0]
             over, under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
             changed = soft.update(point, scale) if soft is not None else False
             if changed is None:
@@ -298,10 +302,30 @@ class Reduced:
 
 def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False):
     """:func:`hqp.kernels.closed_form` of a step's levels (``reduced``: with the reduced
-    rows, which only :func:`reduce` needs)."""
-    return kernels.closed_form(
-        step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra, reduced
+    rows, which only :func:`reduce` needs). A level the step left unfilled (its Gauss
+    level, :attr:`Step.pending`) is certified of rank 0 without its rows, or filled and the
+    closed form run again — the same ``x`` either way. With ``reduced`` or ``spectra``
+    (:func:`reduce` will want every level's rows) it is filled first."""
+    if spectra or reduced:
+        step.complete()
+    out = kernels.closed_form(
+        step.E,
+        step.e,
+        step.A,
+        step.b,
+        step.offsets,
+        rank_tol,
+        spectra,
+        reduced,
+        step.pending,
+        step.pending_columns,
     )
+    if out[-1] == 2:
+        step.complete()
+        out = kernels.closed_form(
+            step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra, reduced, -1, 0
+        )
+    return out
 
 
 def closed_violation(step: Step, x: np.ndarray) -> float:
@@ -318,11 +342,12 @@ def closed_violation(step: Step, x: np.ndarray) -> float:
 def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -> Reduced:
     """The closed-form pass of a step (see the module docstring); ``spectra`` also fills
     every level's singular values (diagnostics: :mod:`hqp.reports` asks for them).
-    ``closed``: the step's :func:`closed_form` when already computed with its reduced rows
-    (without spectra)."""
-    if closed is None or spectra or closed[4].shape[0] != step.A.shape[0]:
+    ``closed``: the step's :func:`closed_form` when already computed, reused when it holds
+    the reduced rows and every level's threshold (without spectra)."""
+    step.complete()  # the solvers and the reports read every level's rows
+    if closed is None or spectra or closed[-1] != 0 or closed[4].shape[0] != step.A.shape[0]:
         closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
-    x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0 = closed
+    x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
     soft = step.bounds
     if soft.size:
         GB, lo, up, worst = kernels.shift_inequalities(soft.C, soft.lower, soft.upper, x, B0)

@@ -308,7 +308,7 @@ def equality_elimination(E, e, rank_tol):
 
 
 @njit(cache=True, error_model="numpy")
-def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced):
+def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols):
     """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
     ``E x = e``, in closed form (no inequality).
 
@@ -320,13 +320,23 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced):
         spectra: also return every level's singular values (diagnostics).
         reduced: also return the reduced rows (only the solvers need them; the fast path,
             whose ``x`` satisfies every inequality, does not).
+        implied: a level whose rows are not filled (−1: none), of the form ``[Lᵀ 0]`` with L
+            square and nonsingular on the first ``ncols`` columns (the Gauss level,
+            :mod:`hqp.levels`). It has rank 0 when ``‖N‖_F ≤ rank_tol/(2·10)`` with
+            ``N = B₀[:ncols] W`` the q̈ part of the null space above: then
+            ``‖Lᵀ N‖_F ≤ ‖L‖₂ ‖N‖_F ≤ ‖A_k‖_F ‖N‖_F`` is below half the drop of the rank
+            decision (``threshold/10``, :func:`_decompose`), which would find rank 0 — so
+            its rows are not needed, nor is M factored for them.
 
     Returns:
-        ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0)``: the solution
+        ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state)``: the solution
         ``x = x₀ + B₀ w``; ``red`` (M × n₀, 0 × n₀ without ``reduced``): per level, its first
         ``ranks[i]`` rows hold the reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv``
         (M): per level its singular values in the null space above (descending, zero-padded;
-        only with ``spectra``).
+        only with ``spectra``). ``state`` 0: every level decomposed; 1: the ``implied``
+        level certified of rank 0 (everything else as with its rows; its threshold is
+        left 0); 2: the ``implied`` level may have rank > 0 — the rest is incomplete, call
+        again with its rows filled and ``implied = −1``.
     """
     x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
     n0 = B0.shape[1]
@@ -340,11 +350,18 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced):
     ranks = np.zeros(nl, dtype=np.int64)
     thresholds = np.zeros(nl)
     sv = np.zeros(M)
+    state = 0
     for lv in range(nl):
         lo, hi = offsets[lv], offsets[lv + 1]
         r = W.shape[1]
         if hi == lo or r == 0:
             continue
+        if lv == implied:
+            if 2.0 * _fro(np.ascontiguousarray(B0[:ncols]) @ W) <= rank_tol / _MARGIN:
+                state = 1
+                continue
+            state = 2
+            break
         Gk = np.ascontiguousarray(G[lo:hi])
         thr = rank_tol * max(_fro(A[lo:hi]), 1e-300)
         thresholds[lv] = thr
@@ -363,9 +380,9 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced):
         if reduced:
             red[lo : lo + k] = Q.T @ Gk
         W = W @ Zn
-    if W.shape[1] > 0:  # what no level decides: the least-norm x (x₀ ⊥ range(B₀))
+    if W.shape[1] > 0 and state != 2:  # what no level decides: the least-norm x (x₀ ⊥ B₀)
         w = w - W @ (W.T @ w)
-    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0
+    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
 
 
 @njit(cache=True, error_model="numpy")
@@ -597,8 +614,8 @@ def warm_up() -> None:
     b = rng.standard_normal(4)
     offsets = np.array([0, 2, 4], dtype=np.int64)
     for spectra in (False, True):
-        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True)
-    closed_form(E, b[:2], A, b, offsets, 1e-9, False, False)
+        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True, -1, 0)
+    closed_form(E, b[:2], A, b, offsets, 1e-9, False, False, 1, 3)
     M = np.eye(3) * 2.0
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))

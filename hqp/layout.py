@@ -28,7 +28,8 @@ the step; :meth:`StepLayout.fill` writes this step's numbers into them in place.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,6 +109,11 @@ class Step:
         rotations: Each contact frame's rotation.
         corners: Per corner-model contact, its corners relative to the frame origin
             (world-aligned, 4 × 3); None for the others.
+        pending: The level whose rows are not filled yet (−1: none): the Gauss level,
+            ``[Lᵀ 0]`` on the first ``pending_columns`` columns, which needs M factored and
+            the passive motion, and often has rank 0 in the null space of the tasks
+            (:func:`hqp.kernels.closed_form` certifies it without them); :meth:`complete`
+            fills it.
     """
 
     E: np.ndarray
@@ -128,10 +134,19 @@ class Step:
     dc: np.ndarray
     rotations: list[np.ndarray]
     corners: list[np.ndarray | None]
+    pending: int = -1
+    pending_columns: int = 0
+    fill_pending: Callable[[], None] | None = None
 
     @property
     def nx(self) -> int:
         return self.E.shape[1]
+
+    def complete(self) -> None:
+        """Fill the pending level's rows (see ``pending``)."""
+        if self.pending >= 0 and self.fill_pending is not None:
+            self.fill_pending()
+        self.pending = -1
 
 
 class StepLayout:
@@ -193,9 +208,13 @@ class StepLayout:
         self._scales = self._level_scales(len(levels))
         self._task_rows = self._task_views(levels)
         self._reg_views = []
+        self._gauss_view = None  # the Gauss level, filled on demand (strict mode)
         row = self._task_end
         for kind, rows in zip(REGULARIZATIONS[options.regularization], self._reg_rows, strict=True):
             self._reg_views.append((kind, self._A[row : row + rows], self._b[row : row + rows]))
+            if kind == "gauss" and options.mode != "weighted":
+                self._gauss_view = self._reg_views[-1]
+                self._gauss_level = len(self._task_shapes) + len(self._reg_views) - 1
             row += rows
 
     # -- structure ----------------------------------------------------------------------------
@@ -345,6 +364,7 @@ class StepLayout:
             family.fill(step, C[rows], lower[rows], upper[rows])
         self._objectives(kin, terms)
         ineq = Inequalities(C, lower, upper, self.names, self.groups)
+        pending = self._gauss_level if self._gauss_view is not None else -1
         return Step(
             self._E,
             self._e,
@@ -364,6 +384,9 @@ class StepLayout:
             self._dc,
             rotations,
             corners,
+            pending,
+            self.nv,
+            functools.partial(self._fill_gauss, kin) if pending >= 0 else None,
         )
 
     def objectives_finite(self) -> bool:
@@ -407,8 +430,6 @@ class StepLayout:
 
     def _objectives(self, kin: Kinematics, terms) -> None:
         """Rows of the task levels, then of the regularization levels."""
-        o = self.options
-        weighted = o.mode == "weighted"
         if self.bounds.rows:
             self.bounds.fill(terms, self._scales)
         for i, j, sw, J, target in self._task_rows:
@@ -416,23 +437,36 @@ class StepLayout:
             np.multiply(term.J, sw, out=J)
             np.subtract(term.a_ref, term.drift, out=target)
             target *= sw
-        L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
-        if not ok:
-            np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
-        reg_scale = o.regularization_weight if weighted else 1.0
         for kind, A, b in self._reg_views:
-            fill_regularization(
-                kind,
-                A,
-                b,
-                self.nv,
-                L=L,
-                qdd_passive=qdd_passive,
-                T=self._T,
-                t0=self._t0,
-                tau_max=self.robot.effort_limit,
-                scale=reg_scale,
-            )
+            if kind != "gauss":
+                self._fill_regularization(kind, A, b)
+        if self._gauss_view is None:
+            self._fill_gauss(kin)
+
+    def _fill_regularization(self, kind, A, b, L=None, qdd_passive=None) -> None:
+        weighted = self.options.mode == "weighted"
+        fill_regularization(
+            kind,
+            A,
+            b,
+            self.nv,
+            L=L,
+            qdd_passive=qdd_passive,
+            T=self._T,
+            t0=self._t0,
+            tau_max=self.robot.effort_limit,
+            scale=self.options.regularization_weight if weighted else 1.0,
+        )
+
+    def _fill_gauss(self, kin: Kinematics) -> None:
+        """The Gauss level's rows (M factored, the passive motion): in ``fill`` in the
+        weighted mode, else on demand (:attr:`Step.pending`)."""
+        for kind, A, b in self._reg_views:
+            if kind == "gauss":
+                L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
+                if not ok:
+                    np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
+                self._fill_regularization(kind, A, b, L, qdd_passive)
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

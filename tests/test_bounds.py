@@ -332,6 +332,9 @@ def _reduced(E, e, C0, l0, u0, levels):
             names(G.shape[0], "soft"),
         ),
         bound_offsets=bound_offsets,
+        pending=-1,  # every level's rows are filled
+        pending_columns=0,
+        complete=lambda: None,
     )
     return reduce(step, rank_tol=1e-9)
 

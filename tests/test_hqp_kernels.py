@@ -110,6 +110,7 @@ def test_passive_motion_reports_an_indefinite_inertia_instead_of_nan():
 
 def test_the_filled_rows_are_their_numpy_definitions(g1):
     step = _step(g1)
+    step.complete()  # the Gauss rows are filled on demand
     nv = g1.nv
     row = 0
     for shape, terms in zip(step.task_levels, step.terms, strict=True):
@@ -140,3 +141,42 @@ def test_finite_rows_reads_only_the_rows_asked():
         b2[3] = bad
         assert not kernels.finite_rows(A, b2, 4)
         assert kernels.finite_rows(A, b2, 3) == bool(np.isfinite(A[:3]).all())
+
+
+def _closed(step, implied, ncols, reduced=False):
+    return kernels.closed_form(
+        step.E, step.e, step.A, step.b, step.offsets, 1e-9, False, reduced, implied, ncols
+    )
+
+
+def test_an_implied_gauss_level_is_certified_without_its_rows(g1):
+    step = _step(g1)  # contacts and a full posture: q̈ is decided above the Gauss level
+    level = step.pending
+    assert level >= 0
+    lean = _closed(step, level, g1.nv)
+    assert lean[-1] == 1
+    step.complete()
+    full = _closed(step, -1, 0)
+    assert full[-1] == 0 and full[5][level] == 0  # the decomposition finds rank 0 too
+    assert np.array_equal(lean[0], full[0])
+
+
+def test_a_gauss_level_that_decides_motion_is_filled_and_solved():
+    from scenarios import ComTask, Stack, SurfaceContact
+
+    from .helpers import robot_named
+
+    g1 = robot_named("g1")
+    stack = Stack(
+        g1, [ComTask("com", axes="xy", priority=1)], [SurfaceContact(f) for f in g1.soles]
+    )
+    ctrl = HQPController(g1, options=HQPOptions(diagnostics=False))
+    state = standing(g1)
+    ctrl.compute(state, stack)
+    layout = ctrl._layout(stack)
+    step = layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+    assert _closed(step, step.pending, g1.nv)[-1] == 2  # the posture is free: needed
+    x = closed_form(step, rank_tol=1e-9, reduced=False)[0]
+    assert step.pending == -1
+    assert np.array_equal(x, _closed(step, -1, 0)[0])
+    assert np.all(np.isfinite(x))
