@@ -42,6 +42,7 @@ from . import kernels
 from .bounds import TaskBounds
 from .families import (
     CentreOfPressure,
+    ContactRows,
     Family,
     FrictionPyramid,
     JointBounds,
@@ -205,6 +206,9 @@ class StepLayout:
         self._Jc = np.zeros((ms, nv))
         self._dc = np.zeros(ms)
         self._t0 = np.zeros(n)
+        self._rotations = np.zeros((len(self.blocks), 3, 3))
+        self._contact_views = self._contact_rows()
+        self._contact_table, self._others = self._merged_contact_families()
         self._scales = self._level_scales(len(levels))
         self._task_rows = self._task_views(levels)
         self._reg_views = []
@@ -288,6 +292,42 @@ class StepLayout:
             ]
         return shapes + regs
 
+    def _contact_rows(self) -> list[tuple]:
+        """Per contact: ``(contact, frame id, Jc rows, J̇c v rows, K rows)``, fixed views
+        (``K`` rows only for contacts whose variables are their wrench or force: the
+        corner model's rows are written per corner)."""
+        out = []
+        row = 0
+        for b in self.blocks:
+            d = b.contact.dim
+            r0 = b.start - self.nv
+            K = None if b.corners else self._K[r0 : r0 + d]
+            rows = slice(row, row + d)
+            out.append((b, self.robot.frame_id(b.contact.frame), self._Jc[rows], self._dc[rows], K))
+            row += d
+        return out
+
+    def _merged_contact_families(self):
+        """The contact-frame rows of every :class:`ContactRows` family (friction, CoP, yaw)
+        as one table for :func:`hqp.kernels.rotate_contact_rows` (rows shifted to the
+        family's place in C), and the other families with their rows."""
+        tables, others = [], []
+        for family, rows in zip(self.families, self._family_rows, strict=True):
+            if isinstance(family, ContactRows):
+                table = family.table()
+                tables.append((table[0] + rows.start, *table[1:]))
+            else:
+                others.append((family, rows))
+        if not tables:
+            return None, others
+        merged = tuple(
+            np.concatenate([t[i] for t in tables]) for i in (0, 1, 2, 3, 6)
+        )  # rows, cols, blocks, counts, torque
+        Lf = np.vstack([t[4] for t in tables])
+        Lt = np.vstack([t[5] for t in tables])
+        rows, cols, blocks, counts, torque = merged
+        return (rows, cols, blocks, counts, Lf, Lt, torque), others
+
     def _level_scales(self, count: int) -> list[float]:
         """Per task level, the factor of its weights: the priority weight in the weighted
         mode (``10^(-2 i)`` unless given), else 1."""
@@ -350,17 +390,12 @@ class StepLayout:
         rotations, corners = self._contacts(kin)
         self._dynamics(kin)
         step = StepData(
-            kin,
-            t,
-            self.blocks,
-            rotations,
-            self._T,
-            self._t0,
-            self.scale,
-            np.array(rotations) if rotations else np.zeros((0, 3, 3)),
+            kin, t, self.blocks, rotations, self._T, self._t0, self.scale, self._rotations
         )
         C, lower, upper = self._C, self._lower, self._upper
-        for family, rows in zip(self.families, self._family_rows, strict=True):
+        if self._contact_table is not None:  # friction, CoP, yaw: one compiled call
+            kernels.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
+        for family, rows in self._others:
             family.fill(step, C[rows], lower[rows], upper[rows])
         self._objectives(kin, terms)
         ineq = Inequalities(C, lower, upper, self.names, self.groups)
@@ -396,31 +431,28 @@ class StepLayout:
         return kernels.finite_rows(self._A, self._b, self._task_end)
 
     def _contacts(self, kin: Kinematics):
-        """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y)."""
-        s, nv = self.scale, self.nv
-        K, Jc, dc = self._K, self._Jc, self._dc
+        """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y) into their
+        views; each frame's rotation (also into the rotation stack)."""
+        s = self.scale
         rotations, corners = [], []
-        row = 0
-        for b in self.blocks:
+        for i, (b, fid, Jc, dc, K) in enumerate(self._contact_views):
             c = b.contact
-            fid = self.robot.frame_id(c.frame)
-            d = c.dim
-            Jc[row : row + d] = c.jacobian(kin)
-            dc[row : row + d] = c.drift(kin)
+            Jc[:] = c.jacobian(kin)
+            dc[:] = c.drift(kin)
             R = kin.placement(fid).rotation
             rotations.append(R)
-            r0 = b.start - nv
+            self._rotations[i] = R
             if b.corners:
                 J6 = kin.jacobian(fid)
                 P = c.corners_world(kin)  # 4 × 3, world-aligned, relative to the frame origin
-                for i in range(4):
+                r0 = b.start - self.nv
+                for j in range(4):
                     # Corner point Jacobian: J_lin − [p]× J_ang.
-                    K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
+                    self._K[r0 + 3 * j : r0 + 3 * j + 3] = s * (J6[:3] - _skew(P[j]) @ J6[3:])
                 corners.append(P)
             else:
-                K[r0 : r0 + d] = s * Jc[row : row + d]
+                np.multiply(Jc, s, out=K)
                 corners.append(None)
-            row += d
         return rotations, corners
 
     def _dynamics(self, kin: Kinematics) -> None:

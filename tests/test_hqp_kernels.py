@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hqp import HQPController, HQPOptions, kernels
+from hqp.families import ContactRows, StepData
 from hqp.hierarchy import closed_form, closed_violation, reduce
 from hqp.inequalities import Inequalities
 
@@ -180,3 +181,35 @@ def test_a_gauss_level_that_decides_motion_is_filled_and_solved():
     assert step.pending == -1
     assert np.array_equal(x, _closed(step, -1, 0)[0])
     assert np.all(np.isfinite(x))
+
+
+def test_the_contact_families_in_one_call_write_what_each_writes_alone(g1):
+    for model in ("wrench", "corners"):
+        ctrl = HQPController(g1, options=HQPOptions(diagnostics=False, contact_model=model))
+        stack = four_level_stack(g1)
+        state = standing(g1)
+        ctrl.compute(state, stack)
+        layout = ctrl._layout(stack)
+        step = layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+        data = StepData(
+            ctrl.kin,
+            0.0,
+            layout.blocks,
+            step.rotations,
+            step.T,
+            step.t0,
+            layout.scale,
+            np.array(step.rotations),
+        )
+        families = [
+            (f, rows)
+            for f, rows in zip(layout.families, layout._family_rows, strict=True)
+            if isinstance(f, ContactRows)
+        ]
+        assert families
+        for family, rows in families:
+            C = np.zeros_like(step.ineq.C[rows])
+            family.fill(data, C, None, None)
+            assert np.array_equal(C, step.ineq.C[rows])
+            R = np.array(step.rotations)
+            assert np.allclose(R, layout._rotations, rtol=0, atol=0)

@@ -97,7 +97,9 @@ class ContactRows(Family):
         self._entries.append((row, col, block, Lf, Lt))
         self._table = None
 
-    def _compiled(self) -> tuple:
+    def table(self) -> tuple:
+        """``(rows, cols, blocks, counts, L_f, L_τ, torque)`` of the entries, as
+        :func:`hqp.kernels.rotate_contact_rows` reads them (rows relative to the family)."""
         if self._table is None:
             e = self._entries
             self._table = (
@@ -112,7 +114,7 @@ class ContactRows(Family):
         return self._table
 
     def fill(self, step: StepData, C, lower, upper) -> None:
-        rows, cols, blocks, counts, Lf, Lt, torque = self._compiled()
+        rows, cols, blocks, counts, Lf, Lt, torque = self.table()
         kernels.rotate_contact_rows(
             C, rows, cols, blocks, counts, Lf, Lt, torque, step.rotation_stack, step.scale
         )
