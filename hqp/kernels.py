@@ -92,15 +92,19 @@ def _lq(A, pivot, drop):
                     s += ri[j] * rk[j]
                 s *= t
                 ri[k] -= s
+                # The update and the row's new norm in one pass (the same sum, in order).
+                nrm = 0.0
                 for j in range(k + 1, n):
                     ri[j] -= s * rk[j]
-        tau[k] = t
-        if pivot:
+                    nrm += ri[j] * ri[j]
+                norms[i] = nrm
+        elif pivot:
             for i in range(k + 1, m):
                 s = 0.0
                 for j in range(k + 1, n):
                     s += A[i, j] * A[i, j]
                 norms[i] = s
+        tau[k] = t
         k += 1
     trailing = 0.0
     if pivot:
@@ -197,13 +201,24 @@ def _lower_part(A, rows, k):
 
 @njit(cache=True, error_model="numpy")
 def _inverse_frobenius(T, lower):
-    """‖T⁻¹‖_F of a triangular matrix (inf when singular)."""
+    """‖T⁻¹‖_F of a triangular matrix (inf when singular): column c of T⁻¹ is
+    :func:`_tri_solve` of the unit vector e_c (the same substitutions, in one buffer)."""
     k = T.shape[0]
     total = 0.0
+    x = np.empty(k)
     for c in range(k):
-        e = np.zeros(k)
-        e[c] = 1.0
-        x = _tri_solve(T, e, lower)
+        if lower:
+            for i in range(k):
+                s = 1.0 if i == c else 0.0
+                for j in range(i):
+                    s -= T[i, j] * x[j]
+                x[i] = s / T[i, i]
+        else:
+            for i in range(k - 1, -1, -1):
+                s = 1.0 if i == c else 0.0
+                for j in range(i + 1, k):
+                    s -= T[i, j] * x[j]
+                x[i] = s / T[i, i]
         for i in range(k):
             total += x[i] * x[i]
     return math.sqrt(total)
@@ -365,7 +380,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         Gk = np.ascontiguousarray(G[lo:hi])
         thr = rank_tol * max(_fro(A[lo:hi]), 1e-300)
         thresholds[lv] = thr
-        P = Gk @ W
+        P = Gk @ W if lv else Gk  # W = I at the first level (the product is a copy)
         if spectra:
             s = np.linalg.svd(P, full_matrices=False)[1]
             for i in range(min(s.shape[0], hi - lo)):
@@ -375,10 +390,12 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         if k == 0:
             continue
         Zk, Zn = _row_space(Zf, tau, certified, k, r)
-        res = Q.T @ (r0[lo:hi] - Gk @ w)
+        res = r0[lo:hi] - Gk @ w
+        if not lower:  # else Q = I (full row rank, :func:`_decompose`): Qᵀ v = v
+            res = Q.T @ res
         w = w + W @ (Zk @ _tri_solve(T, res, lower))
         if reduced:
-            red[lo : lo + k] = Q.T @ Gk
+            red[lo : lo + k] = Gk if lower else Q.T @ Gk
         W = W @ Zn
     if W.shape[1] > 0 and state != 2:  # what no level decides: the least-norm x (x₀ ⊥ B₀)
         w = w - W @ (W.T @ w)

@@ -213,3 +213,25 @@ def test_the_contact_families_in_one_call_write_what_each_writes_alone(g1):
             assert np.array_equal(C, step.ineq.C[rows])
             R = np.array(step.rotations)
             assert np.allclose(R, layout._rotations, rtol=0, atol=0)
+
+
+def test_inverse_frobenius_is_the_norm_of_the_inverse_and_rejects_singular_factors():
+    rng = np.random.default_rng(4)
+    for k in (1, 6, 18):
+        T = np.tril(rng.standard_normal((k, k))) + 3 * np.eye(k)
+        for lower, M in ((True, T), (False, np.ascontiguousarray(T.T))):
+            expected = np.linalg.norm(np.linalg.inv(M))
+            assert abs(kernels._inverse_frobenius(M, lower) - expected) <= 1e-12 * expected
+    S = np.tril(np.ones((4, 4)))
+    S[2, 2] = 0.0
+    assert not 1.0 / kernels._inverse_frobenius(S, True) > 0.0  # never certifies a rank
+
+
+def test_the_closed_form_rows_of_a_full_rank_level_are_its_own(g1):
+    step = _step(g1)
+    out = closed_form(step, rank_tol=1e-9, reduced=True)
+    x0, B0 = out[1], out[2]
+    first = slice(step.offsets[0], step.offsets[1])  # W = I, Q = I: R = A B₀
+    assert out[5][0] == first.stop - first.start
+    assert np.allclose(out[4][first], step.A[first] @ B0, rtol=0, atol=1e-13)
+    assert np.all(np.isfinite(x0))
