@@ -92,15 +92,19 @@ def _lq(A, pivot, drop):
                     s += ri[j] * rk[j]
                 s *= t
                 ri[k] -= s
+                # The update and the row's new norm in one pass (the same sum, in order).
+                nrm = 0.0
                 for j in range(k + 1, n):
                     ri[j] -= s * rk[j]
-        tau[k] = t
-        if pivot:
+                    nrm += ri[j] * ri[j]
+                norms[i] = nrm
+        elif pivot:
             for i in range(k + 1, m):
                 s = 0.0
                 for j in range(k + 1, n):
                     s += A[i, j] * A[i, j]
                 norms[i] = s
+        tau[k] = t
         k += 1
     trailing = 0.0
     if pivot:
@@ -197,13 +201,24 @@ def _lower_part(A, rows, k):
 
 @njit(cache=True, error_model="numpy")
 def _inverse_frobenius(T, lower):
-    """‖T⁻¹‖_F of a triangular matrix (inf when singular)."""
+    """‖T⁻¹‖_F of a triangular matrix (inf when singular): column c of T⁻¹ is
+    :func:`_tri_solve` of the unit vector e_c (the same substitutions, in one buffer)."""
     k = T.shape[0]
     total = 0.0
+    x = np.empty(k)
     for c in range(k):
-        e = np.zeros(k)
-        e[c] = 1.0
-        x = _tri_solve(T, e, lower)
+        if lower:
+            for i in range(k):
+                s = 1.0 if i == c else 0.0
+                for j in range(i):
+                    s -= T[i, j] * x[j]
+                x[i] = s / T[i, i]
+        else:
+            for i in range(k - 1, -1, -1):
+                s = 1.0 if i == c else 0.0
+                for j in range(i + 1, k):
+                    s -= T[i, j] * x[j]
+                x[i] = s / T[i, i]
         for i in range(k):
             total += x[i] * x[i]
     return math.sqrt(total)
@@ -308,7 +323,7 @@ def equality_elimination(E, e, rank_tol):
 
 
 @njit(cache=True, error_model="numpy")
-def closed_form(E, e, A, b, offsets, rank_tol, spectra):
+def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols):
     """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
     ``E x = e``, in closed form (no inequality).
 
@@ -318,12 +333,25 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
         offsets: level row ranges (L + 1 ints).
         rank_tol: a level's singular values ≤ ``rank_tol·‖A_k‖_F`` count as zero.
         spectra: also return every level's singular values (diagnostics).
+        reduced: also return the reduced rows (only the solvers need them; the fast path,
+            whose ``x`` satisfies every inequality, does not).
+        implied: a level whose rows are not filled (−1: none), of the form ``[Lᵀ 0]`` with L
+            square and nonsingular on the first ``ncols`` columns (the Gauss level,
+            :mod:`hqp.levels`). It has rank 0 when ``‖N‖_F ≤ rank_tol/(2·10)`` with
+            ``N = B₀[:ncols] W`` the q̈ part of the null space above: then
+            ``‖Lᵀ N‖_F ≤ ‖L‖₂ ‖N‖_F ≤ ‖A_k‖_F ‖N‖_F`` is below half the drop of the rank
+            decision (``threshold/10``, :func:`_decompose`), which would find rank 0 — so
+            its rows are not needed, nor is M factored for them.
 
     Returns:
-        ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0)``: the solution
-        ``x = x₀ + B₀ w``; ``red`` (M × n₀): per level, its first ``ranks[i]`` rows hold the
-        reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv`` (M): per level its singular
-        values in the null space above (descending, zero-padded; only with ``spectra``).
+        ``(x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state)``: the solution
+        ``x = x₀ + B₀ w``; ``red`` (M × n₀, 0 × n₀ without ``reduced``): per level, its first
+        ``ranks[i]`` rows hold the reduced rows ``Qᵀ A_k B₀`` (the others are zero); ``sv``
+        (M): per level its singular values in the null space above (descending, zero-padded;
+        only with ``spectra``). ``state`` 0: every level decomposed; 1: the ``implied``
+        level certified of rank 0 (everything else as with its rows; its threshold is
+        left 0); 2: the ``implied`` level may have rank > 0 — the rest is incomplete, call
+        again with its rows filled and ``implied = −1``.
     """
     x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
     n0 = B0.shape[1]
@@ -333,19 +361,26 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
     r0 = b - A @ x0
     w = np.zeros(n0)
     W = np.eye(n0)
-    red = np.zeros((M, n0))
+    red = np.zeros((M if reduced else 0, n0))
     ranks = np.zeros(nl, dtype=np.int64)
     thresholds = np.zeros(nl)
     sv = np.zeros(M)
+    state = 0
     for lv in range(nl):
         lo, hi = offsets[lv], offsets[lv + 1]
         r = W.shape[1]
         if hi == lo or r == 0:
             continue
+        if lv == implied:
+            if 2.0 * _fro(np.ascontiguousarray(B0[:ncols]) @ W) <= rank_tol / _MARGIN:
+                state = 1
+                continue
+            state = 2
+            break
         Gk = np.ascontiguousarray(G[lo:hi])
         thr = rank_tol * max(_fro(A[lo:hi]), 1e-300)
         thresholds[lv] = thr
-        P = Gk @ W
+        P = Gk @ W if lv else Gk  # W = I at the first level (the product is a copy)
         if spectra:
             s = np.linalg.svd(P, full_matrices=False)[1]
             for i in range(min(s.shape[0], hi - lo)):
@@ -355,13 +390,16 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra):
         if k == 0:
             continue
         Zk, Zn = _row_space(Zf, tau, certified, k, r)
-        res = Q.T @ (r0[lo:hi] - Gk @ w)
+        res = r0[lo:hi] - Gk @ w
+        if not lower:  # else Q = I (full row rank, :func:`_decompose`): Qᵀ v = v
+            res = Q.T @ res
         w = w + W @ (Zk @ _tri_solve(T, res, lower))
-        red[lo : lo + k] = Q.T @ Gk
+        if reduced:
+            red[lo : lo + k] = Gk if lower else Q.T @ Gk
         W = W @ Zn
-    if W.shape[1] > 0:  # what no level decides: the least-norm x (x₀ ⊥ range(B₀))
+    if W.shape[1] > 0 and state != 2:  # what no level decides: the least-norm x (x₀ ⊥ B₀)
         w = w - W @ (W.T @ w)
-    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0
+    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
 
 
 @njit(cache=True, error_model="numpy")
@@ -416,6 +454,25 @@ def _chol_solve(L, Y):
 
 
 @njit(cache=True, error_model="numpy")
+def _worst(y, lower, upper):
+    """The largest violation of ``l ≤ y ≤ u`` scaled by ``1 + |bound|`` (−inf without
+    rows)."""
+    worst = -np.inf
+    for i in range(y.shape[0]):
+        if np.isfinite(upper[i]):
+            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
+        if np.isfinite(lower[i]):
+            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
+def violation(C, lower, upper, x):
+    """The largest violation of ``l ≤ C x ≤ u`` at ``x`` (as :func:`shift_inequalities`)."""
+    return _worst(C @ x, lower, upper)
+
+
+@njit(cache=True, error_model="numpy")
 def shift_inequalities(C, lower, upper, x, B0):
     """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
     ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
@@ -424,15 +481,10 @@ def shift_inequalities(C, lower, upper, x, B0):
     m = C.shape[0]
     lo = np.empty(m)
     up = np.empty(m)
-    worst = -np.inf
     for i in range(m):
         lo[i] = lower[i] - y[i]
         up[i] = upper[i] - y[i]
-        if np.isfinite(upper[i]):
-            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
-        if np.isfinite(lower[i]):
-            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
-    return C @ B0, lo, up, worst
+    return C @ B0, lo, up, _worst(y, lower, upper)
 
 
 @njit(cache=True, error_model="numpy")
@@ -517,6 +569,59 @@ def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations
         src += counts[e]
 
 
+@njit(cache=True, error_model="numpy")
+def dynamics_rows(M, h, K, Jc, dc, E, e, T, t0):
+    """Level 0's equalities and the torque map of :mod:`hqp.layout` in place (dissertation
+    eq. 2.1–2.4 with ``τ`` eliminated): ``E = [M_u −K_uᵀ; J_c 0]``, ``e = [−h_u; −J̇_c v]``,
+    ``T = [M_a −K_aᵀ]``, ``t0 = h_a`` (u: the 6 unactuated rows, a: the actuated ones).
+    """
+    nv = M.shape[0]
+    ny = K.shape[0]
+    ms = Jc.shape[0]
+    for i in range(6):
+        for j in range(nv):
+            E[i, j] = M[i, j]
+        for j in range(ny):
+            E[i, nv + j] = -K[j, i]
+        e[i] = -h[i]
+    for i in range(ms):
+        for j in range(nv):
+            E[6 + i, j] = Jc[i, j]
+        e[6 + i] = -dc[i]
+    for i in range(nv - 6):
+        for j in range(nv):
+            T[i, j] = M[6 + i, j]
+        for j in range(ny):
+            T[i, nv + j] = -K[j, 6 + i]
+        t0[i] = h[6 + i]
+
+
+@njit(cache=True, error_model="numpy")
+def gauss_rows(L, qdd_passive, A, b):
+    """The Gauss level of :mod:`hqp.levels` in place: ``A = [Lᵀ 0]``, ``b = Lᵀ q̈_p``
+    (``M = L Lᵀ``; b by BLAS, as NumPy's product)."""
+    nv = L.shape[0]
+    nx = A.shape[1]
+    b[:] = L.T @ qdd_passive
+    for i in range(nv):
+        for j in range(nv):
+            A[i, j] = L[j, i]
+        for j in range(nv, nx):
+            A[i, j] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def finite_rows(A, b, rows):
+    """Whether the first ``rows`` rows of ``A`` and entries of ``b`` are all finite."""
+    for i in range(rows):
+        if not np.isfinite(b[i]):
+            return False
+        for v in A[i]:
+            if not np.isfinite(v):
+                return False
+    return True
+
+
 def warm_up() -> None:
     """Call every kernel once on a small problem: numba loads (or compiles) them here, not
     inside the first control step (a cache load is ~60 ms; a first compile, seconds)."""
@@ -526,7 +631,8 @@ def warm_up() -> None:
     b = rng.standard_normal(4)
     offsets = np.array([0, 2, 4], dtype=np.int64)
     for spectra in (False, True):
-        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra)
+        closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True, -1, 0)
+    closed_form(E, b[:2], A, b, offsets, 1e-9, False, False, 1, 3)
     M = np.eye(3) * 2.0
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))
@@ -553,6 +659,11 @@ def warm_up() -> None:
         np.zeros(6),
         1e30,
     )
+    M7, h7, J7 = np.eye(7), np.ones(7), np.ones((1, 7))
+    E7, T7 = np.zeros((7, 8)), np.zeros((1, 8))
+    dynamics_rows(M7, h7, J7, J7, np.zeros(1), E7, np.zeros(7), T7, np.zeros(1))
+    gauss_rows(np.eye(3), np.ones(3), np.zeros((3, 4)), np.zeros(3))
+    finite_rows(E7, np.zeros(7), 7)
     R = np.eye(3).reshape(1, 3, 3)
     idx = np.zeros(1, dtype=np.int64)
     rotate_contact_rows(

@@ -28,7 +28,8 @@ the step; :meth:`StepLayout.fill` writes this step's numbers into them in place.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,7 @@ from . import kernels
 from .bounds import TaskBounds
 from .families import (
     CentreOfPressure,
+    ContactRows,
     Family,
     FrictionPyramid,
     JointBounds,
@@ -108,6 +110,11 @@ class Step:
         rotations: Each contact frame's rotation.
         corners: Per corner-model contact, its corners relative to the frame origin
             (world-aligned, 4 × 3); None for the others.
+        pending: The level whose rows are not filled yet (−1: none): the Gauss level,
+            ``[Lᵀ 0]`` on the first ``pending_columns`` columns, which needs M factored and
+            the passive motion, and often has rank 0 in the null space of the tasks
+            (:func:`hqp.kernels.closed_form` certifies it without them); :meth:`complete`
+            fills it.
     """
 
     E: np.ndarray
@@ -128,10 +135,19 @@ class Step:
     dc: np.ndarray
     rotations: list[np.ndarray]
     corners: list[np.ndarray | None]
+    pending: int = -1
+    pending_columns: int = 0
+    fill_pending: Callable[[], None] | None = None
 
     @property
     def nx(self) -> int:
         return self.E.shape[1]
+
+    def complete(self) -> None:
+        """Fill the pending level's rows (see ``pending``)."""
+        if self.pending >= 0 and self.fill_pending is not None:
+            self.fill_pending()
+        self.pending = -1
 
 
 class StepLayout:
@@ -189,6 +205,21 @@ class StepLayout:
         self._b = np.zeros(int(self.offsets[-1]))
         self._Jc = np.zeros((ms, nv))
         self._dc = np.zeros(ms)
+        self._t0 = np.zeros(n)
+        self._rotations = np.zeros((len(self.blocks), 3, 3))
+        self._contact_views = self._contact_rows()
+        self._contact_table, self._others = self._merged_contact_families()
+        self._scales = self._level_scales(len(levels))
+        self._task_rows = self._task_views(levels)
+        self._reg_views = []
+        self._gauss_view = None  # the Gauss level, filled on demand (strict mode)
+        row = self._task_end
+        for kind, rows in zip(REGULARIZATIONS[options.regularization], self._reg_rows, strict=True):
+            self._reg_views.append((kind, self._A[row : row + rows], self._b[row : row + rows]))
+            if kind == "gauss" and options.mode != "weighted":
+                self._gauss_view = self._reg_views[-1]
+                self._gauss_level = len(self._task_shapes) + len(self._reg_views) - 1
+            row += rows
 
     # -- structure ----------------------------------------------------------------------------
     def _blocks(self, contacts) -> list[ContactBlock]:
@@ -261,6 +292,69 @@ class StepLayout:
             ]
         return shapes + regs
 
+    def _contact_rows(self) -> list[tuple]:
+        """Per contact: ``(contact, frame id, Jc rows, J̇c v rows, K rows)``, fixed views
+        (``K`` rows only for contacts whose variables are their wrench or force: the
+        corner model's rows are written per corner)."""
+        out = []
+        row = 0
+        for b in self.blocks:
+            d = b.contact.dim
+            r0 = b.start - self.nv
+            K = None if b.corners else self._K[r0 : r0 + d]
+            rows = slice(row, row + d)
+            out.append((b, self.robot.frame_id(b.contact.frame), self._Jc[rows], self._dc[rows], K))
+            row += d
+        return out
+
+    def _merged_contact_families(self):
+        """The contact-frame rows of every :class:`ContactRows` family (friction, CoP, yaw)
+        as one table for :func:`hqp.kernels.rotate_contact_rows` (rows shifted to the
+        family's place in C), and the other families with their rows."""
+        tables, others = [], []
+        for family, rows in zip(self.families, self._family_rows, strict=True):
+            if isinstance(family, ContactRows):
+                table = family.table()
+                tables.append((table[0] + rows.start, *table[1:]))
+            else:
+                others.append((family, rows))
+        if not tables:
+            return None, others
+        merged = tuple(
+            np.concatenate([t[i] for t in tables]) for i in (0, 1, 2, 3, 6)
+        )  # rows, cols, blocks, counts, torque
+        Lf = np.vstack([t[4] for t in tables])
+        Lt = np.vstack([t[5] for t in tables])
+        rows, cols, blocks, counts, torque = merged
+        return (rows, cols, blocks, counts, Lf, Lt, torque), others
+
+    def _level_scales(self, count: int) -> list[float]:
+        """Per task level, the factor of its weights: the priority weight in the weighted
+        mode (``10^(-2 i)`` unless given), else 1."""
+        o = self.options
+        if o.mode != "weighted":
+            return [1.0] * count
+        pw = dict(o.priority_weights or {})
+        return [
+            pw.get(shape.priority, 10.0 ** (-2 * i)) for i, shape in enumerate(self._task_shapes)
+        ]
+
+    def _task_views(self, levels) -> list[tuple[int, int, float, np.ndarray, np.ndarray]]:
+        """``(level, index, √(w·scale), A rows, b rows)`` of each task with objective rows:
+        fixed views of ``A[:, :nv]`` and ``b`` (the force columns of task rows stay 0)."""
+        out = []
+        row = 0
+        for i, ((_, tasks), scale) in enumerate(zip(levels, self._scales, strict=True)):
+            for j, task in enumerate(tasks):
+                if task.is_bound:
+                    continue
+                rows = slice(row, row + task.dim)
+                sw = np.sqrt(task.weight * scale)
+                out.append((i, j, sw, self._A[rows, : self.nv], self._b[rows]))
+                row += task.dim
+        self._task_end = row  # the regularization rows follow
+        return out
+
     def _regularization_shapes(self) -> list[tuple[str, int]]:
         rows = {"gauss": self.nv, "tau": self.n, "tau_weighted": self.n, "qdd": self.nv}
         rows["force"] = self.nx - self.nv
@@ -296,26 +390,22 @@ class StepLayout:
         rotations, corners = self._contacts(kin)
         self._dynamics(kin)
         step = StepData(
-            kin,
-            t,
-            self.blocks,
-            rotations,
-            self._T,
-            self._T_offset,
-            self.scale,
-            np.array(rotations) if rotations else np.zeros((0, 3, 3)),
+            kin, t, self.blocks, rotations, self._T, self._t0, self.scale, self._rotations
         )
         C, lower, upper = self._C, self._lower, self._upper
-        for family, rows in zip(self.families, self._family_rows, strict=True):
+        if self._contact_table is not None:  # friction, CoP, yaw: one compiled call
+            kernels.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
+        for family, rows in self._others:
             family.fill(step, C[rows], lower[rows], upper[rows])
         self._objectives(kin, terms)
         ineq = Inequalities(C, lower, upper, self.names, self.groups)
+        pending = self._gauss_level if self._gauss_view is not None else -1
         return Step(
             self._E,
             self._e,
             ineq,
             self._T,
-            self._T_offset,
+            self._t0,
             self._A,
             self._b,
             self.offsets,
@@ -329,91 +419,86 @@ class StepLayout:
             self._dc,
             rotations,
             corners,
+            pending,
+            self.nv,
+            functools.partial(self._fill_gauss, kin) if pending >= 0 else None,
         )
 
+    def objectives_finite(self) -> bool:
+        """Whether the tasks' objective rows of the last fill are finite — then so are the
+        tasks' J, a_ref and J̇v they are made of (``√w J``, ``√w (a_ref − J̇v)`` with
+        ``w > 0``); False also when a product overflowed (the caller checks the terms)."""
+        return kernels.finite_rows(self._A, self._b, self._task_end)
+
     def _contacts(self, kin: Kinematics):
-        """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y)."""
-        s, nv = self.scale, self.nv
-        K, Jc, dc = self._K, self._Jc, self._dc
+        """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y) into their
+        views; each frame's rotation (also into the rotation stack)."""
+        s = self.scale
         rotations, corners = [], []
-        row = 0
-        for b in self.blocks:
+        for i, (b, fid, Jc, dc, K) in enumerate(self._contact_views):
             c = b.contact
-            fid = self.robot.frame_id(c.frame)
-            d = c.dim
-            Jc[row : row + d] = c.jacobian(kin)
-            dc[row : row + d] = c.drift(kin)
+            Jc[:] = c.jacobian(kin)
+            dc[:] = c.drift(kin)
             R = kin.placement(fid).rotation
             rotations.append(R)
-            r0 = b.start - nv
+            self._rotations[i] = R
             if b.corners:
                 J6 = kin.jacobian(fid)
                 P = c.corners_world(kin)  # 4 × 3, world-aligned, relative to the frame origin
-                for i in range(4):
+                r0 = b.start - self.nv
+                for j in range(4):
                     # Corner point Jacobian: J_lin − [p]× J_ang.
-                    K[r0 + 3 * i : r0 + 3 * i + 3] = s * (J6[:3] - _skew(P[i]) @ J6[3:])
+                    self._K[r0 + 3 * j : r0 + 3 * j + 3] = s * (J6[:3] - _skew(P[j]) @ J6[3:])
                 corners.append(P)
             else:
-                K[r0 : r0 + d] = s * Jc[row : row + d]
+                np.multiply(Jc, s, out=K)
                 corners.append(None)
-            row += d
         return rotations, corners
 
     def _dynamics(self, kin: Kinematics) -> None:
-        nv, K = self.nv, self._K
-        M, h = kin.M, kin.h
-        E, e, T = self._E, self._e, self._T
-        E[:6, :nv] = M[:6]
-        E[:6, nv:] = -K[:, :6].T
-        E[6:, :nv] = self._Jc
-        e[:6] = -h[:6]
-        e[6:] = -self._dc
-        T[:, :nv] = M[6:]
-        T[:, nv:] = -K[:, 6:].T
-        self._T_offset = h[6:].copy()
+        kernels.dynamics_rows(
+            kin.M, kin.h, self._K, self._Jc, self._dc, self._E, self._e, self._T, self._t0
+        )
 
     def _objectives(self, kin: Kinematics, terms) -> None:
         """Rows of the task levels, then of the regularization levels."""
-        o = self.options
-        nv = self.nv
-        A, b = self._A, self._b
-        weighted = o.mode == "weighted"
-        pw = dict(o.priority_weights or {})
-        row = 0
-        scales = [
-            pw.get(shape.priority, 10.0 ** (-2 * i)) if weighted else 1.0
-            for i, shape in enumerate(self._task_shapes)
-        ]
         if self.bounds.rows:
-            self.bounds.fill(terms, scales)
-        for shape, level_terms, scale in zip(self._task_shapes, terms, scales, strict=True):
-            for term, weight in zip(level_terms, shape.weights, strict=True):
-                if term.is_bound:
-                    continue
-                d = term.dim
-                sw = np.sqrt(weight * scale)
-                A[row : row + d, :nv] = sw * term.J
-                A[row : row + d, nv:] = 0.0
-                b[row : row + d] = sw * (term.a_ref - term.drift)
-                row += d
-        L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
-        if not ok:
-            np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
-        reg_scale = o.regularization_weight if weighted else 1.0
-        for kind, rows in zip(REGULARIZATIONS[o.regularization], self._reg_rows, strict=True):
-            fill_regularization(
-                kind,
-                A[row : row + rows],
-                b[row : row + rows],
-                nv,
-                L=L,
-                qdd_passive=qdd_passive,
-                T=self._T,
-                t0=self._T_offset,
-                tau_max=self.robot.effort_limit,
-                scale=reg_scale,
-            )
-            row += rows
+            self.bounds.fill(terms, self._scales)
+        for i, j, sw, J, target in self._task_rows:
+            term = terms[i][j]
+            np.multiply(term.J, sw, out=J)
+            np.subtract(term.a_ref, term.drift, out=target)
+            target *= sw
+        for kind, A, b in self._reg_views:
+            if kind != "gauss":
+                self._fill_regularization(kind, A, b)
+        if self._gauss_view is None:
+            self._fill_gauss(kin)
+
+    def _fill_regularization(self, kind, A, b, L=None, qdd_passive=None) -> None:
+        weighted = self.options.mode == "weighted"
+        fill_regularization(
+            kind,
+            A,
+            b,
+            self.nv,
+            L=L,
+            qdd_passive=qdd_passive,
+            T=self._T,
+            t0=self._t0,
+            tau_max=self.robot.effort_limit,
+            scale=self.options.regularization_weight if weighted else 1.0,
+        )
+
+    def _fill_gauss(self, kin: Kinematics) -> None:
+        """The Gauss level's rows (M factored, the passive motion): in ``fill`` in the
+        weighted mode, else on demand (:attr:`Step.pending`)."""
+        for kind, A, b in self._reg_views:
+            if kind == "gauss":
+                L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
+                if not ok:
+                    np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
+                self._fill_regularization(kind, A, b, L, qdd_passive)
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

@@ -1,0 +1,237 @@
+"""The compiled kernels of the hqp step against their plain NumPy definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hqp import HQPController, HQPOptions, kernels
+from hqp.families import ContactRows, StepData
+from hqp.hierarchy import closed_form, closed_violation, reduce
+from hqp.inequalities import Inequalities
+
+from .test_hqp import four_level_stack, standing
+
+
+def _rows(rng, m, n):
+    C = rng.standard_normal((m, n))
+    lower = rng.standard_normal(m) - 1.0
+    upper = lower + rng.uniform(0.0, 2.0, m)
+    lower[::3] = -np.inf
+    upper[1::4] = np.inf
+    return C, lower, upper
+
+
+def test_violation_is_the_relative_violation_of_the_rows():
+    rng = np.random.default_rng(1)
+    for m in (1, 7, 40):
+        C, lower, upper = _rows(rng, m, 9)
+        x = rng.standard_normal(9)
+        y = C @ x
+        with np.errstate(invalid="ignore"):
+            worst = np.nanmax(
+                np.concatenate(
+                    [
+                        np.where(np.isfinite(upper), (y - upper) / (1 + np.abs(upper)), -np.inf),
+                        np.where(np.isfinite(lower), (lower - y) / (1 + np.abs(lower)), -np.inf),
+                    ]
+                )
+            )
+        assert abs(kernels.violation(C, lower, upper, x) - worst) <= 1e-15 * (1 + abs(worst))
+        assert (
+            kernels.violation(C, lower, upper, x)
+            == kernels.shift_inequalities(C, lower, upper, x, np.eye(9))[3]
+        )
+        assert abs(
+            kernels.violation(C, lower, upper, x)
+            - Inequalities(C, lower, upper, lambda: ([], [])).violation(x)
+        ) <= 1e-15 * (1 + abs(worst))
+    assert kernels.violation(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.ones(3)) == -np.inf
+
+
+def _step(g1):
+    ctrl = HQPController(g1, options=HQPOptions(diagnostics=False))
+    stack = four_level_stack(g1)
+    state = standing(g1)
+    ctrl.compute(state, stack)
+    layout = ctrl._layout(stack)
+    ctrl.kin.update(state.q, state.v)
+    return layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+
+
+def test_the_fast_path_reads_the_closed_form_without_reducing(g1):
+    step = _step(g1)
+    red = reduce(step, rank_tol=1e-9)
+    lean = closed_form(step, rank_tol=1e-9, reduced=False)
+    assert np.array_equal(lean[0], red.x_closed)
+    assert lean[4].shape[0] == 0
+    assert closed_violation(step, lean[0]) == red.violation()
+    again = reduce(step, rank_tol=1e-9, closed=closed_form(step, rank_tol=1e-9, reduced=True))
+    assert np.array_equal(again.rows, red.rows)
+    assert np.array_equal(again.ineq.C, red.ineq.C)
+
+
+def test_dynamics_rows_are_the_blocks_of_level_zero():
+    rng = np.random.default_rng(2)
+    nv, ny, ms = 9, 5, 4
+    M, h = rng.standard_normal((nv, nv)), rng.standard_normal(nv)
+    K, Jc, dc = (
+        rng.standard_normal((ny, nv)),
+        rng.standard_normal((ms, nv)),
+        rng.standard_normal(ms),
+    )
+    E, e = np.full((6 + ms, nv + ny), 7.0), np.zeros(6 + ms)
+    E[6:, nv:] = 0.0  # never written: the contact rows have no force columns
+    T, t0 = np.zeros((nv - 6, nv + ny)), np.zeros(nv - 6)
+    kernels.dynamics_rows(M, h, K, Jc, dc, E, e, T, t0)
+    assert np.array_equal(E[:6], np.hstack([M[:6], -K[:, :6].T]))
+    assert np.array_equal(E[6:], np.hstack([Jc, np.zeros((ms, ny))]))
+    assert np.array_equal(e, np.concatenate([-h[:6], -dc]))
+    assert np.array_equal(T, np.hstack([M[6:], -K[:, 6:].T]))
+    assert np.array_equal(t0, h[6:])
+
+
+def test_gauss_rows_are_the_transposed_factor_and_the_passive_target():
+    rng = np.random.default_rng(3)
+    nv, nx = 8, 11
+    X = rng.standard_normal((nv, nv))
+    L = np.linalg.cholesky(X @ X.T + nv * np.eye(nv))
+    qp = rng.standard_normal(nv)
+    A, b = np.full((nv, nx), 3.0), np.zeros(nv)
+    kernels.gauss_rows(L, qp, A, b)
+    assert np.array_equal(A, np.hstack([L.T, np.zeros((nv, nx - nv))]))
+    assert np.allclose(b, L.T @ qp, rtol=0, atol=1e-14)
+
+
+def test_passive_motion_reports_an_indefinite_inertia_instead_of_nan():
+    M = -np.eye(7)
+    L, qdd, ok = kernels.passive_motion(M, np.ones(7), np.ones((1, 7)), np.zeros(1))
+    assert not ok
+    assert np.all(np.isfinite(L)) and np.all(np.isfinite(qdd))
+
+
+def test_the_filled_rows_are_their_numpy_definitions(g1):
+    step = _step(g1)
+    step.complete()  # the Gauss rows are filled on demand
+    nv = g1.nv
+    row = 0
+    for shape, terms in zip(step.task_levels, step.terms, strict=True):
+        for term, weight in zip(terms, shape.weights, strict=True):
+            d = term.dim
+            sw = np.sqrt(weight)
+            assert np.array_equal(step.A[row : row + d, :nv], sw * term.J)
+            assert not step.A[row : row + d, nv:].any()
+            assert np.array_equal(step.b[row : row + d], sw * (term.a_ref - term.drift))
+            row += d
+    gauss = slice(row, row + nv)
+    M = step.E[:6, :nv]
+    L = step.A[gauss, :nv].T
+    assert np.allclose((L @ L.T)[:6], M, rtol=0, atol=1e-12)
+    tau = slice(row + nv, row + nv + g1.n)
+    assert np.array_equal(step.A[tau], step.T)
+    assert np.array_equal(step.b[tau], -step.t0)
+
+
+def test_finite_rows_reads_only_the_rows_asked():
+    A, b = np.ones((4, 3)), np.ones(4)
+    assert kernels.finite_rows(A, b, 4)
+    for bad in (np.nan, np.inf, -np.inf):
+        A2, b2 = A.copy(), b.copy()
+        A2[2, 1] = bad
+        assert not kernels.finite_rows(A2, b, 4)
+        assert kernels.finite_rows(A2, b, 2)  # rows 2… are not the tasks'
+        b2[3] = bad
+        assert not kernels.finite_rows(A, b2, 4)
+        assert kernels.finite_rows(A, b2, 3) == bool(np.isfinite(A[:3]).all())
+
+
+def _closed(step, implied, ncols, reduced=False):
+    return kernels.closed_form(
+        step.E, step.e, step.A, step.b, step.offsets, 1e-9, False, reduced, implied, ncols
+    )
+
+
+def test_an_implied_gauss_level_is_certified_without_its_rows(g1):
+    step = _step(g1)  # contacts and a full posture: q̈ is decided above the Gauss level
+    level = step.pending
+    assert level >= 0
+    lean = _closed(step, level, g1.nv)
+    assert lean[-1] == 1
+    step.complete()
+    full = _closed(step, -1, 0)
+    assert full[-1] == 0 and full[5][level] == 0  # the decomposition finds rank 0 too
+    assert np.array_equal(lean[0], full[0])
+
+
+def test_a_gauss_level_that_decides_motion_is_filled_and_solved():
+    from scenarios import ComTask, Stack, SurfaceContact
+
+    from .helpers import robot_named
+
+    g1 = robot_named("g1")
+    stack = Stack(
+        g1, [ComTask("com", axes="xy", priority=1)], [SurfaceContact(f) for f in g1.soles]
+    )
+    ctrl = HQPController(g1, options=HQPOptions(diagnostics=False))
+    state = standing(g1)
+    ctrl.compute(state, stack)
+    layout = ctrl._layout(stack)
+    step = layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+    assert _closed(step, step.pending, g1.nv)[-1] == 2  # the posture is free: needed
+    x = closed_form(step, rank_tol=1e-9, reduced=False)[0]
+    assert step.pending == -1
+    assert np.array_equal(x, _closed(step, -1, 0)[0])
+    assert np.all(np.isfinite(x))
+
+
+def test_the_contact_families_in_one_call_write_what_each_writes_alone(g1):
+    for model in ("wrench", "corners"):
+        ctrl = HQPController(g1, options=HQPOptions(diagnostics=False, contact_model=model))
+        stack = four_level_stack(g1)
+        state = standing(g1)
+        ctrl.compute(state, stack)
+        layout = ctrl._layout(stack)
+        step = layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+        data = StepData(
+            ctrl.kin,
+            0.0,
+            layout.blocks,
+            step.rotations,
+            step.T,
+            step.t0,
+            layout.scale,
+            np.array(step.rotations),
+        )
+        families = [
+            (f, rows)
+            for f, rows in zip(layout.families, layout._family_rows, strict=True)
+            if isinstance(f, ContactRows)
+        ]
+        assert families
+        for family, rows in families:
+            C = np.zeros_like(step.ineq.C[rows])
+            family.fill(data, C, None, None)
+            assert np.array_equal(C, step.ineq.C[rows])
+            R = np.array(step.rotations)
+            assert np.allclose(R, layout._rotations, rtol=0, atol=0)
+
+
+def test_inverse_frobenius_is_the_norm_of_the_inverse_and_rejects_singular_factors():
+    rng = np.random.default_rng(4)
+    for k in (1, 6, 18):
+        T = np.tril(rng.standard_normal((k, k))) + 3 * np.eye(k)
+        for lower, M in ((True, T), (False, np.ascontiguousarray(T.T))):
+            expected = np.linalg.norm(np.linalg.inv(M))
+            assert abs(kernels._inverse_frobenius(M, lower) - expected) <= 1e-12 * expected
+    S = np.tril(np.ones((4, 4)))
+    S[2, 2] = 0.0
+    assert not 1.0 / kernels._inverse_frobenius(S, True) > 0.0  # never certifies a rank
+
+
+def test_the_closed_form_rows_of_a_full_rank_level_are_its_own(g1):
+    step = _step(g1)
+    out = closed_form(step, rank_tol=1e-9, reduced=True)
+    x0, B0 = out[1], out[2]
+    first = slice(step.offsets[0], step.offsets[1])  # W = I, Q = I: R = A B₀
+    assert out[5][0] == first.stop - first.start
+    assert np.allclose(out[4][first], step.A[first] @ B0, rtol=0, atol=1e-13)
+    assert np.all(np.isfinite(x0))
