@@ -486,12 +486,28 @@ class _Reader:
     def integer(self, k: str, default: Any = ..., *, expected: str = "an integer"):
         return self.get(k, int, expected, default)
 
-    def names(self, k: str, default: Any = ..., *, what: str = "names") -> tuple[str, ...] | None:
+    def names(
+        self, k: str, default: Any = ..., *, what: str = "names", empty: bool = False
+    ) -> tuple[str, ...] | None:
+        """A list of strings, each listed once (a repeated joint is a repeated task row, a
+        repeated contact frame a support counted twice), and not empty unless ``empty`` (a
+        phase without contacts is free flight; a task over no joints or frames is nothing)."""
         value = self.get(k, list, f"a list of {what}", default)
         if value is None or value is default:
             return value
         if not all(isinstance(x, str) for x in value):
             raise self.fail(k, f"a list of {what}", value)
+        if not value and not empty:
+            raise self.fail(k, f"a non-empty list of {what}", value)
+        repeated = [x for i, x in enumerate(value) if x in value[:i]]
+        if repeated:
+            raise ScenarioError(
+                self.file,
+                self.key(k),
+                f"a list of {what}, each listed once",
+                value,
+                hint=f"{repeated[0]!r} is listed twice",
+            )
         return tuple(value)
 
     def vector(self, k: str, length: int | None = None, default: Any = ...):
@@ -605,7 +621,7 @@ def parse_expect(
     ex = _Reader(file, raw, "expect", EXPECT_KEYS)
     fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
     if isinstance(fall, list):
-        fall = ex.names("fall", what="controller names (true, false or a list)")
+        fall = ex.names("fall", what="controller names (true, false or a list)", empty=True)
     short = ex.number("short_duration", None)
     if short is not None and short <= 0:
         raise ex.fail("short_duration", "a duration in seconds (> 0)", short)
@@ -678,7 +694,7 @@ def _parse_phase(file: str, raw: Any, i: int, frames: list[str], tasks: list[str
     r = _Reader(file, raw, f"phases[{i}]", {"start", "contacts", "tasks"})
     listed: dict[str, tuple[str, ...] | None] = {}
     for key, valid, what in (("contacts", frames, "contact frames"), ("tasks", tasks, "tasks")):
-        names = r.names(key, None, what=what)
+        names = r.names(key, None, what=what, empty=True)
         for name in names or ():
             if name not in valid:
                 raise r.fail(key, f"{what} declared in [[{key}]]: " + ", ".join(valid), name)

@@ -102,6 +102,18 @@ def _task(extra: str) -> tuple[str, str]:
     return ("kp = 400.0", "kp = 400.0\n" + extra)
 
 
+def _posture(extra: str) -> str:
+    return f'\n[[tasks]]\nname = "p"\nkind = "posture"\npriority = 2\n{extra}\n'
+
+
+def _limits(extra: str) -> str:
+    return f'\n[[tasks]]\nname = "limits"\nkind = "joint_limits"\n{extra}\n'
+
+
+def _effort(extra: str) -> str:
+    return f'\n[[tasks]]\nname = "e"\nkind = "effort"\npriority = 2\n{extra}\n'
+
+
 # (edit of MINIMAL, or a text appended to it), the dotted key, a part of the message.
 BAD_FILES = [
     (("kp = 400.0", "kp = 1e300"), "tasks[0].kp", "a number in [0, 1e+08]"),
@@ -241,6 +253,44 @@ BAD_FILES = [
         "sphere = { centre = [1e300, 0, 1], radius = 0.1 }\n",
         "tasks[1].sphere.centre",
         "magnitude at most 1000",
+    ),
+    # Name lists: a repeated name is a repeated task row or a support counted twice; an empty
+    # one is a task over nothing (a phase without contacts is free flight: allowed).
+    (
+        _posture('joints = ["left_knee_joint", "left_knee_joint"]'),
+        "tasks[1].joints",
+        "'left_knee_joint' is listed twice",
+    ),
+    (_posture("joints = []"), "tasks[1].joints", "a non-empty list of joint names"),
+    (
+        _limits('joints = ["left_knee_joint", "left_knee_joint"]'),
+        "tasks[1].joints",
+        "'left_knee_joint' is listed twice",
+    ),
+    (_limits("joints = []"), "tasks[1].joints", "a non-empty list of joint names"),
+    (
+        '\n[[tasks]]\nname = "ball"\nkind = "obstacle"\n'
+        'frames = ["right_rubber_hand", "right_rubber_hand"]\n'
+        "sphere = { centre = [0, 0, 1], radius = 0.1 }\n",
+        "tasks[1].frames",
+        "'right_rubber_hand' is listed twice",
+    ),
+    (
+        _effort('supports = ["left_ankle_roll_link", "left_ankle_roll_link"]'),
+        "tasks[1].supports",
+        "'left_ankle_roll_link' is listed twice",
+    ),
+    (_effort("supports = []"), "tasks[1].supports", "a non-empty list of contact frames"),
+    (
+        '\n[[phases]]\nstart = 0.5\ncontacts = ["left_ankle_roll_link", "left_ankle_roll_link"]\n',
+        "phases[0].contacts",
+        "'left_ankle_roll_link' is listed twice",
+    ),
+    ("\n[[phases]]\nstart = 0.5\ncontacts = []\n", "", ""),  # control: free flight
+    (
+        ("[[contacts]]", '[expect]\nfall = ["hqp", "hqp"]\n\n[[contacts]]'),
+        "expect.fall",
+        "'hqp' is listed twice",
     ),
 ]
 
