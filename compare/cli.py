@@ -123,17 +123,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from scenarios.robot import available_robots
     from scenarios.scenario import library_names
 
-    from .controllers import REGISTRY
+    from .controllers import controller_names
 
     print("robots:      " + ", ".join(available_robots()))
     print("scenarios:   " + ", ".join(library_names()))
-    print(
-        "controllers: "
-        + ", ".join(
-            name + "".join(f", {name}:{v}" for v in kind.variants)
-            for name, kind in REGISTRY.items()
-        )
-    )
+    print("controllers: " + ", ".join(controller_names()))
     try:
         from hqp import available_solvers
 

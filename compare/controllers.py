@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from scenarios.command import Command
-from scenarios.errors import InvalidInput, UnknownNameError
+from scenarios.errors import InvalidInput, ScenarioError, UnknownNameError
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack, State
@@ -115,6 +115,37 @@ def check_solver(solver: str | None, controllers: Iterable[str]) -> None:
             f"--solver {solver}: only {', '.join(users)} takes a QP backend, and none of the "
             "controllers is one"
         )
+
+
+def controller_names() -> tuple[str, ...]:
+    """Every full name :func:`parse_controller` accepts: each controller and its variants."""
+    return tuple(
+        full
+        for base, kind in REGISTRY.items()
+        for full in (base, *(f"{base}:{variant}" for variant in kind.variants))
+    )
+
+
+def check_expect_names(scenario: Scenario) -> None:
+    """The controllers a scenario's ``[expect]`` names (``fall`` and each claim's
+    ``controllers``) must exist: a misspelt one is never run, so its declared fall would
+    become an undeclared one and its claim would go unchecked. Raises :class:`ScenarioError`
+    at the key, with the closest valid names (:class:`UnknownNameError`)."""
+    fall = scenario.expect.fall
+    named = [("expect.fall", fall if isinstance(fall, tuple) else ())]
+    named += [
+        (f"expect.claims[{i}].controllers", claim.controllers)
+        for i, claim in enumerate(scenario.expect.claims)
+    ]
+    valid = controller_names()
+    for key, names in named:
+        for name in names:
+            if name not in valid:
+                err = UnknownNameError("controller", name, valid)
+                close = f"closest: {', '.join(err.closest)}; " if err.closest else ""
+                raise ScenarioError(
+                    scenario.file, key, "a controller name", name, hint=close + err.suggestion
+                )
 
 
 def base_name(name: str) -> str:

@@ -40,7 +40,7 @@ from scenarios.tasks import (
     TaskTerm,
 )
 
-from .controllers import make_controller
+from .controllers import check_expect_names, make_controller
 
 
 @dataclass
@@ -212,6 +212,7 @@ def simulate(
     the run (``end = "stopped"``). A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
     recorded whole or not at all)."""
+    check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}

@@ -147,6 +147,63 @@ def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys):
         assert len(err.splitlines()) == 1 and str(path) in err, err
 
 
+EXPECT_NAMES = """
+name = "names"
+duration = 0.02
+
+[[contacts]]
+frame = "left_ankle_roll_link"
+
+[[tasks]]
+name = "balance"
+kind = "com"
+
+[expect]
+{expect}
+
+[[expect.claims]]
+kind = "task_error"
+task = "balance"
+stat = "rms"
+max = 0.01
+controllers = {claimed}
+"""
+
+
+@pytest.mark.parametrize(
+    ("expect", "claimed", "key", "closest"),
+    [
+        ('fall = ["nope"]', '["analytic"]', "expect.fall", "valid controllers: analytic, hqp"),
+        ('fall = ["analytc"]', '["analytic"]', "expect.fall", "closest: analytic"),
+        ("fall = false", '["hqp:bogus"]', "expect.claims[0].controllers", "hqp:strict"),
+        ("fall = false", '["analytic:strict"]', "expect.claims[0].controllers", "hqp:robust"),
+    ],
+)
+def test_unknown_controllers_in_expect_exit_2_naming_file_and_key(
+    tmp_path, capsys, expect, claimed, key, closest
+):
+    """A misspelt controller is never run: its declared fall would become an undeclared one
+    (exit 4) and its claim would go unchecked."""
+    path = tmp_path / "names.toml"
+    path.write_text(EXPECT_NAMES.format(expect=expect, claimed=claimed))
+    assert _code(["compare", str(path), "--controllers", "analytic", "--no-render"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert str(path) in err and f"key {key!r}" in err and closest in err, err
+
+
+def test_expect_accepts_every_controller_and_variant(tmp_path):
+    from compare.controllers import check_expect_names, controller_names
+    from scenarios.scenario import load_scenario
+
+    names = controller_names()
+    assert {"analytic", "hqp", "hqp:strict", "hqp:robust", "placo"} <= set(names)
+    path = tmp_path / "names.toml"
+    listed = "[" + ", ".join(f'"{n}"' for n in names) + "]"
+    path.write_text(EXPECT_NAMES.format(expect=f"fall = {listed}", claimed=listed))
+    check_expect_names(load_scenario(path))
+
+
 def test_help_states_defaults_and_exit_codes(capsys):
     for argv, words in (
         (["--help"], ["exit codes", "130"]),
