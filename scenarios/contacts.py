@@ -21,6 +21,9 @@ from .robot import Robot, Sole
 # 1e300 MuJoCo's accelerations overflow at the first step.
 MAX_FRICTION = 100.0
 FRICTION_EXPECTED = f"a number in (0, {MAX_FRICTION:g}] (Coulomb's μ)"
+# A humanoid weighs 0.3-1 kN: a contact kept pressing 10 kN asks ten times the heaviest one's
+# weight, which no torque limit provides (the QP only relaxes its unilateral rows).
+MAX_MIN_FORCE = 1e4
 
 
 @dataclass(frozen=True)
@@ -40,8 +43,10 @@ class Contact:
             raise InvalidParameter("contact", "frame", "a frame name", self.frame)
         if not is_number(self.friction) or not 0 < self.friction <= MAX_FRICTION:
             raise InvalidParameter(owner, "friction", FRICTION_EXPECTED, self.friction)
-        if not is_number(self.min_force) or not 0 <= self.min_force < np.inf:
-            raise InvalidParameter(owner, "min_force", "a finite number >= 0 (N)", self.min_force)
+        if not is_number(self.min_force) or not 0 <= self.min_force <= MAX_MIN_FORCE:
+            raise InvalidParameter(
+                owner, "min_force", f"a force in [0, {MAX_MIN_FORCE:g}] N", self.min_force
+            )
 
     def bind(self, robot: Robot) -> Contact:
         """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`)."""

@@ -80,6 +80,11 @@ if TYPE_CHECKING:
 # A run longer than this many simulation steps is refused: at 1–4 ms of computation per
 # controller and step it would run for hours (500 s of simulated time at dt = 2 ms).
 MAX_STEPS = 250_000
+# The longest time step: MuJoCo keeps a contact's time constant at least 2 dt (it clamps
+# solref), so above 10 ms every contact is softer than MuJoCo's own 20 ms default, at which the
+# feet already sink and rock for tens of steps (scenarios/mjcf.py CONTACT_SOLREF: 4 ms = 2 dt at
+# the library's 2 ms). The library runs at 2 ms.
+MAX_DT = 0.01
 # A scenario name becomes a folder (reports/<name>): one safe path component.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
@@ -88,7 +93,7 @@ _TOP = {
     "description": "a string",
     "robot": 'a robot name or { urdf = "path", base_link = "link" }',
     "duration": "a duration in seconds (> 0)",
-    "dt": "a time step in seconds (> 0)",
+    "dt": f"a time step in seconds in (0, {MAX_DT:g}]",
     "decimation": "simulation steps per control step (int >= 1)",
     "seed": "an integer",
     "initial_pose": "a pose name or { joints = { joint = rad } }",
@@ -258,12 +263,28 @@ class Scenario:
 
     def initial_joints(self, robot: Robot) -> np.ndarray:
         """The joint vector (rad) of the initial pose; raises :class:`ScenarioError` for an
-        unknown pose or joint."""
+        unknown pose or joint, or an angle beyond the joint's URDF limits."""
         with _keyed(self.file, "initial_pose", robot.name):
             if isinstance(self.initial_pose, str):
                 return robot.pose(self.initial_pose)
             with _keyed(self.file, "initial_pose.joints", robot.name):
-                return robot.joint_vector(self.initial_pose, base=robot.pose("stand"))
+                q = robot.joint_vector(self.initial_pose, base=robot.pose("stand"))
+        self._check_limits(robot, self.initial_pose)
+        return q
+
+    def _check_limits(self, robot: Robot, angles: Mapping[str, float]) -> None:
+        """A start beyond a joint's limits is a pose the robot cannot take: the simulation
+        would push it back at once and the limit handling start saturated."""
+        for joint, angle in angles.items():
+            i = robot.joint_index(joint)
+            lo, hi = robot.q_min[i], robot.q_max[i]
+            if not lo <= angle <= hi:
+                raise ScenarioError(
+                    self.file,
+                    f"initial_pose.joints.{joint}",
+                    f"an angle within {joint}'s URDF limits [{lo:.4g}, {hi:.4g}] rad",
+                    angle,
+                )
 
     def initial_state(self, robot: Robot) -> State:
         """Standing on the floor in the initial pose, at rest, t = 0."""
@@ -540,7 +561,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         raise top.fail("name", _TOP["name"], name)
     robot_spec = _parse_robot(file, top)
     dt = top.number("dt", 0.002, expected=_TOP["dt"])
-    if dt <= 0:
+    if not 0 < dt <= MAX_DT:
         raise top.fail("dt", _TOP["dt"], dt)
     decimation = top.integer("decimation", 1, expected=_TOP["decimation"])
     if decimation < 1:
@@ -585,6 +606,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         tasks=dict(zip(names, (b().kind for b in builders), strict=True)),
         contacts=frames,
     )
+    _check_short_duration(file, expect.short_duration, duration, dt, decimation)
     return Scenario(
         name=name,
         file=file,
@@ -635,6 +657,24 @@ def parse_expect(
         horizon=horizon,
         short_duration=short,
     )
+
+
+def _check_short_duration(
+    file: str, short: float | None, duration: float, dt: float, decimation: int
+) -> None:
+    """``[expect] short_duration``: a run length like ``duration`` (:func:`check_duration`)
+    and no longer than the file's run, which it shortens."""
+    if short is None:
+        return
+    key = "expect.short_duration"
+    try:
+        check_duration(short, dt, decimation)
+    except InvalidParameter as err:
+        raise ScenarioError(file, key, err.expected, err.got) from None
+    if short > duration:
+        raise ScenarioError(
+            file, key, f"at most the file's duration ({duration:g} s): it shortens the run", short
+        )
 
 
 def _parse_robot(file: str, top: _Reader) -> str | dict[str, str]:

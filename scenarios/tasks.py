@@ -57,6 +57,12 @@ def check_name(kind: str, name: object) -> str:
     return name
 
 
+# Weights are relative inside a level and the QP scales a task's rows by √w, so its Hessian
+# holds w itself: past 1e6 against the default 1, a lighter task of the level keeps fewer than
+# 10 of double precision's 16 digits.
+MAX_WEIGHT = 1e6
+
+
 def check_priority(owner: str, priority: object) -> int:
     """A priority: an integer >= 1 (1 = highest)."""
     if not isinstance(priority, numbers.Integral) or isinstance(priority, bool) or priority < 1:
@@ -186,7 +192,9 @@ class Task:
             raise InvalidParameter(
                 owner, "bound", "alone: a bound task has no target or trajectory", bound
             )
-        self.weight = check_positive(owner, "weight", weight)
+        if not is_number(weight) or not 0 < weight <= MAX_WEIGHT:
+            raise InvalidParameter(owner, "weight", f"a number in (0, {MAX_WEIGHT:g}]", weight)
+        self.weight = float(weight)
         self.gains = gains or Gains(kp=100.0)
         self.target = target
         self.trajectory = trajectory

@@ -292,6 +292,29 @@ BAD_FILES = [
         "expect.fall",
         "'hqp' is listed twice",
     ),
+    # Bounds with a physical reason (docs/scenarios.md).
+    (("dt = 0.002", "dt = 0.5"), "dt", "(0, 0.01]"),
+    (
+        ('frame = "left_ankle_roll_link"', 'frame = "left_ankle_roll_link"\nmin_force = 1e300'),
+        "contacts[0].min_force",
+        "[0, 10000] N",
+    ),
+    (_task("weight = 1e300"), "tasks[0].weight", "(0, 1e+06]"),
+    (
+        ("[[contacts]]", "[expect]\nshort_duration = 1e-9\n\n[[contacts]]"),
+        "expect.short_duration",
+        "at least one control step",
+    ),
+    (
+        ("[[contacts]]", "[expect]\nshort_duration = 2.0\n\n[[contacts]]"),
+        "expect.short_duration",
+        "at most the file's duration (1 s)",
+    ),
+    (
+        ("dt = 0.002", "dt = 0.002\ninitial_pose = { joints = { left_knee_joint = 100.0 } }"),
+        "initial_pose.joints.left_knee_joint",
+        "an angle within left_knee_joint's URDF limits [",
+    ),
 ]
 
 
