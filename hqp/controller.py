@@ -422,31 +422,22 @@ class HQPController:
 
         def run(reduced: Reduced):
             """One strict hierarchical solve; a one-call result is left unpolished
-            (``finish`` makes it exact).
-
-            Where the one call fails on the whole hierarchy, the robust hierarchy takes the
-            task levels alone (``partial``): on a blocked step their strict optimum is often a
-            degenerate vertex (G1's CoP rows of both soles meeting the friction rows: five
-            active rows of rank four) on which DAQP's regularization levels fail (exit flag 3
-            at every weight, 108 of 1410 steps of ``cop_limited_cog``) while the task levels
-            solve; the blocked level and its box only depend on the levels down to it."""
+            (``finish`` makes it exact)."""
             if self.hierarchical is not None:
                 res = self.hierarchical.solve(reduced)
                 res.polished = False
                 if res.ok:
                     return res
-                if robust and 0 < tasks < len(kinds):
-                    res = self.hierarchical.solve(reduced.above(tasks))
-                    res.polished, res.partial = False, True
-                    if res.ok:
-                        return res
             return self.cascade.solve(reduced, kinds)
 
+        def screen(reduced: Reduced):
+            """The task levels alone in one call, or None (see :func:`solve_robust`)."""
+            if self.hierarchical is None or not 0 < tasks < len(kinds):
+                return None
+            return self.hierarchical.solve(reduced.above(tasks))
+
         def finish(res, reduced: Reduced):
-            """Exact on the one-call solver's active set (:meth:`Reduced.polish`); the
-            cascade where only the task levels were solved."""
-            if getattr(res, "partial", False):
-                return self.cascade.solve(reduced, kinds)
+            """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
             if getattr(res, "polished", True):
                 return res
             res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
@@ -463,6 +454,7 @@ class HQPController:
                 kinds,
                 run,
                 finish,
+                screen=screen,
                 relaxation=self.options.robust_relaxation,
                 tol=self.options.robust_tol,
                 rank_tol=self.options.rank_tol,

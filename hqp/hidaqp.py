@@ -48,7 +48,6 @@ class HierarchyResult:
     time: float
     levels: list = field(default_factory=list)
     polished: bool = True  # exact on its active set (False: the raw one-call point)
-    partial: bool = False  # only the task levels were solved (see HQPController._solve)
 
 
 class HierarchicalDaqp:

@@ -26,6 +26,12 @@ highest blocked one) and stay exact. Bounds, from the box:
 * a level blocked by a hair (``‖e_s‖`` → 0) stays (almost) strict: the box shrinks with the
   residual, so the mode is continuous in the demand.
 
+The relaxed hierarchy is solved once and not polished (:meth:`hqp.hierarchy.Reduced.polish`):
+the one-call solver meets its levels to ``O(rho_soft)`` = 1e-4 relative and its hard rows to
+its primal tolerance, far inside a box 30 % of the residual wide, and the polish, one more
+closed form with the active rows held, cost 500 µs of a blocked step's 1.9 ms on
+``cop_limited_cog`` (and certifies the active set on only about half of its steps).
+
 Detection: a level is blocked when, at the strict solution, its whole residual
 (:meth:`hqp.hierarchy.Reduced.level_cost`: its reduced residual ``‖R_k δ‖`` — the part of its
 error the levels above leave free, zero at its unconstrained optimum — and the violation of
@@ -144,6 +150,7 @@ def solve_robust(
     solve: Callable[[Reduced], object],
     finish: Callable[[object, Reduced], object],
     *,
+    screen: Callable[[Reduced], object | None] = lambda red: None,
     relaxation: float,
     tol: float,
     rank_tol: float,
@@ -155,12 +162,18 @@ def solve_robust(
         step: The step (its rows, for the relaxed hierarchy).
         kinds: Each level's kind (only ``"task"`` levels are relaxed).
         solve: ``solve(red) -> result`` with ``result.ok`` and ``result.delta``: one strict
-            hierarchical solve of a reduced hierarchy (possibly of its task levels alone,
-            which is enough to find the blocked level and centre its box).
-        finish: ``finish(result, red)`` makes a result exact (the one-call solver's polish);
-            blocking is read before it, and the box is centred on the point before it (the
-            one-call solver's bias, ``O(rho_soft)``, is far inside the box), so that a
-            relaxed step pays for one polish.
+            hierarchical solve of a reduced hierarchy.
+        finish: ``finish(result, red)`` makes a strict result exact (the one-call solver's
+            polish); blocking is read before it, and the box is centred on the point before
+            it (the one-call solver's bias, ``O(rho_soft)``, is far inside the box).
+        screen: ``screen(red)``: a strict solve of the task levels alone (None where it does
+            not pay). The blocked level and its box only depend on the levels down to it, so
+            the first solve of a step needs no regularization level: it is cheaper, and on a
+            blocked step the strict optimum of the task levels is often a degenerate vertex
+            (G1's CoP rows of both soles meeting the friction rows: five active rows of rank
+            four) on which DAQP's regularization levels fail at every weight (108 of 1410
+            steps of ``cop_limited_cog``) while the task levels solve. Where nothing is
+            blocked the whole hierarchy is solved after it.
         relaxation: ``robust_relaxation`` (dimensionless).
         tol: ``robust_tol`` (relative).
         rank_tol: As the closed-form pass (:func:`hqp.hierarchy.reduce`).
@@ -168,20 +181,21 @@ def solve_robust(
     Returns:
         The strict result when nothing is blocked or the relaxed solve fails.
     """
-    strict = solve(red)
-    if not strict.ok:
-        return RobustResult(strict, red, Blocked())
+    strict = screen(red)
+    whole = strict is None or not strict.ok
+    if whole:
+        strict = solve(red)
+        if not strict.ok:
+            return RobustResult(strict, red, Blocked())
     found = blocked_levels(red, strict.delta, kinds, step.b, tol=tol)
     k = level_to_relax(found, tol=tol) if found.levels else None
     if k is None:  # nothing blocked, or blocked through bound rows alone
-        return RobustResult(finish(strict, red), red, found)
+        return RobustResult(finish(strict if whole else solve(red), red), red, found)
     x_strict = red.x(strict.delta)
     relaxed, width = relaxed_step(step, k, x_strict, relaxation)
     red_relaxed = reduce(relaxed, rank_tol=rank_tol)
-    robust = solve(red_relaxed)
-    if robust.ok:
-        robust = finish(robust, red_relaxed)
+    robust = solve(red_relaxed)  # not polished: see the module docstring
     if not robust.ok:
-        return RobustResult(finish(strict, red), red, found)
+        return RobustResult(finish(strict if whole else solve(red), red), red, found)
     found.relaxed, found.strict_x = {k: width}, x_strict
     return RobustResult(robust, red_relaxed, found)
