@@ -37,7 +37,8 @@ Detection: a level is blocked when, at the strict solution, its whole residual
 error the levels above leave free, zero at its unconstrained optimum — and the violation of
 its soft rows, its bound tasks) exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked
 the strict solution is returned as it is: the two modes are then identical. Only a level with
-equality rows beyond that tolerance is relaxed; a level blocked through its bound rows alone
+equality rows beyond that tolerance and a task level below it is relaxed (the last task level
+keeps its optimum: the regularization levels would only spend the room against it); a level blocked through its bound rows alone
 is reported but stays strict (its rows are already as close to their intervals as the levels
 above allow).
 """
@@ -103,12 +104,15 @@ def blocked_levels(
     return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales), equality=tuple(equality))
 
 
-def level_to_relax(found: Blocked, *, tol: float) -> int | None:
+def level_to_relax(found: Blocked, kinds: Sequence[str], red: Reduced, *, tol: float) -> int | None:
     """The highest blocked level whose reduced (equality) residual alone exceeds
-    ``tol·(1 + ‖b_k‖)``, or None."""
+    ``tol·(1 + ‖b_k‖)``, or None — None too when no task level with rows follows it: the
+    room would only go to the regularization levels, which would spend it against the level
+    itself (an effort descent given up for less Gauss energy)."""
     for k, res, scale in zip(found.levels, found.equality, found.scales, strict=True):
         if res > tol * (1.0 + scale):
-            return k
+            below = range(k + 1, len(kinds))
+            return k if any(kinds[j] == "task" and red.has_rows(j) for j in below) else None
     return None
 
 
@@ -188,7 +192,7 @@ def solve_robust(
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
     found = blocked_levels(red, strict.delta, kinds, step.b, tol=tol)
-    k = level_to_relax(found, tol=tol) if found.levels else None
+    k = level_to_relax(found, kinds, red, tol=tol) if found.levels else None
     if k is None:  # nothing blocked, or blocked through bound rows alone
         return RobustResult(finish(strict if whole else solve(red), red), red, found)
     x_strict = red.x(strict.delta)
