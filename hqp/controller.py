@@ -448,7 +448,7 @@ class HQPController:
 
         blocked = Blocked()
         if robust:
-            robust = solve_robust(
+            answer = solve_robust(
                 red,
                 step,
                 kinds,
@@ -459,7 +459,7 @@ class HQPController:
                 tol=self.options.robust_tol,
                 rank_tol=self.options.rank_tol,
             )
-            res, red, blocked = robust.result, robust.reduced, robust.blocked
+            res, red, blocked = answer.result, answer.reduced, answer.blocked
         else:
             res = finish(run(red), red)
         if not res.ok and getattr(res, "failed_level", None) == -1:

@@ -23,6 +23,7 @@ above but passed explicitly reaches the solver as rounding noise, which its inde
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -49,8 +50,6 @@ class Reduced:
         ineq_x: The inequalities in x (the step's own).
         closed_violation: Their largest violation at ``x_c`` (relative, as
             :meth:`Inequalities.violation`; −inf without rows).
-        targets: The value each reduced row is driven to (0: the level's unconstrained
-            optimum).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
         bounds: The levels' soft inequality rows in δ (``G B₀``, bounds minus ``G x_c``;
             names of the step's bound rows), grouped by level.
@@ -71,7 +70,6 @@ class Reduced:
     ineq: Inequalities
     ineq_x: Inequalities
     closed_violation: float = -np.inf
-    targets: np.ndarray | None = None
     scales: np.ndarray | None = None
     bounds: Inequalities | None = None
     bound_offsets: np.ndarray | None = None
@@ -79,8 +77,6 @@ class Reduced:
     bound_violation: float = -np.inf
 
     def __post_init__(self) -> None:
-        if self.targets is None:
-            self.targets = np.zeros(self.rows.shape[0])
         if self.scales is None:
             self.scales = np.zeros(len(self.ranks))
         if self.bounds is None:
@@ -90,6 +86,12 @@ class Reduced:
             self.bound_offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
         if self.bound_counts is None:
             self.bound_counts = self.bound_offsets[1:] - self.bound_offsets[:-1]
+
+    @functools.cached_property
+    def targets(self) -> np.ndarray:
+        """The value each reduced row is driven to: 0, the level's unconstrained optimum
+        (the kernels take it as the rows' right-hand side)."""
+        return np.zeros(self.rows.shape[0])
 
     @property
     def n(self) -> int:

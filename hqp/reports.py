@@ -76,8 +76,12 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
             scale = float(np.linalg.norm(step.b[step.offsets[k] : step.offsets[k + 1]]))
             if residual > ctrl.options.robust_tol * (1.0 + scale):
                 relaxed = result.blocked.relaxed.get(k)
-                at = x if relaxed is None else result.blocked.strict_x  # inside its box at x
-                rows = _blocking(red, rows_delta, k, red.B0.T @ (at - red.x_closed), at, ineq, step)
+                if relaxed is None:
+                    rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
+                else:  # read where it was blocked: the relaxed point is inside its box
+                    at = result.blocked.strict_x
+                    at_delta = red.B0.T @ (at - red.x_closed)
+                    rows = _blocking(red, rows_delta, k, at_delta, at, ineq, step)
                 report.blocked_by = rows
                 report.note = (report.note + "; " if report.note else "") + (
                     f"level {shape.priority} ({', '.join(shape.tasks)}): residual "

@@ -191,15 +191,20 @@ def solve_robust(
         strict = solve(red)
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
+
+    def strict_answer(found: Blocked) -> RobustResult:
+        """The strict hierarchy, exact (the whole of it when only its task levels ran)."""
+        return RobustResult(finish(strict if whole else solve(red), red), red, found)
+
     found = blocked_levels(red, strict.delta, kinds, step.b, tol=tol)
     k = level_to_relax(found, kinds, red, tol=tol) if found.levels else None
     if k is None:  # nothing blocked, or blocked through bound rows alone
-        return RobustResult(finish(strict if whole else solve(red), red), red, found)
+        return strict_answer(found)
     x_strict = red.x(strict.delta)
     relaxed, width = relaxed_step(step, k, x_strict, relaxation)
     red_relaxed = reduce(relaxed, rank_tol=rank_tol)
     robust = solve(red_relaxed)  # not polished: see the module docstring
     if not robust.ok:
-        return RobustResult(finish(strict if whole else solve(red), red), red, found)
+        return strict_answer(found)
     found.relaxed, found.strict_x = {k: width}, x_strict
     return RobustResult(robust, red_relaxed, found)
