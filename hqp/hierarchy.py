@@ -24,6 +24,7 @@ above but passed explicitly reaches the solver as rounding noise, which its inde
 from __future__ import annotations
 
 import functools
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -40,6 +41,7 @@ class Reduced:
     Attributes:
         x_closed: The closed-form (equality-only) solution ``x_c``.
         B0: Orthonormal basis of the null space of level 0's equalities (nx × n₀).
+        x0: Their least-norm solution (``x₀ ⊥ B₀``; ``x_c = x₀ + B₀ w``).
         rows: Reduced rows of every level (first ``ranks[k]`` rows of each level's range).
         offsets: Row range of each level in ``rows`` (as the step's ``A``).
         ranks: Rank of each level in the null space of the levels above.
@@ -47,7 +49,6 @@ class Reduced:
         singular_values: Each level's singular values in the null space above (diagnostics).
         rank0, residual0: Rank and residual of level 0's equalities.
         ineq: The inequalities in δ (names and groups of the step's).
-        ineq_x: The inequalities in x (the step's own).
         closed_violation: Their largest violation at ``x_c`` (relative, as
             :meth:`Inequalities.violation`; −inf without rows).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
@@ -60,6 +61,7 @@ class Reduced:
 
     x_closed: np.ndarray
     B0: np.ndarray
+    x0: np.ndarray
     rows: np.ndarray
     offsets: np.ndarray
     ranks: np.ndarray
@@ -68,7 +70,6 @@ class Reduced:
     rank0: int
     residual0: float
     ineq: Inequalities
-    ineq_x: Inequalities
     closed_violation: float = -np.inf
     scales: np.ndarray | None = None
     bounds: Inequalities | None = None
@@ -173,9 +174,7 @@ class Reduced:
         CB, lo, up, worst = kernels.shift_inequalities(
             ineq_x.C, ineq_x.lower, ineq_x.upper, self.x_closed, self.B0
         )
-        return replace(
-            self, ineq=ineq_x.with_rows(CB, lo, up), ineq_x=ineq_x, closed_violation=worst
-        )
+        return replace(self, ineq=ineq_x.with_rows(CB, lo, up), closed_violation=worst)
 
     def violation(self) -> float:
         """Largest violation of an inequality at ``x_c``, soft rows included (relative, see
@@ -322,36 +321,63 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -
     step.complete()  # the solvers and the reports read every level's rows
     if closed is None or spectra or closed[-1] != 0 or closed[4].shape[0] != step.A.shape[0]:
         closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
-    x, _, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
-    soft = step.bounds
+    x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
+    scales = np.array([np.linalg.norm(step.b[a:b]) for a, b in itertools.pairwise(step.offsets)])
+    return _reduced(
+        step,
+        (x, B0, x0, rows, ranks, thresholds, sv),
+        (int(rank0), float(residual0)),
+        scales,
+        step.ineq,
+    )
+
+
+def reduce_without(
+    red: Reduced, step: Step, k: int, ineq: Inequalities, *, rank_tol: float
+) -> Reduced:
+    """The step's hierarchy without level k's objective rows (its soft rows stay), with
+    ``ineq`` (in x) as level 0's inequalities: the closed-form pass of the levels on ``red``'s
+    elimination of level 0's equalities, which are the same (:func:`hqp.kernels.closed_levels`
+    with level k left out). The robust hierarchy's relaxed levels (:mod:`hqp.robust`)."""
+    x, _, rows, ranks, thresholds, sv, _ = kernels.closed_levels(
+        red.x0, red.B0, step.A, step.b, step.offsets, rank_tol, False, True, -1, 0, k
+    )
+    scales = red.scales.copy()
+    scales[k] = 0.0  # the level asks nothing any more
+    passed = (x, red.B0, red.x0, rows, ranks, thresholds, sv)
+    return _reduced(step, passed, (red.rank0, red.residual0), scales, ineq)
+
+
+def _reduced(step: Step, passed: tuple, level0: tuple[int, float], scales, ineq) -> Reduced:
+    """The :class:`Reduced` of a closed-form pass ``passed = (x_c, B₀, x₀, rows, ranks,
+    thresholds, sv)`` of the step's levels (``level0``: rank and residual of level 0's
+    equalities), its level-0 inequalities ``ineq`` (in x) and the step's soft rows shifted to
+    ``x_c`` and written in δ. Built in one go: the solvers build two per blocked step."""
+    x, B0, x0, rows, ranks, thresholds, sv = passed
+    CB, lo, up, worst = kernels.shift_inequalities(ineq.C, ineq.lower, ineq.upper, x, B0)
+    soft, soft_worst = step.bounds, -np.inf
     if soft.size:
-        GB, lo, up, worst = kernels.shift_inequalities(soft.C, soft.lower, soft.upper, x, B0)
-        soft = soft.with_rows(GB, lo, up)
-    else:
-        soft, worst = None, -np.inf
-    red = Reduced(
+        GB, g_lo, g_up, soft_worst = kernels.shift_inequalities(
+            soft.C, soft.lower, soft.upper, x, B0
+        )
+        soft = soft.with_rows(GB, g_lo, g_up)
+    return Reduced(
         x,
         B0,
+        x0,
         rows,
         step.offsets,
         ranks,
         thresholds,
         sv,
-        int(rank0),
-        float(residual0),
-        step.ineq,
-        step.ineq,
-        scales=np.array(
-            [
-                np.linalg.norm(step.b[a:b])
-                for a, b in zip(step.offsets[:-1], step.offsets[1:], strict=True)
-            ]
-        ),
-        bounds=soft,
-        bound_offsets=step.bound_offsets,
-        bound_violation=float(worst),
+        *level0,
+        ineq.with_rows(CB, lo, up),
+        float(worst),
+        scales,
+        soft if soft.size else None,
+        step.bound_offsets,
+        bound_violation=float(soft_worst),
     )
-    return red.with_inequalities(step.ineq)
 
 
 def _no_names() -> tuple[list[str], list[str]]:

@@ -354,6 +354,21 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         again with its rows filled and ``implied = −1``.
     """
     x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
+    x, w, red, ranks, thresholds, sv, state = closed_levels(
+        x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, -1
+    )
+    return x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
+
+
+@njit(cache=True, error_model="numpy")
+def closed_levels(x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, skip):
+    """The levels' pass of :func:`closed_form` on a given elimination of level 0's
+    equalities (``x = x₀ + B₀ w``, ``x₀ ⊥ B₀``): each level's least squares in the null space
+    of the levels above. Level ``skip`` (−1: none) is left out, as if it had no rows (rank 0,
+    threshold 0): the robust hierarchy's relaxed levels (:mod:`hqp.robust`) reuse the step's
+    elimination this way.
+
+    Returns ``(x, w, red, ranks, thresholds, sv, state)`` as :func:`closed_form`."""
     n0 = B0.shape[1]
     nl = offsets.shape[0] - 1
     M = A.shape[0]
@@ -369,7 +384,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
     for lv in range(nl):
         lo, hi = offsets[lv], offsets[lv + 1]
         r = W.shape[1]
-        if hi == lo or r == 0:
+        if hi == lo or r == 0 or lv == skip:
             continue
         if lv == implied:
             if 2.0 * _fro(np.ascontiguousarray(B0[:ncols]) @ W) <= rank_tol / _MARGIN:
@@ -399,7 +414,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         W = W @ Zn
     if W.shape[1] > 0 and state != 2:  # what no level decides: the least-norm x (x₀ ⊥ B₀)
         w = w - W @ (W.T @ w)
-    return x0 + B0 @ w, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
+    return x0 + B0 @ w, w, red, ranks, thresholds, sv, state
 
 
 @njit(cache=True, error_model="numpy")

@@ -15,7 +15,7 @@ e.g. m/s²); the levels below it are then solved with
     |A_k x − A_k x_s| ≤ w  (every row),   w = relaxation · ‖e_s‖ / √m_k
 
 instead of ``A_k x = A_k x_s`` — hard inequality rows at level 0 in place of the level's
-objective rows, the levels below reduced again without the level (:func:`relaxed_step`), so
+objective rows, the levels below reduced again without the level (:func:`relaxed_hierarchy`), so
 that they can use its directions. The levels above ``k`` are met (that is why ``k`` is the
 highest blocked one) and stay exact. Bounds, from the box:
 
@@ -47,11 +47,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .hierarchy import Reduced, reduce
+from .hierarchy import Reduced, reduce_without
 from .inequalities import Inequalities, stack_inequalities
 from .layout import Step
 
@@ -116,25 +116,27 @@ def level_to_relax(found: Blocked, kinds: Sequence[str], red: Reduced, *, tol: f
     return None
 
 
-def relaxed_step(step: Step, k: int, x: np.ndarray, relaxation: float) -> tuple[Step, float]:
-    """``(step, w)``: the step with level k's objective rows replaced by the hard rows
-    ``|A_k x' − A_k x| ≤ w`` (named ``task:relaxed[i]``), ``w = relaxation·‖A_k x − b_k‖/√m_k``
-    (see the module docstring). The step's arrays are copied, not changed."""
-    rows = slice(step.offsets[k], step.offsets[k + 1])
-    A_k = step.A[rows].copy()
+def relaxed_hierarchy(
+    red: Reduced, step: Step, k: int, x: np.ndarray, *, relaxation: float, rank_tol: float
+) -> tuple[Reduced, float]:
+    """``(red', w)``: the step's hierarchy with level k's objective rows replaced by the hard
+    rows ``|A_k x' − A_k x| ≤ w`` (named ``task:relaxed[i]``), ``w = relaxation·‖A_k x −
+    b_k‖/√m_k`` (see the module docstring), the levels reduced again without level k on
+    ``red``'s elimination of level 0 (:func:`hqp.hierarchy.reduce_without`). The step's
+    arrays are not changed."""
+    A_k = step.A[step.offsets[k] : step.offsets[k + 1]]
     y = A_k @ x
-    width = relaxation * float(np.linalg.norm(y - step.b[rows])) / math.sqrt(A_k.shape[0])
-    A, b = step.A.copy(), step.b.copy()
-    A[rows] = 0.0
-    b[rows] = 0.0
+    width = relaxation * float(np.linalg.norm(y - step.b[step.offsets[k] : step.offsets[k + 1]]))
+    width /= math.sqrt(A_k.shape[0])
     label = "+".join(step.levels[k].tasks)
 
     def names(m: int = A_k.shape[0]) -> tuple[list[str], list[str]]:
         side = [f"{label}:relaxed[{i}]" for i in range(m)]
         return side, side
 
-    box = Inequalities(A_k, y - width, y + width, names)
-    return replace(step, A=A, b=b, ineq=stack_inequalities([step.ineq, box])), width
+    box = Inequalities(A_k, y - width, y + width, names)  # stacked: a copy of the rows
+    ineq = stack_inequalities([step.ineq, box])
+    return reduce_without(red, step, k, ineq, rank_tol=rank_tol), width
 
 
 @dataclass
@@ -201,8 +203,9 @@ def solve_robust(
     if k is None:  # nothing blocked, or blocked through bound rows alone
         return strict_answer(found)
     x_strict = red.x(strict.delta)
-    relaxed, width = relaxed_step(step, k, x_strict, relaxation)
-    red_relaxed = reduce(relaxed, rank_tol=rank_tol)
+    red_relaxed, width = relaxed_hierarchy(
+        red, step, k, x_strict, relaxation=relaxation, rank_tol=rank_tol
+    )
     robust = solve(red_relaxed)  # not polished: see the module docstring
     if not robust.ok:
         return strict_answer(found)

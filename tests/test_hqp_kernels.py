@@ -235,3 +235,33 @@ def test_the_closed_form_rows_of_a_full_rank_level_are_its_own(g1):
     assert out[5][0] == first.stop - first.start
     assert np.allclose(out[4][first], step.A[first] @ B0, rtol=0, atol=1e-13)
     assert np.all(np.isfinite(x0))
+
+
+def test_a_level_left_out_is_the_closed_form_without_its_rows(g1):
+    """``closed_levels`` on the step's elimination with level k skipped equals the closed form
+    of the step with level k's rows zeroed (the robust hierarchy's relaxed levels), and the
+    reduced hierarchy built from it is the one ``reduce`` builds of that step."""
+    from dataclasses import replace
+
+    from hqp.hierarchy import reduce_without
+
+    step = _step(g1)
+    step.complete()
+    red = reduce(step, rank_tol=1e-9)
+    for k in range(len(step.levels) - 1):
+        rows = slice(step.offsets[k], step.offsets[k + 1])
+        A, b = step.A.copy(), step.b.copy()
+        A[rows], b[rows] = 0.0, 0.0
+        zeroed = replace(step, A=A, b=b)
+        want = reduce(zeroed, rank_tol=1e-9)
+        got = reduce_without(red, step, k, step.ineq, rank_tol=1e-9)
+        assert got.ranks[k] == 0 and np.array_equal(got.ranks, want.ranks)
+        assert np.allclose(got.x_closed, want.x_closed, rtol=0, atol=1e-12)
+        assert np.allclose(got.rows, want.rows, rtol=0, atol=1e-12)
+        assert np.allclose(got.ineq.lower, want.ineq.lower, rtol=0, atol=1e-10)
+        assert np.array_equal(got.ineq.C, red.ineq.C)
+        assert got.scales[k] == 0.0 and np.array_equal(
+            np.delete(got.scales, k), np.delete(red.scales, k)
+        )
+        if k == 0:
+            assert not np.allclose(got.x_closed, red.x_closed)  # the level mattered
