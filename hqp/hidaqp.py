@@ -100,9 +100,9 @@ class HierarchicalDaqp:
                 )
         model, A, bl, bu, weights = entry
         _fill(red, A, bl, bu)
-        # The base cost ½‖δ‖² (toward the closed form) decides what the levels leave free.
-        H, f = self._eye(red.n), np.zeros(red.n)
-        if model.update(H=H, f=f, A=A, bupper=bu, blower=bl) < 0:
+        # The base cost ½‖δ‖² (toward the closed form), set up with the model, decides what
+        # the levels leave free: only the rows change.
+        if model.update(A=A, bupper=bu, blower=bl) < 0:
             self._models.pop(key, None)
             if attempt + 1 < self.ATTEMPTS:
                 return self.solve(red, attempt=attempt + 1)
@@ -129,12 +129,6 @@ class HierarchicalDaqp:
             iterations,
             time.perf_counter() - t_start,
         )
-
-    def _eye(self, n: int) -> np.ndarray:
-        eye = getattr(self, "_identity", None)
-        if eye is None or eye.shape[0] != n:
-            eye = self._identity = np.eye(n)
-        return eye
 
     def _setup(self, key, red: Reduced):
         """A DAQP model and its row buffers for one problem shape (the inequality rows, then

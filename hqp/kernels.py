@@ -647,7 +647,8 @@ def warm_up() -> None:
     offsets = np.array([0, 2, 4], dtype=np.int64)
     for spectra in (False, True):
         closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True, -1, 0)
-    closed_form(E, b[:2], A, b, offsets, 1e-9, False, False, 1, 3)
+    x0, B0 = closed_form(E, b[:2], A, b, offsets, 1e-9, False, False, 1, 3)[1:3]
+    closed_levels(x0, B0, A, b, offsets, 1e-9, False, True, -1, 0, 0)
     M = np.eye(3) * 2.0
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))
