@@ -402,6 +402,7 @@ def run_benchmark(
             table, note = measure_binding()
             echo(format_table(table, "where the inequalities bind (lockstep, own solve times)"))
             echo(note)
+            echo(format_binding_ratios(table, rows))
             rows += table
         else:
             echo(f"binding: skipped — {BINDING_SCENARIO} is a G1 scenario")
@@ -427,6 +428,24 @@ def format_table(rows: list[Row], title: str) -> str:
             f"{r.median_us:>10.0f}{r.p90_us:>9.0f}{r.p99_us:>9.0f}{r.max_us:>9.0f}"
             f"{1e6 / r.median_us:>9.0f}{first}  {r.hierarchy:<9}{missing}"
         )
+    return "\n".join(lines)
+
+
+def format_binding_ratios(binding: list[Row], main: list[Row]) -> str:
+    """Median ratios of the binding table: against analytic on the same states, and against
+    PlaCo's standard step of the main table when it ran (a yardstick of the machine's speed
+    in the same run)."""
+    analytic = next((r for r in binding if r.controller == "analytic"), None)
+    placo = next((r for r in main if r.controller == "placo" and r.table == "main"), None)
+    lines = ["ratios of medians (same run):"]
+    for r in binding:
+        parts = []
+        if analytic is not None and r is not analytic:
+            parts.append(f"{r.median_us / analytic.median_us:.2f}× analytic (same states)")
+        if placo is not None:
+            parts.append(f"{r.median_us / placo.median_us:.2f}× placo's standard step")
+        if parts:
+            lines.append(f"  {r.controller}: " + ", ".join(parts))
     return "\n".join(lines)
 
 

@@ -8,6 +8,8 @@ import re
 from compare.bench import (
     BINDING_CONTROLLERS,
     FAMILIES,
+    Row,
+    format_binding_ratios,
     format_table,
     measure,
     measure_binding,
@@ -92,3 +94,14 @@ def test_binding_table_times_every_controller_on_the_drivers_states():
     assert "cop" in by["hqp"].families and "cop" in by["analytic"].missing
     qp, blocked = (int(n) for n in re.findall(r"on (\d+) \(", note))
     assert 0 < blocked <= qp < 198, note
+
+
+def test_binding_ratios_are_against_analytic_and_placo_of_the_same_run():
+    def row(controller, median, table):
+        return Row("g1", "s", "double", 2, controller, "-", median, 0, 0, 0, 10, table=table)
+
+    binding = [row("hqp", 300.0, "binding"), row("analytic", 200.0, "binding")]
+    text = format_binding_ratios(binding, [row("placo", 100.0, "main"), *binding])
+    assert "hqp: 1.50× analytic (same states), 3.00× placo's standard step" in text
+    assert "analytic: 2.00× placo's standard step" in text
+    assert "placo" not in format_binding_ratios(binding, binding)
