@@ -41,7 +41,9 @@ def _lq(A, pivot, drop):
 
     With ``pivot`` the remaining row of largest norm goes next (``Π``, a rank-revealing LQ,
     the transpose of LAPACK's column-pivoted dgeqp3) and the factorization stops once the
-    remaining rows' Frobenius norm is ≤ ``drop``.
+    remaining rows' Frobenius norm is ≤ ``drop``. Without it, it stops before the first
+    pivot ``|L_kk| < drop`` (``drop > 0``; rows from k on left as they were): then
+    ``σ_min(L) ≤ |L_kk| < drop``, which a caller certifying ``σ_min > drop`` may stop at.
 
     Returns ``(tau, perm, k, trailing)``: reflector factors, the row order, the number of
     steps and the trailing rows' Frobenius norm ``‖L₂₂‖_F``."""
@@ -77,6 +79,8 @@ def _lq(A, pivot, drop):
         xnorm = 0.0
         for j in range(k + 1, n):
             xnorm += rk[j] * rk[j]
+        if not pivot and drop > 0.0 and math.sqrt(alpha * alpha + xnorm) < drop:
+            break  # |L_kk| < drop: the row is (numerically) in the span of the rows above
         t = 0.0
         if xnorm > 0.0:
             beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
@@ -256,10 +260,12 @@ def _decompose(P, threshold):
     m, n = P.shape
     A = np.ascontiguousarray(P).copy()
     if m <= n:  # full row rank is the common case: one LQ, no pivoting, Q = I, T = L
-        tau, perm, k, _ = _lq(A, False, 0.0)
-        L = _lower_part(A, m, m)
-        if 1.0 / _inverse_frobenius(L, True) > _MARGIN * threshold:
-            return m, np.eye(m), L, True, A, tau, True
+        # It stops at a pivot that already fails the certificate (σ_min ≤ |L_kk|).
+        tau, perm, k, _ = _lq(A, False, _MARGIN * threshold)
+        if k == m:
+            L = _lower_part(A, m, m)
+            if 1.0 / _inverse_frobenius(L, True) > _MARGIN * threshold:
+                return m, np.eye(m), L, True, A, tau, True
         A = np.ascontiguousarray(P).copy()
     tau, perm, k, trailing = _lq(A, True, threshold / _MARGIN)
     if k == 0 and trailing <= threshold / _MARGIN:

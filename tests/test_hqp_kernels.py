@@ -265,3 +265,18 @@ def test_a_level_left_out_is_the_closed_form_without_its_rows(g1):
         )
         if k == 0:
             assert not np.allclose(got.x_closed, red.x_closed)  # the level mattered
+
+
+def test_the_unpivoted_lq_stops_at_a_dependent_row_and_the_rank_is_still_found():
+    """A row in the span of the rows above gives a pivot ``|L_kk|`` ≈ 0: the unpivoted LQ
+    stops there (its certificate could not hold, σ_min ≤ |L_kk|) and the pivoted one finds
+    the rank, with ``P ≈ Q T Z[:, :k]ᵀ``."""
+    rng = np.random.default_rng(5)
+    P = rng.standard_normal((5, 7))
+    P[2] = 0.5 * P[0] - 2.0 * P[1]
+    assert kernels._lq(P.copy(), False, 1e-8)[2] == 2
+    assert kernels._lq(P.copy(), False, 0.0)[2] == 5  # drop 0: the whole factorization
+    k, Q, T, lower, Zf, tau, certified = kernels._decompose(P, 1e-9 * np.linalg.norm(P))
+    assert k == 4 and certified and not lower
+    Zk, _ = kernels._row_space(Zf, tau, certified, k, 7)
+    assert np.allclose(Q @ T @ Zk.T, P, atol=1e-12)
