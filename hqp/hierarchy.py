@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -117,7 +118,10 @@ class Reduced:
         """``‖R_k δ − t_k‖``: how far level k's equality rows are from their target — their
         unconstrained optimum (task units)."""
         R = self.level_rows(k)
-        return float(np.linalg.norm(R @ delta - self.level_targets(k))) if R.shape[0] else 0.0
+        if not R.shape[0]:
+            return 0.0
+        r = R @ delta - self.level_targets(k)
+        return math.sqrt(float(r @ r))
 
     def level_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(G_k, l_k, u_k)`` of level k's soft rows in play (in δ)."""
@@ -322,7 +326,8 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -
     if closed is None or spectra or closed[-1] != 0 or closed[4].shape[0] != step.A.shape[0]:
         closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
     x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
-    scales = np.array([np.linalg.norm(step.b[a:b]) for a, b in itertools.pairwise(step.offsets)])
+    parts = (step.b[a:b] for a, b in itertools.pairwise(step.offsets))
+    scales = np.array([math.sqrt(float(v @ v)) for v in parts])  # ‖b_k‖ of each level
     return _reduced(
         step,
         (x, B0, x0, rows, ranks, thresholds, sv),

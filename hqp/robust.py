@@ -79,23 +79,16 @@ class Blocked:
     strict_x: np.ndarray | None = None
 
 
-def blocked_levels(
-    red: Reduced,
-    delta: np.ndarray,
-    kinds: Sequence[str],
-    b: np.ndarray,
-    *,
-    tol: float,
-) -> Blocked:
+def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol: float) -> Blocked:
     """The task levels whose whole residual at ``delta`` (equality and bound rows) exceeds
-    ``tol·(1 + ‖b_k‖)``."""
+    ``tol·(1 + ‖b_k‖)`` (``‖b_k‖``: :attr:`Reduced.scales`)."""
     levels, residuals, scales, equality = [], [], [], []
     for k, kind in enumerate(kinds):
         if kind != "task" or not red.has_rows(k):
             continue
         eq = red.residual(k, delta)
         res = red.level_cost(k, delta) if red.bound_counts[k] else eq
-        scale = float(np.linalg.norm(b[red.offsets[k] : red.offsets[k + 1]]))
+        scale = float(red.scales[k])
         if res > tol * (1.0 + scale):
             levels.append(k)
             residuals.append(res)
@@ -126,8 +119,8 @@ def relaxed_hierarchy(
     arrays are not changed."""
     A_k = step.A[step.offsets[k] : step.offsets[k + 1]]
     y = A_k @ x
-    width = relaxation * float(np.linalg.norm(y - step.b[step.offsets[k] : step.offsets[k + 1]]))
-    width /= math.sqrt(A_k.shape[0])
+    e = y - step.b[step.offsets[k] : step.offsets[k + 1]]
+    width = relaxation * math.sqrt(float(e @ e)) / math.sqrt(A_k.shape[0])
     label = "+".join(step.levels[k].tasks)
 
     def names(m: int = A_k.shape[0]) -> tuple[list[str], list[str]]:
@@ -198,7 +191,7 @@ def solve_robust(
         """The strict hierarchy, exact (the whole of it when only its task levels ran)."""
         return RobustResult(finish(strict if whole else solve(red), red), red, found)
 
-    found = blocked_levels(red, strict.delta, kinds, step.b, tol=tol)
+    found = blocked_levels(red, strict.delta, kinds, tol=tol)
     k = level_to_relax(found, kinds, red, tol=tol) if found.levels else None
     if k is None:  # nothing blocked, or blocked through bound rows alone
         return strict_answer(found)
