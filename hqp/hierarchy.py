@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import kernels
-from .inequalities import Inequalities
+from .inequalities import Inequalities, stack_inequalities
 from .layout import Step
 
 
@@ -328,38 +328,53 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -
     x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
     parts = (step.b[a:b] for a, b in itertools.pairwise(step.offsets))
     scales = np.array([math.sqrt(float(v @ v)) for v in parts])  # ‖b_k‖ of each level
+    ineq = step.ineq
+    CB, lo, up, worst = kernels.shift_inequalities(ineq.C, ineq.lower, ineq.upper, x, B0)
     return _reduced(
         step,
         (x, B0, x0, rows, ranks, thresholds, sv),
         (int(rank0), float(residual0)),
         scales,
-        step.ineq,
+        (ineq.with_rows(CB, lo, up), worst),
     )
 
 
 def reduce_without(
-    red: Reduced, step: Step, k: int, ineq: Inequalities, *, rank_tol: float
+    red: Reduced, step: Step, k: int, box: Inequalities, *, rank_tol: float
 ) -> Reduced:
-    """The step's hierarchy without level k's objective rows (its soft rows stay), with
-    ``ineq`` (in x) as level 0's inequalities: the closed-form pass of the levels on ``red``'s
-    elimination of level 0's equalities, which are the same (:func:`hqp.kernels.closed_levels`
-    with level k left out). The robust hierarchy's relaxed levels (:mod:`hqp.robust`)."""
+    """The step's hierarchy without level k's objective rows (its soft rows stay) and with the
+    rows ``box`` (in x) added to level 0's inequalities: the closed-form pass of the levels on
+    ``red``'s elimination of level 0's equalities, which are the same
+    (:func:`hqp.kernels.closed_levels` with level k left out). The robust hierarchy's relaxed
+    levels (:mod:`hqp.robust`).
+
+    ``red`` is the step's own :func:`reduce`: its inequality rows in δ (``C B₀``) are the
+    step's, and only their bounds move with the new ``x_c``."""
     x, _, rows, ranks, thresholds, sv, _ = kernels.closed_levels(
         red.x0, red.B0, step.A, step.b, step.offsets, rank_tol, False, True, -1, 0, k
     )
     scales = red.scales.copy()
     scales[k] = 0.0  # the level asks nothing any more
+    ineq = step.ineq
+    lo, up, worst = kernels.shift_bounds(ineq.C, ineq.lower, ineq.upper, x)
+    BB, box_lo, box_up, box_worst = kernels.shift_inequalities(
+        box.C, box.lower, box.upper, x, red.B0
+    )
+    rows_delta = stack_inequalities(
+        [ineq.with_rows(red.ineq.C, lo, up), box.with_rows(BB, box_lo, box_up)]
+    )
     passed = (x, red.B0, red.x0, rows, ranks, thresholds, sv)
-    return _reduced(step, passed, (red.rank0, red.residual0), scales, ineq)
+    level0 = (red.rank0, red.residual0)
+    return _reduced(step, passed, level0, scales, (rows_delta, max(worst, box_worst)))
 
 
 def _reduced(step: Step, passed: tuple, level0: tuple[int, float], scales, ineq) -> Reduced:
     """The :class:`Reduced` of a closed-form pass ``passed = (x_c, B₀, x₀, rows, ranks,
     thresholds, sv)`` of the step's levels (``level0``: rank and residual of level 0's
-    equalities), its level-0 inequalities ``ineq`` (in x) and the step's soft rows shifted to
-    ``x_c`` and written in δ. Built in one go: the solvers build two per blocked step."""
+    equalities), its level-0 inequalities ``ineq = (rows in δ, their largest violation at
+    x_c)`` and the step's soft rows shifted to ``x_c`` and written in δ. Built in one go: the
+    solvers build two per blocked step."""
     x, B0, x0, rows, ranks, thresholds, sv = passed
-    CB, lo, up, worst = kernels.shift_inequalities(ineq.C, ineq.lower, ineq.upper, x, B0)
     soft, soft_worst = step.bounds, -np.inf
     if soft.size:
         GB, g_lo, g_up, soft_worst = kernels.shift_inequalities(
@@ -376,8 +391,8 @@ def _reduced(step: Step, passed: tuple, level0: tuple[int, float], scales, ineq)
         thresholds,
         sv,
         *level0,
-        ineq.with_rows(CB, lo, up),
-        float(worst),
+        ineq[0],
+        float(ineq[1]),
         scales,
         soft if soft.size else None,
         step.bound_offsets,

@@ -498,6 +498,15 @@ def shift_inequalities(C, lower, upper, x, B0):
     """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
     ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
     ``1 + |bound|`` (as :meth:`hqp.inequalities.Inequalities.violation`; −inf without rows)."""
+    lo, up, worst = shift_bounds(C, lower, upper, x)
+    return C @ B0, lo, up, worst
+
+
+@njit(cache=True, error_model="numpy")
+def shift_bounds(C, lower, upper, x):
+    """The bounds of :func:`shift_inequalities` alone, ``(l − C x, u − C x, violation)``: for
+    rows whose ``C B₀`` is already known (the same rows about another point of the same null
+    space)."""
     y = C @ x
     m = C.shape[0]
     lo = np.empty(m)
@@ -505,7 +514,7 @@ def shift_inequalities(C, lower, upper, x, B0):
     for i in range(m):
         lo[i] = lower[i] - y[i]
         up[i] = upper[i] - y[i]
-    return C @ B0, lo, up, _worst(y, lower, upper)
+    return lo, up, _worst(y, lower, upper)
 
 
 @njit(cache=True, error_model="numpy")
@@ -659,6 +668,7 @@ def warm_up() -> None:
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))
     CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
+    shift_bounds(C, -np.ones(3), np.ones(3), np.zeros(5))
     rows = np.zeros((4, 5))
     ranks = np.array([1, 1], dtype=np.int64)
     boffsets = np.array([0, 1, 1], dtype=np.int64)

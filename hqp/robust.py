@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .hierarchy import Reduced, reduce_without
-from .inequalities import Inequalities, stack_inequalities
+from .inequalities import Inequalities
 from .layout import Step
 
 
@@ -127,9 +127,8 @@ def relaxed_hierarchy(
         side = [f"{label}:relaxed[{i}]" for i in range(m)]
         return side, side
 
-    box = Inequalities(A_k, y - width, y + width, names)  # stacked: a copy of the rows
-    ineq = stack_inequalities([step.ineq, box])
-    return reduce_without(red, step, k, ineq, rank_tol=rank_tol), width
+    box = Inequalities(A_k, y - width, y + width, names)
+    return reduce_without(red, step, k, box, rank_tol=rank_tol), width
 
 
 @dataclass

@@ -248,13 +248,14 @@ def test_a_level_left_out_is_the_closed_form_without_its_rows(g1):
     step = _step(g1)
     step.complete()
     red = reduce(step, rank_tol=1e-9)
+    none = Inequalities(np.zeros((0, step.nx)), np.zeros(0), np.zeros(0), lambda: ([], []))
     for k in range(len(step.levels) - 1):
         rows = slice(step.offsets[k], step.offsets[k + 1])
         A, b = step.A.copy(), step.b.copy()
         A[rows], b[rows] = 0.0, 0.0
         zeroed = replace(step, A=A, b=b)
         want = reduce(zeroed, rank_tol=1e-9)
-        got = reduce_without(red, step, k, step.ineq, rank_tol=1e-9)
+        got = reduce_without(red, step, k, none, rank_tol=1e-9)
         assert got.ranks[k] == 0 and np.array_equal(got.ranks, want.ranks)
         assert np.allclose(got.x_closed, want.x_closed, rtol=0, atol=1e-12)
         assert np.allclose(got.rows, want.rows, rtol=0, atol=1e-12)
@@ -265,6 +266,14 @@ def test_a_level_left_out_is_the_closed_form_without_its_rows(g1):
         )
         if k == 0:
             assert not np.allclose(got.x_closed, red.x_closed)  # the level mattered
+    # Rows added to level 0 are written in δ about the new point, after the step's own.
+    C = step.A[:3]
+    box = Inequalities(C, C @ red.x_closed - 1.0, C @ red.x_closed + 1.0, lambda: (["a"] * 3,) * 2)
+    got = reduce_without(red, step, 0, box, rank_tol=1e-9)
+    m = step.ineq.size
+    assert got.ineq.size == m + 3 and got.ineq.lower_names[m:] == ["a"] * 3
+    assert np.allclose(got.ineq.C[m:], C @ red.B0, rtol=0, atol=1e-12)
+    assert np.allclose(got.ineq.upper[m:], box.upper - C @ got.x_closed, rtol=0, atol=1e-10)
 
 
 def test_the_unpivoted_lq_stops_at_a_dependent_row_and_the_rank_is_still_found():
