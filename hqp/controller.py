@@ -418,7 +418,6 @@ class HQPController:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
         robust = self.options.hierarchy == "robust" and self.options.mode == "strict"
-        tasks = 1 + max((k for k, kind in enumerate(kinds) if kind == "task"), default=-1)
 
         def run(reduced: Reduced):
             """One strict hierarchical solve; a one-call result is left unpolished
@@ -431,10 +430,8 @@ class HQPController:
             return self.cascade.solve(reduced, kinds)
 
         def screen(reduced: Reduced):
-            """The task levels alone in one call, or None (see :func:`solve_robust`)."""
-            if self.hierarchical is None or not 0 < tasks < len(kinds):
-                return None
-            return self.hierarchical.solve(reduced.above(tasks))
+            """The screened levels in one call, or None (see :func:`solve_robust`)."""
+            return None if self.hierarchical is None else self.hierarchical.solve(reduced)
 
         def finish(res, reduced: Reduced):
             """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""

@@ -61,7 +61,8 @@ class Blocked:
     """The levels a strict solve found blocked and the relaxation they got.
 
     Attributes:
-        levels: Indices of the blocked task levels (in the step's level order).
+        levels: Indices of the blocked task levels (in the step's level order) among those
+            solved strictly (the last task level is not, when the others were screened).
         residuals: Their whole residuals at the strict solution (task units).
         relaxed: Level index → the half-width ``w`` of its box (task units) in the robust
             solve; empty when the strict solution was returned.
@@ -164,14 +165,17 @@ def solve_robust(
         finish: ``finish(result, red)`` makes a strict result exact (the one-call solver's
             polish); blocking is read before it, and the box is centred on the point before
             it (the one-call solver's bias, ``O(rho_soft)``, is far inside the box).
-        screen: ``screen(red)``: a strict solve of the task levels alone (None where it does
-            not pay). The blocked level and its box only depend on the levels down to it, so
-            the first solve of a step needs no regularization level: it is cheaper, and on a
-            blocked step the strict optimum of the task levels is often a degenerate vertex
-            (G1's CoP rows of both soles meeting the friction rows: five active rows of rank
-            four) on which DAQP's regularization levels fail at every weight (108 of 1410
-            steps of ``cop_limited_cog``) while the task levels solve. Where nothing is
-            blocked the whole hierarchy is solved after it.
+        screen: ``screen(red)``: a strict solve of ``red`` (None where it does not pay),
+            called with the task levels above the last one. The last task level is never
+            relaxed (:func:`level_to_relax`), and the blocked level and its box only depend on
+            the levels down to it, so the first solve of a step needs neither the last task
+            level nor the regularization levels: it is cheaper, and on a blocked step the
+            strict optimum of the task levels is often a degenerate vertex (G1's CoP rows of
+            both soles meeting the friction rows: five active rows of rank four) on which
+            DAQP's regularization levels fail at every weight (108 of 1410 steps of
+            ``cop_limited_cog``) while the task levels solve. Where nothing is blocked the
+            whole hierarchy is solved after it; with one task level there is nothing to
+            screen.
         relaxation: ``robust_relaxation`` (dimensionless).
         tol: ``robust_tol`` (relative).
         rank_tol: As the closed-form pass (:func:`hqp.hierarchy.reduce`).
@@ -179,18 +183,20 @@ def solve_robust(
     Returns:
         The strict result when nothing is blocked or the relaxed solve fails.
     """
-    strict = screen(red)
+    last = max((k for k, kind in enumerate(kinds) if kind == "task"), default=0)
+    screened = red.above(last)
+    strict = screen(screened) if last else None
     whole = strict is None or not strict.ok
     if whole:
-        strict = solve(red)
+        strict, screened = solve(red), red
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
 
     def strict_answer(found: Blocked) -> RobustResult:
-        """The strict hierarchy, exact (the whole of it when only its task levels ran)."""
+        """The strict hierarchy, exact (the whole of it when only the screen ran)."""
         return RobustResult(finish(strict if whole else solve(red), red), red, found)
 
-    found = blocked_levels(red, strict.delta, kinds, tol=tol)
+    found = blocked_levels(screened, strict.delta, kinds, tol=tol)
     k = level_to_relax(found, kinds, red, tol=tol) if found.levels else None
     if k is None:  # nothing blocked, or blocked through bound rows alone
         return strict_answer(found)
