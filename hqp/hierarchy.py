@@ -175,10 +175,8 @@ class Reduced:
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
-        CB, lo, up, worst = kernels.shift_inequalities(
-            ineq_x.C, ineq_x.lower, ineq_x.upper, self.x_closed, self.B0
-        )
-        return replace(self, ineq=ineq_x.with_rows(CB, lo, up), closed_violation=worst)
+        ineq, worst = _in_delta(ineq_x, self.x_closed, self.B0)
+        return replace(self, ineq=ineq, closed_violation=worst)
 
     def violation(self) -> float:
         """Largest violation of an inequality at ``x_c``, soft rows included (relative, see
@@ -328,14 +326,12 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -
     x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
     parts = (step.b[a:b] for a, b in itertools.pairwise(step.offsets))
     scales = np.array([math.sqrt(float(v @ v)) for v in parts])  # ‖b_k‖ of each level
-    ineq = step.ineq
-    CB, lo, up, worst = kernels.shift_inequalities(ineq.C, ineq.lower, ineq.upper, x, B0)
     return _reduced(
         step,
         (x, B0, x0, rows, ranks, thresholds, sv),
         (int(rank0), float(residual0)),
         scales,
-        (ineq.with_rows(CB, lo, up), worst),
+        *_in_delta(step.ineq, x, B0),
     )
 
 
@@ -365,14 +361,23 @@ def reduce_without(
     )
     passed = (x, red.B0, red.x0, rows, ranks, thresholds, sv)
     level0 = (red.rank0, red.residual0)
-    return _reduced(step, passed, level0, scales, (rows_delta, max(worst, box_worst)))
+    return _reduced(step, passed, level0, scales, rows_delta, max(worst, box_worst))
 
 
-def _reduced(step: Step, passed: tuple, level0: tuple[int, float], scales, ineq) -> Reduced:
+def _in_delta(ineq_x: Inequalities, x: np.ndarray, B0: np.ndarray) -> tuple[Inequalities, float]:
+    """The rows ``ineq_x`` (in x) about ``x`` in δ (:func:`hqp.kernels.shift_inequalities`),
+    with their largest violation at ``x``."""
+    CB, lo, up, worst = kernels.shift_inequalities(ineq_x.C, ineq_x.lower, ineq_x.upper, x, B0)
+    return ineq_x.with_rows(CB, lo, up), float(worst)
+
+
+def _reduced(
+    step: Step, passed: tuple, level0: tuple[int, float], scales, ineq: Inequalities, worst
+) -> Reduced:
     """The :class:`Reduced` of a closed-form pass ``passed = (x_c, B₀, x₀, rows, ranks,
     thresholds, sv)`` of the step's levels (``level0``: rank and residual of level 0's
-    equalities), its level-0 inequalities ``ineq = (rows in δ, their largest violation at
-    x_c)`` and the step's soft rows shifted to ``x_c`` and written in δ. Built in one go: the
+    equalities), its level-0 inequalities ``ineq`` in δ (``worst``: their largest violation
+    at x_c) and the step's soft rows shifted to ``x_c`` and written in δ. Built in one go: the
     solvers build two per blocked step."""
     x, B0, x0, rows, ranks, thresholds, sv = passed
     soft, soft_worst = step.bounds, -np.inf
@@ -391,8 +396,8 @@ def _reduced(step: Step, passed: tuple, level0: tuple[int, float], scales, ineq)
         thresholds,
         sv,
         *level0,
-        ineq[0],
-        float(ineq[1]),
+        ineq,
+        float(worst),
         scales,
         soft if soft.size else None,
         step.bound_offsets,

@@ -118,9 +118,10 @@ def relaxed_hierarchy(
     b_k‖/√m_k`` (see the module docstring), the levels reduced again without level k on
     ``red``'s elimination of level 0 (:func:`hqp.hierarchy.reduce_without`). The step's
     arrays are not changed."""
-    A_k = step.A[step.offsets[k] : step.offsets[k + 1]]
+    rows = slice(step.offsets[k], step.offsets[k + 1])
+    A_k = step.A[rows]
     y = A_k @ x
-    e = y - step.b[step.offsets[k] : step.offsets[k + 1]]
+    e = y - step.b[rows]
     width = relaxation * math.sqrt(float(e @ e)) / math.sqrt(A_k.shape[0])
     label = "+".join(step.levels[k].tasks)
 

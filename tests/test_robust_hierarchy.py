@@ -21,15 +21,9 @@ from scenarios import (
     SurfaceContact,
     Target,
     balance_tasks,
-    load_robot,
 )
 
 SOLVERS = ["hidaqp", "quadprog"]
-
-
-@pytest.fixture(scope="module")
-def g1():
-    return load_robot("g1")
 
 
 def _stack(robot, *, com_shift: float) -> Stack:
