@@ -51,7 +51,7 @@ from .inequalities import Inequalities
 from .layout import Step, StepLayout
 from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
-from .robust import Blocked, solve_robust
+from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
 
 
@@ -363,16 +363,19 @@ class HQPController:
                 for task, term in zip(tasks, level, strict=True):
                     _check_term(task.name, term, state.t)
         o = self.options
-        # The reduced rows only serve the solvers: computed with the closed form when the
-        # last step needed them (the path changes rarely), else only if this one does.
-        qp_last = self.last is not None and self.last.path != "fast"
-        closed = closed_form(step, rank_tol=o.rank_tol, reduced=qp_last)
-        red = None
-        if o.fast_path and closed_violation(step, closed[0]) <= o.feasibility_tol:
-            result = StepResult("fast", closed[0])
-        else:
-            red = reduce(step, rank_tol=o.rank_tol, closed=closed)
-            result = self._solve(red, step)
+        red = closed = result = None
+        if self._expects_blocked():
+            result = self._solve_expected_blocked(step)
+        if result is None:
+            # The reduced rows only serve the solvers: computed with the closed form when the
+            # last step needed them (the path changes rarely), else only if this one does.
+            qp_last = self.last is not None and self.last.path != "fast"
+            closed = closed_form(step, rank_tol=o.rank_tol, reduced=qp_last)
+            if o.fast_path and closed_violation(step, closed[0]) <= o.feasibility_tol:
+                result = StepResult("fast", closed[0])
+            else:
+                red = reduce(step, rank_tol=o.rank_tol, closed=closed)
+                result = self._solve(red, step)
         failure = self._failure(result, step, stack)
         self.last = result
         return self._command(layout, step, red, closed, result, failure, stack, t_start)
@@ -414,44 +417,85 @@ class HQPController:
         return layout
 
     # -- the hierarchy with its inequalities ----------------------------------------------------
+    def _robust(self) -> bool:
+        return self.options.hierarchy == "robust" and self.options.mode == "strict"
+
+    def _run(self, reduced: Reduced, kinds) -> object:
+        """One strict hierarchical solve; a one-call result is left unpolished
+        (:meth:`_finish` makes it exact)."""
+        if self.hierarchical is not None:
+            res = self.hierarchical.solve(reduced)
+            res.polished = False
+            if res.ok:
+                return res
+        return self.cascade.solve(reduced, kinds)
+
+    def _screen(self, reduced: Reduced) -> object | None:
+        """The screened levels in one call, or None (see :func:`hqp.robust.solve_robust`)."""
+        return None if self.hierarchical is None else self.hierarchical.solve(reduced)
+
+    def _finish(self, res, reduced: Reduced, kinds) -> object:
+        """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
+        if getattr(res, "polished", True):
+            return res
+        res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
+        res.polished = True
+        if trusted or not self.options.exact_fallback:
+            return res
+        return self.cascade.solve(reduced, kinds)
+
+    def _expects_blocked(self) -> bool:
+        """Whether this step is expected to be blocked: the last one was relaxed (robust
+        hierarchy, one-call solver)."""
+        last = self.last
+        return (
+            last is not None
+            and bool(last.blocked.relaxed)
+            and self.hierarchical is not None
+            and self._robust()
+        )
+
+    def _solve_expected_blocked(self, step: Step) -> StepResult | None:
+        """The relaxed solve of a step expected to be blocked, without the closed form of
+        the levels below the screen (:func:`hqp.robust.solve_expected_blocked`), or None
+        when it is not relaxed after all (then solved as any other step)."""
+        kinds = [s.kind for s in step.levels]
+        o = self.options
+        answer = solve_expected_blocked(
+            step,
+            kinds,
+            functools.partial(self._run, kinds=kinds),
+            screen=self._screen,
+            relaxation=o.robust_relaxation,
+            tol=o.robust_tol,
+            rank_tol=o.rank_tol,
+        )
+        if answer is None:
+            return None
+        res = answer.result
+        path = "cascade" if res.levels else self.hierarchical.name
+        x = answer.reduced.x(res.delta)
+        return StepResult(path, x, res.levels, None, "", answer.blocked, res.iterations)
+
     def _solve(self, red: Reduced, step: Step) -> StepResult:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
-        robust = self.options.hierarchy == "robust" and self.options.mode == "strict"
 
         def run(reduced: Reduced):
-            """One strict hierarchical solve; a one-call result is left unpolished
-            (``finish`` makes it exact)."""
-            if self.hierarchical is not None:
-                res = self.hierarchical.solve(reduced)
-                res.polished = False
-                if res.ok:
-                    return res
-            return self.cascade.solve(reduced, kinds)
-
-        def screen(reduced: Reduced):
-            """The screened levels in one call, or None (see :func:`solve_robust`)."""
-            return None if self.hierarchical is None else self.hierarchical.solve(reduced)
+            return self._run(reduced, kinds)
 
         def finish(res, reduced: Reduced):
-            """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
-            if getattr(res, "polished", True):
-                return res
-            res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
-            res.polished = True
-            if trusted or not self.options.exact_fallback:
-                return res
-            return self.cascade.solve(reduced, kinds)
+            return self._finish(res, reduced, kinds)
 
         blocked = Blocked()
-        if robust:
+        if self._robust():
             answer = solve_robust(
                 red,
                 step,
                 kinds,
                 run,
                 finish,
-                screen=screen,
+                screen=self._screen,
                 relaxation=self.options.robust_relaxation,
                 tol=self.options.robust_tol,
                 rank_tol=self.options.rank_tol,

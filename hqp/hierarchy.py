@@ -24,7 +24,6 @@ above but passed explicitly reaches the solver as rounding noise, which its inde
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -324,15 +323,67 @@ def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -
     if closed is None or spectra or closed[-1] != 0 or closed[4].shape[0] != step.A.shape[0]:
         closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
     x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
-    parts = (step.b[a:b] for a, b in itertools.pairwise(step.offsets))
-    scales = np.array([math.sqrt(float(v @ v)) for v in parts])  # ‖b_k‖ of each level
     return _reduced(
         step,
         (x, B0, x0, rows, ranks, thresholds, sv),
         (int(rank0), float(residual0)),
-        scales,
+        _scales(step),
         *_in_delta(step.ineq, x, B0),
     )
+
+
+def reduce_above(step: Step, k: int, *, rank_tol: float) -> Reduced:
+    """The closed-form pass of the levels before ``k`` alone (their rows and soft rows; the
+    levels from ``k`` on are left out: rank 0, no rows in play), as :func:`reduce` of the
+    step without them. Its ``x_c`` is the closed form of those levels only, so the step's
+    fast path cannot be read from it; its elimination of level 0 (``x₀``, ``B₀``) and its
+    inequality rows in δ (``C B₀``) are the step's, which is what
+    :func:`reduce_without` reuses. The rows of the levels from ``k`` on are not read: the
+    Gauss level (:attr:`Step.pending`) stays unfilled when it comes after them (it is
+    filled when it comes before ``k``). The robust hierarchy's screen (:mod:`hqp.robust`)
+    on a step that is expected to be blocked."""
+    if 0 <= step.pending < k:
+        step.complete()
+    top = int(step.offsets[k])
+    closed = kernels.closed_form(
+        step.E,
+        step.e,
+        step.A[:top],
+        step.b[:top],
+        step.offsets[: k + 1],
+        rank_tol,
+        False,
+        True,
+        -1,
+        0,
+    )
+    x, x0, B0, _, rows_top, ranks_top, thresholds_top, _, rank0, residual0, _ = closed
+    levels = len(step.offsets) - 1
+    rows = np.zeros((step.A.shape[0], B0.shape[1]))
+    rows[:top] = rows_top
+    ranks = np.zeros(levels, dtype=ranks_top.dtype)
+    ranks[:k] = ranks_top
+    thresholds = np.zeros(levels)
+    thresholds[:k] = thresholds_top
+    red = _reduced(
+        step,
+        (x, B0, x0, rows, ranks, thresholds, np.zeros(step.A.shape[0])),
+        (int(rank0), float(residual0)),
+        _scales(step, k),
+        *_in_delta(step.ineq, x, B0),
+    )
+    return red.above(k)
+
+
+def _scales(step: Step, k: int | None = None) -> np.ndarray:
+    """``‖b_k‖`` of each level whose rows are filled (the levels before ``k`` only when
+    given; 0 for the others and for an unfilled Gauss level, :attr:`Step.pending`)."""
+    scales = np.zeros(len(step.offsets) - 1)
+    for i in range(len(scales) if k is None else k):
+        if i != step.pending:
+            v = step.b[step.offsets[i] : step.offsets[i + 1]]
+            scales[i] = math.sqrt(float(v @ v))
+    return scales
 
 
 def reduce_without(
@@ -344,12 +395,29 @@ def reduce_without(
     (:func:`hqp.kernels.closed_levels` with level k left out). The robust hierarchy's relaxed
     levels (:mod:`hqp.robust`).
 
-    ``red`` is the step's own :func:`reduce`: its inequality rows in δ (``C B₀``) are the
-    step's, and only their bounds move with the new ``x_c``."""
-    x, _, rows, ranks, thresholds, sv, _ = kernels.closed_levels(
-        red.x0, red.B0, step.A, step.b, step.offsets, rank_tol, False, True, -1, 0, k
+    ``red`` is the step's own :func:`reduce` or :func:`reduce_above`: its inequality rows in
+    δ (``C B₀``) are the step's, and only their bounds move with the new ``x_c``. An unfilled
+    Gauss level (:attr:`Step.pending`) is certified of rank 0 without its rows where it can
+    be (:func:`hqp.kernels.closed_form`), else filled first."""
+    x, _, rows, ranks, thresholds, sv, state = kernels.closed_levels(
+        red.x0,
+        red.B0,
+        step.A,
+        step.b,
+        step.offsets,
+        rank_tol,
+        False,
+        True,
+        step.pending,
+        step.pending_columns,
+        k,
     )
-    scales = red.scales.copy()
+    if state == 2:  # the unfilled Gauss level may have rank > 0 here: fill it, pass again
+        step.complete()
+        x, _, rows, ranks, thresholds, sv, _ = kernels.closed_levels(
+            red.x0, red.B0, step.A, step.b, step.offsets, rank_tol, False, True, -1, 0, k
+        )
+    scales = _scales(step)
     scales[k] = 0.0  # the level asks nothing any more
     ineq = step.ineq
     lo, up, worst = kernels.shift_bounds(ineq.C, ineq.lower, ineq.upper, x)

@@ -37,10 +37,13 @@ Detection: a level is blocked when, at the strict solution, its whole residual
 error the levels above leave free, zero at its unconstrained optimum — and the violation of
 its soft rows, its bound tasks) exceeds ``robust_tol·(1 + ‖b_k‖)``. When no level is blocked
 the strict solution is returned as it is: the two modes are then identical. Only a level with
-equality rows beyond that tolerance and a task level below it is relaxed (the last task level
-keeps its optimum: the regularization levels would only spend the room against it); a level blocked through its bound rows alone
-is reported but stays strict (its rows are already as close to their intervals as the levels
-above allow).
+equality rows beyond that tolerance and a task level below it that has rows in the relaxed
+hierarchy is relaxed (the last task level keeps its optimum: the regularization levels would
+only spend the room against it); a level blocked through its bound rows alone is reported but
+stays strict (its rows are already as close to their intervals as the levels above allow).
+
+A step that follows a relaxed one is expected to be blocked too
+(:func:`solve_expected_blocked`): its closed-form pass then covers the screened levels only.
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .hierarchy import Reduced, reduce_without
+from .hierarchy import Reduced, reduce_above, reduce_without
 from .inequalities import Inequalities
 from .layout import Step
 
@@ -98,16 +101,21 @@ def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol
     return Blocked(tuple(levels), tuple(residuals), scales=tuple(scales), equality=tuple(equality))
 
 
-def level_to_relax(found: Blocked, kinds: Sequence[str], red: Reduced, *, tol: float) -> int | None:
+def level_to_relax(found: Blocked, kinds: Sequence[str], *, tol: float) -> int | None:
     """The highest blocked level whose reduced (equality) residual alone exceeds
-    ``tol·(1 + ‖b_k‖)``, or None — None too when no task level with rows follows it: the
-    room would only go to the regularization levels, which would spend it against the level
-    itself (an effort descent given up for less Gauss energy)."""
+    ``tol·(1 + ‖b_k‖)`` and that a task level follows, or None. Whether that task level has
+    rows to use the room is read from the relaxed hierarchy (:func:`relax_blocked`): without
+    them the room would only go to the regularization levels, which would spend it against
+    the level itself (an effort descent given up for less Gauss energy)."""
     for k, res, scale in zip(found.levels, found.equality, found.scales, strict=True):
         if res > tol * (1.0 + scale):
-            below = range(k + 1, len(kinds))
-            return k if any(kinds[j] == "task" and red.has_rows(j) for j in below) else None
+            return k if any(kind == "task" for kind in kinds[k + 1 :]) else None
     return None
+
+
+def last_task_level(kinds: Sequence[str]) -> int:
+    """Index of the last task level (0 without one)."""
+    return max((k for k, kind in enumerate(kinds) if kind == "task"), default=0)
 
 
 def relaxed_hierarchy(
@@ -141,6 +149,41 @@ class RobustResult:
     result: object
     reduced: Reduced
     blocked: Blocked
+
+
+def relax_blocked(
+    red: Reduced,
+    screened: Reduced,
+    step: Step,
+    kinds: Sequence[str],
+    strict,
+    solve: Callable[[Reduced], object],
+    *,
+    relaxation: float,
+    tol: float,
+    rank_tol: float,
+) -> tuple[Blocked, RobustResult | None]:
+    """What the strict solve ``strict`` of ``screened`` found blocked, and the relaxed
+    hierarchy's solve when a level is to be relaxed (None otherwise: nothing blocked,
+    blocked through bound rows alone, no task level below with rows in the relaxed
+    hierarchy, or the relaxed solve failed). ``red``: a reduced hierarchy of the step with
+    the step's elimination of level 0 (:func:`hqp.hierarchy.reduce_without`)."""
+    found = blocked_levels(screened, strict.delta, kinds, tol=tol)
+    k = level_to_relax(found, kinds, tol=tol) if found.levels else None
+    if k is None:
+        return found, None
+    x_strict = screened.x(strict.delta)
+    red_relaxed, width = relaxed_hierarchy(
+        red, step, k, x_strict, relaxation=relaxation, rank_tol=rank_tol
+    )
+    below = range(k + 1, len(kinds))
+    if not any(kinds[j] == "task" and red_relaxed.has_rows(j) for j in below):
+        return found, None
+    robust = solve(red_relaxed)  # not polished: see the module docstring
+    if not robust.ok:
+        return found, None
+    found.relaxed, found.strict_x = {k: width}, x_strict
+    return found, RobustResult(robust, red_relaxed, found)
 
 
 def solve_robust(
@@ -184,7 +227,7 @@ def solve_robust(
     Returns:
         The strict result when nothing is blocked or the relaxed solve fails.
     """
-    last = max((k for k, kind in enumerate(kinds) if kind == "task"), default=0)
+    last = last_task_level(kinds)
     screened = red.above(last)
     strict = screen(screened) if last else None
     whole = strict is None or not strict.ok
@@ -192,21 +235,52 @@ def solve_robust(
         strict, screened = solve(red), red
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
-
-    def strict_answer(found: Blocked) -> RobustResult:
-        """The strict hierarchy, exact (the whole of it when only the screen ran)."""
-        return RobustResult(finish(strict if whole else solve(red), red), red, found)
-
-    found = blocked_levels(screened, strict.delta, kinds, tol=tol)
-    k = level_to_relax(found, kinds, red, tol=tol) if found.levels else None
-    if k is None:  # nothing blocked, or blocked through bound rows alone
-        return strict_answer(found)
-    x_strict = red.x(strict.delta)
-    red_relaxed, width = relaxed_hierarchy(
-        red, step, k, x_strict, relaxation=relaxation, rank_tol=rank_tol
+    found, relaxed = relax_blocked(
+        red, screened, step, kinds, strict, solve, relaxation=relaxation, tol=tol, rank_tol=rank_tol
     )
-    robust = solve(red_relaxed)  # not polished: see the module docstring
-    if not robust.ok:
-        return strict_answer(found)
-    found.relaxed, found.strict_x = {k: width}, x_strict
-    return RobustResult(robust, red_relaxed, found)
+    if relaxed is not None:
+        return relaxed
+    # The strict hierarchy, exact (the whole of it when only the screen ran).
+    return RobustResult(finish(strict if whole else solve(red), red), red, found)
+
+
+def solve_expected_blocked(
+    step: Step,
+    kinds: Sequence[str],
+    solve: Callable[[Reduced], object],
+    *,
+    screen: Callable[[Reduced], object | None],
+    relaxation: float,
+    tol: float,
+    rank_tol: float,
+) -> RobustResult | None:
+    """The robust hierarchy of a step that is expected to be blocked (the last one was
+    relaxed: a demand beyond what the contacts allow lasts many steps), without the step's
+    closed form below the screened levels.
+
+    The screen needs only the levels above the last task level (:func:`solve_robust`), and
+    the relaxed hierarchy only the step's elimination of level 0: so the closed-form pass
+    runs on the screened levels alone (:func:`hqp.hierarchy.reduce_above`), and the pass of
+    the levels below (the posture, the Gauss level with the factorization of M it needs,
+    the torque level) is done once, in the relaxed hierarchy. The box is the same: it
+    depends only on ``A_k x_s`` and ``‖e_s‖``, which are unique on the strict optimal set of
+    the levels down to ``k`` (the residual is strictly convex in ``A_k x``), while the
+    closed-form point the screen starts from moves within that set only by the one-call
+    solver's bias.
+
+    Returns:
+        The relaxed answer, or None when the step is not to be relaxed after all (nothing
+        blocked, the screen failed...): the caller then solves it with :func:`solve_robust`,
+        as a step not expected blocked.
+    """
+    last = last_task_level(kinds)
+    if not last:
+        return None
+    top = reduce_above(step, last, rank_tol=rank_tol)
+    strict = screen(top)
+    if strict is None or not strict.ok:
+        return None
+    _, relaxed = relax_blocked(
+        top, top, step, kinds, strict, solve, relaxation=relaxation, tol=tol, rank_tol=rank_tol
+    )
+    return relaxed

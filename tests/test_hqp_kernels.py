@@ -276,6 +276,38 @@ def test_a_level_left_out_is_the_closed_form_without_its_rows(g1):
     assert np.allclose(got.ineq.upper[m:], box.upper - C @ got.x_closed, rtol=0, atol=1e-10)
 
 
+def test_the_levels_above_reduced_alone_are_those_of_the_whole_step(g1):
+    """``reduce_above(step, k)`` (the robust hierarchy's screen of a step expected blocked):
+    the pass is in level order, so the levels before k get the rows, ranks and elimination
+    ``reduce`` gives them in the whole step; the levels from k on are left out and the Gauss
+    level is not filled for it. The relaxed hierarchy built on it is the one built on the
+    whole step's ``reduce``: it certifies the unfilled Gauss level without its rows."""
+    from hqp.hierarchy import reduce_above, reduce_without
+
+    step = _step(g1)
+    assert step.pending >= 0  # the Gauss level is filled on demand
+    none = Inequalities(np.zeros((0, step.nx)), np.zeros(0), np.zeros(0), lambda: ([], []))
+    gauss = step.pending
+    tops = {k: reduce_above(step, k, rank_tol=1e-9) for k in range(1, gauss + 1)}
+    relaxed_pending = reduce_without(tops[2], step, 0, none, rank_tol=1e-9)
+    assert step.pending == gauss, "neither pass needed the Gauss level's rows"
+    tops[gauss + 1] = reduce_above(step, gauss + 1, rank_tol=1e-9)  # fills it
+    assert step.pending == -1
+    whole = reduce(step, rank_tol=1e-9)
+    for k, top in tops.items():
+        rows = slice(0, step.offsets[k])
+        assert np.array_equal(top.B0, whole.B0) and np.array_equal(top.x0, whole.x0)
+        assert np.array_equal(top.ineq.C, whole.ineq.C)
+        assert np.array_equal(top.ranks[:k], whole.ranks[:k]) and not top.ranks[k:].any()
+        assert not top.bound_counts[k:].any()
+        assert np.allclose(top.rows[rows], whole.rows[rows], rtol=0, atol=1e-13)
+        assert np.array_equal(top.scales[:k], whole.scales[:k])
+    relaxed = reduce_without(whole, step, 0, none, rank_tol=1e-9)
+    assert np.array_equal(relaxed_pending.ranks, relaxed.ranks)
+    assert np.allclose(relaxed_pending.x_closed, relaxed.x_closed, rtol=0, atol=1e-12)
+    assert np.allclose(relaxed_pending.rows, relaxed.rows, rtol=0, atol=1e-12)
+
+
 def test_the_unpivoted_lq_stops_at_a_dependent_row_and_the_rank_is_still_found():
     """A row in the span of the rows above gives a pivot ``|L_kk|`` ≈ 0: the unpivoted LQ
     stops there (its certificate could not hold, σ_min ≤ |L_kk|) and the pivoted one finds

@@ -106,3 +106,39 @@ def test_the_backends_agree_on_the_relaxed_hierarchy(g1):
     state = State(q0, np.zeros(g1.nv))
     taus = [hqp.HQPController(g1, solver=solver).compute(state, stack).tau for solver in SOLVERS]
     assert np.abs(taus[0] - taus[1]).max() <= 1e-3 * np.abs(taus[1]).max()
+
+
+def test_a_step_after_a_relaxed_one_is_relaxed_the_same_way(g1, monkeypatch):
+    """After a relaxed step the next one is expected blocked: its closed-form pass covers the
+    screened levels only (hqp.robust.solve_expected_blocked). On the same state it finds the
+    same blocked level, the same box (to the one call's bias) and the same torques; where
+    the demand is gone it solves the step as any other (here: the fast path)."""
+    import hqp.controller
+
+    taken = []
+    expected = hqp.controller.solve_expected_blocked
+
+    def spy(*args, **kwargs):
+        answer = expected(*args, **kwargs)
+        taken.append(answer is not None)
+        return answer
+
+    monkeypatch.setattr(hqp.controller, "solve_expected_blocked", spy)
+    q0 = g1.standing_configuration("stand")
+    state = State(q0, np.zeros(g1.nv))
+    ctrl = hqp.HQPController(g1)
+    first = ctrl.compute(state, _stack(g1, com_shift=0.05))
+    relaxed_first = dict(ctrl.last.blocked.relaxed)
+    assert relaxed_first and taken == []
+    again = ctrl.compute(state, _stack(g1, com_shift=0.05))
+    assert taken == [True]
+    relaxed_again = ctrl.last.blocked.relaxed
+    assert relaxed_again.keys() == relaxed_first.keys()
+    for k, width in relaxed_first.items():
+        assert abs(relaxed_again[k] - width) <= 1e-3 * width
+    assert np.abs(again.tau - first.tau).max() <= 1e-3 * np.abs(first.tau).max()
+    assert again.level("balance").blocked_by == first.level("balance").blocked_by
+    held = ctrl.compute(state, _stack(g1, com_shift=0.0))
+    assert taken == [True, False] and ctrl.last.path == "fast"
+    fresh = hqp.HQPController(g1).compute(state, _stack(g1, com_shift=0.0))
+    assert np.array_equal(held.tau, fresh.tau)
