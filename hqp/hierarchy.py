@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import kernels
-from .inequalities import Inequalities, stack_inequalities
+from .inequalities import Inequalities, stacked_labels
 from .layout import Step
 
 
@@ -365,14 +365,14 @@ def reduce_above(step: Step, k: int, *, rank_tol: float) -> Reduced:
     ranks[:k] = ranks_top
     thresholds = np.zeros(levels)
     thresholds[:k] = thresholds_top
-    red = _reduced(
+    return _reduced(
         step,
         (x, B0, x0, rows, ranks, thresholds, np.zeros(step.A.shape[0])),
         (int(rank0), float(residual0)),
         _scales(step, k),
         *_in_delta(step.ineq, x, B0),
+        levels=k,
     )
-    return red.above(k)
 
 
 def _scales(step: Step, k: int | None = None) -> np.ndarray:
@@ -420,16 +420,13 @@ def reduce_without(
     scales = _scales(step)
     scales[k] = 0.0  # the level asks nothing any more
     ineq = step.ineq
-    lo, up, worst = kernels.shift_bounds(ineq.C, ineq.lower, ineq.upper, x)
-    BB, box_lo, box_up, box_worst = kernels.shift_inequalities(
-        box.C, box.lower, box.upper, x, red.B0
+    C, lower, upper, worst = kernels.shift_stacked(
+        ineq.C, red.ineq.C, ineq.lower, ineq.upper, box.C, box.lower, box.upper, x, red.B0
     )
-    rows_delta = stack_inequalities(
-        [ineq.with_rows(red.ineq.C, lo, up), box.with_rows(BB, box_lo, box_up)]
-    )
+    rows_delta = Inequalities(C, lower, upper, *stacked_labels([ineq, box]))
     passed = (x, red.B0, red.x0, rows, ranks, thresholds, sv)
     level0 = (red.rank0, red.residual0)
-    return _reduced(step, passed, level0, scales, rows_delta, max(worst, box_worst))
+    return _reduced(step, passed, level0, scales, rows_delta, worst)
 
 
 def _in_delta(ineq_x: Inequalities, x: np.ndarray, B0: np.ndarray) -> tuple[Inequalities, float]:
@@ -440,14 +437,26 @@ def _in_delta(ineq_x: Inequalities, x: np.ndarray, B0: np.ndarray) -> tuple[Ineq
 
 
 def _reduced(
-    step: Step, passed: tuple, level0: tuple[int, float], scales, ineq: Inequalities, worst
+    step: Step,
+    passed: tuple,
+    level0: tuple[int, float],
+    scales,
+    ineq: Inequalities,
+    worst,
+    *,
+    levels: int | None = None,
 ) -> Reduced:
     """The :class:`Reduced` of a closed-form pass ``passed = (x_c, B₀, x₀, rows, ranks,
     thresholds, sv)`` of the step's levels (``level0``: rank and residual of level 0's
     equalities), its level-0 inequalities ``ineq`` in δ (``worst``: their largest violation
-    at x_c) and the step's soft rows shifted to ``x_c`` and written in δ. Built in one go: the
-    solvers build two per blocked step."""
+    at x_c) and the step's soft rows shifted to ``x_c`` and written in δ, those of the levels
+    before ``levels`` alone in play when given (as :meth:`Reduced.above`). Built in one go:
+    the solvers build two per blocked step."""
     x, B0, x0, rows, ranks, thresholds, sv = passed
+    counts = None
+    if levels is not None:
+        counts = np.diff(step.bound_offsets)
+        counts[levels:] = 0
     soft, soft_worst = step.bounds, -np.inf
     if soft.size:
         GB, g_lo, g_up, soft_worst = kernels.shift_inequalities(
@@ -469,6 +478,7 @@ def _reduced(
         scales,
         soft if soft.size else None,
         step.bound_offsets,
+        counts,
         bound_violation=float(soft_worst),
     )
 

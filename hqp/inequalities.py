@@ -86,13 +86,10 @@ class Inequalities:
         return tuple(out)
 
 
-def stack_inequalities(parts: list[Inequalities]) -> Inequalities:
-    """One :class:`Inequalities` of several (rows, names and groups concatenated)."""
+def stacked_labels(parts: list[Inequalities]):
+    """``(names, groups)`` of the rows of ``parts`` stacked in order (rows, names and groups
+    concatenated; the rows are stacked by the caller, e.g. :func:`hqp.kernels.shift_stacked`)."""
     parts = [p for p in parts if p.size]
-    if not parts:
-        return Inequalities(np.zeros((0, 0)), np.zeros(0), np.zeros(0), lambda: ([], []))
-    if len(parts) == 1:
-        return parts[0]
     groups: dict[str, slice] = {}
     row = 0
     for p in parts:
@@ -107,10 +104,4 @@ def stack_inequalities(parts: list[Inequalities]) -> Inequalities:
             upper += p.upper_names
         return lower, upper
 
-    return Inequalities(
-        np.vstack([p.C for p in parts]),
-        np.concatenate([p.lower for p in parts]),
-        np.concatenate([p.upper for p in parts]),
-        names,
-        groups,
-    )
+    return names, groups

@@ -503,6 +503,25 @@ def shift_inequalities(C, lower, upper, x, B0):
 
 
 @njit(cache=True, error_model="numpy")
+def shift_stacked(C, CB, lower, upper, D, d_lower, d_upper, x, B0):
+    """Two row sets about ``x`` in δ, stacked: ``l ≤ C x ≤ u``, whose ``C B₀ = CB`` is
+    known (:func:`shift_bounds`), then ``l_D ≤ D x ≤ u_D`` (:func:`shift_inequalities`):
+    ``([C B₀; D B₀], bounds, bounds, violation)``, the largest violation of either at ``x``."""
+    lo_c, up_c, worst_c = shift_bounds(C, lower, upper, x)
+    DB, lo_d, up_d, worst_d = shift_inequalities(D, d_lower, d_upper, x, B0)
+    m = C.shape[0]
+    rows = np.empty((m + D.shape[0], B0.shape[1]))
+    rows[:m] = CB
+    rows[m:] = DB
+    return (
+        rows,
+        np.concatenate((lo_c, lo_d)),
+        np.concatenate((up_c, up_d)),
+        max(worst_c, worst_d),
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def shift_bounds(C, lower, upper, x):
     """The bounds of :func:`shift_inequalities` alone, ``(l − C x, u − C x, violation)``: for
     rows whose ``C B₀`` is already known (the same rows about another point of the same null
@@ -669,6 +688,9 @@ def warm_up() -> None:
     C = rng.standard_normal((3, 5))
     CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
     shift_bounds(C, -np.ones(3), np.ones(3), np.zeros(5))
+    shift_stacked(
+        C, CB, -np.ones(3), np.ones(3), C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5)
+    )
     rows = np.zeros((4, 5))
     ranks = np.array([1, 1], dtype=np.int64)
     boffsets = np.array([0, 1, 1], dtype=np.int64)
