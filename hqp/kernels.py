@@ -206,25 +206,27 @@ def _lower_part(A, rows, k):
 @njit(cache=True, error_model="numpy")
 def _inverse_frobenius(T, lower):
     """‖T⁻¹‖_F of a triangular matrix (inf when singular): column c of T⁻¹ is
-    :func:`_tri_solve` of the unit vector e_c (the same substitutions, in one buffer)."""
+    :func:`_tri_solve` of the unit vector e_c (the same substitutions, in one buffer), which
+    is zero above c (lower T) or below it (upper T): only its other entries are computed."""
     k = T.shape[0]
     total = 0.0
     x = np.empty(k)
     for c in range(k):
         if lower:
-            for i in range(k):
+            for i in range(c, k):
                 s = 1.0 if i == c else 0.0
-                for j in range(i):
+                for j in range(c, i):
                     s -= T[i, j] * x[j]
                 x[i] = s / T[i, i]
+                total += x[i] * x[i]
         else:
-            for i in range(k - 1, -1, -1):
+            for i in range(c, -1, -1):
                 s = 1.0 if i == c else 0.0
-                for j in range(i + 1, k):
+                for j in range(i + 1, c + 1):
                     s -= T[i, j] * x[j]
                 x[i] = s / T[i, i]
-        for i in range(k):
-            total += x[i] * x[i]
+            for i in range(c + 1):  # summed in row order
+                total += x[i] * x[i]
     return math.sqrt(total)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,11 +181,16 @@ class Sine(Trajectory):
     def dim(self) -> int:  # type: ignore[override]
         return len(self.amplitude)
 
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @functools.cached_property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(amplitude, centre)`` as arrays (sampled every control step)."""
         a = np.asarray(self.amplitude, float)
-        c = np.zeros_like(a) if self.centre is None else np.asarray(self.centre, float)
-        w = 2.0 * np.pi * self.frequency
-        s, co = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
+        return a, np.zeros_like(a) if self.centre is None else np.asarray(self.centre, float)
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, c = self._arrays
+        w = 2.0 * math.pi * self.frequency
+        s, co = math.sin(w * t + self.phase), math.cos(w * t + self.phase)
         r, dr, ddr = 1.0, 0.0, 0.0
         if self.ramp > 0 and t < self.ramp:
             u = max(t, 0.0) / self.ramp
@@ -193,10 +199,13 @@ class Sine(Trajectory):
                 (6 * u - 6 * u**2) / self.ramp,
                 (6 - 12 * u) / self.ramp**2,
             )
-        x = a * s
-        v = a * w * co
-        acc = -a * w * w * s
-        return c + r * x, r * v + dr * x, r * acc + 2 * dr * v + ddr * x
+        # x = a s, v = a ω cos, acc = −a ω² s: each output is a scalar times a
+        # (one array operation each, the products of scalars in Python floats).
+        return (
+            c + (r * s) * a,
+            (r * w * co + dr * s) * a,
+            (-r * w * w * s + 2.0 * dr * w * co + ddr * s) * a,
+        )
 
 
 @dataclass(frozen=True)
