@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -55,9 +56,12 @@ class State:
             raise ShapeError("state.q", (robot.nq,), self.q.shape)
         if self.v.shape != (robot.nv,):
             raise ShapeError("state.v", (robot.nv,), self.v.shape)
-        if not (np.isfinite(self.q).all() and np.isfinite(self.v).all()):
+        # One sum is finite when every entry is (else, or on overflow, look entry by entry).
+        finite = math.isfinite(float(self.q.sum() + self.v.sum()))
+        if not (finite or (np.isfinite(self.q).all() and np.isfinite(self.v).all())):
             raise InvalidInput("state holds NaN or inf")
-        norm = float(np.linalg.norm(self.q[3:7]))
+        quat = self.q[3:7]
+        norm = math.sqrt(float(quat @ quat))
         if abs(norm - 1.0) > QUATERNION_TOL:
             raise InvalidInput(
                 f"state.q[3:7] (base quaternion x, y, z, w) must have unit norm, got norm "
