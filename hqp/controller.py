@@ -418,6 +418,7 @@ class HQPController:
 
     # -- the hierarchy with its inequalities ----------------------------------------------------
     def _robust(self) -> bool:
+        """Whether the robust hierarchy applies (:mod:`hqp.robust`; strict mode only)."""
         return self.options.hierarchy == "robust" and self.options.mode == "strict"
 
     def _run(self, reduced: Reduced, kinds) -> object:
@@ -481,12 +482,8 @@ class HQPController:
         kinds = [s.kind for s in step.levels]
         path = self.hierarchical.name if self.hierarchical is not None else "cascade"
 
-        def run(reduced: Reduced):
-            return self._run(reduced, kinds)
-
-        def finish(res, reduced: Reduced):
-            return self._finish(res, reduced, kinds)
-
+        run = functools.partial(self._run, kinds=kinds)
+        finish = functools.partial(self._finish, kinds=kinds)
         blocked = Blocked()
         if self._robust():
             answer = solve_robust(
