@@ -378,12 +378,8 @@ def reduce_above(step: Step, k: int, *, rank_tol: float) -> Reduced:
 def _scales(step: Step, k: int | None = None) -> np.ndarray:
     """``‖b_k‖`` of each level whose rows are filled (the levels before ``k`` only when
     given; 0 for the others and for an unfilled Gauss level, :attr:`Step.pending`)."""
-    scales = np.zeros(len(step.offsets) - 1)
-    for i in range(len(scales) if k is None else k):
-        if i != step.pending:
-            v = step.b[step.offsets[i] : step.offsets[i + 1]]
-            scales[i] = math.sqrt(float(v @ v))
-    return scales
+    levels = len(step.offsets) - 1 if k is None else k
+    return kernels.level_norms(step.b, step.offsets, levels, step.pending)
 
 
 def reduce_without(
@@ -455,7 +451,7 @@ def _reduced(
     x, B0, x0, rows, ranks, thresholds, sv = passed
     counts = None
     if levels is not None:
-        counts = np.diff(step.bound_offsets)
+        counts = step.bound_offsets[1:] - step.bound_offsets[:-1]
         counts[levels:] = 0
     soft, soft_worst = step.bounds, -np.inf
     if soft.size:

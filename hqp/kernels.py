@@ -490,6 +490,21 @@ def _worst(y, lower, upper):
 
 
 @njit(cache=True, error_model="numpy")
+def level_norms(b, offsets, levels, skip):
+    """``‖b[offsets[i]:offsets[i+1]]‖`` of each level ``i < levels`` but ``skip`` (0 for the
+    others): what each level asks (:attr:`hqp.hierarchy.Reduced.scales`)."""
+    out = np.zeros(offsets.shape[0] - 1)
+    for i in range(levels):
+        if i == skip:
+            continue
+        s = 0.0
+        for j in range(offsets[i], offsets[i + 1]):
+            s += b[j] * b[j]
+        out[i] = math.sqrt(s)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def violation(C, lower, upper, x):
     """The largest violation of ``l ≤ C x ≤ u`` at ``x`` (as :func:`shift_inequalities`)."""
     return _worst(C @ x, lower, upper)
@@ -693,6 +708,7 @@ def warm_up() -> None:
     shift_stacked(
         C, CB, -np.ones(3), np.ones(3), C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5)
     )
+    level_norms(np.ones(3), np.array([0, 1, 3], dtype=np.int64), 2, -1)
     rows = np.zeros((4, 5))
     ranks = np.array([1, 1], dtype=np.int64)
     boffsets = np.array([0, 1, 1], dtype=np.int64)
