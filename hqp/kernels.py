@@ -41,12 +41,14 @@ def _lq(A, pivot, drop):
 
     With ``pivot`` the remaining row of largest norm goes next (``Π``, a rank-revealing LQ,
     the transpose of LAPACK's column-pivoted dgeqp3) and the factorization stops once the
-    remaining rows' Frobenius norm is ≤ ``drop``. Without it, it stops before the first
-    pivot ``|L_kk| < drop`` (``drop > 0``; rows from k on left as they were): then
-    ``σ_min(L) ≤ |L_kk| < drop``, which a caller certifying ``σ_min > drop`` may stop at.
+    remaining rows' Frobenius norm is ≤ ``drop``. Without it and with ``drop > 0``, a row
+    whose pivot would be ``|L_kk| < drop`` is deferred: moved after the rows still to come
+    (``Π``), all of them updated by every reflector, so that it ends in the trailing rows —
+    the rows in order otherwise: the rows the accepted ones span end in the trailing block,
+    as in the pivoted factorization, and every accepted pivot is ``|L_kk| ≥ drop``.
 
     Returns ``(tau, perm, k, trailing)``: reflector factors, the row order, the number of
-    steps and the trailing rows' Frobenius norm ``‖L₂₂‖_F``."""
+    steps and the trailing rows' Frobenius norm ``‖L₂₂‖_F`` (over the columns from k)."""
     m, n = A.shape
     kmax = min(m, n)
     tau = np.zeros(kmax)
@@ -59,7 +61,8 @@ def _lq(A, pivot, drop):
                 s += A[i, j] * A[i, j]
             norms[i] = s
     k = 0
-    while k < kmax:
+    end = m  # rows from `end` on are deferred (unpivoted, drop > 0)
+    while k < min(kmax, end):
         if pivot:
             total = 0.0
             p = k
@@ -80,7 +83,13 @@ def _lq(A, pivot, drop):
         for j in range(k + 1, n):
             xnorm += rk[j] * rk[j]
         if not pivot and drop > 0.0 and math.sqrt(alpha * alpha + xnorm) < drop:
-            break  # |L_kk| < drop: the row is (numerically) in the span of the rows above
+            # |L_kk| < drop: the row is (numerically) in the span of the rows above.
+            end -= 1
+            if end != k:
+                for j in range(n):
+                    A[k, j], A[end, j] = A[end, j], A[k, j]
+                perm[k], perm[end] = perm[end], perm[k]
+            continue
         t = 0.0
         if xnorm > 0.0:
             beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
@@ -261,15 +270,22 @@ def _decompose(P, threshold):
     """
     m, n = P.shape
     A = np.ascontiguousarray(P).copy()
+    revealed = False
     if m <= n:  # full row rank is the common case: one LQ, no pivoting, Q = I, T = L
-        # It stops at a pivot that already fails the certificate (σ_min ≤ |L_kk|).
-        tau, perm, k, _ = _lq(A, False, _MARGIN * threshold)
+        # It defers a row whose pivot already fails the certificate (σ_min ≤ |L_kk|).
+        tau, perm, k, trailing = _lq(A, False, _MARGIN * threshold)
         if k == m:
             L = _lower_part(A, m, m)
             if 1.0 / _inverse_frobenius(L, True) > _MARGIN * threshold:
                 return m, np.eye(m), L, True, A, tau, True
-        A = np.ascontiguousarray(P).copy()
-    tau, perm, k, trailing = _lq(A, True, threshold / _MARGIN)
+        # The deferred rows reveal the rank when they are as small as the pivoted
+        # factorization's stop asks (one factorization instead of two); else the pivoted
+        # factorization decides.
+        revealed = k < m and trailing <= threshold / _MARGIN
+        if not revealed:
+            A = np.ascontiguousarray(P).copy()
+    if not revealed:
+        tau, perm, k, trailing = _lq(A, True, threshold / _MARGIN)
     if k == 0 and trailing <= threshold / _MARGIN:
         return 0, np.zeros((m, 0)), np.zeros((0, 0)), False, A, tau, True
     if k > 0:

@@ -308,14 +308,17 @@ def test_the_levels_above_reduced_alone_are_those_of_the_whole_step(g1):
     assert np.allclose(relaxed_pending.rows, relaxed.rows, rtol=0, atol=1e-12)
 
 
-def test_the_unpivoted_lq_stops_at_a_dependent_row_and_the_rank_is_still_found():
+def test_the_unpivoted_lq_defers_a_dependent_row_and_the_rank_is_still_found():
     """A row in the span of the rows above gives a pivot ``|L_kk|`` ≈ 0: the unpivoted LQ
-    stops there (its certificate could not hold, σ_min ≤ |L_kk|) and the pivoted one finds
-    the rank, with ``P ≈ Q T Z[:, :k]ᵀ``."""
+    defers it after the others (its certificate could not hold, σ_min ≤ |L_kk|), where it
+    is the trailing block, as small as the pivoted factorization's stop asks; the rank is
+    found from that one factorization, with ``P ≈ Q T Z[:, :k]ᵀ``."""
     rng = np.random.default_rng(5)
     P = rng.standard_normal((5, 7))
     P[2] = 0.5 * P[0] - 2.0 * P[1]
-    assert kernels._lq(P.copy(), False, 1e-8)[2] == 2
+    A = P.copy()
+    _, perm, k, trailing = kernels._lq(A, False, 1e-8)
+    assert k == 4 and perm[-1] == 2 and trailing < 1e-12
     assert kernels._lq(P.copy(), False, 0.0)[2] == 5  # drop 0: the whole factorization
     k, Q, T, lower, Zf, tau, certified = kernels._decompose(P, 1e-9 * np.linalg.norm(P))
     assert k == 4 and certified and not lower
