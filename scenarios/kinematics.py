@@ -119,11 +119,14 @@ class Kinematics:
         the momentum ``h_G = A_G v`` (6), ``[linear (kg·m/s); angular (kg·m²/s)]`` about the
         centre of mass, world axes (Orin, Goswami, Lee, "Centroidal dynamics of a humanoid
         robot", Autonomous Robots 2013; pinocchio's ``ccrba`` and
-        ``computeCentroidalMomentumTimeVariation`` at q̈ = 0). Computed on first use."""
+        ``computeCentroidalMomentumTimeVariation`` at q̈ = 0). Computed on first use: the time
+        variation reads the second-order kinematics :meth:`update` left in ``data`` (its
+        velocities and accelerations at q̈ = 0, which neither ``ccrba`` nor any accessor here
+        writes), without another pass over the tree."""
         if self._centroidal is None:
             model, data = self.model, self.data
             Ag = pin.ccrba(model, data, self.q, self.v).copy()
             hg = data.hg.vector.copy()
-            pin.computeCentroidalMomentumTimeVariation(model, data, self.q, self.v, self._zero)
+            pin.computeCentroidalMomentumTimeVariation(model, data)
             self._centroidal = (Ag, data.dhg.vector.copy(), hg)
         return self._centroidal

@@ -225,6 +225,29 @@ def test_trajectories_reject_non_finite_values():
 
 
 @pytest.mark.parametrize("robot_name", ["g1", "talos"])
+def test_the_centroidal_drift_reads_the_update_kinematics_after_any_accessor(robot_name):
+    """``Kinematics.centroidal`` takes its time variation from the q̈ = 0 kinematics that
+    ``update`` left in ``data``: after every other accessor has run, it equals pinocchio's
+    own pass from (q, v, 0) on fresh data."""
+    from scenarios.kinematics import Kinematics
+
+    robot = robot_named(robot_name)
+    q, v = random_state(robot, np.random.default_rng(4))
+    kin = Kinematics(robot)
+    kin.update(q, v)
+    frame = robot.frame_id(next(iter(robot.soles)))
+    kin.gravity, kin.jacobian(frame), kin.drift(frame), kin.velocity(frame), kin.placement(frame)
+    Ag, drift, hg = kin.centroidal()
+    model = robot.pin_model
+    data = model.createData()
+    want_Ag = pin.ccrba(model, data, q, v).copy()
+    pin.computeCentroidalMomentumTimeVariation(model, data, q, v, np.zeros(model.nv))
+    assert np.allclose(Ag, want_Ag, rtol=0, atol=1e-12)
+    assert np.allclose(drift, data.dhg.vector, rtol=0, atol=1e-10)
+    assert np.allclose(hg, data.hg.vector, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
 def test_angular_momentum_rows_by_finite_differences_and_link_sums(robot_name):
     """k_G = J v (linear in v: FD over v gives J), J̇ v is d/dt (J v) at q̈ = 0 (FD along the
     motion), and k_G equals the sum over the links of I_i ω_i + m_i (c_i − c) × ċ_i, computed
