@@ -473,15 +473,10 @@ class HQPController:
         )
         if answer is None:
             return None
-        res = answer.result
-        path = "cascade" if res.levels else self.hierarchical.name
-        x = answer.reduced.x(res.delta)
-        return StepResult(path, x, res.levels, None, "", answer.blocked, res.iterations)
+        return self._solved(answer.result, answer.reduced, answer.blocked)
 
     def _solve(self, red: Reduced, step: Step) -> StepResult:
         kinds = [s.kind for s in step.levels]
-        path = self.hierarchical.name if self.hierarchical is not None else "cascade"
-
         run = functools.partial(self._run, kinds=kinds)
         finish = functools.partial(self._finish, kinds=kinds)
         blocked = Blocked()
@@ -502,19 +497,15 @@ class HQPController:
             res = finish(run(red), red)
         if not res.ok and getattr(res, "failed_level", None) == -1:
             return self._level0_infeasible(red, step, kinds, res)
-        if res.levels:
-            path = "cascade"
-        if not res.ok:  # a task level failed: the point of the levels above
-            return StepResult(
-                path,
-                red.x(res.delta),
-                res.levels,
-                res.failed_level,
-                res.failure_status,
-                blocked,
-                res.iterations,
-            )
-        return StepResult(path, red.x(res.delta), res.levels, None, "", blocked, res.iterations)
+        return self._solved(res, red, blocked)
+
+    def _solved(self, res, red: Reduced, blocked: Blocked) -> StepResult:
+        """The :class:`StepResult` of a solve of ``red`` (the cascade's path when it has
+        per-level results); when a task level failed, the point of the levels above."""
+        path = "cascade" if res.levels or self.hierarchical is None else self.hierarchical.name
+        failed, status = (None, "") if res.ok else (res.failed_level, res.failure_status)
+        x = red.x(res.delta)
+        return StepResult(path, x, res.levels, failed, status, blocked, res.iterations)
 
     def _level0_infeasible(self, red: Reduced, step: Step, kinds, res) -> StepResult:
         """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and solve

@@ -73,8 +73,7 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
         report.active = bound_active.get(k, ())
         if shape.kind == "task" and not fast and red.has_rows(k):
             residual = red.level_cost(k, delta)
-            scale = float(np.linalg.norm(step.b[step.offsets[k] : step.offsets[k + 1]]))
-            if residual > ctrl.options.robust_tol * (1.0 + scale):
+            if residual > ctrl.options.robust_tol * (1.0 + float(red.scales[k])):
                 relaxed = result.blocked.relaxed.get(k)
                 if relaxed is None:
                     rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
