@@ -154,7 +154,7 @@ class Floor:
         return fids
 
 
-def _controllers(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Callable]:
+def controller_factories(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Callable]:
     """``{label: factory}`` for the requested controller names (``hqp`` expands to every
     installed backend)."""
     out: dict[str, Callable] = {}
@@ -205,7 +205,7 @@ def measure(
     (one of :data:`TABLES`) is recorded in the rows."""
     if table not in TABLES:
         raise ValueError(f"table must be one of {TABLES}, got {table!r}")
-    factories = _controllers(robot, controllers, dt)
+    factories = controller_factories(robot, controllers, dt)
     states = state_sequence(robot, steps + warmup, dt)
     instances, stacks, first = {}, {}, {}
     for label, factory in factories.items():
@@ -266,10 +266,14 @@ def measure_binding(
     on how many steps hqp left its closed-form fast path and a level was blocked."""
     from .controllers import make_controller
     from .harness import compare_runs
+    from .yardstick import Yardstick
 
     sc = load_scenario(scenario, duration=duration)
     names = list(BINDING_CONTROLLERS)
-    (run,) = compare_runs(sc, controllers=names, mode="lockstep", reference=names[0])
+    stick = Yardstick()
+    (run,) = compare_runs(
+        sc, controllers=names, mode="lockstep", reference=names[0], yardstick=stick
+    )
     stack = sc.build_stack(run.robot)
     rows = []
     for name in names:
@@ -297,6 +301,7 @@ def measure_binding(
                 missing=_missing(families),
             )
         )
+    rows.append(_yardstick_row(run, stick, warmup))
     levels = run.tracks[names[0]].levels[warmup:]
     qp = sum(
         any(lv.priority and not lv.status.startswith("solved (closed") for lv in step)
@@ -309,6 +314,30 @@ def measure_binding(
         f"({100 * blocked / max(1, len(levels)):.0f} %)"
     )
     return rows, note
+
+
+def _yardstick_row(run, stick, warmup: int) -> Row:
+    """The binding table's PlaCo row: its standard step (:mod:`compare.yardstick`), timed
+    after the binding controllers at every step of the same run."""
+    us = np.asarray(run.yardstick[warmup:]) * 1e6
+    hierarchy, families = families_of(stick.controller, stick.stack)
+    return Row(
+        run.robot.name,
+        "standard",
+        "double",
+        4,
+        "placo",
+        "eiquadprog",
+        float(np.median(us)),
+        float(np.percentile(us, 90)),
+        float(np.percentile(us, 99)),
+        float(us.max()),
+        len(us),
+        table="binding",
+        hierarchy=hierarchy,
+        families=[f for f in FAMILIES if f in families],
+        missing=_missing(families),
+    )
 
 
 def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
@@ -402,7 +431,7 @@ def run_benchmark(
             table, note = measure_binding()
             echo(format_table(table, "where the inequalities bind (lockstep, own solve times)"))
             echo(note)
-            echo(format_binding_ratios(table, rows))
+            echo(format_binding_ratios(table))
             rows += table
         else:
             echo(f"binding: skipped — {BINDING_SCENARIO} is a G1 scenario")
@@ -431,21 +460,29 @@ def format_table(rows: list[Row], title: str) -> str:
     return "\n".join(lines)
 
 
-def format_binding_ratios(binding: list[Row], main: list[Row]) -> str:
+def format_binding_ratios(binding: list[Row]) -> str:
     """Median ratios of the binding table: against analytic on the same states, and against
-    PlaCo's standard step of the main table when it ran (a yardstick of the machine's speed
-    in the same run)."""
+    PlaCo's standard step timed interleaved in the same run (:mod:`compare.yardstick`, the
+    machine's speed at the moment), with the target hqp's 1 ms becomes in that unit."""
+    from .yardstick import REFERENCE_US
+
     analytic = next((r for r in binding if r.controller == "analytic"), None)
-    placo = next((r for r in main if r.controller == "placo" and r.table == "main"), None)
+    placo = next((r for r in binding if r.controller == "placo"), None)
     lines = ["ratios of medians (same run):"]
     for r in binding:
         parts = []
-        if analytic is not None and r is not analytic:
+        if analytic is not None and r is not analytic and r is not placo:
             parts.append(f"{r.median_us / analytic.median_us:.2f}× analytic (same states)")
-        if placo is not None:
+        if placo is not None and r is not placo:
             parts.append(f"{r.median_us / placo.median_us:.2f}× placo's standard step")
         if parts:
             lines.append(f"  {r.controller}: " + ", ".join(parts))
+    if placo is not None:
+        lines.append(
+            f"  (placo's standard step timed after the others at every step; the target "
+            f"'median ≤ 1 ms' was set where it took {REFERENCE_US:.0f} µs: "
+            f"≤ {1e3 / REFERENCE_US:.2f}×)"
+        )
     return "\n".join(lines)
 
 

@@ -372,6 +372,22 @@ def _solve_time(claim: spec.SolveTime, ev: Evidence) -> Measurement:
     return Measurement(value, f"over {times.size} steps")
 
 
+@measures(spec.SolveTimeRatio)
+def _solve_time_ratio(claim: spec.SolveTimeRatio, ev: Evidence) -> Measurement:
+    yardstick = np.asarray(ev.run.yardstick) * 1e3
+    if yardstick.size != len(ev.run.t):
+        return Measurement(None, "no yardstick was timed in this run (compare.yardstick)")
+    times = np.asarray(ev.run.tracks[ev.controller].solve_time)[ev.steps] * 1e3
+    own, stick = _stat(times, claim.stat), _stat(yardstick[ev.steps], claim.stat)
+    if own is None or not stick:
+        return Measurement(None, "no step in the window")
+    return Measurement(
+        own / stick,
+        f"{claim.stat} {own:.3f} ms against the yardstick's {stick:.3f} ms, interleaved, "
+        f"over {times.size} steps",
+    )
+
+
 @measures(spec.PoseSequence)
 def _pose_sequence(claim: spec.PoseSequence, ev: Evidence) -> Measurement:
     robot = ev.run.robot

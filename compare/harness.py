@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +42,9 @@ from scenarios.tasks import (
 )
 
 from .controllers import check_expect_names, make_controller
+
+if TYPE_CHECKING:
+    from .yardstick import Yardstick
 
 
 @dataclass
@@ -110,6 +114,9 @@ class Run:
     qpos: list[np.ndarray] = field(default_factory=list)
     # Per obstacle task: MuJoCo's least sphere-to-robot distance at each step (m).
     obstacle_gap: dict[str, list[float]] = field(default_factory=dict)
+    # The yardstick's step time (s) timed with each control step (compare.yardstick), when
+    # the run was asked to time it; like ``solve_time``, one entry per step.
+    yardstick: list[float] = field(default_factory=list)
 
     @property
     def steps(self) -> int:
@@ -205,11 +212,14 @@ def simulate(
     solver: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     step_hook: Callable[[Simulator], bool] | None = None,
+    yardstick: Yardstick | bool | None = None,
 ) -> Run:
     """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
     a command at each control step (the driver must be among them). ``step_hook(sim)`` is
     called after every simulation step (e.g. an interactive viewer); returning False stops
-    the run (``end = "stopped"``). A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
+    the run (``end = "stopped"``). ``yardstick``: time the machine's yardstick
+    (:mod:`compare.yardstick`; this one, or a new one when True) after the controllers at
+    every control step (``Run.yardstick``); None: when a claim of the scenario is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
     recorded whole or not at all)."""
     check_expect_names(scenario)
@@ -236,6 +246,8 @@ def simulate(
     obstacle_tasks = [t for t in probe.pool if isinstance(t, ObstacleTask)]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
+    stick = _yardstick(scenario, yardstick)
+    stick_time = float("nan")
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
     try:
@@ -269,6 +281,8 @@ def simulate(
                     run.end, run.end_time = "controller error", state.t
                     run.end_message = f"{n}: {kind}{err}"
                     break
+                if stick is not None:
+                    stick_time = stick.tick()
             tau = cmds[driver].tau
             if not np.all(np.isfinite(tau)):
                 run.end, run.end_time, run.end_message = (
@@ -310,6 +324,8 @@ def simulate(
                 run.wrench_measured.setdefault(frame, []).append(w)
             for n in names:
                 _record(run.tracks[n], cmds[n], frames, terms)
+            if stick is not None:
+                run.yardstick.append(stick_time)
             q_next = sim.state.q
             if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
                 run.end, run.end_time = "fell", sim.time
@@ -327,6 +343,15 @@ def simulate(
     return run
 
 
+def _yardstick(scenario: Scenario, wanted: Yardstick | bool | None) -> Yardstick | None:
+    """The run's yardstick, or None when not wanted."""
+    from .yardstick import Yardstick, needs_yardstick
+
+    if wanted is False or (wanted is None and not needs_yardstick(scenario)):
+        return None
+    return wanted if isinstance(wanted, Yardstick) else Yardstick()
+
+
 def _series(obj) -> list[list]:
     """Every per-step list of a :class:`Run` or :class:`ControllerTrack`."""
     out = []
@@ -341,7 +366,8 @@ def _series(obj) -> list[list]:
 def _trim_to_whole_steps(run: Run) -> None:
     """Cut every series to the steps recorded in full (an interrupt may land mid-step)."""
     series = _series(run) + [s for track in run.tracks.values() for s in _series(track)]
-    whole = min((len(s) for s in series), default=0)
+    # A series the run was not asked to record (the yardstick) stays empty: not a step count.
+    whole = min((len(s) for s in series if s), default=0)
     for s in series:
         del s[whole:]
 
@@ -354,9 +380,11 @@ def compare_runs(
     reference: str | None = None,
     solver: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    yardstick: Yardstick | bool | None = None,
 ) -> list[Run]:
     """The runs of a comparison: one per controller (closed) or one (lockstep). After a run
-    that was interrupted (Ctrl-C), the remaining ones are not started."""
+    that was interrupted (Ctrl-C), the remaining ones are not started. ``yardstick``: as
+    :func:`simulate`."""
     if mode not in ("closed", "lockstep"):
         raise CrossWBCError(f"mode must be 'closed' or 'lockstep', got {mode!r}")
     drivers = list(controllers) if mode == "closed" else [reference or controllers[0]]
@@ -375,6 +403,7 @@ def compare_runs(
                 mode=mode,
                 solver=solver,
                 progress=report,
+                yardstick=yardstick,
             )
         )
         if runs[-1].end == "interrupted":

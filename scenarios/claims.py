@@ -448,6 +448,23 @@ class SolveTime(Bounded):
 
 @register
 @dataclass(frozen=True, kw_only=True)
+class SolveTimeRatio(SolveTime):
+    """Per-step solve time of the controller as a multiple of a yardstick step timed in the
+    same run, interleaved with the controller's (:mod:`compare.yardstick`: PlaCo's standard
+    step): the statistic of the controller's times over the window divided by the same
+    statistic of the yardstick's. A speed target that the machine's speed does not move (a
+    target in ms on a machine where the yardstick took ``r`` ms is ``max = target / r``)."""
+
+    kind: ClassVar[str] = "solve_time_ratio"
+    unit: ClassVar[str] = "× the yardstick"
+
+    @property
+    def prefix_safe(self) -> bool:
+        return False  # a ratio of two statistics: a prefix can move it either way
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
 class PoseSequence(Claim):
     """The poses a switching posture task followed, in order (consecutive repeats merged)."""
 

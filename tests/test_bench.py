@@ -87,7 +87,7 @@ def test_binding_table_times_every_controller_on_the_drivers_states():
     """The CoP-limited motion, replayed in lockstep: one row per controller, each timed on
     the same steps; the note counts the QP and blocked steps of the driver."""
     rows, note = measure_binding(duration=0.4, warmup=2)
-    assert [r.controller for r in rows] == list(BINDING_CONTROLLERS)
+    assert [r.controller for r in rows] == [*BINDING_CONTROLLERS, "placo"]
     assert {r.table for r in rows} == {"binding"} and {r.steps for r in rows} == {198}
     by = {r.controller: r for r in rows}
     assert by["hqp"].hierarchy == "robust" and by["hqp:strict"].hierarchy == "strict"
@@ -96,12 +96,13 @@ def test_binding_table_times_every_controller_on_the_drivers_states():
     assert 0 < blocked <= qp < 198, note
 
 
-def test_binding_ratios_are_against_analytic_and_placo_of_the_same_run():
-    def row(controller, median, table):
-        return Row("g1", "s", "double", 2, controller, "-", median, 0, 0, 0, 10, table=table)
+def test_binding_ratios_are_against_analytic_and_the_interleaved_placo_step():
+    def row(controller, median):
+        return Row("g1", "s", "double", 2, controller, "-", median, 0, 0, 0, 10, table="binding")
 
-    binding = [row("hqp", 300.0, "binding"), row("analytic", 200.0, "binding")]
-    text = format_binding_ratios(binding, [row("placo", 100.0, "main"), *binding])
+    binding = [row("hqp", 300.0), row("analytic", 200.0)]
+    text = format_binding_ratios([*binding, row("placo", 100.0)])
     assert "hqp: 1.50× analytic (same states), 3.00× placo's standard step" in text
     assert "analytic: 2.00× placo's standard step" in text
-    assert "placo" not in format_binding_ratios(binding, binding)
+    assert "placo:" not in text and "≤ 2.73×" in text
+    assert "placo" not in format_binding_ratios(binding)

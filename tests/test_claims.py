@@ -9,6 +9,7 @@ import math
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from compare import claims as measure
@@ -205,6 +206,42 @@ def test_a_claim_made_to_fail_fails():
     results = measure.evaluate_claims(runs, ["analytic"])
     assert measure.failed(results) == [results[0]]
     assert results[0].measured > 0.05  # the hand is still on its way at 0.3 s
+
+
+RATIOS = """
+[[expect.claims]]
+kind = "solve_time_ratio"
+stat = "median"
+max = 100.0
+window = [0.0, 0.1]
+controllers = ["hqp"]
+
+[[expect.claims]]
+kind = "solve_time_ratio"
+stat = "median"
+max = 0.001
+window = [0.0, 0.1]
+controllers = ["hqp"]
+"""
+
+
+def test_a_solve_time_ratio_is_against_the_yardstick_timed_at_every_step(tmp_path):
+    """A scenario with a ratio claim has PlaCo's standard step timed after the controllers
+    at every step; the claim divides the medians over its window, and holds or fails on
+    its bound. A run without such a claim times no yardstick."""
+    scenario = load_scenario(_with_claims(tmp_path, RATIOS), duration=0.1)
+    (run,) = compare_runs(scenario, controllers=["hqp"])
+    stick = np.asarray(run.yardstick)
+    assert stick.size == run.steps == 50 and np.all(stick > 0)
+    loose, tight = measure.evaluate_claims([run], ["hqp"])[:2]
+    expected = np.median(run.tracks["hqp"].solve_time) / np.median(stick)
+    assert loose.measured == pytest.approx(expected, rel=1e-12)
+    assert (loose.holds, tight.holds) == (True, False)
+    assert "against the yardstick's" in loose.detail
+    (plain,) = compare_runs(
+        load_scenario(_with_claims(tmp_path, ""), duration=0.02), controllers=["hqp"]
+    )
+    assert plain.yardstick == [] and plain.steps == 10
 
 
 def test_lockstep_claims_of_a_shadow_controller_do_not_apply(tmp_path):
