@@ -15,6 +15,7 @@ import pytest
 from compare import claims as measure
 from compare.cli import main
 from compare.harness import compare_runs
+from compare.outputs import dump_arrays
 from scenarios import claims as spec
 from scenarios.errors import ScenarioError
 from scenarios.scenario import load_scenario
@@ -238,6 +239,7 @@ def test_a_solve_time_ratio_is_against_the_yardstick_timed_at_every_step(tmp_pat
     assert loose.measured == pytest.approx(expected, rel=1e-12)
     assert (loose.holds, tight.holds) == (True, False)
     assert "against the yardstick's" in loose.detail
+    np.testing.assert_array_equal(dump_arrays([run], ["hqp"])["hqp__yardstick"], stick)
     (plain,) = compare_runs(
         load_scenario(_with_claims(tmp_path, ""), duration=0.02), controllers=["hqp"]
     )
