@@ -232,27 +232,38 @@ def measure(
         us = np.asarray(times[label]) * 1e6
         controller, _, solver = label.partition("/")
         hierarchy, families = families_of(instances[label], stacks[label])
+        solver = solver or ("eiquadprog" if controller == "placo" else "-")
+        key = (robot.name, stack_name, support, levels, controller, solver)
         rows.append(
-            Row(
-                robot.name,
-                stack_name,
-                support,
-                levels,
-                controller,
-                solver or ("eiquadprog" if controller == "placo" else "-"),
-                float(np.median(us)),
-                float(np.percentile(us, 90)),
-                float(np.percentile(us, 99)),
-                float(us.max()),
-                len(us),
+            _row(
+                key,
+                us,
+                families,
                 table=table,
-                first_call_ms=first[label],
                 hierarchy=hierarchy,
-                families=[f for f in FAMILIES if f in families],
-                missing=_missing(families) if controller != "floor" else [],
+                first_call_ms=first[label],
+                solves=controller != "floor",
             )
         )
     return rows
+
+
+def _row(key: tuple, us: np.ndarray, families: set[str], **fields) -> Row:
+    """The :class:`Row` of per-step times ``us`` (µs): ``key`` = (robot, stack, support,
+    levels, controller, solver); the families it enforces and those it leaves out
+    (none for a row that solves nothing: ``solves=False``)."""
+    solves = fields.pop("solves", True)
+    return Row(
+        *key,
+        float(np.median(us)),
+        float(np.percentile(us, 90)),
+        float(np.percentile(us, 99)),
+        float(us.max()),
+        len(us),
+        families=[f for f in FAMILIES if f in families],
+        missing=_missing(families) if solves else [],
+        **fields,
+    )
 
 
 def measure_binding(
@@ -282,25 +293,9 @@ def measure_binding(
         base, _, variant = name.partition(":")
         if base == "hqp":
             hierarchy = variant or sc.hierarchy
-        rows.append(
-            Row(
-                run.robot.name,
-                sc.name,
-                "double",
-                len(stack.levels),
-                name,
-                "hidaqp" if base == "hqp" else "-",
-                float(np.median(us)),
-                float(np.percentile(us, 90)),
-                float(np.percentile(us, 99)),
-                float(us.max()),
-                len(us),
-                table="binding",
-                hierarchy=hierarchy,
-                families=[f for f in FAMILIES if f in families],
-                missing=_missing(families),
-            )
-        )
+        solver = "hidaqp" if base == "hqp" else "-"
+        key = (run.robot.name, sc.name, "double", len(stack.levels), name, solver)
+        rows.append(_row(key, us, families, table="binding", hierarchy=hierarchy))
     rows.append(_yardstick_row(run, stick, warmup))
     levels = run.tracks[names[0]].levels[warmup:]
     qp = sum(
@@ -321,23 +316,8 @@ def _yardstick_row(run, stick, warmup: int) -> Row:
     after the binding controllers at every step of the same run."""
     us = np.asarray(run.yardstick[warmup:]) * 1e6
     hierarchy, families = families_of(stick.controller, stick.stack)
-    return Row(
-        run.robot.name,
-        "standard",
-        "double",
-        4,
-        "placo",
-        "eiquadprog",
-        float(np.median(us)),
-        float(np.percentile(us, 90)),
-        float(np.percentile(us, 99)),
-        float(us.max()),
-        len(us),
-        table="binding",
-        hierarchy=hierarchy,
-        families=[f for f in FAMILIES if f in families],
-        missing=_missing(families),
-    )
+    key = (run.robot.name, "standard", "double", len(stick.stack.levels), "placo", "eiquadprog")
+    return _row(key, us, families, table="binding", hierarchy=hierarchy)
 
 
 def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
@@ -463,7 +443,8 @@ def format_table(rows: list[Row], title: str) -> str:
 def format_binding_ratios(binding: list[Row]) -> str:
     """Median ratios of the binding table: against analytic on the same states, and against
     PlaCo's standard step timed interleaved in the same run (:mod:`compare.yardstick`, the
-    machine's speed at the moment), with the target hqp's 1 ms becomes in that unit."""
+    machine's speed at the moment), with what a 1 ms target set where that step took
+    :data:`compare.yardstick.REFERENCE_US` becomes in that unit."""
     from .yardstick import REFERENCE_US
 
     analytic = next((r for r in binding if r.controller == "analytic"), None)

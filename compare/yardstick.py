@@ -29,7 +29,7 @@ from scenarios.scenario import Scenario, cached_robot
 from .bench import controller_factories, state_sequence
 from .peers.stacks import standard_stack
 
-REFERENCE_US = 366.0  # µs: PlaCo's standard step where the ms targets were set (issue 10)
+REFERENCE_US = 366.0  # µs: PlaCo's standard step on the machine where the ms targets were set
 ROBOT = "g1"
 STATES = 300  # the bench's standard states, cycled
 

@@ -209,21 +209,15 @@ def test_a_claim_made_to_fail_fails():
     assert results[0].measured > 0.05  # the hand is still on its way at 0.3 s
 
 
-RATIOS = """
+RATIO = """
 [[expect.claims]]
 kind = "solve_time_ratio"
 stat = "median"
-max = 100.0
-window = [0.0, 0.1]
-controllers = ["hqp"]
-
-[[expect.claims]]
-kind = "solve_time_ratio"
-stat = "median"
-max = 0.001
+max = {}
 window = [0.0, 0.1]
 controllers = ["hqp"]
 """
+RATIOS = RATIO.format(100.0) + RATIO.format(0.001)
 
 
 def test_a_solve_time_ratio_is_against_the_yardstick_timed_at_every_step(tmp_path):
