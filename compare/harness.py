@@ -219,7 +219,8 @@ def simulate(
     called after every simulation step (e.g. an interactive viewer); returning False stops
     the run (``end = "stopped"``). ``yardstick``: time the machine's yardstick
     (:mod:`compare.yardstick`; this one, or a new one when True) after the controllers at
-    every control step (``Run.yardstick``); None: when a claim of the scenario is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
+    every control step (``Run.yardstick``); None: when a claim of the scenario on the driver's
+    run is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
     recorded whole or not at all)."""
     check_expect_names(scenario)
@@ -246,7 +247,7 @@ def simulate(
     obstacle_tasks = [t for t in probe.pool if isinstance(t, ObstacleTask)]
     z0 = float(state0.q[2])
     cmds: dict[str, Command] = {}
-    stick = _yardstick(scenario, yardstick)
+    stick = _yardstick(scenario, driver, yardstick)
     stick_time = float("nan")
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
@@ -343,11 +344,13 @@ def simulate(
     return run
 
 
-def _yardstick(scenario: Scenario, wanted: Yardstick | bool | None) -> Yardstick | None:
+def _yardstick(
+    scenario: Scenario, driver: str, wanted: Yardstick | bool | None
+) -> Yardstick | None:
     """The run's yardstick, or None when not wanted."""
     from .yardstick import Yardstick, needs_yardstick
 
-    if wanted is False or (wanted is None and not needs_yardstick(scenario)):
+    if wanted is False or (wanted is None and not needs_yardstick(scenario, driver)):
         return None
     return wanted if isinstance(wanted, Yardstick) else Yardstick()
 

@@ -10,8 +10,9 @@ The yardstick is one control step of PlaCo (third-party code: crosswbc's changes
 it) on the benchmark's standard problem: G1 in double support, the standard stack of
 :func:`compare.peers.stacks.standard_stack`, the states of :func:`compare.bench.state_sequence`
 in a cycle — the PlaCo row of the bench's main table. A run asks for it when one of its
-scenario's claims is a :class:`scenarios.claims.SolveTimeRatio`; the harness then times one
-yardstick step after the controllers' computes at every control step.
+scenario's claims on the controller that drives it is a
+:class:`scenarios.claims.SolveTimeRatio`; the harness then times one yardstick step after the
+controllers' computes at every control step.
 
 :data:`REFERENCE_US` converts a target stated in milliseconds on a given machine: the issue
 that set hqp's binding targets ("median solve time ≤ 1 ms" in the CoP-limited COG motion)
@@ -68,6 +69,10 @@ class Yardstick:
         return time.perf_counter() - started
 
 
-def needs_yardstick(scenario: Scenario) -> bool:
-    """Whether one of the scenario's claims is stated in yardsticks."""
-    return any(isinstance(c, spec.SolveTimeRatio) for c in scenario.expect.claims)
+def needs_yardstick(scenario: Scenario, driver: str) -> bool:
+    """Whether a claim of the scenario on the runs ``driver`` drives is stated in yardsticks
+    (claims are measured on the run their controller drove)."""
+    return any(
+        isinstance(c, spec.SolveTimeRatio) and driver in c.controllers
+        for c in scenario.expect.claims
+    )

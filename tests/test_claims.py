@@ -223,12 +223,14 @@ RATIOS = RATIO.format(100.0) + RATIO.format(0.001)
 def test_a_solve_time_ratio_is_against_the_yardstick_timed_at_every_step(tmp_path):
     """A scenario with a ratio claim has PlaCo's standard step timed after the controllers
     at every step; the claim divides the medians over its window, and holds or fails on
-    its bound. A run without such a claim times no yardstick."""
+    its bound. A run the claims do not measure (driven by another controller, or without such
+    a claim) times no yardstick."""
     scenario = load_scenario(_with_claims(tmp_path, RATIOS), duration=0.1)
-    (run,) = compare_runs(scenario, controllers=["hqp"])
+    other, run = compare_runs(scenario, controllers=["analytic", "hqp"])
+    assert other.driver == "analytic" and other.yardstick == []
     stick = np.asarray(run.yardstick)
     assert stick.size == run.steps == 50 and np.all(stick > 0)
-    loose, tight = measure.evaluate_claims([run], ["hqp"])[:2]
+    loose, tight = measure.evaluate_claims([other, run], ["analytic", "hqp"])[:2]
     expected = np.median(run.tracks["hqp"].solve_time) / np.median(stick)
     assert loose.measured == pytest.approx(expected, rel=1e-12)
     assert (loose.holds, tight.holds) == (True, False)
