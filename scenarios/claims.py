@@ -452,8 +452,9 @@ class SolveTimeRatio(SolveTime):
     """Per-step solve time of the controller as a multiple of a yardstick step timed in the
     same run, interleaved with the controller's (:mod:`compare.yardstick`: PlaCo's standard
     step): the statistic of the controller's times over the window divided by the same
-    statistic of the yardstick's. A speed target that the machine's speed does not move (a
-    target in ms on a machine where the yardstick took ``r`` ms is ``max = target / r``)."""
+    statistic of the yardstick's. A speed target that the machine's speed moves far less than
+    a time in ms (both steps slow down together; not in exactly the same proportion): a target
+    in ms on a machine where the yardstick took ``r`` ms is ``max = target / r``."""
 
     kind: ClassVar[str] = "solve_time_ratio"
     unit: ClassVar[str] = "× the yardstick"
