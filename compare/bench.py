@@ -248,11 +248,11 @@ def measure(
     return rows
 
 
-def _row(key: tuple, us: np.ndarray, families: set[str], **fields) -> Row:
+def _row(key: tuple, us: np.ndarray, families: set[str], *, solves: bool = True, **fields) -> Row:
     """The :class:`Row` of per-step times ``us`` (µs): ``key`` = (robot, stack, support,
     levels, controller, solver); the families it enforces and those it leaves out
-    (none for a row that solves nothing: ``solves=False``)."""
-    solves = fields.pop("solves", True)
+    (none for a row that solves nothing: ``solves=False``); ``fields``: the other
+    :class:`Row` fields."""
     return Row(
         *key,
         float(np.median(us)),
