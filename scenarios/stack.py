@@ -31,13 +31,15 @@ def _array(what: str, value: object) -> np.ndarray:
 class State:
     """Robot state in pinocchio convention: ``q`` (nq), ``v`` (nv), time ``t`` (s).
 
-    ``q`` and ``v`` are copied into float arrays (lists are accepted); the base quaternion
-    ``q[3:7]`` (x, y, z, w) must have unit norm (checked against a robot by :meth:`check`).
+    ``t`` is required: task trajectories are sampled at it, so a loop that left it at one
+    value would hold every moving goal still. ``q`` and ``v`` are copied into float arrays
+    (lists are accepted); the base quaternion ``q[3:7]`` (x, y, z, w) must have unit norm
+    (checked against a robot by :meth:`check`).
     """
 
     q: np.ndarray
     v: np.ndarray
-    t: float = 0.0
+    t: float
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "q", _array("state.q", self.q))

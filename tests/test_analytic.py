@@ -142,7 +142,7 @@ def test_torque_is_minimum_norm_and_point_contacts(robot, support):
     ctrl = NullSpaceController(robot)
     stack = _stack(robot, support)
     for q, v in _states(robot, 5)[:5]:
-        cmd = ctrl.compute(sc.State(q, v), stack)
+        cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
         sup = ctrl.last_support
         P = sup.Phi_inv.basis @ sup.Phi_inv.basis.T
         assert np.abs(P @ cmd.tau - cmd.tau).max() < 1e-9 * (1 + np.abs(cmd.tau).max())
@@ -162,7 +162,7 @@ def test_point_contacts_pad_torque(robot):
     )
     ctrl = NullSpaceController(robot)
     q, v = _states(robot, 3)[0]
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     for w in cmd.contact_wrenches.values():
         assert w.shape == (6,) and np.all(w[3:] == 0.0)
     kin = ctrl.kin
@@ -206,9 +206,9 @@ def test_strict_priority(robot, support):
             priority=5,
             target=sc.Target(relative=(0.0, 0.1, 0.0, 0.1, 0.0, 0.0)),
         )
-        cmd_a = ctrl.compute(sc.State(q, v), stack)
+        cmd_a = ctrl.compute(sc.State(q, v, 0.0), stack)
         bigger = sc.Stack(robot, (*stack.tasks, extra), stack.contacts)
-        cmd_b = ctrl.compute(sc.State(q, v), bigger)
+        cmd_b = ctrl.compute(sc.State(q, v, 0.0), bigger)
         for la, lb in zip(cmd_a.levels, cmd_b.levels, strict=False):
             assert la.tasks == lb.tasks
             assert np.abs(la.achieved - lb.achieved).max() < 1e-9 * (1 + np.abs(la.achieved).max())
@@ -254,7 +254,7 @@ def test_conflicting_lower_tasks_least_squares(robot, support):
     stack = _conflict_stack(robot, support)
     plain = _conflict_stack(robot, support, with_conflicts=False)
     for q, v in _states(robot, 31)[:10]:
-        state = sc.State(q, v)
+        state = sc.State(q, v, 0.0)
         cmd = ctrl.compute(state, stack)
         ref = ctrl.compute(state, plain)
         for name in ("com", "hand", "torso"):
@@ -299,7 +299,7 @@ def test_thesis_identities(robot, support):
     stack = _stack(robot, support)
     nv = robot.nv
     for q, v in _states(robot, 41):
-        ctrl.compute(sc.State(q, v), stack)
+        ctrl.compute(sc.State(q, v, 0.0), stack)
         sup = ctrl.last_support
         Ns, A = sup.Ns, ctrl.kin.M
         Ainv = sup.solve(np.eye(nv))
@@ -330,7 +330,7 @@ def test_free_flight_com_uncontrollable(robot):
     rng = np.random.default_rng(3)
     g = robot.pin_model.gravity.linear
     for q, v in _states(robot, 51):
-        cmd = ctrl.compute(sc.State(q, v), stack)
+        cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
         kin = ctrl.kin
         lvl = cmd.level("com")
         assert (
@@ -370,7 +370,7 @@ def test_macro_task_and_effort_gradient(robot):
         "effort", priority=4, gains=sc.Gains(kp=5.0), supports=_contacts(robot, "double")
     )
     stack = sc.Stack(robot, [sc.ComTask("com", axes="xy"), effort], _contacts(robot, "double"))
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     assert cmd.level("effort").rank == robot.n - 6 - 2
     assert np.all(np.isfinite(cmd.tau))
 
@@ -381,9 +381,9 @@ def test_errors(robot):
     stack = sc.Stack(other, [sc.ComTask("com")], [])
     q, v = _states(robot, 71)[0]
     with pytest.raises(StackMismatch):
-        ctrl.compute(sc.State(q, v), stack)
+        ctrl.compute(sc.State(q, v, 0.0), stack)
     with pytest.raises(CrossWBCError):
-        ctrl.compute(sc.State(q * np.nan, v), _stack(robot, "double"))
+        ctrl.compute(sc.State(q * np.nan, v, 0.0), _stack(robot, "double"))
     with pytest.raises(InvalidInput):
         NullSpaceController(robot, cond_cutoff=0.5)
     with pytest.raises(InvalidInput):
@@ -439,7 +439,7 @@ def test_matches_lexicographic_gauss_then_min_torque(robot, support):
     ctrl = NullSpaceController(robot)
     stack = _conflict_stack(robot, support)
     for q, v in _states(robot, 81)[:10]:
-        cmd = ctrl.compute(sc.State(q, v), stack)
+        cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
         sup = ctrl.last_support
         levels = ctrl.task_levels(stack, 0.0)
         tau_ref = _lexicographic_gauss(sup, levels, ctrl.kin.M)

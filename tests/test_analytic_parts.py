@@ -59,7 +59,7 @@ def test_several_joints_lock_and_the_lock_level_is_exact(robot):
     k2 = robot.joint_index(names[2])
     q[7 + k2] = robot.q_min[k2] + 0.15
     v[6 + k2] = -0.3
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     top = cmd.levels[0]
     assert top.priority == 0 and top.rank == 3
     assert set(cmd.active) == {f"limits:{n}" for n in names[:3]}
@@ -71,7 +71,7 @@ def test_several_joints_lock_and_the_lock_level_is_exact(robot):
     # A joint in its zone but moving away from the limit is not locked.
     q2, v2 = _state_near_limits(robot, names[3:], +1, 0.15, -0.3)
     ctrl.reset()
-    assert ctrl.compute(sc.State(q2, v2), stack).active == ()
+    assert ctrl.compute(sc.State(q2, v2, 0.0), stack).active == ()
 
 
 def test_lock_hysteresis_release():
@@ -91,14 +91,14 @@ def test_lock_hysteresis_release():
 
     ctrl = NullSpaceController(robot)
     toward, away = stack_toward(robot.q_max[k] + 1.0), stack_toward(robot.q_max[k] - 1.0)
-    assert ctrl.compute(sc.State(q, v), toward).active == (f"limits:{elbow}",)
+    assert ctrl.compute(sc.State(q, v, 0.0), toward).active == (f"limits:{elbow}",)
     v_held = v.copy()
     v_held[6 + k] = 0.0
-    assert ctrl.compute(sc.State(q, v_held), toward).active == (f"limits:{elbow}",)
-    assert ctrl.compute(sc.State(q, v_held), away).active == ()  # released
+    assert ctrl.compute(sc.State(q, v_held, 0.0), toward).active == (f"limits:{elbow}",)
+    assert ctrl.compute(sc.State(q, v_held, 0.0), away).active == ()  # released
     sticky = NullSpaceController(robot, release_locks=False)
-    sticky.compute(sc.State(q, v), toward)
-    assert sticky.compute(sc.State(q, v_held), away).active == (f"limits:{elbow}",)
+    sticky.compute(sc.State(q, v, 0.0), toward)
+    assert sticky.compute(sc.State(q, v_held, 0.0), away).active == (f"limits:{elbow}",)
     book = LockBook()
     book.update(ctrl.kin, [limits])
     book.clear()
@@ -118,7 +118,7 @@ def test_obstacle_repulsion_is_top_priority(robot):
     obstacle = sc.ObstacleTask("ball", frames=[hand], sphere=sphere, safety=0.05)
     hold = sc.PositionTask("hand", frame=hand, priority=2)
     stack = sc.Stack(robot, [sc.ComTask("com", axes="xy"), hold, obstacle], _feet(robot))
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     top = cmd.levels[0]
     assert cmd.active == (f"ball:{hand}",) and top.rank == 1
     assert top.a_ref[0] > 0  # pushes the hand away
@@ -130,7 +130,7 @@ def test_obstacle_repulsion_is_top_priority(robot):
         [sc.ComTask("com", axes="xy"), hold, sc.ObstacleTask("ball", frames=[hand], sphere=far)],
         _feet(robot),
     )
-    assert ctrl.compute(sc.State(q, v), stack2).active == ()
+    assert ctrl.compute(sc.State(q, v, 0.0), stack2).active == ()
 
 
 def test_residual_null_space_and_macro_task(robot):
@@ -182,7 +182,7 @@ def test_internal_forces(robot):
     q, v = random_state(robot, rng)
     for contacts, dim in ((_feet(robot), 6), (_feet(robot)[:1], 0)):
         stack = sc.Stack(robot, [sc.ComTask("com", axes="xy")], contacts)
-        cmd = ctrl.compute(sc.State(q, v), stack)
+        cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
         sup = ctrl.last_support
         P = internal_force_projector(sup)
         assert np.linalg.matrix_rank(P, tol=1e-8) == dim
@@ -255,19 +255,20 @@ def test_self_collision_pair_and_macro_hierarchy():
     stack = sc.Stack(
         robot, [sc.ComTask("com", axes="xy"), sc.PostureTask("posture", priority=2)], _feet(robot)
     )
-    cmd = NullSpaceController(robot, self_collision=[near]).compute(sc.State(q, v), stack)
+    cmd = NullSpaceController(robot, self_collision=[near]).compute(sc.State(q, v, 0.0), stack)
     top = cmd.levels[0]
     assert cmd.active == (near.name,) and top.priority == 0 and top.rank == 1
     assert top.a_ref[0] > 0 and abs(top.achieved[0] - top.a_ref[0]) < 1e-8 * (1 + top.a_ref[0])
     assert (
-        NullSpaceController(robot, self_collision=[far]).compute(sc.State(q, v), stack).active == ()
+        NullSpaceController(robot, self_collision=[far]).compute(sc.State(q, v, 0.0), stack).active
+        == ()
     )
     with pytest.raises(sc.CrossWBCError):
         NullSpaceController(robot, self_collision=[SelfCollisionPair("nope", b)])
     # Macro: one level holding every task; compatible tasks are all achieved.
     tasks = [sc.ComTask("com", axes="xy"), sc.PositionTask("hand", frame=a, priority=2)]
     macro = NullSpaceController(robot, hierarchy="macro").compute(
-        sc.State(q, v), sc.Stack(robot, tasks, _feet(robot))
+        sc.State(q, v, 0.0), sc.Stack(robot, tasks, _feet(robot))
     )
     assert len(macro.levels) == 1 and macro.levels[0].tasks == ("com", "hand")
     assert np.abs(macro.levels[0].achieved - macro.levels[0].a_ref).max() < 1e-8 * (
@@ -292,11 +293,11 @@ def test_posture_switching(robot):
     ctrl = NullSpaceController(robot)
     q = robot.standing_configuration("stand")
     v = np.zeros(robot.nv)
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     assert posture.active_pose == "stand"
     assert np.abs(cmd.level("posture").a_ref).max() < 1e-9  # already in the pose
     threshold["value"] = -10.0
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     assert posture.active_pose == "crouch"
     err = robot.pose("crouch") - robot.pose("stand")
     assert np.allclose(cmd.level("posture").a_ref, posture.gains.kp * err)
@@ -317,7 +318,7 @@ def test_redundant_contacts_use_the_pseudo_inverse():
     )
     ctrl = NullSpaceController(robot)
     q, v = random_state(robot, np.random.default_rng(4))
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     sup = ctrl.last_support
     assert sup.Lambda_s_pinv.rank == 9
     kin = ctrl.kin
@@ -343,7 +344,7 @@ def test_zmp_balance_task_places_the_zmp(robot):
         robot, [ZmpBalanceTask("zmp", zmp=zmp), sc.PostureTask("posture", priority=2)], _feet(robot)
     )
     ctrl = NullSpaceController(robot)
-    cmd = ctrl.compute(sc.State(q, v), stack)
+    cmd = ctrl.compute(sc.State(q, v, 0.0), stack)
     lvl = cmd.level("zmp")
     assert lvl.feasible and np.abs(lvl.achieved - lvl.a_ref).max() < 1e-9
     g = float(np.linalg.norm(robot.pin_model.gravity.linear))

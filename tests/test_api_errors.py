@@ -55,7 +55,7 @@ CONTROLLERS = {"analytic": NullSpaceController, "hqp": HQPController}
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_states_accept_lists_and_refuse_what_is_not_a_state(g1, name):
     q0 = g1.standing_configuration("stand")
-    state = sc.State(list(q0), [0.0] * g1.nv)
+    state = sc.State(list(q0), [0.0] * g1.nv, 0.0)
     assert isinstance(state.q, np.ndarray) and state.q.dtype == float
     controller = CONTROLLERS[name](g1)
     controller.compute(state, _stack(g1))  # lists are fine
@@ -64,7 +64,14 @@ def test_states_accept_lists_and_refuse_what_is_not_a_state(g1, name):
     with pytest.raises(InvalidInput, match=r"scenarios\.Stack"):
         controller.compute(state, None)
     with pytest.raises(InvalidInput, match="array of numbers"):
-        sc.State(None, None)
+        sc.State(None, None, 0.0)
+
+
+def test_a_state_needs_its_time(g1):
+    """Without ``t`` every trajectory would be sampled at one instant (goals held still)."""
+    q0 = g1.standing_configuration("stand")
+    with pytest.raises(TypeError, match="'t'"):
+        sc.State(q0, np.zeros(g1.nv))  # type: ignore[call-arg]
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -73,7 +80,7 @@ def test_base_quaternions_must_be_unit(g1, quaternion, name):
     q = g1.standing_configuration("stand")
     q[3:7] = quaternion
     with pytest.raises(InvalidInput, match="unit norm"):
-        CONTROLLERS[name](g1).compute(sc.State(q, np.zeros(g1.nv)), _stack(g1))
+        CONTROLLERS[name](g1).compute(sc.State(q, np.zeros(g1.nv), 0.0), _stack(g1))
 
 
 def test_both_controllers_default_to_the_thesis_cutoff():

@@ -486,7 +486,7 @@ def test_closed_loop_the_hand_does_not_cross_the_table():
     the bound it goes 4 cm below the plane."""
     g1 = robot_named("g1")
     q0 = g1.standing_configuration("stand")
-    table = _hand_height(g1, State(q0, np.zeros(g1.nv))) - 0.01
+    table = _hand_height(g1, State(q0, np.zeros(g1.nv), 0.0)) - 0.01
     lowest = {}
     for name, plane in (("bound", table), ("free", None)):
         sim = Simulator(g1, timestep=0.002)

@@ -367,7 +367,7 @@ def test_nan_state_is_invalid_input():
     q = st.q.copy()
     q[9] = np.nan
     with pytest.raises(InvalidInput, match="NaN"):
-        hqp.HQPController(g1).compute(State(q, st.v), four_level_stack(g1))
+        hqp.HQPController(g1).compute(State(q, st.v, 0.0), four_level_stack(g1))
 
 
 class _NaNTrajectory(Trajectory):

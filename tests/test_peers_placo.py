@@ -59,7 +59,7 @@ def test_placo_model_equals_crosswbc_kinematics(any_robot):
     q = state.q.copy()
     q[3:7] = [0.1, -0.2, 0.3, 0.9]
     q[3:7] /= np.linalg.norm(q[3:7])
-    ctrl.compute(State(q, state.v), stack)
+    ctrl.compute(State(q, state.v, 0.0), stack)
     w = ctrl._built.wrapper  # the wrapper PlaCo solved with, at (q, v)
     kin = Kinematics(robot)
     kin.update(q, state.v)

@@ -59,7 +59,7 @@ def test_robust_equals_strict_where_no_level_is_blocked(g1, solver):
     rng = np.random.default_rng(3)
     v = np.zeros(g1.nv)
     v[6:] = 0.2 * rng.standard_normal(g1.nv - 6)
-    states = [*state_sequence(g1, 300)[::100], State(g1.standing_configuration("stand"), v)]
+    states = [*state_sequence(g1, 300)[::100], State(g1.standing_configuration("stand"), v, 0.0)]
     stack = _stack(g1, com_shift=0.0)
     for state in states:
         strict, robust = _pair(g1, stack, state, solver)
@@ -74,7 +74,7 @@ def test_a_blocked_balance_level_gives_way_and_keeps_the_levels_below(g1, solver
     """A 15 cm COG step at kp = 400 asks for 60 m/s², far beyond the CoP's ~1 m/s²."""
     q0 = g1.standing_configuration("stand")
     stack = _stack(g1, com_shift=0.15)
-    strict, robust = _pair(g1, stack, State(q0, np.zeros(g1.nv)), solver)
+    strict, robust = _pair(g1, stack, State(q0, np.zeros(g1.nv), 0.0), solver)
     balance_s, balance_r = strict.level("balance"), robust.level("balance")
     assert balance_r.blocked_by, "the CoP rows block the balance level"
     assert any(":cop_" in row for row in balance_r.blocked_by)
@@ -103,7 +103,7 @@ def test_the_backends_agree_on_the_relaxed_hierarchy(g1):
     its O(rho_soft) = 1e-4 bias: the relaxed point is not polished, hqp.robust)."""
     q0 = g1.standing_configuration("stand")
     stack = _stack(g1, com_shift=0.05)
-    state = State(q0, np.zeros(g1.nv))
+    state = State(q0, np.zeros(g1.nv), 0.0)
     taus = [hqp.HQPController(g1, solver=solver).compute(state, stack).tau for solver in SOLVERS]
     assert np.abs(taus[0] - taus[1]).max() <= 1e-3 * np.abs(taus[1]).max()
 
@@ -125,7 +125,7 @@ def test_a_step_after_a_relaxed_one_is_relaxed_the_same_way(g1, monkeypatch):
 
     monkeypatch.setattr(hqp.controller, "solve_expected_blocked", spy)
     q0 = g1.standing_configuration("stand")
-    state = State(q0, np.zeros(g1.nv))
+    state = State(q0, np.zeros(g1.nv), 0.0)
     ctrl = hqp.HQPController(g1)
     first = ctrl.compute(state, _stack(g1, com_shift=0.05))
     relaxed_first = dict(ctrl.last.blocked.relaxed)
