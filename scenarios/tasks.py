@@ -148,16 +148,25 @@ class Task:
     """Base of all tasks. Subclasses define :meth:`dim`, :meth:`_coordinates` and how the
     error is formed; the goal handling (target, trajectory, policy) is shared.
 
+    Every task class takes these keyword arguments after its name (and those of its own kind);
+    coordinates and their units are those of the kind (its docstring):
+
     Args:
         name: Unique name in the stack.
-        priority: 1 = highest.
-        gains: Policy gains (kp, kv, vmax, amax).
-        target: Absolute or relative target; default: hold the start value.
-        trajectory: Optional offset about the target over time.
-        weight: Weight inside its priority level (QP weighting; analytic macro tasks ignore it).
-        bound: Keep the coordinates inside an interval instead of tracking a goal (no target
-            or trajectory then; only the kinds whose ``accepts_bound`` is true: ``com``,
-            ``position``, ``posture``).
+        priority: 1 = highest (an integer >= 1); equal priorities form one level (eq. 3.7).
+        gains: Policy gains (:class:`~scenarios.Gains`: ``kp`` in s⁻², ``kv`` in s⁻¹, ``vmax``
+            in task units/s, ``amax`` in task units/s², eq. 3.43–3.50); default ``kp = 100``
+            (``kv = 2√kp``).
+        target: Absolute or relative target (:class:`~scenarios.Target`, task coordinates);
+            default: hold the start value.
+        trajectory: Optional offset about the target over time (:class:`~scenarios.Sine` or
+            :class:`~scenarios.Waypoints`, task coordinates, t in s from the task's start).
+        weight: Weight inside its priority level, in (0, 1e6] (QP weighting; analytic macro
+            tasks ignore it).
+        bound: Keep the coordinates inside an interval (:class:`~scenarios.Bound`, task
+            coordinates) instead of tracking a goal (no target or trajectory then; only the
+            kinds whose ``accepts_bound`` is true: ``com``, ``position``, ``posture``; the
+            others refuse it).
     """
 
     kind = ""
@@ -330,12 +339,29 @@ class Task:
 
 
 class ComTask(Task):
-    """Centre of mass position along ``axes`` (subset of "xyz"), world frame (m)."""
+    """Centre of mass position along ``axes``, world frame (m).
+
+    Args:
+        axes: The controlled axes, a subset of "xyz" (rows in x, y, z order).
+        target, trajectory, bound: CoM coordinates on those axes (m, world).
+        priority, gains, weight: As :class:`Task` (``kp`` default 100 s⁻²).
+    """
 
     kind = "com"
     accepts_bound = True
 
-    def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        axes: str = "xyz",
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
         if (
             not isinstance(axes, str)
             or not axes
@@ -345,7 +371,15 @@ class ComTask(Task):
             raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
         self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
         self._rows = [_AXES[a] for a in self.axes]
-        super().__init__(name, **kwargs)
+        super().__init__(
+            name,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     @property
     def dim(self) -> int:
@@ -375,11 +409,28 @@ class AngularMomentumTask(Task):
     fraction of a COG acceleration the contacts cannot give (:func:`balance_tasks`).
     ``TaskTerm.x`` is ``k_G``, ``velocity`` is ``k_G`` too (``J v``) and ``error`` is
     ``k_des − k_G``.
+
+    Args:
+        axes: The controlled axes of ``k_G``, a subset of "xyz".
+        gains: ``kp`` is the damping rate (1/s), default 10; ``kv`` is not used.
+        target, trajectory: ``k_des`` on those axes (kg·m²/s, world axes); default 0.
+        priority, weight: As :class:`Task`. ``bound`` is refused (no interval of momentum).
     """
 
     kind = "angular_momentum"
 
-    def __init__(self, name: str, *, axes: str = "xyz", **kwargs) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        axes: str = "xyz",
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
         if (
             not isinstance(axes, str)
             or not axes
@@ -389,8 +440,15 @@ class AngularMomentumTask(Task):
             raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
         self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
         self._rows = [3 + _AXES[a] for a in self.axes]
-        kwargs.setdefault("gains", Gains(kp=10.0))
-        super().__init__(name, **kwargs)
+        super().__init__(
+            name,
+            priority=priority,
+            gains=Gains(kp=10.0) if gains is None else gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     @property
     def dim(self) -> int:
@@ -420,7 +478,14 @@ class AngularMomentumTask(Task):
 
 
 def balance_tasks(
-    *, priority: int = 1, com_kp: float = 400.0, momentum_kp: float = 10.0, **com
+    *,
+    priority: int = 1,
+    com_kp: float = 400.0,
+    momentum_kp: float = 10.0,
+    target: Target | None = None,
+    trajectory: Trajectory | None = None,
+    weight: float = 1.0,
+    bound: Bound | None = None,
 ) -> list[Task]:
     """The recommended balance level: the COG (``ComTask`` on x, y and z: over the feet,
     eq. 2.88, at its height) and centroidal angular-momentum damping
@@ -431,23 +496,66 @@ def balance_tasks(
     bought with more normal force (a vertical COM acceleration) nor by spinning the upper body:
     the level is blocked, and the robust hierarchy (:mod:`hqp.robust`) relaxes it instead of
     letting it take the posture. With ``axes="xy"`` alone, G1 on a μ = 0.08 floor flails
-    (posture RMS 2–4 rad) in both hierarchies. ``com`` goes to the ``ComTask`` (target,
-    trajectory, weight...): its values have three components."""
+    (posture RMS 2–4 rad) in both hierarchies.
+
+    Args:
+        priority: The level's priority (both tasks).
+        com_kp: The COG's stiffness (s⁻², ``kv = 2√kp``).
+        momentum_kp: The angular-momentum damping rate (1/s).
+        target, trajectory, bound, weight: The ``ComTask``'s (CoM x, y, z in m, world).
+
+    Returns:
+        ``[ComTask("balance"), AngularMomentumTask("momentum")]``.
+    """
     return [
-        ComTask("balance", axes="xyz", priority=priority, gains=Gains(kp=com_kp), **com),
+        ComTask(
+            "balance",
+            axes="xyz",
+            priority=priority,
+            gains=Gains(kp=com_kp),
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        ),
         AngularMomentumTask("momentum", priority=priority, gains=Gains(kp=momentum_kp)),
     ]
 
 
 class FrameTask(Task):
-    """Base of the tasks on one robot frame (position, orientation, pose, gaze)."""
+    """Base of the tasks on one robot frame (position, orientation, pose, gaze).
 
-    def __init__(self, name: str, *, frame: str, **kwargs) -> None:
+    Args:
+        frame: The robot frame (a pinocchio frame name of the robot).
+        priority, gains, target, trajectory, weight, bound: As :class:`Task`, in the
+            kind's coordinates.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        frame: str,
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
         if not isinstance(frame, str) or not frame:
             raise InvalidParameter(f"task {name!r}", "frame", "a frame name", frame)
         self.frame = frame
         self._fid = -1
-        super().__init__(name, **kwargs)
+        super().__init__(
+            name,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     def bind(self, robot: Robot) -> None:
         try:
@@ -465,7 +573,13 @@ class FrameTask(Task):
 
 
 class PositionTask(FrameTask):
-    """Frame origin position, world frame (m)."""
+    """Frame origin position, world frame (m).
+
+    Args:
+        frame: The robot frame whose origin is controlled.
+        target, trajectory, bound: Origin coordinates x, y, z (m, world).
+        priority, gains, weight: As :class:`Task` (``kp`` default 100 s⁻²).
+    """
 
     kind = "position"
     accepts_bound = True
@@ -491,6 +605,12 @@ class OrientationTask(FrameTask):
 
     Relative targets and trajectories are rotation vectors applied in the world frame:
     ``R_des(t) = exp(offset(t)) exp(relative) R_start``.
+
+    Args:
+        frame: The robot frame whose orientation is controlled.
+        target, trajectory: Rotation vectors (rad, world); an absolute target is the frame's
+            orientation ``exp(target)``.
+        priority, gains, weight: As :class:`Task`. ``bound`` is refused.
     """
 
     kind = "orientation"
@@ -528,7 +648,14 @@ class OrientationTask(FrameTask):
 
 
 class PoseTask(FrameTask):
-    """Frame position and orientation (6D, ``[linear; angular]``, world-aligned)."""
+    """Frame position and orientation (6D, ``[linear; angular]``, world-aligned).
+
+    Args:
+        frame: The robot frame controlled.
+        target, trajectory: ``[x, y, z, rx, ry, rz]``: the origin (m, world) and a rotation
+            vector (rad, world) as :class:`OrientationTask`'s.
+        priority, gains, weight: As :class:`Task`. ``bound`` is refused.
+    """
 
     kind = "pose"
 
@@ -589,19 +716,45 @@ class GazeTask(FrameTask):
     onto the direction of the point, restricted to the same two axes (rad).
 
     Args:
-        point: Target point; ``Target.absolute`` is a world point (m), ``Target.relative`` an
-            offset from the point 1 m along the sight axis at the start.
+        frame: The robot frame that looks (a head or camera frame).
         axis: The frame's sight axis, "x", "y" or "z" (default "z", as in the dissertation).
+        target: The looked-at point: ``Target.absolute`` is a world point (m),
+            ``Target.relative`` an offset (m, world) from the point 1 m along the sight axis
+            at the start.
+        trajectory: An offset of that point over time (m, world; 3 values).
+        priority, gains, weight: As :class:`Task` (gains act on the 2 angular rows, rad).
+            ``bound`` is refused.
     """
 
     kind = "gaze"
 
-    def __init__(self, name: str, *, frame: str, axis: str = "z", **kwargs) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        frame: str,
+        axis: str = "z",
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
         if not isinstance(axis, str) or axis not in _AXES:
             raise InvalidParameter(f"task {name!r}", "axis", "x, y or z", axis)
         self.axis = axis
         self._sel = [i for i in range(3) if i != _AXES[axis]]
-        super().__init__(name, frame=frame, **kwargs)
+        super().__init__(
+            name,
+            frame=frame,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     @property
     def dim(self) -> int:
@@ -671,11 +824,30 @@ class GazeTask(FrameTask):
 
 
 class _JointSubsetTask(Task):
-    def __init__(self, name: str, *, joints: Sequence[str] | None = None, **kwargs) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        joints: Sequence[str] | None = None,
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
         self.joints = None if joints is None else _check_names(f"task {name!r}", "joints", joints)
         self._idx = np.zeros(0, dtype=int)
         self._selection: np.ndarray | None = None
-        super().__init__(name, **kwargs)
+        super().__init__(
+            name,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     def bind(self, robot: Robot) -> None:
         self._idx = _joint_indices(robot, self.joints, "joints")
@@ -721,6 +893,8 @@ class PostureTask(_JointSubsetTask):
         joints: The joints controlled (all actuated joints by default), in this order.
         pose: A named pose of the robot (``"stand"``...) or ``{joint: rad}``; missing joints
             keep their start value. Ignored when ``target`` is given.
+        target, trajectory, bound: Joint angles in the order of ``joints`` (rad).
+        priority, gains, weight: As :class:`Task` (``kp`` default 100 s⁻²).
     """
 
     kind = "posture"
@@ -732,7 +906,12 @@ class PostureTask(_JointSubsetTask):
         *,
         joints: Sequence[str] | None = None,
         pose: str | Mapping[str, float] | None = None,
-        **kwargs,
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
     ) -> None:
         owner = f"task {name!r}"
         if isinstance(pose, Mapping):
@@ -746,10 +925,19 @@ class PostureTask(_JointSubsetTask):
                 )
         elif pose is not None and not isinstance(pose, str):
             raise InvalidParameter(owner, "pose", "a pose name or { joint = rad }", pose)
-        if pose is not None and kwargs.get("bound") is not None and self.accepts_bound:
+        if pose is not None and bound is not None and self.accepts_bound:
             raise InvalidParameter(owner, "bound", "alone: a bound task has no pose", pose)
         self.pose = pose
-        super().__init__(name, joints=joints, **kwargs)
+        super().__init__(
+            name,
+            joints=joints,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     def bind(self, robot: Robot) -> None:
         super().bind(robot)
@@ -828,7 +1016,9 @@ class SwitchingPostureTask(PostureTask):
         rule: A :class:`PoseSwitch` or a callable choosing the pose from the kinematics.
         poses: The candidate poses; by default those of the :class:`PoseSwitch`
             (above first). The first is the pose before the first evaluation.
-        **kwargs: As :class:`scenarios.PostureTask` (joints, priority, gains...).
+        joints: The joints controlled (all actuated joints by default), in this order.
+        target, trajectory: Joint angles (rad) as :class:`PostureTask`'s.
+        priority, gains, weight: As :class:`Task`. ``bound`` is refused.
     """
 
     kind = "switching_posture"
@@ -840,7 +1030,13 @@ class SwitchingPostureTask(PostureTask):
         *,
         rule: PoseSwitch | Callable[[Kinematics], str],
         poses: Sequence[str] | None = None,
-        **kwargs,
+        joints: Sequence[str] | None = None,
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
     ) -> None:
         if poses is None:
             if not isinstance(rule, PoseSwitch):
@@ -855,7 +1051,17 @@ class SwitchingPostureTask(PostureTask):
         self.active_pose = self.poses[0]
         self._chosen: str | None = None
         self._pose_vectors: dict[str, np.ndarray] = {}
-        super().__init__(name, pose=self.poses[0], **kwargs)
+        super().__init__(
+            name,
+            joints=joints,
+            pose=self.poses[0],
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
 
     def bind(self, robot: Robot) -> None:
         super().bind(robot)
@@ -890,6 +1096,10 @@ class ConstraintSpec:
     controller's locking and repulsion tasks, eq. 5.16–5.17); it has no priority, target or
     trajectory and never evaluates to a :class:`TaskTerm`. A :class:`~scenarios.Stack` keeps
     the constraints apart from its levels (:attr:`Stack.constraints`).
+
+    Args:
+        name: Unique name in the stack.
+        gains: Gains of the constraint policy (``kp`` s⁻², ``kv`` s⁻¹; default ``kp = 400``).
     """
 
     kind = ""
@@ -1107,7 +1317,17 @@ class EffortTask(Task):
     Its term: ``J = S`` (all actuated joints), drift 0, ``a_ref`` the damped gradient descent
     (4.37–4.38, :func:`scenarios.criteria.gradient_descent_reference`) with the gains' ``kp``,
     damping and ``vmax``; ``error`` is the descent direction ``−∇V`` (1/rad), ``x`` and
-    ``x_des`` the actuated joint positions (the criterion has no goal value)."""
+    ``x_des`` the actuated joint positions (the criterion has no goal value).
+
+    Args:
+        weights: ``{joint: wᵢ}`` (dimensionless, > 0); joints left out weigh 1.
+        model: ``"support"`` or ``"gravity"``, the torque model τ(q) above.
+        supports: The contacts carrying the robot in the ``"support"`` model (at least
+            one, checked at :meth:`bind`).
+        gains: ``kp`` and ``kv`` of the damped descent (4.37–4.38: ``ω_des = −(kp/kv)∇V``,
+            ``kv`` in s⁻¹), ``vmax`` the bound on ``‖ω_des‖`` (rad/s).
+        priority, weight: As :class:`Task` (no target, trajectory or bound: a criterion).
+    """
 
     kind = "effort"
 
