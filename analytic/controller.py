@@ -109,10 +109,16 @@ class NullSpaceController:
         self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
 
     def reset(self) -> None:
-        """Forget the joint-lock hysteresis state (call when a new run starts)."""
+        """Forget what carries over from one step to the next (call when a new run starts):
+        the joint-lock hysteresis state, the last step's support and solution, and the step
+        layout. A run after ``reset()`` gives the same torques, bit for bit, as a new
+        controller's; the stack's tasks keep their own anchored goals (a new run needs a new
+        stack, or :meth:`scenarios.Stack.start`)."""
         self.locks.clear()
         self.last_support = None
         self.last_solution = None
+        self._layout = None
+        self._layout_of = (None, None)
 
     # -----------------------------------------------------------------------------------------
     def support(self, contacts: Sequence[Contact]) -> Support:

@@ -145,6 +145,11 @@ class Cascade:
         self._previous: dict[int, np.ndarray] = {}  # per level, the point after it (in x)
         self._working: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # its active rows
 
+    def reset(self) -> None:
+        """Forget the previous step's points and active rows (its warm starts)."""
+        self._previous.clear()
+        self._working.clear()
+
     def solve(self, red: Reduced, kinds: Sequence[str]) -> CascadeResult:
         """The lexicographic optimum of ``red``.
 

@@ -331,6 +331,21 @@ class HQPController:
         self._bound: tuple[Stack, StepLayout] | None = None
         _warm_up()
 
+    def reset(self) -> None:
+        """Forget what carries over from one step to the next (call when a new run starts):
+        the last step (:attr:`last`, which picks the next step's path), the cascade's
+        per-level warm starts and active sets, the backends' warm-started QP objects and
+        DAQP models, and the step layouts. A run after ``reset()`` gives the same torques,
+        bit for bit, as a new controller's. The stack's tasks keep their own anchored goals:
+        a new run needs a new stack (or :meth:`scenarios.Stack.start`)."""
+        self.last = None
+        self._layouts.clear()
+        self._bound = None
+        self.cascade.reset()
+        for backend in (self.backend, self.cascade.fallback, self.hierarchical):
+            if backend is not None:
+                backend.reset()
+
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
         check_step_inputs(self.robot, state, stack)  # types, StackMismatch, the state

@@ -69,6 +69,10 @@ class HierarchicalDaqp:
 
     ATTEMPTS = 3
 
+    def reset(self) -> None:
+        """Drop the models and their working sets (the next solve starts from scratch)."""
+        self._models.clear()
+
     def solve(
         self,
         red: Reduced,

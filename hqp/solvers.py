@@ -84,6 +84,9 @@ class Backend:
         """Solve the QP of cascade level ``key`` (the key lets a backend keep state)."""
         raise NotImplementedError
 
+    def reset(self) -> None:
+        """Forget the state kept between solves (warm starts); stateless backends: nothing."""
+
 
 # -- ProxSuite direct ---------------------------------------------------------------------------
 class ProxQPDirect(Backend):
@@ -133,6 +136,10 @@ class ProxQPDirect(Backend):
             _check_number(key, value)
         self.settings = settings
         self._solved = self._px.QPSolverOutput.PROXQP_SOLVED
+
+    def reset(self) -> None:
+        """Drop the warm-started QP objects (the next solve of each level starts cold)."""
+        self._qps.clear()
 
     def _make(self, n: int, m: int) -> Any:
         qp = self._px.dense.QP(n, 0, m)
