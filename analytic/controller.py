@@ -7,6 +7,7 @@ computed in closed form at each step from the shared ``scenarios`` vocabulary.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Sequence
@@ -17,6 +18,7 @@ from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
+from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
@@ -27,6 +29,7 @@ from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioriti
 from .support import Support, support_jacobian
 
 _FEASIBILITY = ("lambda", "jacobian")
+_LOG = get_logger("analytic")
 
 
 class NullSpaceController:
@@ -107,6 +110,7 @@ class NullSpaceController:
         self.last_solution: PrioritizedSolution | None = None
         self._layout: StepLayout | None = None
         self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
+        self._events = Episodes(_LOG)
 
     def reset(self) -> None:
         """Forget what carries over from one step to the next (call when a new run starts):
@@ -119,6 +123,7 @@ class NullSpaceController:
         self.last_solution = None
         self._layout = None
         self._layout_of = (None, None)
+        self._events.reset()
 
     # -----------------------------------------------------------------------------------------
     def support(self, contacts: Sequence[Contact]) -> Support:
@@ -228,6 +233,9 @@ class NullSpaceController:
                 for k, ls in enumerate(sol.levels)
             ]
         self.last_support, self.last_solution = sup, sol
+        if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
+            tasks = [task.name for _, level in stack.equality_levels for task in level]
+            self._events.update(state.t, level_conditions(reports, tasks))
         active = top.active if top is not None else ()
         return Command(
             tau=tau,

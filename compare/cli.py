@@ -20,11 +20,13 @@ before numpy and MuJoCo are first imported.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.metadata
+import logging
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -50,6 +52,38 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _LogLines(logging.Handler):
+    """Log records as lines on stderr, written around a live progress bar (tqdm.write)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            from tqdm import tqdm
+
+            tqdm.write(self.format(record), file=sys.stderr)
+        except Exception:
+            self.handleError(record)
+
+
+@contextlib.contextmanager
+def _verbose(level: int) -> Iterator[None]:
+    """With ``-v`` (``level`` 1) the ``crosswbc`` loggers' INFO events on stderr, with
+    ``-vv`` their DEBUG lines too; for the command's duration only."""
+    if not level:
+        yield
+        return
+    logger = logging.getLogger("crosswbc")
+    handler = _LogLines()
+    handler.setFormatter(logging.Formatter("%(name)s: %(levelname)s: %(message)s"))
+    old = logger.level
+    logger.setLevel(logging.INFO if level == 1 else logging.DEBUG)
+    logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(old)
 
 
 def _version() -> str:
@@ -312,6 +346,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"crosswbc {_version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    verbose = argparse.ArgumentParser(add_help=False)
+    verbose.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="log the controllers' events on stderr: relaxed, unsolved, rank-deficient or "
+        "flagged levels and fallbacks, each when it begins and ends (-vv: every step of them)",
+    )
 
     p = sub.add_parser("list", help="robots, scenarios, controllers and QP solvers available")
     p.set_defaults(func=_cmd_list)
@@ -335,6 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run controllers on a scenario and compare them",
         epilog=EXIT_CODES,
         formatter_class=formatter,
+        parents=[verbose],
     )
     p.add_argument(
         "scenario", nargs="?", default="reach_gaze", help="name or FILE.toml (default reach_gaze)"
@@ -370,7 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-render", action="store_true", help="skip the keyframe renders")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("run", help="run one controller on a scenario")
+    p = sub.add_parser("run", help="run one controller on a scenario", parents=[verbose])
     p.add_argument("scenario", help="name or FILE.toml")
     p.add_argument("--controller", default="analytic", help="controller name (default analytic)")
     p.add_argument(
@@ -415,7 +459,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help()
             return 0
-        return int(args.func(args))
+        with _verbose(getattr(args, "verbose", 0)):
+            return int(args.func(args))
     except CrossWBCError as err:
         print(f"crosswbc: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

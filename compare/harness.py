@@ -24,6 +24,7 @@ import pinocchio as pin
 from scenarios.command import Command
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
+from scenarios.logs import get_logger
 from scenarios.robot import Robot
 from scenarios.scenario import Scenario
 from scenarios.sim import Simulator
@@ -45,6 +46,8 @@ from .controllers import check_expect_names, make_controller
 
 if TYPE_CHECKING:
     from .yardstick import Yardstick
+
+_LOG = get_logger("compare")
 
 
 @dataclass
@@ -246,6 +249,7 @@ def simulate(
     # Obstacle spheres move in the world whether or not a phase watches them.
     obstacle_tasks = [t for t in probe.pool if isinstance(t, ObstacleTask)]
     z0 = float(state0.q[2])
+    _LOG.info("%s: %s drives (%s), evaluated: %s", scenario.name, driver, mode, ", ".join(names))
     cmds: dict[str, Command] = {}
     stick = _yardstick(scenario, driver, yardstick)
     stick_time = float("nan")

@@ -26,14 +26,16 @@ backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`).
 
 from __future__ import annotations
 
+import logging
 import math
-import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg.lapack import dgeqp3 as _geqp3
+
+from scenarios.logs import get_logger
 
 from .hierarchy import Reduced
 from .solvers import Backend
@@ -77,12 +79,13 @@ class CascadeResult:
         return sum(lv.iterations for lv in self.levels)
 
 
-_DEBUG = bool(os.environ.get("HQP_DEBUG"))
+_LOG = get_logger("hqp")
 
 
-def _debug(*args):
-    if _DEBUG:
-        print("hqp.cascade:", *args)
+def _debug(*args) -> None:
+    """Why a polish was refused, at DEBUG on ``crosswbc.hqp``."""
+    if _LOG.isEnabledFor(logging.DEBUG):
+        _LOG.debug("cascade polish: %s", " ".join(str(a) for a in args))
 
 
 def _null_space(P: np.ndarray, threshold: float):
@@ -457,6 +460,13 @@ class Cascade:
             )
             method, iters = "qp (relaxed retry)", iters + qp.iterations
         if not qp.ok and secondary is not None:
+            _LOG.debug(
+                "cascade level %d: %s failed (%s), trying %s",
+                k,
+                primary.name,
+                qp.status,
+                secondary.name,
+            )
             qp = secondary.solve(k, H, g, CBn, lon, upn, None)
             method, iters = f"qp (fallback {secondary.name})", iters + qp.iterations
         if not qp.ok and feasible and regularization:

@@ -25,6 +25,7 @@ hierarchy modes.
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import numbers
 import time
@@ -37,6 +38,7 @@ import numpy as np
 from scenarios.command import HIERARCHIES, Command
 from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
+from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
@@ -53,6 +55,8 @@ from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
 from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
+
+_LOG = get_logger("hqp")
 
 
 @dataclass
@@ -329,6 +333,9 @@ class HQPController:
         self.last: StepResult | None = None
         self._layouts: dict = {}
         self._bound: tuple[Stack, StepLayout] | None = None
+        self._events = Episodes(_LOG)
+        # This step's INFO events found while solving (None: INFO is not logged).
+        self._notes: dict[str, tuple[int, str]] | None = None
         _warm_up()
 
     def reset(self) -> None:
@@ -345,6 +352,7 @@ class HQPController:
         for backend in (self.backend, self.cascade.fallback, self.hierarchical):
             if backend is not None:
                 backend.reset()
+        self._events.reset()
 
     # -- validation -----------------------------------------------------------------------------
     def _check(self, state: State, stack: Stack) -> None:
@@ -368,6 +376,7 @@ class HQPController:
         """
         t_start = time.perf_counter()
         self._check(state, stack)
+        self._notes = {} if _LOG.isEnabledFor(logging.INFO) else None
         kin = self.kin
         kin.update(state.q, state.v)
         layout = self._layout(stack)
@@ -393,7 +402,52 @@ class HQPController:
                 result = self._solve(red, step)
         failure = self._failure(result, step, stack)
         self.last = result
-        return self._command(layout, step, red, closed, result, failure, stack, t_start)
+        command = self._command(layout, step, red, closed, result, failure, stack, t_start)
+        # Nothing to gather unless INFO is logged, or a failure (WARNING) or an open event
+        # (that may end now) is there to log.
+        if (
+            self._notes is not None or command.failure is not None or self._events.open
+        ) and _LOG.isEnabledFor(logging.WARNING):
+            self._log_step(state.t, step, result, command, stack)
+        return command
+
+    def _log_step(self, t: float, step: Step, result: StepResult, cmd: Command, stack) -> None:
+        """The step's events for the ``crosswbc.hqp`` logger (:class:`scenarios.logs.Episodes`:
+        logged when they begin and end): a failure (WARNING), and with INFO the robust
+        relaxations, fallbacks and rank-deficient or ill-conditioned levels."""
+        now = self._notes if self._notes is not None else {}
+        if cmd.failure is not None:
+            k = result.failed_level
+            if k is None:
+                what = "non-finite solution"
+            elif k < 0:
+                what = "level 0 infeasible"
+            else:
+                what = f"{_level_name(step, k)} not solved"
+            now[what] = (logging.WARNING, cmd.failure)
+        if self._notes is None:
+            self._events.update(t, now)
+            return
+        for k, width in result.blocked.relaxed.items():
+            name = _level_name(step, k)
+            rows = [
+                r for lv in cmd.levels if lv.tasks == step.levels[k].tasks for r in lv.blocked_by
+            ]
+            by = f" by {', '.join(rows[:4])}{' ...' if len(rows) > 4 else ''}" if rows else ""
+            now[f"{name} relaxed"] = (
+                logging.INFO,
+                f"{name} blocked{by}: relaxed by ±{width:.3g} per row (robust hierarchy)",
+            )
+        for k, level in enumerate(result.levels[: len(step.levels)]):
+            if "fallback" in level.method or level.status.startswith("degraded"):
+                name = _level_name(step, k)
+                now[f"{name}: {level.method}"] = (
+                    logging.INFO,
+                    f"{name}: {level.method} ({level.status})",
+                )
+        tasks = [task.name for _, level in stack.levels for task in level]
+        now.update(level_conditions(cmd.levels, tasks))
+        self._events.update(t, now)
 
     def _terms(self, stack: Stack, t: float):
         """The stack's task terms per level; a bound task's are checked here, the others
@@ -444,6 +498,12 @@ class HQPController:
             res.polished = False
             if res.ok:
                 return res
+            if self._notes is not None:
+                self._notes[f"{self.hierarchical.name} failed"] = (
+                    logging.INFO,
+                    f"{self.hierarchical.name} failed ({res.status}): the cascade "
+                    f"({self.backend.name}) solved the step",
+                )
         return self.cascade.solve(reduced, kinds)
 
     def _screen(self, reduced: Reduced) -> object | None:
@@ -458,6 +518,12 @@ class HQPController:
         res.polished = True
         if trusted or not self.options.exact_fallback:
             return res
+        if self._notes is not None:
+            self._notes["exact fallback"] = (
+                logging.INFO,
+                "the one-call point is not certified on its active set: solved again with the "
+                f"cascade ({self.backend.name}; HQPOptions.exact_fallback)",
+            )
         return self.cascade.solve(reduced, kinds)
 
     def _expects_blocked(self) -> bool:
@@ -628,6 +694,12 @@ def _warm_up() -> None:
     """The compiled kernels, loaded once per process before the first control step."""
     kernels.warm_up()
     joint_bounds_warm_up()
+
+
+def _level_name(step: Step, k: int) -> str:
+    """``"level 2 (hand)"``: a level of the step by its priority and tasks."""
+    shape = step.levels[k]
+    return f"level {shape.priority} ({', '.join(shape.tasks)})"
 
 
 def _finite(*arrays: np.ndarray) -> bool:

@@ -54,9 +54,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.logs import get_logger
+
 from .hierarchy import Reduced, reduce_above, reduce_without
 from .inequalities import Inequalities
 from .layout import Step
+
+_LOG = get_logger("hqp")
 
 
 @dataclass
@@ -181,6 +185,7 @@ def relax_blocked(
         return found, None
     robust = solve(red_relaxed)  # not polished: see the module docstring
     if not robust.ok:
+        _LOG.debug("level %d blocked, its relaxed hierarchy not solved: kept strict", k)
         return found, None
     found.relaxed, found.strict_x = {k: width}, x_strict
     return found, RobustResult(robust, red_relaxed, found)
