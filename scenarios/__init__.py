@@ -58,6 +58,7 @@ _EXPORTS = {
     "Task": "tasks",
     "TaskTerm": "tasks",
     "balance_tasks": "tasks",
+    "write_scenario": "toml_writer",
 }
 
 __all__ = [
@@ -106,6 +107,7 @@ __all__ = [
     "load_robot",
     "load_scenario",
     "parse_scenario",
+    "write_scenario",
 ]
 
 
@@ -134,6 +136,7 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .sim import Simulator
     from .stack import Stack, State
     from .tasks import (
+        AngularMomentumTask,
         ComTask,
         ConstraintSpec,
         EffortTask,
@@ -142,10 +145,14 @@ if TYPE_CHECKING:  # the names as static analysis sees them
         JointLimitsTask,
         ObstacleTask,
         OrientationTask,
+        PoseSwitch,
         PoseTask,
         PositionTask,
         PostureTask,
         Sphere,
+        SwitchingPostureTask,
         Task,
         TaskTerm,
+        balance_tasks,
     )
+    from .toml_writer import write_scenario

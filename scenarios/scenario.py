@@ -249,10 +249,21 @@ class Scenario:
             return view.with_tasks(task.name for task in stack.pool)
         return view.with_tasks(phase.tasks)
 
+    def build_tasks(self) -> list[Task | ConstraintSpec]:
+        """New task and constraint objects, as the file declares them (not bound to a robot)."""
+        return [build() for build in self._task_builders]
+
+    def to_toml(self) -> str:
+        """The scenario as a scenario file (:func:`scenarios.toml_writer.scenario_toml`):
+        parsing the text gives the same scenario, whose stacks return the same torques."""
+        from .toml_writer import scenario_toml
+
+        return scenario_toml(self)
+
     def build_stack(self, robot: Robot) -> Stack:
         """A new stack (fresh task objects) for one run; raises :class:`ScenarioError` naming
         the file and key of an unknown frame, joint or pose."""
-        tasks = [build() for build in self._task_builders]
+        tasks = self.build_tasks()
         for i, task in enumerate(tasks):
             with _keyed(self.file, f"tasks[{i}]", robot.name):
                 task.bind(robot)

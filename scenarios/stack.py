@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -202,6 +203,16 @@ class Stack:
         new.constraints, new.pool = self.constraints, self.pool
         new.contacts = _bind_contacts(self.robot, contacts)
         return new
+
+    def to_toml(self, *, name: str, duration: float, **settings: Any) -> str:
+        """The stack as a scenario file of its own: its robot, contacts, active tasks and
+        constraints, with the run settings (``name``, ``duration`` in s, and ``dt``,
+        ``initial_pose``, ``friction``... of :func:`scenarios.toml_writer.stack_toml`). Read
+        back with :func:`scenarios.parse_scenario`, its stack returns the same torques on the
+        same state; the goals anchor again when that stack starts."""
+        from .toml_writer import stack_toml
+
+        return stack_toml(self, name=name, duration=duration, **settings)
 
     def with_tasks(self, names: Iterable[str]) -> Stack:
         """The same contacts with the named tasks of the pool active (goals kept; pool

@@ -1,0 +1,460 @@
+"""Stacks and scenarios written back to the scenario-file form (TOML, ``docs/scenarios.md``).
+
+:func:`scenario_toml` writes a parsed :class:`~scenarios.Scenario` (every key it holds:
+world, expectations and claims, contacts, tasks, phases, pushes); :func:`stack_toml` writes a
+:class:`~scenarios.Stack` built in Python as a scenario of its own (its robot, contacts and
+tasks, with the run settings given). Reading the text back (:func:`scenarios.parse_scenario`
+of ``tomllib.loads(text)``) gives a scenario whose stack holds the same tasks with the same
+numbers: floats are written with Python's shortest round-tripping repr, so the controllers
+return the same torques, bit for bit, on the same state.
+
+What is written is the declaration, not a run's state: goals anchor again when the new stack
+starts (relative targets at the state then, trajectories from its start time). What the file
+form cannot say is refused with :class:`~scenarios.errors.InvalidInput` naming the task or
+contact: a switching posture chosen by a Python callable, a contact with a sole rectangle of
+its own, an effort task supported by contacts the stack does not have. A robot loaded from a
+URDF is written as ``{ urdf, base_link }``; what else ``load_robot`` was given (``soles=``,
+``armature=``, ``poses=``) is not part of that form: pass ``robot=`` to write another.
+
+The TOML writer covers the value types of the form: strings, booleans, integers, floats (``inf``
+and ``-inf`` included), arrays, tables (inline inside ``[[tasks]]`` items) and arrays of tables.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import fields
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .builtin import BUILTIN
+from .contacts import Contact
+from .errors import InvalidInput
+from .goals import Bound, Sine, Target, Trajectory, Waypoints
+from .policies import Gains
+from .robot import Robot
+from .robot_files import robots_dir
+from .tasks import (
+    AngularMomentumTask,
+    ComTask,
+    ConstraintSpec,
+    EffortTask,
+    FrameTask,
+    GazeTask,
+    JointLimitsTask,
+    ObstacleTask,
+    PoseSwitch,
+    PostureTask,
+    SwitchingPostureTask,
+    Task,
+)
+
+if TYPE_CHECKING:
+    from .claims import Claim
+    from .scenario import Scenario
+    from .stack import Stack
+
+Table = dict[str, Any]
+
+
+# -- the scenario form -------------------------------------------------------------------------
+# Top-level tables written inline, as docs/scenarios.md shows them.
+_INLINE = ("robot", "initial_pose")
+# Top-level arrays (of tables) left out when empty: an empty one is the parser's default.
+_OPTIONAL_ARRAYS = ("contacts", "phases", "pushes")
+
+
+def scenario_toml(scenario: Scenario) -> str:
+    """The TOML text of a parsed scenario (:meth:`Scenario.to_toml`)."""
+    return dumps(scenario_table(scenario), inline=_INLINE)
+
+
+def scenario_table(scenario: Scenario) -> Table:
+    """A scenario as the table a scenario file parses to (``tomllib.loads``)."""
+    s = scenario
+    table: Table = {
+        "name": s.name,
+        "description": s.description,
+        "robot": s.robot_spec if isinstance(s.robot_spec, str) else dict(s.robot_spec),
+        "duration": s.duration,
+        "dt": s.dt,
+        "decimation": s.decimation,
+        "seed": s.seed,
+        "initial_pose": _initial_pose(s.initial_pose),
+        "world": {"friction": s.friction},
+        "expect": _expect_table(s),
+        "compare": {"tolerance": s.tolerance, "cond_cutoff": s.cond_cutoff},
+        "hqp": {"hierarchy": s.hierarchy},
+        "contacts": [contact_table(c) for c in s.contacts],
+        "tasks": [task_table(t, s.contacts) for t in s.build_tasks()],
+        "phases": [_phase_table(p) for p in s.phases],
+        "pushes": [
+            {"body": p.body, "start": p.start, "duration": p.duration, "force": list(p.force)}
+            for p in s.pushes
+        ],
+    }
+    return {k: v for k, v in table.items() if v != [] or k not in _OPTIONAL_ARRAYS}
+
+
+def stack_toml(
+    stack: Stack,
+    *,
+    name: str,
+    duration: float,
+    dt: float = 0.002,
+    decimation: int = 1,
+    initial_pose: str | Mapping[str, float] = "stand",
+    friction: float | None = None,
+    hierarchy: str = "robust",
+    description: str = "",
+    robot: str | Mapping[str, str] | None = None,
+) -> str:
+    """A Python stack as a scenario file: its robot, contacts and tasks (the active ones and
+    its constraints, :attr:`Stack.tasks`) with the run settings given.
+
+    Args:
+        stack: The stack.
+        name: The scenario's name (it names the report folder).
+        duration: Run length (s).
+        dt: Simulation and control step (s); ``decimation`` simulation steps per control step.
+        initial_pose: A pose name of the robot or ``{joint: rad}`` (over the ``stand`` pose).
+        friction: The world's Coulomb μ; default: the contacts' when they share one, else 1.
+            Each contact keeps its own μ in the file.
+        hierarchy: ``[hqp] hierarchy`` (``"robust"`` or ``"strict"``).
+        description: A sentence for the file.
+        robot: The file's ``robot`` value; default: the built-in name of a built-in robot,
+            else ``{ urdf, base_link }`` of the robot's URDF.
+
+    Raises:
+        InvalidInput: A task or contact the file form cannot express (see the module
+            docstring).
+    """
+    mus = {c.friction for c in stack.contacts}
+    world = friction if friction is not None else (mus.pop() if len(mus) == 1 else 1.0)
+    table: Table = {
+        "name": name,
+        "description": description,
+        "robot": robot_spec(stack.robot) if robot is None else robot,
+        "duration": duration,
+        "dt": dt,
+        "decimation": decimation,
+        "initial_pose": _initial_pose(initial_pose),
+        "world": {"friction": world},
+        "hqp": {"hierarchy": hierarchy},
+        "contacts": [contact_table(c, stack.robot) for c in stack.contacts],
+        "tasks": [task_table(t, stack.contacts) for t in stack.tasks],
+    }
+    return dumps(table, inline=_INLINE)
+
+
+def write_scenario(source: Scenario | Stack, path: str | os.PathLike, **settings: Any) -> Path:
+    """Write ``source`` to ``path`` as a scenario file: a :class:`~scenarios.Scenario` as it
+    is (:func:`scenario_toml`), a :class:`~scenarios.Stack` with the run ``settings`` of
+    :func:`stack_toml` (``name=``, ``duration=``...). Returns the path."""
+    from .scenario import Scenario
+
+    if isinstance(source, Scenario):
+        if settings:
+            raise InvalidInput(
+                f"write_scenario(scenario, path) takes no settings, got {sorted(settings)}"
+            )
+        text = scenario_toml(source)
+    else:
+        text = stack_toml(source, **settings)
+    out = Path(path)
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
+def robot_spec(robot: Robot) -> str | dict[str, str]:
+    """The ``robot`` value of a file that loads ``robot``: its built-in name, or ``{ urdf,
+    base_link }``."""
+    spec = BUILTIN.get(robot.name)
+    if spec is not None and robot.urdf_path == robots_dir() / spec.urdf:
+        return robot.name
+    return {"urdf": str(robot.urdf_path), "base_link": robot.base_link}
+
+
+def _initial_pose(pose: str | Mapping[str, float]) -> str | Table:
+    if isinstance(pose, str):
+        return pose
+    return {"joints": {joint: float(value) for joint, value in pose.items()}}
+
+
+def _expect_table(scenario: Scenario) -> Table:
+    ex = scenario.expect
+    table: Table = {
+        "fall": ex.fall if isinstance(ex.fall, bool) else list(ex.fall),
+        "equivalence": ex.equivalence,
+        "reason": ex.reason,
+    }
+    if ex.short_duration is not None:
+        table["short_duration"] = ex.short_duration
+    if ex.claims:
+        table["claims"] = [claim_table(c) for c in ex.claims]
+    return table
+
+
+def claim_table(claim: Claim) -> Table:
+    """A claim as its ``[[expect.claims]]`` table (its fields are its keys; unset ones are
+    left out)."""
+    table: Table = {"kind": claim.kind}
+    for f in fields(claim):
+        value = getattr(claim, f.name)
+        if value is not None:
+            table[f.name] = list(value) if isinstance(value, tuple) else value
+    return table
+
+
+def _phase_table(phase) -> Table:
+    table: Table = {"start": phase.start}
+    if phase.contacts is not None:
+        table["contacts"] = list(phase.contacts)
+    if phase.tasks is not None:
+        table["tasks"] = list(phase.tasks)
+    return table
+
+
+# -- contacts and tasks ------------------------------------------------------------------------
+def contact_table(contact: Contact, robot: Robot | None = None) -> Table:
+    """A contact as its ``[[contacts]]`` table; with ``robot``, a surface contact must use
+    the robot's sole (the form has no sole of its own)."""
+    sole = getattr(contact, "sole", None)
+    if robot is not None and sole is not None and sole != robot.soles.get(contact.frame):
+        raise InvalidInput(
+            f"contact {contact.frame!r} has a sole rectangle of its own: a scenario file uses "
+            "the robot's soles"
+        )
+    return {
+        "frame": contact.frame,
+        "kind": contact.kind,
+        "friction": contact.friction,
+        "min_force": contact.min_force,
+    }
+
+
+def task_table(task: Task | ConstraintSpec, contacts: Sequence[Contact] = ()) -> Table:
+    """A task or constraint as its ``[[tasks]]`` table (``contacts``: the file's, which an
+    effort task's ``supports`` name)."""
+    table: Table = {"name": task.name, "kind": task.kind, **_own_keys(task, contacts)}
+    if isinstance(task, Task):
+        table["priority"] = task.priority
+        table["weight"] = task.weight
+    table.update(_gains(task.gains))
+    if isinstance(task, Task) and not isinstance(task, EffortTask):
+        if task.target is not None:
+            table["target"] = _target(task.target)
+        if task.trajectory is not None:
+            table["trajectory"] = _trajectory(task.trajectory)
+        if task.bound is not None:
+            table["bound"] = _bound(task.bound)
+    return table
+
+
+def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table:
+    """The keys of the task's kind (the arguments of its constructor)."""
+    out: Table = {}
+    if isinstance(task, ComTask | AngularMomentumTask):
+        out["axes"] = task.axes
+    elif isinstance(task, FrameTask):
+        out["frame"] = task.frame
+        if isinstance(task, GazeTask):
+            out["axis"] = task.axis
+    elif isinstance(task, SwitchingPostureTask):
+        if not isinstance(task.rule, PoseSwitch) or task.poses != task.rule.poses:
+            raise InvalidInput(
+                f"task {task.name!r}: a scenario file switches poses by a PoseSwitch over its "
+                "own two poses, not by a Python callable or other candidates"
+            )
+        if task.joints is not None:
+            out["joints"] = list(task.joints)
+        rule = task.rule
+        out["switch"] = {
+            "frame": rule.frame,
+            "threshold": float(rule.threshold),
+            "below": rule.below,
+            "above": rule.above,
+            "axis": rule.axis,
+            "hysteresis": float(rule.hysteresis),
+        }
+    elif isinstance(task, PostureTask):
+        if task.joints is not None:
+            out["joints"] = list(task.joints)
+        if task.pose is not None:
+            out["pose"] = task.pose if isinstance(task.pose, str) else dict(task.pose)
+    elif isinstance(task, JointLimitsTask):
+        if task.joints is not None:
+            out["joints"] = list(task.joints)
+        out["margin"] = task.margin
+        out["lock_offset"] = task.lock_offset
+    elif isinstance(task, ObstacleTask):
+        sphere = task.sphere
+        out["frames"] = list(task.frames)
+        out["sphere"] = {
+            "centre": list(sphere.centre),
+            "radius": sphere.radius,
+            "velocity": list(sphere.velocity),
+            "amplitude": list(sphere.amplitude),
+            "frequency": sphere.frequency,
+        }
+        out["safety"] = task.safety
+    elif isinstance(task, EffortTask):
+        frames = [c.frame for c in contacts]
+        missing = [c.frame for c in task.supports if c.frame not in frames]
+        if missing:
+            raise InvalidInput(
+                f"task {task.name!r}: supports {missing} are not contacts of the stack; a "
+                "scenario file names supports among its [[contacts]]"
+            )
+        out["weights"] = dict(task.weights)
+        out["model"] = task.model
+        out["supports"] = [c.frame for c in task.supports]
+    else:
+        raise InvalidInput(f"task {task.name!r}: kind {task.kind!r} has no scenario-file form")
+    return out
+
+
+def _gains(gains: Gains) -> Table:
+    out: Table = {"kp": gains.kp}
+    for key in ("kv", "vmax", "amax"):
+        value = getattr(gains, key)
+        if value is not None:
+            out[key] = value
+    return out
+
+
+def _target(target: Target) -> Table:
+    if target.absolute is not None:
+        return {"absolute": list(target.absolute)}
+    return {"relative": list(target.relative or ())}
+
+
+def _bound(bound: Bound) -> Table:
+    out: Table = {}
+    if bound.lower is not None:
+        out["lower"] = list(bound.lower)
+    if bound.upper is not None:
+        out["upper"] = list(bound.upper)
+    return out
+
+
+def _trajectory(trajectory: Trajectory) -> Table:
+    if isinstance(trajectory, Sine):
+        out: Table = {
+            "kind": "sine",
+            "amplitude": list(trajectory.amplitude),
+            "frequency": trajectory.frequency,
+        }
+        if trajectory.centre is not None:
+            out["centre"] = list(trajectory.centre)
+        out["phase"] = trajectory.phase
+        out["ramp"] = trajectory.ramp
+        return out
+    if isinstance(trajectory, Waypoints):
+        return {
+            "kind": "waypoints",
+            "times": list(trajectory.times),
+            "points": [list(p) for p in trajectory.points],
+        }
+    raise InvalidInput(
+        f"a {type(trajectory).__name__} trajectory has no scenario-file form (sine, waypoints)"
+    )
+
+
+# -- TOML --------------------------------------------------------------------------------------
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def dumps(table: Mapping[str, Any], *, inline: Sequence[str] = ()) -> str:
+    """TOML text of ``table``: its plain keys, then each table value as a ``[section]`` and
+    each list of tables as ``[[array]]`` items (one level down too: ``[[expect.claims]]``);
+    tables inside those, and the top-level keys ``inline``, are inline tables."""
+    lines: list[str] = []
+    _section(lines, (), table, depth=0, inline=inline)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _section(
+    lines: list[str],
+    path: tuple[str, ...],
+    table: Mapping[str, Any],
+    depth: int,
+    inline: Sequence[str] = (),
+) -> None:
+    later: list[tuple[str, Any]] = []
+    for key, value in table.items():
+        if key in inline:
+            lines.append(f"{_key(key)} = {_value(value)}")
+        elif (isinstance(value, Mapping) and depth == 0) or (_tables(value) and depth <= 1):
+            later.append((key, value))
+        else:
+            lines.append(f"{_key(key)} = {_value(value)}")
+    for key, value in later:
+        header = ".".join(_key(k) for k in (*path, key))
+        if isinstance(value, Mapping):
+            lines += ["", f"[{header}]"]
+            _section(lines, (*path, key), value, depth + 1)
+        else:
+            for item in value:
+                lines += ["", f"[[{header}]]"]
+                _section(lines, (*path, key), item, depth=2)
+
+
+def _tables(value: Any) -> bool:
+    """A non-empty list of tables (an array of tables)."""
+    return (
+        isinstance(value, list | tuple)
+        and bool(value)
+        and all(isinstance(v, Mapping) for v in value)
+    )
+
+
+def _key(key: str) -> str:
+    return key if _BARE_KEY.fullmatch(key) else _string(key)
+
+
+def _string(text: str) -> str:
+    out = []
+    for ch in text:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        x = float(value)
+        if math.isnan(x):
+            return "nan"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x)  # the shortest string that reads back to the same double
+    if isinstance(value, str):
+        return _string(value)
+    if isinstance(value, Mapping):
+        items = ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items())
+        return "{ " + items + " }" if items else "{}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    raise InvalidInput(f"no TOML form for a {type(value).__name__}: {value!r}")
