@@ -77,6 +77,18 @@ def check_positive(owner: str, key: str, value: object, *, zero: bool = False) -
     return float(value)
 
 
+def _check_axes(name: object, axes: object) -> str:
+    """A subset of "xyz", each axis once, returned in x, y, z order."""
+    if (
+        not isinstance(axes, str)
+        or not axes
+        or any(a not in _AXES for a in axes)
+        or len(set(axes)) != len(axes)
+    ):
+        raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
+    return "".join(sorted(axes, key=_AXES.__getitem__))
+
+
 def _check_type(owner: str, key: str, value: object, kind: type, expected: str) -> None:
     if value is not None and not isinstance(value, kind):
         raise InvalidParameter(owner, key, expected, value)
@@ -362,14 +374,7 @@ class ComTask(Task):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        if (
-            not isinstance(axes, str)
-            or not axes
-            or any(a not in _AXES for a in axes)
-            or len(set(axes)) != len(axes)
-        ):
-            raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
-        self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
+        self.axes = _check_axes(name, axes)
         self._rows = [_AXES[a] for a in self.axes]
         super().__init__(
             name,
@@ -431,14 +436,7 @@ class AngularMomentumTask(Task):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        if (
-            not isinstance(axes, str)
-            or not axes
-            or any(a not in _AXES for a in axes)
-            or len(set(axes)) != len(axes)
-        ):
-            raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
-        self.axes = "".join(sorted(axes, key=_AXES.__getitem__))
+        self.axes = _check_axes(name, axes)
         self._rows = [3 + _AXES[a] for a in self.axes]
         super().__init__(
             name,
