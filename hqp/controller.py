@@ -411,7 +411,9 @@ class HQPController:
             self._log_step(state.t, step, result, command, stack)
         return command
 
-    def _log_step(self, t: float, step: Step, result: StepResult, cmd: Command, stack) -> None:
+    def _log_step(
+        self, t: float, step: Step, result: StepResult, cmd: Command, stack: Stack
+    ) -> None:
         """The step's events for the ``crosswbc.hqp`` logger (:class:`scenarios.logs.Episodes`:
         logged when they begin and end): a failure (WARNING), and with INFO the robust
         relaxations, fallbacks and rank-deficient or ill-conditioned levels."""
@@ -439,7 +441,7 @@ class HQPController:
                 f"{name} blocked{by}: relaxed by ±{width:.3g} per row (robust hierarchy)",
             )
         for k, level in enumerate(result.levels[: len(step.levels)]):
-            if "fallback" in level.method or level.status.startswith("degraded"):
+            if "fallback" in level.method or str(level.status).startswith("degraded"):
                 name = _level_name(step, k)
                 now[f"{name}: {level.method}"] = (
                     logging.INFO,

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -204,15 +203,39 @@ class Stack:
         new.contacts = _bind_contacts(self.robot, contacts)
         return new
 
-    def to_toml(self, *, name: str, duration: float, **settings: Any) -> str:
+    def to_toml(
+        self,
+        *,
+        name: str,
+        duration: float,
+        dt: float = 0.002,
+        decimation: int = 1,
+        initial_pose: str | Mapping[str, float] = "stand",
+        friction: float | None = None,
+        hierarchy: str = "robust",
+        description: str = "",
+        robot: str | Mapping[str, str] | None = None,
+    ) -> str:
         """The stack as a scenario file of its own: its robot, contacts, active tasks and
-        constraints, with the run settings (``name``, ``duration`` in s, and ``dt``,
-        ``initial_pose``, ``friction``... of :func:`scenarios.toml_writer.stack_toml`). Read
-        back with :func:`scenarios.parse_scenario`, its stack returns the same torques on the
-        same state; the goals anchor again when that stack starts."""
+        constraints, with the run settings (:func:`scenarios.toml_writer.stack_toml`: the
+        scenario's ``name``, ``duration`` and ``dt`` in s, simulation steps per control step,
+        the initial pose, the world's μ, ``[hqp] hierarchy``, the file's ``robot`` value).
+        Read back with :func:`scenarios.parse_scenario`, its stack returns the same torques
+        on the same state; the goals anchor again when that stack starts."""
         from .toml_writer import stack_toml
 
-        return stack_toml(self, name=name, duration=duration, **settings)
+        return stack_toml(
+            self,
+            name=name,
+            duration=duration,
+            dt=dt,
+            decimation=decimation,
+            initial_pose=initial_pose,
+            friction=friction,
+            hierarchy=hierarchy,
+            description=description,
+            robot=robot,
+        )
 
     def with_tasks(self, names: Iterable[str]) -> Stack:
         """The same contacts with the named tasks of the pool active (goals kept; pool

@@ -152,9 +152,10 @@ def stack_toml(
 
 
 def write_scenario(source: Scenario | Stack, path: str | os.PathLike, **settings: Any) -> Path:
-    """Write ``source`` to ``path`` as a scenario file: a :class:`~scenarios.Scenario` as it
-    is (:func:`scenario_toml`), a :class:`~scenarios.Stack` with the run ``settings`` of
-    :func:`stack_toml` (``name=``, ``duration=``...). Returns the path."""
+    """Write ``source`` to ``path`` as a scenario file (UTF-8): a :class:`~scenarios.Scenario`
+    as it is (:func:`scenario_toml`), a :class:`~scenarios.Stack` with the run ``settings``,
+    the keyword arguments of :meth:`Stack.to_toml` (``name=``, ``duration=`` required).
+    Returns the path."""
     from .scenario import Scenario
 
     if isinstance(source, Scenario):
