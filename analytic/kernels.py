@@ -463,7 +463,7 @@ def support_kernel(A, h, Js, Js_drift, n, rank_tol):
     Cholesky factor when the contacts are independent (certified full rank), else the eigen
     pseudo-inverse; J̄s = A⁻¹ Jsᵀ Λs (2.23), B = Ns A⁻¹ Sᵀ = A⁻¹Sᵀ − J̄s (Js A⁻¹ Sᵀ) (2.27),
     Φ* = S Ns A⁻¹ (S Ns)ᵀ = S B since Ns A⁻¹ = A⁻¹ Nsᵀ and Ns² = Ns (2.42), Φ*⁺ from
-    :func:`phi_pinv`, q̈_passive = −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) (2.29) and the Γ-independent
+    :func:`phi_pinv`, q̈_passive = −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) (2.24) and the Γ-independent
     part of the contact forces J̄sᵀ h − Λs J̇s v (2.21).
 
     Returns:
@@ -520,7 +520,7 @@ def support_kernel(A, h, Js, Js_drift, n, rank_tol):
             JbarT = np.ascontiguousarray(Jbar.T)
         LsD = Ls @ Js_drift
         B -= Jbar @ np.ascontiguousarray(AinvJsT[nb:, :].T)  # (2.27)
-        # −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) = −(A⁻¹h − A⁻¹Jsᵀ J̄sᵀ h + A⁻¹Jsᵀ Λs J̇s v) (2.29)
+        # −A⁻¹(Nsᵀ h + Jsᵀ Λs J̇s v) = −(A⁻¹h − A⁻¹Jsᵀ J̄sᵀ h + A⁻¹Jsᵀ Λs J̇s v) (2.24)
         Jh = JbarT @ h
         qdd_passive += AinvJsT @ (Jh - LsD)
         f0 = Jh - LsD  # (2.21) at Γ = 0
@@ -564,7 +564,7 @@ def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra,
 
     Returns:
         (failed level, or L when Γ or q̈ is not finite, or −1; Γ, q̈ = B Γ + q̈_passive
-        (2.29), J q̈ + J̇v (M),
+        (2.24), J q̈ + J̇v (M),
         [J*; J*_{k|prec}; J̄*ᵀ] (3 × M × n; J̄*ᵀ of the last level only with ``keep``), F (M), [Λ*; Λ*⁻¹] as M × M block diagonals
         (2 × M × M), Γ_k (L × n), [ranks; thresholds; scales] (3 × L), N*_{k|prec(k)}
         (L × n × n, or 0 × n × n)).
@@ -632,7 +632,7 @@ def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra,
         info[0, k] = rank
         info[1, k] = threshold
         info[2, k] = scale
-    qdd = np.ascontiguousarray(Kb[:, :n]) @ Gamma + Kb[:, n]  # (2.29)
+    qdd = np.ascontiguousarray(Kb[:, :n]) @ Gamma + Kb[:, n]  # (2.24)
     if failed < 0 and not (all_finite(Gamma) and all_finite(qdd)):
         failed = levels  # the sum overflowed
     achieved = J @ qdd + drift

@@ -111,7 +111,7 @@ class PrioritizedSolution:
 
     Attributes:
         Gamma: Γ (n, N·m).
-        qdd: q̈ = B Γ + q̈_passive (2.29).
+        qdd: q̈ = B Γ + q̈_passive (2.24).
         achieved: The levels' task accelerations J q̈ + J̇v, rows stacked as the levels.
         N_prec: N*_prec after the last level (4.3), n × n, formed on first access as
             I − Σ_k J̄*_k J*_{k|prec(k)} (3.40).

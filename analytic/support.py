@@ -7,7 +7,7 @@ Equation of motion (pinocchio convention, generalized coordinates ``[base (6); j
 where ``Js`` stacks the contact Jacobians (LOCAL_WORLD_ALIGNED at each contact frame origin,
 ``[linear; angular]`` rows for surfaces, linear rows for points) and ``Fr`` the contact wrenches
 (N, N·m) the environment applies *on the robot*. Eliminating ``Fr`` gives the constrained
-dynamics ``A q̈ + Nsᵀ h + Jsᵀ Λs J̇s v = (S Ns)ᵀ Γ`` (2.29).
+dynamics ``A q̈ + Nsᵀ h + Jsᵀ Λs J̇s v = (S Ns)ᵀ Γ`` (2.24).
 
 Free flight (ch. 6) is the same code with no contacts: Ns = I, Φ* = S A⁻¹ Sᵀ = A*⁻¹ (6.3),
 SNs-bar = S̄ = [−A_bb⁻¹ A_br; I] (6.29), J* = J S̄ the free-floating Jacobian (6.28, 6.51), and
@@ -170,7 +170,7 @@ class Support:
         return J @ self.SNs_bar
 
     def qdd(self, tau: np.ndarray) -> np.ndarray:
-        """Constrained forward dynamics q̈ = A⁻¹((S Ns)ᵀ Γ − Nsᵀ h − Jsᵀ Λs J̇s v) (2.29)."""
+        """Constrained forward dynamics q̈ = A⁻¹((S Ns)ᵀ Γ − Nsᵀ h − Jsᵀ Λs J̇s v) (2.24)."""
         return self.B @ tau + self.qdd_passive
 
     def contact_force(self, tau: np.ndarray) -> np.ndarray:

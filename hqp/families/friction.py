@@ -1,4 +1,4 @@
-"""Friction pyramids and unilaterality of every contact force (dissertation §2.1, eq. 2.5).
+"""Friction pyramids and unilaterality of every contact force (dissertation §2.1, eq. 2.7–2.10).
 
 Each 3D force variable ``f = s y`` (world-aligned; the contact normal is the frame's local z)
 gets ``k`` facets inscribed in Coulomb's cone,
