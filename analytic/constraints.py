@@ -190,6 +190,7 @@ class SelfCollisionPair:
 
     @property
     def name(self) -> str:
+        """``self:frame_a|frame_b``, the pair's name in reports."""
         return f"self:{self.frame_a}|{self.frame_b}"
 
 

@@ -66,6 +66,7 @@ class LevelSpec:
 
     @property
     def dim(self) -> int:
+        """Number of rows of the level."""
         return self.J.shape[0]
 
 

@@ -140,6 +140,7 @@ class Floor:
         self.robot = robot
 
     def compute(self, state: State, stack: Stack) -> None:
+        """The dynamics and kinematics update alone (the floor row: no task, no solve)."""
         model, data = self.model, self.data
         pin.crba(model, data, state.q)
         pin.nonLinearEffects(model, data, state.q, state.v)
@@ -486,6 +487,7 @@ def format_ratios(rows: list[Row]) -> str:
 
 
 def machine() -> str:
+    """The CPU's model name, for the benchmark's header."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -500,5 +502,6 @@ def machine() -> str:
 
 
 def write_json(rows: list[Row], path: str | Path) -> None:
+    """Write the rows as a JSON list, creating the folder."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(json.dumps([asdict(r) for r in rows], indent=1))

@@ -86,10 +86,12 @@ class Evidence:
 
     @property
     def scenario(self) -> Scenario:
+        """The run's scenario."""
         return self.run.scenario
 
     @property
     def times(self) -> np.ndarray:
+        """Scenario times (s) of the window's steps."""
         return np.asarray(self.run.t)[self.steps]
 
     def at(self, i: int) -> str:

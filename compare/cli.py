@@ -336,6 +336,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 # -- parser ------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
+    """The ``crosswbc`` argument parser (every command, its flags and its help)."""
     formatter = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
         prog="crosswbc",

@@ -18,7 +18,12 @@ from scenarios.stack import Stack, State
 
 
 class Controller(Protocol):
-    def compute(self, state: State, stack: Stack) -> Command: ...
+    """What the harness drives: anything with ``compute(state, stack) -> Command``
+    (:class:`analytic.NullSpaceController`, :class:`hqp.HQPController`, the PlaCo peer)."""
+
+    def compute(self, state: State, stack: Stack) -> Command:
+        """The command (τ in N·m, q̈, contact wrenches, level reports) at ``state``."""
+        ...
 
 
 Factory = Callable[[Robot, Scenario, str | None, str | None], Controller]

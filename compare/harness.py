@@ -123,6 +123,7 @@ class Run:
 
     @property
     def steps(self) -> int:
+        """Number of control steps recorded."""
         return len(self.t)
 
 

@@ -59,13 +59,16 @@ class PairVerdict:
 
     @property
     def agree(self) -> np.ndarray:
+        """Per step: expected equal and within the tolerance."""
         return self.expected_equal & (self.dtau <= self.tolerance) & (self.dqdd <= self.tolerance)
 
     @property
     def disagree(self) -> np.ndarray:
+        """Per step: expected equal but beyond the tolerance."""
         return self.expected_equal & ~self.agree
 
     def summary(self) -> dict:
+        """The pair's entry of ``summary.json`` (``pairs``; docs/outputs.md)."""
         ee = self.expected_equal
         hist = Counter(r for rs in self.reasons for r in rs)
         return {

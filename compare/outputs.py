@@ -124,6 +124,7 @@ def _json_safe(x):
 
 
 def write_json(summary: dict, path: str | Path) -> None:
+    """Write the summary as JSON (non-finite numbers as null), creating the folder."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False))
 
@@ -197,5 +198,6 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
 
 
 def write_dump(runs: list[Run], controllers: list[str], path: str | Path) -> None:
+    """Write :func:`dump_arrays` as a compressed ``.npz``, creating the folder."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **dump_arrays(runs, controllers))

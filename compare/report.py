@@ -242,6 +242,8 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 
 @dataclass(frozen=True)
 class Figure:
+    """A plot of the HTML report: its title, the PNG as a ``data:`` URI, a caption."""
+
     title: str
     src: str  # data: URI of the PNG
     caption: str = ""

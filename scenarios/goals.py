@@ -48,10 +48,12 @@ class Target:
 
     @property
     def values(self) -> np.ndarray:
+        """The target's coordinates: ``absolute`` if given, else ``relative`` (task units)."""
         return np.asarray(self.absolute if self.absolute is not None else self.relative, float)
 
     @property
     def dim(self) -> int:
+        """Number of coordinates the target gives."""
         return len(self.values)
 
 
@@ -85,6 +87,7 @@ class Bound:
 
     @property
     def dim(self) -> int:
+        """Number of bounded coordinates."""
         return len(self.lower if self.lower is not None else self.upper)  # type: ignore[arg-type]
 
     def limits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -179,6 +182,7 @@ class Sine(Trajectory):
 
     @property
     def dim(self) -> int:  # type: ignore[override]
+        """Number of coordinates the sine moves."""
         return len(self.amplitude)
 
     @functools.cached_property
@@ -235,6 +239,7 @@ class Waypoints(Trajectory):
 
     @property
     def dim(self) -> int:  # type: ignore[override]
+        """Number of coordinates of each waypoint."""
         return len(self.points[0])
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

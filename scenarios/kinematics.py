@@ -74,6 +74,7 @@ class Kinematics:
 
     @property
     def com_velocity(self) -> np.ndarray:
+        """Centre-of-mass velocity (world, m/s) at the last :meth:`update`."""
         return self.data.vcom[0]
 
     @property
@@ -83,6 +84,7 @@ class Kinematics:
 
     # -- frames -------------------------------------------------------------------------------
     def placement(self, frame_id: int) -> pin.SE3:
+        """World placement of the frame ``frame_id`` (pinocchio ``SE3``, m)."""
         return self.data.oMf[frame_id]
 
     def jacobian(self, frame_id: int) -> np.ndarray:

@@ -23,6 +23,18 @@ MAX_KV = 1e5  # s⁻¹
 
 @dataclass(frozen=True)
 class Gains:
+    """The gains of a goal policy (eq. 3.43–3.50, :func:`reference_acceleration`).
+
+    Args:
+        kp: Stiffness, in [0, 1e8] s⁻².
+        kv: Damping, in [0, 1e5] s⁻¹; ``None``: critical, ``2√kp`` (:attr:`damping`).
+        vmax: Velocity saturation (task units/s, > 0), or ``None``.
+        amax: Acceleration saturation (task units/s², > 0), or ``None``.
+
+    Raises:
+        InvalidParameter: A gain out of its range, not a number, or not finite.
+    """
+
     kp: float
     kv: float | None = None
     vmax: float | None = None
@@ -50,6 +62,7 @@ class Gains:
 
     @property
     def damping(self) -> float:
+        """``kv``, or the critical damping ``2√kp`` when it is not given (s⁻¹)."""
         return 2.0 * math.sqrt(self.kp) if self.kv is None else self.kv
 
 

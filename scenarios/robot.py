@@ -115,10 +115,12 @@ class Robot:
     # -- sizes and names ---------------------------------------------------------------------
     @property
     def nq(self) -> int:
+        """Size of the configuration ``q`` (pinocchio: 7 for the free base + n)."""
         return self.pin_model.nq
 
     @property
     def nv(self) -> int:
+        """Size of the velocity ``v`` (6 for the free base + n)."""
         return self.pin_model.nv
 
     @property
@@ -128,10 +130,12 @@ class Robot:
 
     @property
     def mass(self) -> float:
+        """Total mass (kg)."""
         return float(sum(inertia.mass for inertia in self.pin_model.inertias))
 
     @property
     def frame_names(self) -> tuple[str, ...]:
+        """Names of the model's frames (for tasks and contacts)."""
         return tuple(self._frame_ids)
 
     @property
@@ -394,4 +398,5 @@ def _srdf_pose(srdf: Path, state: str, joint_names: Sequence[str]) -> np.ndarray
 
 
 def available_robots() -> tuple[str, ...]:
+    """Names of the built-in robots :func:`load_robot` takes."""
     return tuple(BUILTIN)

@@ -41,10 +41,12 @@ class Simulator:
 
     @property
     def dt(self) -> float:
+        """Simulation time step (s)."""
         return float(self.model.opt.timestep)
 
     @property
     def time(self) -> float:
+        """Simulation time (s)."""
         return float(self.data.time)
 
     def reset(self, q: np.ndarray, v: np.ndarray | None = None, t: float = 0.0) -> None:
@@ -59,6 +61,7 @@ class Simulator:
 
     @property
     def state(self) -> State:
+        """The current state in pinocchio's convention, with the simulation time."""
         q, v = self.robot.to_pinocchio(self.data.qpos, self.data.qvel)
         return State(q, v, self.time)
 
@@ -85,6 +88,7 @@ class Simulator:
         return self._last_qacc
 
     def move_obstacle(self, name: str, position: np.ndarray) -> None:
+        """Place the mocap obstacle body ``name`` at ``position`` (world, m)."""
         body = self._body_id(name)
         self.data.mocap_pos[self.model.body_mocapid[body]] = position
 

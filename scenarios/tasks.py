@@ -148,6 +148,7 @@ class TaskTerm:
 
     @property
     def dim(self) -> int:
+        """Number of task rows."""
         return self.J.shape[0]
 
     @property
@@ -281,6 +282,7 @@ class Task:
 
     @property
     def dim(self) -> int:
+        """Number of task coordinates (rows of J)."""
         raise NotImplementedError
 
     def _target_dim(self) -> int:
@@ -988,6 +990,7 @@ class PoseSwitch:
 
     @property
     def poses(self) -> tuple[str, str]:
+        """The two pose names, ``(above, below)``."""
         return self.above, self.below
 
     def choose(self, kin: Kinematics, current: str | None) -> str:
