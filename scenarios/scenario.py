@@ -106,11 +106,15 @@ _TOP = {
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
     "hqp": 'a table { hierarchy = "robust" or "strict" }',
+    "thesis": 'a table { figures = ["2.9"], tables = ["3.1"], departs = str }',
 }
 # A push beyond this (N) is no disturbance to balance against but a numerical hazard: MuJoCo's
 # accelerations overflow and every run "falls" at once (a humanoid weighs 0.3-1 kN).
 MAX_PUSH = 1e5
 EXPECT_KEYS = {"fall", "reason", "equivalence", "claims", "short_duration"}
+THESIS_KEYS = {"figures", "tables", "departs"}
+# A figure or table of the dissertation: "chapter.number" (chapters 2-7 hold its experiments).
+THESIS_NUMBER = re.compile(r"[2-7]\.[1-9]\d?")
 _GAINS = {"kp", "kv", "vmax", "amax"}
 # "bound" is a key of every motion kind: the task refuses it where it does not apply, with a
 # message that says which kinds take one.
@@ -190,6 +194,18 @@ class Expectation:
 
 
 @dataclass(frozen=True)
+class Thesis:
+    """What a scenario reproduces of the dissertation (the optional ``[thesis]`` table): the
+    numbers of its figures and tables (``"2.9"``), and in a sentence how the scenario departs
+    from them (robot, gains, durations, what it adds). The documentation's experiments page is
+    generated from it."""
+
+    figures: tuple[str, ...] = ()
+    tables: tuple[str, ...] = ()
+    departs: str = ""
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A parsed, validated scenario. Build fresh stacks with :meth:`build_stack` per run
     (tasks anchor their goals at their start)."""
@@ -212,6 +228,7 @@ class Scenario:
     phases: tuple[Phase, ...]
     _contacts: tuple[Contact, ...] = field(repr=False)
     _task_builders: tuple[Callable[[], Task | ConstraintSpec], ...] = field(repr=False)
+    thesis: Thesis = Thesis()
 
     def load_robot(self) -> Robot:
         """The scenario's robot (built-in robots are cached per process)."""
@@ -637,6 +654,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         phases=phases,
         _contacts=contacts,
         _task_builders=builders,
+        thesis=_parse_thesis(file, top),
     )
 
 
@@ -686,6 +704,19 @@ def _check_short_duration(
         raise ScenarioError(
             file, key, f"at most the file's duration ({duration:g} s): it shortens the run", short
         )
+
+
+def _parse_thesis(file: str, top: _Reader) -> Thesis:
+    r = _Reader(file, top.get("thesis", dict, _TOP["thesis"], {}), "thesis", THESIS_KEYS)
+    numbers = {}
+    for key in ("figures", "tables"):
+        expected = f'the dissertation\'s {key} as strings "chapter.number", e.g. ["2.9"]'
+        value = r.names(key, (), what=f'{key[:-1]} numbers as strings, e.g. ["2.9"]')
+        bad = [v for v in value if not THESIS_NUMBER.fullmatch(v)]
+        if bad:
+            raise r.fail(key, expected, bad[0])
+        numbers[key] = value
+    return Thesis(**numbers, departs=r.get("departs", str, "a string", ""))
 
 
 def _parse_robot(file: str, top: _Reader) -> str | dict[str, str]:

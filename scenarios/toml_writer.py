@@ -89,6 +89,7 @@ def scenario_table(scenario: Scenario) -> Table:
         "expect": _expect_table(s),
         "compare": {"tolerance": s.tolerance, "cond_cutoff": s.cond_cutoff},
         "hqp": {"hierarchy": s.hierarchy},
+        "thesis": _thesis_table(s),
         "contacts": [contact_table(c) for c in s.contacts],
         "tasks": [task_table(t, s.contacts) for t in s.build_tasks()],
         "phases": [_phase_table(p) for p in s.phases],
@@ -97,7 +98,18 @@ def scenario_table(scenario: Scenario) -> Table:
             for p in s.pushes
         ],
     }
-    return {k: v for k, v in table.items() if v != [] or k not in _OPTIONAL_ARRAYS}
+    return {
+        k: v
+        for k, v in table.items()
+        if (v != [] or k not in _OPTIONAL_ARRAYS) and (v != {} or k != "thesis")
+    }
+
+
+def _thesis_table(s: Scenario) -> Table:
+    """``[thesis]`` without its empty keys (the parser's defaults); ``{}`` when all are."""
+    t = s.thesis
+    table = {"figures": list(t.figures), "tables": list(t.tables), "departs": t.departs}
+    return {k: v for k, v in table.items() if v}
 
 
 def stack_toml(
