@@ -82,7 +82,8 @@ def test_constraints_pin_every_dependency_inside_its_range():
             pins[re.sub(r"[-_.]+", "-", name).lower()] = version
     from packaging.requirements import Requirement
 
-    for spec in project["dependencies"] + project["optional-dependencies"]["test"]:
+    extras = [spec for specs in project["optional-dependencies"].values() for spec in specs]
+    for spec in project["dependencies"] + extras:
         req = Requirement(spec)
         name = re.sub(r"[-_.]+", "-", req.name).lower()
         assert name in pins, f"{name} is not pinned in constraints.txt"

@@ -41,6 +41,7 @@ _NOT_EQUATION = re.compile(
     r"(?:§|figs?\.?|figures?|tables?|ch\.|chapters?|sections?)\s*[\dA§]", re.I
 )
 _BARE = re.compile(rf"{_NUM}(?:{_DASH}(?:{_NUM}|\d{{1,3}}))?")
+_CONTINUES = re.compile(r"\s*(?:[,;/]|and|or)\s*")  # "eq. 3.42/5.25", "eqs 2.1, 2.4"
 _YEAR = re.compile(r"\b(?:19[5-9]\d|20[0-4]\d)\b")
 
 
@@ -160,9 +161,13 @@ def _join(prefix: str, name: str) -> str:
 
 def find_equations(text: str) -> Iterator[str]:
     """The citations of thesis equations in ``text`` (see the module docstring), as written."""
+    last_end = -1
     for m in _ITEM_RE.finditer(text):
         before, after = text[: m.start()], text[m.end() :]
-        if _AFTER_EQ.search(before[-40:]):
+        if _AFTER_EQ.search(before[-40:]) or (
+            last_end >= 0 and _CONTINUES.fullmatch(text[last_end : m.start()])
+        ):
+            last_end = m.end()
             yield m.group(0)
             continue
         opening = _opening_paren(before)
@@ -170,6 +175,7 @@ def find_equations(text: str) -> Iterator[str]:
             continue
         if _continues_non_equations(before[opening + 1 :]):
             continue
+        last_end = m.end()
         yield m.group(0)
 
 

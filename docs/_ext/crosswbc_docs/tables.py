@@ -33,13 +33,17 @@ def _row(cells: Sequence[Cell]) -> nodes.row:
     row = nodes.row()
     for cell in cells:
         entry = nodes.entry()
-        para = nodes.paragraph()
-        if isinstance(cell, str):
-            para += nodes.Text(cell)
+        if not isinstance(cell, str) and cell and all(isinstance(n, nodes.Body) for n in cell):
+            for node in cell:  # paragraphs, lists: block content
+                entry += node
         else:
-            for node in cell:
-                para += node
-        entry += para
+            para = nodes.paragraph()
+            if isinstance(cell, str):
+                para += nodes.Text(cell)
+            else:
+                for node in cell:
+                    para += node
+            entry += para
         row += entry
     return row
 
