@@ -154,14 +154,14 @@ def test_the_measured_values_are_those_of_the_scenarios_claims():
     """docs/measured.json (docs/gallery.py) holds an entry per library scenario with
     claims, with exactly its declared claims for analytic and hqp; a claim added, removed or
     given another bound makes it stale (the command to refresh it is in the message)."""
-    numbers, measured, scenarios = experiments.load(DOCS)
+    _, measured, scenarios = experiments.load(DOCS)
     assert experiments.stale(scenarios, measured) == []
     with_claims = {s.name for s in scenarios if experiments.declared_keys(s)}
     assert with_claims <= set(measured["scenarios"])
 
 
 def test_a_changed_claim_makes_the_measured_values_stale():
-    numbers, measured, scenarios = experiments.load(DOCS)
+    _, measured, scenarios = experiments.load(DOCS)
     entry = measured["scenarios"]["push"]
     entry["claims"][0] = {**entry["claims"][0], "expected": "≤ 123"}
     lines = experiments.stale(scenarios, measured)

@@ -140,7 +140,7 @@ class ExperimentsDirective(SphinxDirective):
                     by_number[(kind, n)] = s
         rows, done = [], set()
         for kind in ("figure", "table"):
-            for number, title in numbers[kind].items():
+            for number in numbers[kind]:
                 s = by_number.get((kind, number))
                 if s is None or s.name in done:
                     continue
