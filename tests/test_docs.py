@@ -108,7 +108,9 @@ def test_the_theory_check_fails_on_an_equation_without_entry(tmp_path):
     _edit(root / "analytic" / "prioritized.py", "F_k (3.20), n.", "F_k (3.21), n.")
     problems = _problems(root)
     assert any("cites (3.21): equation 3.21 has no entry" in p for p in problems)
-    assert any("3.20 names analytic.prioritized.LevelSolution, whose docstring" in p for p in problems)
+    assert any(
+        "3.20 names analytic.prioritized.LevelSolution, whose docstring" in p for p in problems
+    )
 
 
 def test_the_theory_check_fails_on_a_number_the_thesis_lacks_or_an_unknown_work(tmp_path):

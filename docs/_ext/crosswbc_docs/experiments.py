@@ -85,7 +85,9 @@ def _value(x) -> str:
 
 
 def _claims_cell(scenario, entry: dict | None) -> list[nodes.Node]:
-    measured = {(c["claim"], c["controller"], c["expected"]): c for c in (entry or {}).get("claims", [])}
+    measured = {
+        (c["claim"], c["controller"], c["expected"]): c for c in (entry or {}).get("claims", [])
+    }
     items = nodes.bullet_list()
     grouped: dict[tuple[str, str], list[str]] = {}
     for claim, controller, expected in declared_keys(scenario):
@@ -135,8 +137,10 @@ class ExperimentsDirective(SphinxDirective):
             for kind, values in (("figure", s.thesis.figures), ("table", s.thesis.tables)):
                 for n in values:
                     if n not in numbers[kind]:
-                        warn(f"{s.file}: thesis.{kind}s names {n}, not one of the dissertation's "
-                             f"{kind}s that show a behavior (docs/figures.toml)")
+                        warn(
+                            f"{s.file}: thesis.{kind}s names {n}, not one of the dissertation's "
+                            f"{kind}s that show a behavior (docs/figures.toml)"
+                        )
                     by_number[(kind, n)] = s
         rows, done = [], set()
         for kind in ("figure", "table"):
@@ -145,7 +149,9 @@ class ExperimentsDirective(SphinxDirective):
                 if s is None or s.name in done:
                     continue
                 done.add(s.name)
-                own = [f"fig. {n}" for n in s.thesis.figures] + [f"table {n}" for n in s.thesis.tables]
+                own = [f"fig. {n}" for n in s.thesis.figures] + [
+                    f"table {n}" for n in s.thesis.tables
+                ]
                 titles = [numbers["figure"].get(n, "") for n in s.thesis.figures] + [
                     numbers["table"].get(n, "") for n in s.thesis.tables
                 ]
@@ -155,7 +161,16 @@ class ExperimentsDirective(SphinxDirective):
                     [label, [nodes.literal(text=s.name)], _claims_cell(s, entry), s.thesis.departs]
                 )
         out: list[nodes.Node] = [
-            table(["dissertation", "scenario", "claims: last measured", "departs from the dissertation"], rows, [22, 12, 40, 26])
+            table(
+                [
+                    "dissertation",
+                    "scenario",
+                    "claims: last measured",
+                    "departs from the dissertation",
+                ],
+                rows,
+                [22, 12, 40, 26],
+            )
         ]
         missing = [
             f"{kind[:3]}. {n} ({t})" if kind == "figure" else f"table {n} ({t})"
@@ -170,7 +185,14 @@ class ExperimentsDirective(SphinxDirective):
         out.append(
             table(
                 ["scenario", "what it shows", "claims: last measured"],
-                [[[nodes.literal(text=s.name)], s.description, _claims_cell(s, entries.get(s.name))] for s in beyond],
+                [
+                    [
+                        [nodes.literal(text=s.name)],
+                        s.description,
+                        _claims_cell(s, entries.get(s.name)),
+                    ]
+                    for s in beyond
+                ],
                 [14, 46, 40],
             )
         )
@@ -178,8 +200,11 @@ class ExperimentsDirective(SphinxDirective):
         commits = sorted({e.get("commit", "") for e in entries.values()} - {""})
         out.append(
             nodes.paragraph(
-                text=(f"Measured {when[0]} to {when[-1]} at {', '.join(commits)}." if when else
-                      "No measured values yet.")
+                text=(
+                    f"Measured {when[0]} to {when[-1]} at {', '.join(commits)}."
+                    if when
+                    else "No measured values yet."
+                )
                 + f" Remeasure with {COMMAND} [SCENARIO ...]."
             )
         )
@@ -190,7 +215,15 @@ class GalleryDirective(SphinxDirective):
     """The pictures ``docs/gallery.py`` wrote into ``docs/_gallery``, per scenario; a note
     where it has not run."""
 
-    PLOTS = ("tracking", "differences", "conditioning", "residuals", "contacts", "limits", "solve_times")
+    PLOTS = (
+        "tracking",
+        "differences",
+        "conditioning",
+        "residuals",
+        "contacts",
+        "limits",
+        "solve_times",
+    )
 
     def run(self) -> list[nodes.Node]:
         from scenarios import library_names
@@ -199,9 +232,12 @@ class GalleryDirective(SphinxDirective):
         lines: list[str] = []
         made = [n for n in library_names() if (gallery / n).is_dir()]
         if not made:
-            lines += ["The gallery has not been generated in this checkout: run",
-                      "`.venv/bin/python docs/gallery.py` (about a minute per scenario), then build",
-                      "the site again.", ""]
+            lines += [
+                "The gallery has not been generated in this checkout: run",
+                "`.venv/bin/python docs/gallery.py` (about a minute per scenario), then build",
+                "the site again.",
+                "",
+            ]
         for name in made:
             folder = gallery / name
             lines += [f"```{{rubric}} {name}", "```", ""]
