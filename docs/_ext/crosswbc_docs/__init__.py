@@ -22,6 +22,7 @@ def setup(app: Sphinx) -> dict:
     app.add_directive("crosswbc-theory", theory_page.TheoryDirective)
     app.add_directive("crosswbc-experiments", experiments.ExperimentsDirective)
     app.add_directive("crosswbc-gallery", experiments.GalleryDirective)
+    app.add_directive("crosswbc-agreement", experiments.AgreementDirective)
     app.connect("doctree-read", literals.check_literals)
     app.connect("autodoc-process-signature", _dataclass_defaults)
     app.connect("missing-reference", resolve.missing_reference)

@@ -253,3 +253,44 @@ class GalleryDirective(SphinxDirective):
         container = nodes.container()
         self.state.nested_parse(StringList(lines, source="<crosswbc-gallery>"), 0, container)
         return container.children
+
+
+class AgreementDirective(SphinxDirective):
+    """Per library scenario, from docs/measured.json: the steps the two controllers were
+    compared on, those expected equal, how many agreed, the largest relative Δτ on them and
+    the most frequent reasons the others were not expected equal."""
+
+    def run(self) -> list[nodes.Node]:
+        path = Path(self.env.srcdir) / "measured.json"
+        self.env.note_dependency(str(path))
+        measured = json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
+        rows = []
+        for name, entry in measured.get("scenarios", {}).items():
+            for pair in entry.get("pairs", []):
+                reasons = pair.get("reasons") or {}
+                rows.append(
+                    [
+                        [nodes.literal(text=name)],
+                        f"{pair.get('steps_compared')}",
+                        f"{pair.get('expected_equal_steps')}",
+                        f"{pair.get('agree')} / {pair.get('disagree')}",
+                        _value(pair.get("max_dtau_expected_equal")),
+                        "; ".join(f"{r} ({n})" for r, n in reasons.items()) or "—",
+                    ]
+                )
+        if not rows:
+            return [nodes.paragraph(text="No measured values yet (docs/gallery.py).")]
+        return [
+            table(
+                [
+                    "scenario",
+                    "steps",
+                    "expected equal",
+                    "agree / disagree",
+                    "max Δτ (rel.)",
+                    "most frequent reasons not expected equal",
+                ],
+                rows,
+                [14, 8, 10, 10, 10, 48],
+            )
+        ]
