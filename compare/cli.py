@@ -403,7 +403,83 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", default=None, help="write the rows to FILE.json")
     p.set_defaults(func=_cmd_bench)
+    _add_sweep_parser(sub, formatter)
     return parser
+
+
+# -- sweep -------------------------------------------------------------------------------------
+SWEEP_EXIT_CODES = """exit codes:
+  0    every run finished (falls and failed claims are results, in the rows)
+  2    bad input: the sweep file, a generated scenario, a flag (one line on stderr)
+  4    a run raised or its worker died (recorded in its row; the sweep went on)
+  130  interrupted (Ctrl-C): the rows of the runs that finished are written"""
+EXIT_RUN_FAILED = 4
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .render import load_mujoco
+
+    if args.workers is not None and args.scheduler is not None:
+        raise CrossWBCError("--workers and --scheduler: give one (a scheduler has its workers)")
+    load_mujoco()
+    from .progress import Progress
+    from .sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.file)
+    specs = sweep.runs()  # every generated scenario validated before anything runs
+    out = _output_dir(Path(args.out or Path("reports") / "sweeps" / sweep.name), "--out")
+    progress = Progress(unit="run")
+    try:
+        result = run_sweep(
+            sweep,
+            specs=specs,
+            out=out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=lambda k, n: progress(f"sweep {sweep.name}", k, n),
+        )
+    except OSError as err:
+        raise _write_error("--out", err.filename or out, err) from None
+    finally:
+        progress.close()
+    print(result.summary.read_text())
+    print(
+        f"{sweep.name}: {result.run} runs on {result.workers} workers in "
+        f"{result.wall_time:.1f} s, {result.skipped} already on disk; "
+        f"{len(result.failed)} did not finish"
+    )
+    print(f"report: {result.report}")
+    if result.interrupted:
+        print("crosswbc: interrupted; the rows of the finished runs are written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_RUN_FAILED if result.failed else 0
+
+
+def _add_sweep_parser(sub, formatter) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="run a grid of scenario variants, controllers and backends on Dask",
+        epilog=SWEEP_EXIT_CODES,
+        formatter_class=formatter,
+    )
+    p.add_argument("file", help="FILE.toml, or a library sweep's name (docs/sweeps.md)")
+    p.add_argument(
+        "--workers",
+        type=_int_range(1, 4096),
+        default=None,
+        help="worker processes of the local cluster (default: one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="run on an existing cluster: its scheduler's address, tcp://host:port",
+    )
+    p.add_argument(
+        "--out", default=None, help="folder of the rows and reports (default reports/sweeps/<name>)"
+    )
+    p.add_argument("--resume", action="store_true", help="skip the runs already in --out")
+    p.set_defaults(func=_cmd_sweep)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

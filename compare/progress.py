@@ -35,10 +35,14 @@ class Progress:
         file: Where to write (stderr by default).
         interval: Seconds between lines when ``file`` is not a terminal; runs shorter than
             that print nothing.
+        unit: What ``k`` counts (simulation steps by default).
     """
 
-    def __init__(self, file: TextIO | None = None, *, interval: float = LINE_INTERVAL) -> None:
+    def __init__(
+        self, file: TextIO | None = None, *, interval: float = LINE_INTERVAL, unit: str = "step"
+    ) -> None:
         self.file = file if file is not None else sys.stderr
+        self.unit = unit
         self.tty = bool(getattr(self.file, "isatty", lambda: False)())
         self.interval = interval
         self._bars: dict[str, tqdm] = {}
@@ -53,11 +57,11 @@ class Progress:
 
     def _bar(self, label: str, n: int) -> tqdm:
         if self.tty:
-            return tqdm(total=n, desc=label, unit="step", file=self.file, leave=True)
+            return tqdm(total=n, desc=label, unit=self.unit, file=self.file, leave=True)
         return tqdm(
             total=n,
             desc=label,
-            unit="step",
+            unit=self.unit,
             file=_Lines(self.file),
             mininterval=self.interval,
             delay=self.interval,
