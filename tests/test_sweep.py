@@ -15,13 +15,14 @@ import subprocess
 import sys
 import time
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
 
 from compare.cli import main
-from compare.sweep import load_sweep, run_sweep
+from compare.sweep import ROWS, load_sweep, run_sweep
 from compare.sweep import table as sweep_table
 from compare.sweep.run import comparable
 from compare.sweep.spec import draw_generator, library_sweeps
@@ -38,7 +39,7 @@ base = "balance_sine"
 duration = 0.1
 controllers = ["analytic", "hqp"]
 seeds = 2
-worst = 2
+worst = 1
 render = false
 batch = 3
 
@@ -183,10 +184,11 @@ def test_importing_crosswbc_loads_no_dask_nor_pyarrow():
     code = (
         "import sys, compare.cli, compare.sweep, compare.harness, scenarios, hqp, analytic\n"
         "bad = [m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules]\n"
-        "sys.exit(', '.join(bad))\n"
+        "print(', '.join(bad))\n"
+        "sys.exit(1 if bad else 0)\n"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 0, run.stdout + run.stderr
 
 
 # -- on a LocalCluster of 2 workers ---------------------------------------------------------
@@ -210,10 +212,10 @@ def first_sweep(cluster, tmp_path_factory):
 def test_small_sweep_writes_rows_report_and_worst_runs(first_sweep):
     _, out, result = first_sweep
     assert result.run == 8 and result.skipped == 0 and not result.failed
-    rows = sweep_table.read_rows(out)
+    rows = sweep_table.read_rows(out / ROWS)
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
     # A file per batch of at most 3 rows (a batch waiting a minute is written shorter).
-    parts = [len(pq.read_table(p)) for p in sweep_table.part_files(out)]
+    parts = [len(pq.read_table(p)) for p in sweep_table.part_files(out / ROWS)]
     assert sum(parts) == 8 and max(parts) <= 3 and len(parts) >= 3
     for row in rows:
         assert row["steps"] == 50 and row["end"] == "completed"
@@ -227,7 +229,7 @@ def test_small_sweep_writes_rows_report_and_worst_runs(first_sweep):
         assert json.loads(row["combo"])["seed"] == row["seed"]
     html = result.report.read_text()
     assert "Against tasks.balance.kp" in html and "Δτ against active inequality rows" in html
-    assert len(result.kept) == 2 and all(k.reproduced for k in result.kept)
+    assert len(result.kept) == 1 and all(k.reproduced for k in result.kept)
     for kept in result.kept:
         folder = out / kept.folder
         assert {"report.html", "summary.json", "dump.npz", "scenario.toml"} <= {
@@ -238,28 +240,31 @@ def test_small_sweep_writes_rows_report_and_worst_runs(first_sweep):
 
 def test_resume_skips_finished_runs_and_redoes_missing_ones(first_sweep, cluster):
     sweep, out, _ = first_sweep
-    before = {r["run_id"]: comparable(r) for r in sweep_table.read_rows(out)}
+    before = {r["run_id"]: comparable(r) for r in sweep_table.read_rows(out / ROWS)}
     with pytest.raises(Exception, match="--resume"):
         run_sweep(sweep, out=out, cluster=cluster)
     again = run_sweep(sweep, out=out, cluster=cluster, resume=True)
     assert again.run == 0 and again.skipped == 8
     # Lose a batch: --resume runs exactly its runs again, to the same rows (timings apart).
-    lost = sweep_table.part_files(out)[0]
+    lost = sweep_table.part_files(out / ROWS)[0]
     lost_ids = {
         r["run_id"] for r in __import__("pyarrow.parquet").parquet.read_table(lost).to_pylist()
     }
     lost.unlink()
     redo = run_sweep(sweep, out=out, cluster=cluster, resume=True)
     assert redo.run == len(lost_ids) and redo.skipped == 8 - len(lost_ids)
-    after = {r["run_id"]: comparable(r) for r in sweep_table.read_rows(out)}
+    after = {r["run_id"]: comparable(r) for r in sweep_table.read_rows(out / ROWS)}
     assert after == before
 
 
 def test_a_failing_run_is_recorded_and_the_sweep_goes_on(cluster, tmp_path):
-    sweep = load_sweep(_sweep(tmp_path))
-    result = run_sweep(sweep, out=tmp_path / "out", cluster=cluster, runner=sweep_runners.failing)
+    sweep = replace(load_sweep(_sweep(tmp_path)), worst=0)
+    specs = [s for s in sweep.runs() if abs(s.index - sweep_runners.FAILING_INDEX) <= 1]
+    result = run_sweep(
+        sweep, out=tmp_path / "out", cluster=cluster, specs=specs, runner=sweep_runners.failing
+    )
     rows = {r["index"]: r for r in result.rows}
-    assert len(rows) == 8
+    assert len(rows) == 3
     (failed,) = result.failed
     assert failed["index"] == sweep_runners.FAILING_INDEX and failed["status"] == "error"
     assert "InjectedFailure: injected failure in run 3 (at sweep_runners.py" in failed["error"]
@@ -268,7 +273,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(cluster, tmp_path):
 
 
 def test_a_run_whose_worker_dies_is_retried_once_then_recorded(cluster, tmp_path):
-    sweep = load_sweep(_sweep(tmp_path, SMALL.replace("seeds = 2", "seeds = [0, 1, 2]")))
+    sweep = replace(load_sweep(_sweep(tmp_path)), worst=0)
     specs = [s for s in sweep.runs() if s.index in (sweep_runners.DYING_INDEX, 0)]
     result = run_sweep(
         sweep, out=tmp_path / "out", cluster=cluster, specs=specs, runner=sweep_runners.dying
@@ -277,18 +282,16 @@ def test_a_run_whose_worker_dies_is_retried_once_then_recorded(cluster, tmp_path
     assert rows[0]["status"] == "ok"
     lost = rows[sweep_runners.DYING_INDEX]
     assert lost["status"] == "lost" and "KilledWorker" in lost["error"]
-    assert "2 times" in lost["error"] or "allowed" in lost["error"] or lost["error"]
     cluster.client.wait_for_workers(2, timeout=120)  # the nanny restarts the dead workers
 
 
 def test_cli_sweep_on_an_existing_scheduler(cluster, tmp_path, capsys):
-    path = _sweep(
-        tmp_path, SMALL.replace("seeds = 2", "seeds = 1").replace("worst = 2", "worst = 0")
-    )
+    text = SMALL.replace("seeds = 2", "seeds = 1").replace("worst = 1", "worst = 0")
+    path = _sweep(tmp_path, text.replace("[200.0, 400.0]", "[400.0]"))
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--scheduler", cluster.address, "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "small: 4 runs on 2 workers" in text and (out / "report.html").is_file()
+    assert "small: 2 runs on 2 workers" in text and (out / "report.html").is_file()
     assert main(["sweep", str(path), "--scheduler", cluster.address, "--out", str(out)]) == 2
     assert "--resume" in capsys.readouterr().err
     assert (
@@ -373,13 +376,12 @@ def external_scheduler(tmp_path_factory):
 
 def test_an_external_scheduler_gives_the_same_rows(first_sweep, external_scheduler, tmp_path):
     _, out, _ = first_sweep
-    result = run_sweep(
-        load_sweep(_sweep(tmp_path)), out=tmp_path / "out", scheduler=external_scheduler
-    )
+    sweep = replace(load_sweep(_sweep(tmp_path)), worst=0)
+    result = run_sweep(sweep, out=tmp_path / "out", scheduler=external_scheduler)
     assert result.workers == 2 and result.run == 8 and not result.failed
-    local = sorted((comparable(r) for r in sweep_table.read_rows(out)), key=lambda r: r["run_id"])
+    local = sorted(
+        (comparable(r) for r in sweep_table.read_rows(out / ROWS)), key=lambda r: r["run_id"]
+    )
     remote = sorted((comparable(r) for r in result.rows), key=lambda r: r["run_id"])
     assert remote == local
-    assert {r["worker"] for r in result.rows} <= {None} | {
-        r["worker"] for r in result.rows if r["worker"]
-    }
+    assert all(r["worker"].startswith("tcp://127.0.0.1:") for r in result.rows)

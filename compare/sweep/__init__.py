@@ -23,6 +23,8 @@ from scenarios.errors import CrossWBCError
 from .run import comparable, compare_command, run_one
 from .spec import RunSpec, Sweep, library_sweeps, load_sweep, parse_sweep
 
+ROWS = "rows"  # the folder of the Parquet files, inside the sweep's folder
+
 __all__ = [
     "RunSpec",
     "Sweep",
@@ -69,7 +71,7 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
     """Run ``sweep`` (its ``specs``, :meth:`Sweep.runs` when None) into the folder ``out``:
-    rows as Parquet, then the worst runs' own reports (``runs/RUN_ID/``) and the sweep's
+    rows as Parquet (``out/rows/``), then the worst runs' own reports (``runs/RUN_ID/``) and the sweep's
     report. The runs go to ``cluster`` (a :class:`compare.sweep.engine.Cluster`, left open),
     or to one :func:`compare.sweep.engine.connect` opens with ``workers`` or ``scheduler``
     and closes at the end. ``runner(spec, keep=...)`` computes a row
@@ -80,7 +82,8 @@ def run_sweep(
 
     specs = sweep.runs() if specs is None else specs
     out = Path(out)
-    on_disk = table.read_rows(out) if out.is_dir() else []
+    rows_dir = out / ROWS
+    on_disk = table.read_rows(rows_dir) if rows_dir.is_dir() else []
     if on_disk and not resume:
         raise CrossWBCError(
             f"--out {out}: holds the rows of a sweep already; pass --resume to go on with "
@@ -95,10 +98,10 @@ def run_sweep(
     ) as cluster:
         n_workers = cluster.workers
         outcome = engine.run_all(
-            cluster, todo, out=out, batch=sweep.batch, runner=runner, progress=progress
+            cluster, todo, out=rows_dir, batch=sweep.batch, runner=runner, progress=progress
         )
         ids = {s.run_id for s in specs}
-        rows = [r for r in table.read_rows(out) if r["run_id"] in ids]
+        rows = [r for r in table.read_rows(rows_dir) if r["run_id"] in ids]
         kept = [] if outcome.interrupted else _keep_worst(cluster, sweep, specs, rows, out, runner)
     facts = [
         f"Base scenario {sweep.base}; {len(specs)} runs ({len(todo)} run now on {n_workers} "

@@ -75,7 +75,7 @@ _TOP = {
     "base": "a library scenario name or a path to a scenario file",
     "duration": 'seconds (> 0) or "short" (the base\'s [expect] short_duration)',
     "controllers": "a list of controller names (crosswbc list)",
-    "solvers": "a list of QP backends of hqp (crosswbc list)",
+    "solvers": 'a list of QP backends of hqp (crosswbc list), or "installed" (every one)',
     "modes": "a list of closed, lockstep",
     "evaluate": "a list of controller names evaluated on each run's states",
     "reference": "the controller driving lockstep runs",
@@ -356,7 +356,12 @@ def parse_sweep(raw: Mapping[str, Any], *, file: str, folder: Path | None = None
         _check_controller(c, file, key="evaluate")
     reference = get("reference", str, controllers[0])
     _check_controller(reference, file, key="reference")
-    solvers = _solvers(file, get.names("solvers", None))
+    solvers = _solvers(
+        file, "installed" if raw.get("solvers") == "installed" else get.names("solvers", None)
+    )
+    takes = [c for c in (*controllers, *evaluate) if REGISTRY[base_name(c)].takes_solver]
+    if solvers != (None,) and not takes:
+        raise ScenarioError(file, "solvers", "controllers that take a QP backend (hqp)", None)
     modes = tuple(get.names("modes", ["closed"]))
     for mode in modes:
         if mode not in MODES:
@@ -469,12 +474,16 @@ def _short_duration(file: str, table: Mapping[str, Any]) -> float:
     return float(short)
 
 
-def _solvers(file: str, names: Sequence[str] | None) -> tuple[str | None, ...]:
+def _solvers(file: str, names: Sequence[str] | str | None) -> tuple[str | None, ...]:
+    """The solver axis: the names given, every installed one (``"installed"``), or None
+    (hqp's default) when the key is left out."""
     if names is None:
         return (None,)
     from hqp import available_solvers
 
     valid = available_solvers()
+    if names == "installed":
+        return valid
     for name in names:
         if name not in valid:
             err = UnknownNameError("QP solver", name, valid)
@@ -593,7 +602,9 @@ def _check_virtual(file: str, key: str) -> None:
                 key,
                 f"one of {', '.join(f'{name}.{k}' for k in keys)}",
                 key,
-                hint=f"did you mean {' or '.join(f'{name}.{c}' for c in close)}?" if close else "",
+                hint=f"did you mean {' or '.join(repr(f'{name}.{c}') for c in close)}?"
+                if close
+                else "",
             )
 
 
