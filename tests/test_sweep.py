@@ -24,7 +24,7 @@ import pytest
 from compare.cli import main
 from compare.sweep import ROWS, load_sweep, run_sweep
 from compare.sweep import table as sweep_table
-from compare.sweep.run import comparable
+from compare.sweep.run import comparable, run_one
 from compare.sweep.spec import draw_generator, library_sweeps
 from compare.sweep.tomlfile import dumps
 from scenarios.errors import ScenarioError
@@ -385,3 +385,56 @@ def test_an_external_scheduler_gives_the_same_rows(first_sweep, external_schedul
     remote = sorted((comparable(r) for r in result.rows), key=lambda r: r["run_id"])
     assert remote == local
     assert all(r["worker"].startswith("tcp://127.0.0.1:") for r in result.rows)
+
+
+TALOS_BASE = """
+name = "talos_balance"
+robot = "talos"
+duration = 1.0
+[[contacts]]
+frame = "left_sole_link"
+[[contacts]]
+frame = "right_sole_link"
+[[tasks]]
+name = "balance"
+kind = "com"
+axes = "xy"
+kp = 200.0
+[[tasks]]
+name = "posture"
+kind = "posture"
+priority = 2
+kp = 30.0
+"""
+
+
+def test_a_sweep_of_a_scenario_file_on_another_robot(tmp_path):
+    """A base given by a path relative to the sweep file, on Talos: contacts by frame, a push
+    on one of its bodies, joint noise over its own joints; one run through the harness."""
+    (tmp_path / "bases").mkdir()
+    (tmp_path / "bases" / "talos_balance.toml").write_text(TALOS_BASE)
+    text = """
+base = "bases/talos_balance.toml"
+duration = 0.02
+controllers = ["hqp"]
+evaluate = ["analytic"]
+[axes]
+"contacts.left_sole_link.friction" = [0.3, 0.6]
+"push.body" = "base_link"
+"push.magnitude" = 30.0
+"push.start" = 0.0
+"push.duration" = 0.01
+[random]
+"noise.joints" = 0.01
+"""
+    runs = load_sweep(_sweep(tmp_path, text, "talos.toml")).runs()
+    assert [r.combo["contacts.left_sole_link.friction"] for r in runs] == [0.3, 0.6]
+    table = tomllib.loads(runs[0].scenario_toml)
+    assert table["contacts"][0]["friction"] == 0.3 and table["robot"] == "talos"
+    assert set(table["initial_pose"]["joints"]) >= {"leg_left_1_joint", "arm_right_7_joint"}
+    row = run_one(runs[1])
+    assert row["status"] == "ok" and row["steps"] == 10 and row["end"] == "completed"
+    assert row["agreement"][0]["other"] == "analytic"
+    bad = text.replace("left_sole_link.friction", "left_sole.friction")
+    with pytest.raises(ScenarioError, match=r"contacts\.left_sole'.*left_sole_link"):
+        load_sweep(_sweep(tmp_path, bad, "talos.toml")).runs()
