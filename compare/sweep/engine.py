@@ -139,8 +139,9 @@ def run_all(
     progress: Callable[[int, int], None] | None = None,
 ) -> Outcome:
     """Run ``specs`` on the cluster; rows are written to ``out`` as they come in, a file per
-    ``batch`` rows. Ctrl-C cancels the remaining runs and keeps the rows that finished."""
-    from distributed import as_completed
+    ``batch`` rows. Ctrl-C cancels the remaining runs and keeps the rows that finished;
+    raises :class:`CrossWBCError` (the rows so far written) when the cluster goes away."""
+    from distributed import CancelledError, as_completed
     from distributed.scheduler import KilledWorker
 
     started = time.perf_counter()
@@ -162,6 +163,11 @@ def run_all(
                 row = future.result()
             except KilledWorker as err:
                 row = failed_row(spec, "lost", f"KilledWorker: {err}")
+            except (CancelledError, OSError) as err:  # the scheduler went away
+                raise CrossWBCError(
+                    f"the cluster stopped answering ({describe_error(err)}) after {done - 1} "
+                    f"of {len(futures)} runs; their rows are written, --resume goes on"
+                ) from None
             pending.append(row)
             outcome.rows.append(row)
             if len(pending) >= batch or time.monotonic() - last_flush > FLUSH_SECONDS:
