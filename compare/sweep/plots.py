@@ -21,7 +21,7 @@ DTAU_FLOOR = 1e-16  # Δτ plotted from this value (log scale; an exact agreemen
 
 def _png(fig) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=80, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=80)
     plt.close(fig)
     return buf.getvalue()
 
@@ -72,7 +72,9 @@ def axis_figure(rows, key: str, values: Sequence[Any], groups: Sequence[str]) ->
     panels += list(agg.METRICS)
     cols = 3
     nrows = -(-len(panels) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.0 * nrows), squeeze=False)
+    fig, axes = plt.subplots(
+        nrows, cols, figsize=(4.2 * cols, 3.2 * nrows), squeeze=False, constrained_layout=True
+    )
     for ax, (title, unit, of) in zip(axes.flat, panels, strict=False):
         if of is None:
             _fall_bars(ax, rows, key, values, groups)
@@ -93,7 +95,7 @@ def dtau_figure(rows) -> bytes | None:
     points = agg.dtau_points(agg.finished(rows))
     if not points:
         return None
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for gi, (g, (x, y)) in enumerate(sorted(points.items())):
         jitter = (gi - (len(points) - 1) / 2) * 0.1
         ax.scatter(
