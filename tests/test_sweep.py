@@ -438,3 +438,51 @@ evaluate = ["analytic"]
     bad = text.replace("left_sole_link.friction", "left_sole.friction")
     with pytest.raises(ScenarioError, match=r"contacts\.left_sole'.*left_sole_link"):
         load_sweep(_sweep(tmp_path, bad, "talos.toml")).runs()
+
+
+def _row(index: int, **fields):
+    base = {
+        "run_id": f"r{index}",
+        "index": index,
+        "controller": "hqp",
+        "solver": None,
+        "combo": json.dumps({"controller": "hqp", "world.friction": 0.5, "seed": index}),
+        "status": "ok",
+        "fell": False,
+        "fall_meant": False,
+        "fall_time": None,
+        "claims_failed": 0,
+        "agreement": [],
+        "tasks": [{"task": "balance", "rms_error": 1.0}],
+    }
+    return {**base, **fields}
+
+
+def test_worst_runs_rank_undeclared_falls_then_claims_disagreement_and_errors():
+    from compare.sweep import aggregate
+
+    rows = [
+        _row(0),
+        _row(1, tasks=[{"task": "balance", "rms_error": 5.0}]),
+        _row(2, fell=True, fall_meant=True, fall_time=0.5),
+        _row(3, fell=True, fall_time=0.9),
+        _row(4, fell=True, fall_time=0.4),
+        _row(5, claims_failed=2),
+        _row(6, agreement=[{"expected_equal": 9, "agree": 6, "disagree": 3}]),
+        _row(7, status="error"),
+    ]
+    assert [r["index"] for r in aggregate.worst(rows, 6)] == [4, 3, 5, 6, 1, 0]
+    assert aggregate.axes(rows) == {}  # one friction, seeds are repetitions
+    rows[0]["combo"] = json.dumps({"controller": "hqp", "world.friction": 0.2, "seed": 0})
+    assert aggregate.axes(rows) == {"world.friction": [0.2, 0.5]}
+    assert aggregate.fall_rate(rows) == pytest.approx(3 / 7)
+
+
+def test_rows_on_disk_keep_the_latest_row_of_a_run(tmp_path):
+    first, second = sweep_table.BatchWriter(tmp_path), sweep_table.BatchWriter(tmp_path)
+    first.write([_row(0, status="lost", error="KilledWorker"), _row(1)])
+    assert sweep_table.finished(sweep_table.read_rows(tmp_path)) == {"r1"}  # lost: redone
+    second.write([_row(0)])
+    rows = sweep_table.read_rows(tmp_path)
+    assert [(r["run_id"], r["status"]) for r in rows] == [("r0", "ok"), ("r1", "ok")]
+    assert not list(tmp_path.glob("*.tmp"))
