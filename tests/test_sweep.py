@@ -476,6 +476,14 @@ def test_worst_runs_rank_undeclared_falls_then_claims_disagreement_and_errors():
     rows[0]["combo"] = json.dumps({"controller": "hqp", "world.friction": 0.2, "seed": 0})
     assert aggregate.axes(rows) == {"world.friction": [0.2, 0.5]}
     assert aggregate.fall_rate(rows) == pytest.approx(3 / 7)
+    from compare.sweep.report import pair_tables
+
+    for i, row in enumerate(rows):
+        row["combo"] = json.dumps({"a": i % 2, "b": i // 4, "controller": "hqp", "seed": 0})
+    (table,) = pair_tables(rows, aggregate.axes(rows))
+    assert table["header"][1:] == ["0", "1"]
+    # (a, b) = (1, 1) holds runs 5 and 7, and 7 raised: one finished run, which stood.
+    assert table["rows"] == [["0", "1/2 (50%)", "1/2 (50%)"], ["1", "1/2 (50%)", "0/1 (0%)"]]
 
 
 def test_rows_on_disk_keep_the_latest_row_of_a_run(tmp_path):

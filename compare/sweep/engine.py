@@ -113,7 +113,7 @@ def connect(*, workers: int | None = None, scheduler: str | None = None) -> Clus
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # failures are in the rows; no shutdown noise
         )
     return Cluster(Client(local), local, local.scheduler_address)
 

@@ -144,6 +144,31 @@ def axis_rows(rows: Sequence[Mapping[str, Any]], key: str, values: Sequence[Any]
     return out
 
 
+def pair_tables(rows: Sequence[Mapping[str, Any]], axes: Mapping[str, Sequence[Any]]) -> list:
+    """For each pair of axes and each group: the fall rate over the pair's grid
+    (``{title, header, rows}``, a row per value of the first axis)."""
+    keys = list(axes)
+    out = []
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            for g in agg.groups(rows):
+                cells = []
+                for va in axes[a]:
+                    line = [agg.label(va)]
+                    for vb in axes[b]:
+                        done = agg.finished(agg.select(rows, group=g, **{a: va, b: vb}))
+                        line.append(_rate(sum(bool(r["fell"]) for r in done), len(done)))
+                    cells.append(line)
+                out.append(
+                    {
+                        "title": f"Fall rate of {g}: {a} × {b}",
+                        "header": [f"{a} \\ {b}", *[agg.label(v) for v in axes[b]]],
+                        "rows": cells,
+                    }
+                )
+    return out
+
+
 WORST_HEADER = ["rank", "run", "combination", "end", "failed claims", "disagreeing steps"]
 FAILED_HEADER = ["run", "combination", "status", "error"]
 
@@ -234,11 +259,14 @@ def write_sweep_report(
         if dtau is not None
         else []
     )
+    pairs = pair_tables(rows, by_axis)
     overview = overview_rows(rows)
     md = [f"# {title}", "", description, "", *facts, "", "## Per controller and backend", ""]
     md += [_md_table(OVERVIEW_HEADER, overview), ""]
     for s in sections:
         md += [f"## Against {s['key']}", "", _md_table(s["header"], s["rows"]), ""]
+    for p in pairs:
+        md += [f"## {p['title']}", "", _md_table(p["header"], p["rows"]), ""]
     if kept:
         md += ["## Worst runs", "", _md_table(WORST_HEADER, worst_rows(kept)), ""]
     failed = failed_rows(rows)
@@ -258,6 +286,7 @@ def write_sweep_report(
         overview_header=OVERVIEW_HEADER,
         overview=overview,
         sections=sections,
+        pairs=pairs,
         figures=figures,
         worst_header=WORST_HEADER,
         worst=[(k, cells) for k, cells in zip(kept, worst_rows(kept), strict=True)],
