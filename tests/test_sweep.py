@@ -26,8 +26,8 @@ from compare.sweep import ROWS, load_sweep, run_sweep
 from compare.sweep import table as sweep_table
 from compare.sweep.run import comparable, run_one
 from compare.sweep.spec import draw_generator, library_sweeps
-from compare.sweep.tomlfile import dumps
 from scenarios.errors import ScenarioError
+from scenarios.toml_writer import dumps
 
 from . import sweep_runners
 

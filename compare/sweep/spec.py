@@ -16,7 +16,7 @@ and what to vary (``docs/sweeps.md`` lists every key)::
     "push.direction" = { uniform = [0.0, 360.0] }
     "noise.joints" = 0.01               # rad: Gaussian noise on the initial joints
 
-Each run is a scenario table of its own, written out as TOML (:mod:`.tomlfile`): the base
+Each run is a scenario table of its own, written out as TOML (:func:`scenarios.toml_writer.dumps`): the base
 file with the run's values set, randomness already drawn. A run is therefore a pure function
 of that text (its ``scenario_toml``, hashed in ``scenario_sha256``) and its controller,
 solver and mode. Randomness comes from one generator per run seed and key
@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from scenarios import toml_writer
 from scenarios.claims import check_claim_names
 from scenarios.errors import (
     CrossWBCError,
@@ -57,7 +58,6 @@ from scenarios.errors import (
 from scenarios.scenario import Scenario, load_scenario, parse_scenario
 
 from ..controllers import REGISTRY, base_name, check_expect_names, parse_controller
-from . import tomlfile
 
 MODES = ("closed", "lockstep")
 DISTRIBUTIONS = ("uniform", "normal", "choice")
@@ -246,7 +246,7 @@ class Sweep:
             _check_controller(name, label)
         driver = evaluate[0]
         duration = self._duration(scenario, label)
-        text = tomlfile.dumps(table)
+        text = toml_writer.dumps(table)
         ident = json.dumps(
             {"scenario": text, "combo": combo, "evaluate": evaluate, "duration": duration},
             sort_keys=True,
