@@ -28,9 +28,10 @@ _EXPORTS = {
     "Target": "goals",
     "Waypoints": "goals",
     "Kinematics": "kinematics",
+    "Foot": "feet",
+    "Sole": "feet",
     "Gains": "policies",
     "Robot": "robot",
-    "Sole": "robot",
     "available_robots": "robot",
     "load_robot": "robot",
     "Scenario": "scenario",
@@ -70,6 +71,7 @@ __all__ = [
     "ControllerError",
     "CrossWBCError",
     "EffortTask",
+    "Foot",
     "FrameTask",
     "Gains",
     "GazeTask",
@@ -126,10 +128,11 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .command import Command, LevelReport
     from .contacts import Contact, PointContact, SurfaceContact
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
+    from .feet import Foot, Sole
     from .goals import Bound, Sine, Target, Waypoints
     from .kinematics import Kinematics
     from .policies import Gains
-    from .robot import Robot, Sole, available_robots, load_robot
+    from .robot import Robot, available_robots, load_robot
     from .scenario import Scenario, library_names, load_scenario, parse_scenario
     from .sim import Simulator
     from .stack import Stack, State

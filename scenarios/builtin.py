@@ -10,35 +10,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-
-@dataclass(frozen=True)
-class SoleSpec:
-    """A flat foot sole: a rectangle in the frame's x-y plane at height ``z`` (metres).
-
-    Attributes:
-        frame: The contact frame (a pinocchio frame name). Its local z is the sole normal.
-        x: (min, max) extent along the frame's x axis.
-        y: (min, max) extent along the frame's y axis.
-        z: Height of the sole plane in the frame (negative: below the origin).
-        add_spheres: Whether the MuJoCo model needs four corner spheres added (robots whose
-            URDF foot collision is a mesh); otherwise the URDF's own sphere geoms are the feet.
-        body: The link carrying the sole (the frame's parent body in MuJoCo).
-    """
-
-    frame: str
-    body: str
-    x: tuple[float, float]
-    y: tuple[float, float]
-    z: float
-    add_spheres: bool = False
+from .feet import Sole
 
 
 @dataclass(frozen=True)
 class RobotSpec:
+    """What crosswbc knows of a robot beyond its URDF (see docs/scenarios.md, "Robots")."""
+
     name: str
     urdf: str  # relative to example-robot-data's robots folder
     base_link: str
-    soles: tuple[SoleSpec, ...]
+    soles: tuple[Sole, ...]
     armature: tuple[tuple[str, float], ...] = ()  # (joint-name substring, kg m^2), first match
     poses: dict[str, dict[str, float]] = field(default_factory=dict)
     srdf: str | None = None  # SRDF with group_states (Talos: half_sitting)
@@ -76,12 +58,8 @@ G1 = RobotSpec(
     urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
     base_link="pelvis",
     soles=(
-        SoleSpec(
-            "left_ankle_roll_link", "left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
-        ),
-        SoleSpec(
-            "right_ankle_roll_link", "right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
-        ),
+        Sole("left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
+        Sole("right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
     ),
     armature=(
         ("hip_roll", 0.025102),
@@ -105,8 +83,8 @@ G1 = RobotSpec(
 )
 
 _TALOS_SOLES = (
-    SoleSpec("left_sole_link", "leg_left_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
-    SoleSpec("right_sole_link", "leg_right_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
+    Sole("left_sole_link", (-0.10, 0.10), (-0.065, 0.065), 0.0),
+    Sole("right_sole_link", (-0.10, 0.10), (-0.065, 0.065), 0.0),
 )
 _TALOS_CROUCH = {
     "leg_left_3_joint": -0.8,

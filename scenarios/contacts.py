@@ -49,12 +49,22 @@ class Contact:
             )
 
     def bind(self, robot: Robot) -> Contact:
-        """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`)."""
+        """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`) and is on one of
+        its feet, the links that touch the floor in the simulation (raises
+        :class:`CrossWBCError`)."""
         if not robot.has_frame(self.frame):
             raise UnknownFrame(
                 self.frame,
                 robot.frame_names,
                 f"Frames with a sole on {robot.name}: {', '.join(robot.soles) or 'none'}",
+            ).at("frame")
+        if robot.foot_of(self.frame) is None:
+            feet = ", ".join(f.frame for f in robot.feet) or "none"
+            raise CrossWBCError(
+                f"contact {self.frame!r} is on no foot of {robot.name} (its feet: {feet}), so "
+                "nothing holds it on the floor in the simulation; load the robot with this "
+                "foot: load_robot(..., feet=[...]) or soles=[Sole(...)] ([robot] feet or soles "
+                "in a file)"
             ).at("frame")
         return self
 
@@ -87,8 +97,9 @@ class SurfaceContact(Contact):
         if self.frame not in robot.soles:
             raise CrossWBCError(
                 f"surface contact on {self.frame!r} needs a sole rectangle; frames with soles on "
-                f"{robot.name}: {', '.join(robot.soles) or 'none'} (or pass sole=Sole(...))"
-            )
+                f"{robot.name}: {', '.join(robot.soles) or 'none'} (or pass sole=Sole(...), or "
+                "make it a point contact)"
+            ).at("frame")
         return replace(self, sole=robot.soles[self.frame])
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:

@@ -18,6 +18,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .errors import CrossWBCError
+from .meshes import binary_stl, mujoco_reads
+
 if TYPE_CHECKING:
     import mujoco
 
@@ -39,10 +42,12 @@ MUJOCO_COMPILER = (
 
 @dataclass(frozen=True)
 class FootGeoms:
-    """Where a foot's collision geoms are: the body, and corner spheres to add (body frame, m)."""
+    """Where a foot's floor contacts are: the body, and either its own URDF sphere geoms
+    (``own_spheres``) or spheres to add at ``add_corners`` (body frame, m)."""
 
     body: str
     add_corners: tuple[tuple[float, float, float], ...] = ()
+    own_spheres: bool = False
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,29 @@ def inject_mujoco_compiler(urdf_text: str) -> str:
     if match is None:
         raise ValueError("not a URDF: no <robot> element")
     return urdf_text[: match.end()] + MUJOCO_COMPILER + urdf_text[match.end() :]
+
+
+def readable_meshes(urdf_text: str) -> tuple[str, dict[str, bytes]]:
+    """The URDF with every mesh MuJoCo cannot decode (COLLADA, ASCII STL...) replaced by a
+    binary STL copy (:mod:`scenarios.meshes`), and those copies as MuJoCo assets."""
+    assets: dict[str, bytes] = {}
+    names: dict[str, str] = {}
+
+    def repl(match: re.Match[str]) -> str:
+        path = match.group(2)
+        if mujoco_reads(path):
+            return match.group(0)
+        if path not in names:
+            names[path] = f"crosswbc_mesh_{len(names)}.stl"
+            assets[names[path]] = binary_stl(path)
+        return f"{match.group(1)}{names[path]}{match.group(3)}"
+
+    return re.sub(r'(<mesh\b[^>]*?filename=")([^"]+)(")', repl, urdf_text), assets
+
+
+def one_line(err: Exception) -> str:
+    """A (MuJoCo) error message on one line."""
+    return "; ".join(line.strip() for line in str(err).splitlines() if line.strip())
 
 
 def order_joints_like_pinocchio(urdf_text: str) -> str:
@@ -93,8 +121,11 @@ def build_spec(
     """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``)."""
     import mujoco  # loaded by what builds a MuJoCo model, not by importing scenarios
 
-    text = inject_mujoco_compiler(order_joints_like_pinocchio(urdf_text))
-    spec = mujoco.MjSpec.from_string(text)
+    text, assets = readable_meshes(order_joints_like_pinocchio(urdf_text))
+    try:
+        spec = mujoco.MjSpec.from_string(inject_mujoco_compiler(text), assets=assets)
+    except ValueError as err:
+        raise CrossWBCError(f"MuJoCo cannot read this URDF: {one_line(err)}") from None
     spec.body(base_link).add_freejoint(name="root")
     # URDF-mimic equality constraints would make MuJoCo differ from pinocchio's model, which
     # treats every joint as independent.
@@ -106,7 +137,7 @@ def build_spec(
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 
-    foot_bodies = {f.body for f in feet}
+    foot_bodies = {f.body for f in feet if f.own_spheres}
     for geom in spec.geoms:
         geom.contype = 0
         geom.conaffinity = OBSTACLE_BIT
@@ -141,12 +172,14 @@ def build_spec(
         joint.frictionloss = 0.0
 
     for name, limit in zip(actuated, effort_limits, strict=True):
+        # A URDF effort of 0 (or none) is no limit, as in the controllers.
+        limited = bool(np.isfinite(limit) and limit > 0)
         spec.add_actuator(
             name=name,
             target=name,
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            ctrllimited=True,
-            ctrlrange=[-float(limit), float(limit)],
+            ctrllimited=limited,
+            ctrlrange=[-float(limit), float(limit)] if limited else [0.0, 0.0],
         )
 
     _add_world(spec, friction, obstacles)

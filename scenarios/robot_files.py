@@ -50,7 +50,8 @@ def resolve_packages(urdf_text: str, urdf_path: Path) -> str:
 
     ``package://example-robot-data/...`` (also the malformed ``package:/...``) points into the
     installed share folder; any other ``package://NAME/...`` is looked up next to the URDF's
-    ancestors (a ``NAME`` folder), which is how ROS workspaces lay packages out.
+    ancestors (a ``NAME`` folder), which is how ROS workspaces lay packages out. Relative mesh
+    paths (and ``file://`` URIs) become absolute, relative to the URDF's folder.
     """
     share = robots_dir().parent
 
@@ -65,4 +66,12 @@ def resolve_packages(urdf_text: str, urdf_path: Path) -> str:
                 return str(parent / package / rest)
         return match.group(0)
 
-    return re.sub(r"package:/+([^/\"]+)/([^\"]*)", repl, urdf_text)
+    text = re.sub(r"package:/+([^/\"]+)/([^\"]*)", repl, urdf_text)
+
+    def absolute(match: re.Match[str]) -> str:
+        name = match.group(2).removeprefix("file://")
+        if name.startswith("package:") or Path(name).is_absolute():
+            return match.group(0)
+        return f"{match.group(1)}{urdf_path.resolve().parent / name}{match.group(3)}"
+
+    return re.sub(r'(<mesh\b[^>]*?filename=")([^"]+)(")', absolute, text)

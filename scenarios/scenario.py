@@ -22,7 +22,7 @@ import math
 import os
 import re
 import tomllib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,6 +51,7 @@ from .errors import (
     closest_names,
     is_number,
 )
+from .feet import Sole
 from .goals import Bound, Sine, Target, Trajectory, Waypoints
 from .mjcf import Obstacle
 from .policies import Gains
@@ -91,7 +92,7 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 _TOP = {
     "name": "a name of letters, digits, '.', '_' or '-' (it names the report folder)",
     "description": "a string",
-    "robot": 'a robot name or { urdf = "path", base_link = "link" }',
+    "robot": 'a robot name or a table { urdf = "path", ... } (docs/scenarios.md, "Robots")',
     "duration": "a duration in seconds (> 0)",
     "dt": f"a time step in seconds in (0, {MAX_DT:g}]",
     "decimation": "simulation steps per control step (int >= 1)",
@@ -197,7 +198,7 @@ class Scenario:
     name: str
     file: str
     description: str
-    robot_spec: str | Mapping[str, str]
+    robot_spec: str | Mapping[str, Any]
     duration: float
     dt: float
     decimation: int
@@ -218,7 +219,7 @@ class Scenario:
         if isinstance(self.robot_spec, str):
             return cached_robot(self.robot_spec)
         with _keyed(self.file, "robot"):
-            return load_robot(urdf=self.robot_spec["urdf"], base_link=self.robot_spec["base_link"])
+            return load_robot(**self.robot_spec)
 
     @property
     def contacts(self) -> tuple[Contact, ...]:
@@ -393,8 +394,8 @@ def _keyed(file: str, prefix: str, robot: str = "the robot") -> Iterator[None]:
         ) from None
     except InvalidParameter as err:
         raise ScenarioError(file, _join(prefix, err.key), err.expected, err.got) from None
-    except CrossWBCError as err:
-        raise ScenarioError(file, _join(prefix, err.key), "a valid value", str(err)) from None
+    except CrossWBCError as err:  # its message says what is wrong: whole, as the hint
+        raise ScenarioError(file, _join(prefix, err.key), "a valid value", hint=str(err)) from None
 
 
 def _join(prefix: str, key: str | None) -> str:
@@ -677,24 +678,103 @@ def _check_short_duration(
         )
 
 
-def _parse_robot(file: str, top: _Reader) -> str | dict[str, str]:
+# The keys of a [robot] table: the arguments of scenarios.load_robot.
+ROBOT_KEYS = {
+    "urdf": "the path of a URDF file (relative to this file)",
+    "base_link": "the URDF's root link (the floating base)",
+    "feet": "a list of frames on the feet (soles from their collision geometry)",
+    "soles": "a list of tables { frame = name, x = [min, max], y = [min, max], z = m }",
+    "standing": "the stand pose: a table { joint = rad } or the name of an SRDF group state",
+    "srdf": "the path of an SRDF file (relative to this file): its group states become poses",
+    "armature": "a table { joint = kg m^2 } (rotor inertias)",
+    "poses": "a table { pose = { joint = rad } }",
+}
+
+
+def _parse_robot(file: str, top: _Reader) -> str | dict[str, Any]:
+    """A built-in robot's name, or the ``load_robot`` arguments of a ``[robot]`` table."""
     spec = top.get("robot", (str, dict), _TOP["robot"], "g1")
     if isinstance(spec, str):
         if spec not in BUILTIN:
             raise ScenarioError(
                 file,
                 "robot",
-                "one of " + ", ".join(BUILTIN) + ' or { urdf = "path", base_link = "link" }',
+                "one of " + ", ".join(BUILTIN) + ' or a table { urdf = "path", ... }',
                 spec,
+                hint=_suggest(spec, BUILTIN),
             )
         return spec
-    rr = _Reader(file, spec, "robot", {"urdf", "base_link"})
-    urdf = Path(rr.get("urdf", str, "a URDF path"))
-    if not urdf.is_absolute():
-        urdf = (Path(file).parent / urdf).resolve()
-    if not urdf.is_file():
-        raise rr.fail("urdf", "an existing URDF file", str(urdf))
-    return {"urdf": str(urdf), "base_link": rr.get("base_link", str, "the base link name")}
+    rr = _Reader(file, spec, "robot", set(ROBOT_KEYS))
+    out: dict[str, Any] = {"urdf": _file_path(rr, "urdf", "URDF")}
+    if "base_link" in spec:
+        out["base_link"] = rr.get("base_link", str, ROBOT_KEYS["base_link"])
+    if "feet" in spec:
+        out["feet"] = rr.names("feet", what="frames on the feet")
+    if "soles" in spec:
+        if "feet" in spec:
+            raise rr.fail(
+                "soles", "soles or feet, not both (feet take their soles from their geometry)"
+            )
+        out["soles"] = _parse_soles(rr)
+    if "srdf" in spec:
+        out["srdf"] = _file_path(rr, "srdf", "SRDF")
+    if "standing" in spec:
+        standing = rr.get("standing", (str, dict), ROBOT_KEYS["standing"])
+        out["standing"] = standing if isinstance(standing, str) else _angles(rr, "standing")
+    if "armature" in spec:
+        ar = _Reader(
+            file,
+            rr.get("armature", dict, ROBOT_KEYS["armature"]),
+            "robot.armature",
+            set(spec["armature"]),
+        )
+        out["armature"] = {
+            j: ar.number(j, expected="a rotor inertia in kg m^2 (>= 0)") for j in spec["armature"]
+        }
+    if "poses" in spec:
+        pr = _Reader(
+            file, rr.get("poses", dict, ROBOT_KEYS["poses"]), "robot.poses", set(spec["poses"])
+        )
+        out["poses"] = {name: _angles(pr, name) for name in spec["poses"]}
+    return out
+
+
+def _suggest(name: str, valid: Iterable[str]) -> str:
+    close = closest_names(name, valid, n=3)
+    return f"did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+
+
+def _file_path(r: _Reader, key: str, what: str) -> str:
+    """An existing file named by ``key``, relative to the scenario file's folder."""
+    path = Path(r.get(key, str, f"the path of the {what} file"))
+    if not path.is_absolute():
+        path = (Path(r.file).parent / path).resolve()
+    if not path.is_file():
+        raise r.fail(key, f"an existing {what} file", str(path))
+    return str(path)
+
+
+def _angles(r: _Reader, key: str) -> dict[str, float]:
+    """A table ``{ joint = rad }`` under ``key``."""
+    table = r.get(key, dict, "a table { joint = rad }")
+    jr = _Reader(r.file, table, r.key(key), set(table))
+    return {j: jr.number(j, expected="an angle in rad") for j in table}
+
+
+def _parse_soles(rr: _Reader) -> tuple[Sole, ...]:
+    items = rr.get("soles", list, ROBOT_KEYS["soles"])
+    if not items:
+        raise rr.fail("soles", "a non-empty " + ROBOT_KEYS["soles"], items)
+    soles: list[Sole] = []
+    for i, item in enumerate(items):
+        sr = _Reader(rr.file, item, f"robot.soles[{i}]", {"frame", "x", "y", "z"})
+        frame = sr.get("frame", str, "a frame name")
+        if frame in [s.frame for s in soles]:
+            raise sr.fail("frame", "a frame without another sole", frame)
+        x, y, z = sr.vector("x", 2), sr.vector("y", 2), sr.number("z", 0.0)
+        with sr.keyed():
+            soles.append(Sole(frame, x, y, z))
+    return tuple(soles)
 
 
 def _parse_initial_pose(file: str, top: _Reader) -> str | dict[str, float]:

@@ -1,0 +1,98 @@
+"""Mesh files of a URDF: their vertices and triangles, and copies MuJoCo can read.
+
+Meshes are read with coal (pinocchio's collision library, through assimp), which reads every
+format a URDF uses (STL, binary or ASCII, COLLADA ``.dae``, OBJ...). MuJoCo's own decoders read
+binary STL, OBJ and MSH only: other meshes reach it as binary STL copies made from what coal
+read (in memory, as MuJoCo assets), so that both see the same geometry.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RobotFilesNotFound
+
+MUJOCO_FORMATS = (".stl", ".obj", ".msh")  # suffixes MuJoCo decodes (STL: binary only)
+# A binary STL triangle: normal, three vertices (float32), attribute byte count.
+_STL_RECORD = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+
+
+@functools.cache
+def read_mesh(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices (k×3, m, the file's own frame and unit), triangles (t×3 vertex indices))``
+    of a mesh file; raises :class:`RobotFilesNotFound` when it is missing or unreadable."""
+    if not Path(path).is_file():
+        raise RobotFilesNotFound(f"mesh file not found: {path}")
+    if Path(path).suffix.lower() == ".stl":
+        vertices, triangles = _read_stl(path)
+    else:
+        vertices, triangles = _read_with_coal(path)
+    vertices.setflags(write=False)  # cached: shared by every caller
+    triangles.setflags(write=False)
+    return vertices, triangles
+
+
+def _read_stl(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """An STL file, binary or ASCII: each triangle's three vertices, in order."""
+    data = Path(path).read_bytes()
+    if _is_binary_stl(data, len(data)):
+        records = np.frombuffer(data, dtype=_STL_RECORD, offset=84)
+        vertices = records["v"].reshape(-1, 3).astype(float)
+    else:
+        number = rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+        found = re.findall(
+            rb"vertex\s+(" + number + rb")\s+(" + number + rb")\s+(" + number + rb")", data
+        )
+        if not found or len(found) % 3:
+            raise RobotFilesNotFound(f"cannot read the mesh file {path} (not an STL file)")
+        vertices = np.array(found, dtype=float).reshape(-1, 3)
+    return vertices, np.arange(len(vertices)).reshape(-1, 3)
+
+
+def _read_with_coal(path: str) -> tuple[np.ndarray, np.ndarray]:
+    import coal  # pinocchio's collision library (assimp): loaded by what reads such a mesh
+
+    try:
+        mesh = coal.MeshLoader().load(path, np.ones(3))
+    except (RuntimeError, ValueError) as err:
+        raise RobotFilesNotFound(f"cannot read the mesh file {path} ({err})") from err
+    vertices = np.array(mesh.vertices(), dtype=float).reshape(-1, 3)
+    triangles = np.array(
+        [(t[0], t[1], t[2]) for t in map(mesh.tri_indices, range(mesh.num_tris))], dtype=np.int64
+    ).reshape(-1, 3)
+    return vertices, triangles
+
+
+def _is_binary_stl(head: bytes, size: int) -> bool:
+    """A binary STL is an 80-byte header, a triangle count and 50 bytes per triangle; an ASCII
+    STL (which may also start with "solid") is anything else."""
+    return len(head) >= 84 and size == 84 + 50 * struct.unpack("<I", head[80:84])[0]
+
+
+def mujoco_reads(path: str) -> bool:
+    """Whether MuJoCo's own decoders read this mesh file (binary STL, OBJ, MSH)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in MUJOCO_FORMATS:
+        return False
+    if suffix != ".stl":
+        return True
+    try:
+        size = Path(path).stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(84)
+    except OSError:
+        return True  # MuJoCo reports the missing file itself
+    return _is_binary_stl(head, size)
+
+
+def binary_stl(path: str) -> bytes:
+    """The mesh at ``path`` as binary STL bytes (vertices as read, in the file's frame)."""
+    vertices, triangles = read_mesh(path)
+    records = np.zeros(len(triangles), dtype=_STL_RECORD)
+    records["v"] = vertices[triangles]
+    return bytes(80) + struct.pack("<I", len(triangles)) + records.tobytes()
