@@ -764,7 +764,7 @@ def _angles(r: _Reader, key: str) -> dict[str, float]:
 def _parse_soles(rr: _Reader) -> tuple[Sole, ...]:
     items = rr.get("soles", list, ROBOT_KEYS["soles"])
     if not items:
-        raise rr.fail("soles", "a non-empty " + ROBOT_KEYS["soles"], items)
+        raise rr.fail("soles", "a non-empty list of tables { frame, x, y, z }", items)
     soles: list[Sole] = []
     for i, item in enumerate(items):
         sr = _Reader(rr.file, item, f"robot.soles[{i}]", {"frame", "x", "y", "z"})
