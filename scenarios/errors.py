@@ -114,7 +114,7 @@ class UnknownNameError(CrossWBCError, KeyError):
 
 class UnknownRobot(UnknownNameError):
     def __init__(self, name: str, valid: Iterable[str]) -> None:
-        super().__init__("robot", name, valid, "Or pass urdf=PATH and base_link=NAME.")
+        super().__init__("robot", name, valid, "Or pass urdf=PATH (a URDF file).")
 
 
 class UnknownFrame(UnknownNameError):

@@ -1,9 +1,11 @@
 """Mesh files of a URDF: their vertices and triangles, and copies MuJoCo can read.
 
-Meshes are read with coal (pinocchio's collision library, through assimp), which reads every
-format a URDF uses (STL, binary or ASCII, COLLADA ``.dae``, OBJ...). MuJoCo's own decoders read
-binary STL, OBJ and MSH only: other meshes reach it as binary STL copies made from what coal
-read (in memory, as MuJoCo assets), so that both see the same geometry.
+STL files (binary or ASCII) are read here; other formats (COLLADA ``.dae``, OBJ...) with coal
+(pinocchio's collision library, through assimp), COLLADA's ``<unit>`` and ``<up_axis>`` then
+applied as its specification says (coal leaves them out: iCub's Y-up meshes would lie on their
+side). MuJoCo's own decoders read binary STL, OBJ and MSH only: other meshes reach it as binary
+STL copies of what was read here (in memory, as MuJoCo assets), so that the soles and MuJoCo
+see the same geometry.
 """
 
 from __future__ import annotations
@@ -62,10 +64,37 @@ def _read_with_coal(path: str) -> tuple[np.ndarray, np.ndarray]:
     except (RuntimeError, ValueError) as err:
         raise RobotFilesNotFound(f"cannot read the mesh file {path} ({err})") from err
     vertices = np.array(mesh.vertices(), dtype=float).reshape(-1, 3)
+    if Path(path).suffix.lower() == ".dae":
+        vertices = _collada_to_z_up_metres(path, vertices)
     triangles = np.array(
         [(t[0], t[1], t[2]) for t in map(mesh.tri_indices, range(mesh.num_tris))], dtype=np.int64
     ).reshape(-1, 3)
     return vertices, triangles
+
+
+# COLLADA 1.4 <up_axis>: the rotation into Z_UP (right x, up z) of each convention's axes
+# (X_UP: right −y, up x; Y_UP: right x, up y; Z_UP: the identity).
+_TO_Z_UP = {
+    "X_UP": np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]),
+    "Y_UP": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
+    "Z_UP": np.eye(3),
+}
+
+
+def _collada_to_z_up_metres(path: str, vertices: np.ndarray) -> np.ndarray:
+    """COLLADA vertices in metres with z up: the document's ``<unit meter>`` and ``<up_axis>``
+    (its first ``<asset>``), which coal leaves to the reader, applied."""
+    text = Path(path).read_bytes()[:20000].decode("utf-8", "replace")
+    asset = re.search(r"<asset>(.*?)</asset>", text, re.S)
+    head = asset.group(1) if asset else ""
+    unit = re.search(r'<unit\b[^>]*\bmeter="([^"]+)"', head)
+    up = re.search(r"<up_axis>\s*([XYZ]_UP)\s*</up_axis>", head)
+    try:
+        scale = float(unit.group(1)) if unit else 1.0
+    except ValueError:
+        scale = 1.0
+    rotation = _TO_Z_UP[up.group(1)] if up else np.eye(3)
+    return scale * vertices @ rotation.T
 
 
 def _is_binary_stl(head: bytes, size: int) -> bool:

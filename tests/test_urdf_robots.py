@@ -26,6 +26,7 @@ from compare.harness import simulate
 from hqp import HQPController
 from scenarios.errors import CrossWBCError, InvalidInput, ScenarioError, UnknownFrame
 from scenarios.feet import inscribed_rectangle
+from scenarios.meshes import read_mesh
 from scenarios.mjcf import FLOOR_BIT
 from scenarios.robot_files import robots_dir
 from scenarios.scenario import load_scenario, parse_scenario
@@ -265,13 +266,45 @@ def test_collada_robots_get_soles_and_a_mujoco_twin(path):
     robot = sc.load_robot(urdf=robots_dir() / path)
     assert [f.frame for f in robot.feet] == ["l_sole", "r_sole"]
     for sole in robot.soles.values():
-        assert np.ptp(sole.x) > 0.05 and np.ptp(sole.y) > 0.05  # a foot's sole, not a sliver
+        # A foot's sole, longer forward (x) than across: COLLADA's Y-up meshes (iCub's) are
+        # turned upright, or the foot would lie on its side.
+        assert np.ptp(sole.x) > 1.5 * np.ptp(sole.y) > 0.07
         assert abs(sole.z) < 0.002  # the URDF's sole frame is on the sole
     m = robot.mj_model  # the meshes reached MuJoCo as STL copies
     assert m.nmesh > 10
     assert sum(_floor_geoms(robot).values()) == 8
     _twin_agrees(robot)  # with the inertias MuJoCo refused made valid in both models
     assert robot.adjusted_inertias
+
+
+COLLADA = """<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="centimeter" meter="0.01"/><up_axis>UP</up_axis></asset>
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="a" count="9">1 2 3 4 5 6 7 8 10</float_array>
+      <technique_common><accessor source="#a" count="3" stride="3"><param name="X" type="float"/>
+      <param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common>
+    </source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node id="n"><instance_geometry url="#g"/></node>
+  </visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>
+"""
+
+
+@pytest.mark.parametrize(
+    ("up", "first"),
+    [("Z_UP", (0.01, 0.02, 0.03)), ("Y_UP", (0.01, -0.03, 0.02)), ("X_UP", (-0.02, -0.03, 0.01))],
+)
+def test_collada_units_and_up_axis_are_applied(tmp_path, up, first):
+    path = tmp_path / f"{up}.dae"
+    path.write_text(COLLADA.replace("UP</up_axis>", f"{up}</up_axis>"))
+    vertices, triangles = read_mesh(str(path))
+    np.testing.assert_allclose(vertices[0], first, atol=1e-12)  # metres, z up
+    assert triangles.tolist() == [[0, 1, 2]]
 
 
 # -- the sole rectangle -------------------------------------------------------------------------
