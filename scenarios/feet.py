@@ -20,7 +20,9 @@ Which frame a foot's sole is in (:func:`contact_frame`): the frame named for it 
 points up in the neutral pose (within :data:`UPRIGHT_TOLERANCE`); else, of the link frames on
 the foot whose z points up, the one whose origin is nearest the sole plane (of equally near
 ones, a frame whose name says "sole", then the first); else a frame added to the model,
-``<link>_sole``, aligned with the world in the neutral pose at the sole's centre.
+``<link>_sole``, aligned with the world in the neutral pose at the sole's centre. A point foot
+(its lowest points spanning less than :data:`MIN_SOLE_SIDE`) is placed the same way in the
+standing pose instead: a ball touches the floor where it is lowest as the robot stands.
 """
 
 from __future__ import annotations
@@ -37,7 +39,9 @@ from .errors import CrossWBCError, InvalidParameter, is_number
 SOLE_TOLERANCE = 0.003  # m: collision points this close to the lowest one form the sole
 FOOT_BAND = 0.02  # m: a chain whose lowest point is this close to the robot's lowest is a leg
 UPRIGHT_TOLERANCE = 0.01  # rad: a frame whose z axis is this close to vertical points up
-MIN_SOLE_SIDE = 0.005  # m: a sole narrower than this on either axis is a point foot
+MIN_SOLE_SIDE = (
+    0.02  # m: a sole narrower than this on either axis is a point foot (a ball, a stud, an edge)
+)
 FLAT_TOLERANCE = np.radians(1.0)  # rad: a standing pose tilts no sole more than this
 
 

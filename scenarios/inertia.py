@@ -1,13 +1,13 @@
 """Link inertias that both models accept.
 
 pinocchio takes any inertia a URDF gives; MuJoCo refuses a link whose rotational inertia (about
-its centre of mass) has a principal moment that is not positive or that breaks the triangle
-inequality ``A + B >= C`` of a rigid body. Such a link, when it has mass, gets a valid inertia
-in the URDF text both models then read, so that they stay one model: principal axes kept, each
-principal moment at least that of a solid sphere of the link's mass and :data:`MIN_RADIUS`
-(when it was not positive), then the two smaller raised by equal amounts until they sum to the
-largest. Valid inertias are left as they are, and so are links on fixed joints, which MuJoCo
-merges into their parent before checking.
+its centre of mass) breaks the triangle inequality ``A + B >= C`` of a rigid body's principal
+moments, or has a moment that is not positive on a moving link (or in a full, non-diagonal
+inertia). Such a link, when it has mass, gets a valid inertia in the URDF text both models then
+read, so that they stay one model: principal axes kept, each principal moment at least that of
+a solid sphere of the link's mass and :data:`MIN_RADIUS` where it must be positive, then the
+two smaller raised by equal amounts until they sum to the largest. Valid inertias are left as
+they are (a point mass on a fixed joint is valid).
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ def valid_inertias(urdf_text: str) -> tuple[str, tuple[str, ...]]:
     """``(URDF text, names of the links whose inertia was replaced)``: the text unchanged
     when every inertia is valid."""
     root = ET.fromstring(urdf_text)
-    # MuJoCo merges a link on a fixed joint into its parent (fusestatic) and checks the merged
-    # body; it checks a full (non-diagonal) inertia of any link as it reads it.
+    # A link on a fixed joint is merged into its parent (fusestatic): it may be a point mass
+    # (zero inertia) unless its inertia is a full (non-diagonal) one, which MuJoCo checks as it
+    # reads it.
     fixed = {
         child.get("link")
         for joint in root.findall("joint")
@@ -46,11 +47,10 @@ def valid_inertias(urdf_text: str) -> tuple[str, tuple[str, ...]]:
             values = [float(element.get(k, "0")) for k in _KEYS]
         except ValueError:
             continue  # pinocchio reports the malformed number
-        moving = link.get("name") not in fixed
-        full = any(values[k] != 0.0 for k in (1, 2, 4))
-        if not m > 0 or not (moving or full):
+        if not m > 0:
             continue
-        valid = nearest_valid(_matrix(values), m, triangle=moving)
+        positive = link.get("name") not in fixed or any(values[k] != 0.0 for k in (1, 2, 4))
+        valid = nearest_valid(_matrix(values), m, positive=positive)
         if valid is None:
             continue
         for key, (i, j) in zip(
@@ -64,16 +64,16 @@ def valid_inertias(urdf_text: str) -> tuple[str, tuple[str, ...]]:
     return ET.tostring(root, encoding="unicode"), tuple(changed)
 
 
-def nearest_valid(inertia: np.ndarray, mass: float, *, triangle: bool = True) -> np.ndarray | None:
-    """The valid inertia nearest ``inertia`` (module docstring), or None when it is valid
-    (positive principal moments, and ``A + B >= C`` when ``triangle``)."""
+def nearest_valid(inertia: np.ndarray, mass: float, *, positive: bool = True) -> np.ndarray | None:
+    """The valid inertia nearest ``inertia`` (module docstring), or None when it is valid:
+    ``A + B >= C``, and every principal moment positive when ``positive``."""
     moments, axes = np.linalg.eigh(inertia)
-    if moments[0] > 0 and (not triangle or moments[0] + moments[1] >= moments[2]):
+    if (moments[0] > 0 or not positive) and moments[0] + moments[1] >= moments[2]:
         return None
-    fixed = np.maximum(moments, 0.4 * mass * MIN_RADIUS**2)
+    fixed = np.maximum(moments, 0.4 * mass * MIN_RADIUS**2) if positive else moments.copy()
     # A relative margin keeps A + B >= C true once the matrix is rebuilt and read back.
     deficit = fixed[2] * (1 + 1e-9) - fixed[0] - fixed[1]
-    if triangle and deficit > 0:
+    if deficit > 0:
         fixed[:2] += 0.5 * deficit
     return axes @ np.diag(fixed) @ axes.T
 

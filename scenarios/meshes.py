@@ -3,9 +3,9 @@
 STL files (binary or ASCII) are read here; other formats (COLLADA ``.dae``, OBJ...) with coal
 (pinocchio's collision library, through assimp), COLLADA's ``<unit>`` and ``<up_axis>`` then
 applied as its specification says (coal leaves them out: iCub's Y-up meshes would lie on their
-side). MuJoCo's own decoders read binary STL, OBJ and MSH only: other meshes reach it as binary
-STL copies of what was read here (in memory, as MuJoCo assets), so that the soles and MuJoCo
-see the same geometry.
+side). MuJoCo's own decoders read binary STL (of at most 200 000 triangles), OBJ and MSH only:
+other meshes reach it as binary STL (or, larger, OBJ) copies of what was read here (in memory,
+as MuJoCo assets), so that the soles and MuJoCo see the same geometry.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 from .errors import RobotFilesNotFound
 
 MUJOCO_FORMATS = (".stl", ".obj", ".msh")  # suffixes MuJoCo decodes (STL: binary only)
+MAX_STL_FACES = 200_000  # MuJoCo's STL decoder refuses more triangles
 # A binary STL triangle: normal, three vertices (float32), attribute byte count.
 _STL_RECORD = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
 
@@ -104,7 +105,8 @@ def _is_binary_stl(head: bytes, size: int) -> bool:
 
 
 def mujoco_reads(path: str) -> bool:
-    """Whether MuJoCo's own decoders read this mesh file (binary STL, OBJ, MSH)."""
+    """Whether MuJoCo's own decoders read this mesh file (binary STL of at most
+    :data:`MAX_STL_FACES` triangles, OBJ, MSH)."""
     suffix = Path(path).suffix.lower()
     if suffix not in MUJOCO_FORMATS:
         return False
@@ -116,12 +118,17 @@ def mujoco_reads(path: str) -> bool:
             head = f.read(84)
     except OSError:
         return True  # MuJoCo reports the missing file itself
-    return _is_binary_stl(head, size)
+    return _is_binary_stl(head, size) and struct.unpack("<I", head[80:84])[0] <= MAX_STL_FACES
 
 
-def binary_stl(path: str) -> bytes:
-    """The mesh at ``path`` as binary STL bytes (vertices as read, in the file's frame)."""
+def mujoco_copy(path: str) -> tuple[str, bytes]:
+    """The mesh at ``path`` as a file MuJoCo decodes: ``(suffix, bytes)``, a binary STL, or an
+    OBJ past the STL decoder's :data:`MAX_STL_FACES` triangles (vertices as read here)."""
     vertices, triangles = read_mesh(path)
-    records = np.zeros(len(triangles), dtype=_STL_RECORD)
-    records["v"] = vertices[triangles]
-    return bytes(80) + struct.pack("<I", len(triangles)) + records.tobytes()
+    if len(triangles) <= MAX_STL_FACES:
+        records = np.zeros(len(triangles), dtype=_STL_RECORD)
+        records["v"] = vertices[triangles]
+        return ".stl", bytes(80) + struct.pack("<I", len(triangles)) + records.tobytes()
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in triangles]
+    return ".obj", ("\n".join(lines) + "\n").encode()

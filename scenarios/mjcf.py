@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import CrossWBCError
-from .meshes import binary_stl, mujoco_reads
+from .meshes import mujoco_copy, mujoco_reads
 
 if TYPE_CHECKING:
     import mujoco
@@ -42,12 +42,14 @@ MUJOCO_COMPILER = (
 
 @dataclass(frozen=True)
 class FootGeoms:
-    """Where a foot's floor contacts are: the body, and either its own URDF sphere geoms
-    (``own_spheres``) or spheres to add at ``add_corners`` (body frame, m)."""
+    """Where a foot's floor contacts are: the body, and either the URDF sphere geoms of its
+    links (``own_spheres``; ``links``: the body's link and those fixed to it, which MuJoCo
+    merges into it) or spheres to add at ``add_corners`` (body frame, m)."""
 
     body: str
     add_corners: tuple[tuple[float, float, float], ...] = ()
     own_spheres: bool = False
+    links: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,8 @@ def inject_mujoco_compiler(urdf_text: str) -> str:
 
 def readable_meshes(urdf_text: str) -> tuple[str, dict[str, bytes]]:
     """The URDF with every mesh MuJoCo cannot decode (COLLADA, ASCII STL...) replaced by a
-    binary STL copy (:mod:`scenarios.meshes`), and those copies as MuJoCo assets."""
+    copy it decodes (:func:`scenarios.meshes.mujoco_copy`), and those copies as MuJoCo
+    assets."""
     assets: dict[str, bytes] = {}
     names: dict[str, str] = {}
 
@@ -79,8 +82,9 @@ def readable_meshes(urdf_text: str) -> tuple[str, dict[str, bytes]]:
         if mujoco_reads(path):
             return match.group(0)
         if path not in names:
-            names[path] = f"crosswbc_mesh_{len(names)}.stl"
-            assets[names[path]] = binary_stl(path)
+            suffix, data = mujoco_copy(path)
+            names[path] = f"crosswbc_mesh_{len(names)}{suffix}"
+            assets[names[path]] = data
         return f"{match.group(1)}{names[path]}{match.group(3)}"
 
     return re.sub(r'(<mesh\b[^>]*?filename=")([^"]+)(")', repl, urdf_text), assets
@@ -137,12 +141,12 @@ def build_spec(
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 
-    foot_bodies = {f.body for f in feet if f.own_spheres}
+    foot_links = {link for f in feet if f.own_spheres for link in (f.body, *f.links)}
     for geom in spec.geoms:
         geom.contype = 0
         geom.conaffinity = OBSTACLE_BIT
         parent = geom.parent
-        if parent.name in foot_bodies and geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+        if parent.name in foot_links and geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
             geom.contype = FLOOR_BIT
             geom.friction = [friction, 0.005, 0.0001]
             geom.condim = 3

@@ -346,7 +346,8 @@ def load_robot(
         robot_feet = feet_from_soles(model, declared, geometry)
     else:
         geometry = body_geometry(model, link_geometry(text, path.parent))
-        robot_feet = feet_from_geometry(model, geometry, _check_names(feet, "feet"))
+        stand = np.concatenate([pin.neutral(model)[:7], named["stand"]])
+        robot_feet = feet_from_geometry(model, geometry, _check_names(feet, "feet"), stand)
     _check_standing(model, robot_feet, named["stand"])
 
     idx_q = [model.idx_qs[i] for i in range(2, model.njoints)]
@@ -539,7 +540,9 @@ def _check_names(names: object, key: str) -> tuple[str, ...] | None:
 def _links_on(model: pin.Model, frames: Sequence[str]) -> set[str]:
     """The links carried by the joints that carry ``frames``."""
     joints = {model.frames[model.getFrameId(f)].parentJoint for f in frames}
-    return {f.name for f in model.frames if f.parentJoint in joints}
+    return {
+        f.name for f in model.frames if f.parentJoint in joints and f.type == pin.FrameType.BODY
+    }
 
 
 def _check_standing(model: pin.Model, feet: Sequence[Foot], stand: np.ndarray) -> None:
@@ -558,7 +561,8 @@ def _floor_geoms(model: pin.Model, foot: Foot) -> FootGeoms:
     spheres at the sole corners (the contact point), in the MuJoCo body (= the parent joint's
     frame after fusing)."""
     if foot.own_spheres:
-        return FootGeoms(body=foot.body, own_spheres=True)
+        links = tuple(sorted(_links_on(model, [foot.frame]) - {foot.body}))
+        return FootGeoms(body=foot.body, own_spheres=True, links=links)
     frame = model.frames[model.getFrameId(foot.frame)]
     if foot.sole is not None:
         s = foot.sole

@@ -63,43 +63,110 @@ def feet_from_soles(
 
 
 def feet_from_geometry(
-    model: pin.Model, geometry: Mapping[int, PointSet], names: Sequence[str] | None = None
+    model: pin.Model,
+    geometry: Mapping[int, PointSet],
+    names: Sequence[str] | None = None,
+    standing: np.ndarray | None = None,
 ) -> tuple[Foot, ...]:
     """Feet found from the collision geometry: the links carrying the frames ``names``, or the
-    detected ones (:func:`scenarios.feet.detect_feet`) when ``names`` is None. Adds a sole
-    frame to ``model`` for a foot without an upward frame (:mod:`scenarios.feet`)."""
+    detected ones (:func:`scenarios.feet.detect_feet`) when ``names`` is None, with their
+    soles from the neutral pose (:mod:`scenarios.feet`). A point foot touches the floor where
+    it is lowest in the ``standing`` configuration (default neutral), with a contact frame
+    whose z axis points up there. Adds a sole frame to ``model`` for a foot without an upward
+    frame."""
+    neutral = _placements(model, neutral_configuration(model))
+    lowest = _lowest(neutral, geometry)
+    if names is None:
+        wanted = [(j, None) for j in detect_feet(list(model.parents), lowest)]
+    else:
+        wanted = [_named_foot(model, name, lowest) for name in names]
+        repeated = [j for i, (j, _) in enumerate(wanted) if j in [w[0] for w in wanted[:i]]]
+        if repeated:
+            raise CrossWBCError(
+                f"feet: two frames on the link {body_link(model, repeated[0])!r}; name each foot once"
+            ).at("feet")
+    stand = neutral if standing is None else _placements(model, standing)
+    feet = []
+    for joint, named in wanted:
+        plan = _plan(model, neutral, joint, named, geometry[joint], lowest[joint])
+        if plan[2] is None and stand is not neutral:  # a point foot: where it stands
+            plan = _plan(
+                model, stand, joint, named, geometry[joint], _lowest(stand, geometry)[joint]
+            )
+        feet.append(_foot(model, joint, *plan))
+    return tuple(feet)
+
+
+def _placements(model: pin.Model, q: np.ndarray) -> pin.Data:
     data = model.createData()
-    pin.framesForwardKinematics(model, data, neutral_configuration(model))
+    pin.framesForwardKinematics(model, data, q)
+    return data
+
+
+def _lowest(data: pin.Data, geometry: Mapping[int, PointSet]) -> dict[int, float]:
+    """The height of each moving body's lowest collision point (m)."""
     up = np.array([0.0, 0.0, 1.0])
-    lowest = {
+    return {
         joint: float(
             points.moved(data.oMi[joint].rotation, data.oMi[joint].translation).heights(up).min()
         )
         for joint, points in geometry.items()
         if joint > 1
     }
-    if names is None:
-        wanted = [(j, None) for j in detect_feet(list(model.parents), lowest)]
-    else:
-        wanted = [_named_foot(model, name, lowest) for name in names]
-    feet = []
-    for joint, named in wanted:
-        frame = _contact_frame(model, data, joint, named, lowest[joint])
-        if frame is None:
-            feet.append(_add_sole_frame(model, data, joint, geometry[joint]))
-            continue
+
+
+def _plan(
+    model: pin.Model,
+    data: pin.Data,
+    joint: int,
+    named: str | None,
+    geometry: PointSet,
+    plane: float,
+) -> tuple[str, pin.SE3 | None, Sole | None, tuple[float, float, float] | None, bool]:
+    """``(frame, placement of a frame to add or None, sole, contact point, own spheres)`` of a
+    foot at the placements ``data``."""
+    frame = _contact_frame(model, data, joint, named, plane)
+    if frame is not None:
         placement = model.frames[model.getFrameId(frame)].placement
-        sole, point, own = sole_from_geometry(frame, _in_frame(geometry[joint], placement))
-        feet.append(
-            Foot(
-                frame,
-                body_link(model, joint),
-                sole,
-                point=None if sole is not None else tuple(float(c) for c in point),
-                own_spheres=own,
-            )
-        )
-    return tuple(feet)
+        sole, point, own = sole_from_geometry(frame, _in_frame(geometry, placement))
+        return frame, None, sole, None if sole is not None else _point(point), own
+    # A frame <link>_sole, world-aligned here, at the centre of the sole (or the contact point).
+    name = f"{body_link(model, joint)}_sole"
+    rotation = data.oMi[joint].rotation.T
+    sole, point, own = sole_from_geometry(name, _in_frame(geometry, pin.SE3(rotation, np.zeros(3))))
+    if sole is None:
+        return name, pin.SE3(rotation, rotation @ point), None, (0.0, 0.0, 0.0), own
+    origin = np.array([np.mean(sole.x), np.mean(sole.y), sole.z])
+    half_x, half_y = 0.5 * (sole.x[1] - sole.x[0]), 0.5 * (sole.y[1] - sole.y[0])
+    local = Sole(name, (-half_x, half_x), (-half_y, half_y), 0.0)
+    return name, pin.SE3(rotation, rotation @ origin), local, None, own
+
+
+def _foot(
+    model: pin.Model,
+    joint: int,
+    frame: str,
+    added: pin.SE3 | None,
+    sole: Sole | None,
+    point: tuple[float, float, float] | None,
+    own: bool,
+) -> Foot:
+    """The foot of a plan, its frame added to ``model`` when the plan adds one."""
+    link = body_link(model, joint)
+    if added is not None:
+        if model.existFrame(frame):
+            raise CrossWBCError(
+                f"foot {link!r}: no frame on it points up, and {frame!r} exists; name a foot "
+                "frame whose z axis points up, or declare the sole (soles = [{ frame, x, y, z }])"
+            ).at("feet")
+        parent = model.getFrameId(link, pin.FrameType.BODY)
+        model.addFrame(pin.Frame(frame, joint, parent, added, pin.FrameType.OP_FRAME))
+    return Foot(frame, link, sole, point=point, own_spheres=own)
+
+
+def _point(point: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (float(c) for c in point)
+    return x, y, z
 
 
 def _named_foot(model: pin.Model, name: str, lowest: Mapping[int, float]) -> tuple[int, str]:
@@ -137,31 +204,6 @@ def _contact_frame(
             gap = abs(float(data.oMf[i].translation[2]) - plane)
             ranked.append((round(gap, 9), "sole" not in frame.name.lower(), i, frame.name))
     return min(ranked)[3] if ranked else None
-
-
-def _add_sole_frame(model: pin.Model, data: pin.Data, joint: int, geometry: PointSet) -> Foot:
-    """A frame ``<link>_sole`` on the foot, world-aligned in the neutral pose, at the centre
-    of its sole (or its contact point); the foot's sole in it."""
-    link = body_link(model, joint)
-    name = f"{link}_sole"
-    if model.existFrame(name):
-        raise CrossWBCError(
-            f"foot {link!r}: no frame on it points up, and {name!r} exists; name a foot frame "
-            "whose z axis points up, or declare the sole (soles = [{ frame, x, y, z }])"
-        ).at("feet")
-    rotation = data.oMi[joint].rotation.T  # world-aligned in the neutral pose
-    aligned = pin.SE3(rotation, np.zeros(3))
-    sole, point, own = sole_from_geometry(name, _in_frame(geometry, aligned))
-    if sole is None:
-        origin, local = point, None
-    else:
-        origin = np.array([np.mean(sole.x), np.mean(sole.y), sole.z])
-        half_x, half_y = 0.5 * (sole.x[1] - sole.x[0]), 0.5 * (sole.y[1] - sole.y[0])
-        local = Sole(name, (-half_x, half_x), (-half_y, half_y), 0.0)
-    placement = pin.SE3(rotation, rotation @ origin)
-    parent = model.getFrameId(link, pin.FrameType.BODY)
-    model.addFrame(pin.Frame(name, joint, parent, placement, pin.FrameType.OP_FRAME))
-    return Foot(name, link, local, point=None if local else (0.0, 0.0, 0.0), own_spheres=own)
 
 
 def _in_frame(points: PointSet, placement: pin.SE3) -> PointSet:

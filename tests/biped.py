@@ -69,6 +69,12 @@ def foot_collision(kind: str) -> str:
             f'<collision><origin xyz="0 0 {z}"/><geometry><cylinder radius="{0.5 * width}" '
             f'length="{thick}"/></geometry></collision>'
         )
+    if kind == "ball":  # a point foot: one sphere under the ankle
+        r = 0.03
+        return (
+            f'<collision><origin xyz="0 0 {z - 0.5 * thick + r}"/>'
+            f'<geometry><sphere radius="{r}"/></geometry></collision>'
+        )
     if kind == "mesh":  # the box as an ASCII STL next to the URDF (MuJoCo reads binary only)
         return (
             f'<collision><origin xyz="0 0 {z}"/><geometry>'
@@ -77,7 +83,7 @@ def foot_collision(kind: str) -> str:
     raise ValueError(kind)
 
 
-FEET = ("box", "spheres", "cylinder", "mesh")
+FEET = ("box", "spheres", "cylinder", "mesh")  # flat feet; "ball" is a point foot
 
 
 def write_box_stl(path: Path, size: tuple[float, float, float]) -> None:

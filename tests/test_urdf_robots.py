@@ -208,6 +208,19 @@ def test_a_foot_without_an_upward_frame_gets_one(tmp_path):
     assert _floor_geoms(robot) == {"l_foot": 4, "r_foot": 4}
 
 
+def test_a_ball_foot_is_a_point_foot(tmp_path):
+    robot = _biped("ball", folder=str(tmp_path))
+    assert robot.soles == {}
+    for foot in robot.feet:
+        assert foot.sole is None and foot.own_spheres
+        np.testing.assert_allclose(foot.point, [0, 0, -FOOT_DROP - FOOT[2] / 2], atol=1e-12)
+    assert abs(_lowest_contact(robot, robot.standing_configuration())[0]) < 1e-12
+    assert _floor_geoms(robot) == {"l_foot": 1, "r_foot": 1}  # the URDF's ball
+    sc.PointContact("l_foot").bind(robot)
+    with pytest.raises(CrossWBCError, match="or make it a point contact"):
+        sc.SurfaceContact("l_foot").bind(robot)
+
+
 def test_declared_soles_and_named_feet(tmp_path):
     path = _biped("spheres", folder=str(tmp_path)).urdf_path
     soles = [
@@ -313,7 +326,7 @@ def test_the_sole_is_the_largest_rectangle_inside_the_contact_points():
     grid = np.linspace(0.0, 1.0, 15)
     lo, hi = np.triu_indices(len(grid), 1)  # every (min, max) pair of grid values
     for _ in range(20):
-        xy = rng.normal(size=(int(rng.integers(4, 30)), 2)) * [0.1, 0.04]
+        xy = rng.normal(size=(int(rng.integers(4, 30)), 2)) * [0.2, 0.1]
         (x0, x1), (y0, y1) = inscribed_rectangle(xy)
         hull = ConvexHull(xy)
         A, b = hull.equations[:, :2], hull.equations[:, 2]
@@ -578,6 +591,24 @@ ROBOT_TABLES = {
         ["l_sole", "r_sole"],
     ),
 }
+
+
+@pytest.mark.slow
+def test_a_quadruped_with_ball_feet_stands_on_point_contacts(tmp_path):
+    # Solo-12 (example-robot-data): its feet are mesh balls, so point feet; four point contacts.
+    robot = sc.load_robot(urdf=robots_dir() / "solo_description/robots/solo12.urdf")
+    assert all(f.sole is None for f in robot.feet) and len(robot.feet) == 4
+    text = BIPED_FILE.replace(
+        f'urdf = "biped_box.urdf"\nstanding = {STAND_TABLE}', f'urdf = "{robot.urdf_path}"'
+    )
+    contacts = "".join(f'[[contacts]]\nframe = "{f.frame}"\nkind = "point"\n\n' for f in robot.feet)
+    text = re.sub(r'(\[\[contacts\]\]\nframe = "[lr]_foot"\n\n)+', contacts, text)
+    path = tmp_path / "solo.toml"
+    path.write_text(text)
+    measured = _stand(path, 2.0)
+    for driver, m in measured.items():
+        assert m["tilt"] < 1.0 and m["dz"] < 3e-3, (driver, m)
+        assert abs(m["force"] - 1.0) < 5e-3, (driver, m)
 
 
 @pytest.mark.slow
