@@ -1,9 +1,11 @@
-"""Built-in robot descriptions: which URDF, which base link, rotor armatures, soles and poses.
+"""Built-in robot descriptions: which URDF, rotor armatures, soles and poses.
 
 G1 armatures are Unitree's published rotor inertias reflected through the gear ratio (kg·m²),
 as used by public G1 MuJoCo models; the URDF has none. Talos has no published values here, so
 its armature is zero. Soles are rectangles in the contact frame's x-y plane at height ``z``
-(m, in that frame); G1's span the four 5 mm collision spheres of each ``*_ankle_roll_link``.
+(m, in that frame); G1's span the four 5 mm collision spheres of each ``*_ankle_roll_link``
+(what :mod:`scenarios.feet` finds from them too); Talos's are set by hand in its sole frames
+(its foot meshes give x [-0.106, 0.095], y [-0.060, 0.059]) and get corner spheres in MuJoCo.
 """
 
 from __future__ import annotations
@@ -18,8 +20,7 @@ class RobotSpec:
     """What crosswbc knows of a robot beyond its URDF (see docs/scenarios.md, "Robots")."""
 
     name: str
-    urdf: str  # relative to example-robot-data's robots folder
-    base_link: str
+    urdf: str  # relative to example-robot-data's robots folder (the base is its root link)
     soles: tuple[Sole, ...]
     armature: tuple[tuple[str, float], ...] = ()  # (joint-name substring, kg m^2), first match
     poses: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -56,7 +57,6 @@ _G1_CROUCH = {
 G1 = RobotSpec(
     name="g1",
     urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
-    base_link="pelvis",
     soles=(
         Sole("left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
         Sole("right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
@@ -98,7 +98,6 @@ _TALOS_CROUCH = {
 TALOS = RobotSpec(
     name="talos",
     urdf="talos_data/robots/talos_reduced.urdf",
-    base_link="base_link",
     soles=_TALOS_SOLES,
     poses={"crouch": _TALOS_CROUCH},
     srdf="talos_data/srdf/talos.srdf",
@@ -108,7 +107,6 @@ TALOS = RobotSpec(
 TALOS_FULL = RobotSpec(
     name="talos_full",
     urdf="talos_data/robots/talos_full_v2.urdf",
-    base_link="base_link",
     soles=_TALOS_SOLES,
     poses={"crouch": _TALOS_CROUCH},
     srdf="talos_data/srdf/talos.srdf",

@@ -33,7 +33,13 @@ from .errors import (
 from .feet import Foot, Sole, check_flat
 from .inertia import valid_inertias
 from .mjcf import FOOT_RADIUS, FootGeoms, Obstacle, build_spec, one_line
-from .robot_feet import body_geometry, body_link, feet_from_geometry, feet_from_soles
+from .robot_feet import (
+    body_geometry,
+    body_link,
+    feet_from_geometry,
+    feet_from_soles,
+    neutral_configuration,
+)
 from .robot_files import resolve_packages, robots_dir
 
 if TYPE_CHECKING:
@@ -339,16 +345,7 @@ def load_robot(
     declared = _check_soles(soles) if soles is not None else None
     if declared is None and feet is None and spec is not None:
         declared = spec.soles
-    if declared is not None:
-        # Only the sole links' spheres matter (scenarios.feet.covers): no other mesh is read.
-        on_feet = _links_on(model, [s.frame for s in declared if model.existFrame(s.frame)])
-        geometry = body_geometry(model, link_geometry(text, path.parent, on_feet))
-        robot_feet = feet_from_soles(model, declared, geometry)
-    else:
-        geometry = body_geometry(model, link_geometry(text, path.parent))
-        stand = np.concatenate([pin.neutral(model)[:7], named["stand"]])
-        robot_feet = feet_from_geometry(model, geometry, _check_names(feet, "feet"), stand)
-    _check_standing(model, robot_feet, named["stand"])
+    robot_feet = _feet(model, text, path, declared, _check_names(feet, "feet"), named["stand"])
 
     idx_q = [model.idx_qs[i] for i in range(2, model.njoints)]
     idx_v = [model.idx_vs[i] for i in range(2, model.njoints)]
@@ -369,6 +366,29 @@ def load_robot(
         foot_geoms=tuple(_floor_geoms(model, foot) for foot in robot_feet),
         adjusted_inertias=adjusted,
     )
+
+
+def _feet(
+    model: pin.Model,
+    text: str,
+    path: Path,
+    soles: Sequence[Sole] | None,
+    names: Sequence[str] | None,
+    stand: np.ndarray,
+) -> tuple[Foot, ...]:
+    """The robot's feet: from declared soles, else from the collision geometry (of the links
+    carrying the frames ``names``, or detected); every sole level in the "stand" pose."""
+    if soles is not None:
+        # Only the sole links' spheres matter (scenarios.feet.covers): no other mesh is read.
+        on_feet = _links_on(model, [s.frame for s in soles if model.existFrame(s.frame)])
+        geometry = body_geometry(model, link_geometry(text, path.parent, on_feet))
+        feet = feet_from_soles(model, soles, geometry)
+    else:
+        geometry = body_geometry(model, link_geometry(text, path.parent))
+        standing = np.concatenate([pin.neutral(model)[:7], stand])
+        feet = feet_from_geometry(model, geometry, names, standing)
+    _check_standing(model, feet, stand)
+    return feet
 
 
 def _build_model(text: str, path: Path) -> pin.Model:
@@ -445,7 +465,7 @@ def _poses(
     ``standing``, else the built-in's, else the neutral pose), then ``poses``."""
     idx_q = [model.idx_qs[i] for i in range(2, model.njoints)]
     lo, hi = model.lowerPositionLimit[idx_q], model.upperPositionLimit[idx_q]
-    neutral = np.clip(np.zeros(len(joint_names)), lo, hi)
+    neutral = neutral_configuration(model)[7:]
     named = {"zero": np.zeros(len(joint_names))}
     if spec is not None and spec.srdf is not None:
         named.update(_srdf_poses(robots_dir() / spec.srdf, joint_names, neutral))
