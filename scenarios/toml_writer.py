@@ -79,7 +79,7 @@ def scenario_table(scenario: Scenario) -> Table:
     table: Table = {
         "name": s.name,
         "description": s.description,
-        "robot": s.robot_spec if isinstance(s.robot_spec, str) else dict(s.robot_spec),
+        "robot": s.robot_spec if isinstance(s.robot_spec, str) else robot_table(s.robot_spec),
         "duration": s.duration,
         "dt": s.dt,
         "decimation": s.decimation,
@@ -178,6 +178,19 @@ def robot_spec(robot: Robot) -> str | dict[str, str]:
     if spec is not None and robot.urdf_path == robots_dir() / spec.urdf:
         return robot.name
     return {"urdf": str(robot.urdf_path), "base_link": robot.base_link}
+
+
+def robot_table(spec: Mapping[str, Any]) -> Table:
+    """The ``[robot]`` table of a URDF robot's parsed keys (``load_robot`` arguments): its
+    declared soles as ``{ frame, x, y, z }`` tables, paths as strings."""
+    out: Table = {}
+    for key, value in spec.items():
+        if key == "soles":
+            value = [{"frame": s.frame, "x": list(s.x), "y": list(s.y), "z": s.z} for s in value]
+        elif isinstance(value, os.PathLike):
+            value = os.fspath(value)
+        out[key] = value
+    return out
 
 
 def _initial_pose(pose: str | Mapping[str, float]) -> str | Table:

@@ -420,6 +420,35 @@ def test_a_file_declares_the_robot_its_soles_and_its_standing_pose(tmp_path):
     assert robot.pose("crouch")[robot.joint_index("r_knee")] == STAND["r_knee"]
 
 
+def test_a_declared_robot_table_is_written_back_to_the_same_robot(tmp_path):
+    """``Scenario.to_toml`` writes the ``[robot]`` keys the parser read (declared soles,
+    an SRDF state, armature, poses), so the file it writes loads the same robot."""
+    (tmp_path / "biped.srdf").write_text(
+        '<robot name="biped"><group_state name="bent" group="all">'
+        + "".join(f'<joint name="{j}" value="{v}"/>' for j, v in STAND.items())
+        + "</group_state></robot>"
+    )
+    table = (
+        '[robot]\nurdf = "biped_box.urdf"\nsrdf = "biped.srdf"\nstanding = "bent"\n'
+        'soles = [{ frame = "l_foot", x = [-0.08, 0.08], y = [-0.04, 0.04], z = -0.055 },'
+        ' { frame = "r_foot", x = [-0.07, 0.09], y = [-0.04, 0.03], z = -0.055 }]\n'
+        "armature = { l_knee = 0.01 }\nposes = { crouch = { l_knee = 1.2 } }\n"
+    )
+    text = BIPED_FILE.replace(
+        f'[robot]\nurdf = "biped_box.urdf"\nstanding = {STAND_TABLE}\n', table
+    )
+    first = load_scenario(_biped_file(tmp_path, text))
+    copy = tmp_path / "copy" / "written.toml"
+    copy.parent.mkdir()
+    copy.write_text(first.to_toml())
+    again = load_scenario(copy)
+    assert again.robot_spec == first.robot_spec
+    a, b = first.load_robot(), again.load_robot()
+    assert a.soles == b.soles and a.armature == b.armature
+    np.testing.assert_array_equal(a.pose("crouch"), b.pose("crouch"))
+    np.testing.assert_array_equal(first.initial_state(a).q, again.initial_state(b).q)
+
+
 ROBOT_LINE = f"standing = {STAND_TABLE}\n"
 BAD_ROBOT_TABLES = [  # (replacement of the standing line, key, words of the message)
     ('feet = ["l_fot", "r_foot"]\n', "robot.feet", "closest valid frames: l_foot, r_foot"),
