@@ -122,6 +122,7 @@ class RunSpec:
 
     @property
     def scenario_sha256(self) -> str:
+        """SHA-256 of the run's scenario text (``scenario_toml``), the row's file hash."""
         return hashlib.sha256(self.scenario_toml.encode()).hexdigest()
 
     def load(self) -> Scenario:

@@ -162,6 +162,7 @@ API_MODULES = (
     "compare.bench",
     "compare.yardstick",
     "compare.cli",
+    "compare.sweep",
 )
 
 
