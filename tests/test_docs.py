@@ -196,3 +196,33 @@ def test_every_scenario_figure_is_a_figure_of_the_dissertation():
 )
 def test_inline_code_must_name_what_exists(text, ok):
     assert (literals.problem(text, ROOT) is None) is ok
+
+
+# -- the API reference's checks ----------------------------------------------------------------
+def test_a_public_name_or_member_without_docstring_is_reported():
+    pytest.importorskip("sphinx")
+    from crosswbc_docs import api, resolve
+
+    class Documented:
+        """A class."""
+
+        def method(self):
+            """A method."""
+
+        @property
+        def prop(self):
+            return 1
+
+    class Bare:
+        def method(self):
+            """A method."""
+
+    assert api.undocumented("m.Documented", Documented) == ["m.Documented.prop"]
+    assert api.undocumented("m.Bare", Bare) == ["m.Bare"]
+    import scenarios
+
+    assert all(
+        not api.undocumented(f"scenarios.{n}", getattr(scenarios, n)) for n in scenarios.__all__
+    )
+    assert resolve.lookup("scenarios.stack.Stack") is scenarios.Stack
+    assert resolve.lookup("scenarios.stack.Stack.no_such_name") is resolve._MISSING
