@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from scenarios import compiled
 from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput, is_number
@@ -21,6 +22,7 @@ from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
 
+from . import kernels
 from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .layout import StepLayout, structure_key
 from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
@@ -63,8 +65,9 @@ class NullSpaceController:
 
     The stacked arrays of a step (level Jacobians, drifts, references, Js) are allocated once
     per stack structure (:class:`~analytic.layout.StepLayout`) and only refilled; everything
-    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`, compiled or
-    loaded from numba's cache on the first call).
+    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`): the first
+    controller of a process compiles them (an empty numba cache) or loads them from the cache,
+    so that no control step does (:func:`scenarios.compiled.warm_up`).
     """
 
     def __init__(
@@ -107,6 +110,12 @@ class NullSpaceController:
         self.last_solution: PrioritizedSolution | None = None
         self._layout: StepLayout | None = None
         self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
+        compiled.warm_up(
+            "analytic",
+            kernels.warm_up,
+            about_s=kernels.COMPILE_SECONDS,
+            kernel=kernels.support_kernel,
+        )
 
     def reset(self) -> None:
         """Forget the joint-lock hysteresis state (call when a new run starts)."""

@@ -1,4 +1,5 @@
-"""The compiled kernels of the analytic control step (numba, ``cache=True``).
+"""The compiled kernels of the analytic control step (numba, cached on disk:
+:func:`scenarios.compiled.njit`).
 
 Everything the step computes per state after the task evaluation runs here, with no
 per-operation Python dispatch: the support quantities of chapter 2 (:func:`support_kernel`,
@@ -31,7 +32,8 @@ would keep running the old code of the callee after an edit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from scenarios.compiled import njit
 
 # Safety factors of the certificates (dimensionless): the smallest kept eigenvalue must exceed
 # the threshold by KEEP_MARGIN, the dropped part must lie DROP_MARGIN below it, and the dropped
@@ -45,9 +47,11 @@ EPS = np.finfo(np.float64).eps
 # Reassociation and fused multiply-add let the loops vectorize; NaN/inf semantics are kept (no
 # "nnan"/"ninf"), so the finiteness checks stay valid.
 FASTMATH = {"reassoc", "contract"}
+# Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
+COMPILE_SECONDS = 20.0
 
 
-@njit(cache=True)
+@njit()
 def fro(X: np.ndarray) -> float:
     """Frobenius norm of a 1D or 2D array."""
     s = 0.0
@@ -56,7 +60,7 @@ def fro(X: np.ndarray) -> float:
     return np.sqrt(s)
 
 
-@njit(cache=True)
+@njit()
 def all_finite(X: np.ndarray) -> bool:
     """No NaN/inf in ``X`` (one pass)."""
     for x in X.ravel():  # noqa: SIM110 (a generator inside all() does not compile in numba)
@@ -65,7 +69,7 @@ def all_finite(X: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit()
 def symmetrize(M: np.ndarray) -> None:
     """M ← (M + Mᵀ)/2 in place."""
     m = M.shape[0]
@@ -76,7 +80,7 @@ def symmetrize(M: np.ndarray) -> None:
             M[j, i] = s
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(fastmath=FASTMATH)
 def cholesky(A: np.ndarray, L: np.ndarray) -> bool:
     """Lower Cholesky factor of symmetric ``A`` (lower triangle read) into ``L`` (upper part
     zeroed). False when a pivot is not positive (or not finite)."""
@@ -100,7 +104,7 @@ def cholesky(A: np.ndarray, L: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(fastmath=FASTMATH)
 def lower_inverse(L: np.ndarray) -> np.ndarray:
     """L⁻¹ of a lower-triangular matrix with positive diagonal (forward substitution by rows:
     row i of L⁻¹ is (e_i − Σ_{k<i} L[i,k] row_k(L⁻¹)) / L[i,i])."""
@@ -118,7 +122,7 @@ def lower_inverse(L: np.ndarray) -> np.ndarray:
     return X
 
 
-@njit(cache=True)
+@njit()
 def chol_inverse(L: np.ndarray) -> np.ndarray:
     """(L Lᵀ)⁻¹ = L⁻ᵀ L⁻¹ from the lower factor (symmetric by construction)."""
     Li = lower_inverse(L)
@@ -127,7 +131,7 @@ def chol_inverse(L: np.ndarray) -> np.ndarray:
     return X
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(fastmath=FASTMATH)
 def chol_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     """X with L Lᵀ X = B (B: m × k), by forward and back substitution on whole rows."""
     m, k = B.shape
@@ -151,7 +155,7 @@ def chol_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     return X
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(fastmath=FASTMATH)
 def pivoted_cholesky(M: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray, int, float]:
     """Pᵀ M P = L Lᵀ + R with complete (diagonal) pivoting, stopped when the largest remaining
     diagonal of the Schur complement R is ≤ ``tol`` (LAPACK ``dpstrf`` semantics).
@@ -199,7 +203,7 @@ def pivoted_cholesky(M: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray,
     return Lt, piv, r, np.sqrt(trailing)
 
 
-@njit(cache=True)
+@njit()
 def eigen_pinv(M: np.ndarray, scale: float, rank_tol: float) -> tuple[np.ndarray, int, float]:
     """Eigen pseudo-inverse of symmetric PSD ``M`` dropping eigenvalues ≤ rank_tol·scale
     (scale < 0: ‖M‖₂ itself). Returns (M⁺, rank, threshold); rank −1 if M is not finite."""
@@ -222,7 +226,7 @@ def eigen_pinv(M: np.ndarray, scale: float, rank_tol: float) -> tuple[np.ndarray
     return X, rank, threshold
 
 
-@njit(cache=True)
+@njit()
 def norm_bounds(M: np.ndarray) -> tuple[float, float]:
     """(lo, hi) with lo ≤ ‖M‖₂ ≤ hi for symmetric PSD ``M``: max(max diag, ‖M‖_F/√m) and
     ‖M‖_F (no decomposition)."""
@@ -236,7 +240,7 @@ def norm_bounds(M: np.ndarray) -> tuple[float, float]:
     return max(d, f / np.sqrt(m)), f
 
 
-@njit(cache=True)
+@njit()
 def certified_pinv(M: np.ndarray, thr_lo: float, thr_hi: float) -> tuple[np.ndarray, int]:
     """Pseudo-inverse of symmetric PSD ``M`` from a (pivoted) Cholesky factor, when the factor
     proves that the eigen threshold (somewhere in [thr_lo, thr_hi]) keeps exactly its rank.
@@ -294,7 +298,7 @@ def certified_pinv(M: np.ndarray, thr_lo: float, thr_hi: float) -> tuple[np.ndar
     return W @ np.ascontiguousarray(W.T), r
 
 
-@njit(cache=True)
+@njit()
 def thresholded_pinv(
     M: np.ndarray, lo: float, hi: float, J: np.ndarray, Ainv: np.ndarray, rank_tol: float
 ) -> tuple[np.ndarray, int, float, float]:
@@ -321,7 +325,7 @@ def thresholded_pinv(
     return X, r, threshold, scale
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(fastmath=FASTMATH)
 def householder_qr(A: np.ndarray, tol: float, complement: bool) -> tuple[np.ndarray, int]:
     """Orthonormal bases from a Householder QR of ``A`` (m × k) with column pivoting.
 
@@ -377,7 +381,7 @@ def householder_qr(A: np.ndarray, tol: float, complement: bool) -> tuple[np.ndar
     return np.ascontiguousarray(Qt.T), r
 
 
-@njit(cache=True)
+@njit()
 def orthonormal_columns(Z: np.ndarray) -> tuple[np.ndarray, bool]:
     """An orthonormal basis of range(Z) for Z (m × k) of full column rank: two Cholesky-QR
     passes (Q = Z R⁻¹ with RᵀR = ZᵀZ, twice, which restores orthogonality to round-off).
@@ -402,7 +406,7 @@ def orthonormal_columns(Z: np.ndarray) -> tuple[np.ndarray, bool]:
 NULL_QR_TOL = 1e-9
 
 
-@njit(cache=True)
+@njit()
 def phi_pinv(Phi: np.ndarray, Js: np.ndarray, nb: int, rank_tol: float):
     """Thresholded pseudo-inverse of Φ* (2.42) from its known null space.
 
@@ -455,7 +459,7 @@ def phi_pinv(Phi: np.ndarray, Js: np.ndarray, nb: int, rank_tol: float):
     return eigen_pinv(Phi, -1.0, rank_tol)
 
 
-@njit(cache=True)
+@njit()
 def support_kernel(A, h, Js, Js_drift, n, rank_tol):
     """The support quantities of one step (2.21–2.42); see :class:`analytic.support.Support`.
 
@@ -535,7 +539,7 @@ def support_kernel(A, h, Js, Js_drift, n, rank_tol):
     return 0, L, Ainv, Lsi, Ls, Jbar, Phi, Phi_pinv, rank, threshold, f0, K
 
 
-@njit(cache=True)
+@njit()
 def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra, rank_tol, keep):
     """The prioritized law Γ = Σ_k J*ᵀ_{k|prec(k)} F_k (3.30) over stacked levels.
 
@@ -637,3 +641,21 @@ def recursion_kernel(Kb, Ainv, Phi, Phi_pinv, J, offsets, drift, a_ref, f_extra,
         failed = levels  # the sum overflowed
     achieved = J @ qdd + drift
     return failed, Gamma, qdd, achieved, JJ, F_all, LL, G_all, info, N_all
+
+
+def warm_up() -> None:
+    """Call the kernels the control step calls, on a small problem with the step's array
+    types (C-ordered float64, int64 offsets): numba compiles or loads them here, not inside
+    the first control step (:func:`scenarios.compiled.warm_up`)."""
+    n, nv = 3, 9
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((nv, nv))
+    A = X @ X.T + nv * np.eye(nv)
+    Js = np.ascontiguousarray(rng.standard_normal((6, nv)))
+    out = support_kernel(A, np.ones(nv), Js, np.zeros(6), n, 1e-10)
+    L, Ainv, Phi, Phi_pinv, K = out[1], out[2], out[6], out[7], out[11]
+    chol_solve(L, np.ones((nv, 1)))
+    J = np.ascontiguousarray(rng.standard_normal((2, nv)))
+    offsets = np.array([0, 1, 2], dtype=np.int64)
+    rows = np.zeros(2)
+    recursion_kernel(K, Ainv, Phi, Phi_pinv, J, offsets, rows, rows, rows, 1e-10, False)

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from scenarios import compiled
 from scenarios.command import HIERARCHIES, Command
 from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
@@ -608,9 +609,15 @@ class HQPController:
         return out
 
 
-@functools.cache
 def _warm_up() -> None:
-    """The compiled kernels, loaded once per process before the first control step."""
+    """The compiled kernels, compiled or loaded once per process before the first control
+    step (:func:`scenarios.compiled.warm_up`)."""
+    compiled.warm_up(
+        "hqp", _call_kernels, about_s=kernels.COMPILE_SECONDS, kernel=kernels.closed_form
+    )
+
+
+def _call_kernels() -> None:
     kernels.warm_up()
     joint_bounds_warm_up()
 

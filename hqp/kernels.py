@@ -1,4 +1,5 @@
-"""Compiled kernels of the hqp control step (numba, ``cache=True``).
+"""Compiled kernels of the hqp control step (numba, cached on disk:
+:func:`scenarios.compiled.njit`).
 
 The lexicographic least squares of the equality levels, in closed form, with the rank decisions
 of a singular-value threshold: level 0's equalities ``E x = e`` are eliminated
@@ -28,12 +29,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from scenarios.compiled import njit
 
 _MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
+# Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
+COMPILE_SECONDS = 30.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _lq(A, pivot, drop):
     """Householder LQ factorization of ``A`` (m × n, C-ordered, overwritten) from the right:
     ``Π A = L Zᵀ`` with L lower trapezoidal (left in ``A``'s lower part) and the reflector
@@ -130,7 +134,7 @@ def _lq(A, pivot, drop):
     return tau, perm, k, math.sqrt(trailing)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _apply_z(A, tau, k, X):
     """``X ← Z X`` with ``Z = H₀ … H_{k−1}`` from :func:`_lq` (X: n × p, rows contiguous)."""
     n = X.shape[0]
@@ -159,7 +163,7 @@ def _apply_z(A, tau, k, X):
                 xi[c] -= vi * s[c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _z_columns(A, tau, k, first, last, n):
     """Columns ``first:last`` of ``Z`` (n × (last − first)) from :func:`_lq`'s reflectors.
 
@@ -202,7 +206,7 @@ def _z_columns(A, tau, k, first, last, n):
     return X
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _lower_part(A, rows, k):
     """The first ``rows`` rows and ``k`` columns of the lower-trapezoidal factor in ``A``."""
     L = np.zeros((rows, k))
@@ -212,7 +216,7 @@ def _lower_part(A, rows, k):
     return L
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _inverse_frobenius(T, lower):
     """‖T⁻¹‖_F of a triangular matrix (inf when singular): column c of T⁻¹ is
     :func:`_tri_solve` of the unit vector e_c (the same substitutions, in one buffer), which
@@ -239,7 +243,7 @@ def _inverse_frobenius(T, lower):
     return math.sqrt(total)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _tri_solve(T, y, lower):
     """``T⁻¹ y`` for a triangular ``T`` (lower or upper); inf/NaN when singular."""
     k = T.shape[0]
@@ -259,7 +263,7 @@ def _tri_solve(T, y, lower):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _decompose(P, threshold):
     """The complete orthogonal decomposition ``P ≈ Q T Z[:, :k]ᵀ`` of rank k.
 
@@ -311,7 +315,7 @@ def _decompose(P, threshold):
     return k, np.ascontiguousarray(U[:, :k]), R, False, np.ascontiguousarray(Vt), np.zeros(0), False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _row_space(Zf, tau, certified, k, n):
     """``(Z[:, :k], Z[:, k:])`` from :func:`_decompose`'s ``Z`` (factored or explicit Vᵀ)."""
     if certified:
@@ -321,7 +325,7 @@ def _row_space(Zf, tau, certified, k, n):
     return np.ascontiguousarray(V[:, :k]), np.ascontiguousarray(V[:, k:])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _fro(A):
     s = 0.0
     for v in A.ravel():
@@ -329,7 +333,7 @@ def _fro(A):
     return math.sqrt(s)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def equality_elimination(E, e, rank_tol):
     """``x₀`` (min-norm least squares of ``E x = e``) and ``B₀`` (orthonormal basis of
     ``null(E)``); ranks by ``rank_tol·‖E‖_F``.
@@ -346,7 +350,7 @@ def equality_elimination(E, e, rank_tol):
     return x0, Zn, k, math.sqrt(r @ r)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols):
     """The lexicographic least squares of the levels ``A[offsets[i]:offsets[i+1]]`` under
     ``E x = e``, in closed form (no inequality).
@@ -384,7 +388,7 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
     return x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def closed_levels(x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, skip):
     """The levels' pass of :func:`closed_form` on a given elimination of level 0's
     equalities (``x = x₀ + B₀ w``, ``x₀ ⊥ B₀``): each level's least squares in the null space
@@ -441,7 +445,7 @@ def closed_levels(x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, nc
     return x0 + B0 @ w, w, red, ranks, thresholds, sv, state
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def passive_motion(M, h, Jc, dc):
     """Cholesky factor ``L`` of ``M`` (``M = L Lᵀ``) and the passive acceleration ``q̈_p``:
     ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` at τ = 0 (least-squares force for redundant
@@ -468,7 +472,7 @@ def passive_motion(M, h, Jc, dc):
     return L, a_free + MiJt @ f, True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _chol_solve(L, Y):
     """``(L Lᵀ)⁻¹ Y`` for a matrix ``Y`` (n × m), row-major substitutions."""
     n, m = Y.shape
@@ -492,7 +496,7 @@ def _chol_solve(L, Y):
     return Z
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _worst(y, lower, upper):
     """The largest violation of ``l ≤ y ≤ u`` scaled by ``1 + |bound|`` (−inf without
     rows)."""
@@ -505,7 +509,7 @@ def _worst(y, lower, upper):
     return worst
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def level_norms(b, offsets, levels, skip):
     """``‖b[offsets[i]:offsets[i+1]]‖`` of each level ``i < levels`` but ``skip`` (0 for the
     others): what each level asks (:attr:`hqp.hierarchy.Reduced.scales`)."""
@@ -520,13 +524,13 @@ def level_norms(b, offsets, levels, skip):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def violation(C, lower, upper, x):
     """The largest violation of ``l ≤ C x ≤ u`` at ``x`` (as :func:`shift_inequalities`)."""
     return _worst(C @ x, lower, upper)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def shift_inequalities(C, lower, upper, x, B0):
     """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
     ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
@@ -535,7 +539,7 @@ def shift_inequalities(C, lower, upper, x, B0):
     return C @ B0, lo, up, worst
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def shift_stacked(C, CB, lower, upper, D, d_lower, d_upper, x, B0):
     """Two row sets about ``x`` in δ, stacked: ``l ≤ C x ≤ u``, whose ``C B₀ = CB`` is
     known (:func:`shift_bounds`), then ``l_D ≤ D x ≤ u_D`` (:func:`shift_inequalities`):
@@ -554,7 +558,7 @@ def shift_stacked(C, CB, lower, upper, D, d_lower, d_upper, x, B0):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def shift_bounds(C, lower, upper, x):
     """The bounds of :func:`shift_inequalities` alone, ``(l − C x, u − C x, violation)``: for
     rows whose ``C B₀`` is already known (the same rows about another point of the same null
@@ -569,7 +573,7 @@ def shift_bounds(C, lower, upper, x):
     return lo, up, _worst(y, lower, upper)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _inequality_rows(C, lo, up, first, count, A, bl, bu, row, big):
     """Rows ``first … first + count`` of ``l ≤ C δ ≤ u`` into ``A, bl, bu`` from ``row`` on
     (see :func:`hierarchy_rows`); returns the next row."""
@@ -603,7 +607,7 @@ def _inequality_rows(C, lo, up, first, count, A, bl, bu, row, big):
     return row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def hierarchy_rows(
     CB, lo, up, rows, targets, offsets, ranks, GB, glo, gup, boffsets, bcounts, A, bl, bu, big
 ):
@@ -628,7 +632,7 @@ def hierarchy_rows(
     return row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations, scale):
     """Write contact rows that are constant in their contact frame (:class:`hqp.families.
     ContactRows`): entry ``e`` puts ``s L_f Rᵀ`` (and ``s L_τ Rᵀ`` when ``torque[e]``) at rows
@@ -651,7 +655,7 @@ def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations
         src += counts[e]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def dynamics_rows(M, h, K, Jc, dc, E, e, T, t0):
     """Level 0's equalities and the torque map of :mod:`hqp.layout` in place (dissertation
     eq. 2.1–2.4 with ``τ`` eliminated): ``E = [M_u −K_uᵀ; J_c 0]``, ``e = [−h_u; −J̇_c v]``,
@@ -678,7 +682,7 @@ def dynamics_rows(M, h, K, Jc, dc, E, e, T, t0):
         t0[i] = h[6 + i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def gauss_rows(L, qdd_passive, A, b):
     """The Gauss level of :mod:`hqp.levels` in place: ``A = [Lᵀ 0]``, ``b = Lᵀ q̈_p``
     (``M = L Lᵀ``; b by BLAS, as NumPy's product)."""
@@ -692,7 +696,7 @@ def gauss_rows(L, qdd_passive, A, b):
             A[i, j] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def finite_rows(A, b, rows):
     """Whether the first ``rows`` rows of ``A`` and entries of ``b`` are all finite."""
     for i in range(rows):
@@ -706,7 +710,7 @@ def finite_rows(A, b, rows):
 
 def warm_up() -> None:
     """Call every kernel once on a small problem: numba loads (or compiles) them here, not
-    inside the first control step (a cache load is ~60 ms; a first compile, seconds)."""
+    inside the first control step (:func:`scenarios.compiled.warm_up`)."""
     rng = np.random.default_rng(0)
     E = rng.standard_normal((2, 5))
     A = rng.standard_normal((4, 5))
@@ -752,6 +756,7 @@ def warm_up() -> None:
     dynamics_rows(M7, h7, J7, J7, np.zeros(1), E7, np.zeros(7), T7, np.zeros(1))
     gauss_rows(np.eye(3), np.ones(3), np.zeros((3, 4)), np.zeros(3))
     finite_rows(E7, np.zeros(7), 7)
+    violation(C, -np.ones(3), np.ones(3), np.zeros(5))
     R = np.eye(3).reshape(1, 3, 3)
     idx = np.zeros(1, dtype=np.int64)
     rotate_contact_rows(

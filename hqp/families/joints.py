@@ -7,7 +7,8 @@ columns of q̈ (rad/s²)."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from scenarios.compiled import njit
 
 from .base import INF, Family, StepData
 
@@ -108,7 +109,7 @@ def joint_acceleration_bounds(
     return lower, upper, fam_lo, fam_hi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viability):
     """The ``(lower, upper)`` of :func:`joint_acceleration_bounds` without the families (the
     same arithmetic, compiled, one joint at a time; the families are only needed for
