@@ -208,6 +208,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             reference=args.reference,
             solver=args.solver,
             progress=progress,
+            notice=progress.note,
         )
     finally:
         progress.close()
@@ -252,6 +253,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             mode="closed",
             solver=args.solver,
             progress=lambda k, n: progress(controller, k, n),
+            notice=progress.note,
         )
     finally:
         progress.close()

@@ -14,13 +14,16 @@ Everything recorded is in pinocchio's convention; MuJoCo-measured accelerations 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import gc
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from scenarios import compiled
 from scenarios.command import Command
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
@@ -213,6 +216,7 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     step_hook: Callable[[Simulator], bool] | None = None,
     yardstick: Yardstick | bool | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> Run:
     """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
     a command at each control step (the driver must be among them). ``step_hook(sim)`` is
@@ -222,11 +226,18 @@ def simulate(
     every control step (``Run.yardstick``); None: when a claim of the scenario on the driver's
     run is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
-    recorded whole or not at all)."""
+    recorded whole or not at all). ``notice(line)`` is told when building the controllers
+    compiles their kernels (:func:`scenarios.compiled.announce`).
+
+    Timing: the controllers are built, and their kernels compiled or loaded, before the
+    first step; the objects of the setup are then frozen for the run (:func:`_freeze_setup`)
+    and the garbage collector runs between the timed parts of the steps (the controllers'
+    ``compute`` and the yardstick), never inside them (:func:`_collector_paused`)."""
     check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
-    controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
+    with compiled.announce(notice) if notice is not None else contextlib.nullcontext():
+        controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
     stacks = {n: scenario.build_stack(robot) for n in names}
     probe = scenario.build_stack(robot)  # the harness's own view of the tasks
     sim = scenario.make_simulator(robot)
@@ -251,6 +262,7 @@ def simulate(
     stick_time = float("nan")
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
+    frozen = _freeze_setup()
     try:
         for k in range(steps):
             state = sim.state
@@ -275,15 +287,17 @@ def simulate(
             ]
             if k % scenario.decimation == 0:
                 try:
-                    for n in names:
-                        cmds[n] = controllers[n].compute(state, stacks[n])
+                    with _collector_paused():
+                        for n in names:
+                            cmds[n] = controllers[n].compute(state, stacks[n])
                 except Exception as err:  # any controller failure ends the run, reported
                     kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
                     run.end, run.end_time = "controller error", state.t
                     run.end_message = f"{n}: {kind}{err}"
                     break
                 if stick is not None:
-                    stick_time = stick.tick()
+                    with _collector_paused():
+                        stick_time = stick.tick()
             tau = cmds[driver].tau
             if not np.all(np.isfinite(tau)):
                 run.end, run.end_time, run.end_message = (
@@ -341,7 +355,38 @@ def simulate(
         _trim_to_whole_steps(run)
         run.end, run.end_time = "interrupted", sim.time
         run.end_message = f"interrupted by the user after {run.steps} steps"
+    finally:
+        if frozen:
+            gc.unfreeze()
     return run
+
+
+def _freeze_setup() -> bool:
+    """Collect, then move every object alive after the setup (models, controllers, compiled
+    kernels) out of the collector's reach for the run (``gc.freeze``): they live as long as
+    the run, and the collections of the run then scan only what its steps allocate. False
+    (nothing frozen) when something else froze objects already."""
+    gc.collect()
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """No garbage collection inside a timed part of a step: a collection that the harness's
+    recordings trigger would otherwise count as the solve time of whichever step allocates
+    at that moment. The collector runs at the harness's next allocation instead, outside
+    the timed part (as :mod:`timeit` keeps it out of its timings)."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
 def _yardstick(
@@ -384,10 +429,11 @@ def compare_runs(
     solver: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     yardstick: Yardstick | bool | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> list[Run]:
     """The runs of a comparison: one per controller (closed) or one (lockstep). After a run
-    that was interrupted (Ctrl-C), the remaining ones are not started. ``yardstick``: as
-    :func:`simulate`."""
+    that was interrupted (Ctrl-C), the remaining ones are not started. ``yardstick`` and
+    ``notice``: as :func:`simulate`."""
     if mode not in ("closed", "lockstep"):
         raise CrossWBCError(f"mode must be 'closed' or 'lockstep', got {mode!r}")
     drivers = list(controllers) if mode == "closed" else [reference or controllers[0]]
@@ -407,6 +453,7 @@ def compare_runs(
                 solver=solver,
                 progress=report,
                 yardstick=yardstick,
+                notice=notice,
             )
         )
         if runs[-1].end == "interrupted":
