@@ -208,7 +208,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             reference=args.reference,
             solver=args.solver,
             progress=progress,
-            notice=progress.note,
         )
     finally:
         progress.close()
@@ -253,7 +252,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
             mode="closed",
             solver=args.solver,
             progress=lambda k, n: progress(controller, k, n),
-            notice=progress.note,
         )
     finally:
         progress.close()
@@ -408,6 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     scenarios.environment.configure_environment()  # before numpy and MuJoCo load
@@ -417,7 +419,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help()
             return 0
-        return int(args.func(args))
+        from scenarios import compiled
+
+        # A first run compiles the controllers' kernels before its first step: say so.
+        with compiled.announce(_to_stderr):
+            return int(args.func(args))
     except CrossWBCError as err:
         print(f"crosswbc: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from scenarios import compiled
 from scenarios.command import Command
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
@@ -216,7 +215,6 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     step_hook: Callable[[Simulator], bool] | None = None,
     yardstick: Yardstick | bool | None = None,
-    notice: Callable[[str], None] | None = None,
 ) -> Run:
     """Run ``scenario`` with ``driver`` acting and every controller in ``evaluate`` computing
     a command at each control step (the driver must be among them). ``step_hook(sim)`` is
@@ -226,8 +224,7 @@ def simulate(
     every control step (``Run.yardstick``); None: when a claim of the scenario on the driver's
     run is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
-    recorded whole or not at all). ``notice(line)`` is told when building the controllers
-    compiles their kernels (:func:`scenarios.compiled.announce`).
+    recorded whole or not at all).
 
     Timing: the controllers are built, and their kernels compiled or loaded, before the
     first step; the objects of the setup are then frozen for the run (:func:`_freeze_setup`)
@@ -236,8 +233,7 @@ def simulate(
     check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
-    with compiled.announce(notice) if notice is not None else contextlib.nullcontext():
-        controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
+    controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
     stacks = {n: scenario.build_stack(robot) for n in names}
     probe = scenario.build_stack(robot)  # the harness's own view of the tasks
     sim = scenario.make_simulator(robot)
@@ -429,11 +425,10 @@ def compare_runs(
     solver: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     yardstick: Yardstick | bool | None = None,
-    notice: Callable[[str], None] | None = None,
 ) -> list[Run]:
     """The runs of a comparison: one per controller (closed) or one (lockstep). After a run
-    that was interrupted (Ctrl-C), the remaining ones are not started. ``yardstick`` and
-    ``notice``: as :func:`simulate`."""
+    that was interrupted (Ctrl-C), the remaining ones are not started. ``yardstick``: as
+    :func:`simulate`."""
     if mode not in ("closed", "lockstep"):
         raise CrossWBCError(f"mode must be 'closed' or 'lockstep', got {mode!r}")
     drivers = list(controllers) if mode == "closed" else [reference or controllers[0]]
@@ -453,7 +448,6 @@ def compare_runs(
                 solver=solver,
                 progress=report,
                 yardstick=yardstick,
-                notice=notice,
             )
         )
         if runs[-1].end == "interrupted":

@@ -51,15 +51,6 @@ class Progress:
         if k >= n:
             bar.close()
 
-    def note(self, line: str) -> None:
-        """One line of its own (e.g. the kernels being compiled before the first step), above
-        the live bars on a terminal."""
-        if self.tty:
-            tqdm.write(line, file=self.file)
-        else:
-            self.file.write(line + "\n")
-            self.file.flush()
-
     def _bar(self, label: str, n: int) -> tqdm:
         if self.tty:
             return tqdm(total=n, desc=label, unit="step", file=self.file, leave=True)

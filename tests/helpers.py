@@ -1,4 +1,4 @@
-"""Helpers shared by the tests (robots loaded once, random states)."""
+"""Helpers shared by the tests (robots loaded once, random states, rounding bounds)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,18 @@ import numpy as np
 from scenarios import Robot, load_robot
 
 ROBOTS = ("g1", "talos", "talos_full")
+EPS = float(np.finfo(np.float64).eps)
+
+
+def roundoff(kappa: float = 1.0, *, n: int = 1, c: float = 10.0) -> float:
+    """Relative rounding bound ``c·n·κ·ε`` of a float64 result: a factorization, solve or
+    product of size ``n`` has a backward error of order n·ε, which the condition number
+    ``κ`` of the quantity compared turns into its forward error (Higham, *Accuracy and
+    Stability of Numerical Algorithms*, 2nd ed., §1.6, ch. 10, 19); ``c`` is the safety
+    factor. A tolerance follows from the problem this way, not from one machine's rounding:
+    numba compiles for the host CPU and BLAS picks its kernels by CPU, so the same code
+    rounds differently elsewhere."""
+    return c * n * kappa * EPS
 
 
 @functools.cache

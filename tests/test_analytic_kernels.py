@@ -15,7 +15,7 @@ from analytic.support import support_jacobian
 from compare.bench import state_sequence
 from compare.peers.stacks import contacts_for, standard_stack
 
-from .helpers import random_state, robot_named
+from .helpers import random_state, robot_named, roundoff
 
 
 def _psd(rng, m, rank, scale=1.0, spread=1e3):
@@ -26,17 +26,30 @@ def _psd(rng, m, rank, scale=1.0, spread=1e3):
     return (Q * w) @ Q.T
 
 
+def _kept_condition(ref) -> float:
+    """κ of the eigenvalues a pseudo-inverse keeps (1 when it keeps none)."""
+    kept = ref.eigenvalues[: ref.rank]
+    return float(kept[0] / kept[-1]) if ref.rank else 1.0
+
+
 def test_dense_factorizations_match_numpy():
     rng = np.random.default_rng(0)
     for m in (1, 6, 29, 35):
         X = rng.normal(size=(m, m))
         A = X @ X.T + m * np.eye(m)
+        kappa = np.linalg.cond(A)
         L = np.zeros((m, m))
         assert kernels.cholesky(A, L)
-        assert np.abs(L - np.linalg.cholesky(A)).max() < 1e-12 * np.abs(A).max()
-        assert np.abs(kernels.chol_inverse(L) - np.linalg.inv(A)).max() < 1e-12
+        # Factor and inverse: forward errors κ·ε; a solve's residual: backward error, no κ.
+        ref = np.linalg.cholesky(A)
+        assert np.abs(L - ref).max() <= roundoff(kappa, n=m) * np.abs(ref).max()
+        inv = np.linalg.inv(A)
+        assert (
+            np.abs(kernels.chol_inverse(L) - inv).max() <= roundoff(kappa, n=m) * np.abs(inv).max()
+        )
         B = rng.normal(size=(m, 7))
-        assert np.abs(A @ kernels.chol_solve(L, B) - B).max() < 1e-10
+        X = kernels.chol_solve(L, B)
+        assert np.abs(A @ X - B).max() <= roundoff(n=m) * np.linalg.norm(A, 2) * np.abs(X).max()
     A[0, 0] = -1.0
     assert not kernels.cholesky(A, np.zeros_like(A))
     assert not kernels.cholesky(np.full((3, 3), np.nan), np.zeros((3, 3)))
@@ -44,19 +57,22 @@ def test_dense_factorizations_match_numpy():
 
 def test_pivoted_cholesky_and_qr_reveal_the_rank():
     rng = np.random.default_rng(1)
+    # Backward errors (‖M‖ = 1, A of norm ~10): orthogonality, reconstruction and the
+    # trailing Schur complement are O(n·ε) whatever the conditioning.
     M = _psd(rng, 12, 7)
     Lt, piv, r, trailing = kernels.pivoted_cholesky(M, 1e-12)
-    assert r == 7 and trailing < 1e-12
+    assert r == 7 and trailing <= roundoff(n=12)
     L = Lt[:r].T
-    assert np.abs(M[np.ix_(piv, piv)] - L @ L.T).max() < 1e-12
+    assert np.abs(M[np.ix_(piv, piv)] - L @ L.T).max() <= roundoff(n=12)
     A = rng.normal(size=(12, 4)) @ rng.normal(size=(4, 6))  # rank 4
+    norm = np.linalg.norm(A, 2)
     Q, r = kernels.householder_qr(A, 1e-9, False)
-    assert r == 4 and np.abs(Q.T @ Q - np.eye(4)).max() < 1e-14
-    assert np.abs(Q @ (Q.T @ A) - A).max() < 1e-12
+    assert r == 4 and np.abs(Q.T @ Q - np.eye(4)).max() <= roundoff(n=12)
+    assert np.abs(Q @ (Q.T @ A) - A).max() <= roundoff(n=12) * norm
     N, r = kernels.householder_qr(A, 1e-9, True)
-    assert N.shape == (12, 8) and np.abs(A.T @ N).max() < 1e-12
+    assert N.shape == (12, 8) and np.abs(A.T @ N).max() <= roundoff(n=12) * norm
     Q, ok = kernels.orthonormal_columns(rng.normal(size=(29, 6)))
-    assert ok and np.abs(Q.T @ Q - np.eye(6)).max() < 1e-14
+    assert ok and np.abs(Q.T @ Q - np.eye(6)).max() <= roundoff(n=29)
     assert not kernels.orthonormal_columns(A[:, :5])[1]
 
 
@@ -73,7 +89,9 @@ def test_certified_pinv_is_the_eigen_pinv(rank):
         J = np.sqrt(scale) * np.eye(m)  # ‖J A⁻¹ Jᵀ‖₂ = scale with A = I
         X, r, threshold, s = kernels.thresholded_pinv(M, scale, scale, J, np.eye(m), tol)
         assert r == ref.rank == rank
-        assert np.abs(X - ref.inverse).max() <= 1e-9 * np.abs(ref.inverse).max() + 1e-300
+        # Entries of M⁺ carry κ·ε, κ = 1e3 of the kept spectrum (none kept: exactly 0).
+        bound = roundoff(_kept_condition(ref), n=m) * np.abs(ref.inverse).max()
+        assert np.abs(X - ref.inverse).max() <= bound
         assert threshold == pytest.approx(tol * scale)
     # An eigenvalue 3× above the threshold: the certificate cannot prove it (10× margin), the
     # eigen route keeps it; 3× below: dropped.
@@ -85,7 +103,10 @@ def test_certified_pinv_is_the_eigen_pinv(rank):
         ref = psd_pinv(M, 1.0, tol)
         X, r, threshold, s = kernels.thresholded_pinv(M, 1.0, 1.0, np.eye(m), np.eye(m), tol)
         assert r == ref.rank == kept and s == pytest.approx(1.0)
-        assert np.abs(X - ref.inverse).max() <= 1e-6 * np.abs(ref.inverse).max()
+        # κ = 3e9 with the small eigenvalue kept (entries then differ by ~1e-6 relative
+        # between machines), 1 with it dropped.
+        bound = roundoff(_kept_condition(ref), n=m) * np.abs(ref.inverse).max()
+        assert np.abs(X - ref.inverse).max() <= bound
 
 
 def test_non_finite_input_is_a_failure_not_a_nan():
@@ -128,7 +149,7 @@ def test_phi_pinv_from_its_null_space_is_the_eigen_pinv(robot_name, support):
         if support == "double":
             assert ref.rank == robot.n - 6
         err = np.abs(sup.Phi_inv.inverse - ref.inverse).max()
-        assert err <= 1e-8 * np.abs(ref.inverse).max()
+        assert err <= roundoff(_kept_condition(ref), n=robot.n) * np.abs(ref.inverse).max()
 
 
 def test_layout_is_kept_for_views_and_rebuilt_on_structure_changes():

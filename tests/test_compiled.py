@@ -16,8 +16,6 @@ import sys
 import textwrap
 from pathlib import Path
 
-import pytest
-
 from scenarios import compiled, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,7 +135,8 @@ def test_without_any_writable_cache_folder_the_kernels_compile_in_memory(tmp_pat
     assert got["file"].startswith(str(site)) and got["cache"] is None
 
 
-def test_a_warm_up_that_compiles_says_so_and_one_that_loads_is_silent(tmp_path):
+def _tiny_kernels(tmp_path: Path):
+    """A module of one small kernel, new to numba's cache (compiles in well under a second)."""
     source = tmp_path / "tiny_kernels.py"
     source.write_text(
         textwrap.dedent(
@@ -153,6 +152,11 @@ def test_a_warm_up_that_compiles_says_so_and_one_that_loads_is_silent(tmp_path):
     spec = importlib.util.spec_from_file_location("tiny_kernels", source)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    return spec, module
+
+
+def test_a_warm_up_that_compiles_says_so_and_one_that_loads_is_silent(tmp_path):
+    spec, module = _tiny_kernels(tmp_path)
     lines: list[str] = []
     with compiled.announce(lines.append):
         done = compiled.warm_up("tiny", lambda: module.twice(1.0), about_s=1.0, kernel=module.twice)
@@ -170,6 +174,22 @@ def test_a_warm_up_that_compiles_says_so_and_one_that_loads_is_silent(tmp_path):
             "tiny again", lambda: module.twice(1.0), about_s=1.0, kernel=module.twice
         )
     assert loaded.compiled == 0 and lines == []
+
+
+def test_the_command_line_says_when_it_compiles(tmp_path, monkeypatch, capsys):
+    import compare.cli
+
+    _, module = _tiny_kernels(tmp_path)
+
+    def command(args) -> int:
+        compiled.warm_up("tiny cli", lambda: module.twice(1.0), about_s=2.0, kernel=module.twice)
+        return 0
+
+    monkeypatch.setattr(compare.cli, "_cmd_list", command)
+    assert compare.cli.main(["list"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("tiny cli: compiling the kernels once, about 2 s")
+    assert err[1].startswith("tiny cli: kernels compiled in")
 
 
 def test_the_harness_keeps_the_collector_out_of_the_timed_steps(monkeypatch):
@@ -197,21 +217,34 @@ def test_the_harness_keeps_the_collector_out_of_the_timed_steps(monkeypatch):
     assert gc.isenabled() and gc.get_freeze_count() == 0
 
 
-@pytest.mark.parametrize("tty", [False, True])
-def test_a_progress_note_is_a_line_of_its_own(tty):
-    import io
+# The numerics-heavy files, run again with numba's portable code generation (no FMA, no AVX:
+# another rounding of every compiled kernel, as on another CPU) in a cache of its own. BLAS is
+# left as the environment sets it.
+PORTABLE_FILES = (
+    "tests/test_analytic_kernels.py",
+    "tests/test_hqp_kernels.py",
+    "tests/test_hqp_equivalence.py",
+    "tests/test_twin.py",
+    "tests/test_bounds.py",
+    "tests/test_robust_hierarchy.py",
+    "tests/test_analytic_regression.py",
+)
 
-    from compare.progress import Progress
 
-    class File(io.StringIO):
-        def isatty(self) -> bool:
-            return tty
-
-    out = File()
-    progress = Progress(out, interval=0.0)
-    progress("analytic", 1, 3)
-    progress.note("analytic: compiling the kernels once, about 35 s")
-    progress("analytic", 3, 3)
-    progress.close()
-    lines = [line.strip("\r") for line in out.getvalue().splitlines()]
-    assert "analytic: compiling the kernels once, about 35 s" in lines
+def test_the_numerics_hold_under_a_second_code_generation(tmp_path):
+    cache = ROOT / "tests" / "__pycache__" / "numba-generic"  # git-ignored, kept between runs
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        cache = tmp_path / "numba-generic"
+    env = {**os.environ, "NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(cache)}
+    run = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *PORTABLE_FILES],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        env=env,
+        cwd=ROOT,
+    )
+    assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-2000:]
+    assert " passed" in run.stdout.splitlines()[-1]

@@ -9,6 +9,7 @@ from hqp.families import ContactRows, StepData
 from hqp.hierarchy import closed_form, closed_violation, reduce
 from hqp.inequalities import Inequalities
 
+from .helpers import roundoff
 from .test_hqp import four_level_stack, standing
 
 
@@ -36,15 +37,20 @@ def test_violation_is_the_relative_violation_of_the_rows():
                     ]
                 )
             )
-        assert abs(kernels.violation(C, lower, upper, x) - worst) <= 1e-15 * (1 + abs(worst))
+        # The rows' values C x differ by the rounding of a length-9 dot product (any order).
+        tol = roundoff(n=9) * (np.abs(C) @ np.abs(x)).max()
+        assert abs(kernels.violation(C, lower, upper, x) - worst) <= tol
         assert (
             kernels.violation(C, lower, upper, x)
             == kernels.shift_inequalities(C, lower, upper, x, np.eye(9))[3]
         )
-        assert abs(
-            kernels.violation(C, lower, upper, x)
-            - Inequalities(C, lower, upper, lambda: ([], [])).violation(x)
-        ) <= 1e-15 * (1 + abs(worst))
+        assert (
+            abs(
+                kernels.violation(C, lower, upper, x)
+                - Inequalities(C, lower, upper, lambda: ([], [])).violation(x)
+            )
+            <= tol
+        )
     assert kernels.violation(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.ones(3)) == -np.inf
 
 
@@ -99,7 +105,8 @@ def test_gauss_rows_are_the_transposed_factor_and_the_passive_target():
     A, b = np.full((nv, nx), 3.0), np.zeros(nv)
     kernels.gauss_rows(L, qp, A, b)
     assert np.array_equal(A, np.hstack([L.T, np.zeros((nv, nx - nv))]))
-    assert np.allclose(b, L.T @ qp, rtol=0, atol=1e-14)
+    tol = roundoff(n=nv) * (np.abs(L.T) @ np.abs(qp)).max()  # a product, in any order
+    assert np.abs(b - L.T @ qp).max() <= tol
 
 
 def test_passive_motion_reports_an_indefinite_inertia_instead_of_nan():
@@ -125,7 +132,10 @@ def test_the_filled_rows_are_their_numpy_definitions(g1):
     gauss = slice(row, row + nv)
     M = step.E[:6, :nv]
     L = step.A[gauss, :nv].T
-    assert np.allclose((L @ L.T)[:6], M, rtol=0, atol=1e-12)
+    # A Cholesky factor reproduces M to its backward error, |ΔM| ≤ (n+1)·ε·|L||Lᵀ| (Higham,
+    # Thm 10.3), and so does the product L Lᵀ formed here.
+    tol = roundoff(n=nv) * (np.abs(L) @ np.abs(L.T))[:6]
+    assert np.all(np.abs((L @ L.T)[:6] - M) <= tol)
     tau = slice(row + nv, row + nv + g1.n)
     assert np.array_equal(step.A[tau], step.T)
     assert np.array_equal(step.b[tau], -step.t0)
@@ -221,7 +231,8 @@ def test_inverse_frobenius_is_the_norm_of_the_inverse_and_rejects_singular_facto
         T = np.tril(rng.standard_normal((k, k))) + 3 * np.eye(k)
         for lower, M in ((True, T), (False, np.ascontiguousarray(T.T))):
             expected = np.linalg.norm(np.linalg.inv(M))
-            assert abs(kernels._inverse_frobenius(M, lower) - expected) <= 1e-12 * expected
+            tol = roundoff(np.linalg.cond(M), n=k) * expected  # an inverse: κ·ε
+            assert abs(kernels._inverse_frobenius(M, lower) - expected) <= tol
     S = np.tril(np.ones((4, 4)))
     S[2, 2] = 0.0
     assert not 1.0 / kernels._inverse_frobenius(S, True) > 0.0  # never certifies a rank
@@ -233,7 +244,8 @@ def test_the_closed_form_rows_of_a_full_rank_level_are_its_own(g1):
     x0, B0 = out[1], out[2]
     first = slice(step.offsets[0], step.offsets[1])  # W = I, Q = I: R = A B₀
     assert out[5][0] == first.stop - first.start
-    assert np.allclose(out[4][first], step.A[first] @ B0, rtol=0, atol=1e-13)
+    tol = roundoff(n=B0.shape[0]) * (np.abs(step.A[first]) @ np.abs(B0))  # a product
+    assert np.all(np.abs(out[4][first] - step.A[first] @ B0) <= tol)
     assert np.all(np.isfinite(x0))
 
 
@@ -318,9 +330,10 @@ def test_the_unpivoted_lq_defers_a_dependent_row_and_the_rank_is_still_found():
     P[2] = 0.5 * P[0] - 2.0 * P[1]
     A = P.copy()
     _, perm, k, trailing = kernels._lq(A, False, 1e-8)
-    assert k == 4 and perm[-1] == 2 and trailing < 1e-12
+    backward = roundoff(n=7) * np.linalg.norm(P, 2)  # a factorization's backward error
+    assert k == 4 and perm[-1] == 2 and trailing <= backward
     assert kernels._lq(P.copy(), False, 0.0)[2] == 5  # drop 0: the whole factorization
     k, Q, T, lower, Zf, tau, certified = kernels._decompose(P, 1e-9 * np.linalg.norm(P))
     assert k == 4 and certified and not lower
     Zk, _ = kernels._row_space(Zf, tau, certified, k, 7)
-    assert np.allclose(Q @ T @ Zk.T, P, atol=1e-12)
+    assert np.abs(Q @ T @ Zk.T - P).max() <= backward
