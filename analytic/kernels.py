@@ -48,7 +48,7 @@ EPS = np.finfo(np.float64).eps
 # "nnan"/"ninf"), so the finiteness checks stay valid.
 FASTMATH = {"reassoc", "contract"}
 # Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
-COMPILE_SECONDS = 20.0
+COMPILE_SECONDS = 35.0
 
 
 @njit()

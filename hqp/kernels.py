@@ -34,7 +34,7 @@ from scenarios.compiled import njit
 
 _MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
 # Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
-COMPILE_SECONDS = 30.0
+COMPILE_SECONDS = 40.0
 
 
 @njit(error_model="numpy")
