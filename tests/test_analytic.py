@@ -24,7 +24,7 @@ from analytic import (
 from scenarios.criteria import EffortCriterion
 from scenarios.errors import CrossWBCError, InvalidInput
 
-from .helpers import random_state, robot_named
+from .helpers import random_state, robot_named, roundoff
 
 ROBOTS = ("g1", "talos")
 SUPPORTS = ("double", "single", "free")
@@ -78,6 +78,16 @@ def _mx(x) -> float:
     return float(np.abs(x).max()) if np.size(x) else 0.0
 
 
+def _support_residual_bound(kin, Js, qdd, drift) -> float:
+    """Js q̈ + J̇s v = 0 holds to the rounding of the support projection, whose inverse is
+    Λs = (Js A⁻¹ Jsᵀ)⁻¹: κ(Λs⁻¹)·ε relative to the size of the terms, ‖Js‖‖q̈‖ + ‖J̇s v‖."""
+    if not Js.shape[0]:
+        return 0.0
+    kappa = np.linalg.cond(Js @ np.linalg.solve(kin.M, Js.T))
+    size = np.linalg.norm(Js, 2) * np.linalg.norm(qdd) + np.linalg.norm(drift)
+    return roundoff(kappa, n=Js.shape[0]) * size
+
+
 def _states(robot, seed):
     rng = np.random.default_rng(seed)
     return [random_state(robot, rng) for _ in range(N_STATES)]
@@ -111,7 +121,7 @@ def test_constrained_dynamics_linearity_and_kkt(robot, support):
             else np.zeros(0)
         )
         scale = 1.0 + np.abs(kin.h).max() + np.abs(cmd.tau).max()
-        assert _mx(Js @ cmd.qdd + drift) < 1e-9 * (1 + _mx(drift))
+        assert _mx(Js @ cmd.qdd + drift) <= _support_residual_bound(kin, Js, cmd.qdd, drift)
         f = (
             np.concatenate(
                 [
@@ -168,7 +178,7 @@ def test_point_contacts_pad_torque(robot):
     kin = ctrl.kin
     Js = np.vstack([c.jacobian(kin) for c in stack.contacts])
     drift = np.concatenate([c.drift(kin) for c in stack.contacts])
-    assert _mx(Js @ cmd.qdd + drift) < 1e-9 * (1 + _mx(drift))
+    assert _mx(Js @ cmd.qdd + drift) <= _support_residual_bound(kin, Js, cmd.qdd, drift)
 
 
 @pytest.mark.parametrize("support", ("double", "single"))
@@ -445,5 +455,9 @@ def test_matches_lexicographic_gauss_then_min_torque(robot, support):
         tau_ref = _lexicographic_gauss(sup, levels, ctrl.kin.M)
         scale = 1 + np.abs(tau_ref).max()
         assert np.abs(cmd.tau - tau_ref).max() < 1e-9 * scale  # measured ≤ 6e-12
+        # q̈ = B τ + q̈_passive for both: they differ by B Δτ, plus the products' rounding.
         qdd_ref = sup.qdd(tau_ref)
-        assert np.abs(cmd.qdd - qdd_ref).max() < 1e-9 * (1 + np.abs(qdd_ref).max())
+        B = np.abs(sup.B)
+        terms = B @ np.abs(tau_ref) + np.abs(sup.qdd_passive)
+        bound = B @ np.abs(cmd.tau - tau_ref) + roundoff(n=robot.n) * terms
+        assert np.all(np.abs(cmd.qdd - qdd_ref) <= bound)

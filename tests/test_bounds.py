@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import clarabel
 import numpy as np
 import pytest
+import scipy.linalg as sla
 from scipy import sparse
 
 import analytic
@@ -37,7 +38,7 @@ from scenarios import (
 from scenarios.errors import InvalidParameter, ScenarioError
 from scenarios.scenario import load_scenario
 
-from .helpers import robot_named
+from .helpers import robot_named, roundoff
 
 INF = np.inf
 HAND = "right_wrist_yaw_link"
@@ -269,6 +270,27 @@ def _qp(H, f, C, lo, up, Eq, eq):
     return z0 + Z @ np.array(solution.x)
 
 
+def _equality_cascade(E, e, levels) -> tuple[np.ndarray, float]:
+    """The lexicographic least squares of the hard equalities and the levels' equality rows
+    alone (SVD null spaces, singular values ≤ 1e-9·‖A_k‖_F dropped, as hqp does), and the sum
+    of the levels' condition numbers (what the rounding of each level's solve is amplified
+    by)."""
+    x = np.linalg.lstsq(E, e, rcond=None)[0]
+    Z = sla.null_space(E)
+    kappa = np.linalg.cond(E)
+    for A, b, *_ in levels:
+        if not A.shape[0] or not Z.shape[1]:
+            continue
+        P = A @ Z
+        s = np.linalg.svd(P, compute_uv=False)
+        rcond = 1e-9 * np.linalg.norm(A) / s[0]
+        kept = s[s > rcond * s[0]]
+        kappa += kept[0] / kept[-1] if kept.size else 0.0
+        x = x + Z @ np.linalg.lstsq(P, b - A @ x, rcond=rcond)[0]
+        Z = Z @ sla.null_space(P, rcond=rcond)
+    return x, kappa
+
+
 def _lexicographic(E, e, C0, l0, u0, levels) -> list[float]:
     """Each level's optimal objective, level by level in the full variables ``(x, v)``:
     ``min ‖A_k x − b_k‖² + ‖v‖²`` s.t. the hard rows, ``l_k ≤ G_k x + v ≤ u_k`` and the
@@ -393,8 +415,11 @@ def test_the_fast_path_holds_only_inside_every_bound():
         ]
         red = _reduced(E, e, C0, l0, u0, levels)
         assert red.violation() < 0
-        for level, best in zip(levels, _lexicographic(E, e, C0, l0, u0, levels), strict=True):
-            assert _cost(level, red.x_closed) == pytest.approx(best, rel=1e-7, abs=1e-9)
+        # Every row strictly inside its interval: the inequalities are inactive, and the
+        # lexicographic optimum is the equalities' cascade, to its conditioning (an
+        # interior-point reference would only agree to its own tolerance, ~1e-7 here).
+        x, kappa = _equality_cascade(E, e, levels)
+        assert np.abs(red.x_closed - x).max() <= roundoff(kappa, n=x.size) * np.abs(x).max()
         # One soft row of the last level that x_c misses by 1.
         A, b, G, lo, up = levels[-1]
         row = rng.standard_normal(E.shape[1])

@@ -27,7 +27,7 @@ from scenarios import (
 from scenarios.errors import InvalidInput, UnknownFrame, UnknownJoint
 from scenarios.tasks import ObstacleTask
 
-from .helpers import random_state, robot_named
+from .helpers import random_state, robot_named, roundoff
 
 EPS = 1e-6
 
@@ -242,9 +242,11 @@ def test_the_centroidal_drift_reads_the_update_kinematics_after_any_accessor(rob
     data = model.createData()
     want_Ag = pin.ccrba(model, data, q, v).copy()
     pin.computeCentroidalMomentumTimeVariation(model, data, q, v, np.zeros(model.nv))
-    assert np.allclose(Ag, want_Ag, rtol=0, atol=1e-12)
-    assert np.allclose(drift, data.dhg.vector, rtol=0, atol=1e-10)
-    assert np.allclose(hg, data.hg.vector, rtol=0, atol=1e-12)
+    # Two passes (and hg = Ag v) that differ only by rounding: n·ε of the terms' size.
+    tol = roundoff(n=model.nv)
+    assert np.abs(Ag - want_Ag).max() <= tol * np.abs(want_Ag).max()
+    assert np.abs(drift - data.dhg.vector).max() <= tol * np.abs(data.dhg.vector).max()
+    assert np.abs(hg - data.hg.vector).max() <= tol * (np.abs(want_Ag) @ np.abs(v)).max()
 
 
 @pytest.mark.parametrize("robot_name", ["g1", "talos"])
