@@ -12,8 +12,9 @@ Like for like: every row solves the same problem, the standard stack of
 constraint) on the same states. What differs is how each controller treats it: the ``hier``
 column says whether the priorities are strict or weights, and ``missing`` lists the
 constraint families of :data:`FAMILIES` the row does not enforce. The first call of each
-controller (numba compiles or loads its kernels there) is timed apart (``1st ms``) and
-excluded from the per-step figures, as are the warm-up steps.
+controller (first-use caches, QP models; numba's kernels are compiled or loaded when a
+controller is built) is timed apart (``1st ms``) and excluded from the per-step figures, as
+are the warm-up steps.
 """
 
 from __future__ import annotations
@@ -214,7 +215,7 @@ def measure(
         kin = Kinematics(robot)
         kin.update(states[0].q, states[0].v)
         stacks[label].start(kin)
-        started = time.perf_counter()  # compiles (or loads) numba kernels, builds QPs...
+        started = time.perf_counter()  # first-use caches, QP models (the kernels are ready)
         instances[label].compute(states[0], stacks[label])
         first[label] = (time.perf_counter() - started) * 1e3
     labels = list(instances)
@@ -273,7 +274,7 @@ def measure_binding(
     limited COG sine by default, full length unless ``duration``) runs in lockstep driven by
     hqp (robust), the others evaluated on the same states at every step (interleaved); times
     are each controller's own state-to-torque time (``Command.solve_time``, reports apart),
-    the first ``warmup`` steps left out (numba loads its kernels in the first). ``note`` says
+    the first ``warmup`` steps left out (first-use caches and QP models). ``note`` says
     on how many steps hqp left its closed-form fast path and a level was blocked."""
     from .controllers import make_controller
     from .harness import compare_runs

@@ -362,11 +362,11 @@ def simulate(
 
 
 def _freeze_setup() -> bool:
-    """Collect, then move every object alive after the setup (models, controllers, compiled
-    kernels) out of the collector's reach for the run (``gc.freeze``): they live as long as
-    the run, and the collections of the run then scan only what its steps allocate. False
-    (nothing frozen) when something else froze objects already."""
-    gc.collect()
+    """Move every object alive after the setup (models, controllers, compiled kernels) out
+    of the collector's reach for the run (``gc.freeze``, no collection: cyclic garbage among
+    them waits for the end of the run): they live as long as the run, and the collections of
+    the run then scan only what its steps allocate. False (nothing frozen) when something
+    else froze objects already."""
     if gc.get_freeze_count():
         return False
     gc.freeze()
