@@ -49,7 +49,7 @@ def test_dense_factorizations_match_numpy():
         )
         B = rng.normal(size=(m, 7))
         X = kernels.chol_solve(L, B)
-        assert np.abs(A @ X - B).max() <= roundoff(n=m) * np.linalg.norm(A, 2) * np.abs(X).max()
+        assert np.all(np.abs(A @ X - B) <= roundoff(n=m) * (np.abs(A) @ np.abs(X)))
     A[0, 0] = -1.0
     assert not kernels.cholesky(A, np.zeros_like(A))
     assert not kernels.cholesky(np.full((3, 3), np.nan), np.zeros((3, 3)))
