@@ -108,10 +108,7 @@ class _FirstCompile(event.Listener):
                 else "no writable cache folder: set NUMBA_CACHE_DIR, or they compile again in "
                 "every process"
             )
-            _tell(
-                f"{self.label}: compiling the kernels once, about {self.about_s:.0f} s "
-                f"on 2 cores ({where})"
-            )
+            _tell(f"{self.label}: compiling the kernels once, about {self.about_s:.0f} s ({where})")
 
     def on_end(self, event) -> None:
         pass
