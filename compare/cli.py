@@ -526,6 +526,10 @@ def _add_sweep_parser(sub, formatter) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     scenarios.environment.configure_environment()  # before numpy and MuJoCo load
@@ -535,7 +539,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help()
             return 0
-        with _verbose(getattr(args, "verbose", 0)):
+        from scenarios import compiled
+
+        # A first run compiles the controllers' kernels before its first step: say so.
+        with compiled.announce(_to_stderr), _verbose(getattr(args, "verbose", 0)):
             return int(args.func(args))
     except CrossWBCError as err:
         print(f"crosswbc: error: {err}", file=sys.stderr)

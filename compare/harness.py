@@ -14,7 +14,9 @@ Everything recorded is in pinocchio's convention; MuJoCo-measured accelerations 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import gc
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -225,7 +227,12 @@ def simulate(
     every control step (``Run.yardstick``); None: when a claim of the scenario on the driver's
     run is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
-    recorded whole or not at all)."""
+    recorded whole or not at all).
+
+    Timing: the controllers are built, and their kernels compiled or loaded, before the
+    first step; the objects of the setup are then frozen for the run (:func:`_freeze_setup`)
+    and the garbage collector runs between the timed parts of the steps (the controllers'
+    ``compute`` and the yardstick), never inside them (:func:`_collector_paused`)."""
     check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
@@ -255,6 +262,7 @@ def simulate(
     stick_time = float("nan")
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
+    frozen = _freeze_setup()
     try:
         for k in range(steps):
             state = sim.state
@@ -279,15 +287,17 @@ def simulate(
             ]
             if k % scenario.decimation == 0:
                 try:
-                    for n in names:
-                        cmds[n] = controllers[n].compute(state, stacks[n])
+                    with _collector_paused():
+                        for n in names:
+                            cmds[n] = controllers[n].compute(state, stacks[n])
                 except Exception as err:  # any controller failure ends the run, reported
                     kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
                     run.end, run.end_time = "controller error", state.t
                     run.end_message = f"{n}: {kind}{err}"
                     break
                 if stick is not None:
-                    stick_time = stick.tick()
+                    with _collector_paused():
+                        stick_time = stick.tick()
             tau = cmds[driver].tau
             if not np.all(np.isfinite(tau)):
                 run.end, run.end_time, run.end_message = (
@@ -345,7 +355,38 @@ def simulate(
         _trim_to_whole_steps(run)
         run.end, run.end_time = "interrupted", sim.time
         run.end_message = f"interrupted by the user after {run.steps} steps"
+    finally:
+        if frozen:
+            gc.unfreeze()
     return run
+
+
+def _freeze_setup() -> bool:
+    """Move every object alive after the setup (models, controllers, compiled kernels) out
+    of the collector's reach for the run (``gc.freeze``, no collection: cyclic garbage among
+    them waits for the end of the run): they live as long as the run, and the collections of
+    the run then scan only what its steps allocate. False (nothing frozen) when something
+    else froze objects already."""
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """No garbage collection inside a timed part of a step: a collection that the harness's
+    recordings trigger would otherwise count as the solve time of whichever step allocates
+    at that moment. The collector runs at the harness's next allocation instead, outside
+    the timed part (as :mod:`timeit` keeps it out of its timings)."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
 def _yardstick(
