@@ -262,4 +262,5 @@ def constraint_level(
         a_ref=np.concatenate([al, ao, ac]),
         active=tuple(names),
         rows=tuple((n, 1) for n in names),
+        operational=False,  # constraints: judged by their rank (scenarios.feasibility)
     )

@@ -16,6 +16,7 @@ import numpy as np
 from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput, is_number
+from scenarios.feasibility import assess
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
@@ -34,8 +35,9 @@ class NullSpaceController:
 
     Args:
         robot: The robot twin (``scenarios.load_robot``).
-        cond_cutoff: A level whose condition number exceeds this is flagged infeasible
-            (thesis: 20 on κ(Λ*⁻¹), §5.1, Fig. 5.4).
+        cond_cutoff: A full-rank level whose condition number exceeds this is flagged
+            infeasible (thesis: 20 on κ(Λ*⁻¹), §5.1, Fig. 5.4), κ with the rows scaled per
+            unit block and rank losses classified as :mod:`scenarios.feasibility` defines.
         rank_tol: Relative rank threshold of every pseudo-inverse (eigenvalues of Λ*⁻¹_k at or
             below ``rank_tol·‖J_k A⁻¹ J_kᵀ‖₂`` are dropped; likewise for Λs⁻¹ and Φ*).
         feasibility: Which condition number the cutoff applies to: ``"lambda"`` for
@@ -217,10 +219,14 @@ class NullSpaceController:
         reports = []
         if self.diagnostics:
             off = levels.offsets
-            reports = [
-                self._report(ls, sol.achieved[off[k] : off[k + 1]])
-                for k, ls in enumerate(sol.levels)
-            ]
+            left, above = sup.Phi_inv.rank, 0  # directions left to each level, ranks above
+            removed = self.robot.n - left
+            for k, ls in enumerate(sol.levels):
+                achieved = sol.achieved[off[k] : off[k + 1]]
+                reports.append(
+                    self._report(ls, achieved, available=left, above=above, removed=removed)
+                )
+                left, above = left - ls.rank, above + ls.rank
         self.last_support, self.last_solution = sup, sol
         active = top.active if top is not None else ()
         return Command(
@@ -261,8 +267,13 @@ class NullSpaceController:
                 free.append(key)
         self.locks.release(free)
 
-    def _report(self, ls, achieved: np.ndarray) -> LevelReport:
-        """The level's report; ``achieved`` is its J q̈ + J̇v."""
+    def _report(
+        self, ls, achieved: np.ndarray, *, available: int, above: int, removed: int
+    ) -> LevelReport:
+        """The level's report; ``achieved`` is its J q̈ + J̇v, ``available`` the directions
+        the supports and the levels above leave it, ``above`` the sum of their ranks,
+        ``removed`` the directions the supports take from the actuated space (n − rank Φ*;
+        :func:`scenarios.feasibility.assess`)."""
         spec = ls.spec
         err = achieved - spec.a_ref
         residuals = {}
@@ -271,27 +282,18 @@ class NullSpaceController:
             e = err[row : row + m]
             residuals[label] = math.sqrt(float(e @ e))
             row += m
-        full = ls.rank == spec.dim
-        kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J
-        feasible = bool(full and not kappa > self.cond_cutoff)
-        notes = []
-        if ls.rank == 0:
-            status = "degraded"
-            notes.append(
-                f"rank 0 of {spec.dim}: the level is uncontrollable under the support and the "
-                "higher levels (no torque is applied for it)"
-            )
-        elif not full:
-            status = "degraded"
-            notes.append(
-                f"rank {ls.rank} of {spec.dim}: least-squares acceleration in the reachable "
-                "directions only"
-            )
-        else:
-            status = "solved"
-        if full and kappa > self.cond_cutoff:
-            which = "Λ*⁻¹" if self.feasibility == "lambda" else "J*"
-            notes.append(f"κ({which}) = {kappa:.3g} exceeds the cutoff {self.cond_cutoff:g}")
+        lam = self.feasibility == "lambda"
+        verdict = assess(
+            rows=spec.dim,
+            rank=ls.rank,
+            available=available,
+            kappa=ls.cond_Lambda_inv if lam else ls.cond_J,
+            cutoff=self.cond_cutoff,
+            kappa_name="Λ*⁻¹" if lam else "J*",
+            supports_remove=removed,
+            above=above,
+            operational=spec.operational,
+        )
         return LevelReport(
             priority=spec.priority,
             tasks=spec.tasks,
@@ -300,13 +302,13 @@ class NullSpaceController:
             rank=ls.rank,
             cond_J=ls.cond_J,
             cond_Lambda_inv=ls.cond_Lambda_inv,
-            feasible=feasible,
+            feasible=verdict.feasible,
             active=spec.active,
-            status=status,
-            iterations=0,
-            solve_time=0.0,
+            status=verdict.status,
+            solver="closed_form",
             residuals=residuals,
             singular_values=ls.Lambda.eigenvalues.copy(),
             rank_threshold=ls.Lambda.threshold,
-            note="; ".join(notes),
+            available=available,
+            note=verdict.note,
         )

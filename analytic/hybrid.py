@@ -46,6 +46,8 @@ def hybrid_level(spec: LevelSpec, Omega_f: np.ndarray, F_ref: np.ndarray) -> Lev
         spec.rows,
         Omega_f=np.asarray(Omega_f, float),
         F_ref=np.asarray(F_ref, float),
+        blocks=spec.blocks,
+        operational=spec.operational,
     )
 
 

@@ -67,6 +67,8 @@ class StepLayout:
                 drift[r],
                 a_ref[r],
                 rows=tuple((t.name, t.dim) for t in level),
+                blocks=tuple(b for t in level for b in t.unit_blocks),
+                operational=not all(t.joint_space for t in level),
             )
             for (priority, level), r in zip(levels, level_rows, strict=True)
         )
@@ -79,6 +81,8 @@ class StepLayout:
             drift,
             a_ref,
             rows=tuple((t.name, t.dim) for t in tasks),
+            blocks=tuple(b for t in tasks for b in t.unit_blocks),
+            operational=not all(t.joint_space for t in tasks),
         )
         self.macro = StackedLevels(
             (macro,) if specs else (),

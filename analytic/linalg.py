@@ -8,7 +8,7 @@ the norm of the *unprojected* quantity of the same task (e.g. ‖J A⁻¹ Jᵀ�
 The control step computes its pseudo-inverses in compiled code (:mod:`analytic.kernels`: a
 Cholesky factor certifies the eigen rank, else the eigen decomposition). This module holds the
 reference definition (:func:`psd_pinv`), the :class:`PsdInverse` results and the spectra the
-reports need (eigenvalues, condition numbers), through LAPACK's ``dsyevd``
+reports need (eigenvalues), through LAPACK's ``dsyevd``
 (``scipy.linalg.lapack``).
 """
 
@@ -86,14 +86,6 @@ class PsdInverse:
             self._decompose()
         return self._basis
 
-    @property
-    def condition(self) -> float:
-        """σ₁/σ_r over the kept eigenvalues (inf when rank is 0)."""
-        if self.rank == 0:
-            return float("inf")
-        w = self.eigenvalues
-        return float(w[0] / w[self.rank - 1])
-
 
 def psd_pinv(M: np.ndarray, scale: float | None, rank_tol: float) -> PsdInverse:
     """Eigen pseudo-inverse of a symmetric PSD matrix with a task-scaled threshold.
@@ -130,11 +122,3 @@ def spectral_norm_sym(M: np.ndarray) -> float:
     if M.shape[0] == 1:
         return float(abs(M[0, 0]))
     return float(eigvals_desc(0.5 * (M + M.T))[0])
-
-
-def condition_top(sigma: np.ndarray, rank: int) -> float:
-    """σ₁/σ_rank of descending singular values (eq. 3.41 over the kept ones)."""
-    if rank <= 0 or sigma.size == 0:
-        return float("inf")
-    s_min = float(sigma[min(rank, sigma.size) - 1])
-    return float(sigma[0] / s_min) if s_min > 0 else float("inf")

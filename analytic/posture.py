@@ -24,4 +24,6 @@ __all__ = ["SwitchingPostureTask", "posture_level"]  # the switching task is sha
 
 def posture_level(name: str, priority: int, J, drift, a_ref) -> LevelSpec:
     """A posture as a level (4.25): J = S_p (joint selection, 4.16), a single task."""
-    return LevelSpec(priority, (name,), J, drift, a_ref, rows=((name, J.shape[0]),))
+    return LevelSpec(
+        priority, (name,), J, drift, a_ref, rows=((name, J.shape[0]),), operational=False
+    )

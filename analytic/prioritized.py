@@ -28,9 +28,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.feasibility import condition, unit_scaling
+
 from .errors import NumericalFailure
 from .kernels import recursion_kernel
-from .linalg import PsdInverse, condition_top, eigvals_desc, spectral_norm_sym
+from .linalg import PsdInverse, eigvals_desc, spectral_norm_sym
 from .support import Support
 
 _EMPTY = np.zeros(0)
@@ -52,6 +54,12 @@ class LevelSpec:
         Omega_f: Optional force-control projector Ωf (m × m, task coordinates) of hybrid
             force/position control (2.68); the motion projector is Ωm = I − Ωf.
         F_ref: Force reference (m; N, N·m) for the Ωf directions.
+        blocks: Row counts of the level's unit blocks, in row order (each task's
+            :attr:`~scenarios.tasks.Task.unit_blocks`), for the feasibility diagnostics;
+            empty: one block per ``rows`` part (or one for the whole level).
+        operational: Whether the level holds an operational-space task: the feasibility
+            cutoff on κ applies to it (a posture level and the constraint level are judged
+            by their rank alone, :mod:`scenarios.feasibility`).
     """
 
     priority: int
@@ -63,10 +71,22 @@ class LevelSpec:
     rows: tuple[tuple[str, int], ...] = ()
     Omega_f: np.ndarray | None = None
     F_ref: np.ndarray | None = None
+    blocks: tuple[int, ...] = ()
+    operational: bool = True
 
     @property
     def dim(self) -> int:
         return self.J.shape[0]
+
+    @property
+    def unit_blocks(self) -> tuple[int, ...]:
+        """The row counts the feasibility diagnostics scale on their own
+        (:func:`scenarios.feasibility.unit_scaling`)."""
+        if self.blocks:
+            return self.blocks
+        if self.rows:
+            return tuple(m for _, m in self.rows)
+        return (self.dim,)
 
 
 @dataclass
@@ -80,8 +100,10 @@ class LevelSolution:
         Lambda: Pseudo-inverse of Λ*⁻¹_{k|prec(k)} (3.19) with rank and eigenvalues.
         F: Control force F_k (3.26).
         Gamma: Γ_k = J*ᵀ_{k|prec(k)} F_k (3.20), n.
-        cond_J: κ(J*_{k|prec(k)}) over the kept rank (3.41).
-        cond_Lambda_inv: κ(Λ*⁻¹_{k|prec(k)}) over the kept rank (3.42, 5.25).
+        cond_J: κ(D J*_{k|prec(k)}) over the kept rank (3.41), rows scaled per unit block
+            (:mod:`scenarios.feasibility`: the thesis's κ for a level of one unit).
+        cond_Lambda_inv: κ(D Λ*⁻¹_{k|prec(k)} D) over the kept rank (3.42, 5.25), the
+            same scaling.
         scale: ‖J_k A⁻¹ J_kᵀ‖₂, the reference of the rank threshold (without diagnostics an
             upper bound, ‖A⁻¹‖_F ‖J_k‖_F², unless the exact value was needed).
         N: N*_{k|prec(k)} = I − J̄* J* (3.33), kept only on request.
@@ -220,8 +242,9 @@ def prioritized_torques(
         levels: Levels, highest priority first (or already stacked).
         rank_tol: Eigenvalues of Λ*⁻¹_{k|prec(k)} ≤ rank_tol·‖J_k A⁻¹ J_kᵀ‖₂ count as zero.
         keep_null_spaces: Store N*_{k|prec(k)} (3.33) in each level (for checks of A.1).
-        diagnostics: Compute each level's spectrum (κ(Λ*⁻¹), κ(J*), eigenvalues and the exact
-            rank threshold for the reports). When False, Γ and the ranks are the same (the
+        diagnostics: Compute each level's spectrum (κ(Λ*⁻¹), κ(J*) with the rows scaled per
+            unit block as :mod:`scenarios.feasibility` defines them, eigenvalues and the
+            exact rank threshold for the reports). When False, Γ and the ranks are the same (the
             rank is certified by a Cholesky factor, falling back to the eigen decomposition)
             but ``cond_J`` and ``cond_Lambda_inv`` are NaN, ``scale`` and the threshold are
             upper bounds unless the eigen route was taken, and the eigenvalues are computed
@@ -277,10 +300,15 @@ def _level_solutions(
         block = Lam_inv[r0:r1, r0:r1]
         if diagnostics:
             J = spec.J
-            Lambda, scale, sigma, cond_J = _spectrum(
-                Lam[r0:r1, r0:r1], block, J @ Ainv @ J.T, Jprio[r0:r1], rank, rank_tol
+            Lambda, scale, sigma, cond_J, cond_Lambda_inv = _spectrum(
+                Lam[r0:r1, r0:r1],
+                block,
+                J @ Ainv @ J.T,
+                Jprio[r0:r1],
+                rank,
+                rank_tol,
+                spec.unit_blocks,
             )
-            cond_Lambda_inv = Lambda.condition
         else:
             Lambda = PsdInverse(Lam[r0:r1, r0:r1], rank, None, float(thresholds[k]), None, block)
             scale, sigma, cond_J, cond_Lambda_inv = float(scales[k]), _EMPTY, nan, nan
@@ -302,12 +330,15 @@ def _level_solutions(
     return out
 
 
-def _spectrum(Lam, Lambda_inv, JAJ, Jprio, rank: int, rank_tol: float):
+def _spectrum(Lam, Lambda_inv, JAJ, Jprio, rank: int, rank_tol: float, blocks):
     """A level's diagnostics: (the :class:`PsdInverse` with eigenvalues and the exact
-    threshold rank_tol·‖J A⁻¹ Jᵀ‖₂, that scale, σ(J*_{k|prec(k)}), κ(J*_{k|prec(k)}) (3.41))."""
+    threshold rank_tol·‖J A⁻¹ Jᵀ‖₂, that scale, σ(J*_{k|prec(k)}), then κ(D J*_{k|prec(k)})
+    (3.41) and κ(D Λ*⁻¹_{k|prec(k)} D) (3.42) with D the unit-block scaling of
+    :func:`scenarios.feasibility.unit_scaling` from J A⁻¹ Jᵀ)."""
     m = Lambda_inv.shape[0]
     if m == 0:
-        return PsdInverse(Lam, 0, _EMPTY, 0.0, np.zeros((0, 0)), Lambda_inv), 0.0, _EMPTY, math.inf
+        empty = PsdInverse(Lam, 0, _EMPTY, 0.0, np.zeros((0, 0)), Lambda_inv)
+        return empty, 0.0, _EMPTY, math.inf, math.inf
     eigenvalues = np.maximum(eigvals_desc(Lambda_inv), 0.0)
     scale = spectral_norm_sym(JAJ)
     threshold = rank_tol * max(scale, 0.0)
@@ -315,10 +346,14 @@ def _spectrum(Lam, Lambda_inv, JAJ, Jprio, rank: int, rank_tol: float):
         threshold = np.finfo(float).tiny
     Lambda = PsdInverse(Lam, rank, eigenvalues, threshold, None, Lambda_inv)
     if not rank:
-        return Lambda, scale, _EMPTY, math.inf
+        return Lambda, scale, _EMPTY, math.inf, math.inf
     # Singular values of J*_{k|prec(k)} from the eigenvalues of J* J*ᵀ (m × m).
-    sigma = np.sqrt(np.maximum(eigvals_desc(Jprio @ Jprio.T), 0.0))
-    return Lambda, scale, sigma, condition_top(sigma, rank)
+    gram = Jprio @ Jprio.T
+    sigma2 = np.maximum(eigvals_desc(gram), 0.0)
+    d = unit_scaling(JAJ, blocks)
+    cond_J = condition(gram, d, rank, root=True, eigenvalues=sigma2)
+    cond_Lambda_inv = condition(Lambda_inv, d, rank, eigenvalues=eigenvalues)
+    return Lambda, scale, np.sqrt(sigma2), cond_J, cond_Lambda_inv
 
 
 def macro_torques(support: Support, levels: Sequence[LevelSpec], *, rank_tol: float = 1e-10):
@@ -342,6 +377,8 @@ def stack_levels(levels: Sequence[LevelSpec]) -> LevelSpec:
         a_ref=np.concatenate([s.a_ref for s in levels]),
         active=tuple(a for s in levels for a in s.active),
         rows=tuple(r for s in levels for r in s.rows),
+        blocks=tuple(b for s in levels for b in s.unit_blocks),
+        operational=any(s.operational for s in levels),
     )
 
 

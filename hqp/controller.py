@@ -111,8 +111,9 @@ class HQPOptions:
         rank_tol: Relative singular-value threshold of a projected level.
         qp_regularization: ε of the cascade's QP Hessians (see :class:`hqp.cascade.Cascade`).
         feasibility_tol: Relative slack when checking inequalities.
-        cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False`` (the
-            analytic controller's default, dissertation §5.1).
+        cond_cutoff: A task level with every row whose κ(Λ*⁻¹) exceeds this is reported
+            ``feasible=False`` (dissertation §5.1: 20; κ and the classification as the
+            analytic controller's, :mod:`scenarios.feasibility`).
         exact_fallback: With ``solver="hidaqp"``: when the one-call solve had missed a level
             (its point, polished on its active set, is better by 1 % of what a level asks),
             solve the step again with the cascade (exact, 5–15 ms). ``False`` (default) keeps

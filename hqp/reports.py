@@ -1,12 +1,20 @@
 """Per-level reports of an hqp step (``Command.levels``), built only with diagnostics on.
 
-A level's rank and singular values are those of its rows in the null space of the levels
-above (the closed-form pass, :mod:`hqp.hierarchy`): κ(J*) = σ₁/σ_rank over the kept ones, and
-κ(Λ*⁻¹) = κ(J*)² as for the analytic controller. A level the inequalities keep from its
-unconstrained optimum names the rows that block it: the active rows whose normal has a
-positive component along the level's descent direction (moving toward the level's optimum
-would push them further across their bound): level 0's rows and the bound rows of the levels
-above it.
+A task level's rank is the QP's own: that of its rows in the null space of the levels above
+(the closed-form pass, :mod:`hqp.hierarchy`), with those singular values as the spectrum
+its rank decision reads. Its κ(J*) and κ(Λ*⁻¹) are Sentis's (3.41–3.42), rebuilt in the
+dynamically consistent metric (:mod:`hqp.conditioning`) and scaled per unit block, and its
+status comes from the same classification as the analytic controller's
+(:mod:`scenarios.feasibility`: solved, rank deficient by construction, or infeasible),
+unless the solve overrides it (:class:`scenarios.command.LevelStatus`: blocked, relaxed,
+failed). The regularization levels (Gauss energy, torques) are not tasks: no κ, never
+flagged. ``LevelReport.solver`` names what solved each level (``closed_form`` on the fast
+path, ``hidaqp``, or the cascade's backend per level).
+
+A level the inequalities keep from its unconstrained optimum names the rows that block it:
+the active rows whose normal has a positive component along the level's descent direction
+(moving toward the level's optimum would push them further across their bound): level 0's
+rows and the bound rows of the levels above it.
 
 A bound task's report: ``a_ref`` the nearest point of its acceleration interval to what the
 command achieves, so that its residual is how far the command leaves that interval (0 inside;
@@ -15,15 +23,19 @@ task units/s²); its level's ``active`` lists its rows at or beyond a bound.
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
 
-from scenarios.command import LevelReport
+from scenarios.command import LevelReport, LevelStatus
+from scenarios.feasibility import assess
 
+from .conditioning import PrioritizedSpaces
 from .hierarchy import reduce
 
 _BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
+_NAN = float("nan")
 
 
 def level_reports(ctrl, layout, step, red, result, x, failure, stack):
@@ -45,6 +57,7 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     weighted = step.levels and step.levels[0].kind == "weighted"
     nv = ctrl.robot.nv
     qdd = x[:nv]
+    spaces = PrioritizedSpaces(ctrl.kin.M, red.B0, step.T, rank_tol=ctrl.options.rank_tol)
     for k, shape in enumerate(step.levels):
         if weighted:  # the stack's levels, solved together: the merged level's rank
             for terms, task_shape in zip(step.terms, step.task_levels, strict=True):
@@ -56,27 +69,27 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
                         a_ref,
                         achieved,
                         int(red.ranks[0]),
-                        float("nan"),
-                        float("nan"),
+                        _NAN,
+                        _NAN,
                         True,
-                        status="solved (weighted)",
+                        status=LevelStatus.FAILED if failure else LevelStatus.SOLVED,
+                        solver=_path_solver(ctrl, result),
                         residuals=residuals,
+                        note="weighted: the stack's levels solved together in one QP",
                     )
                 )
             break
         terms = step.terms[k] if k < len(step.terms) else ()
-        if k >= solved:
-            reports.append(_unsolved(shape, terms, qdd, step, k, x, failure))
-            continue
-        status = _status(result, k)
-        report = _report(ctrl, shape, terms, qdd, red, k, status, failure, step=step, x=x)
+        report = _report(ctrl, shape, terms, qdd, red, k, spaces, stack, step=step, x=x)
+        _outcome(report, ctrl, result, k, solved, failure)
         report.active = bound_active.get(k, ())
-        if shape.kind == "task" and not fast and red.has_rows(k):
+        if shape.kind == "task" and not fast and k < solved and red.has_rows(k):
             residual = red.level_cost(k, delta)
             if residual > ctrl.options.robust_tol * (1.0 + float(red.scales[k])):
                 relaxed = result.blocked.relaxed.get(k)
                 if relaxed is None:
                     rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
+                    report.status = LevelStatus.BLOCKED
                 else:  # read where it was blocked: the relaxed point is inside its box
                     at = result.blocked.strict_x
                     at_delta = red.B0.T @ (at - red.x_closed)
@@ -96,23 +109,65 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     return reports, active
 
 
-def _status(result, k: int) -> str:
-    if result.path == "fast":
-        return "solved (closed form)"
+_QP_METHOD = re.compile(r"qp(?: \((?:fallback )?(\S+)\))?(?: \+ (\S+) refinement)?")
+
+
+def _solver(ctrl, method: str) -> str:
+    """The solver of a cascade level from its method (:class:`hqp.cascade.LevelResult`):
+    ``closed_form``, ``active_set_guess``, or the QP backend's name (``proxqp+quadprog`` for
+    a backend's point refined by the exact fallback)."""
+    if method == "closed_form":
+        return method
+    if method == "active-set guess":
+        return "active_set_guess"
+    match = _QP_METHOD.fullmatch(method.replace(" (relaxed retry)", ""))
+    if match is None:
+        return method
+    backend = match.group(1) or ctrl.cascade.backend.name
+    return f"{backend}+{match.group(2)}" if match.group(2) else backend
+
+
+def _path_solver(ctrl, result) -> str:
+    """What solved a step's hierarchy as a whole: ``closed_form`` (the fast path, and the
+    equality-only fallback), the one-call solver (``hidaqp``) or the cascade's backend."""
+    if result.path in ("fast", "fallback"):
+        return "closed_form"
+    if result.path in ("cascade", "relaxed"):
+        return ctrl.cascade.backend.name
+    return result.path
+
+
+def _outcome(report: LevelReport, ctrl, result, k: int, solved: int, failure) -> None:
+    """What the solve did to level k: its solver, iterations and time, and the status it
+    imposes (failed, relaxed) over the structural one."""
+    if k >= solved:
+        report.status, report.solver = LevelStatus.FAILED, ""
+        report.note = (report.note + "; " if report.note else "") + (failure or "not solved")
+        return
     if result.levels and k < len(result.levels):
         lr = result.levels[k]
-        status = f"{lr.status} ({lr.method})"
+        report.solver = _solver(ctrl, lr.method)
+        report.iterations, report.solve_time = lr.iterations, lr.time
+        if lr.status.startswith("degraded"):  # a regularization QP failed: point kept
+            report.status = LevelStatus.FAILED
+            report.note = (report.note + "; " if report.note else "") + lr.status
     else:
-        status = f"solved ({result.path})"
+        report.solver = _path_solver(ctrl, result)
     if k in result.blocked.relaxed:
-        status = f"blocked, relaxed ({result.path})"
-    return status
+        report.status = LevelStatus.RELAXED
 
 
 def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
     from .controller import level0_note
 
     ok = result.failed_level != -1
+    if ok:
+        status = LevelStatus.SOLVED
+    else:  # relaxed by its least violation (hqp.relax), or the equality-only fallback
+        status = LevelStatus.RELAXED if result.path == "relaxed" else LevelStatus.FAILED
+    note = level0_note(stack)
+    if not ok:
+        note = "; ".join(n for n in (result.failure_status, note) if n)
     return LevelReport(
         priority=0,
         tasks=tuple(t.name for t in stack.constraints)
@@ -120,13 +175,14 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
         a_ref=np.zeros(0),
         achieved=np.zeros(0),
         rank=red.rank0,
-        cond_J=float("nan"),
-        cond_Lambda_inv=float("nan"),
+        cond_J=_NAN,
+        cond_Lambda_inv=_NAN,
         feasible=ok,
         active=active,
-        status="solved" if ok else result.failure_status,
+        status=status,
+        solver=_path_solver(ctrl, result),
         residuals={"equalities": red.residual0},
-        note=level0_note(stack),
+        note=note,
     )
 
 
@@ -173,52 +229,47 @@ def _values(shape, terms, qdd, step=None, k=None, x=None):
     return a_ref, achieved, {shape.tasks[0]: float(np.linalg.norm(achieved - a_ref))}
 
 
-def _report(ctrl, shape, terms, qdd, red, k, status, failure, *, step=None, x=None):
+def _report(ctrl, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None):
+    """Level k's report from its structure (:func:`scenarios.feasibility.assess` for a task
+    level; a regularization level is never flagged); the solve's outcome comes after."""
     a_ref, achieved, residuals = _values(shape, terms, qdd, step, k, x)
     rank = int(red.ranks[k])
     dim = shape.rows
     S = red.singular_values[red.offsets[k] : red.offsets[k] + dim].copy()
-    if dim == 0:  # bound tasks only: no equality row to condition
-        cond = float("nan")
-    else:
-        cond = float(S[0] / S[rank - 1]) if rank > 0 and S[rank - 1] > 0 else float("inf")
-    feasible = rank == dim and (dim == 0 or cond <= ctrl.options.cond_cutoff)
-    note = (
-        "" if rank == dim else f"rank deficient: rank {rank} < {dim} rows in the null space above"
-    )
-    return LevelReport(
+    report = LevelReport(
         priority=shape.priority,
         tasks=shape.tasks,
         a_ref=a_ref,
         achieved=achieved,
         rank=rank,
-        cond_J=cond,
-        cond_Lambda_inv=cond * cond,
-        feasible=feasible,
-        status=status,
+        cond_J=_NAN,
+        cond_Lambda_inv=_NAN,
+        feasible=True,
         residuals=residuals,
         singular_values=S,
         rank_threshold=float(red.thresholds[k]),
-        note=note,
+        regularization=shape.kind != "task",
     )
-
-
-def _unsolved(shape, terms, qdd, step, k, x, failure) -> LevelReport:
-    a_ref, achieved, residuals = _values(shape, terms, qdd, step, k, x)
-    return LevelReport(
-        shape.priority,
-        shape.tasks,
-        a_ref,
-        achieved,
-        0,
-        float("inf"),
-        float("inf"),
-        False,
-        (),
-        "not solved",
-        residuals=residuals,
-        note=failure or "",
+    if report.regularization:
+        return report
+    rows = [t for t in terms if not t.is_bound]
+    J = np.vstack([t.J for t in rows]) if rows else np.zeros((0, ctrl.robot.nv))
+    blocks = tuple(b for t in rows for b in stack.task(t.name).unit_blocks)
+    cond = spaces.level(J, rank, blocks)
+    verdict = assess(
+        rows=dim,
+        rank=rank,
+        available=cond.available,
+        kappa=cond.cond_Lambda_inv,
+        cutoff=ctrl.options.cond_cutoff,
+        supports_remove=spaces.removed,
+        above=cond.above,
+        operational=not all(stack.task(t.name).joint_space for t in rows),
     )
+    report.cond_J, report.cond_Lambda_inv = cond.cond_J, cond.cond_Lambda_inv
+    report.feasible, report.status, report.note = verdict.feasible, verdict.status, verdict.note
+    report.available = cond.available
+    return report
 
 
 def _blocking(red, rows_delta, k, delta, x, ineq, step) -> tuple[str, ...]:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "Command": "command",
     "LevelReport": "command",
+    "LevelStatus": "command",
     "Contact": "contacts",
     "PointContact": "contacts",
     "SurfaceContact": "contacts",
@@ -77,6 +78,7 @@ __all__ = [
     "JointLimitsTask",
     "Kinematics",
     "LevelReport",
+    "LevelStatus",
     "ObstacleTask",
     "OrientationTask",
     "PointContact",
@@ -123,7 +125,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # the names as static analysis sees them
-    from .command import Command, LevelReport
+    from .command import Command, LevelReport, LevelStatus
     from .contacts import Contact, PointContact, SurfaceContact
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
     from .goals import Bound, Sine, Target, Waypoints

@@ -104,6 +104,22 @@ def _joint_indices(robot: Robot, names: Sequence[str] | None, key: str) -> np.nd
         raise err.at(key) from None
 
 
+def _joint_unit_blocks(robot: Robot, idx: np.ndarray) -> tuple[int, ...]:
+    """Runs of consecutive joints of one unit among the actuated joints ``idx``: revolute
+    (rad) or prismatic (m), from the pinocchio joint models (actuated joint i is joint i + 2,
+    after the universe and the free flyer)."""
+    joints = robot.pin_model.joints
+    # "JointModelPX", "JointModelPrismaticUnaligned"... against "JointModelRY", "…RUBX"...
+    units = [joints[int(i) + 2].shortname().removeprefix("JointModel")[:1] for i in idx]
+    blocks: list[int] = []
+    for k, unit in enumerate(units):  # "P" (prismatic) or "R" (revolute)
+        if k and unit == units[k - 1]:
+            blocks[-1] += 1
+        else:
+            blocks.append(1)
+    return tuple(blocks)
+
+
 @dataclass(frozen=True)
 class TaskTerm:
     """A task evaluated at one state and time.
@@ -162,6 +178,10 @@ class Task:
 
     kind = ""
     accepts_bound = False
+    # Rows in joint space (postures, effort): always controllable where the level has rank,
+    # so the feasibility diagnostics judge such a level by its rank alone, not by the κ
+    # cutoff of operational tasks (scenarios.feasibility).
+    joint_space = False
 
     def __init__(
         self,
@@ -261,6 +281,14 @@ class Task:
     @property
     def dim(self) -> int:
         raise NotImplementedError
+
+    @property
+    def unit_blocks(self) -> tuple[int, ...]:
+        """Row counts of the task's blocks of one unit, in row order: a single block unless
+        its rows mix units (a pose: 3 rows in m, then 3 in rad; a joint task with revolute
+        and prismatic joints). The feasibility diagnostics scale each block on its own
+        (:func:`scenarios.feasibility.unit_scaling`)."""
+        return (self.dim,)
 
     def _target_dim(self) -> int:
         return self.dim
@@ -536,6 +564,10 @@ class PoseTask(FrameTask):
     def dim(self) -> int:
         return 6
 
+    @property
+    def unit_blocks(self) -> tuple[int, ...]:
+        return (3, 3)
+
     def _coordinates(self, kin):
         M = kin.placement(self._fid)
         return (
@@ -671,14 +703,18 @@ class GazeTask(FrameTask):
 
 
 class _JointSubsetTask(Task):
+    joint_space = True
+
     def __init__(self, name: str, *, joints: Sequence[str] | None = None, **kwargs) -> None:
         self.joints = None if joints is None else _check_names(f"task {name!r}", "joints", joints)
         self._idx = np.zeros(0, dtype=int)
         self._selection: np.ndarray | None = None
+        self._blocks: tuple[int, ...] = ()
         super().__init__(name, **kwargs)
 
     def bind(self, robot: Robot) -> None:
         self._idx = _joint_indices(robot, self.joints, "joints")
+        self._blocks = _joint_unit_blocks(robot, self._idx)
         self._robot = robot
         super().bind(robot)
 
@@ -703,6 +739,12 @@ class _JointSubsetTask(Task):
         if self._robot is None:
             raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
         return len(self._idx)
+
+    @property
+    def unit_blocks(self) -> tuple[int, ...]:
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: joints unknown before bind(robot)")
+        return self._blocks
 
     def _coordinates(self, kin):
         idx = self._idx
@@ -1110,6 +1152,7 @@ class EffortTask(Task):
     ``x_des`` the actuated joint positions (the criterion has no goal value)."""
 
     kind = "effort"
+    joint_space = True
 
     def __init__(
         self,
@@ -1131,9 +1174,11 @@ class EffortTask(Task):
         self.supports = tuple(supports)
         self._w = np.zeros(0)
         self._criterion: EffortCriterion | None = None
+        self._blocks: tuple[int, ...] = ()
         super().__init__(name, priority=priority, gains=gains, weight=weight)
 
     def bind(self, robot: Robot) -> None:
+        self._blocks = _joint_unit_blocks(robot, np.arange(robot.n))
         self._w = np.ones(robot.n)
         for joint, value in self.weights.items():
             try:
@@ -1159,6 +1204,12 @@ class EffortTask(Task):
         if self._robot is None:
             raise InvalidInput(f"task {self.name}: dimension unknown before bind(robot)")
         return self._robot.n
+
+    @property
+    def unit_blocks(self) -> tuple[int, ...]:
+        if self._robot is None:
+            raise InvalidInput(f"task {self.name}: joints unknown before bind(robot)")
+        return self._blocks
 
     def start(self, kin: Kinematics, t: float = 0.0) -> None:
         """Nothing to anchor: the criterion has no goal value."""

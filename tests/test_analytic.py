@@ -21,6 +21,7 @@ from analytic import (
     free_floating_inverse,
     prioritized_torques,
 )
+from scenarios.command import LevelStatus
 from scenarios.criteria import EffortCriterion
 from scenarios.errors import CrossWBCError, InvalidInput
 
@@ -262,14 +263,14 @@ def test_conflicting_lower_tasks_least_squares(robot, support):
             assert np.abs(a - b).max() < 1e-9 * (1 + np.abs(a).max()), name
         assert np.abs(cmd.tau).max() < 1e5
         lv_dup, lv_part = cmd.level("com_dup"), cmd.level("com_all")
-        assert lv_dup.rank == 0 and not lv_dup.feasible and lv_dup.status == "degraded"
+        assert lv_dup.rank == 0 and not lv_dup.feasible and lv_dup.status == LevelStatus.INFEASIBLE
         com_level = cmd.level("com")
         # Fully determined: the duplicate gets what the higher level produced.
         assert abs(lv_dup.achieved[0] - com_level.achieved[0]) < 1e-8 * (
             1 + abs(com_level.achieved[0])
         )
         if support != "free":
-            assert lv_part.rank == 1 and lv_part.status == "degraded"
+            assert lv_part.rank == 1 and lv_part.status == LevelStatus.INFEASIBLE
             assert abs(lv_part.achieved[2] - lv_part.a_ref[2]) < 1e-8 * (1 + abs(lv_part.a_ref[2]))
         # Least squares over the torques that keep the higher levels' accelerations.
         ctrl.compute(state, stack)
@@ -334,7 +335,10 @@ def test_free_flight_com_uncontrollable(robot):
         kin = ctrl.kin
         lvl = cmd.level("com")
         assert (
-            lvl.rank == 0 and not lvl.feasible and lvl.status == "degraded" and "rank 0" in lvl.note
+            lvl.rank == 0
+            and not lvl.feasible
+            and lvl.status == LevelStatus.INFEASIBLE
+            and "rank 0" in lvl.note
         )
         assert np.abs(lvl.achieved - g).max() < 1e-9
         for _ in range(3):
