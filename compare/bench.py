@@ -298,10 +298,7 @@ def measure_binding(
         rows.append(_row(key, us, families, table="binding", hierarchy=hierarchy))
     rows.append(_yardstick_row(run, stick, warmup))
     levels = run.tracks[names[0]].levels[warmup:]
-    qp = sum(
-        any(lv.priority and not lv.status.startswith("solved (closed") for lv in step)
-        for step in levels
-    )
+    qp = sum(any(lv.priority and lv.solver != "closed_form" for lv in step) for step in levels)
     blocked = sum(any(lv.blocked for lv in step) for step in levels)
     note = (
         f"{sc.name}: {len(levels)} steps driven by {names[0]}; its QP ran on {qp} "

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from scenarios.command import Command
+from scenarios.command import Command, LevelStatus
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.robot import Robot
@@ -58,15 +58,19 @@ class LevelRow:
     cond_Lambda_inv: float
     feasible: bool
     near_rank_change: bool
-    status: str
+    status: LevelStatus
     residual: float = 0.0  # ‖J q̈ + J̇ v − a_ref‖ over the level's tasks (mixed units)
     blocked_by: tuple[str, ...] = ()  # inequality rows that keep it from its optimum
+    solver: str = ""
+    regularization: bool = False
 
     @property
     def blocked(self) -> bool:
-        """The level was kept from its unconstrained optimum (relaxed by the robust
-        hierarchy, or left with a residual by the strict one)."""
-        return bool(self.blocked_by) or self.status.startswith("blocked")
+        """A task level was kept from its unconstrained optimum (relaxed by the robust
+        hierarchy, or left with a residual by the strict one); level 0's relaxation is the
+        step's failure (``ControllerTrack.failure``)."""
+        held = self.status in (LevelStatus.BLOCKED, LevelStatus.RELAXED)
+        return self.priority > 0 and (held or bool(self.blocked_by))
 
 
 @dataclass
@@ -157,6 +161,8 @@ def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) 
                 lv.status,
                 float(np.sqrt(sum(r * r for r in lv.residuals.values()))),
                 tuple(lv.blocked_by),
+                lv.solver,
+                lv.regularization,
             )
             for lv in cmd.levels
         ]

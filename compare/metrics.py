@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from scenarios.command import row_family
+from scenarios.command import LevelStatus, row_family
 from scenarios.contacts import (
     SurfaceContact,
     centre_of_pressure,
@@ -87,9 +87,11 @@ def _reasons(track: ControllerTrack, k: int) -> list[str]:
     for level in track.levels[k]:
         if level.near_rank_change:
             out.append(f"level {level.priority} near a rank change ({track.name})")
-        if level.status.startswith("blocked"):  # the robust hierarchy gave it way (hqp)
+        if not level.blocked:
+            continue
+        if level.status is LevelStatus.RELAXED:  # the robust hierarchy gave it way (hqp)
             out.append(f"level {level.priority} blocked and relaxed ({track.name})")
-        elif level.blocked_by:  # the strict hierarchy left it a residual
+        else:  # the strict hierarchy left it a residual
             out.append(f"level {level.priority} blocked ({track.name})")
     if track.failure[k]:
         # Without the amounts ("relaxed …:viability_upper by 12.3"): steps that fail the same
@@ -246,6 +248,44 @@ def blocked_levels(track: ControllerTrack) -> dict[str, dict]:
     return dict(sorted(out.items(), key=lambda kv: int(kv[0])))
 
 
+def level_summary(track: ControllerTrack) -> dict[str, dict]:
+    """Per priority (as a string key), over the steps the level was reported: ``tasks`` (every
+    task it held, whatever the phase),
+    ``regularization`` (hqp's Gauss and torque levels), ``steps``, ``status`` (how many
+    steps in each :class:`~scenarios.command.LevelStatus`), ``infeasible_steps`` (flagged
+    ``feasible = False``), ``solvers`` (steps per solver) and the largest finite
+    ``max_cond_Lambda_inv`` and ``max_cond_J`` (None when never finite)."""
+    out: dict[str, dict] = {}
+    for step in track.levels:
+        for level in step:
+            entry = out.setdefault(
+                str(level.priority),
+                {
+                    "tasks": list(level.tasks),
+                    "regularization": level.regularization,
+                    "steps": 0,
+                    "status": {},
+                    "infeasible_steps": 0,
+                    "solvers": {},
+                    "max_cond_Lambda_inv": None,
+                    "max_cond_J": None,
+                },
+            )
+            entry["tasks"] += [t for t in level.tasks if t not in entry["tasks"]]  # phases
+            entry["steps"] += 1
+            entry["status"][str(level.status)] = entry["status"].get(str(level.status), 0) + 1
+            entry["infeasible_steps"] += not level.feasible
+            solver = level.solver or "none"
+            entry["solvers"][solver] = entry["solvers"].get(solver, 0) + 1
+            for key, value in (
+                ("max_cond_Lambda_inv", level.cond_Lambda_inv),
+                ("max_cond_J", level.cond_J),
+            ):
+                if np.isfinite(value) and (entry[key] is None or value > entry[key]):
+                    entry[key] = float(value)
+    return dict(sorted(out.items(), key=lambda kv: int(kv[0])))
+
+
 def controller_summary(run: Run, controller: str) -> dict:
     """Per-controller numbers along a run it drove (task errors, limits, friction, timing)."""
     robot = run.robot
@@ -296,6 +336,8 @@ def controller_summary(run: Run, controller: str) -> dict:
             "max": float(max(0.0, over_v.max())) if over_v.size else 0.0,
         },
         "blocked_levels": blocked_levels(track),
+        "levels": level_summary(track),
+        "infeasible_steps": sum(any(not lv.feasible for lv in step) for step in track.levels),
         "solve_time_us": {
             "median": float(np.median(times)) if times.size else None,
             "p90": float(np.percentile(times, 90)) if times.size else None,

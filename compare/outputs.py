@@ -138,6 +138,16 @@ def _blocked_cell(levels) -> str:
     return ";".join(f"{lv.priority}=" + ",".join(lv.blocked_by) for lv in levels if lv.blocked)
 
 
+def _status_cell(levels) -> str:
+    """``"0=solved;1=solved;2=rank_deficient"``: each level's priority and status."""
+    return ";".join(f"{lv.priority}={lv.status}" for lv in levels)
+
+
+def _infeasible_cell(levels) -> str:
+    """``"1,3"``: the priorities of the levels flagged infeasible."""
+    return ",".join(str(lv.priority) for lv in levels if not lv.feasible)
+
+
 def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, np.ndarray]:
     out = {
         f"{prefix}__tau": _steps(track.tau, steps),
@@ -145,6 +155,10 @@ def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, 
         f"{prefix}__solve_time": np.asarray(track.solve_time, float),
         f"{prefix}__active": np.asarray([",".join(a) for a in track.active], dtype=str),
         f"{prefix}__blocked": np.asarray([_blocked_cell(step) for step in track.levels], dtype=str),
+        f"{prefix}__status": np.asarray([_status_cell(step) for step in track.levels], dtype=str),
+        f"{prefix}__infeasible": np.asarray(
+            [_infeasible_cell(step) for step in track.levels], dtype=str
+        ),
     }
     for frame, values in track.wrenches.items():
         out[f"{prefix}__wrench__{frame}"] = _steps(values, steps)
@@ -158,10 +172,11 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
     - the run itself: ``D__t``, ``D__q``, ``D__v``, ``D__qdd_measured`` (MuJoCo),
       ``D__wrench_mujoco__F``, ``D__a_ref__K``, ``D__task_error__K``; what ``D`` commanded
       and applied in its own run: ``D__tau``, ``D__qdd``, ``D__wrench__F``, ``D__active``,
-      ``D__blocked``, ``D__solve_time``; ``D__yardstick`` when the run timed it;
+      ``D__blocked``, ``D__status``, ``D__infeasible``, ``D__solve_time``; ``D__yardstick``
+      when the run timed it;
     - the other controllers ``C`` evaluated on ``D``'s states without acting:
       ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__blocked``,
-      ``__solve_time``);
+      ``__status``, ``__infeasible``, ``__solve_time``);
     - per pair: ``D__expected_equal__A__B`` (bool per step);
 
     and ``joint_names``, ``controllers``, ``drivers``, ``mode``."""

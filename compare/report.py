@@ -175,6 +175,13 @@ def _md_blocked(summary: dict) -> list[str]:
     return ["## Blocked levels", "", BLOCKED_NOTE, "", _md_table(BLOCKED_HEADER, rows), ""]
 
 
+def _md_levels(summary: dict) -> list[str]:
+    rows = _level_rows(summary)
+    if not rows:
+        return []
+    return ["## Levels", "", LEVELS_NOTE, "", _md_table(LEVELS_HEADER, rows), ""]
+
+
 def _claims_line(summary: dict) -> str:
     claims = summary.get("claims", ())
     failed = sum(c["holds"] is False for c in claims)
@@ -257,14 +264,49 @@ def _environment() -> jinja2.Environment:
 
 
 KAPPA_CAPTION = (
-    "κ(J*) of each level's prioritized Jacobian (eq. 3.41), clipped at {kmax:g}. The cutoff "
-    "{cutoff:g} is the scenario's; the analytic controller applies it to κ(Λ*⁻¹) (eq. 3.42, "
-    "the thesis' choice) and hqp to κ(J*), so a level may be flagged (×) below the line; a "
-    "rank-deficient level (a whole-body posture below higher tasks, hqp's torque level) is "
-    "flagged too, whatever its κ. "
-    "Levels with rank 0 (every direction fixed by the levels above, such as hqp's Gauss-"
-    "energy regularization below a full posture) have no κ and are not plotted."
+    "κ(J*) of each level's prioritized Jacobian (eq. 3.41), rows scaled per unit block (a "
+    "task, or a pose's linear and angular rows: the thesis's κ for a level of one unit, "
+    "independent of the units otherwise), clipped at {kmax:g}. Both controllers apply the "
+    "scenario's cutoff {cutoff:g} to κ(Λ*⁻¹) (eq. 3.42, the thesis's choice) of a level with "
+    "every row, so a level may be flagged (×) below the line; a level that lost a direction "
+    "it should have (a singular Jacobian, a conflict with the supports or the levels above) "
+    "is flagged whatever its κ, and one rank deficient by construction (a whole-body posture "
+    "below the supports and higher levels) is not. Levels with rank 0 and hqp's "
+    "regularization levels (not tasks) have no κ and are not plotted."
 )
+LEVELS_NOTE = (
+    "Per controller and level, over the steps of its run: how many steps ended in each "
+    "status (solved; rank_deficient: fewer directions than rows by construction; infeasible: "
+    "a lost direction or κ(Λ*⁻¹) beyond the cutoff; blocked / relaxed by inequalities; "
+    "failed), the steps flagged infeasible, the largest κ(Λ*⁻¹) and what solved the level."
+)
+LEVELS_HEADER = [
+    "controller",
+    "level",
+    "steps by status",
+    "steps infeasible",
+    "max κ(Λ*⁻¹)",
+    "solved by",
+]
+
+
+def _level_rows(summary: dict) -> list[list[str]]:
+    """One row per (controller, level): its statuses, flags, κ and solvers over the run."""
+    rows = []
+    for name, c in summary["controllers"].items():
+        for priority, entry in c.get("levels", {}).items():
+            kind = " (regularization)" if entry["regularization"] else ""
+            rows.append(
+                [
+                    name,
+                    f"{priority} ({', '.join(entry['tasks'])}){kind}",
+                    ", ".join(f"{s} ×{n}" for s, n in entry["status"].items()),
+                    f"{entry['infeasible_steps']} of {entry['steps']}",
+                    _fmt(entry["max_cond_Lambda_inv"]),
+                    ", ".join(f"{s} ×{n}" for s, n in entry["solvers"].items()),
+                ]
+            )
+    return rows
 
 
 def _notes(summary: dict, runs: list[Run]) -> list[str]:
@@ -347,6 +389,11 @@ def top_tables(summary: dict) -> list[dict]:
                 "rows": blocked,
             }
         )
+    levels = _level_rows(summary)
+    if levels:
+        tables.append(
+            {"title": "Levels", "note": LEVELS_NOTE, "header": LEVELS_HEADER, "rows": levels}
+        )
     return tables
 
 
@@ -381,6 +428,7 @@ def write_report(
         _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
         "",
         *_md_blocked(summary),
+        *_md_levels(summary),
         "## Verdict",
         "",
         _md_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "(one controller only)",
