@@ -12,7 +12,7 @@ import pytest
 
 from compare.cli import main
 from compare.harness import compare_runs
-from compare.metrics import contact_series
+from compare.metrics import contact_series, pair_verdict
 from compare.outputs import dump_arrays, summarize
 from compare.report import write_report
 from scenarios.command import row_family
@@ -43,6 +43,29 @@ def test_expected_equal_steps_agree(name, duration):
     assert pair["disagree"] == 0, (pair["max_dtau_expected_equal"], pair["max_dqdd_expected_equal"])
     assert pair["max_dtau_expected_equal"] <= 1e-6
     assert pair["max_dqdd_expected_equal"] <= 1e-6
+    _assert_same_statuses(runs[0])
+
+
+def _assert_same_statuses(run) -> None:
+    """On the steps expected equal both controllers run one law: every task level has the
+    same status, the same flag and the same κ (to rounding: κ²·ε relative)."""
+    verdict = pair_verdict(run, *CONTROLLERS, tolerance=run.scenario.tolerance)
+    analytic, hqp = (run.tracks[name].levels for name in CONTROLLERS)
+    compared = 0
+    for k in np.flatnonzero(verdict.expected_equal):
+        a = {lv.priority: lv for lv in analytic[k] if lv.priority}
+        b = {lv.priority: lv for lv in hqp[k] if lv.priority and not lv.regularization}
+        assert set(a) == set(b), k
+        for p, la in a.items():
+            lb = b[p]
+            assert (la.status, la.feasible, la.rank) == (lb.status, lb.feasible, lb.rank), (k, p)
+            if np.isfinite(la.cond_Lambda_inv):
+                kappa = max(la.cond_Lambda_inv, 1.0)
+                assert abs(la.cond_Lambda_inv - lb.cond_Lambda_inv) <= (
+                    1e4 * np.finfo(float).eps * kappa**3
+                ), (k, p, la.cond_Lambda_inv, lb.cond_Lambda_inv)
+            compared += 1
+    assert compared >= len(analytic)  # at least one level per step on most steps
 
 
 def test_low_friction_differs_because_of_the_cone():
