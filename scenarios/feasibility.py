@@ -8,7 +8,7 @@ the latter, §5.1.4): both grow without bound as the level loses a direction. Th
 feasibility only for a level in one unit. Where a level stacks rows of different units (the
 COG in m with the centroidal angular momentum in kg·m²/s, a pose's m and rad, two tasks of
 one priority), changing a unit (rows J_b → c J_b) scales that block of Λ*⁻¹ by c², so κ
-measures the units: 162 on G1 and 1.3e3 on Talos for COG + momentum at a plain stand.
+measures the units (``docs/outputs.md`` has the numbers of the README's balance level).
 
 **Scaling.** Each *unit block* b of a level — a task, or the rows of one unit within it
 (:attr:`scenarios.tasks.Task.unit_blocks`) — is scaled by ``d_b = ‖J_b A⁻¹ J_bᵀ‖₂^{-1/2}``,
@@ -30,7 +30,7 @@ directions: what the supports and the levels above leave (their ranks). A rank b
 is then either
 
 - *structural*, when ``rank = available < m`` (a whole-body posture under the supports and
-  the higher levels: rank 14 of 29 on G1 below balance and a hand): the level has every
+  the higher levels): the level has every
   direction it can have, σ_dim(k) of 3.41 is zero by construction and the measure does not
   apply — :attr:`LevelStatus.RANK_DEFICIENT`, feasible, with κ reported over the kept rank;
 - a *lost direction*, when ``rank < min(m, available)``: the level's own Jacobian is
@@ -42,9 +42,9 @@ A level with every row (``rank = m``) is infeasible when its κ exceeds the cuto
 holds an operational-space task. The thesis applies the measure to tasks and balance (5.25,
 5.26); a joint-space level (a posture, the effort criterion: :attr:`Task.joint_space
 <scenarios.tasks.Task.joint_space>`) is controllable in every direction it has rank in, and
-its κ only spreads the joints' inertias — hips against wrists: 208 for G1's full posture in
-free flight, 6e3 in single support, where nothing is infeasible — so such a level, like the
-analytic controller's constraint level, is judged by its rank alone (its κ is reported).
+its κ only spreads the joints' inertias (hips against wrists, far beyond any cutoff where
+nothing is infeasible) — so such a level, like the analytic controller's constraint level,
+is judged by its rank alone (its κ is reported).
 """
 
 from __future__ import annotations
