@@ -7,6 +7,7 @@ computed in closed form at each step from the shared ``scenarios`` vocabulary.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Sequence
@@ -18,6 +19,7 @@ from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput, is_number
 from scenarios.feasibility import assess
 from scenarios.kinematics import Kinematics
+from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
@@ -28,6 +30,7 @@ from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioriti
 from .support import Support, support_jacobian
 
 _FEASIBILITY = ("lambda", "jacobian")
+_LOG = get_logger("analytic")
 
 
 class NullSpaceController:
@@ -109,12 +112,20 @@ class NullSpaceController:
         self.last_solution: PrioritizedSolution | None = None
         self._layout: StepLayout | None = None
         self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
+        self._events = Episodes(_LOG)
 
     def reset(self) -> None:
-        """Forget the joint-lock hysteresis state (call when a new run starts)."""
+        """Forget what carries over from one step to the next (call when a new run starts):
+        the joint-lock hysteresis state, the last step's support and solution, and the step
+        layout. A run after ``reset()`` gives the same torques, bit for bit, as a new
+        controller's; the stack's tasks keep their own anchored goals (a new run needs a new
+        stack, or :meth:`scenarios.Stack.start`)."""
         self.locks.clear()
         self.last_support = None
         self.last_solution = None
+        self._layout = None
+        self._layout_of = (None, None)
+        self._events.reset()
 
     # -----------------------------------------------------------------------------------------
     def support(self, contacts: Sequence[Contact]) -> Support:
@@ -228,6 +239,9 @@ class NullSpaceController:
                 )
                 left, above = left - ls.rank, above + ls.rank
         self.last_support, self.last_solution = sup, sol
+        if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
+            tasks = [task.name for _, level in stack.equality_levels for task in level]
+            self._events.update(state.t, level_conditions(reports, tasks))
         active = top.active if top is not None else ()
         return Command(
             tau=tau,
