@@ -97,10 +97,11 @@ def level_conditions(
     reports: Sequence[LevelReport], tasks: Iterable[str]
 ) -> dict[str, tuple[int, str]]:
     """The INFO conditions of a step's level reports, for :meth:`Episodes.update`: each
-    level of the stack's ``tasks`` that is rank-deficient in the null space of the levels
-    above (``rank r of m``), or full-rank but flagged infeasible (its condition number
-    beyond the cutoff, :attr:`LevelReport.feasible`). Levels of other rows (level 0, the
-    QP's regularization levels) are left out: their rank is what their construction gives."""
+    level of the stack's ``tasks`` flagged infeasible (:attr:`LevelReport.feasible`: a lost
+    direction, or κ beyond the cutoff; :mod:`scenarios.feasibility`), or else with fewer
+    directions than rows (``rank r of m``: rank deficient by construction, e.g. a posture).
+    Levels of other rows (level 0, the QP's regularization levels) are left out: their rank
+    is what their construction gives."""
     names = set(tasks)
     out: dict[str, tuple[int, str]] = {}
     for report in reports:
@@ -108,10 +109,7 @@ def level_conditions(
             continue
         level = f"level {report.priority} ({', '.join(report.tasks)})"
         dim = len(report.a_ref)
-        if report.rank < dim:
-            why = report.note or f"rank {report.rank} of {dim}"
-            out[f"{level} rank-deficient"] = (logging.INFO, f"{level}: {report.status}: {why}")
-        elif not report.feasible:
+        if not report.feasible:
             why = report.note or (
                 f"κ(J*) = {report.cond_J:.3g}, κ(Λ*⁻¹) = {report.cond_Lambda_inv:.3g}"
             )
@@ -119,4 +117,7 @@ def level_conditions(
                 logging.INFO,
                 f"{level}: flagged infeasible: {why}",
             )
+        elif report.rank < dim:
+            why = report.note or f"rank {report.rank} of {dim}"
+            out[f"{level} rank-deficient"] = (logging.INFO, f"{level}: {report.status}: {why}")
     return out
