@@ -514,7 +514,9 @@ def parse_claims(
 
 
 def _closest(word: object, valid: Sequence[str]) -> str:
-    close = difflib.get_close_matches(str(word), valid, n=3, cutoff=0.5)
+    if not isinstance(word, str):
+        return ""  # a number, list or table is no misspelt name
+    close = difflib.get_close_matches(word, valid, n=3, cutoff=0.5)
     return f" (closest: {', '.join(close)})" if close else ""
 
 
@@ -525,7 +527,8 @@ def _parse_claim(
         raise ScenarioError(file, key, "a table { kind = ..., controllers = [...], ... }", raw)
     kinds = sorted(CLAIM_KINDS)
     kind = raw.get("kind")
-    if kind not in CLAIM_KINDS:
+    # A name is looked up only once it is a string: a list or table is unhashable.
+    if not isinstance(kind, str) or kind not in CLAIM_KINDS:
         raise ScenarioError(
             file, f"{key}.kind", "a claim kind: " + ", ".join(kinds) + _closest(kind, kinds), kind
         )
