@@ -123,11 +123,22 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from scenarios.robot import available_robots
     from scenarios.scenario import library_names
 
-    from .controllers import controller_names
+    from .controllers import DEFAULT_SOLVER, REGISTRY, spec_grammar
 
     print("robots:      " + ", ".join(available_robots()))
     print("scenarios:   " + ", ".join(library_names()))
-    print("controllers: " + ", ".join(controller_names()))
+    print("controllers: " + ", ".join(spec_grammar(name) for name in REGISTRY))
+    for name, kind in REGISTRY.items():
+        if kind.hierarchies:
+            print(
+                f"  {name} HIERARCHY: {', '.join(kind.hierarchies)} (default: the scenario's "
+                f"[{name}] hierarchy)"
+            )
+        if kind.takes_solver:
+            print(
+                f"  {name} SOLVER: one of the solvers below (default: --solver, else "
+                f"{DEFAULT_SOLVER}); e.g. {name}:strict:quadprog, {name}:quadprog,{name}"
+            )
     try:
         from hqp import available_solvers
 
@@ -342,13 +353,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--controllers",
         default="analytic,hqp",
-        help="comma-separated names, each once; a variant after a colon (see crosswbc list; "
-        "default analytic,hqp)",
+        help="comma-separated specs, each once: NAME[:HIERARCHY][:SOLVER], e.g. "
+        "hqp:strict:quadprog or hqp:quadprog,hqp (crosswbc list; default analytic,hqp)",
     )
     p.add_argument(
         "--solver",
         default=None,
-        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+        help="QP backend of each hqp spec that names none (default hidaqp; crosswbc list "
+        "names them)",
     )
     p.add_argument(
         "--mode",
@@ -372,11 +384,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one controller on a scenario")
     p.add_argument("scenario", help="name or FILE.toml")
-    p.add_argument("--controller", default="analytic", help="controller name (default analytic)")
+    p.add_argument(
+        "--controller",
+        default="analytic",
+        help="controller spec NAME[:HIERARCHY][:SOLVER] (default analytic)",
+    )
     p.add_argument(
         "--solver",
         default=None,
-        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+        help="QP backend of an hqp spec that names none (default hidaqp; crosswbc list names them)",
     )
     p.add_argument(
         "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"

@@ -41,7 +41,7 @@ from scenarios.tasks import (
     TaskTerm,
 )
 
-from .controllers import check_expect_names, make_controller
+from .controllers import ControllerSetup, check_expect_names, describe_controller, make_controller
 
 if TYPE_CHECKING:
     from .yardstick import Yardstick
@@ -82,6 +82,7 @@ class ControllerTrack:
     solve_time: list[float] = field(default_factory=list)
     failure: list[str | None] = field(default_factory=list)
     predicted: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    setup: ControllerSetup | None = None  # its solver and settings
 
 
 @dataclass
@@ -108,6 +109,7 @@ class Run:
     tracks: dict[str, ControllerTrack] = field(default_factory=dict)
     # or "fell", "controller error", "stopped" (by a step hook), "interrupted" (Ctrl-C)
     end: str = "completed"
+    # Simulated time (s) the run ended at: after its last step, or at the step that failed.
     end_time: float | None = None
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
@@ -236,6 +238,8 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
+    for n in names:
+        run.tracks[n].setup = describe_controller(n, controllers[n])
     run.task_kinds = {t.name: t.kind for t in probe.pool if isinstance(t, Task)}
     # Criteria (effort) have no task coordinates to track; constraints are no tasks.
     tracked = [t for t in probe.pool if isinstance(t, Task) and not isinstance(t, EffortTask)]
@@ -341,6 +345,8 @@ def simulate(
         _trim_to_whole_steps(run)
         run.end, run.end_time = "interrupted", sim.time
         run.end_message = f"interrupted by the user after {run.steps} steps"
+    if run.end == "completed":
+        run.end_time = sim.time
     return run
 
 
