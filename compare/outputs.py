@@ -12,6 +12,7 @@ import numpy as np
 from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
 from .metrics import controller_summary, pair_verdict
+from .timeline import events
 
 # Exit codes of ``crosswbc compare``; when several apply, the first of BAD_INPUT,
 # INTERRUPTED, RUN_FAILED, CLAIM_FAILED, DISAGREE is returned.
@@ -32,6 +33,9 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         driven = [r for r in runs if r.driver == name]
         run = driven[0] if driven else runs[0]
         per_controller[name] = controller_summary(run, name)
+        setup = run.tracks[name].setup
+        if setup is not None:
+            per_controller[name].update(setup.as_dict())
         per_controller[name]["fall_meant"] = scenario.expect.falls(name)
         if not driven:
             why = "lockstep" if run.mode == "lockstep" else "its own run was not started"
@@ -65,6 +69,10 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
                 "fall_meant": scenario.expect.falls(r.driver),
             }
             for r in runs
+        ],
+        "events": [
+            {"kind": e.kind, "start": e.start, "end": e.end, "tag": e.tag, "detail": e.detail}
+            for e in events(runs)
         ],
         "controllers": per_controller,
         "pairs": pairs,

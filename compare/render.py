@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
@@ -32,6 +33,17 @@ def load_mujoco() -> ModuleType:
     except RuntimeError as err:
         raise RenderingUnavailable(f"MuJoCo cannot start: {err}; {GL_HELP}") from None
     return mujoco
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A sphere drawn into a frame, not part of the model (a task's goal), with a line to it
+    from ``source`` (where the task is) when given. Positions in the world frame (m)."""
+
+    position: Sequence[float]
+    rgba: tuple[float, float, float, float]
+    radius: float = 0.03
+    source: Sequence[float] | None = None
 
 
 class FrameRenderer:
@@ -67,8 +79,15 @@ class FrameRenderer:
         self.camera.elevation = -12.0
         self.option = mujoco.MjvOption()
 
-    def render(self, qpos: np.ndarray, *, mocap_pos: Sequence[np.ndarray] = ()) -> np.ndarray:
-        """An RGB image (H×W×3, uint8) of the model at ``qpos`` (MuJoCo convention)."""
+    def render(
+        self,
+        qpos: np.ndarray,
+        *,
+        mocap_pos: Sequence[np.ndarray] = (),
+        markers: Sequence[Marker] = (),
+    ) -> np.ndarray:
+        """An RGB image (H×W×3, uint8) of the model at ``qpos`` (MuJoCo convention), with
+        ``markers`` drawn as user geoms of the scene (as many as it has room for)."""
         mujoco = self._mujoco
         self.data.qpos[:] = qpos
         for i, p in enumerate(mocap_pos):
@@ -79,7 +98,33 @@ class FrameRenderer:
         self.renderer.update_scene(self.data, self.camera, self.option)
         scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        for marker in markers:
+            self._draw(scene, marker)
         return self.renderer.render().copy()
+
+    def _draw(self, scene, marker: Marker) -> None:
+        mujoco = self._mujoco
+        if scene.ngeom + 2 > scene.maxgeom:
+            return
+        rgba = np.asarray(marker.rgba, np.float32)
+        position = np.asarray(marker.position, float)
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([marker.radius, 0.0, 0.0]),
+            position,
+            np.eye(3).ravel(),
+            rgba,
+        )
+        scene.ngeom += 1
+        if marker.source is not None:
+            line = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(
+                line, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), rgba
+            )
+            source = np.asarray(marker.source, float)
+            mujoco.mjv_connector(line, mujoco.mjtGeom.mjGEOM_LINE, 2.0, source, position)
+            scene.ngeom += 1
 
     def close(self) -> None:
         self.renderer.close()

@@ -5,7 +5,6 @@ Jinja2 template ``compare/templates/report.html.j2``) and a Markdown summary, wr
 from __future__ import annotations
 
 import base64
-import io
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,39 +15,13 @@ from scenarios.errors import RenderingUnavailable
 
 from . import plots
 from .harness import Run
+from .keyframes import keyframes
 from .metrics import LIMIT_TOLERANCE, TASK_UNITS, pair_verdict
+from .timeline import events
 
 
 def _b64(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode()
-
-
-def keyframes(runs: list[Run], *, width: int = 400, height: int = 300) -> dict[str, list[bytes]]:
-    """Start, middle and end renders of each driver's run (headless MuJoCo)."""
-    from PIL import Image
-
-    from .render import FrameRenderer
-
-    if not runs or not runs[0].qpos:
-        return {}
-    scenario = runs[0].scenario
-    sim = scenario.make_simulator(runs[0].robot)
-    renderer = FrameRenderer(sim.model, width=width, height=height)
-    out: dict[str, list[bytes]] = {}
-    try:
-        for run in runs:
-            if not run.steps:
-                continue
-            frames = []
-            for k in sorted({0, run.steps // 2, run.steps - 1}):
-                image = renderer.render(run.qpos[k], mocap_pos=list(run.mocap[k]))
-                buf = io.BytesIO()
-                Image.fromarray(image).save(buf, format="PNG")
-                frames.append(buf.getvalue())
-            out[run.driver] = frames
-    finally:
-        renderer.close()
-    return out
 
 
 def _verdict_rows(summary: dict) -> list[list[str]]:
@@ -119,6 +92,48 @@ def _controller_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+SOLVER_HEADER = [
+    "controller",
+    "QP solver",
+    "how the hierarchy is solved",
+    "solver settings",
+    "settings",
+]
+SOLVER_NOTE = (
+    "The backend and settings each controller ran with (summary.json: solver, method, "
+    "solver_settings, settings); settings lists the hierarchy and the options that differ "
+    "from the controller's defaults."
+)
+
+
+def _setting(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _settings_cell(values: dict) -> str:
+    return ", ".join(f"{k}={_setting(v)}" for k, v in values.items())
+
+
+def _solver_rows(runs: list[Run]) -> list[list[str]]:
+    """One row per controller: its QP solver, method and settings (:class:`ControllerSetup`)."""
+    rows = []
+    for name, track in runs[0].tracks.items():
+        setup = track.setup
+        if setup is None:
+            continue
+        shown = {k: v for k, v in setup.settings.items() if k == "hierarchy"} | setup.changed()
+        rows.append(
+            [
+                name,
+                setup.solver or "none (closed form)",
+                setup.method,
+                _settings_cell(setup.solver_settings) or "none",
+                _settings_cell(shown) or "defaults",
+            ]
+        )
+    return rows
+
+
 def _claim_rows(summary: dict) -> list[list[str]]:
     rows = []
     for c in summary.get("claims", ()):
@@ -173,6 +188,12 @@ def _md_blocked(summary: dict) -> list[str]:
     if not rows:
         return []
     return ["## Blocked levels", "", BLOCKED_NOTE, "", _md_table(BLOCKED_HEADER, rows), ""]
+
+
+def _md_solvers(rows: list[list[str]]) -> list[str]:
+    if not rows:
+        return []
+    return ["### Solvers and settings", "", SOLVER_NOTE, "", _md_table(SOLVER_HEADER, rows), ""]
 
 
 def _claims_line(summary: dict) -> str:
@@ -271,7 +292,14 @@ def _notes(summary: dict, runs: list[Run]) -> list[str]:
     scenario = runs[0].scenario
     c = next(iter(summary["controllers"].values()))
     units = ", ".join(f"{k} {v}" for k, v in TASK_UNITS.items())
+    marks = events(runs)
+    shown = (
+        ["Events marked on the time plots: " + "; ".join(e.describe() for e in marks) + "."]
+        if marks
+        else []
+    )
     return [
+        *shown,
         f"Task errors in the task's unit ({units}); a pose's position part counts in m, its "
         "orientation part in rad.",
         f"Friction and torsion usage over loaded steps only: a contact is loaded when its "
@@ -366,6 +394,7 @@ def write_report(
     controller_rows = _controller_rows(summary)
     notes = _notes(summary, runs)
     claim_rows = _claim_rows(summary)
+    solver_rows = _solver_rows(runs)
     title = f"{scenario.name} — {summary['robot']}, {summary['mode']} mode"
     md = [
         f"# {title}",
@@ -389,6 +418,7 @@ def write_report(
         "",
         _md_table(CONTROLLER_HEADER, controller_rows),
         "",
+        *_md_solvers(solver_rows),
         *[f"{n}" for n in notes],
         "",
         "Full report: report.html",
@@ -396,10 +426,10 @@ def write_report(
     md_path = out / "summary.md"
     md_path.write_text("\n".join(md) + "\n")
 
-    frames, keyframe_note = {}, ""
+    frames, marked, keyframe_note = {}, [], ""
     if render:
         try:
-            frames = keyframes(runs)
+            frames, marked = keyframes(runs)
         except RenderingUnavailable as err:
             keyframe_note = f"Keyframes not rendered: {err}"
             print(f"crosswbc: warning: {keyframe_note}", file=sys.stderr)
@@ -415,9 +445,13 @@ def write_report(
             verdict_rows=verdict_rows,
             controller_header=CONTROLLER_HEADER,
             controller_rows=controller_rows,
+            solver_note=SOLVER_NOTE,
+            solver_header=SOLVER_HEADER,
+            solver_rows=solver_rows,
             notes=notes,
             keyframes=[(d, [_b64(img) for img in images]) for d, images in frames.items()],
             keyframe_note=keyframe_note,
+            targets=[(t.task, t.kind, t.color) for t in marked] if frames else [],
             figures=_figures(runs, summary),
             footer="Runs: "
             + "; ".join(

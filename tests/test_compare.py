@@ -436,16 +436,27 @@ def test_report_panels_have_goals_units_and_legends(monkeypatch, tmp_path):
     monkeypatch.setattr(plots, "_png", lambda fig: figures.append(fig) or b"")
     plots.task_tracking(runs)
     (fig,) = figures
-    axes = fig.axes
-    assert len(axes) == 2 * len(runs[0].task_error)
-    for value, norm in zip(axes[::2], axes[1::2], strict=True):
-        for ax in (value, norm):
-            assert re.search(r"\[.+\]", ax.get_ylabel()), ax.get_title()
-            assert ax.get_legend() is not None and ax.get_legend().get_texts(), ax.get_title()
-        labels = [t.get_text() for t in value.get_legend().get_texts()]
-        assert any("goal" in label for label in labels), value.get_title()
-    momentum = next(ax for ax in axes[::2] if "angular_momentum" in ax.get_title())
-    assert momentum.get_ylabel() == "momentum [kg·m²/s]"
+    # Per task: its value panel (one axis, or one per coordinate for a COM, position, pose
+    # or momentum) and its error-norm panel, each axis labelled "<task>:value" or ":norm".
+    panels: dict[str, dict[str, list]] = {}
+    for ax in fig.axes:
+        task, role = ax.get_label().rsplit(":", 1)
+        panels.setdefault(task, {}).setdefault(role, []).append(ax)
+    assert set(panels) == set(runs[0].task_error)
+    for task, roles in panels.items():
+        value, (norm,) = roles["value"], roles["norm"]
+        for ax in (*value, norm):
+            assert re.search(r"\[.+\]", ax.get_ylabel()), task
+        for panel in (value, [norm]):
+            legends = [ax.get_legend() for ax in panel if ax.get_legend() is not None]
+            assert legends and legends[0].get_texts(), task
+        labels = [t.get_text() for ax in value if ax.get_legend() for t in ax.get_legend().texts]
+        assert any("goal" in label for label in labels), task
+    (momentum,) = (
+        r["value"] for r in panels.values() if "angular_momentum" in r["value"][0].get_title()
+    )
+    assert "momentum" in momentum[0].get_title()
+    assert all(ax.get_ylabel().endswith(" [kg·m²/s]") for ax in momentum)
     summary = summarize(runs, CONTROLLERS)
     _, md = write_report(runs, summary, tmp_path, render=False)
     text = md.read_text()
