@@ -173,7 +173,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
     scenario = _load(args)
     robot = scenario.load_robot()
     sim = scenario.make_simulator(robot)
-    renderer = FrameRenderer(sim.model, width=args.width, height=args.height)
+    renderer = FrameRenderer(
+        sim.model, width=args.width, height=args.height, base_height=float(sim.data.qpos[2])
+    )
     try:
         image = renderer.render(sim.data.qpos, mocap_pos=list(sim.data.mocap_pos))
     finally:

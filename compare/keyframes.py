@@ -92,7 +92,9 @@ def keyframes(
     marked = targets(runs[0], pool)
     kin = Kinematics(robot)
     sim = scenario.make_simulator(robot)
-    renderer = FrameRenderer(sim.model, width=width, height=height)
+    renderer = FrameRenderer(
+        sim.model, width=width, height=height, base_height=float(sim.data.qpos[2])
+    )
     out: dict[str, list[bytes]] = {}
     try:
         for run in runs:

@@ -60,6 +60,12 @@ def _colors(runs: list[Run]) -> dict[str, str]:
     return palette(list(dict.fromkeys([*runs[0].tracks, *(r.driver for r in runs)])))
 
 
+def _longest(runs: list[Run]) -> Run:
+    """The run with the most steps (the first of those): the one whose goals and phases the
+    tracking panels draw, so that a run that fell early does not cut them short."""
+    return max(runs, key=lambda r: r.steps)
+
+
 def mark_events(ax, marks: list[Event], end: float, *, labels: bool = True) -> None:
     """Set the time axis to ``[0, end]`` and draw ``marks`` on ``ax``: a band for a push, a
     line for a phase switch or a run's end, named at the top (``labels``)."""
@@ -132,7 +138,7 @@ def _quantity(kind: str) -> str:
 def _split_panel(fig, cell, runs, name, colors, marks, end) -> list:
     """One axis per coordinate (shared time axis): the goal (black, dashed) and each run's
     value. The top axis holds the title and the legend."""
-    run0 = runs[0]
+    run0 = _longest(runs)
     kind = run0.task_kinds.get(name, "")
     shown, labels = _shown_axes(run0, name)
     grid = cell.subgridspec(len(shown), 1)
@@ -155,11 +161,9 @@ def _split_panel(fig, cell, runs, name, colors, marks, end) -> list:
         if i < len(shown) - 1:
             ax.tick_params(labelbottom=False)
         axes.append(ax)
-    what = "the position part, " if kind == "pose" else ""
+    what = "position part " if kind == "pose" else ""
     axes[0].set_title(
-        f"{name} ({kind}): goal (black, dashed) and achieved {_quantity(kind)}, {what}"
-        "one axis per coordinate",
-        fontsize=9,
+        f"{name} ({kind}): goal (black, dashed) and achieved {what}per coordinate", fontsize=9
     )
     handles = [Line2D([], [], color=colors[r.driver], label=r.driver) for r in runs]
     handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label="goal"))
@@ -171,7 +175,7 @@ def _split_panel(fig, cell, runs, name, colors, marks, end) -> list:
 def _shared_panel(ax, runs, name, colors, marks, end) -> None:
     """Every shown coordinate on one axis (line style per coordinate): a posture's worst
     joints against their goals, or an orientation's or gaze's error per axis against 0."""
-    run0 = runs[0]
+    run0 = _longest(runs)
     kind = run0.task_kinds.get(name, "")
     shown, labels = _shown_axes(run0, name)
     by_error = kind in ("orientation", "gaze")
@@ -238,8 +242,9 @@ def _error_panel(ax, runs, name, colors, marks, end) -> None:
             ax.semilogy(
                 t, np.maximum(np.linalg.norm(e, axis=1), 1e-12), color=color, label=run.driver
             )
-    e0 = np.asarray(runs[0].task_error[name], float)
-    _shade_inactive(ax, np.asarray(runs[0].t), np.isfinite(e0).all(axis=1))
+    longest = _longest(runs)
+    e0 = np.asarray(longest.task_error[name], float)
+    _shade_inactive(ax, np.asarray(longest.t), np.isfinite(e0).all(axis=1))
     mark_events(ax, marks, end)
     ax.set_title(f"{name}: error norm", fontsize=9)
     ax.set_ylabel("|error|" + ("" if kind == "pose" else f" [{TASK_UNITS.get(kind, '')}]"))
@@ -259,7 +264,7 @@ def task_tracking(runs: list[Run]) -> bytes | None:
     heights = []
     for name in names:
         split = runs[0].task_kinds.get(name, "") in SPLIT_KINDS
-        heights.append(max(2.8, 1.1 * len(_shown_axes(runs[0], name)[0])) if split else 2.8)
+        heights.append(max(2.8, 1.1 * len(_shown_axes(_longest(runs), name)[0])) if split else 2.8)
     fig = _figure(11, sum(heights))
     grid = fig.add_gridspec(len(names), 2, height_ratios=heights)
     for row, name in enumerate(names):

@@ -18,6 +18,11 @@ import numpy as np
 from scenarios.errors import RenderingUnavailable
 
 MAX_SIZE = 4096  # px, largest image width or height
+# The camera frames a standing robot whose base is at height h (m): it looks at 0.73 h, from
+# 3.4 h away (G1, h = 0.76 m: at 0.55 m from 2.6 m), so that taller robots fit in the frame.
+LOOK_AT_FRACTION = 0.73
+DISTANCE_PER_HEIGHT = 3.4
+DEFAULT_BASE_HEIGHT = 0.76  # m, G1 standing
 GL_HELP = (
     "headless rendering works with MUJOCO_GL=egl (Debian packages libegl1 and "
     "libgl1-mesa-dri) or MUJOCO_GL=osmesa (apt-get install libosmesa6); glfw and glx need a "
@@ -47,13 +52,21 @@ class Marker:
 
 
 class FrameRenderer:
-    """Renders a MuJoCo model at given states from a camera looking at the robot.
+    """Renders a MuJoCo model at given states from a camera looking at the robot, framed for
+    its standing ``base_height`` (m; the initial state's base height).
 
     Raises:
         RenderingUnavailable: The OpenGL backend cannot create a context (say which work).
     """
 
-    def __init__(self, model, *, width: int = 640, height: int = 480) -> None:
+    def __init__(
+        self,
+        model,
+        *,
+        width: int = 640,
+        height: int = 480,
+        base_height: float = DEFAULT_BASE_HEIGHT,
+    ) -> None:
         mujoco = load_mujoco()
         if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
             raise RenderingUnavailable(
@@ -74,7 +87,8 @@ class FrameRenderer:
                 f"{str(err).splitlines()[0] if str(err) else ''}); {GL_HELP}"
             ) from None
         self.camera = mujoco.MjvCamera()
-        self.camera.distance = 2.6
+        self.look_at = LOOK_AT_FRACTION * base_height
+        self.camera.distance = DISTANCE_PER_HEIGHT * base_height
         self.camera.azimuth = 145.0
         self.camera.elevation = -12.0
         self.option = mujoco.MjvOption()
@@ -93,7 +107,7 @@ class FrameRenderer:
         for i, p in enumerate(mocap_pos):
             self.data.mocap_pos[i] = p
         mujoco.mj_forward(self.model, self.data)
-        self.camera.lookat[:] = [self.data.qpos[0], self.data.qpos[1], 0.55]
+        self.camera.lookat[:] = [self.data.qpos[0], self.data.qpos[1], self.look_at]
         scene = self.renderer.scene
         self.renderer.update_scene(self.data, self.camera, self.option)
         scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False

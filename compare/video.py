@@ -18,7 +18,9 @@ def write_video(run: Run, path: str | Path, *, width: int = 640, height: int = 4
     path.parent.mkdir(parents=True, exist_ok=True)
     scenario = run.scenario
     sim = scenario.make_simulator(run.robot)
-    renderer = FrameRenderer(sim.model, width=width, height=height)
+    renderer = FrameRenderer(
+        sim.model, width=width, height=height, base_height=float(sim.data.qpos[2])
+    )
     every = max(1, round(1.0 / (FPS * scenario.dt)))
     try:
         with imageio.get_writer(path, fps=FPS) as writer:

@@ -12,7 +12,7 @@ import math
 import random
 import re
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -164,10 +164,11 @@ def mutate(rng: random.Random, source: str, document: dict[str, Any]) -> Mutant 
     return Mutant(source, mutation, path, value, dumps(doc))
 
 
-def mutants(count: int, *, seed: int) -> list[Mutant]:
-    """``count`` mutated files, drawn from every library scenario in turn."""
+def mutants(count: int, *, seed: int, sources: Sequence[Path] = ()) -> list[Mutant]:
+    """``count`` mutated files, drawn from each of ``sources`` (default: every library
+    scenario) in turn."""
     rng = random.Random(seed)
-    sources = sorted(LIBRARY.glob("*.toml"))
+    sources = sorted(sources or LIBRARY.glob("*.toml"))
     documents = {p.stem: tomllib.loads(p.read_text()) for p in sources}
     out: list[Mutant] = []
     while len(out) < count:

@@ -352,3 +352,26 @@ def test_run_prints_the_scenario_name_as_written(tmp_path, capsys):
     path.write_text(PROBE.replace('name = "events_probe"', 'name = "my_reach"'))
     assert main(["run", str(path), "--duration", "0.004"]) == 0
     assert capsys.readouterr().out.startswith("my_reach with analytic: completed")
+
+
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_the_camera_frames_robots_of_any_height(tmp_path, robot):
+    """Keyframes, `crosswbc show` and videos frame the robot by its standing base height:
+    Talos (base at 1.02 m) was cut at the head by the camera set for G1 (0.76 m)."""
+    from compare.render import FrameRenderer
+
+    feet = {"g1": "left_ankle_roll_link", "talos": "left_sole_link"}[robot]
+    path = tmp_path / f"{robot}.toml"
+    path.write_text(
+        f'name = "stand"\nrobot = "{robot}"\nduration = 0.01\n[[contacts]]\nframe = "{feet}"\n'
+        '[[tasks]]\nname = "cog"\nkind = "com"\n'
+    )
+    scenario = load_scenario(path)
+    sim = scenario.make_simulator(scenario.load_robot())
+    renderer = FrameRenderer(sim.model, width=160, height=120, base_height=sim.data.qpos[2])
+    try:
+        image = renderer.render(sim.data.qpos)
+    finally:
+        renderer.close()
+    assert image[:3].max() < 30, "the robot reaches the top of the frame"
+    assert image[20:100].max() > 150  # and it is in the picture
