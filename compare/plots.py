@@ -36,8 +36,8 @@ PUSH_COLOR, PHASE_COLOR, INACTIVE_COLOR = "tab:red", "0.35", "0.88"
 
 def _png(fig) -> bytes:
     buf = io.BytesIO()
-    # bbox_inches="tight": legends placed beside the axes are inside the image, never cut.
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    # The constrained layout (_figure) makes room for legends beside the axes: never cut.
+    fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
     return buf.getvalue()
 

@@ -309,11 +309,10 @@ def test_conditioning_legend_is_whole_and_inside_the_image(probe, monkeypatch):
     ax = next(ax for ax in fig.axes if "hqp" in ax.get_title() and ":" not in ax.get_title())
     shown = {t.get_text().split(" (rank 0")[0] for t in ax.get_legend().texts}
     assert expected <= shown
-    # The saved image holds the legend: bbox_inches="tight" grows the canvas around it.
+    # The saved image (the canvas) holds the legend beside the axes.
     fig.canvas.draw()
     legend = ax.get_legend().get_window_extent()
-    image = fig.get_tightbbox(fig.canvas.get_renderer()).transformed(fig.dpi_scale_trans)
-    assert legend.x1 <= image.x1 + 1
+    assert fig.bbox.x0 <= legend.x0 and legend.x1 <= fig.bbox.x1
 
 
 # -- keyframes ---------------------------------------------------------------------------------
