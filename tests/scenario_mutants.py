@@ -1,6 +1,7 @@
 """Mutated scenario files for the fuzz tests: each one a library scenario with one change of
 the kinds users make (a key dropped, a value of another type, a huge or non-finite number, an
-unknown name, an empty list, a task kind swapped), written back as TOML.
+unknown name, an empty list, a task kind swapped), written back as TOML
+(:func:`scenarios.toml_writer.dumps`).
 
 Seeded: the same seed gives the same files, so a failure names a file that can be rebuilt.
 """
@@ -10,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import random
-import re
 import tomllib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -19,6 +19,7 @@ from typing import Any
 
 import scenarios.library
 from scenarios.scenario import TASK_KINDS
+from scenarios.toml_writer import dumps
 
 LIBRARY = Path(scenarios.library.__file__).parent
 # Values of every TOML type, for "a value of another type".
@@ -62,50 +63,17 @@ class Mutant:
         return f"{self.source}: {self.mutation} {self.where}{shown}"
 
 
-# -- a small TOML writer (every table inline: valid TOML 1.0 for any nesting) -------------------
-_BARE = re.compile(r"[A-Za-z0-9_-]+")
-
-
-def _key(k: str) -> str:
-    return k if _BARE.fullmatch(k) else json.dumps(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are TOML basic-string escapes
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"no TOML form for {type(v).__name__}")
-
-
-def dumps(document: dict[str, Any]) -> str:
-    """TOML text of ``document`` (top-level keys one per line, nested tables inline)."""
-    return "".join(f"{_key(k)} = {_value(v)}\n" for k, v in document.items())
-
-
 # -- mutations ---------------------------------------------------------------------------------
-def _paths(node: Any, prefix: tuple = ()) -> Iterator[tuple]:
+def value_paths(node: Any, prefix: tuple = ()) -> Iterator[tuple]:
     """Every path to a value inside ``node`` (tables and arrays both)."""
     items = node.items() if isinstance(node, dict) else enumerate(node)
     for k, v in items:
         yield (*prefix, k)
         if isinstance(v, dict | list):
-            yield from _paths(v, (*prefix, k))
+            yield from value_paths(v, (*prefix, k))
 
 
-def _parent(document: Any, path: tuple) -> Any:
+def parent_of(document: Any, path: tuple) -> Any:
     node = document
     for p in path[:-1]:
         node = node[p]
@@ -128,23 +96,23 @@ def mutate(rng: random.Random, source: str, document: dict[str, Any]) -> Mutant 
     apply to this file."""
     doc = _copy(document)
     mutation = rng.choice(MUTATIONS)
-    paths = list(_paths(doc))
+    paths = list(value_paths(doc))
     if mutation == "swap_kind":
         paths = [p for p in paths if p[-1] == "kind" and p[0] == "tasks"]
     elif mutation == "unknown_name":
-        paths = [p for p in paths if isinstance(_parent(doc, p)[p[-1]], str)]
+        paths = [p for p in paths if isinstance(parent_of(doc, p)[p[-1]], str)]
     elif mutation == "empty_list":
-        paths = [p for p in paths if isinstance(_parent(doc, p)[p[-1]], list)]
+        paths = [p for p in paths if isinstance(parent_of(doc, p)[p[-1]], list)]
     elif mutation == "huge":
         paths = [
             p
             for p in paths
-            if isinstance(v := _parent(doc, p)[p[-1]], int | float) and not isinstance(v, bool)
+            if isinstance(v := parent_of(doc, p)[p[-1]], int | float) and not isinstance(v, bool)
         ]
     if not paths:
         return None
     path = rng.choice(paths)
-    parent, last = _parent(doc, path), path[-1]
+    parent, last = parent_of(doc, path), path[-1]
     value: Any = None
     if mutation == "drop":
         del parent[last]

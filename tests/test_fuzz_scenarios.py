@@ -22,8 +22,9 @@ from compare.cli import main
 from compare.controllers import check_expect_names
 from scenarios.errors import CrossWBCError
 from scenarios.scenario import load_scenario
+from scenarios.toml_writer import dumps
 
-from .scenario_mutants import LIBRARY, Mutant, _parent, _paths, dumps, mutants
+from .scenario_mutants import LIBRARY, Mutant, mutants, parent_of, value_paths
 
 SEED = 20261222
 FILES = 300  # parsed and validated in-process
@@ -82,8 +83,8 @@ def _string_sites() -> list[tuple[str, tuple]]:
     seen, out = set(), []
     for path in sorted(LIBRARY.glob("*.toml")):
         document = tomllib.loads(path.read_text())
-        for site in _paths(document):
-            if not isinstance(_parent(document, site)[site[-1]], str):
+        for site in value_paths(document):
+            if not isinstance(parent_of(document, site)[site[-1]], str):
                 continue
             pattern = tuple("[]" if isinstance(p, int) else p for p in site)
             if pattern not in seen:
@@ -104,7 +105,7 @@ def test_every_name_key_refuses_a_list_or_table_in_one_line(tmp_path, value):
     crashes = []
     for i, (source, site) in enumerate(sites):
         document = tomllib.loads((LIBRARY / f"{source}.toml").read_text())
-        _parent(document, site)[site[-1]] = value
+        parent_of(document, site)[site[-1]] = value
         mutant = Mutant(source, "retype", site, value, dumps(document))
         try:
             assert _validate(_write(tmp_path, i, mutant)) in ("ok", "error")
