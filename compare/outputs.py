@@ -12,6 +12,7 @@ import numpy as np
 from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
 from .metrics import controller_summary, pair_verdict
+from .timeline import events
 
 # Exit codes of ``crosswbc compare``; when several apply, the first of BAD_INPUT,
 # INTERRUPTED, RUN_FAILED, CLAIM_FAILED, DISAGREE is returned.
@@ -32,6 +33,9 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         driven = [r for r in runs if r.driver == name]
         run = driven[0] if driven else runs[0]
         per_controller[name] = controller_summary(run, name)
+        setup = run.tracks[name].setup
+        if setup is not None:
+            per_controller[name].update(setup.as_dict())
         per_controller[name]["fall_meant"] = scenario.expect.falls(name)
         if not driven:
             why = "lockstep" if run.mode == "lockstep" else "its own run was not started"
@@ -65,6 +69,10 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
                 "fall_meant": scenario.expect.falls(r.driver),
             }
             for r in runs
+        ],
+        "events": [
+            {"kind": e.kind, "start": e.start, "end": e.end, "tag": e.tag, "detail": e.detail}
+            for e in events(runs)
         ],
         "controllers": per_controller,
         "pairs": pairs,
@@ -139,6 +147,16 @@ def _blocked_cell(levels) -> str:
     return ";".join(f"{lv.priority}=" + ",".join(lv.blocked_by) for lv in levels if lv.blocked)
 
 
+def _status_cell(levels) -> str:
+    """``"0=solved;1=solved;2=rank_deficient"``: each level's priority and status."""
+    return ";".join(f"{lv.priority}={lv.status}" for lv in levels)
+
+
+def _infeasible_cell(levels) -> str:
+    """``"1,3"``: the priorities of the levels flagged infeasible."""
+    return ",".join(str(lv.priority) for lv in levels if not lv.feasible)
+
+
 def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, np.ndarray]:
     out = {
         f"{prefix}__tau": _steps(track.tau, steps),
@@ -146,6 +164,10 @@ def _track_arrays(prefix: str, track: ControllerTrack, steps: int) -> dict[str, 
         f"{prefix}__solve_time": np.asarray(track.solve_time, float),
         f"{prefix}__active": np.asarray([",".join(a) for a in track.active], dtype=str),
         f"{prefix}__blocked": np.asarray([_blocked_cell(step) for step in track.levels], dtype=str),
+        f"{prefix}__status": np.asarray([_status_cell(step) for step in track.levels], dtype=str),
+        f"{prefix}__infeasible": np.asarray(
+            [_infeasible_cell(step) for step in track.levels], dtype=str
+        ),
     }
     for frame, values in track.wrenches.items():
         out[f"{prefix}__wrench__{frame}"] = _steps(values, steps)
@@ -159,10 +181,11 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
     - the run itself: ``D__t``, ``D__q``, ``D__v``, ``D__qdd_measured`` (MuJoCo),
       ``D__wrench_mujoco__F``, ``D__a_ref__K``, ``D__task_error__K``; what ``D`` commanded
       and applied in its own run: ``D__tau``, ``D__qdd``, ``D__wrench__F``, ``D__active``,
-      ``D__blocked``, ``D__solve_time``; ``D__yardstick`` when the run timed it;
+      ``D__blocked``, ``D__status``, ``D__infeasible``, ``D__solve_time``; ``D__yardstick``
+      when the run timed it;
     - the other controllers ``C`` evaluated on ``D``'s states without acting:
       ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__blocked``,
-      ``__solve_time``);
+      ``__status``, ``__infeasible``, ``__solve_time``);
     - per pair: ``D__expected_equal__A__B`` (bool per step);
 
     and ``joint_names``, ``controllers``, ``drivers``, ``mode``."""
