@@ -79,6 +79,8 @@ class ControllerSetup:
         return {k: v for k, v in self.settings.items() if self.defaults.get(k, v) != v}
 
     def as_dict(self) -> dict[str, Any]:
+        """The four keys ``summary.json`` records, with only JSON's types (``defaults`` is
+        left out: the report compares ``settings`` against it)."""
         return {
             "solver": self.solver,
             "method": self.method,
@@ -197,6 +199,7 @@ class ControllerKind:
 
     @property
     def takes_suffix(self) -> bool:
+        """Whether a spec may name anything after the controller (``hqp:strict:daqp``)."""
         return bool(self.hierarchies) or self.takes_solver
 
 
