@@ -32,13 +32,17 @@ MEASURED = DOCS / "measured.json"
 CONTROLLERS = ("analytic", "hqp")
 
 
+def _git(*args: str) -> str:
+    out = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True)
+    return out.stdout.strip()
+
+
 def _commit() -> str:
-    out = subprocess.run(
-        ["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
-        capture_output=True,
-        text=True,
-    )
-    return out.stdout.strip() or "unknown"
+    """The commit measured, ``-dirty`` when code outside ``docs/`` differs from it (this
+    command's own output, docs/measured.json, does not count)."""
+    head = _git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!docs")
+    return f"{head}-dirty" if dirty else head
 
 
 def measured_entry(summary: dict) -> dict:
