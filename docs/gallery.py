@@ -37,11 +37,16 @@ def _git(*args: str) -> str:
     return out.stdout.strip()
 
 
+# What the measured values depend on: a change elsewhere (docs/measured.json itself, the
+# tests) does not make a measurement -dirty.
+MEASURED_CODE = ("analytic", "hqp", "scenarios", "compare", "pyproject.toml", "constraints.txt")
+
+
 def _commit() -> str:
-    """The commit measured, ``-dirty`` when code outside ``docs/`` differs from it (this
-    command's own output, docs/measured.json, does not count)."""
+    """The commit measured, ``-dirty`` when the code it ran (:data:`MEASURED_CODE`) differs
+    from it."""
     head = _git("rev-parse", "--short", "HEAD") or "unknown"
-    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!docs")
+    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", *MEASURED_CODE)
     return f"{head}-dirty" if dirty else head
 
 
@@ -115,7 +120,8 @@ def run_one(name: str, out: Path, *, measure_only: bool) -> dict:
     runs = compare_runs(scenario, controllers=CONTROLLERS)
     summary = summarize(runs, list(CONTROLLERS))
     if not measure_only:
-        from compare.report import keyframes, write_report
+        from compare.keyframes import keyframes
+        from compare.report import write_report
 
         folder = out / name
         folder.mkdir(parents=True, exist_ok=True)
@@ -123,7 +129,8 @@ def run_one(name: str, out: Path, *, measure_only: bool) -> dict:
         write_report(runs, summary, folder, render=True)
         for key, png in _plots(runs, summary).items():
             (folder / f"{key}.png").write_bytes(png)
-        for driver, images in keyframes(runs).items():
+        frames, _targets = keyframes(runs)
+        for driver, images in frames.items():
             for i, png in enumerate(images):
                 (folder / f"keyframe_{driver}_{i}.png").write_bytes(png)
     return measured_entry(summary)
