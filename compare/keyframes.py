@@ -38,6 +38,7 @@ class Target:
 
     @property
     def rgba(self) -> tuple[float, float, float, float]:
+        """``color`` as MuJoCo's RGBA in [0, 1], slightly transparent (alpha 0.85)."""
         return (*mcolors.to_rgb(self.color), 0.85)
 
 

@@ -71,4 +71,5 @@ html_title = "crosswbc"
 html_static_path: list[str] = []
 html_extra_path: list[str] = []
 html_show_sourcelink = False
-suppress_warnings: list[str] = []
+# The extension says which toctree a page is missing from instead (crosswbc_docs.coverage).
+suppress_warnings = ["toc.not_included"]

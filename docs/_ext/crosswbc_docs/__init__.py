@@ -7,14 +7,16 @@ build when the documentation drifts from it.
   reproduce them (:mod:`.experiments`);
 * ``{crosswbc-gallery}`` — the gallery's pictures, where ``docs/gallery.py`` made them;
 * inline code naming a file or a name of the project must name one that exists
-  (:mod:`.literals`).
+  (:mod:`.literals`);
+* every page is in a toctree and every module of ``compare`` in the API reference or
+  declared internal (:mod:`.coverage`).
 """
 
 from __future__ import annotations
 
 from sphinx.application import Sphinx
 
-from . import api, docstrings, experiments, literals, resolve, theory_page
+from . import api, coverage, docstrings, experiments, literals, resolve, theory_page
 
 
 def setup(app: Sphinx) -> dict:
@@ -24,6 +26,8 @@ def setup(app: Sphinx) -> dict:
     app.add_directive("crosswbc-gallery", experiments.GalleryDirective)
     app.add_directive("crosswbc-agreement", experiments.AgreementDirective)
     app.connect("doctree-read", literals.check_literals)
+    app.connect("env-check-consistency", coverage.check_toctrees)
+    app.connect("env-check-consistency", coverage.check_api_modules)
     app.connect("autodoc-process-signature", _dataclass_defaults)
     app.connect("missing-reference", resolve.missing_reference)
     # Before napoleon (priority 500) reads the docstrings.

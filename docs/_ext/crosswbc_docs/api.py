@@ -158,6 +158,8 @@ API_MODULES = (
     "compare.metrics",
     "compare.outputs",
     "compare.report",
+    "compare.keyframes",
+    "compare.timeline",
     "compare.plots",
     "compare.bench",
     "compare.yardstick",
