@@ -226,3 +226,55 @@ def test_a_public_name_or_member_without_docstring_is_reported():
     )
     assert resolve.lookup("scenarios.stack.Stack") is scenarios.Stack
     assert resolve.lookup("scenarios.stack.Stack.no_such_name") is resolve._MISSING
+
+
+# -- what the site covers ----------------------------------------------------------------------
+def test_a_page_in_no_toctree_is_found_unless_orphan():
+    from crosswbc_docs import coverage
+
+    includes = {"index": ["a", "api/index"], "api/index": ["api/x"]}
+    docs = ["index", "a", "b", "api/index", "api/x", "api/y", "notes"]
+    assert coverage.unreachable("index", docs, includes, {"notes"}) == ["api/y", "b"]
+
+
+def test_a_new_page_outside_the_toctrees_fails_the_build_with_the_fix(tmp_path):
+    """A page another branch adds (docs/support.md) without a toctree entry: the build's
+    error names the page and the toctree to add it to."""
+    if not HAS_SPHINX:
+        pytest.skip("the docs extra is not installed (pip install -e '.[docs]')")
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text(
+        "import sys\n"
+        f"sys.path[:0] = [{str(ROOT)!r}, {str(DOCS / '_ext')!r}]\n"
+        "extensions = ['myst_parser', 'sphinx.ext.autodoc', 'crosswbc_docs']\n"
+        "source_suffix = {'.md': 'markdown'}\n"
+        "suppress_warnings = ['toc.not_included']\n"
+    )
+    (src / "index.md").write_text("# Home\n\n```{toctree}\nguide\n```\n")
+    (src / "guide.md").write_text("# Guide\n\nA page in the toctree.\n")
+    (src / "support.md").write_text("# Support\n\nNew.\n")
+    build = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html"]
+        + ["-d", str(tmp_path / "doctrees"), str(src), str(tmp_path / "html")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert build.returncode != 0
+    assert "support.md: WARNING: this page is in no toctree: add 'support' to a toctree of " in (
+        build.stderr
+    )
+    assert "docs/index.md" in build.stderr and "guide.md" not in build.stderr
+
+
+def test_every_module_of_compare_is_in_the_api_reference_or_internal(monkeypatch):
+    from crosswbc_docs import coverage
+
+    assert coverage.undocumented_modules() == []
+    assert set(coverage.API_MODULES) <= coverage.api_pages_modules(DOCS)
+    monkeypatch.setattr(
+        coverage, "API_MODULES", tuple(m for m in coverage.API_MODULES if m != "compare.timeline")
+    )
+    assert coverage.undocumented_modules() == ["compare.timeline"]
