@@ -26,6 +26,18 @@ HAS_SPHINX = importlib.util.find_spec("sphinx") is not None and importlib.util.f
 )
 
 
+def _sphinx(src: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    """The README's build of ``src`` (warnings are errors), fresh, into ``tmp_path/html``."""
+    return subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html"]
+        + ["-d", str(tmp_path / "doctrees"), str(src), str(tmp_path / "html")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+    )
+
+
 def test_the_site_builds_with_warnings_as_errors(tmp_path):
     """The README's test command installs the docs extra; without it (a developer's venv
     without ``.[docs]``) the build is skipped, except in CI."""
@@ -35,27 +47,7 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
         pytest.skip("the docs extra is not installed (pip install -e '.[docs]')")
     out = tmp_path / "html"
     start = time.perf_counter()
-    build = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sphinx",
-            "-W",
-            "--keep-going",
-            "-E",
-            "-q",
-            "-b",
-            "html",
-            "-d",
-            str(tmp_path / "doctrees"),
-            str(DOCS),
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        cwd=ROOT,
-    )
+    build = _sphinx(DOCS, tmp_path)
     elapsed = time.perf_counter() - start
     assert build.returncode == 0, build.stderr[-4000:]
     print(f"site built in {elapsed:.1f} s")
@@ -254,14 +246,7 @@ def test_a_new_page_outside_the_toctrees_fails_the_build_with_the_fix(tmp_path):
     (src / "index.md").write_text("# Home\n\n```{toctree}\nguide\n```\n")
     (src / "guide.md").write_text("# Guide\n\nA page in the toctree.\n")
     (src / "support.md").write_text("# Support\n\nNew.\n")
-    build = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html"]
-        + ["-d", str(tmp_path / "doctrees"), str(src), str(tmp_path / "html")],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=ROOT,
-    )
+    build = _sphinx(src, tmp_path)
     assert build.returncode != 0
     assert "support.md: WARNING: this page is in no toctree: add 'support' to a toctree of " in (
         build.stderr
