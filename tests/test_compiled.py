@@ -194,7 +194,9 @@ def test_the_command_line_says_when_it_compiles(tmp_path, monkeypatch, capsys):
 
 def test_the_harness_keeps_the_collector_out_of_the_timed_steps(monkeypatch):
     """No collection can start inside a controller's step (the collector is paused there),
-    the setup's objects are frozen for the run, and both are undone afterwards."""
+    the setup's objects are frozen for the run, and both are undone afterwards. Where the
+    interpreter starts with objects frozen already (CPython 3.12.1 starts with a few
+    hundred), the harness leaves that freeze alone."""
     from analytic import NullSpaceController
     from compare.harness import simulate
 
@@ -206,7 +208,8 @@ def test_the_harness_keeps_the_collector_out_of_the_timed_steps(monkeypatch):
         return compute(self, state, stack)
 
     monkeypatch.setattr(NullSpaceController, "compute", spy)
-    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert gc.isenabled()
+    before = gc.get_freeze_count()
     run = simulate(
         load_scenario("reach_gaze", duration=0.01),
         driver="analytic",
@@ -214,7 +217,7 @@ def test_the_harness_keeps_the_collector_out_of_the_timed_steps(monkeypatch):
         mode="closed",
     )
     assert run.steps == 5 and seen == [(False, True)] * 5
-    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert gc.isenabled() and gc.get_freeze_count() == before
 
 
 # The numerics-heavy files, run again with numba's portable code generation (no FMA, no AVX:

@@ -215,9 +215,15 @@ def test_a_stack_toml_has_the_documented_form(g1):
     assert "[[contacts]]" in text and "[[tasks]]" in text and 'robot = "g1"' in text
 
 
-def test_a_robot_from_a_urdf_is_written_by_its_path(g1):
+def test_a_robot_from_a_urdf_is_written_by_its_path(g1, tmp_path):
+    """A built-in robot, loaded by name or by its own file, is written as its name (the
+    loader recognizes a built-in's text); any other URDF by its path and base link."""
     from scenarios.toml_writer import robot_spec
 
+    from .biped import STAND, write_biped
+
     assert robot_spec(g1) == "g1"
-    robot = sc.load_robot(urdf=g1.urdf_path, base_link=g1.base_link)
-    assert robot_spec(robot) == {"urdf": str(g1.urdf_path), "base_link": g1.base_link}
+    assert robot_spec(sc.load_robot(urdf=g1.urdf_path, base_link=g1.base_link)) == "g1"
+    path = write_biped(tmp_path)
+    robot = sc.load_robot(urdf=path, standing=STAND)
+    assert robot_spec(robot) == {"urdf": str(path.resolve()), "base_link": robot.base_link}
