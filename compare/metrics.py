@@ -16,8 +16,9 @@ from scenarios.contacts import (
     friction_usage,
     torsion_usage,
 )
+from scenarios.scenario import Scenario
 
-from .controllers import base_name
+from .controllers import REGISTRY, base_name, parse_controller
 from .harness import ControllerTrack, Run
 
 _AMOUNT = re.compile(r" by [-+0-9.e]+")
@@ -47,7 +48,9 @@ APPROXIMATE = {"placo": "placo weights the priorities (soft hierarchy, own ‖τ
 
 @dataclass
 class PairVerdict:
-    """Step-by-step comparison of controllers ``a`` and ``b`` on the same states."""
+    """Step-by-step comparison of controllers ``a`` and ``b`` on the same states.
+    ``binding``: the steps where an inequality binds in either one (an active QP row, an
+    active constraint task of the analytic law)."""
 
     a: str
     b: str
@@ -56,11 +59,17 @@ class PairVerdict:
     dtau: np.ndarray  # (T,) max |τa − τb| / max(1, |τa|∞)
     dqdd: np.ndarray  # (T,) max |q̈a − q̈b|
     tolerance: float
+    binding: np.ndarray  # (T,) bool
+
+    @property
+    def within(self) -> np.ndarray:
+        """Per step, expected equal or not: Δτ and Δq̈ within the tolerance."""
+        return (self.dtau <= self.tolerance) & (self.dqdd <= self.tolerance)
 
     @property
     def agree(self) -> np.ndarray:
         """Per step: expected equal and within the tolerance."""
-        return self.expected_equal & (self.dtau <= self.tolerance) & (self.dqdd <= self.tolerance)
+        return self.expected_equal & self.within
 
     @property
     def disagree(self) -> np.ndarray:
@@ -85,12 +94,27 @@ class PairVerdict:
         }
 
 
-def _reasons(track: ControllerTrack, k: int) -> list[str]:
-    out = [f"{name} active ({track.name})" for name in track.active[k]]
+def same_problem(scenario: Scenario, a: str, b: str) -> bool:
+    """Whether controllers ``a`` and ``b`` pose the same problem and differ at most in their
+    QP backend (``hqp`` and ``hqp:quadprog``; ``hqp:strict:daqp`` and ``hqp:strict:osqp``):
+    the same controller, in the same hierarchy (a spec naming none runs the scenario's)."""
+    sa, sb = parse_controller(a), parse_controller(b)
+    if sa.base != sb.base or not REGISTRY[sa.base].takes_solver:
+        return False
+    return (sa.hierarchy or scenario.hierarchy) == (sb.hierarchy or scenario.hierarchy)
+
+
+def _reasons(track: ControllerTrack, k: int, *, same: bool = False) -> list[str]:
+    """Why ``track``'s step ``k`` is not expected to match the other controller's. With
+    ``same`` (:func:`same_problem`), active rows and blocked levels are no reason: both solve
+    the same lexicographic problem, whose optimum is unique where the hierarchy is
+    well-posed (Escande et al. 2014), so only a level near a rank change or a degraded step
+    is."""
+    out = [] if same else [f"{name} active ({track.name})" for name in track.active[k]]
     for level in track.levels[k]:
         if level.near_rank_change:
             out.append(f"level {level.priority} near a rank change ({track.name})")
-        if not level.blocked:
+        if same or not level.blocked:
             continue
         if level.status is LevelStatus.RELAXED:  # the robust hierarchy gave it way (hqp)
             out.append(f"level {level.priority} blocked and relaxed ({track.name})")
@@ -113,17 +137,21 @@ def pair_verdict(run: Run, a: str, b: str, *, tolerance: float) -> PairVerdict:
         for name, kind in run.task_kinds.items()
         if kind in NOT_IMPLEMENTED.get(base_name(c), ())
     ] + [APPROXIMATE[base_name(c)] for c in (a, b) if base_name(c) in APPROXIMATE]
-    reasons = [skipped + _reasons(ta, k) + _reasons(tb, k) for k in range(steps)]
+    same = same_problem(run.scenario, a, b)
+    reasons = [
+        skipped + _reasons(ta, k, same=same) + _reasons(tb, k, same=same) for k in range(steps)
+    ]
     expected = np.array([not r for r in reasons], dtype=bool)
     tau_a, tau_b = np.asarray(ta.tau), np.asarray(tb.tau)
     qdd_a, qdd_b = np.asarray(ta.qdd), np.asarray(tb.qdd)
     if steps == 0:
         empty = np.zeros(0)
-        return PairVerdict(a, b, np.zeros(0, bool), [], empty, empty, tolerance)
+        return PairVerdict(a, b, np.zeros(0, bool), [], empty, empty, tolerance, np.zeros(0, bool))
     scale = np.maximum(1.0, np.abs(tau_a).max(axis=1))
     dtau = np.abs(tau_a - tau_b).max(axis=1) / scale
     dqdd = np.abs(qdd_a - qdd_b).max(axis=1)
-    return PairVerdict(a, b, expected, reasons, dtau, dqdd, tolerance)
+    binding = np.array([bool(ta.active[k] or tb.active[k]) for k in range(steps)], dtype=bool)
+    return PairVerdict(a, b, expected, reasons, dtau, dqdd, tolerance, binding)
 
 
 @dataclass
