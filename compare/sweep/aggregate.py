@@ -88,6 +88,28 @@ def agreement_rate(row: Row) -> float | None:
     return agree / equal if equal else None
 
 
+def step_agreement(row: Row) -> tuple[int, int, int, int]:
+    """(steps, steps within the tolerance, binding steps, binding steps within it) over the
+    run's pairs, expected equal or not."""
+    pairs = row["agreement"] or ()
+    return (
+        sum(p["steps"] for p in pairs),
+        sum(p["within"] for p in pairs),
+        sum(p["binding"] for p in pairs),
+        sum(p["within_binding"] for p in pairs),
+    )
+
+
+def within_rate(row: Row) -> float | None:
+    steps, within, _, _ = step_agreement(row)
+    return within / steps if steps else None
+
+
+def binding_within_rate(row: Row) -> float | None:
+    _, _, binding, within = step_agreement(row)
+    return within / binding if binding else None
+
+
 # What the report shows per run: (title, unit, value of a row or None).
 METRICS: tuple[tuple[str, str, Callable[[Row], float | None]], ...] = (
     ("max friction usage (predicted)", "|f_t| / (μ f_n)", lambda r: r["max_friction_usage"]),
@@ -95,8 +117,10 @@ METRICS: tuple[tuple[str, str, Callable[[Row], float | None]], ...] = (
     ("max torque usage", "|τ| / τ_max", lambda r: r["max_torque_usage"]),
     ("max joint-limit excess", "rad", lambda r: r["max_joint_limit_excess"]),
     ("agreement rate", "agreeing / expected-equal steps", agreement_rate),
+    ("within tolerance, binding steps", "steps within / binding steps", binding_within_rate),
     ("solve time, median", "µs", lambda r: r["solve_time_median_us"]),
     ("solve time, p99", "µs", lambda r: r["solve_time_p99_us"]),
+    ("solve time on binding steps, median", "µs", lambda r: r["solve_time_binding_median_us"]),
 )
 
 

@@ -99,6 +99,63 @@ def overview_rows(rows: Sequence[Mapping[str, Any]]) -> list[list[str]]:
     return out
 
 
+STEPS_HEADER = [
+    "controller / backend",
+    "against",
+    "runs",
+    "steps",
+    "within tolerance",
+    "binding steps",
+    "within tolerance (binding)",
+    "max Δτ",
+    "max Δτ (binding)",
+    "max |Δq̈|",
+    "solve time median µs (binding)",
+    "solve time p99 µs (binding, max)",
+]
+
+
+def steps_rows(rows: Sequence[Mapping[str, Any]]) -> list[list[str]]:
+    """Per group and other controller, pooled over the finished runs: every step compared,
+    expected equal or not, and the binding ones (an inequality active in either)."""
+    out = []
+    for g in agg.groups(rows):
+        done = agg.finished(agg.select(rows, group=g))
+        others = list(dict.fromkeys(p["other"] for r in done for p in r["agreement"] or ()))
+        for other in others:
+            pairs = [p for r in done for p in r["agreement"] or () if p["other"] == other]
+            mine = [r for r in done if any(p["other"] == other for p in r["agreement"] or ())]
+            steps, within = sum(p["steps"] for p in pairs), sum(p["within"] for p in pairs)
+            binding = sum(p["binding"] for p in pairs)
+            within_binding = sum(p["within_binding"] for p in pairs)
+            p99 = agg.values(mine, lambda r: r["solve_time_binding_p99_us"])
+            out.append(
+                [
+                    g,
+                    other,
+                    str(len(mine)),
+                    str(steps),
+                    _rate(within, steps),
+                    str(binding),
+                    _rate(within_binding, binding),
+                    _fmt(_max(p["max_dtau"] for p in pairs), ".1e"),
+                    _fmt(_max(p["max_dtau_binding"] for p in pairs), ".1e"),
+                    _fmt(_max(p["max_dqdd"] for p in pairs), ".1e"),
+                    _fmt(
+                        _median(agg.values(mine, lambda r: r["solve_time_binding_median_us"])),
+                        ".0f",
+                    ),
+                    _fmt(float(p99.max()) if p99.size else None, ".0f"),
+                ]
+            )
+    return out
+
+
+def _max(values) -> float | None:
+    finite = [v for v in values if v is not None]
+    return max(finite) if finite else None
+
+
 def _rate(k: int, n: int) -> str:
     return f"{k}/{n} ({k / n:.0%})" if n else "—"
 
@@ -216,6 +273,12 @@ def _b64(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode()
 
 
+STEPS_CAPTION = (
+    "Each controller against each other one evaluated on the same states, on every step "
+    "(expected equal or not): how many steps have Δτ / max(1, |τ|∞) and |Δq̈|∞ within the "
+    "scenario's tolerance, and the same on the binding steps alone (an inequality active in "
+    "either controller); solve times of the row's controller on its own binding steps."
+)
 DTAU_CAPTION = (
     "Each point: one run, one number of active inequality rows (the larger of the two "
     "controllers' counts at a step), the largest Δτ / max(1, |τ|∞) over those steps of the "
@@ -261,8 +324,12 @@ def write_sweep_report(
     )
     pairs = pair_tables(rows, by_axis)
     overview = overview_rows(rows)
+    steps = steps_rows(rows)
     md = [f"# {title}", "", description, "", *facts, "", "## Per controller and backend", ""]
     md += [_md_table(OVERVIEW_HEADER, overview), ""]
+    if steps:
+        md += ["## Every step, binding ones apart", "", STEPS_CAPTION, ""]
+        md += [_md_table(STEPS_HEADER, steps), ""]
     for s in sections:
         md += [f"## Against {s['key']}", "", _md_table(s["header"], s["rows"]), ""]
     for p in pairs:
@@ -285,6 +352,9 @@ def write_sweep_report(
         facts=facts,
         overview_header=OVERVIEW_HEADER,
         overview=overview,
+        steps_header=STEPS_HEADER,
+        steps=steps,
+        steps_caption=STEPS_CAPTION,
         sections=sections,
         pairs=pairs,
         figures=figures,

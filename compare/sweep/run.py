@@ -29,6 +29,8 @@ from .spec import RunSpec
 TIMING_COLUMNS = (
     "solve_time_median_us",
     "solve_time_p99_us",
+    "solve_time_binding_median_us",
+    "solve_time_binding_p99_us",
     "yardstick_median_us",
     "yardstick_p99_us",
     "wall_time_s",
@@ -102,6 +104,7 @@ def _outcome(spec: RunSpec, run, summary: dict) -> dict[str, Any]:
     mine = summary["controllers"][c]
     track = run.tracks[c]
     times = np.asarray(track.solve_time, float) * 1e6
+    binding = np.array([bool(a) for a in track.active], dtype=bool)  # an inequality binds
     stick = np.asarray(run.yardstick, float) * 1e6
     claims = [x for x in summary["claims"] if c in x["controller"].split(" vs ")]
     holds = [x["holds"] for x in claims]
@@ -131,7 +134,7 @@ def _outcome(spec: RunSpec, run, summary: dict) -> dict[str, Any]:
         "max_torque_usage": mine["max_torque_usage"],
         "max_joint_limit_excess": mine["joint_limit_violations"]["max"],
         "joint_limit_steps": mine["joint_limit_violations"]["count"],
-        "agreement": _agreement(c, summary),
+        "agreement": _agreement(c, run),
         "dtau_by_active": _dtau_by_active(c, run),
         "claims": [
             {
@@ -148,23 +151,36 @@ def _outcome(spec: RunSpec, run, summary: dict) -> dict[str, Any]:
         "claims_held": holds.count(True),
         "claims_failed": holds.count(False),
         "claims_not_applicable": holds.count(None),
-        "solve_time_median_us": float(np.median(times)) if times.size else None,
-        "solve_time_p99_us": float(np.percentile(times, 99)) if times.size else None,
-        "yardstick_median_us": float(np.median(stick)) if stick.size else None,
-        "yardstick_p99_us": float(np.percentile(stick, 99)) if stick.size else None,
+        "solve_time_median_us": _percentile(times, 50),
+        "solve_time_p99_us": _percentile(times, 99),
+        "solve_time_binding_median_us": _percentile(times[binding], 50),
+        "solve_time_binding_p99_us": _percentile(times[binding], 99),
+        "yardstick_median_us": _percentile(stick, 50),
+        "yardstick_p99_us": _percentile(stick, 99),
     }
 
 
-def _agreement(controller: str, summary: dict) -> list[dict[str, Any]]:
-    """The pair verdicts of ``summary`` that involve ``controller``, one per other one."""
+def _percentile(x: np.ndarray, p: float) -> float | None:
+    return float(np.percentile(x, p)) if x.size else None
+
+
+def _agreement(controller: str, run) -> list[dict[str, Any]]:
+    """Per other controller evaluated on the run's states, the pair's verdict
+    (:func:`compare.metrics.pair_verdict`, the numbers of ``summary.json``'s ``pairs``) and
+    how many steps are within the tolerance on every step and on the binding ones (an
+    inequality active in either controller), expected equal or not."""
+    from ..metrics import pair_verdict
+
     out = []
-    for pair in summary["pairs"]:
-        a, b = pair["controllers"]
-        if controller not in (a, b):
+    for other in run.tracks:
+        if other == controller:
             continue
+        v = pair_verdict(run, controller, other, tolerance=run.scenario.tolerance)
+        pair = v.summary()
+        bind = v.binding
         out.append(
             {
-                "other": b if a == controller else a,
+                "other": other,
                 "steps": pair["steps_compared"],
                 "expected_equal": pair["expected_equal_steps"],
                 "agree": pair["agree"],
@@ -172,6 +188,11 @@ def _agreement(controller: str, summary: dict) -> list[dict[str, Any]]:
                 "max_dtau_expected_equal": pair["max_dtau_expected_equal"],
                 "max_dqdd_expected_equal": pair["max_dqdd_expected_equal"],
                 "max_dtau": pair["max_dtau_all"],
+                "within": int(v.within.sum()),
+                "binding": int(bind.sum()),
+                "within_binding": int(v.within[bind].sum()),
+                "max_dtau_binding": float(v.dtau[bind].max()) if bind.any() else None,
+                "max_dqdd": float(v.dqdd.max()) if v.dqdd.size else None,
             }
         )
     return out

@@ -81,6 +81,11 @@ SCHEMA = pa.schema(
                         ("max_dtau_expected_equal", _f64),
                         ("max_dqdd_expected_equal", _f64),
                         ("max_dtau", _f64),
+                        ("within", _i64),
+                        ("binding", _i64),
+                        ("within_binding", _i64),
+                        ("max_dtau_binding", _f64),
+                        ("max_dqdd", _f64),
                     ]
                 )
             ),
@@ -120,6 +125,8 @@ SCHEMA = pa.schema(
         ("claims_not_applicable", _i64),
         ("solve_time_median_us", _f64),
         ("solve_time_p99_us", _f64),
+        ("solve_time_binding_median_us", _f64),
+        ("solve_time_binding_p99_us", _f64),
         ("yardstick_median_us", _f64),
         ("yardstick_p99_us", _f64),
         ("wall_time_s", _f64),
