@@ -173,8 +173,11 @@ def test_library_sweeps_expand_and_validate():
         runs = sweep.runs()
         assert runs and sweep.description, name
         if name == "backends":
+            # Every backend on the states the default backend drives, compared with it.
             assert {r.solver for r in runs} == set(available_solvers())
-            assert all(r.driver == "analytic" and r.evaluate == ("analytic", "hqp") for r in runs)
+            assert all(
+                r.driver == "hqp:hidaqp" and r.evaluate == ("hqp:hidaqp", "hqp") for r in runs
+            )
         if name == "viability":
             table = tomllib.loads(runs[0].scenario_toml)
             assert table["phases"] == [{"start": 0.0, "tasks": ["balance", "momentum"]}]
@@ -438,6 +441,71 @@ evaluate = ["analytic"]
     bad = text.replace("left_sole_link.friction", "left_sole.friction")
     with pytest.raises(ScenarioError, match=r"contacts\.left_sole'.*left_sole_link"):
         load_sweep(_sweep(tmp_path, bad, "talos.toml")).runs()
+
+
+@pytest.fixture
+def backend_run():
+    """The first steps of one run of the library's ``backends`` sweep (quadprog against the
+    default backend, on its states): the soles' CoP rows bind from the third step on."""
+    (spec,) = [r for r in load_sweep("backends").runs() if r.solver == "quadprog" and r.seed == 0]
+    return replace(spec, duration=0.03)
+
+
+def _pair(row):
+    (pair,) = row["agreement"]
+    assert pair["other"] == "hqp:hidaqp"
+    return pair
+
+
+def test_the_backends_sweep_compares_binding_steps(backend_run):
+    row = run_one(backend_run)
+    pair = _pair(row)
+    assert row["status"] == "ok" and row["steps"] == pair["steps"] == 15
+    assert 0 < pair["binding"] < pair["steps"]
+    # Binding steps are expected equal (both controllers solve the same hierarchy); a
+    # degraded step is not (level 0 relaxed: the noisy pose settling on the floor).
+    assert pair["expected_equal"] >= pair["steps"] - 1 > pair["steps"] - pair["binding"]
+    assert pair["within"] == pair["within_binding"] + pair["steps"] - pair["binding"]
+    assert pair["disagree"] == 0 and pair["within_binding"] == pair["binding"]
+    assert row["solve_time_binding_median_us"] > 0
+    assert sum(d["steps"] for d in row["dtau_by_active"] if d["active_rows"] > 0) == pair["binding"]
+
+
+def test_a_backend_wrong_where_rows_bind_is_caught(backend_run, monkeypatch):
+    """quadprog's τ, 1e-3 off (N·m) on the steps where an inequality row is active alone:
+    every binding step disagrees, no other one."""
+    from dataclasses import replace as changed
+
+    from hqp import HQPController
+
+    compute = HQPController.compute
+
+    def wrong(self, state, stack):
+        cmd = compute(self, state, stack)
+        if self.solver == "quadprog" and cmd.active:
+            return changed(cmd, tau=cmd.tau + 1e-3)
+        return cmd
+
+    monkeypatch.setattr(HQPController, "compute", wrong)
+    pair = _pair(run_one(backend_run))
+    assert pair["binding"] > 0 and pair["within_binding"] == 0
+    assert pair["disagree"] >= pair["binding"] - (pair["steps"] - pair["expected_equal"])
+    assert pair["within"] == pair["steps"] - pair["binding"]
+    assert pair["max_dtau_binding"] > 10 * backend_run.load().tolerance
+
+
+def test_backends_of_one_controller_pose_the_same_problem():
+    from compare.metrics import same_problem
+    from scenarios.scenario import load_scenario
+
+    robust = load_scenario("balance_sine")
+    assert robust.hierarchy == "robust"
+    assert same_problem(robust, "hqp", "hqp:quadprog")
+    assert same_problem(robust, "hqp:robust:osqp", "hqp:hidaqp")
+    assert same_problem(robust, "hqp:strict:daqp", "hqp:strict")
+    assert not same_problem(robust, "hqp", "hqp:strict:quadprog")
+    assert not same_problem(robust, "analytic", "analytic")  # no backend to differ in
+    assert not same_problem(robust, "analytic", "hqp")
 
 
 def _row(index: int, **fields):
