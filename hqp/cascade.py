@@ -30,11 +30,13 @@ import math
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg.lapack import dgeqp3 as _geqp3
 
+from .active_set import START_TOL, solve_lsi
+from .certificate import Certificate
 from .hierarchy import Reduced
 from .solvers import Backend
 
@@ -60,6 +62,9 @@ class CascadeResult:
     Attributes:
         failed_level: Index of the level that could not be solved (-1: level 0 itself, its
             inequalities have no common point), None when every level was solved.
+        certificate: Its certificate (:mod:`hqp.certificate`), when the controller took one.
+        fallback: Why the controller solved the step with the cascade instead of the one-call
+            solver (empty otherwise).
     """
 
     delta: np.ndarray
@@ -67,6 +72,8 @@ class CascadeResult:
     failed_level: int | None = None
     failure_status: str = ""
     notes: list[str] = field(default_factory=list)
+    certificate: Certificate | None = None  # set by the controller
+    fallback: str = ""  # why it replaced the one-call solver's answer (the controller's)
 
     @property
     def ok(self) -> bool:
@@ -145,7 +152,9 @@ class Cascade:
         self._previous: dict[int, np.ndarray] = {}  # per level, the point after it (in x)
         self._working: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # its active rows
 
-    def solve(self, red: Reduced, kinds: Sequence[str]) -> CascadeResult:
+    def solve(
+        self, red: Reduced, kinds: Sequence[str], *, hint: np.ndarray | None = None
+    ) -> CascadeResult:
         """The lexicographic optimum of ``red``.
 
         Args:
@@ -154,8 +163,11 @@ class Cascade:
                 only choose a point inside the tasks' optimal set, often over degenerate
                 vertices (friction, CoP and yaw rows meeting), where the exact active-set
                 fallback goes first and a failure keeps the point of the level above.
+            hint: A point δ another solver found (the one-call solver's): each level's exact
+                active-set solve starts from it and its active rows before any QP backend
+                is called.
         """
-        return self._run(red, kinds)
+        return self._run(red, kinds, hint)
 
     def _guess(self, P, r, C, lower, upper, lo, up, w_free, max_iter: int = 8, start=None):
         """A small primal-dual active-set loop started from the rows the unconstrained
@@ -223,58 +235,7 @@ class Cascade:
             act_lo |= v_lo
         return None
 
-    def _polish(self, P, r, C, lower, upper, lo, up, w):
-        """Refine a QP solution on its active set (as OSQP's polishing).
-
-        The smallest correction ``δ`` such that ``w + δ`` solves the exact least squares
-        ``min ‖P w − r‖²`` with the active rows held at their bounds. Kept when it is feasible
-        and no worse: iterative solvers, and the ε-regularized Hessian, then agree to
-        rounding, not to their tolerance."""
-        if C.shape[0]:
-            y = C @ w
-            tol = self.active_tol
-            with np.errstate(invalid="ignore"):
-                act_u = y >= upper - tol * (1.0 + np.abs(upper))
-                act_l = (y <= lower + tol * (1.0 + np.abs(lower))) & ~act_u
-            act = act_u | act_l
-            # Exact optimum on the QP's active set, certified by the KKT signs.
-            kkt = self._guess(P, r, C, lower, upper, lo, up, w, start=(act_u.copy(), act_l.copy()))
-            if kkt is not None:
-                return kkt[0], True
-        else:
-            act = np.zeros(0, dtype=bool)
-        n = w.shape[0]
-        delta = np.zeros(n)
-        N = np.eye(n)
-        if np.any(act):
-            Ca = C[act]
-            da = np.where(act_u[act], upper[act], lower[act]) - Ca @ w
-            scale = max(_fro(Ca), 1e-300)
-            U, S, Vt, rank = _null_space(Ca, 1e-10 * scale)
-            delta = Vt[:rank].T @ ((U[:, :rank].T @ da) / S[:rank])
-            if np.linalg.norm(Ca @ delta - da) > 1e-8 * (1.0 + np.linalg.norm(da)):
-                _debug("inconsistent", np.linalg.norm(Ca @ delta - da))
-                return w, False  # inconsistent active set (degenerate): keep the QP point
-            N = Vt[rank:].T
-        if N.shape[1]:
-            PN = P @ N
-            s = r - P @ (w + delta)
-            U2, S2, Vt2, rank2 = _null_space(PN, self.rank_tol * max(_fro(P), 1e-300))
-            delta = delta + N @ (Vt2[:rank2].T @ ((U2[:, :rank2].T @ s) / S2[:rank2]))
-        wp = w + delta
-        if C.shape[0]:
-            yp = C @ wp
-            if np.any(yp > up) or np.any(yp < lo):
-                _debug("infeasible", np.max(yp - up), np.max(lo - yp), int(act.sum()))
-                return w, False
-        f_qp = float(np.sum((P @ w - r) ** 2))
-        f_p = float(np.sum((P @ wp - r) ** 2))
-        if f_p > f_qp + 1e-6 * (1.0 + f_qp):
-            _debug("worse", f_p, f_qp)
-            return w, False
-        return wp, True
-
-    def _run(self, red: Reduced, kinds) -> CascadeResult:
+    def _run(self, red: Reduced, kinds, hint=None) -> CascadeResult:
         n = red.n
         delta = np.zeros(n)
         B = np.eye(n)
@@ -294,7 +255,7 @@ class Cascade:
             regularization = kinds[k] != "task" and kinds[k] != "weighted"
             P, r = R @ B, -(R @ delta)
             solved = self._level(
-                k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft
+                k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint
             )
             if isinstance(solved, LevelResult):
                 solved.time = time.perf_counter() - t0
@@ -322,7 +283,7 @@ class Cascade:
         out.delta = delta
         return out
 
-    def _level(self, k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft):
+    def _level(self, k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint):
         """Level k's step ``w`` in the basis B: its closed-form least squares when that point
         satisfies the hard rows and the level's soft rows, else its QP.
 
@@ -337,7 +298,7 @@ class Cascade:
             w = np.zeros(B.shape[1])  # the level cannot move anything: keep the point
         elif hard.violation(candidate) > tol or soft.violation(candidate) > tol:
             solved = self._qp_level(
-                k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft
+                k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft, hint
             )
             if solved is None:
                 return LevelResult(
@@ -353,7 +314,7 @@ class Cascade:
             w, status, iters, method = solved
         return w, status, iters, method, S, rank, Vt
 
-    def _qp_level(self, k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft):
+    def _qp_level(self, k, red, P, r, S, B, delta, w, feasible, regularization, hard, soft, hint):
         """Level k as a QP in w (its closed-form step ``w`` violates an inequality).
 
         With soft rows (the level's bound tasks) the QP is in ``(w, v)``:
@@ -395,6 +356,26 @@ class Cascade:
         with np.errstate(invalid="ignore"):
             lon = lo_k - self.relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
             upn = up_k + self.relaxation * (1.0 + np.abs(bound_up[keep])) * inv
+        scale = (
+            (1.0 + np.abs(bound_lo[keep])) * inv,
+            (1.0 + np.abs(bound_up[keep])) * inv,
+        )
+        start = np.zeros(P.shape[1])
+        if ns:
+            start[r_dim:] = np.clip(0.0, soft.lower - Gx, soft.upper - Gx)
+        level = _LevelQP(P, r, None, None, CBn, lo_k, up_k, lon, upn, keep, None, scale, start)
+        if feasible:
+            # The exact active-set method from the level's start, the exact point of the
+            # levels above: the same answer whatever the backend, and the rows those levels
+            # hold stay exactly where they put them — at a degenerate vertex of nearly
+            # parallel rows (the soles' wrench cones meeting) a point that satisfies them
+            # only to a tolerance lies anywhere along a thin sliver of the feasible set, and
+            # the levels below would read another optimum there.
+            res = self._lsi(level, start)
+            _debug("active set", res.status, res.iterations)
+            if res.ok:
+                self._remember(k, keep, CBn @ res.w, lo_k, up_k)
+                return res.w[:r_dim], "solved, polished", res.iterations, "active set"
         guess = None
         if feasible and self.active_set_guess:
             guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w)
@@ -405,6 +386,15 @@ class Cascade:
         if guess is not None:
             self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
             return guess[0][:r_dim], "solved, polished", guess[1], "active-set guess"
+        if hint is not None and not feasible:  # another solver's point, for the backend's
+            wh = B.T @ (hint - delta)
+            if ns:  # the slacks it needs
+                yh = soft.C @ (delta + B @ wh)
+                wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
+            exact = self._exact(level, wh)
+            if exact is not None:
+                self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
+                return exact[0][:r_dim], "solved, polished", exact[1], "active set (hint)"
         # The QP's Hessian and gradient (only the backends need them).
         H = P.T @ P
         if self.qp_regularization > 0 or primary.needs_pd:
@@ -419,8 +409,8 @@ class Cascade:
             if ns:  # the slacks that point needs
                 y0 = soft.C @ (delta + B @ w0)
                 w0 = np.concatenate([w0, np.clip(y0, soft.lower, soft.upper) - y0])
-        qp = _LevelQP(P, r, H, g, CBn, lo_k, up_k, lon, upn, keep, w0)
-        solved = self._qp_solve(k, qp, feasible, regularization, primary, secondary)
+        level = replace(level, H=H, g=g, w0=w0)
+        solved = self._qp_solve(k, level, feasible, regularization, primary, secondary)
         if solved is None:
             return None
         z, status, iters, method = solved
@@ -431,7 +421,7 @@ class Cascade:
         back, polish.
 
         Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
-        P, r, H, g, CBn = level.P, level.r, level.H, level.g, level.C
+        H, g, CBn = level.H, level.g, level.C
         lo_k, up_k, lon, upn = level.lower, level.upper, level.relaxed_lower, level.relaxed_upper
         n = H.shape[0]
         qp = primary.solve(k, H, g, CBn, lon, upn, level.w0)
@@ -467,17 +457,47 @@ class Cascade:
         if not qp.ok:
             self._last_status, self._last_iters, self._last_method = qp.status, iters, method
             return None
-        w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, qp.x)
-        if not polished and primary is self.backend and secondary is not None and n:
-            # The iterate's active set is not exact (iterative solvers stop at their
+        exact = None if feasible else self._exact(level, qp.x)
+        if exact is None and not feasible and primary is self.backend and secondary is not None:
+            # The iterate's active set is too far off (iterative solvers stop at their
             # tolerance): refine with the exact active-set fallback.
             ref = secondary.solve(k, H, g, CBn, lon, upn, None)
             if ref.ok:
-                w, polished = self._polish(P, r, CBn, lo_k, up_k, lon, upn, ref.x)
+                exact = self._exact(level, ref.x)
                 method = f"qp + {secondary.name} refinement"
                 iters += ref.iterations
+        w = qp.x if exact is None else exact[0]
+        iters += 0 if exact is None else exact[1]
         self._remember(k, level.keep, CBn @ w, lo_k, up_k)
-        return w, "solved, polished" if polished else qp.status, iters, method
+        return w, "solved, polished" if exact is not None else qp.status, iters, method
+
+    def _exact(self, level: _LevelQP, point):
+        """The exact optimum (:func:`hqp.active_set.solve_lsi`) of a level whose start is not
+        feasible (the first level an inequality binds) from ``point`` (a backend's, or
+        another solver's) and the rows at a bound there, moved onto their bounds. Returns
+        ``(w, iterations)`` or None when not certified."""
+        y = level.C @ point
+        lo_s, up_s = level.scale
+        with np.errstate(invalid="ignore"):
+            at_up = y >= level.upper - START_TOL * up_s
+            at_lo = (y <= level.lower + START_TOL * lo_s) & ~at_up
+        res = self._lsi(level, point, active=(at_up, at_lo), snap=True)
+        _debug("exact", res.status, res.iterations)
+        return (res.w, res.iterations) if res.ok else None
+
+    def _lsi(self, level: _LevelQP, start, **kwargs):
+        return solve_lsi(
+            level.P,
+            level.r,
+            level.C,
+            level.lower,
+            level.upper,
+            start=start,
+            scale=level.scale,
+            rank_tol=self.rank_tol,
+            feasibility_tol=self.feasibility_tol,
+            **kwargs,
+        )
 
     def _remember(self, k, keep, y, lo, up) -> None:
         """The rows active at level k's solution, for the next step's guess."""
@@ -494,12 +514,13 @@ class Cascade:
 class _LevelQP:
     """A level's QP ``min ½ wᵀHw + gᵀw`` s.t. ``lower ≤ C w ≤ upper`` (its rows normalized,
     ``keep`` those kept of the rows given) with the least-squares rows ``‖P w − r‖`` it comes
-    from, the bounds relaxed for the backends and a warm start ``w0``."""
+    from, the bounds relaxed for the backends and a warm start ``w0`` (H and g are only built
+    when a backend is called)."""
 
     P: np.ndarray
     r: np.ndarray
-    H: np.ndarray
-    g: np.ndarray
+    H: np.ndarray | None
+    g: np.ndarray | None
     C: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
@@ -507,6 +528,8 @@ class _LevelQP:
     relaxed_upper: np.ndarray
     keep: np.ndarray
     w0: np.ndarray | None
+    scale: tuple[np.ndarray, np.ndarray]  # each row's tolerance units (lower, upper sides)
+    start: np.ndarray  # the previous level's point: w = 0, slacks bringing soft rows inside
 
 
 class _Rows:

@@ -43,6 +43,7 @@ from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from . import kernels
 from .cascade import Cascade, LevelResult
+from .certificate import Certificate, certify
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
 from .hidaqp import HierarchicalDaqp
@@ -53,6 +54,8 @@ from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
 from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
+
+RETRY_WEIGHT = 1e-2  # the one-call solver's second try: rho_soft times this
 
 
 @dataclass
@@ -113,12 +116,12 @@ class HQPOptions:
         feasibility_tol: Relative slack when checking inequalities.
         cond_cutoff: A level whose κ(J*) exceeds this is reported ``feasible=False`` (the
             analytic controller's default, dissertation §5.1).
-        exact_fallback: With ``solver="hidaqp"``: when the one-call solve had missed a level
-            (its point, polished on its active set, is better by 1 % of what a level asks),
-            solve the step again with the cascade (exact, 5–15 ms). ``False`` (default) keeps
-            the polished point: feasible and lexicographically better than the solver's, though
-            a lower level may lose a few percent to a suboptimal active set (measured on 1 of
-            1000 bench states on Talos: posture residual 96.5 against 93.1).
+        exact_fallback: With ``solver="hidaqp"``: when the one-call solve, polished on its
+            active set, is not certified the lexicographic optimum (:mod:`hqp.certificate`:
+            a level's KKT conditions fail, or a hard row is violated), solve the step again
+            with the cascade, its exact active sets started from that point (default).
+            ``False`` keeps the polished point; the level reports then say which level is
+            not certified and why.
         fallback_solver: Per-level backend for the cascade's levels the chosen one fails on
             although their start point is feasible (degenerate active sets); ``None`` to
             disable. Active-set quadprog is exact there.
@@ -160,7 +163,7 @@ class HQPOptions:
     qp_regularization: float = 1e-6
     feasibility_tol: float = 1e-9
     cond_cutoff: float = 20.0
-    exact_fallback: bool = False
+    exact_fallback: bool = True
     fallback_solver: str | None = "quadprog"
     active_set_guess: bool = True
     diagnostics: bool = True
@@ -254,6 +257,11 @@ class StepResult:
         note: The failure message of a level-0 failure.
         ineq: The level-0 inequalities the solution satisfies (relaxed ones after a
             level-0 failure; None: the step's own).
+        certificate: Whether the solution is the lexicographic optimum, level by level
+            (:mod:`hqp.certificate`; None on the fast path, exact by construction, and after
+            a level-0 failure).
+        fallback: Why the one-call solver's answer was replaced by the cascade's (empty
+            when it was not).
     """
 
     path: str
@@ -265,6 +273,8 @@ class StepResult:
     iterations: int = 0
     note: str = ""
     ineq: Inequalities | None = None
+    certificate: Certificate | None = None
+    fallback: str = ""
 
 
 class HQPController:
@@ -432,18 +442,40 @@ class HQPController:
         return self.cascade.solve(reduced, kinds)
 
     def _screen(self, reduced: Reduced) -> object | None:
-        """The screened levels in one call, or None (see :func:`hqp.robust.solve_robust`)."""
-        return None if self.hierarchical is None else self.hierarchical.solve(reduced)
+        """The screened levels in one call (unpolished), or None (see
+        :func:`hqp.robust.solve_robust`)."""
+        if self.hierarchical is None:
+            return None
+        res = self.hierarchical.solve(reduced)
+        res.polished = False
+        return res
 
     def _finish(self, res, reduced: Reduced, kinds) -> object:
-        """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
+        """Exact on the one-call solver's active set (:meth:`Reduced.polish`), certified
+        (:func:`hqp.certificate.certify`); where it is not, the cascade from that point
+        (``exact_fallback``), its certificate and the reason it ran kept in the result."""
         if getattr(res, "polished", True):
             return res
-        res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
+        o = self.options
+        res.delta, _ = reduced.polish(res.delta, rank_tol=o.rank_tol)
         res.polished = True
-        if trusted or not self.options.exact_fallback:
+        res.certificate = certify(reduced, res.delta, feasibility_tol=o.feasibility_tol)
+        if res.certificate.ok or not o.exact_fallback:
             return res
-        return self.cascade.solve(reduced, kinds)
+        # The same call with a 100 times smaller bias often finds the optimum's active set
+        # where the first did not (its soft levels gave way to the base cost).
+        again = self.hierarchical.solve(reduced, weight=RETRY_WEIGHT)
+        if again.ok:
+            again.delta, _ = reduced.polish(again.delta, rank_tol=o.rank_tol)
+            again.certificate = certify(reduced, again.delta, feasibility_tol=o.feasibility_tol)
+            if again.certificate.ok:
+                return again
+        exact = self.cascade.solve(reduced, kinds, hint=res.delta)
+        if not exact.ok:  # the polished point is feasible: better than a failed cascade
+            return res
+        exact.certificate = certify(reduced, exact.delta, feasibility_tol=o.feasibility_tol)
+        exact.fallback = f"{self.hierarchical.name} {res.certificate.describe()}"
+        return exact
 
     def _expects_blocked(self) -> bool:
         """Whether this step is expected to be blocked: the last one was relaxed (robust
@@ -466,6 +498,7 @@ class HQPController:
             step,
             kinds,
             functools.partial(self._run, kinds=kinds),
+            functools.partial(self._finish, kinds=kinds),
             screen=self._screen,
             relaxation=o.robust_relaxation,
             tol=o.robust_tol,
@@ -505,7 +538,20 @@ class HQPController:
         path = "cascade" if res.levels or self.hierarchical is None else self.hierarchical.name
         failed, status = (None, "") if res.ok else (res.failed_level, res.failure_status)
         x = red.x(res.delta)
-        return StepResult(path, x, res.levels, failed, status, blocked, res.iterations)
+        certificate = res.certificate
+        if certificate is None and res.ok:  # the cascade's: each level exact, or it says not
+            certificate = certify(red, res.delta, feasibility_tol=self.options.feasibility_tol)
+        return StepResult(
+            path,
+            x,
+            res.levels,
+            failed,
+            status,
+            blocked,
+            res.iterations,
+            certificate=certificate,
+            fallback=res.fallback,
+        )
 
     def _level0_infeasible(self, red: Reduced, step: Step, kinds, res) -> StepResult:
         """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and solve

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kernels
+from .certificate import Certificate
 from .hierarchy import Reduced
 
 _INF = 1e30  # DAQP's infinity
@@ -48,6 +49,8 @@ class HierarchyResult:
     time: float
     levels: list = field(default_factory=list)
     polished: bool = True  # exact on its active set (False: the raw one-call point)
+    certificate: Certificate | None = None  # the controller's, once polished
+    fallback: str = ""
 
 
 class HierarchicalDaqp:
@@ -73,12 +76,15 @@ class HierarchicalDaqp:
         self,
         red: Reduced,
         *,
+        weight: float = 1.0,
         attempt: int = 0,
     ) -> HierarchyResult:
         """The lexicographic optimum δ of ``red`` (its levels driven to their targets).
 
         Args:
             red: The step's reduced hierarchy.
+            weight: Multiplies ``rho_soft`` (a second try with another bias, when the first
+                point's active set is not the optimum's).
             attempt: Internal (the retry with larger weights).
 
         The first attempt starts from the previous step's working set with the strict weight
@@ -105,15 +111,15 @@ class HierarchicalDaqp:
         if model.update(A=A, bupper=bu, blower=bl) < 0:
             self._models.pop(key, None)
             if attempt + 1 < self.ATTEMPTS:
-                return self.solve(red, attempt=attempt + 1)
+                return self.solve(red, weight=weight, attempt=attempt + 1)
             return HierarchyResult(None, False, "update failed", 0, time.perf_counter() - t_start)
-        weights[:] = self.settings["rho_soft"] * 100.0**attempt
+        weights[:] = self.settings["rho_soft"] * weight * 100.0**attempt
         model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
         iterations = int(info["iterations"])
         if flag not in (1, 2) and attempt + 1 < self.ATTEMPTS:
             self._models.pop(key, None)
-            retry = self.solve(red, attempt=attempt + 1)
+            retry = self.solve(red, weight=weight, attempt=attempt + 1)
             retry.iterations += iterations
             return retry
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not

@@ -26,11 +26,11 @@ highest blocked one) and stay exact. Bounds, from the box:
 * a level blocked by a hair (``‖e_s‖`` → 0) stays (almost) strict: the box shrinks with the
   residual, so the mode is continuous in the demand.
 
-The relaxed hierarchy is solved once and not polished (:meth:`hqp.hierarchy.Reduced.polish`):
-the one-call solver meets its levels to ``O(rho_soft)`` = 1e-4 relative and its hard rows to
-its primal tolerance, far inside a box 30 % of the residual wide, and the polish, one more
-closed form with the active rows held, cost 500 µs of a blocked step's 1.9 ms on
-``cop_limited_cog`` (and certifies the active set on only about half of its steps).
+The strict solution the box is read from and the relaxed hierarchy's solution are both made
+exact (``finish``: the one-call solver's point polished on its active set and certified,
+:mod:`hqp.certificate`, else the cascade): the one-call solver meets its levels only to
+``O(rho_soft)``, and a box centred on a biased point, or a blocking test read there, would
+give another command than an exact solver on the same hierarchy.
 
 Detection: a level is blocked when, at the strict solution, its whole residual
 (:meth:`hqp.hierarchy.Reduced.level_cost`: its reduced residual ``‖R_k δ‖`` — the part of its
@@ -158,32 +158,36 @@ def relax_blocked(
     kinds: Sequence[str],
     strict,
     solve: Callable[[Reduced], object],
+    finish: Callable[[object, Reduced], object],
     *,
     relaxation: float,
     tol: float,
     rank_tol: float,
-) -> tuple[Blocked, RobustResult | None]:
-    """What the strict solve ``strict`` of ``screened`` found blocked, and the relaxed
-    hierarchy's solve when a level is to be relaxed (None otherwise: nothing blocked,
-    blocked through bound rows alone, no task level below with rows in the relaxed
-    hierarchy, or the relaxed solve failed). ``red``: a reduced hierarchy of the step with
-    the step's elimination of level 0 (:func:`hqp.hierarchy.reduce_without`)."""
+) -> tuple[Blocked, object, RobustResult | None]:
+    """What the strict solve ``strict`` of ``screened`` found blocked, ``strict`` made exact
+    (``finish``), and the relaxed hierarchy's exact solve when a level is to be relaxed
+    (None otherwise: nothing blocked, blocked through bound rows alone, no task level below
+    with rows in the relaxed hierarchy, or the relaxed solve failed). ``red``: a reduced
+    hierarchy of the step with the step's elimination of level 0
+    (:func:`hqp.hierarchy.reduce_without`)."""
+    strict = finish(strict, screened)
     found = blocked_levels(screened, strict.delta, kinds, tol=tol)
     k = level_to_relax(found, kinds, tol=tol) if found.levels else None
     if k is None:
-        return found, None
+        return found, strict, None
     x_strict = screened.x(strict.delta)
     red_relaxed, width = relaxed_hierarchy(
         red, step, k, x_strict, relaxation=relaxation, rank_tol=rank_tol
     )
     below = range(k + 1, len(kinds))
     if not any(kinds[j] == "task" and red_relaxed.has_rows(j) for j in below):
-        return found, None
-    robust = solve(red_relaxed)  # not polished: see the module docstring
+        return found, strict, None
+    robust = solve(red_relaxed)
     if not robust.ok:
-        return found, None
+        return found, strict, None
+    robust = finish(robust, red_relaxed)
     found.relaxed, found.strict_x = {k: width}, x_strict
-    return found, RobustResult(robust, red_relaxed, found)
+    return found, strict, RobustResult(robust, red_relaxed, found)
 
 
 def solve_robust(
@@ -206,9 +210,9 @@ def solve_robust(
         kinds: Each level's kind (only ``"task"`` levels are relaxed).
         solve: ``solve(red) -> result`` with ``result.ok`` and ``result.delta``: one strict
             hierarchical solve of a reduced hierarchy.
-        finish: ``finish(result, red)`` makes a strict result exact (the one-call solver's
-            polish); blocking is read before it, and the box is centred on the point before
-            it (the one-call solver's bias, ``O(rho_soft)``, is far inside the box).
+        finish: ``finish(result, red)`` makes a result exact (the one-call solver's polish,
+            certified, else the cascade); blocking is read after it, and the box is centred
+            on the exact strict point.
         screen: ``screen(red)``: a strict solve of ``red`` (None where it does not pay),
             called with the task levels above the last one. The last task level is never
             relaxed (:func:`level_to_relax`), and the blocked level and its box only depend on
@@ -235,19 +239,29 @@ def solve_robust(
         strict, screened = solve(red), red
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
-    found, relaxed = relax_blocked(
-        red, screened, step, kinds, strict, solve, relaxation=relaxation, tol=tol, rank_tol=rank_tol
+    found, strict, relaxed = relax_blocked(
+        red,
+        screened,
+        step,
+        kinds,
+        strict,
+        solve,
+        finish,
+        relaxation=relaxation,
+        tol=tol,
+        rank_tol=rank_tol,
     )
     if relaxed is not None:
         return relaxed
     # The strict hierarchy, exact (the whole of it when only the screen ran).
-    return RobustResult(finish(strict if whole else solve(red), red), red, found)
+    return RobustResult(strict if whole else finish(solve(red), red), red, found)
 
 
 def solve_expected_blocked(
     step: Step,
     kinds: Sequence[str],
     solve: Callable[[Reduced], object],
+    finish: Callable[[object, Reduced], object],
     *,
     screen: Callable[[Reduced], object | None],
     relaxation: float,
@@ -280,7 +294,16 @@ def solve_expected_blocked(
     strict = screen(top)
     if strict is None or not strict.ok:
         return None
-    _, relaxed = relax_blocked(
-        top, top, step, kinds, strict, solve, relaxation=relaxation, tol=tol, rank_tol=rank_tol
+    _, _, relaxed = relax_blocked(
+        top,
+        top,
+        step,
+        kinds,
+        strict,
+        solve,
+        finish,
+        relaxation=relaxation,
+        tol=tol,
+        rank_tol=rank_tol,
     )
     return relaxed
