@@ -29,7 +29,7 @@ set. A level that fails names the reason (:data:`REASONS`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import nnls
@@ -45,22 +45,39 @@ INFEASIBLE = "infeasible"  # a hard row is violated beyond the feasibility toler
 # multipliers pin the levels below, which another solver may read very differently.
 DEGENERATE = "degenerate"
 REASONS = (NOT_STATIONARY, INFEASIBLE, DEGENERATE)
+# Certified, but the optimum is ill-determined: the levels below may read it differently in
+# another solver's rounding (LevelCertificate.warning, with certify(..., conditioning=True)).
+NEAR_RANK_CHANGE = "near a rank change"  # a singular value of the level on its active face
+# is within a factor MARGIN of the level's rank threshold: whether it counts is rounding
+WEAKLY_ACTIVE = "weakly active rows"  # a row carries a multiplier indistinguishable from 0:
+# whether it stays at its bound (and pins the levels below) is rounding
+WARNINGS = (NEAR_RANK_CHANGE, WEAKLY_ACTIVE)
+MARGIN = 10.0  # as the closed form's rank certificate (hqp.kernels)
 
 
 @dataclass(frozen=True)
 class LevelCertificate:
     """The KKT test of one level: ``residual`` of the non-negative least squares (units of
-    the level's gradient), the ``tolerance`` it is held to and the ``reason`` it fails
-    (empty when certified)."""
+    the level's gradient), the ``tolerance`` it is held to, the ``reason`` it fails (empty
+    when certified, :data:`REASONS`) and, for a certified level whose conditioning was
+    asked for, a ``warning`` (:data:`WARNINGS`) with its ``detail``."""
 
     level: int
     residual: float
     tolerance: float
     reason: str = ""
+    warning: str = ""
+    detail: str = ""
+    kappa: float = 1.0  # conditioning of its optimum (with conditioning=True), see below
 
     @property
     def ok(self) -> bool:
         return not self.reason
+
+    @property
+    def determined(self) -> bool:
+        """Certified and well-conditioned: another exact solver gives the same point."""
+        return not (self.reason or self.warning)
 
 
 @dataclass
@@ -83,10 +100,28 @@ class Certificate:
             return LevelCertificate(-1, self.violation, self.feasibility_tol, INFEASIBLE)
         return next((c for c in self.levels if not c.ok), None)
 
+    @property
+    def determined(self) -> bool:
+        """Certified, and no level ill-conditioned (when the conditioning was asked for)."""
+        return self.ok and all(c.determined for c in self.levels)
+
+    @property
+    def kappa(self) -> float:
+        """The largest condition number of a level (1 without conditioning)."""
+        return max((c.kappa for c in self.levels), default=1.0)
+
+    @property
+    def first_warning(self) -> LevelCertificate | None:
+        """The highest certified level whose optimum is ill-determined."""
+        return next((c for c in self.levels if c.warning), None)
+
     def describe(self) -> str:
         """One line: ``"exact"`` or which level fails and by how much."""
         bad = self.first_failure
         if bad is None:
+            warn = self.first_warning
+            if warn is not None:
+                return f"exact, but level {warn.level} {warn.warning} ({warn.detail})"
             return "exact (KKT certified)"
         if bad.level < 0:
             return f"{INFEASIBLE}: a hard row violated by {bad.residual:.2g} (relative)"
@@ -103,6 +138,7 @@ def certify(
     active_tol: float = 1e-9,
     weak_tol: float = 1e-6,
     levels: int | None = None,
+    conditioning: bool = False,
 ) -> Certificate:
     """The certificate of ``delta`` (see the module docstring).
 
@@ -117,6 +153,9 @@ def certify(
             at such a point the levels below may differ between solvers by far more than
             the hair).
         levels: Only the first ``levels`` levels (default: all).
+        conditioning: Also say, for each certified level, whether its optimum is
+            ill-determined (:data:`WARNINGS`; an SVD per level: reports, not the control
+            path).
 
     The residual of a level is held to ``10·n·ε`` times the size of what it cancels: the
     terms of ``N_kᵀ g_k`` and ``N_kᵀ A λ`` (rounding in the products) and the gradient's own
@@ -145,6 +184,10 @@ def certify(
             t = red.level_targets(k)
             threshold = float(red.thresholds[k])
             level = _level(k, R, t, G, lower, upper, delta, fixed, rows, nd, threshold)
+            if conditioning and level.ok and R.shape[0]:
+                level = _conditioning(
+                    level, R @ rows.Q[:, fixed:], rows, fixed, threshold, R, delta, t
+                )
             out.levels.append(level)
             if G.shape[0]:  # its soft rows bind the levels below, in their widened intervals
                 z = G @ delta
@@ -207,6 +250,39 @@ def _level(k, R, t, G, lower, upper, delta, fixed, rows: _Active, nd, threshold)
         if weak <= weak_tol:
             return LevelCertificate(k, residual, tol, DEGENERATE)
     return LevelCertificate(k, residual, tol, NOT_STATIONARY)
+
+
+def _conditioning(level, RN, rows: _Active, fixed, threshold, R, delta, t):
+    """``level`` with its condition number and a warning when its optimum is ill-determined
+    (:data:`WARNINGS`): from the rows that carry its multipliers, and its own rows'
+    singular values on the face they leave."""
+    gn = RN.T @ (R @ delta - t)
+    An = rows.cols[fixed:][:, rows.strict]
+    lam = nnls(An, -gn, maxiter=max(50, 10 * An.shape[1]))[0] if An.shape[1] else np.zeros(0)
+    used = An[:, lam > 0]
+    face = np.eye(len(gn))
+    kappa = 1.0
+    if used.shape[1]:
+        _, S, Vt = np.linalg.svd(used.T)
+        kappa = float(S[0] / S[-1]) if S[-1] > 0 else 1.0 / _EPS
+        # A multiplier that small is rounding of the largest one, through κ of its rows.
+        floor = 10.0 * len(gn) * _EPS * kappa * float(lam.max())
+        weak = int(np.count_nonzero((lam > 0) & (lam <= floor)))
+        if weak:
+            detail = f"{weak} multiplier(s) ≤ {floor:.2g}, the largest {lam.max():.3g}"
+            return replace(level, warning=WEAKLY_ACTIVE, detail=detail, kappa=kappa)
+        face = Vt[int(np.count_nonzero(_EPS * S[0] * used.shape[0] < S)) :].T
+    if not face.shape[1]:
+        return replace(level, kappa=kappa)
+    S = np.linalg.svd(RN @ face, compute_uv=False)
+    kept = S[threshold < S]
+    if kept.size:
+        kappa = max(kappa, float(kept[0] / kept[-1]))
+    near = S[(threshold / MARGIN < S) & (threshold * MARGIN >= S)]
+    if near.size:
+        detail = f"singular value {near.min():.3g} on its active face, threshold {threshold:.3g}"
+        return replace(level, warning=NEAR_RANK_CHANGE, detail=detail, kappa=kappa)
+    return replace(level, kappa=kappa)
 
 
 def _visible(gn, An, RN, threshold) -> float:

@@ -539,8 +539,19 @@ class HQPController:
         failed, status = (None, "") if res.ok else (res.failed_level, res.failure_status)
         x = red.x(res.delta)
         certificate = res.certificate
-        if certificate is None and res.ok:  # the cascade's: each level exact, or it says not
-            certificate = certify(red, res.delta, feasibility_tol=self.options.feasibility_tol)
+        if res.ok and (certificate is None or self.options.diagnostics):
+            # The cascade's (each level exact, or it says why not), and with diagnostics
+            # whether each level's optimum is well-determined (the reports say so).
+            certificate = certify(
+                red,
+                res.delta,
+                feasibility_tol=self.options.feasibility_tol,
+                conditioning=self.options.diagnostics,
+            )
+        if blocked.screen is not None and not blocked.screen.ok:
+            # Which level is blocked, and the box, were read from a point not certified:
+            # that is what is not exact about this step.
+            certificate = blocked.screen
         return StepResult(
             path,
             x,

@@ -71,6 +71,9 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
         status = _status(result, k)
         report = _report(ctrl, shape, terms, qdd, red, k, status, failure, step=step, x=x)
         report.active = bound_active.get(k, ())
+        exactness = _exactness(result, k)
+        if exactness:
+            report.note = (report.note + "; " if report.note else "") + exactness
         if shape.kind == "task" and not fast and red.has_rows(k):
             residual = red.level_cost(k, delta)
             if residual > ctrl.options.robust_tol * (1.0 + float(red.scales[k])):
@@ -94,6 +97,22 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
                 )
         reports.append(report)
     return reports, active
+
+
+def _exactness(result, k: int) -> str:
+    """What the step's certificate (:mod:`hqp.certificate`) says about level k, when it is
+    not simply exact: not certified (why), or certified but ill-determined."""
+    cert = result.certificate
+    level = None if cert is None else next((c for c in cert.levels if c.level == k), None)
+    if level is None:
+        return ""
+    if level.reason:
+        return (
+            f"not exact: {level.reason} (KKT residual {level.residual:.2g} > {level.tolerance:.2g})"
+        )
+    if level.warning:
+        return f"exact, {level.warning}: {level.detail}; another solver may differ below it"
+    return ""
 
 
 def _status(result, k: int) -> str:
@@ -126,8 +145,20 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
         active=active,
         status="solved" if ok else result.failure_status,
         residuals={"equalities": red.residual0},
-        note=level0_note(stack),
+        note="; ".join(n for n in (level0_note(stack), _fallback_note(result)) if n),
     )
+
+
+def _fallback_note(result) -> str:
+    """Why the one-call solver's answer was replaced by the exact cascade's, and whether the
+    hard rows hold (an infeasible certificate)."""
+    notes = []
+    if result.fallback:
+        notes.append(f"solved by the exact cascade: {result.fallback}")
+    cert = result.certificate
+    if cert is not None and cert.violation > cert.feasibility_tol:
+        notes.append(f"not exact: {cert.describe()}")
+    return "; ".join(notes)
 
 
 def _bound_active(step, x) -> dict[int, tuple[str, ...]]:

@@ -73,6 +73,8 @@ class Blocked:
         equality: The reduced residual of each (its equality rows).
         strict_x: The strict solution ``x_s`` where the relaxed level was blocked (the
             rows that block it are read there: the relaxed point sits inside its box).
+        screen: The certificate of the strict solution blocking was read from
+            (:mod:`hqp.certificate`; None when it was not taken).
     """
 
     levels: tuple[int, ...] = ()
@@ -81,6 +83,7 @@ class Blocked:
     scales: tuple[float, ...] = ()
     equality: tuple[float, ...] = ()
     strict_x: np.ndarray | None = None
+    screen: object | None = None
 
 
 def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol: float) -> Blocked:
@@ -172,6 +175,7 @@ def relax_blocked(
     (:func:`hqp.hierarchy.reduce_without`)."""
     strict = finish(strict, screened)
     found = blocked_levels(screened, strict.delta, kinds, tol=tol)
+    found.screen = getattr(strict, "certificate", None)
     k = level_to_relax(found, kinds, tol=tol) if found.levels else None
     if k is None:
         return found, strict, None

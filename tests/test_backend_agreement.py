@@ -1,0 +1,280 @@
+"""Every QP backend gives the same command on states where the inequalities bind (issue 29
+§2, issue 23's exactness target).
+
+The states come from a pushed G1 run (closed loop in MuJoCo, the default controller driving),
+from a COG asked beyond what the soles' CoP allows (the robust hierarchy relaxes it, as in
+``cop_limited_cog``), and from Talos on low-friction floors. On each, every backend evaluates
+the same state sequence; its torques must agree with the exact quadprog cascade to
+``max(1e-6, 10·n·ε·κ)`` relative — ``κ`` the condition number the certificate reads from
+the rows that fix the optimum (:mod:`hqp.certificate`) — or one of the two certificates
+must name why its point is not a well-determined optimum (a reason code can test). Where the
+default one-call solver's polished point is not certified it falls back to the cascade and
+says so, so every level's residual of its reports agrees with the cascade's as well.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import warnings
+
+import numpy as np
+import pytest
+
+import hqp
+from compare.bench import state_sequence
+from hqp.certificate import REASONS, WARNINGS
+from scenarios import (
+    ComTask,
+    Gains,
+    Kinematics,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    Stack,
+    State,
+    SurfaceContact,
+    Target,
+    balance_tasks,
+)
+from scenarios.scenario import load_scenario
+
+from .helpers import robot_named
+
+warnings.filterwarnings("ignore", message="Converted matrix")
+warnings.filterwarnings("ignore", message="OSQP exited")
+
+REFERENCE = "quadprog"
+# OSQP (first order) takes 10-100 times longer than the others where constraints bind
+# (docs/equivalence.md): its cases run with the slow ones.
+BACKENDS = [
+    pytest.param(name, marks=pytest.mark.slow) if name == "osqp" else name
+    for name in hqp.available_solvers()
+    if name != REFERENCE
+]
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclasses.dataclass
+class Case:
+    """A robot, a stack factory (a fresh stack per controller) and a state sequence."""
+
+    robot: object
+    stack: object
+    states: list[State]
+
+
+@functools.cache
+def _pushed() -> Case:
+    """G1 pushed at the torso (the ``push`` scenario, 30 N from the first step): the
+    default controller drives MuJoCo; the states where a QP ran, every third."""
+    sc = load_scenario("push")
+    push = dataclasses.replace(sc.pushes[0], force=(30.0, 0.0, 0.0), start=0.0)
+    sc = dataclasses.replace(sc, pushes=(push,))
+    robot = sc.load_robot()
+
+    def stack():
+        st = sc.build_stack(robot)
+        kin = Kinematics(robot)
+        kin.update(state0.q, state0.v)
+        st.start(kin)
+        return st
+
+    sim = sc.make_simulator(robot)
+    state0 = sim.state
+    ctrl = hqp.HQPController(robot, options=hqp.HQPOptions(dt=sc.dt, diagnostics=False))
+    driven, binding = stack(), []
+    for _ in range(150):
+        state = sim.state
+        cmd = ctrl.compute(state, driven)
+        if ctrl.last.path != "fast":
+            binding.append(state)
+        wrench = {p.body: np.concatenate([p.force, np.zeros(3)]) for p in sc.pushes}
+        sim.step(cmd.tau, external=wrench)
+    return Case(robot, stack, binding[::3])
+
+
+@functools.cache
+def _cop_limited() -> Case:
+    """G1 with its COG asked 4–8 cm ahead (the CoP rows block the balance level, which the
+    robust hierarchy relaxes), a hand and a posture below, on moving states."""
+    robot = robot_named("g1")
+    shifts = np.linspace(0.04, 0.08, 4)
+
+    def stack(shift):
+        return Stack(
+            robot,
+            [
+                *balance_tasks(priority=1, target=Target(relative=(shift, 0.0, 0.0))),
+                PositionTask(
+                    "hand",
+                    frame="right_rubber_hand",
+                    priority=2,
+                    target=Target(relative=(0.05, 0.0, 0.05)),
+                ),
+                PostureTask("posture", priority=3, gains=Gains(kp=30.0)),
+            ],
+            contacts=[SurfaceContact(frame) for frame in robot.soles],
+        )
+
+    states = state_sequence(robot, 60, seed=3)[::5]
+    return Case(robot, lambda: [stack(s) for s in shifts], states)
+
+
+@functools.cache
+def _talos_low_friction() -> Case:
+    """Talos with COG, hand, torso and posture levels on floors of μ = 0.3 and 0.1 (friction,
+    CoP and yaw rows meet at degenerate vertices), on moving states."""
+    robot = robot_named("talos")
+
+    def stack(mu):
+        tasks = [
+            ComTask("com", axes="xy", priority=1, target=Target(relative=(0.01, 0.0))),
+            PositionTask(
+                "hand",
+                frame="arm_right_7_link",
+                priority=2,
+                target=Target(relative=(0.05, -0.05, 0.1)),
+            ),
+            OrientationTask("torso", frame="torso_2_link", priority=3),
+            PostureTask("posture", priority=4, pose="stand"),
+        ]
+        return Stack(robot, tasks, [SurfaceContact(f, friction=mu) for f in robot.soles])
+
+    states = state_sequence(robot, 40, seed=5)[::5]
+    return Case(robot, lambda: [stack(0.3), stack(0.1)], states)
+
+
+CASES = {
+    "pushed_g1": _pushed,
+    "cop_limited_g1": _cop_limited,
+    "talos_low_friction": _talos_low_friction,
+}
+
+
+def _run(case: Case, solver: str):
+    """Each stack of the case evaluated on the whole state sequence by one controller (its
+    warm starts carried from state to state): ``[(command, step result)]``."""
+    stacks = case.stack()
+    out = []
+    for stack in stacks if isinstance(stacks, list) else [stacks]:
+        ctrl = hqp.HQPController(case.robot, solver=solver)
+        for state in case.states:
+            cmd = ctrl.compute(state, stack)
+            out.append((cmd, ctrl.last))
+    return out
+
+
+@functools.cache
+def _commands(case_name: str, solver: str):
+    return _run(CASES[case_name](), solver)
+
+
+def _named_reason(*results) -> str:
+    """The first named reason one of the step results gives for a point that is not a
+    well-determined optimum (empty when both are)."""
+    for res in results:
+        cert = res.certificate
+        if cert is None:
+            continue
+        bad = cert.first_failure
+        if bad is not None:
+            assert bad.reason in REASONS
+            return bad.reason
+        warn = cert.first_warning
+        if warn is not None:
+            assert warn.warning in WARNINGS
+            return warn.warning
+    return ""
+
+
+def _tolerance(n: int, *results) -> float:
+    """Relative agreement expected of two exact points: 1e-6, or ``10·n·ε·κ`` where the
+    rows that fix the optimum are worse conditioned."""
+    kappa = max(res.certificate.kappa for res in results if res.certificate is not None)
+    return max(1e-6, 10.0 * n * _EPS * kappa)
+
+
+def _relative(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
+
+
+@pytest.mark.parametrize("case_name", list(CASES))
+@pytest.mark.parametrize("solver", BACKENDS)
+def test_every_backend_gives_the_exact_cascade_s_torques(case_name, solver):
+    ref = _commands(case_name, REFERENCE)
+    got = _commands(case_name, solver)
+    n = CASES[case_name]().robot.nv
+    qp_steps = sum(res.path != "fast" for _, res in ref)
+    assert qp_steps >= len(ref) // 2, "the states must make the inequalities bind"
+    explained = []
+    for (cmd, res), (cmd_ref, res_ref) in zip(got, ref, strict=True):
+        rel = _relative(cmd.tau, cmd_ref.tau)
+        if rel <= _tolerance(n, res, res_ref):
+            continue
+        reason = _named_reason(res, res_ref)
+        assert reason, (
+            f"{solver} differs from {REFERENCE} by {rel:.2g} relative in τ and both points "
+            f"are certified well-determined optima ({res.certificate.describe()}; "
+            f"{res_ref.certificate.describe()})"
+        )
+        explained.append(reason)
+    # The named reasons are the exception (ill-conditioned vertices), not a blanket excuse.
+    assert len(explained) <= max(1, len(ref) // 10), explained
+
+
+@pytest.mark.parametrize("case_name", list(CASES))
+def test_the_one_call_solver_meets_every_level_of_the_exact_cascade(case_name):
+    """hidaqp's level residuals (task units) agree with the exact cascade's on every step,
+    or its certificate or the cascade's names why not; a polished point it cannot certify
+    is replaced by the cascade's, and its level-0 report says so."""
+    ref = _commands(case_name, REFERENCE)
+    got = _commands(case_name, "hidaqp")
+    fallbacks, explained = 0, []
+    for (cmd, res), (cmd_ref, res_ref) in zip(got, ref, strict=True):
+        fallbacks += bool(res.fallback)
+        if res.fallback:
+            assert "exact cascade" in cmd.levels[0].note and res.path == "cascade"
+        elif res.certificate is not None and not res.certificate.ok:
+            # It kept a point it could not certify: only where the cascade cannot either.
+            assert not res_ref.certificate.ok, (
+                f"hidaqp kept a point it could not certify ({res.certificate.describe()}) "
+                "where the exact cascade certifies its own"
+            )
+        for level, level_ref in zip(cmd.levels[1:], cmd_ref.levels[1:], strict=True):
+            for task, value in level_ref.residuals.items():
+                if abs(level.residuals[task] - value) <= 1e-6 * (1.0 + value):
+                    continue
+                reason = _named_reason(res, res_ref)
+                assert reason, (
+                    f"level {level.priority} ({task}): hidaqp {level.residuals[task]:.9g} "
+                    f"against the exact cascade's {value:.9g}, both certified"
+                )
+                explained.append(reason)
+    assert len(explained) <= max(1, len(ref) // 10), explained
+    assert fallbacks < len(got), "the one-call solver must certify most of its answers itself"
+
+
+def test_a_point_off_the_optimum_is_not_certified(g1):
+    """The certificate is no rubber stamp: the exact optimum moved along the free
+    directions of its first level fails that level's KKT test, named."""
+    from hqp.certificate import NOT_STATIONARY, certify
+    from hqp.hierarchy import reduce
+
+    case = _cop_limited()
+    stack = case.stack()[-1]
+    ctrl = hqp.HQPController(g1, solver=REFERENCE, options=hqp.HQPOptions(hierarchy="strict"))
+    for state in case.states:
+        ctrl.compute(state, stack)
+        if ctrl.last.path != "fast" and ctrl.last.certificate.ok:
+            break
+    layout = ctrl._layout(stack)
+    step = layout.fill(ctrl.kin, ctrl._terms(stack, state.t), state.t)
+    red = reduce(step, rank_tol=ctrl.options.rank_tol)
+    delta = red.B0.T @ (ctrl.last.x - red.x_closed)
+    tol = ctrl.options.feasibility_tol
+    assert certify(red, delta, feasibility_tol=tol).ok
+    R = red.level_rows(0)
+    worse = delta + 1e-3 * R.T @ np.ones(R.shape[0])  # along the level's rows: off its optimum
+    cert = certify(red, worse, feasibility_tol=np.inf)  # feasibility aside
+    assert not cert.ok and cert.first_failure.reason == NOT_STATIONARY
