@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
+from numba import njit
 
 _EPS = float(np.finfo(float).eps)
 
@@ -110,45 +110,27 @@ def solve_lsi(
         else:
             at_up = fin_up & (active[0] | (y > upper))
             at_lo = fin_lo & (active[1] | (y < lower)) & ~at_up
-    equal = lower == upper
-    rows, sides = _first_working_set(C, at_up, at_lo, equal, rank_tol)
-    bound = np.where(at_up, upper, np.where(at_lo, lower, 0.0))
-    Pn = max(_fro(P), 1e-300)
-    suggested = target is not None
-    for it in range(1, max_iter + 1):
-        N, correction = _working_space(C, rows, bound, w, rank_tol, tol_lo, tol_up, sides, snap)
-        if suggested:  # toward the suggestion, in the working set's null space
-            d = target - w - correction
-            p = correction + (d if N is None else N @ (N.T @ d))
-        else:
-            p = correction + _eqp_step(P, r, w + correction, N, rank_tol * Pn)
-        alpha, block = _ratio(C, lower, upper, w, p, rows, N, rank_tol, tol_lo, tol_up)
-        if block == _DEPENDENT:
-            return LSIResult(None, np.array(rows), np.array(sides), it, "degenerate start")
-        w = w + alpha * p
-        if block >= 0:
-            side = 0.0 if equal[block] else (1.0 if C[block] @ p > 0 else -1.0)
-            rows.append(block)
-            sides.append(side)
-            bound[block] = upper[block] if side >= 0 else lower[block]
-            suggested = False
-            continue
-        if suggested:  # reached the suggestion: now minimize on its working set
-            suggested = False
-            continue
-        # The minimizer on the working set: its multipliers decide.
-        if not rows:
-            return LSIResult(w, np.zeros(0, int), np.zeros(0), it, "optimal")
-        drop = _wrong_sign(P, r, C, rows, sides, w)
-        if drop >= 0 and _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
-            drop = -1
-        if drop < 0:
-            if _violated(C, lower, upper, w, tol_lo, tol_up):  # a dependent row moved out
-                return LSIResult(None, np.array(rows), np.array(sides), it, "degenerate start")
-            return LSIResult(w, np.array(rows), np.array(sides), it, "optimal")
-        del rows[drop]
-        del sides[drop]
-    return LSIResult(None, np.array(rows), np.array(sides), max_iter, "iteration limit")
+    status, w, rows, sides, iterations = _lsi(
+        np.ascontiguousarray(P, dtype=float),
+        np.ascontiguousarray(r, dtype=float),
+        np.ascontiguousarray(C, dtype=float),
+        np.ascontiguousarray(lower, dtype=float),
+        np.ascontiguousarray(upper, dtype=float),
+        w,
+        np.zeros(n) if target is None else np.ascontiguousarray(target, dtype=float),
+        target is not None,
+        at_up,
+        at_lo,
+        np.ascontiguousarray(tol_lo, dtype=float),
+        np.ascontiguousarray(tol_up, dtype=float),
+        snap,
+        rank_tol,
+        max_iter,
+    )
+    return LSIResult(w if status == 0 else None, rows, sides, int(iterations), _STATUS[status])
+
+
+_STATUS = ("optimal", "degenerate start", "iteration limit")
 
 
 # A start may exceed a bound by this much (relative): a QP backend's point, feasible to its
@@ -156,166 +138,335 @@ def solve_lsi(
 START_TOL = 1e-6
 
 
-def _first_working_set(C, at_up, at_lo, equal, rank_tol) -> tuple[list[int], list[float]]:
-    """The rows to hold first: the candidates in index order (Bland), each kept when it is
-    independent of those kept before it (pivoted QR of their transposes in that order)."""
-    cand = np.flatnonzero(at_up | at_lo)
-    if not cand.size:
-        return [], []
-    R = np.linalg.qr(C[cand].T, mode="r")
-    k = min(R.shape)
-    diag = np.abs(np.diag(R[:k, :k])) if k else np.zeros(0)
-    norms = np.sqrt(np.einsum("ij,ij->i", C[cand], C[cand]))
-    # Row j of the candidates is independent of the earlier ones when its part outside
-    # their span (|R_jj| of the unpivoted QR) is not negligible; a dependent row makes the
-    # later |R_jj| meaningless, so stop at the first and add the rest one by one.
-    rows: list[int] = []
-    for j in range(cand.size):
-        if (j < k and len(rows) == j and diag[j] > math.sqrt(rank_tol) * norms[j]) or (
-            len(rows) < C.shape[1] and _independent(C, rows, int(cand[j]), rank_tol)
-        ):
-            rows.append(int(cand[j]))
-    sides = [0.0 if equal[i] else (1.0 if at_up[i] else -1.0) for i in rows]
-    return rows, sides
+@njit(cache=True, error_model="numpy")
+def _lsi(
+    P,
+    r,
+    C,
+    lower,
+    upper,
+    w,
+    target,
+    suggested,
+    at_up,
+    at_lo,
+    tol_lo,
+    tol_up,
+    snap,
+    rank_tol,
+    max_iter,
+):
+    """The active-set loop of :func:`solve_lsi` (compiled). Returns ``(status, w, rows,
+    sides, iterations)``, status 0 optimal, 1 degenerate start, 2 iteration limit."""
+    n = P.shape[1]
+    m = C.shape[0]
+    equal = lower == upper
+    held = np.zeros(n + 1, dtype=np.int64)  # the working rows, in the order they joined
+    side = np.zeros(n + 1)
+    count = _first_working_set(C, at_up, at_lo, equal, rank_tol, held, side)
+    bound = np.zeros(m)
+    for i in range(m):
+        if at_up[i]:
+            bound[i] = upper[i]
+        elif at_lo[i]:
+            bound[i] = lower[i]
+    Pn = max(_fro(P), 1e-300)
+    for it in range(1, max_iter + 1):
+        N, correction = _working_space(
+            C, held, side, count, bound, w, rank_tol, tol_lo, tol_up, snap
+        )
+        if suggested:  # toward the suggestion, in the working set's null space
+            d = target - w - correction
+            p = correction + N @ (N.T @ d)
+        else:
+            p = correction + _eqp_step(P, r, w + correction, N, rank_tol * Pn)
+        alpha, block = _ratio(C, lower, upper, w, p, held, count, N, rank_tol, tol_lo, tol_up)
+        if block == _DEPENDENT:
+            return 1, w, held[:count].copy(), side[:count].copy(), it
+        w = w + alpha * p
+        if block >= 0:
+            s = 0.0
+            if not equal[block]:
+                s = 1.0 if C[block] @ p > 0.0 else -1.0
+            if count < n + 1:
+                held[count] = block
+                side[count] = s
+                count += 1
+            bound[block] = upper[block] if s >= 0.0 else lower[block]
+            suggested = False
+            continue
+        if suggested:  # reached the suggestion: now minimize on its working set
+            suggested = False
+            continue
+        # The minimizer on the working set: its multipliers decide.
+        if count == 0:
+            return 0, w, held[:0].copy(), side[:0].copy(), it
+        drop = _wrong_sign(P, r, C, held, side, count, w)
+        if drop >= 0 and _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
+            drop = -1
+        if drop < 0:
+            if _violated(C, lower, upper, w, tol_lo, tol_up):  # a dependent row moved out
+                return 1, w, held[:count].copy(), side[:count].copy(), it
+            return 0, w, held[:count].copy(), side[:count].copy(), it
+        for j in range(drop, count - 1):
+            held[j] = held[j + 1]
+            side[j] = side[j + 1]
+        count -= 1
+    return 2, w, held[:count].copy(), side[:count].copy(), max_iter
 
 
-def _working_space(C, rows, bound, w, rank_tol, tol_lo, tol_up, sides, snap):
-    """``(N, c)``: an orthonormal basis of ``null(C_W)`` (None without working rows) and the
-    least-norm step ``c`` that moves the working rows onto their bounds — with ``snap``
-    all of them, else those farther from them than their tolerance: a row within it stays
-    where it is, so that a point exact for the levels above (a degenerate vertex of nearly
-    dependent rows, where a correction of 1e-12 moves the others by κ times more) is not
-    disturbed."""
-    if not rows:
-        return None, np.zeros_like(w)
-    W = C[rows]
-    U, S, Vt = np.linalg.svd(W, full_matrices=True)
-    k = int(np.count_nonzero(rank_tol * max(S[0], 1e-300) < S)) if S.size else 0
-    gap = bound[rows] - W @ w
-    tol = np.where(np.asarray(sides) >= 0, tol_up[rows], tol_lo[rows])
-    if not snap:
-        gap[np.abs(gap) <= tol] = 0.0
-    if not gap.any():
-        return Vt[k:].T, np.zeros_like(w)
-    c = Vt[:k].T @ ((U[:, :k].T @ gap) / S[:k])
-    return Vt[k:].T, c
+@njit(cache=True, error_model="numpy")
+def _fro(A):
+    s = 0.0
+    for v in A.ravel():
+        s += v * v
+    return math.sqrt(s)
 
 
-def _fro(A: np.ndarray) -> float:
-    a = A.ravel()
-    return math.sqrt(float(a @ a))
+@njit(cache=True, error_model="numpy")
+def _first_working_set(C, at_up, at_lo, equal, rank_tol, held, side):
+    """The rows to hold first: the candidates in index order (Bland), each kept when its
+    part outside the span of those kept before it (Gram–Schmidt, twice) exceeds
+    ``√rank_tol`` of its norm. Fills ``held``/``side``; returns their count."""
+    n = C.shape[1]
+    U = np.zeros((n, n))
+    count = 0
+    for i in range(C.shape[0]):
+        if not (at_up[i] or at_lo[i]) or count >= n:
+            continue
+        c = C[i].copy()
+        norm = _fro(c)
+        if norm == 0.0:
+            continue
+        for _ in range(2):
+            for j in range(count):
+                c -= (U[j] @ c) * U[j]
+        rest = _fro(c)
+        if rest > math.sqrt(rank_tol) * norm:
+            U[count] = c / rest
+            held[count] = i
+            side[count] = 0.0 if equal[i] else (1.0 if at_up[i] else -1.0)
+            count += 1
+    return count
 
 
-def _independent(C: np.ndarray, rows: list[int], i: int, rank_tol: float) -> bool:
-    """Whether row i is independent of the rows already held (its part outside their span
-    above ``rank_tol`` of its norm)."""
-    c = C[i]
-    if not rows:
-        return _fro(c) > 0.0
-    W = C[rows]
-    coef, *_ = np.linalg.lstsq(W.T, c, rcond=None)
-    return _fro(c - W.T @ coef) > math.sqrt(rank_tol) * _fro(c)
+@njit(cache=True, error_model="numpy")
+def _working_space(C, held, side, count, bound, w, rank_tol, tol_lo, tol_up, snap):
+    """``(N, c)``: an orthonormal basis of ``null(C_W)`` (the identity without working rows)
+    and the least-norm step ``c`` that moves the working rows onto their bounds — with
+    ``snap`` all of them, else those farther from them than their tolerance: a row within it
+    stays where it is, so that a point exact for the levels above (a degenerate vertex of
+    nearly dependent rows, where a correction of 1e-12 moves the others by κ times more) is
+    not disturbed."""
+    n = C.shape[1]
+    if count == 0:
+        return np.eye(n), np.zeros(n)
+    W = np.empty((count, n))
+    gap = np.empty(count)
+    for j in range(count):
+        W[j] = C[held[j]]
+        gap[j] = bound[held[j]] - W[j] @ w
+        tol = tol_up[held[j]] if side[j] >= 0.0 else tol_lo[held[j]]
+        if not snap and abs(gap[j]) <= tol:
+            gap[j] = 0.0
+    U, S, Vt = np.linalg.svd(W)
+    k = 0
+    for v in S:
+        if v > rank_tol * max(S[0], 1e-300):
+            k += 1
+    N = np.ascontiguousarray(Vt[k:].T)
+    c = np.zeros(n)
+    if np.any(gap != 0.0):
+        c = np.ascontiguousarray(Vt[:k].T) @ ((np.ascontiguousarray(U[:, :k].T) @ gap) / S[:k])
+    return N, c
 
 
-def _eqp_step(P, r, w, N, threshold) -> np.ndarray:
+@njit(cache=True, error_model="numpy")
+def _eqp_step(P, r, w, N, threshold):
     """The minimum-norm step of ``min ‖P (w + p) − r‖`` over ``p ∈ range(N)``."""
     s = r - P @ w
-    PN = P if N is None else P @ N
-    if PN.size == 0:
-        return np.zeros_like(w)
+    if N.shape[1] == 0 or P.shape[0] == 0:
+        return np.zeros(w.shape[0])
+    PN = P @ N
     U, S, Vt = np.linalg.svd(PN, full_matrices=False)
-    k = int(np.count_nonzero(threshold < S))
-    z = Vt[:k].T @ ((U[:, :k].T @ s) / S[:k])
-    return z if N is None else N @ z
+    k = 0
+    for v in S:
+        if v > threshold:
+            k += 1
+    z = np.ascontiguousarray(Vt[:k].T) @ ((np.ascontiguousarray(U[:, :k].T) @ s) / S[:k])
+    return N @ z
 
 
 _DEPENDENT = -2  # _ratio: a row the working rows span would be pushed out
 
 
-def _ratio(C, lower, upper, w, p, rows, N, rank_tol, tol_lo, tol_up) -> tuple[float, int]:
+@njit(cache=True, error_model="numpy")
+def _ratio(C, lower, upper, w, p, held, count, N, rank_tol, tol_lo, tol_up):
     """The longest step ``α ∈ [0, 1]`` along p that keeps the rows outside the working set
     feasible, and the first row (lowest index among ties) that stops it (−1: none). A row
-    the working rows span (its part in ``N``, their null space, below ``√rank_tol``) meets
+    the working rows span (its part in ``N``, their null space, below ``rank_tol``) meets
     its bound where they do — a degenerate vertex — and cannot join them: it only stops the
-    step when the step would push it beyond its tolerance, then the start was not at a
-    vertex the working set describes (:data:`_DEPENDENT`)."""
+    step when the step would push it beyond its tolerance (and the rounding of ``c·p``),
+    then the start was not at a vertex the working set describes (:data:`_DEPENDENT`)."""
+    m = C.shape[0]
     cp = C @ p
     y = C @ w
-    free = np.ones(C.shape[0], dtype=bool)
-    free[rows] = False
-    if N is not None:
+    free = np.ones(m, dtype=np.bool_)
+    for j in range(count):
+        free[held[j]] = False
+    pn = _fro(p)
+    noise = 10.0 * p.shape[0] * _EPS * pn  # rounding in c·p: a spanned row has c·p = 0
+    if count and N.shape[1] < C.shape[1]:
         CN = C @ N
-        spanned = free & (np.einsum("ij,ij->i", CN, CN) <= rank_tol * rank_tol)
-        if spanned.any():
-            z = y[spanned] + cp[spanned]
-            noise = 10.0 * len(p) * _EPS * _fro(p)  # rounding in c·p: such a row has c·p = 0
-            with np.errstate(invalid="ignore"):
-                over = z > upper[spanned] + tol_up[spanned] + noise
-                out = over | (z < lower[spanned] - tol_lo[spanned] - noise)
-            if out.any():
-                return 0.0, _DEPENDENT
-        free &= ~spanned
-        if not free.any():
-            return 1.0, -1
-    scale = _EPS * len(p) * max(_fro(p), 1e-300)  # C's rows are normalized: |c·p| ≤ ‖p‖
-    with np.errstate(invalid="ignore", divide="ignore"):
-        up = (cp > scale) & free & np.isfinite(upper)
-        lo = (cp < -scale) & free & np.isfinite(lower)
-        steps = np.full(C.shape[0], np.inf)
-        steps[up] = np.maximum(upper[up] - y[up], 0.0) / cp[up]
-        steps[lo] = np.maximum(y[lo] - lower[lo], 0.0) / -cp[lo]
-    j = int(np.argmin(steps)) if steps.size else -1
-    if j < 0 or steps[j] >= 1.0:
-        return 1.0, -1
-    return float(steps[j]), j
+        for i in range(m):
+            if free[i] and np.sum(CN[i] ** 2) <= rank_tol * rank_tol:
+                z = y[i] + cp[i]
+                if z > upper[i] + tol_up[i] + noise or z < lower[i] - tol_lo[i] - noise:
+                    return 0.0, _DEPENDENT
+                free[i] = False
+    scale = _EPS * p.shape[0] * max(pn, 1e-300)  # C's rows are normalized: |c·p| ≤ ‖p‖
+    best, block = 1.0, -1
+    for i in range(m):
+        if not free[i]:
+            continue
+        step = np.inf
+        if cp[i] > scale and np.isfinite(upper[i]):
+            step = max(upper[i] - y[i], 0.0) / cp[i]
+        elif cp[i] < -scale and np.isfinite(lower[i]):
+            step = max(y[i] - lower[i], 0.0) / -cp[i]
+        if step < best:
+            best, block = step, i
+    return best, block
 
 
-def _violated(C, lower, upper, w, tol_lo, tol_up) -> bool:
+@njit(cache=True, error_model="numpy")
+def _violated(C, lower, upper, w, tol_lo, tol_up):
     y = C @ w
-    with np.errstate(invalid="ignore"):
-        return bool(np.any(y > upper + tol_up) or np.any(y < lower - tol_lo))
+    for i in range(y.shape[0]):
+        if y[i] > upper[i] + tol_up[i] or y[i] < lower[i] - tol_lo[i]:
+            return True
+    return False
 
 
-def _gradient_error(P, r, w) -> float:
+@njit(cache=True, error_model="numpy")
+def _gradient_error(P, r, w):
     """Rounding in ``∇f = Pᵀ(P w − r)``: the residual is a difference of terms of size
     ``‖P‖‖w‖ + ‖r‖``."""
     Pn = _fro(P)
     return Pn * (Pn * _fro(w) + _fro(r))
 
 
-def _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up) -> bool:
+@njit(cache=True, error_model="numpy")
+def _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
     """Whether w is optimal with the multipliers of *all* the rows at a bound there, not only
     the working set's: at a degenerate vertex (more rows at their bounds than dimensions,
     friction facets and CoP rows meeting) the working set may be the wrong subset, and
     dropping its rows one at a time would cycle. The non-negative least squares
     ``min_{μ ≥ 0} ‖∇f + A μ‖`` (A: the active rows signed by their bound) settles it."""
     y = C @ w
-    with np.errstate(invalid="ignore"):
-        up = y >= upper - tol_up
-        lo = y <= lower + tol_lo
-    A = np.hstack([C[up].T, -C[lo].T])
-    if not A.shape[1]:
+    m, n = C.shape
+    k = 0
+    for i in range(m):
+        if y[i] >= upper[i] - tol_up[i]:
+            k += 1
+        if y[i] <= lower[i] + tol_lo[i]:
+            k += 1
+    if k == 0:
         return False
+    A = np.empty((n, k))
+    c = 0
+    for i in range(m):
+        if y[i] >= upper[i] - tol_up[i]:
+            A[:, c] = C[i]
+            c += 1
+        if y[i] <= lower[i] + tol_lo[i]:
+            A[:, c] = -C[i]
+            c += 1
     g = P.T @ (P @ w - r)
-    mu, residual = nnls(A, -g, maxiter=max(50, 10 * A.shape[1]))
-    cancel = float(np.sqrt(np.einsum("ij,ij->j", A, A)) @ mu)
-    return residual <= 10.0 * len(w) * _EPS * (_fro(g) + cancel + _gradient_error(P, r, w))
+    mu, residual = nnls(A, -g)
+    cancel = 0.0
+    for j in range(k):
+        cancel += mu[j] * math.sqrt(np.sum(A[:, j] ** 2))
+    return residual <= 10.0 * n * _EPS * (_fro(g) + cancel + _gradient_error(P, r, w))
 
 
-def _wrong_sign(P, r, C, rows, sides, w) -> int:
+@njit(cache=True, error_model="numpy")
+def _wrong_sign(P, r, C, held, side, count, w):
     """Position in the working set of the row whose multiplier has the most wrong sign
     beyond rounding, or −1 when every sign is right: ``∇f + C_Wᵀ λ = 0`` with λ ≥ 0 at an
     upper bound, ≤ 0 at a lower one (free for an equality row)."""
-    res = P @ w - r
-    g = P.T @ res
-    W = C[rows]
-    U, S, Vt = np.linalg.svd(W.T, full_matrices=False)
-    lam = -(Vt.T @ ((U.T @ g) / S))
+    g = P.T @ (P @ w - r)
+    n = C.shape[1]
+    WT = np.empty((n, count))
+    for j in range(count):
+        WT[:, j] = C[held[j]]
+    U, S, Vt = np.linalg.svd(WT, full_matrices=False)
+    lam = -(np.ascontiguousarray(Vt.T) @ ((np.ascontiguousarray(U.T) @ g) / S))
     # Rounding in λ: κ(C_W)·ε·‖λ‖ from the factorization, and the gradient's own through
     # 1/σ_min(C_W).
-    g_err = _gradient_error(P, r, w)
-    tol = 10.0 * len(w) * _EPS * (S[0] / S[-1] * float(np.abs(lam).max()) + g_err / S[-1])
-    wrong = np.asarray(sides) * lam < -tol
-    if not wrong.any():
-        return -1
-    return int(np.argmax(np.where(wrong, -np.asarray(sides) * lam, -np.inf)))
+    tol = 10.0 * n * _EPS * (S[0] / S[-1] * np.max(np.abs(lam)) + _gradient_error(P, r, w) / S[-1])
+    drop, worst = -1, 0.0
+    for j in range(count):
+        v = side[j] * lam[j]
+        if v < -tol and -v > worst:
+            drop, worst = j, -v
+    return drop
+
+
+@njit(cache=True, error_model="numpy")
+def nnls(A, b):
+    """``(x, ‖A x − b‖)`` of ``min ‖A x − b‖`` s.t. ``x ≥ 0`` (Lawson, Hanson, *Solving Least
+    Squares Problems*, Algorithm NNLS, ch. 23), the passive subproblems by least squares."""
+    m, n = A.shape
+    x = np.zeros(n)
+    if n == 0:
+        return x, math.sqrt(np.sum(b**2))
+    passive = np.zeros(n, dtype=np.bool_)
+    scale = 0.0
+    for v in A.ravel():
+        scale = max(scale, abs(v))
+    tol = 10.0 * max(m, n) * _EPS * scale * max(1.0, math.sqrt(np.sum(b**2)))
+    w = A.T @ (b - A @ x)
+    it = 0
+    while it < 3 * n + 10:
+        j = -1
+        best = tol
+        for i in range(n):
+            if not passive[i] and w[i] > best:
+                best = w[i]
+                j = i
+        if j < 0:
+            break
+        passive[j] = True
+        while it < 3 * n + 10:
+            it += 1
+            idx = np.flatnonzero(passive)
+            Ap = np.ascontiguousarray(A[:, idx])
+            z = np.linalg.lstsq(Ap, b)[0]
+            if np.all(z > 0.0):
+                x[:] = 0.0
+                x[idx] = z
+                break
+            alpha = np.inf
+            for t in range(idx.size):
+                if z[t] <= 0.0:
+                    xi = x[idx[t]]
+                    alpha = min(alpha, xi / (xi - z[t]) if xi - z[t] > 0.0 else 0.0)
+            for t in range(idx.size):
+                x[idx[t]] += alpha * (z[t] - x[idx[t]])
+                if x[idx[t]] <= 0.0:
+                    x[idx[t]] = 0.0
+                    passive[idx[t]] = False
+        w = A.T @ (b - A @ x)
+    res = A @ x - b
+    return x, math.sqrt(np.sum(res**2))
+
+
+def warm_up() -> None:
+    """Load (or compile) the compiled loop once, before the first control step."""
+    rng = np.random.default_rng(0)
+    P = rng.standard_normal((3, 4))
+    C = np.vstack([np.eye(4), -np.eye(4)])
+    lo, up = np.full(8, -0.1), np.full(8, 0.1)
+    for target in (None, np.full(4, 0.05)):
+        solve_lsi(P, rng.standard_normal(3) * 5, C, lo, up, start=np.zeros(4), target=target)

@@ -13,15 +13,29 @@ the optimal set of a level is exactly ``{δ feasible : R_k δ = R_k δ*}``, so f
 values loses nothing.
 
 Each level first tries its closed-form least-squares step; when that point satisfies every
-inequality it is optimal for the level (it is the unconstrained optimum and feasible), else the
-level becomes a QP in ``w`` (backend by name, :mod:`hqp.solvers`) — no equality constraints,
-warm-started. A level with soft rows (its bound tasks, :mod:`hqp.bounds`) is the QP in ``(w, v)``:
-``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u``; afterwards its rows
-join the hard rows of the levels below, each interval widened to the value the row reached
-where it is violated (Escande et al. 2014: on the level's optimal set that value is constant).
+inequality it is optimal for the level (it is the unconstrained optimum and feasible). Else
+the level is a least squares under inequalities in ``w`` — no equality constraints. A level
+with soft rows (its bound tasks, :mod:`hqp.bounds`) is the problem in ``(w, v)``:
+``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u``; afterwards its
+rows join the hard rows of the levels below, each interval widened to the value the row
+reached where it is violated (Escande et al. 2014: on the level's optimal set that value is
+constant).
+
+Where the level's start (``w = 0``, the point of the levels above) is feasible, it is solved
+by the exact primal active-set method (:func:`hqp.active_set.solve_lsi`) from there: the
+answer is exact on the active set it certifies, and the same whatever QP backend was chosen —
+which matters, because where the soles' friction, CoP and yaw rows meet at a degenerate vertex
+of nearly parallel rows, a point that holds them only to a solver's tolerance lies anywhere
+along a thin sliver of the feasible set, and the levels below (the internal forces of the
+‖τ‖² level) read a very different optimum there (100 N·m of τ on a pushed G1). The QP backend
+(by name, :mod:`hqp.solvers`, warm-started) solves the levels whose start is not feasible —
+the first level an inequality binds — and its point is then made exact by the same method,
+its working rows moved onto their bounds; it is also the fallback where the active-set method
+does not certify a level.
 
 This is the reference solver (and the path of every per-level QP backend); the default
-backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`).
+backend solves the same hierarchy in one call (:mod:`hqp.hidaqp`) and falls back to this one
+where its answer is not certified (:mod:`hqp.certificate`).
 """
 
 from __future__ import annotations
@@ -114,19 +128,21 @@ class Cascade:
     Args:
         backend: QP backend for the levels where inequalities bind.
         rank_tol: Relative rank threshold of a projected level (``rank_tol·‖R_k‖_F``).
-        qp_regularization: ``ε`` added to the QP Hessian as ``ε·max(1, σ_max²)·I`` (0: only
-            for backends that need a positive-definite Hessian, quadprog and daqp, with
-            ε = 1e-9). The level's optimum moves by O(ε/σ²) — the polishing step then
-            recovers the exact optimum on the identified active set — but ProxSuite converges
-            in tens instead of thousands of iterations on the rank-deficient levels.
+        qp_regularization: ``ε`` added to the backends' QP Hessian as ``ε·max(1, σ_max²)·I``
+            (0: only for backends that need a positive-definite Hessian, quadprog and daqp,
+            with ε = 1e-9). It moves the backend's optimum by O(ε/σ²), which the exact
+            active-set method then removes (the command does not depend on it), but
+            ProxSuite converges in tens instead of thousands of iterations on the
+            rank-deficient levels.
         relaxation: QP bounds are relaxed by ``relaxation·(1 + |bound|)``.
-        active_tol: Rows within ``active_tol·(1 + |bound|)`` of a bound are active (polishing).
+        active_tol: Rows within ``active_tol·(1 + |bound|)`` of a bound are remembered as
+            active for the next step's guess.
         fallback: Backend tried when ``backend`` fails on a level whose start is feasible
             (after one retry with 100× relaxed bounds).
         feasibility_tol: Inequalities count as satisfied up to ``tol·(1 + |bound|)``.
-        active_set_guess: Before a level's QP, try a few exact active-set iterations from the
-            rows its closed-form step violates and the rows active at this level at the
-            previous step (warm start).
+        active_set_guess: Where the exact active-set method fails on a level whose start is
+            feasible, try a few active-set iterations from the rows its closed-form step
+            violates and the rows active at this level at the previous step before the QP.
     """
 
     def __init__(

@@ -32,8 +32,9 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import nnls
+from numba import njit
 
+from .active_set import nnls
 from .hierarchy import Reduced
 
 _EPS = float(np.finfo(float).eps)
@@ -159,106 +160,346 @@ def certify(
 
     The residual of a level is held to ``10·n·ε`` times the size of what it cancels: the
     terms of ``N_kᵀ g_k`` and ``N_kᵀ A λ`` (rounding in the products) and the gradient's own
-    rounding, ``‖R_k‖ (‖R_k‖‖δ‖ + ‖t_k‖)``.
+    rounding, ``‖R_k‖ (‖R_k‖‖δ‖ + ‖t_k‖)``, times the conditioning ``κ`` of the rows that
+    carry the multipliers when that is what decides (the point was solved on them).
     """
-    ineq = red.ineq
-    y = ineq.C @ delta
-    viol = _violation(y, ineq.lower, ineq.upper)
-    out = Certificate(violation=viol, feasibility_tol=feasibility_tol)
+    ineq, soft = red.ineq, red.bounds
     count = len(red.ranks) if levels is None else levels
-    # One QR of the stacked reduced rows gives every level's null space above: the rows of
-    # the levels are independent of one another (hqp.hierarchy.reduce).
-    stacked = [red.level_rows(k) for k in range(count)]
-    if sum(R.shape[0] for R in stacked):
-        Q = np.linalg.qr(np.vstack(stacked).T, mode="complete")[0]
-    else:
-        Q = np.eye(red.n)
-    rows = _Active(Q, active_tol, weak_tol)
-    rows.add(ineq.C, y, ineq.lower, ineq.upper)
-    fixed = 0
-    nd = math.sqrt(float(delta @ delta))
-    for k in range(count):
-        R = stacked[k]
-        G, lower, upper = red.level_bounds(k)
-        if R.shape[0] or G.shape[0]:
-            t = red.level_targets(k)
+    found, residual, tol, status, viol, Q, A, strict, start, grads, fixed = _certify(
+        np.ascontiguousarray(ineq.C),
+        ineq.lower,
+        ineq.upper,
+        np.ascontiguousarray(delta, dtype=float),
+        np.ascontiguousarray(red.rows),
+        red.targets,
+        np.asarray(red.offsets, dtype=np.int64),
+        np.asarray(red.ranks, dtype=np.int64),
+        np.asarray(red.thresholds, dtype=float),
+        np.ascontiguousarray(soft.C),
+        soft.lower,
+        soft.upper,
+        np.asarray(red.bound_offsets, dtype=np.int64),
+        np.asarray(red.bound_counts, dtype=np.int64),
+        count,
+        active_tol,
+        weak_tol,
+    )
+    out = Certificate(violation=float(viol), feasibility_tol=feasibility_tol)
+    for i, k in enumerate(found):
+        reason = ("", DEGENERATE, NOT_STATIONARY)[status[i]]
+        level = LevelCertificate(int(k), float(residual[i]), float(tol[i]), reason)
+        R = red.level_rows(int(k))
+        if conditioning and level.ok and R.shape[0]:
+            N = Q[:, fixed[i] :]
+            active = A[:, strict & (start <= i)]
             threshold = float(red.thresholds[k])
-            level = _level(k, R, t, G, lower, upper, delta, fixed, rows, nd, threshold)
-            if conditioning and level.ok and R.shape[0]:
-                level = _conditioning(
-                    level, R @ rows.Q[:, fixed:], rows, fixed, threshold, R, delta, t
-                )
-            out.levels.append(level)
-            if G.shape[0]:  # its soft rows bind the levels below, in their widened intervals
-                z = G @ delta
-                rows.add(G, z, np.minimum(lower, z), np.maximum(upper, z))
-        fixed += int(red.ranks[k])
+            level = _conditioning(level, R @ N, N.T @ active, threshold, grads[i], N)
+        out.levels.append(level)
     return out
 
 
-class _Active:
-    """The rows at a bound (within ``weak_tol``) as columns signed by their bound — an
-    upper bound's normal, a lower bound's negated, both for an equality row — in the
-    coordinates ``Qᵀ`` of the levels' null spaces, and which of them are within
-    ``active_tol``."""
+@njit(cache=True, error_model="numpy")
+def _certify(
+    C,
+    lower,
+    upper,
+    delta,
+    rows,
+    targets,
+    offsets,
+    ranks,
+    thresholds,
+    G,
+    g_lo,
+    g_up,
+    b_offsets,
+    b_counts,
+    count,
+    active_tol,
+    weak_tol,
+):
+    """The arrays of :func:`certify` (compiled): for each level with rows (``found``), its
+    KKT residual, tolerance and status (0 certified, 1 degenerate, 2 not optimal); the hard
+    rows' violation; and what the conditioning needs (``Q``, the signed active columns with
+    whether each is strict and the first level it binds, the gradients, each level's
+    ``fixed`` columns of ``Q``)."""
+    n = delta.shape[0]
+    y = C @ delta
+    viol = 0.0
+    for i in range(y.shape[0]):
+        viol = max(viol, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
+        viol = max(viol, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
+    nd = math.sqrt(np.sum(delta**2))
+    # The active rows as signed columns, each with the first level it binds: level 0's
+    # from the first level on, a level's soft rows (in their widened intervals) below it.
+    cols, strict, start = _columns(C, y, lower, upper, active_tol, weak_tol, 0)
+    L = 0
+    for k in range(count):
+        if ranks[k] > 0 or b_counts[k] > 0:
+            L += 1
+    found = np.zeros(L, dtype=np.int64)
+    grads = np.zeros((L, n))
+    g_err = np.zeros(L)
+    fixed = np.zeros(L, dtype=np.int64)
+    total = 0
+    i = 0
+    for k in range(count):
+        r0, rk = offsets[k], ranks[k]
+        b0, bk = b_offsets[k], b_counts[k]
+        if rk > 0 or bk > 0:
+            R = rows[r0 : r0 + rk]
+            t = targets[r0 : r0 + rk]
+            g = R.T @ (R @ delta - t)
+            Rn = _norm(R)
+            err = Rn * (Rn * nd + _norm(t))
+            if bk > 0:
+                Gk = G[b0 : b0 + bk]
+                z = Gk @ delta
+                e = np.maximum(z - g_up[b0 : b0 + bk], 0.0) - np.maximum(
+                    g_lo[b0 : b0 + bk] - z, 0.0
+                )
+                g = g + Gk.T @ e
+                Gn = _norm(Gk)
+                err += Gn * (Gn * nd + _norm(e))
+                lo_w = np.minimum(g_lo[b0 : b0 + bk], z)
+                up_w = np.maximum(g_up[b0 : b0 + bk], z)
+                c2, s2, f2 = _columns(Gk, z, lo_w, up_w, active_tol, weak_tol, i + 1)
+                cols = np.hstack((cols, c2))
+                strict = np.concatenate((strict, s2))
+                start = np.concatenate((start, f2))
+            found[i] = k
+            grads[i] = g
+            g_err[i] = err
+            fixed[i] = total
+            i += 1
+        total += rk
+    rows_t = np.zeros((n, total))
+    c = 0
+    for k in range(count):
+        for j in range(ranks[k]):
+            rows_t[:, c] = rows[offsets[k] + j]
+            c += 1
+    # One QR of the stacked reduced rows gives every level's null space above: the rows of
+    # the levels are independent of one another (hqp.hierarchy.reduce).
+    Q = _complete_q(rows_t) if total else np.eye(n)
+    lvl_thr = np.zeros(L)
+    lvl_rank = np.zeros(L, dtype=np.int64)
+    for j in range(L):
+        lvl_thr[j] = thresholds[found[j]]
+        lvl_rank[j] = ranks[found[j]]
+    residual, tol = _kkt(Q, cols, strict, start, grads, fixed, g_err, rows_t, lvl_thr, lvl_rank)
+    status = np.zeros(L, dtype=np.int64)
+    QA = Q.T @ cols
+    for j in range(L):
+        if residual[j] <= tol[j]:
+            continue
+        status[j] = 2
+        # Degenerate: it holds with the rows a hair from their bound as well.
+        m = 0
+        weak = False
+        for q in range(cols.shape[1]):
+            if start[q] <= j:
+                m += 1
+                weak = weak or not strict[q]
+        if not weak:
+            continue
+        f = fixed[j]
+        An = np.empty((n - f, m))
+        c = 0
+        for q in range(cols.shape[1]):
+            if start[q] <= j:
+                An[:, c] = QA[f:, q]
+                c += 1
+        gn = np.ascontiguousarray((Q.T @ grads[j])[f:])
+        lam, res = nnls(An, -gn)
+        cancel = 0.0
+        for q in range(m):
+            cancel += lam[q] * math.sqrt(np.sum(An[:, q] ** 2))
+        if res <= max(tol[j], 10.0 * (n - f) * _EPS * (_norm(gn) + cancel)):
+            status[j] = 1
+    return found, residual, tol, status, viol, Q, cols, strict, start, grads, fixed
 
-    def __init__(self, Q: np.ndarray, active_tol: float, weak_tol: float) -> None:
-        self.Q = Q
-        self.active_tol, self.weak_tol = active_tol, weak_tol
-        self.cols = np.zeros((Q.shape[1], 0))
-        self.strict = np.zeros(0, dtype=bool)
 
-    def add(self, C, y, lower, upper) -> None:
-        """Rows ``C`` at values ``y`` with their bounds."""
-        with np.errstate(invalid="ignore"):
-            gap_up = (upper - y) / (1.0 + np.abs(upper))
-            gap_lo = (y - lower) / (1.0 + np.abs(lower))
-        up, lo = gap_up <= self.weak_tol, gap_lo <= self.weak_tol
-        if not (up.any() or lo.any()):
-            return
-        signed = np.hstack([C[up].T, -C[lo].T])
-        self.cols = np.hstack([self.cols, self.Q.T @ signed])
-        strict = [gap_up[up] <= self.active_tol, gap_lo[lo] <= self.active_tol]
-        self.strict = np.concatenate([self.strict, *strict])
-
-
-def _level(k, R, t, G, lower, upper, delta, fixed, rows: _Active, nd, threshold):
-    """The KKT test of level k (see :func:`certify`): its gradient in the null space of
-    the levels above (the columns of ``Q`` from ``fixed`` on) against the active rows.
-    A level whose rows, on the face the active rows leave, have singular values at or
-    below its rank threshold (``rank_tol·‖A_k‖_F``, the closed form's) has no say along
-    those directions — the solvers leave them to the levels below — so the part of the
-    residual along them does not count (:func:`_visible`)."""
-    g = R.T @ (R @ delta - t)
-    g_err = _norm(R) * (_norm(R) * nd + _norm(t))
-    if G.shape[0]:
-        z = G @ delta
-        e = np.maximum(z - upper, 0.0) - np.maximum(lower - z, 0.0)
-        g = g + G.T @ e
-        g_err += _norm(G) * (_norm(G) * nd + _norm(e))
-    if fixed >= rows.Q.shape[1]:
-        return LevelCertificate(k, 0.0, 0.0)
-    gn = (rows.Q.T @ g)[fixed:]
-    An = rows.cols[fixed:]
-    residual, tol = _stationarity(gn, An[:, rows.strict], g_err)
-    if residual > tol and R.shape[0] and threshold > 0:
-        residual = _visible(gn, An[:, rows.strict], R @ rows.Q[:, fixed:], threshold)
-    if residual <= tol:
-        return LevelCertificate(k, residual, tol)
-    if not rows.strict.all():
-        weak, weak_tol = _stationarity(gn, An, g_err)
-        if weak <= weak_tol:
-            return LevelCertificate(k, residual, tol, DEGENERATE)
-    return LevelCertificate(k, residual, tol, NOT_STATIONARY)
+@njit(cache=True, error_model="numpy")
+def _columns(C, y, lower, upper, active_tol, weak_tol, first):
+    """``(columns, strict, first_level)`` of the rows of ``C`` at a bound at values ``y``
+    (within ``weak_tol``, relative): each signed by its bound — an upper bound's normal, a
+    lower bound's negated, both for an equality row — which are within ``active_tol``, and
+    the index (among the certified levels) of the first level they bind."""
+    m, n = C.shape
+    k = 0
+    for i in range(m):
+        if (upper[i] - y[i]) / (1.0 + abs(upper[i])) <= weak_tol:
+            k += 1
+        if (y[i] - lower[i]) / (1.0 + abs(lower[i])) <= weak_tol:
+            k += 1
+    cols = np.empty((n, k))
+    strict = np.zeros(k, dtype=np.bool_)
+    c = 0
+    for i in range(m):
+        gap = (upper[i] - y[i]) / (1.0 + abs(upper[i]))
+        if gap <= weak_tol:
+            cols[:, c] = C[i]
+            strict[c] = gap <= active_tol
+            c += 1
+        gap = (y[i] - lower[i]) / (1.0 + abs(lower[i]))
+        if gap <= weak_tol:
+            cols[:, c] = -C[i]
+            strict[c] = gap <= active_tol
+            c += 1
+    return cols, strict, np.full(k, first, dtype=np.int64)
 
 
-def _conditioning(level, RN, rows: _Active, fixed, threshold, R, delta, t):
+@njit(cache=True, error_model="numpy")
+def _norm(A):
+    s = 0.0
+    for v in A.ravel():
+        s += v * v
+    return math.sqrt(s)
+
+
+@njit(cache=True, error_model="numpy")
+def _complete_q(M):
+    """An orthonormal basis ``Q`` (n × n) whose first columns span those of ``M`` (n × r,
+    full column rank), in order: the Householder QR of ``[M, I]``."""
+    n, r = M.shape
+    X = np.empty((n, r + n))
+    X[:, :r] = M
+    X[:, r:] = np.eye(n)
+    Q, _ = np.linalg.qr(X)
+    return np.ascontiguousarray(Q[:, :n])
+
+
+@njit(cache=True, error_model="numpy")
+def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
+    """The residual ``min_{λ ≥ 0} ‖N_kᵀ(g_k + A_k λ)‖`` of each level (``N_k`` the columns of
+    ``Q`` from ``fixed[k]`` on, ``A_k`` the strict columns binding it) and its tolerance
+    (see :func:`certify`). Where it fails, the residual is taken again without its part
+    along the directions of the active face (the null space of the rows that carry a
+    multiplier) where the level's own rows (``rows_t``' columns from ``fixed[k]``, its
+    ``ranks[k]``) are at or below its rank threshold: the solvers leave those directions
+    to the levels below, so the level has no say along them."""
+    L = grads.shape[0]
+    QA = Q.T @ A
+    residual = np.zeros(L)
+    tol = np.zeros(L)
+    for i in range(L):
+        f = fixed[i]
+        gn = np.ascontiguousarray((Q.T @ grads[i])[f:])
+        dim = gn.shape[0]
+        if dim == 0:
+            continue
+        m = 0
+        for j in range(A.shape[1]):
+            if strict[j] and start[j] <= i:
+                m += 1
+        An = np.empty((dim, m))
+        c = 0
+        for j in range(A.shape[1]):
+            if strict[j] and start[j] <= i:
+                An[:, c] = QA[f:, j]
+                c += 1
+        lam, res = nnls(An, -gn)
+        cancel = 0.0
+        k = 0
+        for j in range(m):
+            if lam[j] > 0.0:
+                cancel += lam[j] * np.sqrt(np.sum(An[:, j] ** 2))
+                k += 1
+        t = 10.0 * dim * _EPS * (np.sqrt(np.sum(gn**2)) + cancel + g_err[i])
+        if res > t and k:  # the multipliers' rows decide: their conditioning scales it
+            used = np.empty((dim, k))
+            c = 0
+            for j in range(m):
+                if lam[j] > 0.0:
+                    used[:, c] = An[:, j]
+                    c += 1
+            S = np.linalg.svd(used)[1]
+            t *= S[0] / S[-1] if S[-1] > 0.0 else 1.0 / _EPS
+        if res > t and ranks[i] > 0 and thresholds[i] > 0.0:
+            N = np.ascontiguousarray(Q[:, f:])
+            R_t = np.ascontiguousarray(rows_t[:, f : f + ranks[i]])
+            res = _visible(gn, An, lam, N, R_t, thresholds[i])
+        residual[i] = res
+        tol[i] = t
+    return residual, tol
+
+
+@njit(cache=True, error_model="numpy")
+def _visible(gn, An, lam, N, level_rows_t, threshold):
+    """The stationarity residual ``gn + An λ`` without its part along the directions of the
+    active face where the level's rows (in ``N``'s coordinates) are below ``threshold``."""
+    rho = gn + An @ lam
+    dim = gn.shape[0]
+    k = 0
+    for j in range(lam.shape[0]):
+        if lam[j] > 0.0:
+            k += 1
+    if k:
+        used = np.empty((k, dim))
+        c = 0
+        for j in range(lam.shape[0]):
+            if lam[j] > 0.0:
+                used[c] = An[:, j]
+                c += 1
+        _, S, Vt = np.linalg.svd(used)
+        rank = 0
+        for v in S:
+            if v > _EPS * S[0] * k:
+                rank += 1
+        face = np.ascontiguousarray(Vt[rank:].T)
+    else:
+        face = np.eye(dim)
+    if face.shape[1] == 0:
+        return np.sqrt(np.sum(rho**2))
+    RN = np.ascontiguousarray(level_rows_t.T) @ N @ face  # the level's rows on the face
+    _, S, Vt = np.linalg.svd(RN)
+    kept = 0
+    for v in S:
+        if v > threshold:
+            kept += 1
+    flat = face @ np.ascontiguousarray(Vt[kept:].T)
+    rho = rho - flat @ (flat.T @ rho)
+    return np.sqrt(np.sum(rho**2))
+
+
+def warm_up() -> None:
+    """Load (or compile) the compiled parts once, before the first control step."""
+    rng = np.random.default_rng(0)
+    n = 5
+    C = np.vstack([np.eye(n), -np.eye(n)])
+    rows = rng.standard_normal((3, n))
+    G = rng.standard_normal((1, n))
+    for delta in (np.zeros(n), np.full(n, 0.1)):  # inside, and on the bounds (KKT fails)
+        _certify(
+            C,
+            np.full(2 * n, -0.1),
+            np.full(2 * n, 0.1),
+            delta,
+            rows,
+            np.zeros(3),
+            np.array([0, 2, 3], dtype=np.int64),
+            np.array([2, 1], dtype=np.int64),
+            np.array([1e-9, 1e-9]),
+            G,
+            np.full(1, -1.0),
+            np.full(1, -0.5),
+            np.array([0, 1, 1], dtype=np.int64),
+            np.array([1, 0], dtype=np.int64),
+            2,
+            1e-9,
+            1e-6,
+        )
+
+
+def _conditioning(level, RN, An, threshold, g, N):
     """``level`` with its condition number and a warning when its optimum is ill-determined
-    (:data:`WARNINGS`): from the rows that carry its multipliers, and its own rows'
-    singular values on the face they leave."""
-    gn = RN.T @ (R @ delta - t)
-    An = rows.cols[fixed:][:, rows.strict]
-    lam = nnls(An, -gn, maxiter=max(50, 10 * An.shape[1]))[0] if An.shape[1] else np.zeros(0)
+    (:data:`WARNINGS`): from the rows that carry its multipliers (``An``, in the level's null
+    space ``N`` above), and its own rows' singular values (``RN``) on the face they leave."""
+    gn = N.T @ g
+    lam = (
+        nnls(np.ascontiguousarray(An), np.ascontiguousarray(-gn))[0] if An.shape[1] else np.zeros(0)
+    )
     used = An[:, lam > 0]
     face = np.eye(len(gn))
     kappa = 1.0
@@ -283,54 +524,3 @@ def _conditioning(level, RN, rows: _Active, fixed, threshold, R, delta, t):
         detail = f"singular value {near.min():.3g} on its active face, threshold {threshold:.3g}"
         return replace(level, warning=NEAR_RANK_CHANGE, detail=detail, kappa=kappa)
     return replace(level, kappa=kappa)
-
-
-def _visible(gn, An, RN, threshold) -> float:
-    """The stationarity residual without its part along the directions of the active face
-    (the null space of the rows that carry a multiplier) where the level's rows ``RN`` are
-    below ``threshold``."""
-    lam, _ = nnls(An, -gn, maxiter=max(50, 10 * An.shape[1])) if An.shape[1] else (None, 0)
-    rho = gn + (An @ lam if lam is not None else 0.0)
-    used = An[:, lam > 0] if lam is not None else An[:, :0]
-    if used.shape[1]:
-        _, S, Vt = np.linalg.svd(used.T)
-        face = Vt[int(np.count_nonzero(_EPS * S[0] * used.shape[0] < S)) :].T
-    else:
-        face = np.eye(len(gn))
-    if not face.shape[1]:
-        return _norm(rho)
-    _, S, Vt = np.linalg.svd(RN @ face)
-    flat = face @ Vt[int(np.count_nonzero(threshold < S)) :].T
-    return _norm(rho - flat @ (flat.T @ rho))
-
-
-def _stationarity(gn: np.ndarray, An: np.ndarray, g_err: float) -> tuple[float, float]:
-    """``min_{λ ≥ 0} ‖gn + An λ‖`` and the rounding it is held to: ``10·n·ε`` times what
-    it cancels, the gradient's rounding amplified by the conditioning ``κ`` of the rows
-    that carry a multiplier (the point itself was solved on them: its error is ``κ·ε``)."""
-    n = max(len(gn), 1)
-    if not An.shape[1]:
-        residual = _norm(gn)
-        return residual, 10.0 * n * _EPS * (residual + g_err)
-    lam, residual = nnls(An, -gn, maxiter=max(50, 10 * An.shape[1]))
-    cancel = float(np.sqrt(np.einsum("ij,ij->j", An, An)) @ lam)
-    tol = 10.0 * n * _EPS * (_norm(gn) + cancel + g_err)
-    if residual > tol and np.any(lam > 0):  # only then is κ worth its SVD
-        S = np.linalg.svd(An[:, lam > 0], compute_uv=False)
-        kappa = float(S[0] / S[-1]) if S[-1] > 0 else 1.0 / _EPS
-        tol = 10.0 * n * _EPS * kappa * (_norm(gn) + cancel + g_err)
-    return float(residual), tol
-
-
-def _violation(y, lower, upper) -> float:
-    if not y.size:
-        return 0.0
-    with np.errstate(invalid="ignore"):
-        over = (y - upper) / (1.0 + np.abs(upper))
-        under = (lower - y) / (1.0 + np.abs(lower))
-    return float(max(np.fmax.reduce(over), np.fmax.reduce(under), 0.0))
-
-
-def _norm(A: np.ndarray) -> float:
-    a = A.ravel()
-    return math.sqrt(float(a @ a))

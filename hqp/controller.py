@@ -42,8 +42,10 @@ from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from . import kernels
+from .active_set import warm_up as active_set_warm_up
 from .cascade import Cascade, LevelResult
 from .certificate import Certificate, certify
+from .certificate import warm_up as certificate_warm_up
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
 from .hidaqp import HierarchicalDaqp
@@ -125,9 +127,10 @@ class HQPOptions:
         fallback_solver: Per-level backend for the cascade's levels the chosen one fails on
             although their start point is feasible (degenerate active sets); ``None`` to
             disable. Active-set quadprog is exact there.
-        active_set_guess: Before a cascade level's QP, try a few exact active-set iterations
-            from the rows its closed-form step violates and the rows active at the previous
-            step (accepted only when feasible with KKT multipliers of the right sign).
+        active_set_guess: Where the cascade's exact active-set method fails on a level, try a
+            few active-set iterations from the rows its closed-form step violates and the rows
+            active at the previous step before its QP (accepted only when feasible with KKT
+            multipliers of the right sign).
         diagnostics: Fill ``Command.levels`` (per-level reports: achieved values,
             residuals, singular values, active rows) and ``Command.active``. ``False``
             (benchmarks) skips them: τ, q̈, the contact wrenches and ``failure`` are the
@@ -670,6 +673,8 @@ def _warm_up() -> None:
     """The compiled kernels, loaded once per process before the first control step."""
     kernels.warm_up()
     joint_bounds_warm_up()
+    certificate_warm_up()
+    active_set_warm_up()
 
 
 def _finite(*arrays: np.ndarray) -> bool:

@@ -16,14 +16,15 @@ with no equality constraints (they are eliminated by the basis). Backends:
 
 The registry is filled at import time with the backends whose import succeeds.
 
-Accuracy: the cascade polishes every QP solution on its active set (exact least squares
-with the active rows held at their bounds), and when that fails refines the level with the
-exact active-set backend (``HQPOptions.fallback_solver``, quadprog by default). Iterative
-backends can therefore run at moderate tolerances (ProxSuite: ``eps_abs = 1e-7``; tighter
-ones stall at its residual floor) and still agree with the active-set ones to ~1e-9.
-Measured (tests/test_hqp.py): all backends agree to < 1e-5 on the G1/Talos 4-level stack with
-friction/CoP rows active, except those :data:`ALONE_INACCURATE` lists for the cases where, used
-alone (no exact fallback), they do not.
+Accuracy: a backend solves only the cascade's levels whose start is not feasible (the first
+level an inequality binds), and its point is then made exact on its active set by the exact
+active-set method (:mod:`hqp.active_set`); the levels below start from that exact point and
+are solved by the same method, whatever the backend. Every backend therefore returns the same
+command to ``κ·ε`` (measured on pushed, COP-limited and Talos states in
+``tests/test_backend_agreement.py``; what each costs per control step: docs/equivalence.md),
+except where the certificate names an ill-determined optimum (:mod:`hqp.certificate`) and
+those :data:`ALONE_INACCURATE` lists for the cases where, used alone, a backend cannot solve
+its level at all.
 """
 
 from __future__ import annotations
@@ -43,13 +44,12 @@ from .errors import SolverNotFound
 _BIG = 1e20  # ProxSuite's "infinite" bound
 
 # Per-level backends that, alone (no exact fallback), do not reach 1e-5 on the thin lower
-# levels of a low-friction stack: daqp declares them infeasible, OSQP (first order) does not
-# converge to 1e-9 in 2·10⁴ iterations, PIQP fails on Talos. Backend → such cases ("friction":
-# μ = 0.3, "stiff": μ = 0.1, see tests/test_hqp.py).
+# levels of a low-friction stack. The levels that start from a feasible point are solved by
+# the exact active-set method whatever the backend (hqp.cascade), so only the first level an
+# inequality binds is the backend's: OSQP (first order) does not converge there in 2·10⁴
+# iterations on a μ = 0.1 floor. Backend → such cases ("stiff": μ = 0.1, see tests/test_hqp.py).
 ALONE_INACCURATE: dict[str, tuple[str, ...]] = {
-    "daqp": ("stiff",),
-    "osqp": ("friction", "stiff"),
-    "piqp": ("stiff",),
+    "osqp": ("stiff",),
 }
 
 
