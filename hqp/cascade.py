@@ -402,15 +402,25 @@ class Cascade:
         if guess is not None:
             self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
             return guess[0][:r_dim], "solved, polished", guess[1], "active-set guess"
-        if hint is not None and not feasible:  # another solver's point, for the backend's
-            wh = B.T @ (hint - delta)
-            if ns:  # the slacks it needs
-                yh = soft.C @ (delta + B @ wh)
-                wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
-            exact = self._exact(level, wh)
-            if exact is not None:
-                self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
-                return exact[0][:r_dim], "solved, polished", exact[1], "active set (hint)"
+        if not feasible:
+            # The first binding level: exact from a point near its optimum — the last control
+            # step's (the optimum moves little from one step to the next), else another
+            # solver's — before the backend is asked.
+            prev = self._previous.get(k)
+            starts = []
+            if prev is not None and prev.shape == red.x_closed.shape:
+                starts.append((red.B0.T @ (prev - red.x_closed), "active set (last step)"))
+            if hint is not None:
+                starts.append((hint, "active set (hint)"))
+            for point, method in starts:
+                wh = B.T @ (point - delta)
+                if ns:  # the slacks it needs
+                    yh = soft.C @ (delta + B @ wh)
+                    wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
+                exact = self._exact(level, wh)
+                if exact is not None:
+                    self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
+                    return exact[0][:r_dim], "solved, polished", exact[1], method
         # The QP's Hessian and gradient (only the backends need them).
         H = P.T @ P
         if self.qp_regularization > 0 or primary.needs_pd:

@@ -57,7 +57,7 @@ from .relax import ORDER, least_violation
 from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
 
-RETRY_WEIGHT = 1e-2  # the one-call solver's second try: rho_soft times this
+RETRY_WEIGHT = 1e-3  # the one-call solver's second try: rho_soft times this
 
 
 @dataclass
@@ -265,6 +265,8 @@ class StepResult:
             a level-0 failure).
         fallback: Why the one-call solver's answer was replaced by the cascade's (empty
             when it was not).
+        reduced: The reduced hierarchy the solution solves (the relaxed one where the
+            robust hierarchy relaxed a level; None on the fast path).
     """
 
     path: str
@@ -278,6 +280,7 @@ class StepResult:
     ineq: Inequalities | None = None
     certificate: Certificate | None = None
     fallback: str = ""
+    reduced: Reduced | None = None
 
 
 class HQPController:
@@ -320,7 +323,9 @@ class HQPController:
         self.hierarchical: HierarchicalDaqp | None = None
         if solver in HIERARCHICAL:
             self.hierarchical = HIERARCHICAL[solver](solver_settings)
-            self.backend = make_backend("proxqp")
+            # The cascade it falls back to: an exact active-set QP for the first binding
+            # level (the levels below are the exact active-set method's whatever the backend).
+            self.backend = make_backend("quadprog")
         else:
             self.backend = make_backend(solver, solver_settings)
         self.kin = Kinematics(robot)
@@ -542,15 +547,8 @@ class HQPController:
         failed, status = (None, "") if res.ok else (res.failed_level, res.failure_status)
         x = red.x(res.delta)
         certificate = res.certificate
-        if res.ok and (certificate is None or self.options.diagnostics):
-            # The cascade's (each level exact, or it says why not), and with diagnostics
-            # whether each level's optimum is well-determined (the reports say so).
-            certificate = certify(
-                red,
-                res.delta,
-                feasibility_tol=self.options.feasibility_tol,
-                conditioning=self.options.diagnostics,
-            )
+        if res.ok and certificate is None:  # the cascade's: each level exact, or why not
+            certificate = certify(red, res.delta, feasibility_tol=self.options.feasibility_tol)
         if blocked.screen is not None and not blocked.screen.ok:
             # Which level is blocked, and the box, were read from a point not certified:
             # that is what is not exact about this step.
@@ -565,6 +563,7 @@ class HQPController:
             res.iterations,
             certificate=certificate,
             fallback=res.fallback,
+            reduced=red,
         )
 
     def _level0_infeasible(self, red: Reduced, step: Step, kinds, res) -> StepResult:
@@ -647,6 +646,13 @@ class HQPController:
             return Command(tau, qdd, wrenches, [], (), failure, solve_time)
         from .reports import level_reports
 
+        solved, cert = result.reduced, result.certificate
+        if solved is not None and cert is not None and cert is not result.blocked.screen:
+            # Whether each level's optimum is well-determined, for the reports (after the
+            # solve time: a few SVDs per level).
+            delta = solved.B0.T @ (x - solved.x_closed)
+            tol = self.options.feasibility_tol
+            result.certificate = certify(solved, delta, feasibility_tol=tol, conditioning=True)
         if red is None:  # the fast path: the reports read the reduced hierarchy
             red = reduce(step, rank_tol=self.options.rank_tol, closed=closed)
         reports, active = level_reports(self, layout, step, red, result, x, failure, stack)

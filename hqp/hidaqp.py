@@ -61,7 +61,7 @@ class HierarchicalDaqp:
     """
 
     name = "hidaqp"
-    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-4, "iter_limit": 2000}
+    DEFAULTS: Mapping[str, float] = {"rho_soft": 1e-6, "iter_limit": 2000}
 
     def __init__(self, settings: Mapping[str, float] | None = None) -> None:
         import daqp

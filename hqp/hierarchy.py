@@ -94,6 +94,19 @@ class Reduced:
         (the kernels take it as the rows' right-hand side)."""
         return np.zeros(self.rows.shape[0])
 
+    @functools.cached_property
+    def compact(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, targets, offsets)`` with each level's reduced rows alone (``rows`` keeps
+        every level's row range, zero past its rank): the same closed form, without the
+        rank decisions on zero rows."""
+        blocks = [self.level_rows(k) for k in range(len(self.ranks))]
+        values = [self.level_targets(k) for k in range(len(self.ranks))]
+        offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([b.shape[0] for b in blocks])
+        rows = np.vstack(blocks) if offsets[-1] else np.zeros((0, self.n))
+        targets = np.concatenate(values) if offsets[-1] else np.zeros(0)
+        return np.ascontiguousarray(rows), targets, offsets
+
     @property
     def n(self) -> int:
         """Number of reduced coordinates δ."""
@@ -201,12 +214,13 @@ class Reduced:
         ineq = self.ineq
         soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
         if not ineq.size and soft is None:
+            rows, targets, offsets = self.compact
             return kernels.closed_form(
                 np.zeros((0, self.n)),
                 np.zeros(0),
-                self.rows,
-                self.targets,
-                self.offsets,
+                rows,
+                targets,
+                offsets,
                 rank_tol,
                 False,
                 False,
@@ -215,7 +229,7 @@ class Reduced:
             )[0]
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
         scale = 1e-3 * tol
-        rows, targets, offsets = self.rows, self.targets, self.offsets
+        rows, targets, offsets = self.compact
         for _ in range(3):
             E = np.ascontiguousarray(ineq.C[up | lo])
             e = np.where(up, ineq.upper, ineq.lower)[up | lo]
