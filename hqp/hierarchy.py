@@ -257,7 +257,8 @@ class Reduced:
         the active rows; with those rows held at their bounds, the equality hierarchy has the
         same optimum (at the true optimum the active rows are at their bounds, and near it
         the others do not matter: the problem is convex), so its closed form
-        (:meth:`hold_active`) is the optimum to rounding.
+        (:meth:`hold_active`) is the optimum to rounding — when the active set is the
+        optimum's, which the certificate tells (:func:`hqp.certificate.certify`).
 
         Args:
             delta: The approximate optimum.
@@ -266,27 +267,11 @@ class Reduced:
                 may exceed a bound by ``tol·1e-3`` relative.
 
         Returns:
-            ``(delta, trusted)``. The comparison with ``delta`` is lexicographic, level by
-            level: a level may come out a little worse (``100·tol`` relative) without
-            deciding — the approximation met the levels above it only up to its bias, which
-            left that level a little more room. When the polished point is clearly worse the
-            approximation is kept; when it is clearly *better* — by 1 % of what the level asks,
-            ``‖b_k‖``, far beyond the solver's bias — the approximation had missed a level, so
-            its active set is not to be trusted either: ``trusted`` is False and the caller
-            should solve the step another way.
+            ``(delta, held)``: the polished point and whether one held the active rows
+            (else ``delta`` itself).
         """
         polished = self.hold_active(delta, rank_tol=rank_tol, tol=tol)
-        if polished is None:
-            return delta, True
-        for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
-            before, after = self.level_cost(k, delta), self.level_cost(k, polished)
-            if after < before - 1e-2 * (1.0 + self.scales[k]):
-                return polished, False
-            if after < before - tol * (1.0 + before):
-                break
-            if after > before + 100.0 * tol * (1.0 + before):
-                return delta, True
-        return polished, True
+        return (delta, False) if polished is None else (polished, True)
 
 
 def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False):
