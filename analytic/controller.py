@@ -7,26 +7,32 @@ computed in closed form at each step from the shared ``scenarios`` vocabulary.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
+from scenarios import compiled
 from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
 from scenarios.errors import InvalidInput, is_number
+from scenarios.feasibility import assess
 from scenarios.kinematics import Kinematics
+from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask
 
+from . import kernels
 from .constraints import LockBook, SelfCollisionPair, constraint_level
 from .layout import StepLayout, structure_key
 from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
 from .support import Support, support_jacobian
 
 _FEASIBILITY = ("lambda", "jacobian")
+_LOG = get_logger("analytic")
 
 
 class NullSpaceController:
@@ -34,8 +40,9 @@ class NullSpaceController:
 
     Args:
         robot: The robot twin (``scenarios.load_robot``).
-        cond_cutoff: A level whose condition number exceeds this is flagged infeasible
-            (thesis: 20 on κ(Λ*⁻¹), §5.1, Fig. 5.4).
+        cond_cutoff: A full-rank level whose condition number exceeds this is flagged
+            infeasible (thesis: 20 on κ(Λ*⁻¹), §5.1, Fig. 5.4), κ with the rows scaled per
+            unit block and rank losses classified as :mod:`scenarios.feasibility` defines.
         rank_tol: Relative rank threshold of every pseudo-inverse (eigenvalues of Λ*⁻¹_k at or
             below ``rank_tol·‖J_k A⁻¹ J_kᵀ‖₂`` are dropped; likewise for Λs⁻¹ and Φ*).
         feasibility: Which condition number the cutoff applies to: ``"lambda"`` for
@@ -63,8 +70,9 @@ class NullSpaceController:
 
     The stacked arrays of a step (level Jacobians, drifts, references, Js) are allocated once
     per stack structure (:class:`~analytic.layout.StepLayout`) and only refilled; everything
-    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`, compiled or
-    loaded from numba's cache on the first call).
+    after the task evaluation runs in compiled kernels (:mod:`analytic.kernels`): the first
+    controller of a process compiles them (an empty numba cache) or loads them from the cache,
+    so that no control step does (:func:`scenarios.compiled.warm_up`).
     """
 
     def __init__(
@@ -107,12 +115,26 @@ class NullSpaceController:
         self.last_solution: PrioritizedSolution | None = None
         self._layout: StepLayout | None = None
         self._layout_of: tuple = (None, None)  # (levels, contacts) objects it was keyed for
+        self._events = Episodes(_LOG)
+        compiled.warm_up(
+            "analytic",
+            kernels.warm_up,
+            about_s=kernels.COMPILE_SECONDS,
+            kernel=kernels.support_kernel,
+        )
 
     def reset(self) -> None:
-        """Forget the joint-lock hysteresis state (call when a new run starts)."""
+        """Forget what carries over from one step to the next (call when a new run starts):
+        the joint-lock hysteresis state, the last step's support and solution, and the step
+        layout. A run after ``reset()`` gives the same torques, bit for bit, as a new
+        controller's; the stack's tasks keep their own anchored goals (a new run needs a new
+        stack, or :meth:`scenarios.Stack.start`)."""
         self.locks.clear()
         self.last_support = None
         self.last_solution = None
+        self._layout = None
+        self._layout_of = (None, None)
+        self._events.reset()
 
     # -----------------------------------------------------------------------------------------
     def support(self, contacts: Sequence[Contact]) -> Support:
@@ -217,11 +239,18 @@ class NullSpaceController:
         reports = []
         if self.diagnostics:
             off = levels.offsets
-            reports = [
-                self._report(ls, sol.achieved[off[k] : off[k + 1]])
-                for k, ls in enumerate(sol.levels)
-            ]
+            left, above = sup.Phi_inv.rank, 0  # directions left to each level, ranks above
+            removed = self.robot.n - left
+            for k, ls in enumerate(sol.levels):
+                achieved = sol.achieved[off[k] : off[k + 1]]
+                reports.append(
+                    self._report(ls, achieved, available=left, above=above, removed=removed)
+                )
+                left, above = left - ls.rank, above + ls.rank
         self.last_support, self.last_solution = sup, sol
+        if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
+            tasks = [task.name for _, level in stack.equality_levels for task in level]
+            self._events.update(state.t, level_conditions(reports, tasks))
         active = top.active if top is not None else ()
         return Command(
             tau=tau,
@@ -261,8 +290,13 @@ class NullSpaceController:
                 free.append(key)
         self.locks.release(free)
 
-    def _report(self, ls, achieved: np.ndarray) -> LevelReport:
-        """The level's report; ``achieved`` is its J q̈ + J̇v."""
+    def _report(
+        self, ls, achieved: np.ndarray, *, available: int, above: int, removed: int
+    ) -> LevelReport:
+        """The level's report; ``achieved`` is its J q̈ + J̇v, ``available`` the directions
+        the supports and the levels above leave it, ``above`` the sum of their ranks,
+        ``removed`` the directions the supports take from the actuated space (n − rank Φ*;
+        :func:`scenarios.feasibility.assess`)."""
         spec = ls.spec
         err = achieved - spec.a_ref
         residuals = {}
@@ -271,27 +305,18 @@ class NullSpaceController:
             e = err[row : row + m]
             residuals[label] = math.sqrt(float(e @ e))
             row += m
-        full = ls.rank == spec.dim
-        kappa = ls.cond_Lambda_inv if self.feasibility == "lambda" else ls.cond_J
-        feasible = bool(full and not kappa > self.cond_cutoff)
-        notes = []
-        if ls.rank == 0:
-            status = "degraded"
-            notes.append(
-                f"rank 0 of {spec.dim}: the level is uncontrollable under the support and the "
-                "higher levels (no torque is applied for it)"
-            )
-        elif not full:
-            status = "degraded"
-            notes.append(
-                f"rank {ls.rank} of {spec.dim}: least-squares acceleration in the reachable "
-                "directions only"
-            )
-        else:
-            status = "solved"
-        if full and kappa > self.cond_cutoff:
-            which = "Λ*⁻¹" if self.feasibility == "lambda" else "J*"
-            notes.append(f"κ({which}) = {kappa:.3g} exceeds the cutoff {self.cond_cutoff:g}")
+        lam = self.feasibility == "lambda"
+        verdict = assess(
+            rows=spec.dim,
+            rank=ls.rank,
+            available=available,
+            kappa=ls.cond_Lambda_inv if lam else ls.cond_J,
+            cutoff=self.cond_cutoff,
+            kappa_name="Λ*⁻¹" if lam else "J*",
+            supports_remove=removed,
+            above=above,
+            operational=spec.operational,
+        )
         return LevelReport(
             priority=spec.priority,
             tasks=spec.tasks,
@@ -300,13 +325,13 @@ class NullSpaceController:
             rank=ls.rank,
             cond_J=ls.cond_J,
             cond_Lambda_inv=ls.cond_Lambda_inv,
-            feasible=feasible,
+            feasible=verdict.feasible,
             active=spec.active,
-            status=status,
-            iterations=0,
-            solve_time=0.0,
+            status=verdict.status,
+            solver="closed_form",
             residuals=residuals,
             singular_values=ls.Lambda.eigenvalues.copy(),
             rank_threshold=ls.Lambda.threshold,
-            note="; ".join(notes),
+            available=available,
+            note=verdict.note,
         )

@@ -5,7 +5,6 @@ Jinja2 template ``compare/templates/report.html.j2``) and a Markdown summary, wr
 from __future__ import annotations
 
 import base64
-import io
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,39 +15,13 @@ from scenarios.errors import RenderingUnavailable
 
 from . import plots
 from .harness import Run
+from .keyframes import keyframes
 from .metrics import LIMIT_TOLERANCE, TASK_UNITS, pair_verdict
+from .timeline import events
 
 
 def _b64(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode()
-
-
-def keyframes(runs: list[Run], *, width: int = 400, height: int = 300) -> dict[str, list[bytes]]:
-    """Start, middle and end renders of each driver's run (headless MuJoCo)."""
-    from PIL import Image
-
-    from .render import FrameRenderer
-
-    if not runs or not runs[0].qpos:
-        return {}
-    scenario = runs[0].scenario
-    sim = scenario.make_simulator(runs[0].robot)
-    renderer = FrameRenderer(sim.model, width=width, height=height)
-    out: dict[str, list[bytes]] = {}
-    try:
-        for run in runs:
-            if not run.steps:
-                continue
-            frames = []
-            for k in sorted({0, run.steps // 2, run.steps - 1}):
-                image = renderer.render(run.qpos[k], mocap_pos=list(run.mocap[k]))
-                buf = io.BytesIO()
-                Image.fromarray(image).save(buf, format="PNG")
-                frames.append(buf.getvalue())
-            out[run.driver] = frames
-    finally:
-        renderer.close()
-    return out
 
 
 def _verdict_rows(summary: dict) -> list[list[str]]:
@@ -119,6 +92,48 @@ def _controller_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
+SOLVER_HEADER = [
+    "controller",
+    "QP solver",
+    "how the hierarchy is solved",
+    "solver settings",
+    "settings",
+]
+SOLVER_NOTE = (
+    "The backend and settings each controller ran with (summary.json: solver, method, "
+    "solver_settings, settings); settings lists the hierarchy and the options that differ "
+    "from the controller's defaults."
+)
+
+
+def _setting(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _settings_cell(values: dict) -> str:
+    return ", ".join(f"{k}={_setting(v)}" for k, v in values.items())
+
+
+def _solver_rows(runs: list[Run]) -> list[list[str]]:
+    """One row per controller: its QP solver, method and settings (:class:`ControllerSetup`)."""
+    rows = []
+    for name, track in runs[0].tracks.items():
+        setup = track.setup
+        if setup is None:
+            continue
+        shown = {k: v for k, v in setup.settings.items() if k == "hierarchy"} | setup.changed()
+        rows.append(
+            [
+                name,
+                setup.solver or "none (closed form)",
+                setup.method,
+                _settings_cell(setup.solver_settings) or "none",
+                _settings_cell(shown) or "defaults",
+            ]
+        )
+    return rows
+
+
 def _claim_rows(summary: dict) -> list[list[str]]:
     rows = []
     for c in summary.get("claims", ()):
@@ -173,6 +188,19 @@ def _md_blocked(summary: dict) -> list[str]:
     if not rows:
         return []
     return ["## Blocked levels", "", BLOCKED_NOTE, "", _md_table(BLOCKED_HEADER, rows), ""]
+
+
+def _md_levels(summary: dict) -> list[str]:
+    rows = _level_rows(summary)
+    if not rows:
+        return []
+    return ["## Levels", "", LEVELS_NOTE, "", _md_table(LEVELS_HEADER, rows), ""]
+
+
+def _md_solvers(rows: list[list[str]]) -> list[str]:
+    if not rows:
+        return []
+    return ["### Solvers and settings", "", SOLVER_NOTE, "", _md_table(SOLVER_HEADER, rows), ""]
 
 
 def _claims_line(summary: dict) -> str:
@@ -257,21 +285,63 @@ def _environment() -> jinja2.Environment:
 
 
 KAPPA_CAPTION = (
-    "κ(J*) of each level's prioritized Jacobian (eq. 3.41), clipped at {kmax:g}. The cutoff "
-    "{cutoff:g} is the scenario's; the analytic controller applies it to κ(Λ*⁻¹) (eq. 3.42, "
-    "the thesis' choice) and hqp to κ(J*), so a level may be flagged (×) below the line; a "
-    "rank-deficient level (a whole-body posture below higher tasks, hqp's torque level) is "
-    "flagged too, whatever its κ. "
-    "Levels with rank 0 (every direction fixed by the levels above, such as hqp's Gauss-"
-    "energy regularization below a full posture) have no κ and are not plotted."
+    "κ(J*) of each level's prioritized Jacobian (eq. 3.41), rows scaled per unit block (a "
+    "task, or a pose's linear and angular rows: the thesis's κ for a level of one unit, "
+    "independent of the units otherwise), clipped at {kmax:g}. Both controllers apply the "
+    "scenario's cutoff {cutoff:g} to κ(Λ*⁻¹) (eq. 3.42, the thesis's choice) of a level with "
+    "every row, so a level may be flagged (×) below the line; a level that lost a direction "
+    "it should have (a singular Jacobian, a conflict with the supports or the levels above) "
+    "is flagged whatever its κ, and one rank deficient by construction (a whole-body posture "
+    "below the supports and higher levels) is not. Levels with rank 0 and hqp's "
+    "regularization levels (not tasks) have no κ and are not plotted."
 )
+LEVELS_NOTE = (
+    "Per controller and level, over the steps of its run: how many steps ended in each "
+    "status (solved; rank_deficient: fewer directions than rows by construction; infeasible: "
+    "a lost direction or κ(Λ*⁻¹) beyond the cutoff; blocked / relaxed by inequalities; "
+    "failed), the steps flagged infeasible, the largest κ(Λ*⁻¹) and what solved the level."
+)
+LEVELS_HEADER = [
+    "controller",
+    "level",
+    "steps by status",
+    "steps infeasible",
+    "max κ(Λ*⁻¹)",
+    "solved by",
+]
+
+
+def _level_rows(summary: dict) -> list[list[str]]:
+    """One row per (controller, level): its statuses, flags, κ and solvers over the run."""
+    rows = []
+    for name, c in summary["controllers"].items():
+        for priority, entry in c.get("levels", {}).items():
+            kind = " (regularization)" if entry["regularization"] else ""
+            rows.append(
+                [
+                    name,
+                    f"{priority} ({', '.join(entry['tasks'])}){kind}",
+                    ", ".join(f"{s} ×{n}" for s, n in entry["status"].items()),
+                    f"{entry['infeasible_steps']} of {entry['steps']}",
+                    _fmt(entry["max_cond_Lambda_inv"]),
+                    ", ".join(f"{s} ×{n}" for s, n in entry["solvers"].items()),
+                ]
+            )
+    return rows
 
 
 def _notes(summary: dict, runs: list[Run]) -> list[str]:
     scenario = runs[0].scenario
     c = next(iter(summary["controllers"].values()))
     units = ", ".join(f"{k} {v}" for k, v in TASK_UNITS.items())
+    marks = events(runs)
+    shown = (
+        ["Events marked on the time plots: " + "; ".join(e.describe() for e in marks) + "."]
+        if marks
+        else []
+    )
     return [
+        *shown,
         f"Task errors in the task's unit ({units}); a pose's position part counts in m, its "
         "orientation part in rad.",
         f"Friction and torsion usage over loaded steps only: a contact is loaded when its "
@@ -347,6 +417,11 @@ def top_tables(summary: dict) -> list[dict]:
                 "rows": blocked,
             }
         )
+    levels = _level_rows(summary)
+    if levels:
+        tables.append(
+            {"title": "Levels", "note": LEVELS_NOTE, "header": LEVELS_HEADER, "rows": levels}
+        )
     return tables
 
 
@@ -366,6 +441,7 @@ def write_report(
     controller_rows = _controller_rows(summary)
     notes = _notes(summary, runs)
     claim_rows = _claim_rows(summary)
+    solver_rows = _solver_rows(runs)
     title = f"{scenario.name} — {summary['robot']}, {summary['mode']} mode"
     md = [
         f"# {title}",
@@ -381,6 +457,7 @@ def write_report(
         _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
         "",
         *_md_blocked(summary),
+        *_md_levels(summary),
         "## Verdict",
         "",
         _md_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "(one controller only)",
@@ -389,6 +466,7 @@ def write_report(
         "",
         _md_table(CONTROLLER_HEADER, controller_rows),
         "",
+        *_md_solvers(solver_rows),
         *[f"{n}" for n in notes],
         "",
         "Full report: report.html",
@@ -396,10 +474,10 @@ def write_report(
     md_path = out / "summary.md"
     md_path.write_text("\n".join(md) + "\n")
 
-    frames, keyframe_note = {}, ""
+    frames, marked, keyframe_note = {}, [], ""
     if render:
         try:
-            frames = keyframes(runs)
+            frames, marked = keyframes(runs)
         except RenderingUnavailable as err:
             keyframe_note = f"Keyframes not rendered: {err}"
             print(f"crosswbc: warning: {keyframe_note}", file=sys.stderr)
@@ -415,9 +493,13 @@ def write_report(
             verdict_rows=verdict_rows,
             controller_header=CONTROLLER_HEADER,
             controller_rows=controller_rows,
+            solver_note=SOLVER_NOTE,
+            solver_header=SOLVER_HEADER,
+            solver_rows=solver_rows,
             notes=notes,
             keyframes=[(d, [_b64(img) for img in images]) for d, images in frames.items()],
             keyframe_note=keyframe_note,
+            targets=[(t.task, t.kind, t.color) for t in marked] if frames else [],
             figures=_figures(runs, summary),
             footer="Runs: "
             + "; ".join(

@@ -54,9 +54,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.logs import get_logger
+
 from .hierarchy import Reduced, reduce_above, reduce_without
 from .inequalities import Inequalities
 from .layout import Step
+
+_LOG = get_logger("hqp")
 
 
 @dataclass
@@ -188,6 +192,7 @@ def relax_blocked(
         return found, strict, None
     robust = solve(red_relaxed)
     if not robust.ok:
+        _LOG.debug("level %d blocked, its relaxed hierarchy not solved: kept strict", k)
         return found, strict, None
     robust = finish(robust, red_relaxed)
     found.relaxed, found.strict_x = {k: width}, x_strict

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "Command": "command",
     "LevelReport": "command",
+    "LevelStatus": "command",
     "Contact": "contacts",
     "PointContact": "contacts",
     "SurfaceContact": "contacts",
@@ -28,9 +29,10 @@ _EXPORTS = {
     "Target": "goals",
     "Waypoints": "goals",
     "Kinematics": "kinematics",
+    "Foot": "feet",
+    "Sole": "feet",
     "Gains": "policies",
     "Robot": "robot",
-    "Sole": "robot",
     "available_robots": "robot",
     "load_robot": "robot",
     "Scenario": "scenario",
@@ -58,6 +60,7 @@ _EXPORTS = {
     "Task": "tasks",
     "TaskTerm": "tasks",
     "balance_tasks": "tasks",
+    "write_scenario": "toml_writer",
 }
 
 __all__ = [
@@ -70,6 +73,7 @@ __all__ = [
     "ControllerError",
     "CrossWBCError",
     "EffortTask",
+    "Foot",
     "FrameTask",
     "Gains",
     "GazeTask",
@@ -77,6 +81,7 @@ __all__ = [
     "JointLimitsTask",
     "Kinematics",
     "LevelReport",
+    "LevelStatus",
     "ObstacleTask",
     "OrientationTask",
     "PointContact",
@@ -106,6 +111,7 @@ __all__ = [
     "load_robot",
     "load_scenario",
     "parse_scenario",
+    "write_scenario",
 ]
 
 
@@ -123,17 +129,19 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # the names as static analysis sees them
-    from .command import Command, LevelReport
+    from .command import Command, LevelReport, LevelStatus
     from .contacts import Contact, PointContact, SurfaceContact
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
+    from .feet import Foot, Sole
     from .goals import Bound, Sine, Target, Waypoints
     from .kinematics import Kinematics
     from .policies import Gains
-    from .robot import Robot, Sole, available_robots, load_robot
+    from .robot import Robot, available_robots, load_robot
     from .scenario import Scenario, library_names, load_scenario, parse_scenario
     from .sim import Simulator
     from .stack import Stack, State
     from .tasks import (
+        AngularMomentumTask,
         ComTask,
         ConstraintSpec,
         EffortTask,
@@ -142,10 +150,14 @@ if TYPE_CHECKING:  # the names as static analysis sees them
         JointLimitsTask,
         ObstacleTask,
         OrientationTask,
+        PoseSwitch,
         PoseTask,
         PositionTask,
         PostureTask,
         Sphere,
+        SwitchingPostureTask,
         Task,
         TaskTerm,
+        balance_tasks,
     )
+    from .toml_writer import write_scenario

@@ -21,10 +21,11 @@ from analytic import (
     free_floating_inverse,
     prioritized_torques,
 )
+from scenarios.command import LevelStatus
 from scenarios.criteria import EffortCriterion
 from scenarios.errors import CrossWBCError, InvalidInput
 
-from .helpers import random_state, robot_named
+from .helpers import random_state, robot_named, roundoff
 
 ROBOTS = ("g1", "talos")
 SUPPORTS = ("double", "single", "free")
@@ -78,6 +79,16 @@ def _mx(x) -> float:
     return float(np.abs(x).max()) if np.size(x) else 0.0
 
 
+def _support_residual_bound(kin, Js, qdd, drift) -> float:
+    """Js q̈ + J̇s v = 0 holds to the rounding of the support projection, whose inverse is
+    Λs = (Js A⁻¹ Jsᵀ)⁻¹: κ(Λs⁻¹)·ε relative to the size of the terms, ‖Js‖‖q̈‖ + ‖J̇s v‖."""
+    if not Js.shape[0]:
+        return 0.0
+    kappa = np.linalg.cond(Js @ np.linalg.solve(kin.M, Js.T))
+    size = np.linalg.norm(Js, 2) * np.linalg.norm(qdd) + np.linalg.norm(drift)
+    return roundoff(kappa, n=Js.shape[0]) * size
+
+
 def _states(robot, seed):
     rng = np.random.default_rng(seed)
     return [random_state(robot, rng) for _ in range(N_STATES)]
@@ -111,7 +122,7 @@ def test_constrained_dynamics_linearity_and_kkt(robot, support):
             else np.zeros(0)
         )
         scale = 1.0 + np.abs(kin.h).max() + np.abs(cmd.tau).max()
-        assert _mx(Js @ cmd.qdd + drift) < 1e-9 * (1 + _mx(drift))
+        assert _mx(Js @ cmd.qdd + drift) <= _support_residual_bound(kin, Js, cmd.qdd, drift)
         f = (
             np.concatenate(
                 [
@@ -168,7 +179,7 @@ def test_point_contacts_pad_torque(robot):
     kin = ctrl.kin
     Js = np.vstack([c.jacobian(kin) for c in stack.contacts])
     drift = np.concatenate([c.drift(kin) for c in stack.contacts])
-    assert _mx(Js @ cmd.qdd + drift) < 1e-9 * (1 + _mx(drift))
+    assert _mx(Js @ cmd.qdd + drift) <= _support_residual_bound(kin, Js, cmd.qdd, drift)
 
 
 @pytest.mark.parametrize("support", ("double", "single"))
@@ -262,14 +273,14 @@ def test_conflicting_lower_tasks_least_squares(robot, support):
             assert np.abs(a - b).max() < 1e-9 * (1 + np.abs(a).max()), name
         assert np.abs(cmd.tau).max() < 1e5
         lv_dup, lv_part = cmd.level("com_dup"), cmd.level("com_all")
-        assert lv_dup.rank == 0 and not lv_dup.feasible and lv_dup.status == "degraded"
+        assert lv_dup.rank == 0 and not lv_dup.feasible and lv_dup.status == LevelStatus.INFEASIBLE
         com_level = cmd.level("com")
         # Fully determined: the duplicate gets what the higher level produced.
         assert abs(lv_dup.achieved[0] - com_level.achieved[0]) < 1e-8 * (
             1 + abs(com_level.achieved[0])
         )
         if support != "free":
-            assert lv_part.rank == 1 and lv_part.status == "degraded"
+            assert lv_part.rank == 1 and lv_part.status == LevelStatus.INFEASIBLE
             assert abs(lv_part.achieved[2] - lv_part.a_ref[2]) < 1e-8 * (1 + abs(lv_part.a_ref[2]))
         # Least squares over the torques that keep the higher levels' accelerations.
         ctrl.compute(state, stack)
@@ -334,7 +345,10 @@ def test_free_flight_com_uncontrollable(robot):
         kin = ctrl.kin
         lvl = cmd.level("com")
         assert (
-            lvl.rank == 0 and not lvl.feasible and lvl.status == "degraded" and "rank 0" in lvl.note
+            lvl.rank == 0
+            and not lvl.feasible
+            and lvl.status == LevelStatus.INFEASIBLE
+            and "rank 0" in lvl.note
         )
         assert np.abs(lvl.achieved - g).max() < 1e-9
         for _ in range(3):
@@ -445,5 +459,9 @@ def test_matches_lexicographic_gauss_then_min_torque(robot, support):
         tau_ref = _lexicographic_gauss(sup, levels, ctrl.kin.M)
         scale = 1 + np.abs(tau_ref).max()
         assert np.abs(cmd.tau - tau_ref).max() < 1e-9 * scale  # measured ≤ 6e-12
+        # q̈ = B τ + q̈_passive for both: they differ by B Δτ, plus the products' rounding.
         qdd_ref = sup.qdd(tau_ref)
-        assert np.abs(cmd.qdd - qdd_ref).max() < 1e-9 * (1 + np.abs(qdd_ref).max())
+        B = np.abs(sup.B)
+        terms = B @ np.abs(tau_ref) + np.abs(sup.qdd_passive)
+        bound = B @ np.abs(cmd.tau - tau_ref) + roundoff(n=robot.n) * terms
+        assert np.all(np.abs(cmd.qdd - qdd_ref) <= bound)
