@@ -45,7 +45,14 @@ INFEASIBLE = "infeasible"  # a hard row is violated beyond the feasibility toler
 # Optimal only if rows a hair from their bound (within weak_tol) count as active: their
 # multipliers pin the levels below, which another solver may read very differently.
 DEGENERATE = "degenerate"
-REASONS = (NOT_STATIONARY, INFEASIBLE, DEGENERATE)
+# Not certified, and the test could not be sharper: its rounding (huge multipliers on nearly
+# opposite rows, or their rows' κ) exceeds AGREEMENT of the level's gradient, so it cannot
+# tell the optimum from a point off it.
+ILL_CONDITIONED = "ill-conditioned"
+REASONS = (NOT_STATIONARY, INFEASIBLE, DEGENERATE, ILL_CONDITIONED)
+# Relative agreement two exact solvers must reach (issues 23 and 29): no KKT tolerance is
+# looser than this fraction of the level's gradient.
+AGREEMENT = 1e-6
 # Certified, but the optimum is ill-determined: the levels below may read it differently in
 # another solver's rounding (LevelCertificate.warning, with certify(..., conditioning=True)).
 NEAR_RANK_CHANGE = "near a rank change"  # a singular value of the level on its active face
@@ -161,7 +168,11 @@ def certify(
     The residual of a level is held to ``10·n·ε`` times the size of what it cancels: the
     terms of ``N_kᵀ g_k`` and ``N_kᵀ A λ`` (rounding in the products) and the gradient's own
     rounding, ``‖R_k‖ (‖R_k‖‖δ‖ + ‖t_k‖)``, times the conditioning ``κ`` of the rows that
-    carry the multipliers when that is what decides (the point was solved on them).
+    carry the multipliers when that is what decides (the point was solved on them). The
+    tolerance never exceeds :data:`AGREEMENT` times the level's gradient scale,
+    ``‖N_kᵀ g_k‖ + ‖R_k‖(‖R_k‖‖δ‖ + ‖t_k‖)``: a level that fails only by that cap is
+    :data:`ILL_CONDITIONED` — multipliers of 10¹³ on nearly opposite rows of a wrench cone
+    cancel any residual within their own rounding, so such a point proves nothing.
     """
     ineq, soft = red.ineq, red.bounds
     count = len(red.ranks) if levels is None else levels
@@ -186,7 +197,7 @@ def certify(
     )
     out = Certificate(violation=float(viol), feasibility_tol=feasibility_tol)
     for i, k in enumerate(found):
-        reason = ("", DEGENERATE, NOT_STATIONARY)[status[i]]
+        reason = ("", DEGENERATE, NOT_STATIONARY, ILL_CONDITIONED)[status[i]]
         level = LevelCertificate(int(k), float(residual[i]), float(tol[i]), reason)
         R = red.level_rows(int(k))
         if conditioning and level.ok and R.shape[0]:
@@ -287,13 +298,15 @@ def _certify(
     for j in range(L):
         lvl_thr[j] = thresholds[found[j]]
         lvl_rank[j] = ranks[found[j]]
-    residual, tol = _kkt(Q, cols, strict, start, grads, fixed, g_err, rows_t, lvl_thr, lvl_rank)
+    residual, tol, ill = _kkt(
+        Q, cols, strict, start, grads, fixed, g_err, rows_t, lvl_thr, lvl_rank
+    )
     status = np.zeros(L, dtype=np.int64)
     QA = Q.T @ cols
     for j in range(L):
         if residual[j] <= tol[j]:
             continue
-        status[j] = 2
+        status[j] = 3 if ill[j] else 2
         # Degenerate: it holds with the rows a hair from their bound as well.
         m = 0
         weak = False
@@ -374,7 +387,8 @@ def _complete_q(M):
 def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
     """The residual ``min_{λ ≥ 0} ‖N_kᵀ(g_k + A_k λ)‖`` of each level (``N_k`` the columns of
     ``Q`` from ``fixed[k]`` on, ``A_k`` the strict columns binding it) and its tolerance
-    (see :func:`certify`). Where it fails, the residual is taken again without its part
+    (see :func:`certify`), and whether it fails with multipliers' rows conditioned beyond
+    what the test can certify (``ill``). Where it fails, the residual is taken again without its part
     along the directions of the active face (the null space of the rows that carry a
     multiplier) where the level's own rows (``rows_t``' columns from ``fixed[k]``, its
     ``ranks[k]``) are at or below its rank threshold: the solvers leave those directions
@@ -383,6 +397,7 @@ def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
     QA = Q.T @ A
     residual = np.zeros(L)
     tol = np.zeros(L)
+    ill = np.zeros(L, dtype=np.bool_)
     for i in range(L):
         f = fixed[i]
         gn = np.ascontiguousarray((Q.T @ grads[i])[f:])
@@ -406,7 +421,9 @@ def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
             if lam[j] > 0.0:
                 cancel += lam[j] * np.sqrt(np.sum(An[:, j] ** 2))
                 k += 1
-        t = 10.0 * dim * _EPS * (np.sqrt(np.sum(gn**2)) + cancel + g_err[i])
+        unit = 10.0 * dim * _EPS
+        gnorm = np.sqrt(np.sum(gn**2))
+        t = unit * (gnorm + cancel + g_err[i])
         if res > t and k:  # the multipliers' rows decide: their conditioning scales it
             used = np.empty((dim, k))
             c = 0
@@ -415,14 +432,19 @@ def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
                     used[:, c] = An[:, j]
                     c += 1
             S = np.linalg.svd(used)[1]
-            t *= S[0] / S[-1] if S[-1] > 0.0 else 1.0 / _EPS
+            kappa = S[0] / S[-1] if S[-1] > 0.0 else 1.0 / _EPS
+            t *= kappa
+        cap = AGREEMENT * (gnorm + g_err[i])
+        capped = t > cap
+        t = min(t, cap)
         if res > t and ranks[i] > 0 and thresholds[i] > 0.0:
             N = np.ascontiguousarray(Q[:, f:])
             R_t = np.ascontiguousarray(rows_t[:, f : f + ranks[i]])
             res = _visible(gn, An, lam, N, R_t, thresholds[i])
         residual[i] = res
         tol[i] = t
-    return residual, tol
+        ill[i] = res > t and capped
+    return residual, tol, ill
 
 
 @njit(cache=True, error_model="numpy")
