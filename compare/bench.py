@@ -35,8 +35,9 @@ from scenarios.scenario import cached_robot, load_scenario
 from .peers.stacks import SUPPORTS, standard_stack
 
 SCALING = ("analytic", "hqp/hidaqp", "floor")  # controllers of the scaling tables
-TABLES = ("main", "levels", "robots", "support", "binding")
-SECTIONS = ("standard", "levels", "robots", "support", "binding")
+TABLES = ("main", "levels", "robots", "support", "binding", "backends")
+SECTIONS = ("standard", "levels", "robots", "support", "binding", "backends")
+DEFAULT_SECTIONS = SECTIONS[:-1]  # the backends table (every QP backend) is asked for by name
 # The binding table: a motion the soles' CoP limits cut short, replayed in lockstep.
 BINDING_SCENARIO = "cop_limited_cog"
 BINDING_CONTROLLERS = ("hqp", "hqp:strict", "analytic")
@@ -76,6 +77,9 @@ class Row:
     hierarchy: str = "-"
     families: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
+    # The backends table (compare.backend_bench): τ against the default backend's, relative.
+    tau_rel_max: float = float("nan")
+    tau_steps_over: int = 0
 
 
 def _missing(families: set[str]) -> list[str]:
@@ -236,7 +240,7 @@ def measure(
         solver = solver or ("eiquadprog" if controller == "placo" else "-")
         key = (robot.name, stack_name, support, levels, controller, solver)
         rows.append(
-            _row(
+            timing_row(
                 key,
                 us,
                 families,
@@ -249,7 +253,9 @@ def measure(
     return rows
 
 
-def _row(key: tuple, us: np.ndarray, families: set[str], *, solves: bool = True, **fields) -> Row:
+def timing_row(
+    key: tuple, us: np.ndarray, families: set[str], *, solves: bool = True, **fields
+) -> Row:
     """The :class:`Row` of per-step times ``us`` (µs): ``key`` = (robot, stack, support,
     levels, controller, solver); the families it enforces and those it leaves out
     (none for a row that solves nothing: ``solves=False``); ``fields``: the other
@@ -296,7 +302,7 @@ def measure_binding(
             hierarchy = variant or sc.hierarchy
         solver = "hidaqp" if base == "hqp" else "-"
         key = (run.robot.name, sc.name, "double", len(stack.levels), name, solver)
-        rows.append(_row(key, us, families, table="binding", hierarchy=hierarchy))
+        rows.append(timing_row(key, us, families, table="binding", hierarchy=hierarchy))
     rows.append(_yardstick_row(run, stick, warmup))
     levels = run.tracks[names[0]].levels[warmup:]
     qp = sum(any(lv.priority and lv.solver != "closed_form" for lv in step) for step in levels)
@@ -315,7 +321,7 @@ def _yardstick_row(run, stick, warmup: int) -> Row:
     us = np.asarray(run.yardstick[warmup:]) * 1e6
     hierarchy, families = families_of(stick.controller, stick.stack)
     key = (run.robot.name, "standard", "double", len(stick.stack.levels), "placo", "eiquadprog")
-    return _row(key, us, families, table="binding", hierarchy=hierarchy)
+    return timing_row(key, us, families, table="binding", hierarchy=hierarchy)
 
 
 def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
@@ -356,7 +362,7 @@ def run_benchmark(
     robot: str = "g1",
     stack: str = "standard",
     steps: int = 300,
-    sections: Sequence[str] = SECTIONS,
+    sections: Sequence[str] = DEFAULT_SECTIONS,
     echo: Callable[[str], None] = print,
 ) -> list[Row]:
     """All benchmark tables; prints each as it is measured."""
@@ -413,6 +419,15 @@ def run_benchmark(
             rows += table
         else:
             echo(f"binding: skipped — {BINDING_SCENARIO} is a G1 scenario")
+    if "backends" in sections:
+        from .backend_bench import BACKENDS_SCENARIO, format_backends, measure_backends
+
+        if robot == "g1":
+            table, note = measure_backends(push=30.0)
+            echo(format_backends(table, note))
+            rows += table
+        else:
+            echo(f"backends: skipped — {BACKENDS_SCENARIO} is a G1 scenario")
     return rows
 
 

@@ -175,8 +175,16 @@ def _cmd_list(args: argparse.Namespace) -> int:
             )
     try:
         from hqp import available_solvers
+        from hqp.solvers import loop_fit
 
-        print("solvers:     " + ", ".join(available_solvers()))
+        names = available_solvers()
+        print("solvers:     " + ", ".join(names))
+        fits: dict[str, list[str]] = {}
+        for name in names:
+            fits.setdefault(loop_fit(name), []).append(name)
+        for fit, members in fits.items():
+            print(f"  {fit}: {', '.join(members)}")
+        print("  (per-step cost where constraints bind: docs/equivalence.md)")
     except ImportError:
         print("solvers:     (hqp not installed)")
     return 0
@@ -461,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--sections",
         default="standard,levels,robots,support,binding",
-        help="comma-separated subset of standard, levels, robots, support, binding (default all)",
+        help="comma-separated subset of standard, levels, robots, support, binding, backends "
+        "(default all but backends: every QP backend on a pushed run, about a minute)",
     )
     p.add_argument("--json", default=None, help="write the rows to FILE.json")
     p.set_defaults(func=_cmd_bench)

@@ -434,16 +434,15 @@ def _kkt(Q, A, strict, start, grads, fixed, g_err, rows_t, thresholds, ranks):
             S = np.linalg.svd(used)[1]
             kappa = S[0] / S[-1] if S[-1] > 0.0 else 1.0 / _EPS
             t *= kappa
-        cap = AGREEMENT * (gnorm + g_err[i])
-        capped = t > cap
-        t = min(t, cap)
+        loose = t
+        t = min(t, AGREEMENT * (gnorm + g_err[i]))
         if res > t and ranks[i] > 0 and thresholds[i] > 0.0:
             N = np.ascontiguousarray(Q[:, f:])
             R_t = np.ascontiguousarray(rows_t[:, f : f + ranks[i]])
             res = _visible(gn, An, lam, N, R_t, thresholds[i])
         residual[i] = res
         tol[i] = t
-        ill[i] = res > t and capped
+        ill[i] = t < res <= loose
     return residual, tol, ill
 
 

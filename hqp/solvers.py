@@ -313,6 +313,31 @@ def _fill_registry() -> None:
 _fill_registry()
 
 
+# What a backend suits where constraints bind (measured per control step on a pushed run:
+# docs/equivalence.md, `crosswbc bench --sections backends`). Every backend gives the same
+# torques (its first binding level made exact, the levels below solved by the exact
+# active-set method); they differ in cost, mostly in the tail.
+_CONTROL_LOOP = "for a control loop"
+_HEAVY_TAIL = "for a control loop, with a heavier tail"
+_OFFLINE = "offline (first-order: slow to converge where constraints bind)"
+LOOP_FIT: dict[str, str] = {
+    "hidaqp": _CONTROL_LOOP,
+    "quadprog": _CONTROL_LOOP,
+    "daqp": _CONTROL_LOOP,
+    "piqp": _CONTROL_LOOP,
+    "proxqp": _HEAVY_TAIL,
+    "qpsolvers:proxqp": _HEAVY_TAIL,
+    "clarabel": _HEAVY_TAIL,
+    "osqp": _OFFLINE,
+}
+
+
+def loop_fit(name: str) -> str:
+    """Whether backend ``name`` suits a control loop where constraints bind
+    (:data:`LOOP_FIT`; ``"not measured"`` for the other qpsolvers backends)."""
+    return LOOP_FIT.get(name, "not measured")
+
+
 def available_solvers() -> tuple[str, ...]:
     """Names accepted by ``HQPController(solver=...)``: ``"hidaqp"`` (the whole hierarchy in
     one DAQP call, the default), ``"proxqp"`` (the cascade with direct ProxSuite) and each

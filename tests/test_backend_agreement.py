@@ -95,6 +95,41 @@ def _pushed() -> Case:
 
 
 @functools.cache
+def _pushed_late() -> Case:
+    """The library's ``push`` at 30 N, from its own start (1 s, after standing): the binding
+    states of its first 0.4 s, every third. Here the exact torque level sits at a vertex of
+    nearly opposite wrench-cone rows, where a KKT test's multipliers reach 10¹³ and their
+    rounding could certify a one-call point four times worse (issue 29 §2: up to 8 N·m)."""
+    sc = load_scenario("push")
+    push = dataclasses.replace(sc.pushes[0], force=(30.0, 0.0, 0.0))
+    sc = dataclasses.replace(sc, pushes=(push,))
+    robot = sc.load_robot()
+    sim = sc.make_simulator(robot)
+    state0 = sim.state
+
+    def stack():
+        st = sc.build_stack(robot)
+        kin = Kinematics(robot)
+        kin.update(state0.q, state0.v)
+        st.start(kin)
+        return st
+
+    ctrl = hqp.HQPController(robot, options=hqp.HQPOptions(dt=sc.dt, diagnostics=False))
+    driven, binding = stack(), []
+    end = push.start + 0.4
+    while sim.state.t < end:
+        state = sim.state
+        cmd = ctrl.compute(state, driven)
+        if state.t >= push.start and ctrl.last.path != "fast":
+            binding.append(state)
+        wrench = {
+            p.body: np.concatenate([p.force, np.zeros(3)]) for p in sc.pushes if p.active(state.t)
+        }
+        sim.step(cmd.tau, external=wrench)
+    return Case(robot, stack, binding[::3])
+
+
+@functools.cache
 def _cop_limited() -> Case:
     """G1 with its COG asked 4–8 cm ahead (the CoP rows block the balance level, which the
     robust hierarchy relaxes), a hand and a posture below, on moving states."""
@@ -147,6 +182,7 @@ def _talos_low_friction() -> Case:
 
 CASES = {
     "pushed_g1": _pushed,
+    "pushed_g1_late": _pushed_late,
     "cop_limited_g1": _cop_limited,
     "talos_low_friction": _talos_low_friction,
 }
@@ -278,3 +314,28 @@ def test_a_point_off_the_optimum_is_not_certified(g1):
     worse = delta + 1e-3 * R.T @ np.ones(R.shape[0])  # along the level's rows: off its optimum
     cert = certify(red, worse, feasibility_tol=np.inf)  # feasibility aside
     assert not cert.ok and cert.first_failure.reason == NOT_STATIONARY
+
+
+@pytest.mark.parametrize("case_name", list(CASES))
+def test_no_backend_is_lexicographically_better_than_the_default(case_name):
+    """The optimal value of each level is unique even where its point is not, so the default
+    and the exact cascade must reach the same level objectives (sums of squared task
+    residuals), level after level, to 1e-6 relative — a "weakly active rows" or "near a rank change" warning excuses nothing here;
+    only a level whose test fails (hidaqp then falls back, and says so) may differ, by the
+    levels below it."""
+    ref = _commands(case_name, REFERENCE)
+    got = _commands(case_name, "hidaqp")
+    for step, ((cmd, res), (cmd_ref, res_ref)) in enumerate(zip(got, ref, strict=True)):
+        for level, level_ref in zip(cmd.levels[1:], cmd_ref.levels[1:], strict=True):
+            mine = sum(r * r for r in level.residuals.values())  # the level's objective
+            exact = sum(r * r for r in level_ref.residuals.values())
+            if abs(mine - exact) <= 1e-6 * (1.0 + exact):
+                continue
+            failed = [c.first_failure for c in (res.certificate, res_ref.certificate) if c]
+            assert any(f is not None for f in failed), (
+                f"step {step}, level {level.priority} {level.tasks}: hidaqp {mine:.9g} "
+                f"against the exact cascade's {exact:.9g} "
+                f"({'better' if mine < exact else 'worse'}), and both certified: "
+                f"{res.certificate.describe()}; {res_ref.certificate.describe()}"
+            )
+            break  # the levels below a differing one may differ as well

@@ -23,6 +23,10 @@ def test_version_and_list(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "g1" in out and "reach_gaze" in out
+    # Which backends suit a control loop where constraints bind (issue 29 §2).
+    fits = dict(line.strip().split(": ", 1) for line in out.splitlines() if "control loop" in line)
+    loop = fits.get("for a control loop", "").split(", ")
+    assert "hidaqp" in loop and "quadprog" in loop and "osqp" not in loop
 
 
 def test_bad_input_exits_2_with_one_line(capsys):
