@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -339,3 +340,43 @@ def test_no_backend_is_lexicographically_better_than_the_default(case_name):
                 f"{res.certificate.describe()}; {res_ref.certificate.describe()}"
             )
             break  # the levels below a differing one may differ as well
+
+
+def test_huge_multipliers_certify_nothing():
+    """The reduced problem of the library push at 30 N, t = 1.162 s, where hidaqp's polished
+    point (reduced torque residual 98.6) was certified although the exact cascade's (10.8)
+    is better:
+    multipliers of 4e13 on nearly opposite wrench-cone rows had made the KKT tolerance 25.
+    The certificate now refuses it, naming why, and still certifies the exact point."""
+    from types import SimpleNamespace
+
+    from hqp.certificate import ILL_CONDITIONED, certify
+
+    data = np.load(Path(__file__).parent / "data" / "certificate_wrench_vertex.npz")
+    red = SimpleNamespace(  # the arrays of an hqp.hierarchy.Reduced that certify reads
+        ineq=SimpleNamespace(C=data["C"], lower=data["lower"], upper=data["upper"]),
+        bounds=SimpleNamespace(C=data["G"], lower=data["g_lower"], upper=data["g_upper"]),
+        **{k: data[k] for k in ("rows", "targets", "offsets", "ranks", "thresholds")},
+        bound_offsets=data["bound_offsets"],
+        bound_counts=data["bound_counts"],
+    )
+
+    def level(k):
+        start, rank = data["offsets"][k], data["ranks"][k]
+        return data["rows"][start : start + rank], data["targets"][start : start + rank]
+
+    def cost(delta, k):
+        R, t = level(k)
+        return float(np.linalg.norm(R @ delta - t))
+
+    red.level_rows = lambda k: level(k)[0]  # the hqp.hierarchy.Reduced accessor
+
+    one_call, exact = data["one_call"], data["cascade"]
+    last = len(data["ranks"]) - 1
+    for k in range(last):  # the same levels above ...
+        assert abs(cost(one_call, k) - cost(exact, k)) <= 1e-6 * (1.0 + cost(exact, k))
+    assert cost(one_call, last) > 2.0 * cost(exact, last)  # ... and a worse torque level
+    refused = certify(red, one_call, feasibility_tol=1e-9)
+    assert not refused.ok and refused.first_failure.reason == ILL_CONDITIONED
+    assert refused.first_failure.level == last
+    assert certify(red, exact, feasibility_tol=1e-9).ok
