@@ -27,6 +27,11 @@ import numpy as np
 from numba import njit
 
 _EPS = float(np.finfo(float).eps)
+# Relative agreement two exact solvers must reach (issues 23 and 29): no optimality test is
+# looser than this fraction of the gradient it balances. Multipliers of 10¹³ on nearly
+# opposite rows (a wrench cone's facets meeting) cancel any gradient within their own
+# rounding; a test that let that rounding decide would call any point there optimal.
+AGREEMENT = 1e-6
 
 
 @dataclass
@@ -201,9 +206,16 @@ def _lsi(
         # The minimizer on the working set: its multipliers decide.
         if count == 0:
             return 0, w, held[:0].copy(), side[:0].copy(), it
-        drop = _wrong_sign(P, r, C, held, side, count, w)
+        drop = _wrong_sign(P, r, C, held, side, count, w, 1.0)
         if drop >= 0 and _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
             drop = -1
+        elif drop < 0 and not _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
+            # No sign wrong beyond the rounding of working rows so ill-conditioned that it
+            # hides real ones (multipliers of 10¹⁰ on nearly dependent rows), and the KKT
+            # test with every active row fails: the most wrong sign leaves.
+            drop = _wrong_sign(P, r, C, held, side, count, w, 0.0)
+            if drop < 0:
+                return 1, w, held[:count].copy(), side[:count].copy(), it
         if drop < 0:
             if _violated(C, lower, upper, w, tol_lo, tol_up):  # a dependent row moved out
                 return 1, w, held[:count].copy(), side[:count].copy(), it
@@ -387,14 +399,15 @@ def _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
     cancel = 0.0
     for j in range(k):
         cancel += mu[j] * math.sqrt(np.sum(A[:, j] ** 2))
-    return residual <= 10.0 * n * _EPS * (_fro(g) + cancel + _gradient_error(P, r, w))
+    scale = _fro(g) + _gradient_error(P, r, w)
+    return residual <= min(10.0 * n * _EPS * (scale + cancel), AGREEMENT * scale)
 
 
 @njit(cache=True, error_model="numpy")
-def _wrong_sign(P, r, C, held, side, count, w):
+def _wrong_sign(P, r, C, held, side, count, w, rounding):
     """Position in the working set of the row whose multiplier has the most wrong sign
-    beyond rounding, or −1 when every sign is right: ``∇f + C_Wᵀ λ = 0`` with λ ≥ 0 at an
-    upper bound, ≤ 0 at a lower one (free for an equality row)."""
+    beyond ``rounding`` times its rounding, or −1 when every sign is right: ``∇f + C_Wᵀ λ =
+    0`` with λ ≥ 0 at an upper bound, ≤ 0 at a lower one (free for an equality row)."""
     g = P.T @ (P @ w - r)
     n = C.shape[1]
     WT = np.empty((n, count))
@@ -405,6 +418,7 @@ def _wrong_sign(P, r, C, held, side, count, w):
     # Rounding in λ: κ(C_W)·ε·‖λ‖ from the factorization, and the gradient's own through
     # 1/σ_min(C_W).
     tol = 10.0 * n * _EPS * (S[0] / S[-1] * np.max(np.abs(lam)) + _gradient_error(P, r, w) / S[-1])
+    tol *= rounding
     drop, worst = -1, 0.0
     for j in range(count):
         v = side[j] * lam[j]

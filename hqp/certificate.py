@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
-from .active_set import nnls
+from .active_set import AGREEMENT, nnls
 from .hierarchy import Reduced
 
 _EPS = float(np.finfo(float).eps)
@@ -50,9 +50,6 @@ DEGENERATE = "degenerate"
 # tell the optimum from a point off it.
 ILL_CONDITIONED = "ill-conditioned"
 REASONS = (NOT_STATIONARY, INFEASIBLE, DEGENERATE, ILL_CONDITIONED)
-# Relative agreement two exact solvers must reach (issues 23 and 29): no KKT tolerance is
-# looser than this fraction of the level's gradient.
-AGREEMENT = 1e-6
 # Certified, but the optimum is ill-determined: the levels below may read it differently in
 # another solver's rounding (LevelCertificate.warning, with certify(..., conditioning=True)).
 NEAR_RANK_CHANGE = "near a rank change"  # a singular value of the level on its active face

@@ -380,3 +380,24 @@ def test_huge_multipliers_certify_nothing():
     assert not refused.ok and refused.first_failure.reason == ILL_CONDITIONED
     assert refused.first_failure.level == last
     assert certify(red, exact, feasibility_tol=1e-9).ok
+
+
+def test_the_active_set_method_does_not_stop_on_an_ill_conditioned_vertex():
+    """The torque level of the library push at 30 N, t = 1.236 s, in the cascade's reduced
+    coordinates: the exact active-set method had stopped at a vertex of six working rows, two
+    of them nearly dependent (σ_min 1.6e-8), whose multipliers of 6e10 hid a wrong sign of
+    -2.8e3 in their rounding: residual 106.7, where a feasible point (hidaqp's, certified)
+    reaches 4.50. The KKT test on every active row now sends it on to the optimum."""
+    from hqp.active_set import solve_lsi
+
+    d = np.load(Path(__file__).parent / "data" / "lsi_wrench_vertex.npz")
+    P, r, C, lower, upper = d["P"], d["r"], d["C"], d["lower"], d["upper"]
+    better = d["feasible"]
+    y = C @ better
+    slack = 1e-9 * (1.0 + np.abs(np.nan_to_num(upper)))
+    assert np.all(~np.isfinite(upper) | (y <= upper + slack))
+    assert np.all(~np.isfinite(lower) | (y >= lower - slack))
+    res = solve_lsi(P, r, C, lower, upper, start=d["start"], scale=(d["scale_lo"], d["scale_up"]))
+    assert res.ok, res.status
+    reached, known = np.linalg.norm(P @ res.w - r), np.linalg.norm(P @ better - r)
+    assert reached <= known * (1.0 + 1e-6), (reached, known)
