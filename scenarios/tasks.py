@@ -164,6 +164,7 @@ class TaskTerm:
 
     @property
     def dim(self) -> int:
+        """Number of task rows."""
         return self.J.shape[0]
 
     @property
@@ -301,6 +302,7 @@ class Task:
 
     @property
     def dim(self) -> int:
+        """Number of task coordinates (rows of J)."""
         raise NotImplementedError
 
     @property
@@ -1030,6 +1032,7 @@ class PoseSwitch:
 
     @property
     def poses(self) -> tuple[str, str]:
+        """The two pose names, ``(above, below)``."""
         return self.above, self.below
 
     def choose(self, kin: Kinematics, current: str | None) -> str:
