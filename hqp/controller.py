@@ -45,6 +45,7 @@ from . import kernels
 from .cascade import Cascade, LevelResult
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
+from .families.support import warm_up as support_warm_up
 from .hidaqp import HierarchicalDaqp
 from .hierarchy import Reduced, closed_form, closed_violation, reduce
 from .inequalities import Inequalities
@@ -102,6 +103,12 @@ class HQPOptions:
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
+        support_limits: Rows keeping the horizontal COG acceleration inside what the stance
+            gives at nominal load (:mod:`hqp.families.support`: the ZMP and the capture point
+            inside the support polygon of the CoP-scaled soles, friction at ``μ g``), so that
+            a COG task asking for more is blocked instead of met by whirling the limbs or
+            bouncing the body. In stacks with a COG task on x or y; inactive wherever the
+            COG asks for what the support gives.
         obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
@@ -154,6 +161,7 @@ class HQPOptions:
     position_factor: float = 1.0
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
+    support_limits: bool = True
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
@@ -234,6 +242,7 @@ class HQPOptions:
             joint_position_limits=False,
             joint_velocity_limits=False,
             obstacles=False,
+            support_limits=False,
         )
 
 
@@ -402,7 +411,7 @@ class HQPController:
         key = (
             stack.contacts,
             tuple(
-                (p, tuple((t.name, t.dim, t.weight, t.bound) for t in tasks))
+                (p, tuple((t.name, t.kind, t.dim, t.weight, t.bound) for t in tasks))
                 for p, tasks in stack.levels
             ),
             tuple(id(ob) for ob in obstacles),
@@ -613,6 +622,7 @@ def _warm_up() -> None:
     """The compiled kernels, loaded once per process before the first control step."""
     kernels.warm_up()
     joint_bounds_warm_up()
+    support_warm_up()
 
 
 def _finite(*arrays: np.ndarray) -> bool:

@@ -48,6 +48,7 @@ from .families import (
     JointBounds,
     ObstacleDistances,
     StepData,
+    SupportLimits,
     TorqueLimits,
     YawMoment,
 )
@@ -168,7 +169,7 @@ class StepLayout:
         self.scale = float(robot.mass)
         self.blocks = self._blocks(contacts)
         self.nx = self.nv + sum(b.size for b in self.blocks)
-        self.families = self._families(obstacles)
+        self.families = self._families(obstacles, levels)
         self._family_rows = []
         row = 0
         self.groups: dict[str, slice] = {}
@@ -233,7 +234,7 @@ class StepLayout:
             start += size
         return blocks
 
-    def _families(self, obstacles) -> list[Family]:
+    def _families(self, obstacles, levels) -> list[Family]:
         o = self.options
         soles = [
             (i, b)
@@ -261,6 +262,8 @@ class StepLayout:
             out.append(JointBounds(self.robot, o))
         if o.obstacles and obstacles:
             out.append(ObstacleDistances(obstacles, o, self.nv))
+        if o.support_limits and self.blocks and SupportLimits.applies(levels):
+            out.append(SupportLimits(self.blocks, o, self.nv))
         return [f for f in out if f.rows]
 
     def _shapes(self, levels) -> list[LevelShape]:

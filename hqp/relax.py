@@ -28,8 +28,9 @@ from .solvers import Backend
 
 # Kept hardest first: an actuator cannot exceed its limit, a sole that leaves its wrench cone
 # slips or tips, an obstacle distance is a safety margin, and the joint bounds at the
-# acceleration level are conservative (viability with a chosen deceleration).
-ORDER = ("torque", "contact", "obstacle", "joint")
+# acceleration level are conservative (viability with a chosen deceleration), as are the
+# support's rows (the contacts at nominal load, without angular momentum: hqp.families.support).
+ORDER = ("torque", "contact", "obstacle", "joint", "support")
 _EPS = 1e-8  # weight of ‖w‖² (makes the QP strictly convex; tiny against unit slacks)
 
 

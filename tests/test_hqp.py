@@ -261,7 +261,15 @@ def test_low_friction_forces_stay_in_the_cone_and_higher_levels_degrade(contact_
     assert np.all(np.abs(cmd.tau) <= g1.effort_limit + 1e-6)
     com = cmd.level("com")
     assert com.residuals["com"] > 1e-3  # degraded, not solved exactly...
-    assert com.residuals["com"] < np.linalg.norm(com.a_ref)  # ...but better than nothing
+    strict = hqp.HQPController(
+        g1, options=hqp.HQPOptions(contact_model=contact_model, hierarchy="strict")
+    ).compute(standing(g1), stack)
+    best = strict.level("com").residuals["com"]
+    assert best < np.linalg.norm(com.a_ref)  # ...the strict optimum better than nothing,
+    # the robust one within its tolerance of it (hqp.robust): the friction the floor gives at
+    # nominal load (hqp.families.support) is far smaller than 30 % of what the COG misses.
+    relaxation = hqp.HQPOptions().robust_relaxation
+    assert com.residuals["com"] <= (1.0 + relaxation) * best * (1.0 + 1e-6)
     assert any("friction" in a for a in cmd.active)
 
 

@@ -5,6 +5,7 @@ from .cop import CentreOfPressure
 from .friction import FrictionPyramid
 from .joints import JointBounds, joint_acceleration_bounds
 from .obstacles import ObstacleDistances
+from .support import SupportLimits
 from .torque import TorqueLimits
 from .yaw import YawMoment
 
@@ -16,6 +17,7 @@ __all__ = [
     "JointBounds",
     "ObstacleDistances",
     "StepData",
+    "SupportLimits",
     "TorqueLimits",
     "YawMoment",
     "joint_acceleration_bounds",
