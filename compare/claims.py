@@ -22,6 +22,7 @@ from scenarios.kinematics import Kinematics
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack
 
+from .centroidal import angular_momentum
 from .harness import Run
 from .metrics import contact_series, pair_verdict
 
@@ -288,6 +289,12 @@ def _cop(claim: spec.CopUsage, ev: Evidence) -> Measurement:
         ]
     ).reshape(len(ev.steps), len(soles))
     return _extreme(ev, values, [c.frame for c in soles], "loaded step")
+
+
+@measures(spec.AngularMomentum)
+def _angular_momentum(claim: spec.AngularMomentum, ev: Evidence) -> Measurement:
+    L = angular_momentum(ev.run)[ev.steps][:, ["xyz".index(a) for a in claim.axes]]
+    return _extreme(ev, np.linalg.norm(L, axis=1)[:, None], [claim.subject], "step")
 
 
 def _joint_columns(robot, joints: Sequence[str] | None) -> tuple[np.ndarray, list[str]]:

@@ -117,6 +117,9 @@ class Run:
     # The yardstick's step time (s) timed with each control step (compare.yardstick), when
     # the run was asked to time it; like ``solve_time``, one entry per step.
     yardstick: list[float] = field(default_factory=list)
+    # The centroidal angular momentum at each step's state (kg·m²/s, world axes, about the
+    # centre of mass: Kinematics.centroidal), whichever controller drove.
+    angular_momentum: list[np.ndarray] = field(default_factory=list)
 
     @property
     def steps(self) -> int:
@@ -310,6 +313,7 @@ def simulate(
                 gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
                 run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
             run.qdd_measured.append(measured.copy())
+            run.angular_momentum.append(kin.centroidal()[2][3:].copy())
             for term in terms:
                 run.a_ref.setdefault(term.name, []).append(term.a_ref)
                 run.task_error.setdefault(term.name, []).append(term.error)

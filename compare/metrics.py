@@ -17,6 +17,7 @@ from scenarios.contacts import (
     torsion_usage,
 )
 
+from .centroidal import momentum_summary, support_summary
 from .controllers import base_name
 from .harness import ControllerTrack, Run
 
@@ -296,6 +297,8 @@ def controller_summary(run: Run, controller: str) -> dict:
             "max": float(max(0.0, over_v.max())) if over_v.size else 0.0,
         },
         "blocked_levels": blocked_levels(track),
+        "angular_momentum": momentum_summary(run),
+        "support_usage": support_summary(run, controller),
         "solve_time_us": {
             "median": float(np.median(times)) if times.size else None,
             "p90": float(np.percentile(times, 90)) if times.size else None,

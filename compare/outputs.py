@@ -158,7 +158,8 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
     - the run itself: ``D__t``, ``D__q``, ``D__v``, ``D__qdd_measured`` (MuJoCo),
       ``D__wrench_mujoco__F``, ``D__a_ref__K``, ``D__task_error__K``; what ``D`` commanded
       and applied in its own run: ``D__tau``, ``D__qdd``, ``D__wrench__F``, ``D__active``,
-      ``D__blocked``, ``D__solve_time``; ``D__yardstick`` when the run timed it;
+      ``D__blocked``, ``D__solve_time``; ``D__angular_momentum``; ``D__yardstick`` when the
+      run timed it;
     - the other controllers ``C`` evaluated on ``D``'s states without acting:
       ``D__shadow__C__tau`` (and ``__qdd``, ``__wrench__F``, ``__active``, ``__blocked``,
       ``__solve_time``);
@@ -184,6 +185,7 @@ def dump_arrays(runs: list[Run], controllers: list[str]) -> dict[str, np.ndarray
             out[f"{d}__a_ref__{name}"] = _steps(values, steps)
         for name, values in run.task_error.items():
             out[f"{d}__task_error__{name}"] = _steps(values, steps)
+        out[f"{d}__angular_momentum"] = _steps(run.angular_momentum, steps)
         if run.yardstick:
             out[f"{d}__yardstick"] = np.asarray(run.yardstick, float)
         for name in controllers:

@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .centroidal import UNIT as MOMENTUM_UNIT
+from .centroidal import angular_momentum, support_series
 from .harness import Run
 from .metrics import TASK_UNITS, PairVerdict, contact_series
 
@@ -356,4 +358,41 @@ def solve_times(runs: list[Run]) -> bytes:
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=7)
     ax.set_title("solve time per control step", fontsize=9)
+    return _png(fig)
+
+
+def centroidal(runs: list[Run]) -> bytes:
+    """Per run: |L| and the components of the centroidal angular momentum over time, and how
+    much of the support the driver's commanded COG acceleration asks for (ZMP and friction
+    at nominal load, :func:`compare.centroidal.support_series`; 1 = what the stance gives)."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.2))
+    for run in runs:
+        t = np.asarray(run.t)
+        L = angular_momentum(run)
+        color = _color(run.driver)
+        axes[0].plot(t, np.linalg.norm(L, axis=1), color=color, label=run.driver)
+        for axis, style in zip("xyz", AXIS_STYLES, strict=False):
+            axes[1].plot(
+                t,
+                L[:, "xyz".index(axis)],
+                color=color,
+                ls=style,
+                lw=0.9,
+                label=f"{run.driver} {axis}",
+            )
+        usage = support_series(run, run.driver)
+        axes[2].plot(t, np.clip(usage[:, 0], 0, 3), color=color, label=f"{run.driver} ZMP")
+        axes[2].plot(
+            t, np.clip(usage[:, 1], 0, 3), color=color, ls=":", label=f"{run.driver} friction"
+        )
+    axes[0].set_title("|L|: centroidal angular momentum", fontsize=9)
+    axes[1].set_title("L per world axis", fontsize=9)
+    for ax in axes[:2]:
+        ax.set_ylabel(f"[{MOMENTUM_UNIT}]")
+    axes[2].axhline(1.0, color="k", ls="--", lw=0.8, label="what the support gives")
+    axes[2].set_title("support asked for by the commanded COG acceleration", fontsize=9)
+    axes[2].set_ylabel("usage [1]")
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+        ax.legend(fontsize=6)
     return _png(fig)

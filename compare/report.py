@@ -321,9 +321,28 @@ def _figures(runs: list[Run], summary: dict) -> list[Figure]:
     contact_fig = plots.contacts(runs)
     if contact_fig is not None:
         out.append(Figure("Contacts: friction and centre of pressure", _b64(contact_fig)))
+    out.append(
+        Figure(
+            "Centroidal angular momentum and support", _b64(plots.centroidal(runs)), _peaks(summary)
+        )
+    )
     out.append(Figure("Joint limits and torques", _b64(plots.limits(runs))))
     out.append(Figure("Solve times", _b64(plots.solve_times(runs))))
     return out
+
+
+def _peaks(summary: dict) -> str:
+    """The caption of the centroidal figure: each controller's peak |L| and support usage."""
+    parts = []
+    for name, c in summary["controllers"].items():
+        L, s = c["angular_momentum"], c["support_usage"]
+        if L["max_norm"] is not None:
+            parts.append(
+                f"{name}: peak |L| {L['max_norm']:.3g} {L['unit']} at {L['time_of_max']:.2f} s, "
+                f"support usage ZMP {_fmt(s['max_zmp'])}, friction {_fmt(s['max_friction'])}"
+            )
+    return "; ".join(parts) + ". Usage above 1: the COG acceleration is reached only by angular "
+    "momentum or a vertical acceleration (scenarios.support)."
 
 
 def top_tables(summary: dict) -> list[dict]:

@@ -335,6 +335,33 @@ class CopUsage(_ContactUsage):
     kind: ClassVar[str] = "cop_usage"
 
 
+@register
+@dataclass(frozen=True, kw_only=True)
+class AngularMomentum(Bounded):
+    """The largest centroidal angular momentum over the window (kg·m²/s): the norm of its
+    components along ``axes`` (world axes, about the centre of mass), at the states of the
+    controller's run. Limbs that whirl to meet a COG task show here."""
+
+    kind: ClassVar[str] = "angular_momentum"
+    unit: ClassVar[str] = "kg·m²/s"
+    extreme: ClassVar[str] = "max"
+
+    axes: str = "xyz"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if (
+            not self.axes
+            or any(a not in "xyz" for a in self.axes)
+            or len(set(self.axes)) != len(self.axes)
+        ):
+            raise ClaimValueError("axes", "a subset of 'xyz'", self.axes)
+
+    @property
+    def subject(self) -> str:
+        return f"|L_{self.axes}|" if self.axes != "xyz" else "|L|"
+
+
 @dataclass(frozen=True, kw_only=True)
 class _PerJoint(Bounded):
     """The largest value over the window and the listed joints (every joint by default)."""
