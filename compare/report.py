@@ -341,8 +341,10 @@ def _peaks(summary: dict) -> str:
                 f"{name}: peak |L| {L['max_norm']:.3g} {L['unit']} at {L['time_of_max']:.2f} s, "
                 f"support usage ZMP {_fmt(s['max_zmp'])}, friction {_fmt(s['max_friction'])}"
             )
-    return "; ".join(parts) + ". Usage above 1: the COG acceleration is reached only by angular "
-    "momentum or a vertical acceleration (scenarios.support)."
+    return "; ".join(parts) + (
+        ". Usage above 1: the COG acceleration is reached only by angular momentum or a "
+        "vertical acceleration (scenarios.support)."
+    )
 
 
 def top_tables(summary: dict) -> list[dict]:

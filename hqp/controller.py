@@ -109,6 +109,9 @@ class HQPOptions:
             a COG task asking for more is blocked instead of met by whirling the limbs or
             bouncing the body. In stacks with a COG task on x or y; inactive wherever the
             COG asks for what the support gives.
+        support_scale: The support rows keep the COG inside this fraction of what the
+            contacts' rows give (0 < s ≤ 1: the soles scaled by ``cop_scale·s``, friction by
+            s), so that a COG level they block leaves the contacts room for the levels below.
         obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
@@ -162,6 +165,7 @@ class HQPOptions:
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
     support_limits: bool = True
+    support_scale: float = 0.9
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
@@ -207,6 +211,8 @@ class HQPOptions:
             )
         if not 0 < self.cop_scale <= 1:
             raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
+        if not 0 < self.support_scale <= 1:
+            raise InvalidInput(f"support_scale must be in (0, 1], got {self.support_scale}")
         if not isinstance(self.friction_facets, numbers.Integral) or self.friction_facets < 3:
             raise InvalidInput(
                 f"friction_facets must be an integer >= 3, got {self.friction_facets}"

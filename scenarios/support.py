@@ -81,9 +81,17 @@ class SupportGeometry:
             directions (its frame's x, y turned into the horizontal plane) with μ cos(π/k);
             facets in the same direction keep the smallest μ, so that the bound holds
             whatever the contacts' share of the load (exact for parallel soles of one μ).
+        friction_scale: The facets' μ cos(π/k) multiplied by this (0 < s ≤ 1).
     """
 
-    def __init__(self, contacts: Sequence[Contact], *, scale: float, facets: int) -> None:
+    def __init__(
+        self,
+        contacts: Sequence[Contact],
+        *,
+        scale: float,
+        facets: int,
+        friction_scale: float = 1.0,
+    ) -> None:
         self.frames = tuple(c.frame for c in contacts)
         local, owner = [], []
         for i, contact in enumerate(contacts):
@@ -97,14 +105,17 @@ class SupportGeometry:
         self._owner = np.array(owner, dtype=np.int64)
         angles = 2.0 * np.pi * np.arange(facets) / facets
         self._dirs = np.column_stack([np.cos(angles), np.sin(angles)])
-        self._mu = np.array([c.friction * math.cos(math.pi / facets) for c in contacts])
+        self._mu = np.array(
+            [c.friction * math.cos(math.pi / facets) * friction_scale for c in contacts]
+        )
         self._fids: tuple[int, ...] | None = None
 
     @property
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(local, owner, directions, mu)`` as :func:`region_arrays` reads them: the support
         points in their contact frames (n × 3, m) and the contact of each, the pyramid's facet
-        directions in a contact frame (k × 2) and each contact's μ cos(π/k)."""
+        directions in a contact frame (k × 2) and each contact's μ cos(π/k) (times the
+        friction scale)."""
         return self._local, self._owner, self._dirs, self._mu
 
     @property

@@ -28,6 +28,7 @@ from scenarios import (
     Target,
     balance_tasks,
 )
+from scenarios.errors import InvalidInput
 from scenarios.kinematics import Kinematics
 from scenarios.support import GRAVITY, MAX_TILT, SupportGeometry, nominal_zmp, support_usage
 
@@ -140,7 +141,10 @@ def test_the_edge_rows_put_the_zmp_and_the_capture_point_on_the_edge(speed):
     stack = _cog_stack(g1)
     options = hqp.HQPOptions()
     family, C, lower, upper = _rows(g1, kin, stack, options)
-    region = SupportGeometry(stack.contacts, scale=options.cop_scale, facets=4).region(kin)
+    margin = options.support_scale
+    region = SupportGeometry(
+        stack.contacts, scale=options.cop_scale * margin, facets=4, friction_scale=margin
+    ).region(kin)
     m = len(region.offsets)
     drift = kin.com_drift[:2]
     x, xd = kin.com[:2], kin.com_velocity[:2]
@@ -257,3 +261,9 @@ def test_where_nothing_binds_the_rows_change_nothing():
         np.testing.assert_allclose(on.tau, off.tau, atol=1e-9)
         scale = max(1.0, np.abs(ana.tau).max())
         assert np.abs(on.tau - ana.tau).max() / scale < 1e-8
+
+
+@pytest.mark.parametrize("value", [0.0, -0.5, 1.2])
+def test_a_support_scale_outside_zero_one_is_refused(value):
+    with pytest.raises(InvalidInput, match="support_scale"):
+        hqp.HQPOptions(support_scale=value)

@@ -10,7 +10,13 @@
   point is already outside (a push the pendulum cannot take) the two conflict and the ZMP wins,
   as the position bounds do in Del Prete 2018 (§IV): the upper bound is raised to the lower one,
   the ZMP on the edge, the most the support can brake;
-* per friction facet ``d_j`` of the contacts: ``d_j·ẍ_H ≤ μ_j cos(π/k) g``.
+* per friction facet ``d_j`` of the contacts: ``d_j·ẍ_H ≤ s μ_j cos(π/k) g``.
+
+The polygon is the hull of the soles scaled by ``cop_scale·s`` about their centres, and
+``s = support_scale < 1`` keeps the rows inside the contacts' own (CoP, friction): a COG level
+blocked by them leaves the contacts room for the levels below — the share of the load between
+the soles, the yaw moment, a vertical motion — instead of pinning every contact row at once
+(a degenerate vertex, on which the strict hierarchy leaves the levels below nothing).
 
 Where the COG asks for what the support gives, they are inactive and the hierarchy is
 unchanged. A COG task asking for more is *blocked* by them (and the robust hierarchy relaxes
@@ -36,8 +42,9 @@ class SupportLimits(Family):
 
     Args:
         blocks: The contacts' variable blocks (their contacts make the support).
-        options: :class:`hqp.HQPOptions` (``cop_scale``, ``friction_facets``, ``dt``,
-            ``position_factor``).
+        options: :class:`hqp.HQPOptions` (``cop_scale`` and ``support_scale``: the soles are
+            scaled by their product about their centres, the facets' μ by ``support_scale``;
+            ``friction_facets``, ``dt``, ``position_factor``).
         nv: Number of generalized velocities (the rows act on q̈).
     """
 
@@ -45,8 +52,12 @@ class SupportLimits(Family):
 
     def __init__(self, blocks, options, nv: int) -> None:
         self._frames = [b.contact.frame for b in blocks]
+        margin = options.support_scale
         self._geometry = SupportGeometry(
-            [b.contact for b in blocks], scale=options.cop_scale, facets=options.friction_facets
+            [b.contact for b in blocks],
+            scale=options.cop_scale * margin,
+            facets=options.friction_facets,
+            friction_scale=margin,
         )
         self._o = options
         self._nv = nv
