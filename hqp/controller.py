@@ -165,7 +165,7 @@ class HQPOptions:
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
     support_limits: bool = True
-    support_scale: float = 0.9
+    support_scale: float = 0.95
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9

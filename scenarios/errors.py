@@ -16,7 +16,7 @@ import difflib
 import numbers
 from collections.abc import Iterable
 
-ALL_NAMES = 16  # up to this many valid names are all listed; more: the closest ones
+ALL_NAMES = 24  # up to this many valid names are all listed; more: the closest ones
 SHOWN_NAMES = 8  # names listed when none is close
 
 
