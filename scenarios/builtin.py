@@ -1,44 +1,27 @@
-"""Built-in robot descriptions: which URDF, which base link, rotor armatures, soles and poses.
+"""Built-in robot descriptions: which URDF, rotor armatures, soles and poses.
 
 G1 armatures are Unitree's published rotor inertias reflected through the gear ratio (kg·m²),
 as used by public G1 MuJoCo models; the URDF has none. Talos has no published values here, so
 its armature is zero. Soles are rectangles in the contact frame's x-y plane at height ``z``
-(m, in that frame); G1's span the four 5 mm collision spheres of each ``*_ankle_roll_link``.
+(m, in that frame); G1's span the four 5 mm collision spheres of each ``*_ankle_roll_link``
+(what :mod:`scenarios.feet` finds from them too); Talos's are set by hand in its sole frames
+(its foot meshes give x [-0.106, 0.095], y [-0.060, 0.059]) and get corner spheres in MuJoCo.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-
-@dataclass(frozen=True)
-class SoleSpec:
-    """A flat foot sole: a rectangle in the frame's x-y plane at height ``z`` (metres).
-
-    Attributes:
-        frame: The contact frame (a pinocchio frame name). Its local z is the sole normal.
-        x: (min, max) extent along the frame's x axis.
-        y: (min, max) extent along the frame's y axis.
-        z: Height of the sole plane in the frame (negative: below the origin).
-        add_spheres: Whether the MuJoCo model needs four corner spheres added (robots whose
-            URDF foot collision is a mesh); otherwise the URDF's own sphere geoms are the feet.
-        body: The link carrying the sole (the frame's parent body in MuJoCo).
-    """
-
-    frame: str
-    body: str
-    x: tuple[float, float]
-    y: tuple[float, float]
-    z: float
-    add_spheres: bool = False
+from .feet import Sole
 
 
 @dataclass(frozen=True)
 class RobotSpec:
+    """What crosswbc knows of a robot beyond its URDF (see docs/scenarios.md, "Robots")."""
+
     name: str
-    urdf: str  # relative to example-robot-data's robots folder
-    base_link: str
-    soles: tuple[SoleSpec, ...]
+    urdf: str  # relative to example-robot-data's robots folder (the base is its root link)
+    soles: tuple[Sole, ...]
     armature: tuple[tuple[str, float], ...] = ()  # (joint-name substring, kg m^2), first match
     poses: dict[str, dict[str, float]] = field(default_factory=dict)
     srdf: str | None = None  # SRDF with group_states (Talos: half_sitting)
@@ -74,14 +57,9 @@ _G1_CROUCH = {
 G1 = RobotSpec(
     name="g1",
     urdf="g1_description/urdf/g1_29dof_rev_1_0.urdf",
-    base_link="pelvis",
     soles=(
-        SoleSpec(
-            "left_ankle_roll_link", "left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
-        ),
-        SoleSpec(
-            "right_ankle_roll_link", "right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035
-        ),
+        Sole("left_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
+        Sole("right_ankle_roll_link", (-0.05, 0.12), (-0.025, 0.025), -0.035),
     ),
     armature=(
         ("hip_roll", 0.025102),
@@ -105,8 +83,8 @@ G1 = RobotSpec(
 )
 
 _TALOS_SOLES = (
-    SoleSpec("left_sole_link", "leg_left_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
-    SoleSpec("right_sole_link", "leg_right_6_link", (-0.10, 0.10), (-0.065, 0.065), 0.0, True),
+    Sole("left_sole_link", (-0.10, 0.10), (-0.065, 0.065), 0.0),
+    Sole("right_sole_link", (-0.10, 0.10), (-0.065, 0.065), 0.0),
 )
 _TALOS_CROUCH = {
     "leg_left_3_joint": -0.8,
@@ -120,7 +98,6 @@ _TALOS_CROUCH = {
 TALOS = RobotSpec(
     name="talos",
     urdf="talos_data/robots/talos_reduced.urdf",
-    base_link="base_link",
     soles=_TALOS_SOLES,
     poses={"crouch": _TALOS_CROUCH},
     srdf="talos_data/srdf/talos.srdf",
@@ -130,7 +107,6 @@ TALOS = RobotSpec(
 TALOS_FULL = RobotSpec(
     name="talos_full",
     urdf="talos_data/robots/talos_full_v2.urdf",
-    base_link="base_link",
     soles=_TALOS_SOLES,
     poses={"crouch": _TALOS_CROUCH},
     srdf="talos_data/srdf/talos.srdf",
