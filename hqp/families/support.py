@@ -64,6 +64,8 @@ class SupportLimits(Family):
         self._edges = self._geometry.points
         self._facets = self._geometry.facets
         self._fids: list[int] | None = None
+        self._T = np.zeros((len(self._frames), 3))  # the contact frames' origins (m, world)
+        self._cos_tilt = math.cos(MAX_TILT)
         self._last: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros((0, 2)))
 
     @staticmethod
@@ -96,13 +98,15 @@ class SupportLimits(Family):
         kin = step.kin
         if self._fids is None:
             self._fids = [kin.robot.frame_id(f) for f in self._frames]
-        T = np.array([kin.placement(f).translation for f in self._fids])
+        T = self._T
+        for i, f in enumerate(self._fids):
+            T[i] = kin.placement(f).translation
         o = self._o
         self._last = _support_rows(
             T,
             step.rotation_stack,
             *self._geometry.arrays,
-            math.cos(MAX_TILT),
+            self._cos_tilt,
             kin.com,
             kin.com_velocity,
             kin.Jcom,
