@@ -157,11 +157,22 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from scenarios.robot import available_robots
     from scenarios.scenario import library_names
 
-    from .controllers import controller_names
+    from .controllers import DEFAULT_SOLVER, REGISTRY, spec_grammar
 
     print("robots:      " + ", ".join(available_robots()))
     print("scenarios:   " + ", ".join(library_names()))
-    print("controllers: " + ", ".join(controller_names()))
+    print("controllers: " + ", ".join(spec_grammar(name) for name in REGISTRY))
+    for name, kind in REGISTRY.items():
+        if kind.hierarchies:
+            print(
+                f"  {name} HIERARCHY: {', '.join(kind.hierarchies)} (default: the scenario's "
+                f"[{name}] hierarchy)"
+            )
+        if kind.takes_solver:
+            print(
+                f"  {name} SOLVER: one of the solvers below (default: --solver, else "
+                f"{DEFAULT_SOLVER}); e.g. {name}:strict:quadprog, {name}:quadprog,{name}"
+            )
     try:
         from hqp import available_solvers
 
@@ -196,7 +207,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
     scenario = _load(args)
     robot = scenario.load_robot()
     sim = scenario.make_simulator(robot)
-    renderer = FrameRenderer(sim.model, width=args.width, height=args.height)
+    renderer = FrameRenderer(
+        sim.model, width=args.width, height=args.height, base_height=float(sim.data.qpos[2])
+    )
     try:
         image = renderer.render(sim.data.qpos, mocap_pos=list(sim.data.mocap_pos))
     finally:
@@ -386,13 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--controllers",
         default="analytic,hqp",
-        help="comma-separated names, each once; a variant after a colon (see crosswbc list; "
-        "default analytic,hqp)",
+        help="comma-separated specs, each once: NAME[:HIERARCHY][:SOLVER], e.g. "
+        "hqp:strict:quadprog or hqp:quadprog,hqp (crosswbc list; default analytic,hqp)",
     )
     p.add_argument(
         "--solver",
         default=None,
-        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+        help="QP backend of each hqp spec that names none (default hidaqp; crosswbc list "
+        "names them)",
     )
     p.add_argument(
         "--mode",
@@ -416,11 +430,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one controller on a scenario", parents=[verbose])
     p.add_argument("scenario", help="name or FILE.toml")
-    p.add_argument("--controller", default="analytic", help="controller name (default analytic)")
+    p.add_argument(
+        "--controller",
+        default="analytic",
+        help="controller spec NAME[:HIERARCHY][:SOLVER] (default analytic)",
+    )
     p.add_argument(
         "--solver",
         default=None,
-        help="QP backend of hqp (default hidaqp; crosswbc list names them)",
+        help="QP backend of an hqp spec that names none (default hidaqp; crosswbc list names them)",
     )
     p.add_argument(
         "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"
@@ -526,6 +544,10 @@ def _add_sweep_parser(sub, formatter) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     scenarios.environment.configure_environment()  # before numpy and MuJoCo load
@@ -535,7 +557,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help()
             return 0
-        with _verbose(getattr(args, "verbose", 0)):
+        from scenarios import compiled
+
+        # A first run compiles the controllers' kernels before its first step: say so.
+        with compiled.announce(_to_stderr), _verbose(getattr(args, "verbose", 0)):
             return int(args.func(args))
     except CrossWBCError as err:
         print(f"crosswbc: error: {err}", file=sys.stderr)

@@ -14,14 +14,16 @@ Everything recorded is in pinocchio's convention; MuJoCo-measured accelerations 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import gc
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from scenarios.command import Command
+from scenarios.command import Command, LevelStatus
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.logs import get_logger
@@ -42,7 +44,7 @@ from scenarios.tasks import (
     TaskTerm,
 )
 
-from .controllers import check_expect_names, make_controller
+from .controllers import ControllerSetup, check_expect_names, describe_controller, make_controller
 
 if TYPE_CHECKING:
     from .yardstick import Yardstick
@@ -61,15 +63,19 @@ class LevelRow:
     cond_Lambda_inv: float
     feasible: bool
     near_rank_change: bool
-    status: str
+    status: LevelStatus
     residual: float = 0.0  # ‖J q̈ + J̇ v − a_ref‖ over the level's tasks (mixed units)
     blocked_by: tuple[str, ...] = ()  # inequality rows that keep it from its optimum
+    solver: str = ""
+    regularization: bool = False
 
     @property
     def blocked(self) -> bool:
-        """The level was kept from its unconstrained optimum (relaxed by the robust
-        hierarchy, or left with a residual by the strict one)."""
-        return bool(self.blocked_by) or self.status.startswith("blocked")
+        """A task level was kept from its unconstrained optimum (relaxed by the robust
+        hierarchy, or left with a residual by the strict one); level 0's relaxation is the
+        step's failure (``ControllerTrack.failure``)."""
+        held = self.status in (LevelStatus.BLOCKED, LevelStatus.RELAXED)
+        return self.priority > 0 and (held or bool(self.blocked_by))
 
 
 @dataclass
@@ -85,6 +91,7 @@ class ControllerTrack:
     solve_time: list[float] = field(default_factory=list)
     failure: list[str | None] = field(default_factory=list)
     predicted: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    setup: ControllerSetup | None = None  # its solver and settings
 
 
 @dataclass
@@ -111,6 +118,7 @@ class Run:
     tracks: dict[str, ControllerTrack] = field(default_factory=dict)
     # or "fell", "controller error", "stopped" (by a step hook), "interrupted" (Ctrl-C)
     end: str = "completed"
+    # Simulated time (s) the run ended at: after its last step, or at the step that failed.
     end_time: float | None = None
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
@@ -163,6 +171,8 @@ def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) 
                 lv.status,
                 float(np.sqrt(sum(r * r for r in lv.residuals.values()))),
                 tuple(lv.blocked_by),
+                lv.solver,
+                lv.regularization,
             )
             for lv in cmd.levels
         ]
@@ -228,7 +238,12 @@ def simulate(
     every control step (``Run.yardstick``); None: when a claim of the scenario on the driver's
     run is stated in it. A ``KeyboardInterrupt`` (Ctrl-C) during the steps ends the
     run with ``end = "interrupted"`` and the steps recorded so far (consistent: a step is
-    recorded whole or not at all)."""
+    recorded whole or not at all).
+
+    Timing: the controllers are built, and their kernels compiled or loaded, before the
+    first step; the objects of the setup are then frozen for the run (:func:`_freeze_setup`)
+    and the garbage collector runs between the timed parts of the steps (the controllers'
+    ``compute`` and the yardstick), never inside them (:func:`_collector_paused`)."""
     check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
@@ -242,6 +257,8 @@ def simulate(
     for stack in (*stacks.values(), probe):
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
+    for n in names:
+        run.tracks[n].setup = describe_controller(n, controllers[n])
     run.task_kinds = {t.name: t.kind for t in probe.pool if isinstance(t, Task)}
     # Criteria (effort) have no task coordinates to track; constraints are no tasks.
     tracked = [t for t in probe.pool if isinstance(t, Task) and not isinstance(t, EffortTask)]
@@ -258,6 +275,7 @@ def simulate(
     stick_time = float("nan")
     steps = scenario.steps
     phase = scenario.phase_at(0.0)
+    frozen = _freeze_setup()
     try:
         for k in range(steps):
             state = sim.state
@@ -282,15 +300,17 @@ def simulate(
             ]
             if k % scenario.decimation == 0:
                 try:
-                    for n in names:
-                        cmds[n] = controllers[n].compute(state, stacks[n])
+                    with _collector_paused():
+                        for n in names:
+                            cmds[n] = controllers[n].compute(state, stacks[n])
                 except Exception as err:  # any controller failure ends the run, reported
                     kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
                     run.end, run.end_time = "controller error", state.t
                     run.end_message = f"{n}: {kind}{err}"
                     break
                 if stick is not None:
-                    stick_time = stick.tick()
+                    with _collector_paused():
+                        stick_time = stick.tick()
             tau = cmds[driver].tau
             if not np.all(np.isfinite(tau)):
                 run.end, run.end_time, run.end_message = (
@@ -349,7 +369,40 @@ def simulate(
         _trim_to_whole_steps(run)
         run.end, run.end_time = "interrupted", sim.time
         run.end_message = f"interrupted by the user after {run.steps} steps"
+    finally:
+        if frozen:
+            gc.unfreeze()
+    if run.end == "completed":
+        run.end_time = sim.time
     return run
+
+
+def _freeze_setup() -> bool:
+    """Move every object alive after the setup (models, controllers, compiled kernels) out
+    of the collector's reach for the run (``gc.freeze``, no collection: cyclic garbage among
+    them waits for the end of the run): they live as long as the run, and the collections of
+    the run then scan only what its steps allocate. False (nothing frozen) when something
+    else froze objects already."""
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """No garbage collection inside a timed part of a step: a collection that the harness's
+    recordings trigger would otherwise count as the solve time of whichever step allocates
+    at that moment. The collector runs at the harness's next allocation instead, outside
+    the timed part (as :mod:`timeit` keeps it out of its timings)."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
 def _yardstick(

@@ -12,7 +12,7 @@ import pytest
 
 from compare.cli import main
 from compare.harness import compare_runs
-from compare.metrics import contact_series
+from compare.metrics import contact_series, pair_verdict
 from compare.outputs import dump_arrays, summarize
 from compare.report import write_report
 from scenarios.command import row_family
@@ -43,6 +43,29 @@ def test_expected_equal_steps_agree(name, duration):
     assert pair["disagree"] == 0, (pair["max_dtau_expected_equal"], pair["max_dqdd_expected_equal"])
     assert pair["max_dtau_expected_equal"] <= 1e-6
     assert pair["max_dqdd_expected_equal"] <= 1e-6
+    _assert_same_statuses(runs[0])
+
+
+def _assert_same_statuses(run) -> None:
+    """On the steps expected equal both controllers run one law: every task level has the
+    same status, the same flag and the same κ (to rounding: κ²·ε relative)."""
+    verdict = pair_verdict(run, *CONTROLLERS, tolerance=run.scenario.tolerance)
+    analytic, hqp = (run.tracks[name].levels for name in CONTROLLERS)
+    compared = 0
+    for k in np.flatnonzero(verdict.expected_equal):
+        a = {lv.priority: lv for lv in analytic[k] if lv.priority}
+        b = {lv.priority: lv for lv in hqp[k] if lv.priority and not lv.regularization}
+        assert set(a) == set(b), k
+        for p, la in a.items():
+            lb = b[p]
+            assert (la.status, la.feasible, la.rank) == (lb.status, lb.feasible, lb.rank), (k, p)
+            if np.isfinite(la.cond_Lambda_inv):
+                kappa = max(la.cond_Lambda_inv, 1.0)
+                assert abs(la.cond_Lambda_inv - lb.cond_Lambda_inv) <= (
+                    1e4 * np.finfo(float).eps * kappa**3
+                ), (k, p, la.cond_Lambda_inv, lb.cond_Lambda_inv)
+            compared += 1
+    assert compared >= len(analytic)  # at least one level per step on most steps
 
 
 def test_low_friction_differs_because_of_the_cone():
@@ -436,16 +459,27 @@ def test_report_panels_have_goals_units_and_legends(monkeypatch, tmp_path):
     monkeypatch.setattr(plots, "_png", lambda fig: figures.append(fig) or b"")
     plots.task_tracking(runs)
     (fig,) = figures
-    axes = fig.axes
-    assert len(axes) == 2 * len(runs[0].task_error)
-    for value, norm in zip(axes[::2], axes[1::2], strict=True):
-        for ax in (value, norm):
-            assert re.search(r"\[.+\]", ax.get_ylabel()), ax.get_title()
-            assert ax.get_legend() is not None and ax.get_legend().get_texts(), ax.get_title()
-        labels = [t.get_text() for t in value.get_legend().get_texts()]
-        assert any("goal" in label for label in labels), value.get_title()
-    momentum = next(ax for ax in axes[::2] if "angular_momentum" in ax.get_title())
-    assert momentum.get_ylabel() == "momentum [kg·m²/s]"
+    # Per task: its value panel (one axis, or one per coordinate for a COM, position, pose
+    # or momentum) and its error-norm panel, each axis labelled "<task>:value" or ":norm".
+    panels: dict[str, dict[str, list]] = {}
+    for ax in fig.axes:
+        task, role = ax.get_label().rsplit(":", 1)
+        panels.setdefault(task, {}).setdefault(role, []).append(ax)
+    assert set(panels) == set(runs[0].task_error)
+    for task, roles in panels.items():
+        value, (norm,) = roles["value"], roles["norm"]
+        for ax in (*value, norm):
+            assert re.search(r"\[.+\]", ax.get_ylabel()), task
+        for panel in (value, [norm]):
+            legends = [ax.get_legend() for ax in panel if ax.get_legend() is not None]
+            assert legends and legends[0].get_texts(), task
+        labels = [t.get_text() for ax in value if ax.get_legend() for t in ax.get_legend().texts]
+        assert any("goal" in label for label in labels), task
+    (momentum,) = (
+        r["value"] for r in panels.values() if "angular_momentum" in r["value"][0].get_title()
+    )
+    assert "momentum" in momentum[0].get_title()
+    assert all(ax.get_ylabel().endswith(" [kg·m²/s]") for ax in momentum)
     summary = summarize(runs, CONTROLLERS)
     _, md = write_report(runs, summary, tmp_path, render=False)
     text = md.read_text()
