@@ -85,10 +85,12 @@ def test_bad_solver_settings_are_rejected(solver, settings):
 
 
 @functools.cache
-def _reference(robot_name: str, case: str, *, torsion: bool = True):
+def _reference(robot_name: str, case: str, *, torsion: bool = True, support: bool = True):
     robot = robot_named(robot_name)
     stack = _case_stack(robot, case)
-    opts = hqp.HQPOptions(hierarchy="strict", active_set_guess=False, torsion=torsion)
+    opts = hqp.HQPOptions(
+        hierarchy="strict", active_set_guess=False, torsion=torsion, support_limits=support
+    )
     return hqp.HQPController(robot, solver="quadprog", options=opts).compute(standing(robot), stack)
 
 
@@ -113,11 +115,16 @@ def test_backends_agree_with_the_default_fallback(solver, case, robot_name):
 @pytest.mark.parametrize("solver", ["hidaqp", "proxqp"])
 def test_strict_hierarchy_equals_the_reference_cascade(case, robot_name, solver):
     """The one-call hierarchical solver and the cascade with its active-set guesses agree
-    with the exact quadprog cascade."""
+    with the exact quadprog cascade, on the contacts' own rows. The COG level of these cases
+    is beyond what the soles give: the support's rows (hqp.families.support) block it, and on
+    Talos the lower levels then sit on a degenerate vertex where the one-call point is
+    polished 3e-7 short of the hand level; the levels' optima with those rows are compared
+    in tests/test_support.py."""
     robot = robot_named(robot_name)
-    ctrl = hqp.HQPController(robot, solver=solver, options=hqp.HQPOptions(hierarchy="strict"))
+    opts = hqp.HQPOptions(hierarchy="strict", support_limits=False)
+    ctrl = hqp.HQPController(robot, solver=solver, options=opts)
     cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
-    ref = _reference(robot_name, case)
+    ref = _reference(robot_name, case, support=False)
     assert cmd.failure is None
     assert rel(cmd.qdd, ref.qdd) < 1e-6
     if not _degenerate_internal_forces(robot_name, case):
@@ -150,14 +157,19 @@ def test_backends_agree(solver, case, robot_name):
             "(see test_backends_agree_with_the_default_fallback)"
         )
     robot = robot_named(robot_name)
-    ref = _reference(robot_name, case, torsion=False)
+    ref = _reference(robot_name, case, torsion=False, support=False)
     # No active-set guess and no fallback: every inequality level goes to this backend. The
-    # yaw rows of the wrench cone are off: where they meet the friction and CoP rows the
-    # active set is degenerate, and only the exact refinement settles the last levels (ProxQP
-    # alone stops at max_iter or 2e-2 away in ‖τ‖²); the default options are checked on them
-    # in test_backends_agree_with_the_default_fallback.
+    # yaw rows of the wrench cone and the support's rows are off: where they meet the
+    # friction and CoP rows the active set is degenerate, and only the exact refinement
+    # settles the last levels (ProxQP alone stops at max_iter or 2e-2 away in ‖τ‖²; 1e-4 in
+    # q̈ on Talos's stiff case with the support's rows); the default options are checked on
+    # them in test_backends_agree_with_the_default_fallback.
     opts = hqp.HQPOptions(
-        hierarchy="strict", active_set_guess=False, fallback_solver=None, torsion=False
+        hierarchy="strict",
+        active_set_guess=False,
+        fallback_solver=None,
+        torsion=False,
+        support_limits=False,
     )
     ctrl = hqp.HQPController(robot, solver=solver, options=opts)
     cmd = ctrl.compute(standing(robot), _case_stack(robot, case))

@@ -267,3 +267,33 @@ def test_where_nothing_binds_the_rows_change_nothing():
 def test_a_support_scale_outside_zero_one_is_refused(value):
     with pytest.raises(InvalidInput, match="support_scale"):
         hqp.HQPOptions(support_scale=value)
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+@pytest.mark.parametrize("friction", [0.3, 0.1])
+def test_with_the_rows_blocking_the_one_call_solve_meets_each_level_as_the_cascade(
+    robot_name, friction
+):
+    """A COG offset beyond the soles (1 m/s² asked), blocked by the support's rows: the
+    one-call hierarchical solve (hidaqp, polished) reaches every level's optimum of the
+    exact quadprog cascade, to the solver's tolerance relative to what the level asks (on
+    Talos the lower levels sit on a degenerate vertex: q̈ itself differs by 1e-4, the levels'
+    residuals by 3e-7)."""
+    from .test_hqp import four_level_stack, standing
+
+    robot = robot_named(robot_name)
+    stack = four_level_stack(robot, friction=friction, com=(0.01, 0.0))
+    ref_options = hqp.HQPOptions(hierarchy="strict", active_set_guess=False)
+    ref = hqp.HQPController(robot, solver="quadprog", options=ref_options).compute(
+        standing(robot), stack
+    )
+    cmd = hqp.HQPController(robot, options=hqp.HQPOptions(hierarchy="strict")).compute(
+        standing(robot), stack
+    )
+    assert cmd.failure is None
+    for c in (ref, cmd):  # blocked by the ZMP (mu = 0.3) or the friction at nominal load (0.1)
+        assert [a for a in c.active if a.startswith("support:")]
+    for got, want in zip(cmd.levels, ref.levels, strict=True):
+        for name, r in want.residuals.items():
+            asked = max(1.0, float(np.linalg.norm(want.a_ref)))
+            assert got.residuals[name] <= r + 1e-6 * max(asked, r), (want.priority, name)
