@@ -16,7 +16,7 @@ import difflib
 import numbers
 from collections.abc import Iterable
 
-ALL_NAMES = 24  # up to this many valid names are all listed; more: the closest ones
+ALL_NAMES = 16  # up to this many valid names are all listed; more: the closest ones
 SHOWN_NAMES = 8  # names listed when none is close
 
 
@@ -81,6 +81,8 @@ class UnknownNameError(CrossWBCError, KeyError):
         closest: The valid names closest to ``name``, best first.
     """
 
+    all_names = ALL_NAMES  # up to this many valid names, the message lists them all
+
     def __init__(self, kind: str, name: str, valid: Iterable[str], hint: str = "") -> None:
         self.kind = kind
         self.name = name
@@ -97,7 +99,7 @@ class UnknownNameError(CrossWBCError, KeyError):
 
     def _names(self) -> str:
         kinds = plural(self.kind)
-        if len(self.valid) <= ALL_NAMES:
+        if len(self.valid) <= self.all_names:
             return f"valid {kinds}: " + (", ".join(self.valid) or "none")
         if self.closest:
             return (
@@ -138,6 +140,8 @@ class UnknownPose(UnknownNameError):
 
 
 class UnknownScenario(UnknownNameError):
+    all_names = 32  # the library is the command line's menu: listed whole
+
     def __init__(self, name: str, valid: Iterable[str]) -> None:
         super().__init__("scenario", name, valid, "Or pass the path of a .toml file.")
 
