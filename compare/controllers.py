@@ -33,7 +33,12 @@ DEFAULT_SOLVER = "hidaqp"  # hqp's backend when neither the spec nor --solver na
 
 
 class Controller(Protocol):
-    def compute(self, state: State, stack: Stack) -> Command: ...
+    """What the harness drives: anything with ``compute(state, stack) -> Command``
+    (:class:`analytic.NullSpaceController`, :class:`hqp.HQPController`, the PlaCo peer)."""
+
+    def compute(self, state: State, stack: Stack) -> Command:
+        """The command (τ in N·m, q̈, contact wrenches, level reports) at ``state``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,8 @@ class ControllerSetup:
         return {k: v for k, v in self.settings.items() if self.defaults.get(k, v) != v}
 
     def as_dict(self) -> dict[str, Any]:
+        """The four keys ``summary.json`` records, with only JSON's types (``defaults`` is
+        left out: the report compares ``settings`` against it)."""
         return {
             "solver": self.solver,
             "method": self.method,
@@ -192,6 +199,7 @@ class ControllerKind:
 
     @property
     def takes_suffix(self) -> bool:
+        """Whether a spec may name anything after the controller (``hqp:strict:daqp``)."""
         return bool(self.hierarchies) or self.takes_solver
 
 
