@@ -156,6 +156,7 @@ API_MODULES = (
     "compare.harness",
     "compare.claims",
     "compare.metrics",
+    "compare.centroidal",
     "compare.outputs",
     "compare.report",
     "compare.keyframes",
