@@ -163,6 +163,7 @@ API_MODULES = (
     "compare.timeline",
     "compare.plots",
     "compare.bench",
+    "compare.backend_bench",
     "compare.yardstick",
     "compare.cli",
     "compare.sweep",
