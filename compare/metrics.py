@@ -18,6 +18,7 @@ from scenarios.contacts import (
 )
 from scenarios.scenario import Scenario
 
+from .centroidal import momentum_summary, support_summary
 from .controllers import REGISTRY, base_name, parse_controller
 from .harness import ControllerTrack, Run
 
@@ -369,6 +370,8 @@ def controller_summary(run: Run, controller: str) -> dict:
         "blocked_levels": blocked_levels(track),
         "levels": level_summary(track),
         "infeasible_steps": sum(any(not lv.feasible for lv in step) for step in track.levels),
+        "angular_momentum": momentum_summary(run),
+        "support_usage": support_summary(run, controller),
         "solve_time_us": {
             "median": float(np.median(times)) if times.size else None,
             "p90": float(np.percentile(times, 90)) if times.size else None,

@@ -45,9 +45,13 @@ from scenarios.stack import Stack, State, check_step_inputs
 from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from . import kernels
+from .active_set import warm_up as active_set_warm_up
 from .cascade import Cascade, LevelResult
+from .certificate import Certificate, certify
+from .certificate import warm_up as certificate_warm_up
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
+from .families.support import warm_up as support_warm_up
 from .hidaqp import HierarchicalDaqp
 from .hierarchy import Reduced, closed_form, closed_violation, reduce
 from .inequalities import Inequalities
@@ -57,6 +61,7 @@ from .relax import ORDER, least_violation
 from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
 
+RETRY_WEIGHT = 1e-3  # the one-call solver's second try: rho_soft times this
 _LOG = get_logger("hqp")
 
 
@@ -107,6 +112,15 @@ class HQPOptions:
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
+        support_limits: Rows keeping the horizontal COG acceleration inside what the stance
+            gives at nominal load (:mod:`hqp.families.support`: the ZMP and the capture point
+            inside the support polygon of the CoP-scaled soles, friction at ``μ g``), so that
+            a COG task asking for more is blocked instead of met by whirling the limbs or
+            bouncing the body. In stacks with a COG task on x or y; inactive wherever the
+            COG asks for what the support gives.
+        support_scale: The support rows keep the COG inside this fraction of what the
+            contacts' rows give (0 < s ≤ 1: the soles scaled by ``cop_scale·s``, friction by
+            s), so that a COG level they block leaves the contacts room for the levels below.
         obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
@@ -119,18 +133,19 @@ class HQPOptions:
         cond_cutoff: A task level with every row whose κ(Λ*⁻¹) exceeds this is reported
             ``feasible=False`` (dissertation §5.1: 20; κ and the classification as the
             analytic controller's, :mod:`scenarios.feasibility`).
-        exact_fallback: With ``solver="hidaqp"``: when the one-call solve had missed a level
-            (its point, polished on its active set, is better by 1 % of what a level asks),
-            solve the step again with the cascade (exact, 5–15 ms). ``False`` (default) keeps
-            the polished point: feasible and lexicographically better than the solver's, though
-            a lower level may lose a few percent to a suboptimal active set (measured on 1 of
-            1000 bench states on Talos: posture residual 96.5 against 93.1).
+        exact_fallback: With ``solver="hidaqp"``: when the one-call solve, polished on its
+            active set, is not certified the lexicographic optimum (:mod:`hqp.certificate`:
+            a level's KKT conditions fail, or a hard row is violated), solve the step again
+            with the cascade, its exact active sets started from that point (default).
+            ``False`` keeps the polished point; the level reports then say which level is
+            not certified and why.
         fallback_solver: Per-level backend for the cascade's levels the chosen one fails on
             although their start point is feasible (degenerate active sets); ``None`` to
             disable. Active-set quadprog is exact there.
-        active_set_guess: Before a cascade level's QP, try a few exact active-set iterations
-            from the rows its closed-form step violates and the rows active at the previous
-            step (accepted only when feasible with KKT multipliers of the right sign).
+        active_set_guess: Where the cascade's exact active-set method fails on a level, try a
+            few active-set iterations from the rows its closed-form step violates and the rows
+            active at the previous step before its QP (accepted only when feasible with KKT
+            multipliers of the right sign).
         diagnostics: Fill ``Command.levels`` (per-level reports: achieved values,
             residuals, singular values, active rows) and ``Command.active``. ``False``
             (benchmarks) skips them: τ, q̈, the contact wrenches and ``failure`` are the
@@ -160,13 +175,15 @@ class HQPOptions:
     position_factor: float = 1.0
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
+    support_limits: bool = True
+    support_scale: float = 0.95
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
     qp_regularization: float = 1e-6
     feasibility_tol: float = 1e-9
     cond_cutoff: float = 20.0
-    exact_fallback: bool = False
+    exact_fallback: bool = True
     fallback_solver: str | None = "quadprog"
     active_set_guess: bool = True
     diagnostics: bool = True
@@ -205,6 +222,8 @@ class HQPOptions:
             )
         if not 0 < self.cop_scale <= 1:
             raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
+        if not 0 < self.support_scale <= 1:
+            raise InvalidInput(f"support_scale must be in (0, 1], got {self.support_scale}")
         if not isinstance(self.friction_facets, numbers.Integral) or self.friction_facets < 3:
             raise InvalidInput(
                 f"friction_facets must be an integer >= 3, got {self.friction_facets}"
@@ -240,6 +259,7 @@ class HQPOptions:
             joint_position_limits=False,
             joint_velocity_limits=False,
             obstacles=False,
+            support_limits=False,
         )
 
 
@@ -260,6 +280,13 @@ class StepResult:
         note: The failure message of a level-0 failure.
         ineq: The level-0 inequalities the solution satisfies (relaxed ones after a
             level-0 failure; None: the step's own).
+        certificate: Whether the solution is the lexicographic optimum, level by level
+            (:mod:`hqp.certificate`; None on the fast path, exact by construction, and after
+            a level-0 failure).
+        fallback: Why the one-call solver's answer was replaced by the cascade's (empty
+            when it was not).
+        reduced: The reduced hierarchy the solution solves (the relaxed one where the
+            robust hierarchy relaxed a level; None on the fast path).
     """
 
     path: str
@@ -271,6 +298,9 @@ class StepResult:
     iterations: int = 0
     note: str = ""
     ineq: Inequalities | None = None
+    certificate: Certificate | None = None
+    fallback: str = ""
+    reduced: Reduced | None = None
 
 
 class HQPController:
@@ -313,7 +343,9 @@ class HQPController:
         self.hierarchical: HierarchicalDaqp | None = None
         if solver in HIERARCHICAL:
             self.hierarchical = HIERARCHICAL[solver](solver_settings)
-            self.backend = make_backend("proxqp")
+            # The cascade it falls back to: an exact active-set QP for the first binding
+            # level (the levels below are the exact active-set method's whatever the backend).
+            self.backend = make_backend("quadprog")
         else:
             self.backend = make_backend(solver, solver_settings)
         self.kin = Kinematics(robot)
@@ -475,7 +507,7 @@ class HQPController:
         key = (
             stack.contacts,
             tuple(
-                (p, tuple((t.name, t.dim, t.weight, t.bound) for t in tasks))
+                (p, tuple((t.name, t.kind, t.dim, t.weight, t.bound) for t in tasks))
                 for p, tasks in stack.levels
             ),
             tuple(id(ob) for ob in obstacles),
@@ -511,24 +543,46 @@ class HQPController:
         return self.cascade.solve(reduced, kinds)
 
     def _screen(self, reduced: Reduced) -> object | None:
-        """The screened levels in one call, or None (see :func:`hqp.robust.solve_robust`)."""
-        return None if self.hierarchical is None else self.hierarchical.solve(reduced)
+        """The screened levels in one call (unpolished), or None (see
+        :func:`hqp.robust.solve_robust`)."""
+        if self.hierarchical is None:
+            return None
+        res = self.hierarchical.solve(reduced)
+        res.polished = False
+        return res
 
     def _finish(self, res, reduced: Reduced, kinds) -> object:
-        """Exact on the one-call solver's active set (:meth:`Reduced.polish`)."""
+        """Exact on the one-call solver's active set (:meth:`Reduced.polish`), certified
+        (:func:`hqp.certificate.certify`); where it is not, the cascade from that point
+        (``exact_fallback``), its certificate and the reason it ran kept in the result."""
         if getattr(res, "polished", True):
             return res
-        res.delta, trusted = reduced.polish(res.delta, rank_tol=self.options.rank_tol)
+        o = self.options
+        res.delta, _ = reduced.polish(res.delta, rank_tol=o.rank_tol)
         res.polished = True
-        if trusted or not self.options.exact_fallback:
+        res.certificate = certify(reduced, res.delta, feasibility_tol=o.feasibility_tol)
+        if res.certificate.ok or not o.exact_fallback:
             return res
+        # The same call with a 1000 times smaller bias often finds the optimum's active set
+        # where the first did not (its soft levels gave way to the base cost).
+        again = self.hierarchical.solve(reduced, weight=RETRY_WEIGHT)
+        if again.ok:
+            again.delta, _ = reduced.polish(again.delta, rank_tol=o.rank_tol)
+            again.certificate = certify(reduced, again.delta, feasibility_tol=o.feasibility_tol)
+            if again.certificate.ok:
+                return again
+        exact = self.cascade.solve(reduced, kinds, hint=res.delta)
+        if not exact.ok:  # the polished point is feasible: better than a failed cascade
+            return res
+        exact.certificate = certify(reduced, exact.delta, feasibility_tol=o.feasibility_tol)
+        exact.fallback = f"{self.hierarchical.name} {res.certificate.describe()}"
         if self._notes is not None:
             self._notes["exact fallback"] = (
                 logging.INFO,
-                "the one-call point is not certified on its active set: solved again with the "
-                f"cascade ({self.backend.name}; HQPOptions.exact_fallback)",
+                f"the one-call point is not certified ({exact.fallback}): solved again with "
+                f"the cascade ({self.backend.name}; HQPOptions.exact_fallback)",
             )
-        return self.cascade.solve(reduced, kinds)
+        return exact
 
     def _expects_blocked(self) -> bool:
         """Whether this step is expected to be blocked: the last one was relaxed (robust
@@ -551,6 +605,7 @@ class HQPController:
             step,
             kinds,
             functools.partial(self._run, kinds=kinds),
+            functools.partial(self._finish, kinds=kinds),
             screen=self._screen,
             relaxation=o.robust_relaxation,
             tol=o.robust_tol,
@@ -590,7 +645,25 @@ class HQPController:
         path = "cascade" if res.levels or self.hierarchical is None else self.hierarchical.name
         failed, status = (None, "") if res.ok else (res.failed_level, res.failure_status)
         x = red.x(res.delta)
-        return StepResult(path, x, res.levels, failed, status, blocked, res.iterations)
+        certificate = res.certificate
+        if res.ok and certificate is None:  # the cascade's: each level exact, or why not
+            certificate = certify(red, res.delta, feasibility_tol=self.options.feasibility_tol)
+        if blocked.screen is not None and not blocked.screen.ok:
+            # Which level is blocked, and the box, were read from a point not certified:
+            # that is what is not exact about this step.
+            certificate = blocked.screen
+        return StepResult(
+            path,
+            x,
+            res.levels,
+            failed,
+            status,
+            blocked,
+            res.iterations,
+            certificate=certificate,
+            fallback=res.fallback,
+            reduced=red,
+        )
 
     def _level0_infeasible(self, red: Reduced, step: Step, kinds, res) -> StepResult:
         """Level 0 has no solution: relax its families in order (:mod:`hqp.relax`) and solve
@@ -672,6 +745,13 @@ class HQPController:
             return Command(tau, qdd, wrenches, [], (), failure, solve_time)
         from .reports import level_reports
 
+        solved, cert = result.reduced, result.certificate
+        if solved is not None and cert is not None and cert is not result.blocked.screen:
+            # Whether each level's optimum is well-determined, for the reports (after the
+            # solve time: a few SVDs per level).
+            delta = solved.B0.T @ (x - solved.x_closed)
+            tol = self.options.feasibility_tol
+            result.certificate = certify(solved, delta, feasibility_tol=tol, conditioning=True)
         if red is None:  # the fast path: the reports read the reduced hierarchy
             red = reduce(step, rank_tol=self.options.rank_tol, closed=closed)
         reports, active = level_reports(self, layout, step, red, result, x, failure, stack)
@@ -704,6 +784,9 @@ def _warm_up() -> None:
 def _call_kernels() -> None:
     kernels.warm_up()
     joint_bounds_warm_up()
+    certificate_warm_up()
+    active_set_warm_up()
+    support_warm_up()
 
 
 def _level_name(step: Step, k: int) -> str:

@@ -94,6 +94,19 @@ class Reduced:
         (the kernels take it as the rows' right-hand side)."""
         return np.zeros(self.rows.shape[0])
 
+    @functools.cached_property
+    def compact(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, targets, offsets)`` with each level's reduced rows alone (``rows`` keeps
+        every level's row range, zero past its rank): the same closed form, without the
+        rank decisions on zero rows."""
+        blocks = [self.level_rows(k) for k in range(len(self.ranks))]
+        values = [self.level_targets(k) for k in range(len(self.ranks))]
+        offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([b.shape[0] for b in blocks])
+        rows = np.vstack(blocks) if offsets[-1] else np.zeros((0, self.n))
+        targets = np.concatenate(values) if offsets[-1] else np.zeros(0)
+        return np.ascontiguousarray(rows), targets, offsets
+
     @property
     def n(self) -> int:
         """Number of reduced coordinates δ."""
@@ -201,12 +214,13 @@ class Reduced:
         ineq = self.ineq
         soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
         if not ineq.size and soft is None:
+            rows, targets, offsets = self.compact
             return kernels.closed_form(
                 np.zeros((0, self.n)),
                 np.zeros(0),
-                self.rows,
-                self.targets,
-                self.offsets,
+                rows,
+                targets,
+                offsets,
                 rank_tol,
                 False,
                 False,
@@ -215,7 +229,7 @@ class Reduced:
             )[0]
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
         scale = 1e-3 * tol
-        rows, targets, offsets = self.rows, self.targets, self.offsets
+        rows, targets, offsets = self.compact
         for _ in range(3):
             E = np.ascontiguousarray(ineq.C[up | lo])
             e = np.where(up, ineq.upper, ineq.lower)[up | lo]
@@ -243,7 +257,8 @@ class Reduced:
         the active rows; with those rows held at their bounds, the equality hierarchy has the
         same optimum (at the true optimum the active rows are at their bounds, and near it
         the others do not matter: the problem is convex), so its closed form
-        (:meth:`hold_active`) is the optimum to rounding.
+        (:meth:`hold_active`) is the optimum to rounding — when the active set is the
+        optimum's, which the certificate tells (:func:`hqp.certificate.certify`).
 
         Args:
             delta: The approximate optimum.
@@ -252,27 +267,11 @@ class Reduced:
                 may exceed a bound by ``tol·1e-3`` relative.
 
         Returns:
-            ``(delta, trusted)``. The comparison with ``delta`` is lexicographic, level by
-            level: a level may come out a little worse (``100·tol`` relative) without
-            deciding — the approximation met the levels above it only up to its bias, which
-            left that level a little more room. When the polished point is clearly worse the
-            approximation is kept; when it is clearly *better* — by 1 % of what the level asks,
-            ``‖b_k‖``, far beyond the solver's bias — the approximation had missed a level, so
-            its active set is not to be trusted either: ``trusted`` is False and the caller
-            should solve the step another way.
+            ``(delta, held)``: the polished point and whether one held the active rows
+            (else ``delta`` itself).
         """
         polished = self.hold_active(delta, rank_tol=rank_tol, tol=tol)
-        if polished is None:
-            return delta, True
-        for k in range(len(self.ranks)):  # lexicographic: the first clear difference decides
-            before, after = self.level_cost(k, delta), self.level_cost(k, polished)
-            if after < before - 1e-2 * (1.0 + self.scales[k]):
-                return polished, False
-            if after < before - tol * (1.0 + before):
-                break
-            if after > before + 100.0 * tol * (1.0 + before):
-                return delta, True
-        return polished, True
+        return (delta, False) if polished is None else (polished, True)
 
 
 def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False):

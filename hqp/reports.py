@@ -83,6 +83,9 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
         report = _report(ctrl, shape, terms, qdd, red, k, spaces, stack, step=step, x=x)
         _outcome(report, ctrl, result, k, solved, failure)
         report.active = bound_active.get(k, ())
+        exactness = _exactness(result, k)
+        if exactness:
+            report.note = (report.note + "; " if report.note else "") + exactness
         if shape.kind == "task" and not fast and k < solved and red.has_rows(k):
             residual = red.level_cost(k, delta)
             if residual > ctrl.options.robust_tol * (1.0 + float(red.scales[k])):
@@ -109,17 +112,37 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     return reports, active
 
 
+def _exactness(result, k: int) -> str:
+    """What the step's certificate (:mod:`hqp.certificate`) says about level k, when it is
+    not simply exact: not certified (why), or certified but ill-determined."""
+    cert = result.certificate
+    level = None if cert is None else next((c for c in cert.levels if c.level == k), None)
+    if level is None:
+        return ""
+    if level.reason:
+        return (
+            f"not exact: {level.reason} (KKT residual {level.residual:.2g} > {level.tolerance:.2g})"
+        )
+    if level.warning:
+        return f"exact, {level.warning}: {level.detail}; another solver may differ below it"
+    return ""
+
+
 _QP_METHOD = re.compile(r"qp(?: \((?:fallback )?(\S+)\))?(?: \+ (\S+) refinement)?")
 
 
 def _solver(ctrl, method: str) -> str:
     """The solver of a cascade level from its method (:class:`hqp.cascade.LevelResult`):
-    ``closed_form``, ``active_set_guess``, or the QP backend's name (``proxqp+quadprog`` for
-    a backend's point refined by the exact fallback)."""
+    ``closed_form``, ``active_set_guess``, ``active_set`` (the exact active-set method,
+    :mod:`hqp.active_set`, from the levels above's point, the last step's or a hint), or
+    the QP backend's name (``proxqp+quadprog`` for a backend's point refined by the exact
+    fallback)."""
     if method == "closed_form":
         return method
     if method == "active-set guess":
         return "active_set_guess"
+    if method.startswith("active set"):
+        return "active_set"
     match = _QP_METHOD.fullmatch(method.replace(" (relaxed retry)", ""))
     if match is None:
         return method
@@ -182,8 +205,20 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
         status=status,
         solver=_path_solver(ctrl, result),
         residuals={"equalities": red.residual0},
-        note=note,
+        note="; ".join(n for n in (note, _fallback_note(result)) if n),
     )
+
+
+def _fallback_note(result) -> str:
+    """Why the one-call solver's answer was replaced by the exact cascade's, and whether the
+    hard rows hold (an infeasible certificate)."""
+    notes = []
+    if result.fallback:
+        notes.append(f"solved by the exact cascade: {result.fallback}")
+    cert = result.certificate
+    if cert is not None and cert.violation > cert.feasibility_tol:
+        notes.append(f"not exact: {cert.describe()}")
+    return "; ".join(notes)
 
 
 def _bound_active(step, x) -> dict[int, tuple[str, ...]]:
