@@ -68,6 +68,7 @@ class LevelRow:
     blocked_by: tuple[str, ...] = ()  # inequality rows that keep it from its optimum
     solver: str = ""
     regularization: bool = False
+    exactness: str = ""  # why its point is not a well-determined optimum (LevelReport)
 
     @property
     def blocked(self) -> bool:
@@ -171,6 +172,7 @@ def _record(track: ControllerTrack, cmd: Command, frames: Sequence[str], terms) 
                 tuple(lv.blocked_by),
                 lv.solver,
                 lv.regularization,
+                lv.exactness,
             )
             for lv in cmd.levels
         ]

@@ -31,6 +31,7 @@ import numpy as np
 from scenarios.command import LevelReport, LevelStatus
 from scenarios.feasibility import assess
 
+from .certificate import INFEASIBLE
 from .conditioning import PrioritizedSpaces
 from .hierarchy import reduce
 
@@ -83,7 +84,7 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
         report = _report(ctrl, shape, terms, qdd, red, k, spaces, stack, step=step, x=x)
         _outcome(report, ctrl, result, k, solved, failure)
         report.active = bound_active.get(k, ())
-        exactness = _exactness(result, k)
+        report.exactness, exactness = _exactness(result, k)
         if exactness:
             report.note = (report.note + "; " if report.note else "") + exactness
         if shape.kind == "task" and not fast and k < solved and red.has_rows(k):
@@ -112,20 +113,24 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     return reports, active
 
 
-def _exactness(result, k: int) -> str:
-    """What the step's certificate (:mod:`hqp.certificate`) says about level k, when it is
-    not simply exact: not certified (why), or certified but ill-determined."""
+def _exactness(result, k: int) -> tuple[str, str]:
+    """``(word, note)``: what the step's certificate (:mod:`hqp.certificate`) says about
+    level k when it is not simply exact — not certified (its reason, ``REASONS``), or
+    certified but ill-determined (its warning, ``WARNINGS``) — and the sentence for the
+    report's note; empty when it is exact and well-determined."""
     cert = result.certificate
     level = None if cert is None else next((c for c in cert.levels if c.level == k), None)
     if level is None:
-        return ""
+        return "", ""
     if level.reason:
-        return (
+        return level.reason, (
             f"not exact: {level.reason} (KKT residual {level.residual:.2g} > {level.tolerance:.2g})"
         )
     if level.warning:
-        return f"exact, {level.warning}: {level.detail}; another solver may differ below it"
-    return ""
+        return level.warning, (
+            f"exact, {level.warning}: {level.detail}; another solver may differ below it"
+        )
+    return "", ""
 
 
 _QP_METHOD = re.compile(r"qp(?: \((?:fallback )?(\S+)\))?(?: \+ (\S+) refinement)?")
@@ -206,7 +211,13 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
         solver=_path_solver(ctrl, result),
         residuals={"equalities": red.residual0},
         note="; ".join(n for n in (note, _fallback_note(result)) if n),
+        exactness=INFEASIBLE if _infeasible(result.certificate) else "",
     )
+
+
+def _infeasible(cert) -> bool:
+    """Whether a certificate finds the hard rows violated beyond its tolerance."""
+    return cert is not None and cert.violation > cert.feasibility_tol
 
 
 def _fallback_note(result) -> str:
@@ -216,7 +227,7 @@ def _fallback_note(result) -> str:
     if result.fallback:
         notes.append(f"solved by the exact cascade: {result.fallback}")
     cert = result.certificate
-    if cert is not None and cert.violation > cert.feasibility_tol:
+    if _infeasible(cert):
         notes.append(f"not exact: {cert.describe()}")
     return "; ".join(notes)
 

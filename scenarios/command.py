@@ -78,6 +78,11 @@ class LevelReport:
         regularization: Whether the level is a regularization (hqp's Gauss energy and
             torque levels), not a task: never flagged infeasible.
         note: Human-readable diagnostics.
+        exactness: Why the level's point is not a well-determined optimum, in a word code
+            can test: hqp's certificate's reason (``hqp.certificate.REASONS``: not optimal,
+            infeasible, ill-conditioned, degenerate) or warning (``WARNINGS``: near a rank
+            change, weakly active rows); empty when it is one (or nobody
+            checked). The levels below such a level may differ between exact solvers.
     """
 
     priority: int
@@ -100,6 +105,7 @@ class LevelReport:
     available: int = -1
     regularization: bool = False
     note: str = ""
+    exactness: str = ""
 
     def __post_init__(self) -> None:
         self.status = LevelStatus(self.status)  # ValueError names an unknown status
