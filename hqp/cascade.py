@@ -498,7 +498,9 @@ class Cascade:
         if not qp.ok:
             self._last_status, self._last_iters, self._last_method = qp.status, iters, method
             return None
-        exact = None if feasible else self._exact(level, qp.x)
+        # Exact on the backend's active set, its working rows moved onto their bounds:
+        # the backend holds the rows only to its tolerance (and the relaxed retry's bounds).
+        exact = self._exact(level, qp.x)
         if exact is None and not feasible and primary is self.backend and secondary is not None:
             # The iterate's active set is too far off (iterative solvers stop at their
             # tolerance): refine with the exact active-set fallback.
@@ -509,8 +511,19 @@ class Cascade:
                 iters += ref.iterations
         w = qp.x if exact is None else exact[0]
         iters += 0 if exact is None else exact[1]
+        status = "solved, polished" if exact is not None else qp.status
+        if exact is None and feasible:
+            # A point off the feasible set is no answer: where the hard rows are violated
+            # beyond their tolerance, back along the segment from the level's feasible start
+            # as far as they allow (the objective is convex: no worse than the start).
+            w, over = _pulled_back(level, w, self.feasibility_tol)
+            if over > 0.0:
+                status = (
+                    f"degraded ({qp.status}, a hard row violated by {over:.2g}): pulled back "
+                    "onto the feasible set"
+                )
         self._remember(k, level.keep, CBn @ w, lo_k, up_k)
-        return w, "solved, polished" if exact is not None else qp.status, iters, method
+        return w, status, iters, method
 
     def _exact(self, level: _LevelQP, point):
         """The exact optimum (:func:`hqp.active_set.solve_lsi`) of a level whose start is not
@@ -571,6 +584,32 @@ class _LevelQP:
     w0: np.ndarray | None
     scale: tuple[np.ndarray, np.ndarray]  # each row's tolerance units (lower, upper sides)
     start: np.ndarray  # the previous level's point: w = 0, slacks bringing soft rows inside
+
+
+def _pulled_back(level: _LevelQP, w: np.ndarray, tol: float) -> tuple[np.ndarray, float]:
+    """``(w', over)``: ``w`` when the level's rows hold there within ``tol`` (in their
+    tolerance units, :attr:`_LevelQP.scale`), else the farthest point from the level's
+    feasible start toward ``w`` where they hold (a ratio test), with the largest violation
+    ``over`` at ``w`` (0 when none)."""
+    s0 = level.start
+    y, y0 = level.C @ w, level.C @ s0
+    lo_s, up_s = level.scale
+    with np.errstate(invalid="ignore"):
+        up = level.upper + tol * up_s
+        lo = level.lower - tol * lo_s
+        over = np.fmax(np.fmax.reduce((y - up) / up_s, initial=0.0), 0.0)
+        over = max(over, float(np.fmax.reduce((lo - y) / lo_s, initial=0.0)))
+        if over <= 0.0:
+            return w, 0.0
+        dy = y - y0
+        t = 1.0
+        hi = dy > 0.0
+        if hi.any():
+            t = min(t, float(np.fmin.reduce((up[hi] - y0[hi]) / dy[hi], initial=1.0)))
+        low = dy < 0.0
+        if low.any():
+            t = min(t, float(np.fmin.reduce((lo[low] - y0[low]) / dy[low], initial=1.0)))
+    return s0 + max(t, 0.0) * (w - s0), float(over)
 
 
 class _Rows:
