@@ -80,6 +80,8 @@ class Row:
     # The backends table (compare.backend_bench): τ against the default backend's, relative.
     tau_rel_max: float = float("nan")
     tau_steps_over: int = 0
+    tau_steps_explained: int = 0  # of those, how many the default's level reports explain
+    tau_steps_own: int = 0  # ... and how many only the backend's own reports explain
 
 
 def _missing(families: set[str]) -> list[str]:

@@ -401,3 +401,82 @@ def test_the_active_set_method_does_not_stop_on_an_ill_conditioned_vertex():
     assert res.ok, res.status
     reached, known = np.linalg.norm(P @ res.w - r), np.linalg.norm(P @ better - r)
     assert reached <= known * (1.0 + 1e-6), (reached, known)
+
+
+def _saved_differing():
+    """The reduced problems of the library push at 30 N (``crosswbc bench --sections
+    backends``) on steps where a backend's τ differs from the default's by more than 1e-6
+    relative: the default's point and the differing backend's, both in the default's
+    reduced coordinates."""
+    from types import SimpleNamespace
+
+    data = np.load(Path(__file__).parent / "data" / "backends_push_differing.npz")
+    count = len({key.split("_", 1)[0] for key in data.files})
+    for j in range(count):
+        d = {key.split("_", 1)[1]: data[key] for key in data.files if key.startswith(f"s{j}_")}
+        red = SimpleNamespace(  # the arrays of an hqp.hierarchy.Reduced that certify reads
+            ineq=SimpleNamespace(C=d["C"], lower=d["lower"], upper=d["upper"]),
+            bounds=SimpleNamespace(C=d["G"], lower=d["g_lower"], upper=d["g_upper"]),
+            **{k: d[k] for k in ("rows", "targets", "offsets", "ranks", "thresholds")},
+            bound_offsets=d["bound_offsets"],
+            bound_counts=d["bound_counts"],
+        )
+        red.level_rows = functools.partial(_level_rows, d)
+        yield pytest.param(red, d, id=f"t={float(d['t']):.3f}")
+
+
+def _level_rows(d, k):
+    start = d["offsets"][k]
+    return d["rows"][start : start + d["ranks"][k]]
+
+
+def _level_cost(red, d, k, delta) -> float:
+    """Level k's objective at ``delta``: its reduced rows' squared residual and its soft
+    rows' squared excess (as hqp.hierarchy.Reduced.level_cost, squared)."""
+    R = red.level_rows(k)
+    t = d["targets"][d["offsets"][k] : d["offsets"][k] + d["ranks"][k]]
+    cost = float(np.sum((R @ delta - t) ** 2))
+    b0, bk = d["bound_offsets"][k], d["bound_counts"][k]
+    if bk:
+        z = d["G"][b0 : b0 + bk] @ delta
+        up, lo = d["g_upper"][b0 : b0 + bk], d["g_lower"][b0 : b0 + bk]
+        cost += float(np.sum(np.maximum(z - up, 0.0) ** 2 + np.maximum(lo - z, 0.0) ** 2))
+    return cost
+
+
+@pytest.mark.parametrize(("red", "data"), list(_saved_differing()))
+def test_a_differing_step_names_the_level_where_the_solutions_part(red, data):
+    """Issue 29 §2's contract on the states where it is hardest: where a backend's τ differs
+    from the default's by more than 1e-6 relative, the default's certificate (as its level
+    reports show it, diagnostics on) names a level at or above the one where the two points
+    part — the first whose objective differs by more than 1e-6 relative, else the last — and
+    why (a reason or warning code can test) — unless the other point violates the hard rows
+    (a point off the feasible set parts from every optimum, and its own level-0 report says
+    it is infeasible). A lexicographic level's optimal value is unique (Escande, Mansard,
+    Wieber 2014), so two feasible, certified, well-determined points cannot part: a step
+    with no such word is a defect."""
+    from compare.backend_bench import AGREEMENT
+    from hqp.certificate import certify
+
+    mine, other = data["default"], data["other"]
+    assert float(data["tau_rel"]) > AGREEMENT  # a step where the backends part
+    levels = [k for k in range(len(data["ranks"])) if data["ranks"][k] or data["bound_counts"][k]]
+    parting = levels[-1]
+    for k in levels:
+        a, b = _level_cost(red, data, k, mine), _level_cost(red, data, k, other)
+        if abs(a - b) > AGREEMENT * (1.0 + a):
+            parting = k
+            break
+    cert = certify(red, mine, feasibility_tol=1e-9, conditioning=True)
+    named = [c for c in cert.levels if c.level <= parting and (c.reason or c.warning)]
+    named = [c.reason or c.warning for c in named]
+    if cert.violation > cert.feasibility_tol:
+        named.append("infeasible")
+    assert all(word in REASONS + WARNINGS for word in named)
+    if not named:  # the default is a well-determined optimum: the other is off the set
+        theirs = certify(red, other, feasibility_tol=1e-9)
+        assert theirs.violation > theirs.feasibility_tol, (
+            f"the points part at level {parting}, the default's is a certified, "
+            f"well-determined optimum ({cert.describe()}) and the other is feasible "
+            f"({theirs.describe()})"
+        )
