@@ -480,3 +480,37 @@ def test_a_differing_step_names_the_level_where_the_solutions_part(red, data):
             f"well-determined optimum ({cert.describe()}) and the other is feasible "
             f"({theirs.describe()})"
         )
+
+
+def test_a_backend_s_point_off_the_feasible_set_is_pulled_back():
+    """Where a level below the first binding one keeps a backend's point it cannot make
+    exact (push 30 N, t = 1.366 s: quadprog's relaxed retry at the torque level violated a
+    hard row by 6.2e-8 relative, reported "solved"), the cascade returns the farthest point
+    toward it from the level's feasible start where every row holds, and the violation."""
+    from hqp.cascade import _LevelQP, _pulled_back
+
+    C = np.eye(2)
+    lower, upper = np.full(2, -1.0), np.full(2, 1.0)
+    scale = (np.full(2, 2.0), np.full(2, 2.0))  # 1 + |bound|
+    level = _LevelQP(
+        np.eye(2),
+        np.zeros(2),
+        None,
+        None,
+        C,
+        lower,
+        upper,
+        lower,
+        upper,
+        None,
+        None,
+        scale,
+        np.zeros(2),
+    )
+    inside = np.array([0.5, -0.99])
+    w, over = _pulled_back(level, inside, 1e-9)
+    assert over == 0.0 and np.array_equal(w, inside)
+    w, over = _pulled_back(level, np.array([2.0, 0.5]), 1e-9)
+    assert np.all(np.abs(C @ w) <= 1.0 + 2e-9)
+    assert np.allclose(w, [1.0, 0.25], rtol=1e-8)  # on the segment, at the bound
+    assert over == pytest.approx((2.0 - 1.0) / 2.0, rel=1e-8)

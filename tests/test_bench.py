@@ -106,3 +106,33 @@ def test_binding_ratios_are_against_analytic_and_the_interleaved_placo_step():
     assert "analytic: 2.00× placo's standard step" in text
     assert "placo:" not in text and "≤ 2.73×" in text
     assert "placo" not in format_binding_ratios(binding)
+
+
+def _rows(residuals, words=()):
+    from compare.harness import LevelRow
+
+    words = dict(words)
+    return [
+        LevelRow(
+            p, (f"task{p}",), 1, 1.0, 1.0, True, False, "solved", r, exactness=words.get(p, "")
+        )
+        for p, r in enumerate(residuals)
+    ]
+
+
+def test_a_differing_step_is_explained_only_at_or_above_where_the_commands_part():
+    """The backends table's contract check (issue 29 §2): two commands part at the first
+    level whose objective differs by more than 1e-6 relative (else the last); a word of the
+    default's certificate explains them only on a level at or above that one."""
+    from compare.backend_bench import explanation, parting_level
+
+    ref = [0.0, 2.0, 5.0, 10.0]
+    same = [0.0, 2.0, 5.0, 10.0 + 1e-9]
+    assert parting_level(_rows(same), _rows(ref)) == 3  # no objective differs: the last
+    assert parting_level(_rows([0.0, 2.0, 5.01, 9.0]), _rows(ref)) == 2
+    other = _rows([0.0, 2.0, 5.01, 9.0])
+    assert explanation(_rows(ref, {1: "weakly active rows"}), other) == (
+        "level 1 (task1): weakly active rows"
+    )
+    assert explanation(_rows(ref, {3: "weakly active rows"}), other) == ""  # below: no
+    assert explanation(_rows(ref), other) == ""
