@@ -51,6 +51,7 @@ from .certificate import Certificate, certify
 from .certificate import warm_up as certificate_warm_up
 from .errors import LevelInfeasible
 from .families.joints import warm_up as joint_bounds_warm_up
+from .families.support import warm_up as support_warm_up
 from .hidaqp import HierarchicalDaqp
 from .hierarchy import Reduced, closed_form, closed_violation, reduce
 from .inequalities import Inequalities
@@ -111,6 +112,15 @@ class HQPOptions:
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
+        support_limits: Rows keeping the horizontal COG acceleration inside what the stance
+            gives at nominal load (:mod:`hqp.families.support`: the ZMP and the capture point
+            inside the support polygon of the CoP-scaled soles, friction at ``μ g``), so that
+            a COG task asking for more is blocked instead of met by whirling the limbs or
+            bouncing the body. In stacks with a COG task on x or y; inactive wherever the
+            COG asks for what the support gives.
+        support_scale: The support rows keep the COG inside this fraction of what the
+            contacts' rows give (0 < s ≤ 1: the soles scaled by ``cop_scale·s``, friction by
+            s), so that a COG level they block leaves the contacts room for the levels below.
         obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
@@ -165,6 +175,8 @@ class HQPOptions:
     position_factor: float = 1.0
     obstacles: bool = True
     obstacle_deceleration: float = 5.0
+    support_limits: bool = True
+    support_scale: float = 0.95
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
@@ -210,6 +222,8 @@ class HQPOptions:
             )
         if not 0 < self.cop_scale <= 1:
             raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
+        if not 0 < self.support_scale <= 1:
+            raise InvalidInput(f"support_scale must be in (0, 1], got {self.support_scale}")
         if not isinstance(self.friction_facets, numbers.Integral) or self.friction_facets < 3:
             raise InvalidInput(
                 f"friction_facets must be an integer >= 3, got {self.friction_facets}"
@@ -245,6 +259,7 @@ class HQPOptions:
             joint_position_limits=False,
             joint_velocity_limits=False,
             obstacles=False,
+            support_limits=False,
         )
 
 
@@ -492,7 +507,7 @@ class HQPController:
         key = (
             stack.contacts,
             tuple(
-                (p, tuple((t.name, t.dim, t.weight, t.bound) for t in tasks))
+                (p, tuple((t.name, t.kind, t.dim, t.weight, t.bound) for t in tasks))
                 for p, tasks in stack.levels
             ),
             tuple(id(ob) for ob in obstacles),
@@ -771,6 +786,7 @@ def _call_kernels() -> None:
     joint_bounds_warm_up()
     certificate_warm_up()
     active_set_warm_up()
+    support_warm_up()
 
 
 def _level_name(step: Step, k: int) -> str:
