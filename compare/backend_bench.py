@@ -9,7 +9,7 @@ step to step, as in a control loop. Per backend the table gives its own state-to
 there, and a backend's cost shows — and how far its τ lands from the default's on every
 step: ``max |Δτ| / max(1, |τ|)``, and on how many steps that exceeds ``1e-6``.
 
-The contract (issue 29 §2): the same hierarchy gives the same τ to ``1e-6`` relative with
+The contract: the same hierarchy gives the same τ to ``1e-6`` relative with
 every backend, or the default's level reports say which level the solutions part at and why.
 A differing step is *explained* when a level of the default's reports at or above the level
 where the two commands part (:func:`parting_level`) carries a word of its certificate
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
 BACKENDS_SCENARIO = "push"
 REFERENCE = "hqp"  # the default controller: hqp with its default solver (hidaqp)
-AGREEMENT = 1e-6  # relative τ agreement every backend is expected to reach (issue 29 §2)
+AGREEMENT = 1e-6  # relative τ agreement every backend is expected to reach
 
 
 def measure_backends(
