@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .kernels import fro
+
 _EPS = float(np.finfo(float).eps)
 # Relative agreement two exact solvers must reach (issues 23 and 29): no optimality test is
 # looser than this fraction of the gradient it balances. Multipliers of 10¹³ on nearly
@@ -175,7 +177,7 @@ def _lsi(
             bound[i] = upper[i]
         elif at_lo[i]:
             bound[i] = lower[i]
-    Pn = max(_fro(P), 1e-300)
+    Pn = max(fro(P), 1e-300)
     for it in range(1, max_iter + 1):
         N, correction = _working_space(
             C, held, side, count, bound, w, rank_tol, tol_lo, tol_up, snap
@@ -228,14 +230,6 @@ def _lsi(
 
 
 @njit(cache=True, error_model="numpy")
-def _fro(A):
-    s = 0.0
-    for v in A.ravel():
-        s += v * v
-    return math.sqrt(s)
-
-
-@njit(cache=True, error_model="numpy")
 def _first_working_set(C, at_up, at_lo, equal, rank_tol, held, side):
     """The rows to hold first: the candidates in index order (Bland), each kept when its
     part outside the span of those kept before it (Gram–Schmidt, twice) exceeds
@@ -247,13 +241,13 @@ def _first_working_set(C, at_up, at_lo, equal, rank_tol, held, side):
         if not (at_up[i] or at_lo[i]) or count >= n:
             continue
         c = C[i].copy()
-        norm = _fro(c)
+        norm = fro(c)
         if norm == 0.0:
             continue
         for _ in range(2):
             for j in range(count):
                 c -= (U[j] @ c) * U[j]
-        rest = _fro(c)
+        rest = fro(c)
         if rest > math.sqrt(rank_tol) * norm:
             U[count] = c / rest
             held[count] = i
@@ -326,7 +320,7 @@ def _ratio(C, lower, upper, w, p, held, count, N, rank_tol, tol_lo, tol_up):
     free = np.ones(m, dtype=np.bool_)
     for j in range(count):
         free[held[j]] = False
-    pn = _fro(p)
+    pn = fro(p)
     noise = 10.0 * p.shape[0] * _EPS * pn  # rounding in c·p: a spanned row has c·p = 0
     if count and N.shape[1] < C.shape[1]:
         CN = C @ N
@@ -364,8 +358,8 @@ def _violated(C, lower, upper, w, tol_lo, tol_up):
 def _gradient_error(P, r, w):
     """Rounding in ``∇f = Pᵀ(P w − r)``: the residual is a difference of terms of size
     ``‖P‖‖w‖ + ‖r‖``."""
-    Pn = _fro(P)
-    return Pn * (Pn * _fro(w) + _fro(r))
+    Pn = fro(P)
+    return Pn * (Pn * fro(w) + fro(r))
 
 
 @njit(cache=True, error_model="numpy")
@@ -399,7 +393,7 @@ def _degenerate_optimum(P, r, C, lower, upper, w, tol_lo, tol_up):
     cancel = 0.0
     for j in range(k):
         cancel += mu[j] * math.sqrt(np.sum(A[:, j] ** 2))
-    scale = _fro(g) + _gradient_error(P, r, w)
+    scale = fro(g) + _gradient_error(P, r, w)
     return residual <= min(10.0 * n * _EPS * (scale + cancel), AGREEMENT * scale)
 
 

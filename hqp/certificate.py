@@ -36,6 +36,7 @@ from numba import njit
 
 from .active_set import AGREEMENT, nnls
 from .hierarchy import Reduced
+from .kernels import fro
 
 _EPS = float(np.finfo(float).eps)
 
@@ -258,8 +259,8 @@ def _certify(
             R = rows[r0 : r0 + rk]
             t = targets[r0 : r0 + rk]
             g = R.T @ (R @ delta - t)
-            Rn = _norm(R)
-            err = Rn * (Rn * nd + _norm(t))
+            Rn = fro(R)
+            err = Rn * (Rn * nd + fro(t))
             if bk > 0:
                 Gk = G[b0 : b0 + bk]
                 z = Gk @ delta
@@ -267,8 +268,8 @@ def _certify(
                     g_lo[b0 : b0 + bk] - z, 0.0
                 )
                 g = g + Gk.T @ e
-                Gn = _norm(Gk)
-                err += Gn * (Gn * nd + _norm(e))
+                Gn = fro(Gk)
+                err += Gn * (Gn * nd + fro(e))
                 lo_w = np.minimum(g_lo[b0 : b0 + bk], z)
                 up_w = np.maximum(g_up[b0 : b0 + bk], z)
                 c2, s2, f2 = _columns(Gk, z, lo_w, up_w, active_tol, weak_tol, i + 1)
@@ -325,7 +326,7 @@ def _certify(
         cancel = 0.0
         for q in range(m):
             cancel += lam[q] * math.sqrt(np.sum(An[:, q] ** 2))
-        if res <= max(tol[j], 10.0 * (n - f) * _EPS * (_norm(gn) + cancel)):
+        if res <= max(tol[j], 10.0 * (n - f) * _EPS * (fro(gn) + cancel)):
             status[j] = 1
     return found, residual, tol, status, viol, Q, cols, strict, start, grads, fixed
 
@@ -358,14 +359,6 @@ def _columns(C, y, lower, upper, active_tol, weak_tol, first):
             strict[c] = gap <= active_tol
             c += 1
     return cols, strict, np.full(k, first, dtype=np.int64)
-
-
-@njit(cache=True, error_model="numpy")
-def _norm(A):
-    s = 0.0
-    for v in A.ravel():
-        s += v * v
-    return math.sqrt(s)
 
 
 @njit(cache=True, error_model="numpy")

@@ -326,7 +326,8 @@ def _row_space(Zf, tau, certified, k, n):
 
 
 @njit(error_model="numpy")
-def _fro(A):
+def fro(A):
+    """The Frobenius norm ``‖A‖_F`` of an array, in the compiled kernels."""
     s = 0.0
     for v in A.ravel():
         s += v * v
@@ -342,7 +343,7 @@ def equality_elimination(E, e, rank_tol):
     nx = E.shape[1]
     if E.shape[0] == 0:
         return np.zeros(nx), np.eye(nx), 0, 0.0
-    thr = rank_tol * max(_fro(E), 1e-300)
+    thr = rank_tol * max(fro(E), 1e-300)
     k, Q, T, lower, Zf, tau, certified = _decompose(E, thr)
     Zk, Zn = _row_space(Zf, tau, certified, k, nx)
     x0 = Zk @ _tri_solve(T, Q.T @ e, lower)
@@ -415,13 +416,13 @@ def closed_levels(x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, nc
         if hi == lo or r == 0 or lv == skip:
             continue
         if lv == implied:
-            if 2.0 * _fro(np.ascontiguousarray(B0[:ncols]) @ W) <= rank_tol / _MARGIN:
+            if 2.0 * fro(np.ascontiguousarray(B0[:ncols]) @ W) <= rank_tol / _MARGIN:
                 state = 1
                 continue
             state = 2
             break
         Gk = np.ascontiguousarray(G[lo:hi])
-        thr = rank_tol * max(_fro(A[lo:hi]), 1e-300)
+        thr = rank_tol * max(fro(A[lo:hi]), 1e-300)
         thresholds[lv] = thr
         P = Gk @ W if lv else Gk  # W = I at the first level (the product is a copy)
         if spectra:
