@@ -5,7 +5,6 @@ Public API:
     Support: support quantities Λs, J̄s, Ns, Φ*, SNs-bar (ch. 2, 6).
     prioritized_torques, macro_torques, LevelSpec: the multi-task law (ch. 3).
     SwitchingPostureTask: pose imitation with pose switching (ch. 4).
-    SelfCollisionPair: self-collision repulsion specification (ch. 5).
     ZmpBalanceTask: dynamic balance through the ZMP (3.65–3.67).
 
 Modules: ``support`` (ch. 2, 6), ``prioritized`` (ch. 3), ``posture`` (ch. 4), ``constraints``
@@ -16,7 +15,6 @@ stack structure), ``controller`` (the control step).
 """
 
 from .balance import ZmpBalanceTask
-from .constraints import SelfCollisionPair
 from .controller import NullSpaceController
 from .errors import NumericalFailure, StackMismatch
 from .posture import SwitchingPostureTask
@@ -28,7 +26,6 @@ __all__ = [
     "NullSpaceController",
     "NumericalFailure",
     "PrioritizedSolution",
-    "SelfCollisionPair",
     "StackMismatch",
     "Support",
     "SwitchingPostureTask",

@@ -15,15 +15,16 @@ Their policy is the velocity-saturated law (5.16–5.17).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from scenarios.errors import InvalidInput
+from scenarios.enforcement import Enforcement, enforcement_of
 from scenarios.kinematics import Kinematics
-from scenarios.policies import Gains
-from scenarios.tasks import JointLimitsTask, ObstacleTask, Task
+from scenarios.limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits
+from scenarios.self_collision import SelfCollision
+from scenarios.tasks import ConstraintSpec, JointLimitsTask, ObstacleTask
 
 from .prioritized import LevelSpec
 
@@ -123,9 +124,10 @@ class LockBook:
             self.locks.pop(key, None)
 
 
-def lock_rows(
-    kin: Kinematics, locks: Sequence[Lock], tasks: dict[str, JointLimitsTask]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]  # J, drift, a_ref, row names
+
+
+def lock_rows(kin: Kinematics, locks: Sequence[Lock], tasks: dict[str, JointLimitsTask]) -> Rows:
     """(J_constraint (5.33), drift 0, a_ref (5.16), names) of the locked joints."""
     nv, n = kin.model.nv, kin.robot.n
     nq_base = kin.model.nq - n
@@ -143,124 +145,118 @@ def lock_rows(
     return J, np.zeros(len(locks)), a, names
 
 
-def obstacle_rows(
-    kin: Kinematics, tasks: Sequence[ObstacleTask], t: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-    """(J_constraint = nᵀ J_p (5.13), d̈ drift, a_ref (5.16), names) of the robot points
-    closer to an obstacle than the safety distance (5.10–5.12)."""
+def distance_rows(kin: Kinematics, items: Sequence, t: float) -> Rows:
+    """(J_constraint = nᵀ J (5.13, 5.36), d̈ drift, a_ref (5.16), names) of the distances
+    closer than their item's safety distance (5.10–5.12, 5.34–5.35): the watched frames of
+    obstacle items and the link pairs of self-collision items (``proximities(kin, t)``)."""
     rows, drifts, refs, names = [], [], [], []
-    for task in tasks:
-        g = task.gains
-        for prox in task.proximities(kin, t):
-            if prox.distance >= task.safety:
+    for item in items:
+        g = item.gains
+        for prox in item.proximities(kin, t):
+            if prox.distance >= item.safety:
                 continue
             rows.append(prox.J)
             drifts.append(prox.drift)
-            e = np.array([task.safety - prox.distance])
+            e = np.array([item.safety - prox.distance])
             refs.append(saturated_policy(e, np.array([prox.rate]), g.kp, g.damping, g.vmax)[0])
-            names.append(f"{task.name}:{prox.frame}")
+            names.append(f"{item.name}:{prox.frame}")
     if not rows:
         return np.zeros((0, kin.model.nv)), np.zeros(0), np.zeros(0), []
     return np.vstack(rows), np.array(drifts), np.array(refs), names
 
 
 @dataclass(frozen=True)
-class SelfCollisionPair:
-    """Two robot links kept apart (5.34–5.36), each approximated by a sphere about a frame.
+class Lowering:
+    """How the analytic law enforces one constraint type: ``rows(kin, items, book, t,
+    locks)`` gives its rows of the constraint level (``locks``: whether the joint locks take
+    part, :meth:`analytic.NullSpaceController` tries without them before it releases any),
+    and ``prepare(kin, items, book)`` updates what the type remembers between steps."""
 
-    Attributes:
-        frame_a, frame_b: Frame names (sphere centres).
-        radius_a, radius_b: Sphere radii (m).
-        safety: Activation/safety distance between the sphere surfaces (m).
-        gains: Repulsion policy gains (5.16–5.17).
-    """
-
-    frame_a: str
-    frame_b: str
-    radius_a: float = 0.05
-    radius_b: float = 0.05
-    safety: float = 0.05
-    gains: Gains = field(default_factory=lambda: Gains(kp=400.0))
-
-    def __post_init__(self) -> None:
-        if self.safety <= 0 or self.radius_a < 0 or self.radius_b < 0:
-            raise InvalidInput(
-                f"self-collision pair {self.frame_a}/{self.frame_b}: need safety > 0 and radii >= 0"
-            )
-
-    @property
-    def name(self) -> str:
-        """``self:frame_a|frame_b``, the pair's name in reports."""
-        return f"self:{self.frame_a}|{self.frame_b}"
+    rows: Callable[[Kinematics, Sequence, LockBook, float, bool], Rows]
+    prepare: Callable[[Kinematics, Sequence, LockBook], None] | None = None
 
 
-def self_collision_rows(
-    kin: Kinematics, pairs: Sequence[SelfCollisionPair]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-    """1D repulsion rows of the pairs closer than their safety distance (5.34–5.36).
-
-    d = ‖p_a − p_b‖ − r_a − r_b along n = (p_a − p_b)/‖p_a − p_b‖ (5.35);
-    J = nᵀ (J_a − J_b) (linear rows, LOCAL_WORLD_ALIGNED; 5.36);
-    d̈ = J q̈ + nᵀ(ȧ_a − ȧ_b)|_{q̈=0} + ‖ṙ_⊥‖²/‖r‖ (m/s²).
-    """
-    robot = kin.robot
-    rows, drifts, refs, names = [], [], [], []
-    for pair in pairs:
-        fa, fb = robot.frame_id(pair.frame_a), robot.frame_id(pair.frame_b)
-        r = kin.placement(fa).translation - kin.placement(fb).translation
-        dist = float(np.linalg.norm(r))
-        d = dist - pair.radius_a - pair.radius_b
-        if d >= pair.safety:
-            continue
-        n = r / dist if dist > 1e-9 else np.array([0.0, 0.0, 1.0])
-        Jr = kin.jacobian(fa)[:3] - kin.jacobian(fb)[:3]
-        rel_v = Jr @ kin.v
-        perp = rel_v - n * float(n @ rel_v)
-        drift = float(n @ (kin.drift(fa)[:3] - kin.drift(fb)[:3])) + float(perp @ perp) / max(
-            dist, 1e-9
-        )
-        rows.append((n @ Jr)[None, :])
-        drifts.append(drift)
-        g = pair.gains
-        e = np.array([pair.safety - d])
-        refs.append(saturated_policy(e, np.array([float(n @ rel_v)]), g.kp, g.damping, g.vmax)[0])
-        names.append(pair.name)
-    if not rows:
+def _lock_level_rows(kin, items, book, t, locks) -> Rows:
+    if not (locks and book.locks):
         return np.zeros((0, kin.model.nv)), np.zeros(0), np.zeros(0), []
-    return np.vstack(rows), np.array(drifts), np.array(refs), names
+    return lock_rows(kin, list(book.locks.values()), {c.name: c for c in items})
+
+
+def _distance_level_rows(kin, items, book, t, locks) -> Rows:
+    return distance_rows(kin, items, t)
+
+
+# The analytic law's registry, in the order of the constraint level's rows. A type it does
+# not lower is declined with the reason (scenarios.enforcement).
+LOWERINGS: dict[type, Lowering] = {
+    JointLimitsTask: Lowering(
+        _lock_level_rows, prepare=lambda kin, items, book: book.update(kin, items)
+    ),
+    ObstacleTask: Lowering(_distance_level_rows),
+    SelfCollision: Lowering(_distance_level_rows),
+}
+_NO_INEQUALITIES = (
+    "the analytic law has no inequalities: its contacts are equality constraints (eq. 2.24)"
+)
+DECLINED: dict[type, str] = {
+    ContactLimits: _NO_INEQUALITIES + " and their forces follow from the torques",
+    TorqueLimits: _NO_INEQUALITIES + "; its torques (eq. 3.30) are not bounded",
+    JointBounds: "the analytic law keeps joints in range by locking them (a JointLimitsTask, §5.1)",
+    SupportRegion: _NO_INEQUALITIES + "; a COG goal outside the support is tracked as asked",
+}
+
+
+def enforcement(constraints: Sequence[ConstraintSpec]) -> Enforcement:
+    """Which of ``constraints`` the analytic law enforces, and why not the others."""
+    return enforcement_of(constraints, LOWERINGS, DECLINED, controller="analytic")
+
+
+def _by_type(constraints: Sequence[ConstraintSpec]) -> list[tuple[Lowering, list]]:
+    """Every registered lowering with the stack's items of its type (possibly none), in the
+    registry's order."""
+    found: dict[type, list] = {k: [] for k in LOWERINGS}
+    for c in constraints:
+        if type(c) in found:
+            found[type(c)].append(c)
+    return [(LOWERINGS[k], items) for k, items in found.items()]
+
+
+def prepare_constraints(
+    kin: Kinematics, constraints: Sequence[ConstraintSpec], book: LockBook
+) -> None:
+    """Update what the constraint types remember between steps (the joint locks, 5.31–5.33;
+    a type without items forgets: the locks of a task that is gone are dropped)."""
+    for lowering, items in _by_type(constraints):
+        if lowering.prepare is not None:
+            lowering.prepare(kin, items, book)
 
 
 def constraint_level(
     kin: Kinematics,
-    constraints: Sequence[Task],
+    constraints: Sequence[ConstraintSpec],
     book: LockBook,
     t: float,
     *,
     include_locks: bool = True,
-    self_collision: Sequence[SelfCollisionPair] = (),
 ) -> LevelSpec | None:
-    """Level 0 of (5.6, 5.18): the active joint locks (5.31–5.33), obstacle repulsions
-    (5.10–5.13) and self-collision repulsions (5.34–5.36) stacked as one macro constraint
-    task, or None when nothing is active."""
-    locks = list(book.locks.values()) if include_locks else []
-    obstacles = [c for c in constraints if isinstance(c, ObstacleTask)]
-    if not (locks or obstacles or self_collision):
-        return None
-    limit_tasks = {c.name: c for c in constraints if isinstance(c, JointLimitsTask)}
-    Jl, dl, al, nl = lock_rows(kin, locks, limit_tasks)
-    Jo, do, ao, no = obstacle_rows(kin, obstacles, t)
-    Jc, dc, ac, nc = self_collision_rows(kin, self_collision)
-    names = nl + no + nc
+    """Level 0 of (5.6, 5.18): the rows of every constraint item the law enforces (active
+    joint locks 5.31–5.33, obstacle repulsions 5.10–5.13, self-collision repulsions
+    5.34–5.36) stacked as one macro constraint task, or None when nothing is active."""
+    parts = [
+        lw.rows(kin, items, book, t, include_locks)
+        for lw, items in _by_type(constraints)
+        if items
+    ]
+    names = [n for part in parts for n in part[3]]
     if not names:
         return None
-    J = np.vstack([Jl, Jo, Jc])
-    tasks = tuple(dict.fromkeys(n.split(":", 1)[0] for n in names))  # "self" for pairs
+    tasks = tuple(dict.fromkeys(n.split(":", 1)[0] for n in names))
     return LevelSpec(
         priority=0,
         tasks=tasks,
-        J=J,
-        drift=np.concatenate([dl, do, dc]),
-        a_ref=np.concatenate([al, ao, ac]),
+        J=np.vstack([part[0] for part in parts]),
+        drift=np.concatenate([part[1] for part in parts]),
+        a_ref=np.concatenate([part[2] for part in parts]),
         active=tuple(names),
         rows=tuple((n, 1) for n in names),
         operational=False,  # constraints: judged by their rank (scenarios.feasibility)

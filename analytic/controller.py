@@ -17,16 +17,16 @@ import numpy as np
 from scenarios import compiled
 from scenarios.command import Command, LevelReport
 from scenarios.contacts import Contact
+from scenarios.enforcement import Enforcement
 from scenarios.errors import InvalidInput, is_number
 from scenarios.feasibility import assess
 from scenarios.kinematics import Kinematics
 from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
-from scenarios.tasks import JointLimitsTask
 
 from . import kernels
-from .constraints import LockBook, SelfCollisionPair, constraint_level
+from .constraints import LockBook, constraint_level, enforcement, prepare_constraints
 from .layout import StepLayout, structure_key
 from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
 from .support import Support, support_jacobian
@@ -53,8 +53,6 @@ class NullSpaceController:
         keep_null_spaces: Keep N*_{k|prec(k)} per level in :attr:`last_solution` (checks).
         hierarchy: ``"prioritized"`` (3.30, default) or ``"macro"``: all motion levels stacked
             as one non-prioritized macro task (2.71); constraints stay on top.
-        self_collision: :class:`~analytic.constraints.SelfCollisionPair` s watched as
-            top-priority repulsions (5.34–5.36).
         diagnostics: Build the per-level reports with every level's spectrum (κ(Λ*⁻¹), κ(J*),
             eigenvalues and exact rank threshold, as the comparison harness needs). When False
             (benchmarks), Γ, q̈, the contact wrenches and ``active`` are the same to round-off
@@ -85,7 +83,6 @@ class NullSpaceController:
         release_locks: bool = True,
         keep_null_spaces: bool = False,
         hierarchy: str = "prioritized",
-        self_collision: Sequence[SelfCollisionPair] = (),
         diagnostics: bool = True,
     ) -> None:
         check_robot(robot, "NullSpaceController")
@@ -97,11 +94,7 @@ class NullSpaceController:
             raise InvalidInput(f"feasibility must be one of {_FEASIBILITY}, got {feasibility!r}")
         if hierarchy not in ("prioritized", "macro"):
             raise InvalidInput(f"hierarchy must be 'prioritized' or 'macro', got {hierarchy!r}")
-        for pair in self_collision:
-            robot.frame_id(pair.frame_a)
-            robot.frame_id(pair.frame_b)
         self.hierarchy = hierarchy
-        self.self_collision = tuple(self_collision)
         self.robot = robot
         self.cond_cutoff = float(cond_cutoff)
         self.rank_tol = float(rank_tol)
@@ -174,6 +167,11 @@ class NullSpaceController:
         self._layout_of = key
         return layout
 
+    def enforcement(self, stack: Stack) -> Enforcement:
+        """Which of the stack's constraint items this controller enforces (as the constraint
+        level above every task, chapter 5) and why it does not enforce the others."""
+        return enforcement(stack.constraints)
+
     def compute(self, state: State, stack: Stack) -> Command:
         """One control step: torques, predicted accelerations, contact wrenches, diagnostics.
 
@@ -212,13 +210,10 @@ class NullSpaceController:
         )
         levels = layout.macro if self.hierarchy == "macro" else layout.levels
 
-        limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
-        self.locks.update(kin, limit_tasks)
+        prepare_constraints(kin, stack.constraints, self.locks)
         if self.release_locks and self.locks.locks:
             self._release_locks(sup, kin, stack, levels, state.t)
-        top = constraint_level(
-            kin, stack.constraints, self.locks, state.t, self_collision=self.self_collision
-        )
+        top = constraint_level(kin, stack.constraints, self.locks, state.t)
         if top is not None:
             levels = levels.with_top(top)
         sol = prioritized_torques(
@@ -266,14 +261,7 @@ class NullSpaceController:
     def _release_locks(self, sup, kin, stack, levels: StackedLevels, t) -> None:
         """Hysteresis release (§5.1.2): solve without the locks; a locked joint whose unlocked
         acceleration points away from its limit (and which is not moving toward it) is freed."""
-        top = constraint_level(
-            kin,
-            stack.constraints,
-            self.locks,
-            t,
-            include_locks=False,
-            self_collision=self.self_collision,
-        )
+        top = constraint_level(kin, stack.constraints, self.locks, t, include_locks=False)
         # Only Γ of the trial is used: no spectra needed.
         trial = prioritized_torques(
             sup,

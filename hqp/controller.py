@@ -27,7 +27,6 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import numbers
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -37,12 +36,12 @@ import numpy as np
 
 from scenarios import compiled
 from scenarios.command import HIERARCHIES, Command
+from scenarios.enforcement import Enforcement
 from scenarios.errors import InvalidInput, is_number
 from scenarios.kinematics import Kinematics
 from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
-from scenarios.tasks import JointLimitsTask, ObstacleTask
 
 from . import kernels
 from .active_set import warm_up as active_set_warm_up
@@ -50,6 +49,7 @@ from .cascade import Cascade, LevelResult
 from .certificate import Certificate, certify
 from .certificate import warm_up as certificate_warm_up
 from .errors import LevelInfeasible
+from .families import enforcement
 from .families.joints import warm_up as joint_bounds_warm_up
 from .families.support import warm_up as support_warm_up
 from .hidaqp import HierarchicalDaqp
@@ -67,7 +67,9 @@ _LOG = get_logger("hqp")
 
 @dataclass
 class HQPOptions:
-    """Options of :class:`HQPController` (each inequality family can be switched off).
+    """Options of :class:`HQPController`: how the hierarchy is solved. Which inequalities it
+    holds is the stack's: its constraint items (:mod:`scenarios.limits`), lowered by
+    :mod:`hqp.families`.
 
     Attributes:
         hierarchy: ``"robust"`` (default: the optimum of the highest level the inequalities
@@ -97,30 +99,9 @@ class HQPOptions:
         contact_model: ``"wrench"`` (6D wrench per surface contact with friction pyramid on the
             force and CoP rows) or ``"corners"`` (one 3D force per sole corner, each in its
             pyramid; the CoP is inside the sole by construction).
-        friction: Friction pyramid rows. ``friction_facets``: its number of facets k ≥ 3
-            (inscribed in Coulomb's cone: effective μ cos(π/k)).
-        unilateral: ``n·f ≥ f_min`` (``Contact.min_force``; split over corners).
-        cop: Centre-of-pressure rows for surface contacts (wrench model).
-        cop_scale: The CoP is kept inside the sole rectangle scaled by this about its centre
-            (0 < s ≤ 1): a CoP on the very edge lets the foot tip over in simulation.
-        torsion: Yaw-moment rows of the contact wrench cone for surface contacts (wrench
-            model; the corner model has them by construction).
-        torque_limits: ``|τ| ≤`` URDF effort.
-        joint_position_limits, joint_velocity_limits, viability: Del Prete 2018 bounds.
         dt: Horizon of the discrete-time bounds (s), normally the control period.
-        max_deceleration: ā of the viability bound (rad/s²).
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
-        obstacles: Obstacle distance rows (``ObstacleTask`` in the stack).
-        support_limits: Rows keeping the horizontal COG acceleration inside what the stance
-            gives at nominal load (:mod:`hqp.families.support`: the ZMP and the capture point
-            inside the support polygon of the CoP-scaled soles, friction at ``μ g``), so that
-            a COG task asking for more is blocked instead of met by whirling the limbs or
-            bouncing the body. In stacks with a COG task on x or y; inactive wherever the
-            COG asks for what the support gives.
-        support_scale: The support rows keep the COG inside this fraction of what the
-            contacts' rows give (0 < s ≤ 1: the soles scaled by ``cop_scale·s``, friction by
-            s), so that a COG level they block leaves the contacts room for the levels below.
         obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
@@ -160,23 +141,9 @@ class HQPOptions:
     regularization: str = "gauss_then_tau"
     regularization_weight: float = 1e-6
     contact_model: str = "wrench"
-    friction: bool = True
-    friction_facets: int = 4
-    unilateral: bool = True
-    cop: bool = True
-    cop_scale: float = 0.8
-    torsion: bool = True
-    torque_limits: bool = True
-    joint_position_limits: bool = True
-    joint_velocity_limits: bool = True
-    viability: bool = True
     dt: float = 0.002
-    max_deceleration: float = 20.0
     position_factor: float = 1.0
-    obstacles: bool = True
     obstacle_deceleration: float = 5.0
-    support_limits: bool = True
-    support_scale: float = 0.95
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
@@ -220,17 +187,8 @@ class HQPOptions:
                 f"HQPOptions.fallback_solver must be a solver name or None, got "
                 f"{self.fallback_solver!r}"
             )
-        if not 0 < self.cop_scale <= 1:
-            raise InvalidInput(f"cop_scale must be in (0, 1], got {self.cop_scale}")
-        if not 0 < self.support_scale <= 1:
-            raise InvalidInput(f"support_scale must be in (0, 1], got {self.support_scale}")
-        if not isinstance(self.friction_facets, numbers.Integral) or self.friction_facets < 3:
-            raise InvalidInput(
-                f"friction_facets must be an integer >= 3, got {self.friction_facets}"
-            )
         for key in (
             "dt",
-            "max_deceleration",
             "position_factor",
             "obstacle_deceleration",
             "bound_deceleration",
@@ -247,20 +205,6 @@ class HQPOptions:
         if not self.cond_cutoff > 1:
             raise InvalidInput(f"HQPOptions.cond_cutoff must be > 1, got {self.cond_cutoff}")
 
-    def without_inequalities(self) -> HQPOptions:
-        """The same options with every inequality family off (pure equality hierarchy)."""
-        return replace(
-            self,
-            friction=False,
-            unilateral=False,
-            cop=False,
-            torsion=False,
-            torque_limits=False,
-            joint_position_limits=False,
-            joint_velocity_limits=False,
-            obstacles=False,
-            support_limits=False,
-        )
 
 
 @dataclass
@@ -392,6 +336,11 @@ class HQPController:
     def _check(self, state: State, stack: Stack) -> None:
         check_step_inputs(self.robot, state, stack)  # types, StackMismatch, the state
 
+    def enforcement(self, stack: Stack) -> Enforcement:
+        """Which of the stack's constraint items this controller enforces (lowered to level
+        0's inequalities by :mod:`hqp.families`) and why it does not enforce the others."""
+        return enforcement(stack.constraints)
+
     # -- one control step -------------------------------------------------------------------------
     def compute(self, state: State, stack: Stack) -> Command:
         """Torques for one control step.
@@ -503,18 +452,19 @@ class HQPController:
         """The layout of the stack's structure (built once per structure)."""
         if self._bound is not None and self._bound[0] is stack:
             return self._bound[1]
-        obstacles = tuple(c for c in stack.constraints if isinstance(c, ObstacleTask))
         key = (
             stack.contacts,
             tuple(
                 (p, tuple((t.name, t.kind, t.dim, t.weight, t.bound) for t in tasks))
                 for p, tasks in stack.levels
             ),
-            tuple(id(ob) for ob in obstacles),
+            tuple(id(c) for c in stack.constraints),
         )
         layout = self._layouts.get(key)
         if layout is None:
-            layout = StepLayout(self.robot, stack.contacts, stack.levels, obstacles, self.options)
+            layout = StepLayout(
+                self.robot, stack.contacts, stack.levels, stack.constraints, self.options
+            )
             if len(self._layouts) > 32:  # phases cycle through a few structures
                 self._layouts.clear()
             self._layouts[key] = layout
@@ -730,7 +680,7 @@ class HQPController:
         x = result.x
         qdd = x[:nv].copy()
         tau = step.T @ x + step.t0
-        if self.options.torque_limits or result.path == "fallback":
+        if layout.torque_limited or result.path == "fallback":
             # The bounds hold to the solvers' tolerances: clip that residue (and, after a
             # level-0 failure, whatever the equality-only fallback asks beyond the limits).
             np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
@@ -808,15 +758,3 @@ def _check_term(name: str, term, t: float) -> None:
                 f"task {name}: {what} holds NaN or inf at t={t} (check the "
                 "state, the target and the gains)"
             )
-
-
-def level0_note(stack: Stack) -> str:
-    """What level 0 does with the stack's constraint specifications."""
-    notes = []
-    for task in stack.constraints:
-        if isinstance(task, JointLimitsTask):
-            notes.append(
-                f"{task.name}: joint limits are enforced as Del Prete bounds on all joints "
-                "(HQPOptions.joint_*_limits), not by locking"
-            )
-    return "; ".join(notes)

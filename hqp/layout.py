@@ -40,18 +40,7 @@ from scenarios.tasks import TaskTerm
 
 from . import kernels
 from .bounds import TaskBounds
-from .families import (
-    CentreOfPressure,
-    ContactRows,
-    Family,
-    FrictionPyramid,
-    JointBounds,
-    ObstacleDistances,
-    StepData,
-    SupportLimits,
-    TorqueLimits,
-    YawMoment,
-)
+from .families import ContactRows, LoweringContext, StepData, lower
 from .inequalities import Inequalities
 from .levels import REGULARIZATIONS, fill_regularization
 
@@ -158,18 +147,18 @@ class StepLayout:
         robot: The robot twin.
         contacts: The contacts in force (bound).
         levels: ``[(priority, tasks)]`` of the stack's motion levels.
-        obstacles: Obstacle specifications (inequality rows when ``options.obstacles``).
+        constraints: The stack's constraint items (level 0's families: :mod:`hqp.families`).
         options: :class:`hqp.HQPOptions`.
     """
 
-    def __init__(self, robot, contacts: Sequence[Contact], levels, obstacles, options) -> None:
+    def __init__(self, robot, contacts: Sequence[Contact], levels, constraints, options) -> None:
         self.robot = robot
         self.options = options
         self.nv, self.n = robot.nv, robot.n
         self.scale = float(robot.mass)
         self.blocks = self._blocks(contacts)
         self.nx = self.nv + sum(b.size for b in self.blocks)
-        self.families = self._families(obstacles, levels)
+        self.families = lower(LoweringContext(robot, self.blocks, levels, constraints, options))
         self._family_rows = []
         row = 0
         self.groups: dict[str, slice] = {}
@@ -233,38 +222,6 @@ class StepLayout:
             blocks.append(ContactBlock(c, start, size, as_corners))
             start += size
         return blocks
-
-    def _families(self, obstacles, levels) -> list[Family]:
-        o = self.options
-        soles = [
-            (i, b)
-            for i, b in enumerate(self.blocks)
-            if not b.corners and isinstance(b.contact, SurfaceContact)
-        ]
-        out: list[Family] = []
-        if o.friction or o.unilateral:
-            out.append(
-                FrictionPyramid(
-                    self.blocks,
-                    facets=o.friction_facets,
-                    friction=o.friction,
-                    unilateral=o.unilateral,
-                )
-            )
-        if o.cop and soles:
-            out.append(CentreOfPressure(soles, scale=o.cop_scale))
-        if o.torsion and soles:
-            out.append(YawMoment(soles, scale=o.cop_scale, facets=o.friction_facets))
-        torque = TorqueLimits(self.robot.joint_names, self.robot.effort_limit)
-        if o.torque_limits and torque.rows:
-            out.append(torque)
-        if o.joint_position_limits or o.joint_velocity_limits:
-            out.append(JointBounds(self.robot, o))
-        if o.obstacles and obstacles:
-            out.append(ObstacleDistances(obstacles, o, self.nv))
-        if o.support_limits and self.blocks and SupportLimits.applies(levels):
-            out.append(SupportLimits(self.blocks, o, self.nv))
-        return [f for f in out if f.rows]
 
     def _shapes(self, levels) -> list[LevelShape]:
         o = self.options
@@ -371,6 +328,12 @@ class StepLayout:
         kinds = REGULARIZATIONS[self.options.regularization]
         self._reg_rows = [rows[k] for k in kinds]
         return [(names[k], rows[k]) for k in kinds]
+
+    @property
+    def torque_limited(self) -> bool:
+        """Whether level 0 holds torque-limit rows (the torques are then clipped to the
+        limits, the residue of the solvers' tolerances)."""
+        return any(f.group == "torque" for f in self.families)
 
     def names(self) -> tuple[list[str], list[str]]:
         """``(lower, upper)`` names of the level-0 inequality rows at the last filled step."""

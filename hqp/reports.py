@@ -33,6 +33,7 @@ from scenarios.feasibility import assess
 
 from .certificate import INFEASIBLE
 from .conditioning import PrioritizedSpaces
+from .families import enforcement
 from .hierarchy import reduce
 
 _BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
@@ -186,14 +187,12 @@ def _outcome(report: LevelReport, ctrl, result, k: int, solved: int, failure) ->
 
 
 def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
-    from .controller import level0_note
-
     ok = result.failed_level != -1
     if ok:
         status = LevelStatus.SOLVED
     else:  # relaxed by its least violation (hqp.relax), or the equality-only fallback
         status = LevelStatus.RELAXED if result.path == "relaxed" else LevelStatus.FAILED
-    note = level0_note(stack)
+    note = "; ".join(f"{u.name}: {u.reason}" for u in enforcement(stack.constraints).unenforced)
     if not ok:
         note = "; ".join(n for n in (result.failure_status, note) if n)
     return LevelReport(

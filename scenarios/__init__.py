@@ -60,24 +60,36 @@ _EXPORTS = {
     "Task": "tasks",
     "TaskTerm": "tasks",
     "balance_tasks": "tasks",
+    "ContactLimits": "limits",
+    "TorqueLimits": "limits",
+    "JointBounds": "limits",
+    "SupportRegion": "limits",
+    "default_constraints": "limits",
+    "SelfCollision": "self_collision",
+    "CollisionPair": "self_collision",
+    "Enforcement": "enforcement",
     "write_scenario": "toml_writer",
 }
 
 __all__ = [
     "AngularMomentumTask",
     "Bound",
+    "CollisionPair",
     "ComTask",
     "Command",
     "ConstraintSpec",
     "Contact",
+    "ContactLimits",
     "ControllerError",
     "CrossWBCError",
     "EffortTask",
+    "Enforcement",
     "Foot",
     "FrameTask",
     "Gains",
     "GazeTask",
     "InvalidInput",
+    "JointBounds",
     "JointLimitsTask",
     "Kinematics",
     "LevelReport",
@@ -92,6 +104,7 @@ __all__ = [
     "Robot",
     "Scenario",
     "ScenarioError",
+    "SelfCollision",
     "Simulator",
     "Sine",
     "Sole",
@@ -99,14 +112,17 @@ __all__ = [
     "Stack",
     "StackMismatch",
     "State",
+    "SupportRegion",
     "SurfaceContact",
     "SwitchingPostureTask",
     "Target",
     "Task",
     "TaskTerm",
+    "TorqueLimits",
     "Waypoints",
     "available_robots",
     "balance_tasks",
+    "default_constraints",
     "library_names",
     "load_robot",
     "load_scenario",
@@ -131,13 +147,16 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # the names as static analysis sees them
     from .command import Command, LevelReport, LevelStatus
     from .contacts import Contact, PointContact, SurfaceContact
+    from .enforcement import Enforcement
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
     from .feet import Foot, Sole
     from .goals import Bound, Sine, Target, Waypoints
     from .kinematics import Kinematics
+    from .limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits, default_constraints
     from .policies import Gains
     from .robot import Robot, available_robots, load_robot
     from .scenario import Scenario, library_names, load_scenario, parse_scenario
+    from .self_collision import CollisionPair, SelfCollision
     from .sim import Simulator
     from .stack import Stack, State
     from .tasks import (

@@ -11,6 +11,7 @@ import numpy as np
 from .contacts import Contact
 from .errors import InvalidInput, ShapeError, StackMismatch, UnknownNameError
 from .kinematics import Kinematics
+from .limits import default_constraints
 from .robot import Robot, check_robot
 from .tasks import ConstraintSpec, Task
 
@@ -108,6 +109,26 @@ def _bind_contacts(robot: Robot, contacts: object) -> tuple[Contact, ...]:
     return bound
 
 
+def _items(robot: Robot, constraints: object, tasks: tuple) -> tuple[ConstraintSpec, ...]:
+    """The constraint items, checked (types, names unique among themselves and the tasks)
+    and bound to ``robot``."""
+    items = _sequence("constraints", constraints)
+    for item in items:
+        if not isinstance(item, ConstraintSpec):
+            raise InvalidInput(
+                f"constraints holds ConstraintSpec objects, got {type(item).__name__}"
+            )
+    names = [t.name for t in tasks + items]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise InvalidInput(
+            f"task and constraint names must be unique; repeated: {', '.join(duplicates)}"
+        )
+    for item in items:
+        item.bind(robot)
+    return items
+
+
 @dataclass
 class Stack:
     """Tasks by priority, constraint specifications and the contacts in force, bound to one
@@ -115,7 +136,11 @@ class Stack:
 
     ``tasks`` may hold motion tasks (:class:`Task`) and constraint specifications
     (:class:`ConstraintSpec`: joint limits, obstacles) together; the latter go to
-    :attr:`constraints`, the former to :attr:`levels`. A stack without any motion task is
+    :attr:`constraints`, the former to :attr:`levels`. ``constraints`` adds constraint items
+    (:mod:`scenarios.limits`, :mod:`scenarios.self_collision`, or any ``ConstraintSpec``);
+    without it the stack holds :func:`scenarios.limits.default_constraints` (contact wrench,
+    torque and joint limits, the support region). Each controller lowers the items it
+    enforces to its own rows and says which it does not (``enforcement(stack)``). A stack without any motion task is
     valid: both controllers then return the passive command of their law (τ = 0 for the
     analytic controller, eq. 3.30 summed over no level).
 
@@ -130,11 +155,17 @@ class Stack:
     contacts: tuple[Contact, ...] = ()
     constraints: tuple[ConstraintSpec, ...] = ()
     pool: tuple[Spec, ...] = ()
+    items: tuple[ConstraintSpec, ...] = ()
     _levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
     _equality_levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
 
     def __init__(
-        self, robot: Robot, tasks: Iterable[Spec], contacts: Iterable[Contact] = ()
+        self,
+        robot: Robot,
+        tasks: Iterable[Spec],
+        contacts: Iterable[Contact] = (),
+        *,
+        constraints: Iterable[ConstraintSpec] | None = None,
     ) -> None:
         self.robot = check_robot(robot, "a Stack")
         self.tasks = _sequence("tasks", tasks)
@@ -149,13 +180,18 @@ class Stack:
             raise InvalidInput(f"task names must be unique; repeated: {', '.join(duplicates)}")
         for task in self.tasks:
             task.bind(robot)
+        self.items = _items(
+            robot, default_constraints() if constraints is None else constraints, self.tasks
+        )
         self.contacts = _bind_contacts(robot, contacts)
         self.pool = self.tasks
         self._sort()
 
     def _sort(self) -> None:
         motion = [t for t in self.tasks if isinstance(t, Task)]
-        self.constraints = tuple(t for t in self.tasks if isinstance(t, ConstraintSpec))
+        self.constraints = (
+            tuple(t for t in self.tasks if isinstance(t, ConstraintSpec)) + self.items
+        )
         priorities = sorted({t.priority for t in motion})
         self._levels = [(p, tuple(t for t in motion if t.priority == p)) for p in priorities]
         self._equality_levels = [
@@ -199,8 +235,22 @@ class Stack:
         new = Stack.__new__(Stack)
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
         new._equality_levels = self._equality_levels
-        new.constraints, new.pool = self.constraints, self.pool
+        new.constraints, new.pool, new.items = self.constraints, self.pool, self.items
         new.contacts = _bind_contacts(self.robot, contacts)
+        return new
+
+    def with_constraints(self, constraints: Iterable[ConstraintSpec]) -> Stack:
+        """The same tasks and contacts with ``constraints`` as the stack's constraint items
+        in place of its own (the constraint specifications among its tasks stay)."""
+        new = Stack.__new__(Stack)
+        new.robot, new.tasks, new.contacts, new.pool = (
+            self.robot,
+            self.tasks,
+            self.contacts,
+            self.pool,
+        )
+        new.items = _items(self.robot, constraints, self.pool)
+        new._sort()
         return new
 
     def to_toml(
@@ -246,6 +296,7 @@ class Stack:
             raise UnknownNameError("task", unknown[0], [t.name for t in self.pool])
         new = Stack.__new__(Stack)
         new.robot, new.contacts, new.pool = self.robot, self.contacts, self.pool
+        new.items = self.items
         new.tasks = tuple(t for t in self.pool if t.name in wanted)
         new._sort()
         return new

@@ -6,6 +6,7 @@ import functools
 
 import numpy as np
 
+import scenarios as sc
 from scenarios import Robot, load_robot
 
 ROBOTS = ("g1", "talos", "talos_full")
@@ -38,3 +39,22 @@ def random_state(robot: Robot, rng: np.random.Generator, *, speed: float = 1.0):
     q = np.concatenate([rng.uniform(-1, 1, 3) + [0.0, 0.0, 3.0], quat, qj])
     v = speed * rng.normal(size=robot.nv)
     return q, v
+
+
+def limits(
+    *,
+    torsion: bool = True,
+    support: bool = True,
+    torque: bool = True,
+    joint_position: bool = True,
+    joint_velocity: bool = True,
+) -> tuple:
+    """The default constraint items (scenarios.default_constraints) with some switched off."""
+    items = [sc.ContactLimits(torsion=torsion)]
+    if torque:
+        items.append(sc.TorqueLimits())
+    if joint_position or joint_velocity:
+        items.append(sc.JointBounds(position=joint_position, velocity=joint_velocity))
+    if support:
+        items.append(sc.SupportRegion())
+    return tuple(items)

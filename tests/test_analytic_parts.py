@@ -239,8 +239,6 @@ def test_hybrid_force_position(robot):
 def test_self_collision_pair_and_macro_hierarchy():
     """Self-collision (5.34–5.36): two hands closer than the safety distance are pushed apart
     by a 1D top-priority task; ``hierarchy="macro"`` stacks all motion levels (2.71)."""
-    from analytic.constraints import SelfCollisionPair
-
     robot = robot_named("g1")
     q = robot.standing_configuration("stand")
     v = np.zeros(robot.nv)
@@ -250,21 +248,21 @@ def test_self_collision_pair_and_macro_hierarchy():
     gap = np.linalg.norm(
         kin.placement(robot.frame_id(a)).translation - kin.placement(robot.frame_id(b)).translation
     )
-    near = SelfCollisionPair(a, b, radius_a=gap / 2 - 0.01, radius_b=gap / 2 - 0.01, safety=0.05)
-    far = SelfCollisionPair(a, b, radius_a=0.01, radius_b=0.01, safety=0.05)
-    stack = sc.Stack(
-        robot, [sc.ComTask("com", axes="xy"), sc.PostureTask("posture", priority=2)], _feet(robot)
-    )
-    cmd = NullSpaceController(robot, self_collision=[near]).compute(sc.State(q, v, 0.0), stack)
+    near = sc.CollisionPair(a, b, radius_a=gap / 2 - 0.01, radius_b=gap / 2 - 0.01)
+    far = sc.CollisionPair(a, b, radius_a=0.01, radius_b=0.01)
+    tasks = [sc.ComTask("com", axes="xy"), sc.PostureTask("posture", priority=2)]
+
+    def stack(pair):
+        item = sc.SelfCollision("hands", pairs=[pair], safety=0.05)
+        return sc.Stack(robot, tasks, _feet(robot), constraints=[item])
+
+    cmd = NullSpaceController(robot).compute(sc.State(q, v, 0.0), stack(near))
     top = cmd.levels[0]
-    assert cmd.active == (near.name,) and top.priority == 0 and top.rank == 1
+    assert cmd.active == (f"hands:{near.label}",) and top.priority == 0 and top.rank == 1
     assert top.a_ref[0] > 0 and abs(top.achieved[0] - top.a_ref[0]) < 1e-8 * (1 + top.a_ref[0])
-    assert (
-        NullSpaceController(robot, self_collision=[far]).compute(sc.State(q, v, 0.0), stack).active
-        == ()
-    )
+    assert NullSpaceController(robot).compute(sc.State(q, v, 0.0), stack(far)).active == ()
     with pytest.raises(sc.CrossWBCError):
-        NullSpaceController(robot, self_collision=[SelfCollisionPair("nope", b)])
+        stack(sc.CollisionPair("nope", b))
     # Macro: one level holding every task; compatible tasks are all achieved.
     tasks = [sc.ComTask("com", axes="xy"), sc.PositionTask("hand", frame=a, priority=2)]
     macro = NullSpaceController(robot, hierarchy="macro").compute(

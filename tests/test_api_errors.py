@@ -100,9 +100,19 @@ BAD_CALLS = {
         g1, options=HQPOptions(fallback_solver="quadprg")
     ),
     "a number option that is a string": lambda g1: HQPOptions(dt="0.002"),
-    "a number option that is None": lambda g1: HQPOptions(cop_scale=None),
-    "facets that are no integer": lambda g1: HQPOptions(friction_facets=4.5),
-    "a switch that is a string": lambda g1: HQPOptions(torque_limits="no"),
+    "a number option that is None": lambda g1: HQPOptions(position_factor=None),
+    "facets that are no integer": lambda g1: sc.ContactLimits(facets=4.5),
+    "a switch that is a string": lambda g1: HQPOptions(fast_path="no"),
+    "a constraint switch that is a string": lambda g1: sc.ContactLimits(torsion="no"),
+    "a CoP scale above one": lambda g1: sc.ContactLimits(cop_scale=1.5),
+    "a constraint that is a string": lambda g1: sc.Stack(g1, [], constraints=["torque_limits"]),
+    "a constraint named as a task": lambda g1: sc.Stack(
+        g1, [sc.ComTask("torque_limits")], constraints=[sc.TorqueLimits()]
+    ),
+    "self-collision without pairs": lambda g1: sc.SelfCollision(pairs=[]),
+    "self-collision with an unknown frame": lambda g1: sc.Stack(
+        g1, [], constraints=[sc.SelfCollision(pairs=[sc.CollisionPair("nope", "pelvis")])]
+    ),
     "a negative priority weight": lambda g1: HQPOptions(mode="weighted", priority_weights={1: -1}),
     "a stack without a robot": lambda g1: sc.Stack(None, [sc.ComTask("c")]),
     "a stack of None tasks": lambda g1: sc.Stack(g1, None),
@@ -156,7 +166,8 @@ def test_constraints_are_not_tasks(g1):
         assert isinstance(spec, sc.ConstraintSpec) and not isinstance(spec, sc.Task)
         assert not hasattr(spec, "evaluate") and not hasattr(spec, "target")
     stack = sc.Stack(g1, [sc.ComTask("balance"), ball, limits])
-    assert stack.constraints == (ball, limits)
+    assert stack.constraints == (ball, limits, *stack.items)  # then the default items
+    assert [c.kind for c in stack.items] == [c.kind for c in sc.default_constraints()]
     assert [t.name for _, tasks in stack.levels for t in tasks] == ["balance"]
     assert ball.frame_ids == (g1.frame_id("right_rubber_hand"),)
     with pytest.raises(InvalidParameter, match="frames"):

@@ -132,12 +132,12 @@ def test_both_controllers_descend_the_support_effort_identically():
         )
 
     ana = analytic.NullSpaceController(g1)
-    cascade = hqp.HQPController(g1, options=hqp.HQPOptions().without_inequalities())
+    cascade = hqp.HQPController(g1)
     for _ in range(3):
         state = State(
             _state(g1, rng, tilt=0.05, spread=0.05), rng.normal(scale=0.3, size=g1.nv), 0.0
         )
-        a, h = ana.compute(state, stack()), cascade.compute(state, stack())
+        a, h = ana.compute(state, stack()), cascade.compute(state, stack().with_constraints(()))
         assert h.failure is None
         assert np.abs(a.tau - h.tau).max() < 1e-6 * (1 + np.abs(a.tau).max())
 

@@ -28,7 +28,7 @@ from scenarios.contacts import cop_margin, friction_usage
 from scenarios.errors import InvalidInput, UnknownFrame
 from scenarios.goals import Trajectory
 
-from .helpers import random_state, robot_named
+from .helpers import limits, random_state, robot_named
 
 warnings.filterwarnings("ignore", message="Converted matrix")
 
@@ -87,10 +87,8 @@ def test_bad_solver_settings_are_rejected(solver, settings):
 @functools.cache
 def _reference(robot_name: str, case: str, *, torsion: bool = True, support: bool = True):
     robot = robot_named(robot_name)
-    stack = _case_stack(robot, case)
-    opts = hqp.HQPOptions(
-        hierarchy="strict", active_set_guess=False, torsion=torsion, support_limits=support
-    )
+    stack = _case_stack(robot, case).with_constraints(limits(torsion=torsion, support=support))
+    opts = hqp.HQPOptions(hierarchy="strict", active_set_guess=False)
     return hqp.HQPController(robot, solver="quadprog", options=opts).compute(standing(robot), stack)
 
 
@@ -121,9 +119,9 @@ def test_strict_hierarchy_equals_the_reference_cascade(case, robot_name, solver)
     polished 3e-7 short of the hand level; the levels' optima with those rows are compared
     in tests/test_support.py."""
     robot = robot_named(robot_name)
-    opts = hqp.HQPOptions(hierarchy="strict", support_limits=False)
+    opts = hqp.HQPOptions(hierarchy="strict")
     ctrl = hqp.HQPController(robot, solver=solver, options=opts)
-    cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
+    cmd = ctrl.compute(standing(robot), _case_stack(robot, case).with_constraints(limits(support=False)))
     ref = _reference(robot_name, case, support=False)
     assert cmd.failure is None
     assert rel(cmd.qdd, ref.qdd) < 1e-6
@@ -168,11 +166,10 @@ def test_backends_agree(solver, case, robot_name):
         hierarchy="strict",
         active_set_guess=False,
         fallback_solver=None,
-        torsion=False,
-        support_limits=False,
     )
     ctrl = hqp.HQPController(robot, solver=solver, options=opts)
-    cmd = ctrl.compute(standing(robot), _case_stack(robot, case))
+    stack = _case_stack(robot, case).with_constraints(limits(torsion=False, support=False))
+    cmd = ctrl.compute(standing(robot), stack)
     if case != "inactive":
         assert any(lv.method.startswith("qp") for lv in ctrl.last.levels)
     assert cmd.failure is None, cmd.failure
@@ -192,12 +189,10 @@ def test_fast_path_equals_full_cascade(robot_name):
     feet = [SurfaceContact(f) for f in robot.soles]
     for contacts in (feet, feet[:1], [], feet):
         q, v = random_state(robot, rng, speed=0.3)
-        loose = hqp.HQPOptions(torque_limits=False, joint_position_limits=False)
-        stack = Stack(robot, four_level_stack(robot).tasks, contacts)
-        fast = hqp.HQPController(robot, options=loose)
-        slow = hqp.HQPController(
-            robot, options=hqp.HQPOptions(**{**loose.__dict__, "fast_path": False})
-        )
+        loose = limits(torque=False, joint_position=False)
+        stack = Stack(robot, four_level_stack(robot).tasks, contacts, constraints=loose)
+        fast = hqp.HQPController(robot)
+        slow = hqp.HQPController(robot, options=hqp.HQPOptions(fast_path=False))
         a = fast.compute(State(q, v, 0.0), stack)
         b = slow.compute(State(q, v, 0.0), stack)
         if fast.last.path != "fast":
@@ -258,8 +253,8 @@ def test_low_friction_forces_stay_in_the_cone_and_higher_levels_degrade(contact_
     solution leaves the friction cone, the HQP keeps it and gives up on lower levels."""
     g1 = robot_named("g1")
     stack = four_level_stack(g1, friction=0.05, com=(0.02, 0.0), kp=400.0, min_force=10.0)
-    free = hqp.HQPController(g1, options=hqp.HQPOptions().without_inequalities())
-    unconstrained = free.compute(standing(g1), stack)
+    free = hqp.HQPController(g1)
+    unconstrained = free.compute(standing(g1), stack.with_constraints(()))
     usage = [
         friction_usage(c, unconstrained.contact_wrenches[c.frame], np.array([0.0, 0.0, 1.0]))
         for c in stack.contacts
@@ -300,13 +295,13 @@ def test_torque_limits_hold_when_a_task_asks_for_more():
         PostureTask("posture", priority=3, pose="stand"),
     ]
     stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
-    opts = hqp.HQPOptions(joint_position_limits=False, joint_velocity_limits=False)
-    cmd = hqp.HQPController(g1, options=opts).compute(standing(g1), stack)
+    loose = stack.with_constraints(limits(joint_position=False, joint_velocity=False))
+    cmd = hqp.HQPController(g1).compute(standing(g1), loose)
     assert cmd.failure is None
     assert np.all(np.abs(cmd.tau) <= g1.effort_limit * (1 + 1e-7) + 1e-7)
     assert any(a.endswith(":tau_max") or a.endswith(":tau_min") for a in cmd.active)
-    free = hqp.HQPController(g1, options=hqp.HQPOptions().without_inequalities())
-    assert np.any(np.abs(free.compute(standing(g1), stack).tau) > g1.effort_limit)
+    free = hqp.HQPController(g1).compute(standing(g1), stack.with_constraints(()))
+    assert np.any(np.abs(free.tau) > g1.effort_limit)
 
 
 def test_joint_bounds_are_viable():

@@ -93,14 +93,16 @@ def test_hqp_reproduces_the_analytic_controller(robot_name, support, kind):
     robot = robot_named(robot_name)
     rng = np.random.default_rng(hash((robot_name, support, kind)) % 2**32)
     ana = analytic.NullSpaceController(robot)
-    cascade = hqp.HQPController(robot, options=hqp.HQPOptions().without_inequalities())
+    cascade = hqp.HQPController(robot)  # its stacks hold no constraint item
     worst_qdd = worst_tau = 0.0
     for _ in range(N_STATES if robot_name == "g1" else N_STATES // 2):
         q, v = random_state(robot, rng, speed=0.5)
         state = State(q, v, 0.0)
         # Fresh stacks: each task anchors its relative target at its first evaluation.
         a = ana.compute(state, Stack(robot, _tasks(robot, kind), _contacts(robot, support)))
-        h = cascade.compute(state, Stack(robot, _tasks(robot, kind), _contacts(robot, support)))
+        h = cascade.compute(
+            state, Stack(robot, _tasks(robot, kind), _contacts(robot, support), constraints=())
+        )
         assert h.failure is None
         worst_qdd = max(worst_qdd, rel(h.qdd, a.qdd))
         worst_tau = max(worst_tau, rel(h.tau, a.tau))
@@ -142,9 +144,9 @@ def test_other_regularizations_break_the_equivalence(regularization):
     rng = np.random.default_rng(7)
     q, v = random_state(g1, rng, speed=0.5)
     state = State(q, v, 0.0)
-    opts = hqp.HQPOptions(regularization=regularization).without_inequalities()
+    opts = hqp.HQPOptions(regularization=regularization)
     h = hqp.HQPController(g1, options=opts).compute(
-        state, Stack(g1, _tasks(g1, "rank_deficient"), _contacts(g1, "double"))
+        state, Stack(g1, _tasks(g1, "rank_deficient"), _contacts(g1, "double"), constraints=())
     )
     a = analytic.NullSpaceController(g1).compute(
         state, Stack(g1, _tasks(g1, "rank_deficient"), _contacts(g1, "double"))

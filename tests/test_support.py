@@ -29,10 +29,11 @@ from scenarios import (
     balance_tasks,
 )
 from scenarios.errors import InvalidInput
+from scenarios.limits import ContactLimits, SupportRegion, default_constraints
 from scenarios.kinematics import Kinematics
 from scenarios.support import GRAVITY, MAX_TILT, SupportGeometry, nominal_zmp, support_usage
 
-from .helpers import robot_named
+from .helpers import limits, robot_named
 
 TORSO = {"g1": "torso_link", "talos": "torso_2_link"}
 
@@ -114,7 +115,7 @@ def test_usage_is_one_on_the_edge_of_the_polygon():
 def _rows(robot, kin, stack, options=None):
     """The support family's rows at the state of ``kin`` (on q̈: the first nv columns)."""
     options = options or hqp.HQPOptions()
-    layout = StepLayout(robot, stack.contacts, stack.levels, (), options)
+    layout = StepLayout(robot, stack.contacts, stack.levels, stack.constraints, options)
     (family,) = [f for f in layout.families if isinstance(f, SupportLimits)]
     rot = [kin.placement(robot.frame_id(c.frame)).rotation for c in stack.contacts]
     step = StepData(kin, 0.0, layout.blocks, rot, layout._T, layout._t0, robot.mass, np.array(rot))
@@ -139,11 +140,10 @@ def test_the_edge_rows_put_the_zmp_and_the_capture_point_on_the_edge(speed):
     v[0] = speed  # the base moving forward: so does the COG
     kin = _kin(g1, v=v)
     stack = _cog_stack(g1)
-    options = hqp.HQPOptions()
-    family, C, lower, upper = _rows(g1, kin, stack, options)
-    margin = options.support_scale
+    family, C, lower, upper = _rows(g1, kin, stack)
+    margin = SupportRegion().scale
     region = SupportGeometry(
-        stack.contacts, scale=options.cop_scale * margin, facets=4, friction_scale=margin
+        stack.contacts, scale=ContactLimits().cop_scale * margin, facets=4, friction_scale=margin
     ).region(kin)
     m = len(region.offsets)
     drift = kin.com_drift[:2]
@@ -192,11 +192,13 @@ def test_the_rows_come_with_a_horizontal_cog_task_that_leaves_a_channel_open():
     )
     assert not applies([(1, [ComTask("z", axes="z")]), (2, [posture])])  # no horizontal COG
     assert not applies([(1, [posture])])
-    layout = StepLayout(g1, _soles(g1), [(1, balance_tasks())], (), hqp.HQPOptions())
+    layout = StepLayout(
+        g1, _soles(g1), [(1, balance_tasks())], default_constraints(), hqp.HQPOptions()
+    )
     assert not any(isinstance(f, SupportLimits) for f in layout.families)
 
 
-def _blocked_step(robot, support_limits: bool, *, friction=1.0):
+def _blocked_step(robot, support: bool, *, friction=1.0):
     """One step of a COG task asking for 2.5 m/s² forward (more than the soles' CoP gives
     at G1's height: about 1 m/s²), torso and posture below it, standing still."""
     tasks = [
@@ -210,8 +212,8 @@ def _blocked_step(robot, support_limits: bool, *, friction=1.0):
         OrientationTask("torso", frame=TORSO[robot.name], priority=2),
         PostureTask("posture", priority=3, pose="stand"),
     ]
-    stack = Stack(robot, tasks, _soles(robot, friction=friction))
-    ctrl = hqp.HQPController(robot, options=hqp.HQPOptions(support_limits=support_limits))
+    stack = Stack(robot, tasks, _soles(robot, friction=friction), constraints=limits(support=support))
+    ctrl = hqp.HQPController(robot)
     state = State(robot.standing_configuration("stand"), np.zeros(robot.nv), 0.0)
     cmd = ctrl.compute(state, stack)
     kin = _kin(robot)
@@ -254,8 +256,8 @@ def test_where_nothing_binds_the_rows_change_nothing():
         target = Target(relative=tuple(rng.uniform(-0.002, 0.002, 2)))
         ana = analytic.NullSpaceController(g1).compute(state, _cog_stack(g1, target=target))
         on = hqp.HQPController(g1).compute(state, _cog_stack(g1, target=target))
-        off = hqp.HQPController(g1, options=hqp.HQPOptions(support_limits=False)).compute(
-            state, _cog_stack(g1, target=target)
+        off = hqp.HQPController(g1).compute(
+            state, _cog_stack(g1, target=target).with_constraints(limits(support=False))
         )
         assert not [a for a in on.active if a.startswith("support:")]
         np.testing.assert_allclose(on.tau, off.tau, atol=1e-9)
@@ -265,8 +267,8 @@ def test_where_nothing_binds_the_rows_change_nothing():
 
 @pytest.mark.parametrize("value", [0.0, -0.5, 1.2])
 def test_a_support_scale_outside_zero_one_is_refused(value):
-    with pytest.raises(InvalidInput, match="support_scale"):
-        hqp.HQPOptions(support_scale=value)
+    with pytest.raises(InvalidInput, match="scale"):
+        SupportRegion(scale=value)
 
 
 @pytest.mark.parametrize("robot_name", ["g1", "talos"])

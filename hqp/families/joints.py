@@ -9,8 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from scenarios.compiled import njit
+from scenarios.limits import JointBounds as JointBoundsItem
+from scenarios.tasks import JointLimitsTask
 
 from .base import INF, Family, StepData
+from .registry import LoweringContext, declines, lowers
 
 FAMILY_NAMES = ("position", "velocity", "viability")
 
@@ -160,20 +163,22 @@ class JointBounds(Family):
 
     Args:
         robot: The robot (limits ``q_min``, ``q_max``, ``v_max``).
-        options: :class:`hqp.HQPOptions` (``dt``, ``max_deceleration``, ``position_factor``,
-            which limits are on).
+        item: The :class:`scenarios.limits.JointBounds` item (which bounds are on, ā).
+        dt: Horizon of the discrete-time bounds (s), normally the control period.
+        position_factor: c in ``q⁺ = q + dt v + c dt² q̈``.
     """
 
     group = "joint"
 
-    def __init__(self, robot, options) -> None:
+    def __init__(self, robot, item: JointBoundsItem, *, dt: float, position_factor: float) -> None:
         n = robot.n
         self._names = robot.joint_names
-        self._o = options
-        position = options.joint_position_limits
+        self._item = item
+        self._dt, self._c = dt, position_factor
+        position = item.position
         self._q_min = robot.q_min if position else np.full(n, -INF)
         self._q_max = robot.q_max if position else np.full(n, INF)
-        self._v_max = robot.v_max if options.joint_velocity_limits else np.full(n, INF)
+        self._v_max = robot.v_max if item.velocity else np.full(n, INF)
         self._cols = 6 + np.arange(n)
         self._args = None
 
@@ -185,7 +190,7 @@ class JointBounds(Family):
         C[np.arange(self.rows), self._cols] = 1.0
 
     def fill(self, step: StepData, C, lower, upper) -> None:
-        o = self._o
+        b, dt = self._item, self._dt
         kin = step.kin
         self._args = (kin.q[7:].copy(), kin.v[6:].copy())
         lower[:], upper[:] = _joint_bounds(
@@ -193,17 +198,17 @@ class JointBounds(Family):
             self._q_min,
             self._q_max,
             self._v_max,
-            o.dt,
-            o.max_deceleration,
-            o.position_factor * o.dt * o.dt,
-            o.joint_position_limits,
-            o.joint_velocity_limits,
-            o.joint_position_limits and o.viability,
+            dt,
+            b.max_deceleration,
+            self._c * dt * dt,
+            b.position,
+            b.velocity,
+            b.position and b.viability,
         )
 
     def names(self):
         """Per joint, which bound binds at the last filled step (``…:viability_upper``)."""
-        o = self._o
+        b = self._item
         if self._args is None:
             fam_lo = fam_hi = np.zeros(self.rows, dtype=int)
         else:
@@ -212,13 +217,31 @@ class JointBounds(Family):
                 self._q_min,
                 self._q_max,
                 self._v_max,
-                dt=o.dt,
-                max_deceleration=o.max_deceleration,
-                position_factor=o.position_factor,
-                position=o.joint_position_limits,
-                velocity=o.joint_velocity_limits,
-                viability=o.joint_position_limits and o.viability,
+                dt=self._dt,
+                max_deceleration=b.max_deceleration,
+                position_factor=self._c,
+                position=b.position,
+                velocity=b.velocity,
+                viability=b.position and b.viability,
             )[2:]
         lower = [f"{j}:{FAMILY_NAMES[f]}_lower" for j, f in zip(self._names, fam_lo, strict=True)]
         upper = [f"{j}:{FAMILY_NAMES[f]}_upper" for j, f in zip(self._names, fam_hi, strict=True)]
         return lower, upper
+
+
+@lowers(JointBoundsItem, rank=2)
+def joint_families(items, context: LoweringContext) -> list[Family]:
+    """The Del Prete bounds of each item (a stack normally holds one)."""
+    o = context.options
+    return [
+        JointBounds(context.robot, item, dt=o.dt, position_factor=o.position_factor)
+        for item in items
+        if item.position or item.velocity
+    ]
+
+
+declines(
+    JointLimitsTask,
+    "hqp bounds the joints with a JointBounds item (Del Prete 2018), not with the "
+    "dissertation's locks (§5.1)",
+)

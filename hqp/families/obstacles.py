@@ -1,33 +1,52 @@
-"""Obstacle distances ``d ≥ safety`` (dissertation §5.1, eq. 5.10–5.13, as inequalities):
-one row per watched frame, ``d̈ = J_d q̈ + drift`` bounded below by the discrete-time viability
-bound of :func:`hqp.families.joints.joint_acceleration_bounds` applied to the distance (m/s²)."""
+"""Distances kept above a safety margin, as inequalities (dissertation §5.1): obstacle
+distances (eq. 5.10–5.13, :class:`scenarios.tasks.ObstacleTask`) here, self-collision pairs
+(eq. 5.34–5.36) in :mod:`hqp.families.self_collision`. One row per distance,
+``d̈ = J_d q̈ + drift`` bounded below by the discrete-time viability bound of
+:func:`hqp.families.joints.joint_acceleration_bounds` applied to the distance (m/s²)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+
+from scenarios.tasks import ObstacleTask
 
 from .base import INF, Family, StepData
 from .joints import FAMILY_NAMES, joint_acceleration_bounds
+from .registry import LoweringContext, lowers
 
 
-class ObstacleDistances(Family):
-    """The distance rows of the stack's obstacle specifications.
+class DistanceRows(Family):
+    """The distance rows of constraint items that give ``proximities(kin, t)`` (a list of
+    :class:`scenarios.tasks.Proximity`, one per watched distance) and a ``safety`` (m).
 
     Args:
-        obstacles: The obstacle specifications (``proximities(kin, t)``, ``safety``).
-        options: :class:`hqp.HQPOptions` (``dt``, ``obstacle_deceleration``,
-            ``position_factor``).
+        items: The constraint items.
+        labels: Per item, the labels of its distances (row names ``item:label:bound``).
+        decelerations: Per item, ā of its viability bound (m/s²).
+        dt, position_factor: The integrator (``d⁺ = d + dt ḋ + c dt² d̈``, s).
         nv: Number of generalized velocities (the rows act on q̈).
     """
 
     group = "obstacle"
 
-    def __init__(self, obstacles, options, nv: int) -> None:
-        self._obstacles = list(obstacles)
-        self._o = options
+    def __init__(
+        self,
+        items: Sequence,
+        *,
+        labels: Sequence[Sequence[str]],
+        decelerations: Sequence[float],
+        dt: float,
+        position_factor: float,
+        nv: int,
+    ) -> None:
+        self._items = list(items)
+        self._decelerations = list(decelerations)
+        self._dt, self._c = dt, position_factor
         self._nv = nv
-        self._rows = sum(len(o.frames) for o in self._obstacles)
-        self._labels = [f"{o.name}:{frame}" for o in self._obstacles for frame in o.frames]
+        self._labels = [f"{o.name}:{x}" for o, own in zip(items, labels, strict=True) for x in own]
+        self._rows = len(self._labels)
         self._bound = [0] * self._rows
 
     @property
@@ -35,19 +54,18 @@ class ObstacleDistances(Family):
         return self._rows
 
     def fill(self, step: StepData, C, lower, upper) -> None:
-        o = self._o
         row = 0
-        for task in self._obstacles:
-            for p in task.proximities(step.kin, step.t):
+        for item, a_bar in zip(self._items, self._decelerations, strict=True):
+            for p in item.proximities(step.kin, step.t):
                 lo, _, fam, _ = joint_acceleration_bounds(
                     np.array([p.distance]),
                     np.array([p.rate]),
-                    np.array([task.safety]),
+                    np.array([item.safety]),
                     np.array([INF]),
                     np.array([INF]),
-                    dt=o.dt,
-                    max_deceleration=o.obstacle_deceleration,
-                    position_factor=o.position_factor,
+                    dt=self._dt,
+                    max_deceleration=a_bar,
+                    position_factor=self._c,
                     velocity=False,
                 )
                 C[row, : self._nv] = p.J[0]
@@ -60,3 +78,19 @@ class ObstacleDistances(Family):
             f"{label}:{FAMILY_NAMES[f]}" for label, f in zip(self._labels, self._bound, strict=True)
         ]
         return lower, [""] * self._rows
+
+
+@lowers(ObstacleTask, rank=3)
+def obstacle_families(items, context: LoweringContext) -> list[Family]:
+    """One row per watched frame of every obstacle item (ā: ``obstacle_deceleration``)."""
+    o = context.options
+    return [
+        DistanceRows(
+            items,
+            labels=[item.frames for item in items],
+            decelerations=[o.obstacle_deceleration] * len(items),
+            dt=o.dt,
+            position_factor=o.position_factor,
+            nv=context.nv,
+        )
+    ]

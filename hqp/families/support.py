@@ -31,9 +31,11 @@ import math
 import numpy as np
 from numba import njit
 
+from scenarios.limits import ContactLimits, SupportRegion
 from scenarios.support import GRAVITY, MAX_TILT, SupportGeometry, region_arrays
 
 from .base import Family, StepData
+from .registry import LoweringContext, lowers
 
 
 class SupportLimits(Family):
@@ -42,24 +44,36 @@ class SupportLimits(Family):
 
     Args:
         blocks: The contacts' variable blocks (their contacts make the support).
-        options: :class:`hqp.HQPOptions` (``cop_scale`` and ``support_scale``: the soles are
-            scaled by their product about their centres, the facets' μ by ``support_scale``;
-            ``friction_facets``, ``dt``, ``position_factor``).
+        scale: The support region's fraction of the contacts' limits
+            (:class:`scenarios.limits.SupportRegion`): the soles are scaled by
+            ``cop_scale·scale`` about their centres, the facets' μ by ``scale``.
+        cop_scale, facets: The contact limits' CoP scale and friction facets
+            (:class:`scenarios.limits.ContactLimits`).
+        dt, position_factor: The integrator (``q⁺ = q + dt v + c dt² q̈``, s).
         nv: Number of generalized velocities (the rows act on q̈).
     """
 
     group = "support"
 
-    def __init__(self, blocks, options, nv: int) -> None:
+    def __init__(
+        self,
+        blocks,
+        *,
+        scale: float,
+        cop_scale: float,
+        facets: int,
+        dt: float,
+        position_factor: float,
+        nv: int,
+    ) -> None:
         self._frames = [b.contact.frame for b in blocks]
-        margin = options.support_scale
         self._geometry = SupportGeometry(
             [b.contact for b in blocks],
-            scale=options.cop_scale * margin,
-            facets=options.friction_facets,
-            friction_scale=margin,
+            scale=cop_scale * scale,
+            facets=facets,
+            friction_scale=scale,
         )
-        self._o = options
+        self._dt, self._c = dt, position_factor
         self._nv = nv
         self._edges = self._geometry.points
         self._facets = self._geometry.facets
@@ -101,7 +115,6 @@ class SupportLimits(Family):
         T = self._T
         for i, f in enumerate(self._fids):
             T[i] = kin.placement(f).translation
-        o = self._o
         self._last = _support_rows(
             T,
             step.rotation_stack,
@@ -111,8 +124,8 @@ class SupportLimits(Family):
             kin.com_velocity,
             kin.Jcom,
             kin.com_drift,
-            o.dt,
-            o.position_factor,
+            self._dt,
+            self._c,
             self._edges,
             C,
             lower,
@@ -208,3 +221,26 @@ def _directions(normals: np.ndarray) -> list[str]:
         seen[name] = count + 1
         out.append(name if names.count(name) == 1 else f"{name}[{count}]")
     return out
+
+
+@lowers(SupportRegion, rank=5)
+def support_families(items, context: LoweringContext) -> list[Family]:
+    """The support rows, on stacks they apply to (:meth:`SupportLimits.applies`) with
+    contacts in force; the soles and facets are those of the stack's contact limits (their
+    defaults when it holds none)."""
+    if not (context.blocks and SupportLimits.applies(context.levels)):
+        return []
+    contact = context.item(ContactLimits) or ContactLimits()
+    o = context.options
+    return [
+        SupportLimits(
+            context.blocks,
+            scale=item.scale,
+            cop_scale=contact.cop_scale,
+            facets=contact.facets,
+            dt=o.dt,
+            position_factor=o.position_factor,
+            nv=context.nv,
+        )
+        for item in items
+    ]

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from scenarios.limits import TorqueLimits as TorqueLimitsItem
+
 from .base import Family, StepData
+from .registry import LoweringContext, lowers
 
 
 class TorqueLimits(Family):
@@ -31,3 +34,9 @@ class TorqueLimits(Family):
         t0 = step.t0[r]
         lower[:] = -self._limit - t0
         upper[:] = self._limit - t0
+
+
+@lowers(TorqueLimitsItem, rank=1)
+def torque_families(items, context: LoweringContext) -> list[Family]:
+    """The torque rows of the robot's effort limits (one family whatever the item count)."""
+    return [TorqueLimits(context.robot.joint_names, context.robot.effort_limit)]

@@ -1,0 +1,102 @@
+"""hqp's registry of constraint types: how the items of a stack become inequality families.
+
+A family module registers the constraint type it lowers with :func:`lowers` (a function of the
+stack's items of that type and a :class:`LoweringContext`, returning families), or declines a
+type with :func:`declines` and the reason. :func:`lower` builds level 0 from whatever a stack
+holds, and :func:`enforcement` says which items are enforced and why the others are not; a
+type neither registered nor declined is reported unenforced, never ignored silently. Adding a
+constraint type adds a module that registers it, not a flag or a branch here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from scenarios.enforcement import Enforcement, enforcement_of
+
+if TYPE_CHECKING:
+    from scenarios.robot import Robot
+    from scenarios.tasks import ConstraintSpec
+
+    from ..layout import ContactBlock
+    from .base import Family
+
+
+@dataclass(frozen=True)
+class LoweringContext:
+    """What a lowering may read: the structure of the step it builds rows for.
+
+    Attributes:
+        robot: The robot twin.
+        blocks: Where each contact's variables sit in x (:class:`hqp.layout.ContactBlock`).
+        levels: ``[(priority, tasks)]`` of the stack's motion levels.
+        constraints: Every constraint item of the stack (a lowering may read another's
+            parameters, e.g. the support region those of the contact limits).
+        options: :class:`hqp.HQPOptions` (``dt``, ``position_factor``: the integrator).
+    """
+
+    robot: Robot
+    blocks: Sequence[ContactBlock]
+    levels: Sequence[tuple[int, tuple[Any, ...]]]
+    constraints: Sequence[ConstraintSpec]
+    options: Any
+
+    @property
+    def nv(self) -> int:
+        """Number of generalized velocities (rows on q̈ use the first ``nv`` columns)."""
+        return self.robot.nv
+
+    def item(self, kind: type) -> ConstraintSpec | None:
+        """The stack's first item of type ``kind``, or None."""
+        return next((c for c in self.constraints if type(c) is kind), None)
+
+
+Lower = Callable[[Sequence[Any], LoweringContext], list["Family"]]
+
+
+@dataclass(frozen=True)
+class Lowering:
+    """A registered constraint type: ``rank`` orders the families' rows in level 0 (lower
+    first), ``build`` makes them from the stack's items of the type."""
+
+    rank: int
+    build: Lower
+
+
+LOWERINGS: dict[type, Lowering] = {}
+DECLINED: dict[type, str] = {}
+
+
+def lowers(kind: type, *, rank: int) -> Callable[[Lower], Lower]:
+    """Register ``build(items, context)`` as hqp's lowering of the constraint type ``kind``."""
+
+    def register(build: Lower) -> Lower:
+        LOWERINGS[kind] = Lowering(rank, build)
+        return build
+
+    return register
+
+
+def declines(kind: type, reason: str) -> None:
+    """Record that hqp does not enforce the constraint type ``kind``, and why."""
+    DECLINED[kind] = reason
+
+
+def lower(context: LoweringContext) -> list[Family]:
+    """The families of level 0 for the context's constraint items, by rank; families without
+    rows (e.g. the CoP of a stance with no sole) are left out."""
+    by_kind: dict[type, list[Any]] = {}
+    for item in context.constraints:
+        if type(item) in LOWERINGS:
+            by_kind.setdefault(type(item), []).append(item)
+    families: list[Family] = []
+    for kind in sorted(by_kind, key=lambda k: LOWERINGS[k].rank):
+        families.extend(LOWERINGS[kind].build(by_kind[kind], context))
+    return [f for f in families if f.rows]
+
+
+def enforcement(constraints: Sequence[ConstraintSpec]) -> Enforcement:
+    """Which of ``constraints`` hqp enforces, and why it does not enforce the others."""
+    return enforcement_of(constraints, LOWERINGS, DECLINED, controller="hqp")
