@@ -243,9 +243,7 @@ def constraint_level(
     joint locks 5.31–5.33, obstacle repulsions 5.10–5.13, self-collision repulsions
     5.34–5.36) stacked as one macro constraint task, or None when nothing is active."""
     parts = [
-        lw.rows(kin, items, book, t, include_locks)
-        for lw, items in _by_type(constraints)
-        if items
+        lw.rows(kin, items, book, t, include_locks) for lw, items in _by_type(constraints) if items
     ]
     names = [n for part in parts for n in part[3]]
     if not names:

@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from scenarios import FrameTask, JointLimitsTask, Kinematics, Robot, Stack, State
+from scenarios.limits import ContactLimits, JointBounds, TorqueLimits
 from scenarios.scenario import cached_robot, load_scenario
 
 from .peers.stacks import SUPPORTS, standard_stack
@@ -88,11 +89,34 @@ def _missing(families: set[str]) -> list[str]:
     return [f for f in FAMILIES if f not in families]
 
 
+# The bench's family labels of each constraint type a controller may enforce.
+_LABELS: dict[type, Callable[[object], set[str]]] = {
+    ContactLimits: lambda c: {
+        k
+        for k, on in (
+            ("friction", c.friction),
+            ("cop", c.cop),
+            ("yaw", c.torsion),
+            ("unilateral", c.unilateral),
+        )
+        if on
+    },
+    TorqueLimits: lambda c: {"torque"},
+    JointBounds: lambda c: {
+        k for k, on in (("joint_pos", c.position), ("joint_vel", c.velocity)) if on
+    },
+    JointLimitsTask: lambda c: {"joint_pos"},
+}
+
+
 def families_of(controller, stack: Stack) -> tuple[str, set[str]]:
-    """(hierarchy, constraint families) a controller instance enforces on ``stack``."""
+    """(hierarchy, constraint families) a controller instance enforces on ``stack``: a peer's
+    own limits, or the families of the stack's items our controllers say they enforce
+    (``enforcement(stack)``)."""
+    from hqp import HQPController
+
     from .peers.placo_adapter import PlacoController
 
-    limits = any(isinstance(c, JointLimitsTask) for c in stack.constraints)
     if isinstance(controller, Floor):
         return "-", set()
     if isinstance(controller, PlacoController):
@@ -102,20 +126,14 @@ def families_of(controller, stack: Stack) -> tuple[str, set[str]]:
         return "weighted", {"contacts", "friction", "cop", "unilateral"} | {
             k for k, v in on.items() if v
         }
-    options = getattr(controller, "options", None)
-    if options is not None:  # hqp
-        on = {
-            "friction": options.friction,
-            "cop": options.cop,
-            "yaw": options.torsion,
-            "unilateral": options.unilateral,
-            "torque": options.torque_limits,
-            "joint_pos": options.joint_position_limits and limits,
-            "joint_vel": options.joint_velocity_limits,
-        }
-        return options.mode, {"contacts"} | {k for k, v in on.items() if v}
-    # analytic: contacts are equality constraints; joint limits are locks (§5.1).
-    return "strict", {"contacts"} | ({"joint_pos"} if limits else set())
+    enforced = set(controller.enforcement(stack).enforced)
+    families = {"contacts"}  # both laws hold their contacts as equalities
+    for item in stack.constraints:
+        labels = _LABELS.get(type(item))
+        if labels is not None and item.name in enforced:
+            families |= labels(item)
+    hierarchy = controller.options.mode if isinstance(controller, HQPController) else "strict"
+    return hierarchy, families
 
 
 def state_sequence(robot: Robot, steps: int, dt: float = 0.002, seed: int = 0) -> list[State]:

@@ -29,7 +29,7 @@ import logging
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -204,7 +204,6 @@ class HQPOptions:
                 raise InvalidInput(f"HQPOptions.{key} must be finite and >= 0, got {value}")
         if not self.cond_cutoff > 1:
             raise InvalidInput(f"HQPOptions.cond_cutoff must be > 1, got {self.cond_cutoff}")
-
 
 
 @dataclass

@@ -121,7 +121,9 @@ def test_strict_hierarchy_equals_the_reference_cascade(case, robot_name, solver)
     robot = robot_named(robot_name)
     opts = hqp.HQPOptions(hierarchy="strict")
     ctrl = hqp.HQPController(robot, solver=solver, options=opts)
-    cmd = ctrl.compute(standing(robot), _case_stack(robot, case).with_constraints(limits(support=False)))
+    cmd = ctrl.compute(
+        standing(robot), _case_stack(robot, case).with_constraints(limits(support=False))
+    )
     ref = _reference(robot_name, case, support=False)
     assert cmd.failure is None
     assert rel(cmd.qdd, ref.qdd) < 1e-6

@@ -29,8 +29,8 @@ from scenarios import (
     balance_tasks,
 )
 from scenarios.errors import InvalidInput
-from scenarios.limits import ContactLimits, SupportRegion, default_constraints
 from scenarios.kinematics import Kinematics
+from scenarios.limits import ContactLimits, SupportRegion, default_constraints
 from scenarios.support import GRAVITY, MAX_TILT, SupportGeometry, nominal_zmp, support_usage
 
 from .helpers import limits, robot_named
@@ -149,7 +149,7 @@ def test_the_edge_rows_put_the_zmp_and_the_capture_point_on_the_edge(speed):
     drift = kin.com_drift[:2]
     x, xd = kin.com[:2], kin.com_velocity[:2]
     w = region.omega(kin.com)
-    dt = options.dt
+    dt = hqp.HQPOptions().dt
     for i in range(m):
         n = region.normals[i]
         np.testing.assert_allclose(C[i], n @ kin.Jcom[:2], atol=1e-14)
@@ -212,7 +212,9 @@ def _blocked_step(robot, support: bool, *, friction=1.0):
         OrientationTask("torso", frame=TORSO[robot.name], priority=2),
         PostureTask("posture", priority=3, pose="stand"),
     ]
-    stack = Stack(robot, tasks, _soles(robot, friction=friction), constraints=limits(support=support))
+    stack = Stack(
+        robot, tasks, _soles(robot, friction=friction), constraints=limits(support=support)
+    )
     ctrl = hqp.HQPController(robot)
     state = State(robot.standing_configuration("stand"), np.zeros(robot.nv), 0.0)
     cmd = ctrl.compute(state, stack)
