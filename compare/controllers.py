@@ -14,10 +14,11 @@ from __future__ import annotations
 import dataclasses
 import inspect
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from scenarios.command import HIERARCHIES, Command
+from scenarios.enforcement import Enforcement
 from scenarios.errors import (
     CrossWBCError,
     InvalidInput,
@@ -33,11 +34,16 @@ DEFAULT_SOLVER = "hidaqp"  # hqp's backend when neither the spec nor --solver na
 
 
 class Controller(Protocol):
-    """What the harness drives: anything with ``compute(state, stack) -> Command``
-    (:class:`analytic.NullSpaceController`, :class:`hqp.HQPController`, the PlaCo peer)."""
+    """What the harness drives: anything with ``compute(state, stack) -> Command`` that says
+    which of a stack's constraint items it enforces (:class:`analytic.NullSpaceController`,
+    :class:`hqp.HQPController`, the PlaCo peer)."""
 
     def compute(self, state: State, stack: Stack) -> Command:
         """The command (τ in N·m, q̈, contact wrenches, level reports) at ``state``."""
+        ...
+
+    def enforcement(self, stack: Stack) -> Enforcement:
+        """The stack's constraint items it enforces, and why not the others."""
         ...
 
 
@@ -66,6 +72,8 @@ class ControllerSetup:
         solver_settings: The backend's settings as it ran (its defaults with any overrides).
         settings: The controller's own options.
         defaults: The controller's default options (the report shows what differs).
+        enforcement: Which of the stack's constraint items it enforces, and why not the
+            others (``enforced``, ``unenforced`` in ``summary.json``).
     """
 
     solver: str | None
@@ -73,6 +81,7 @@ class ControllerSetup:
     solver_settings: Mapping[str, Any] = field(default_factory=dict)
     settings: Mapping[str, Any] = field(default_factory=dict)
     defaults: Mapping[str, Any] = field(default_factory=dict)
+    enforcement: Enforcement | None = None
 
     def changed(self) -> dict[str, Any]:
         """The settings that differ from the controller's defaults."""
@@ -80,13 +89,17 @@ class ControllerSetup:
 
     def as_dict(self) -> dict[str, Any]:
         """The four keys ``summary.json`` records, with only JSON's types (``defaults`` is
-        left out: the report compares ``settings`` against it)."""
-        return {
+        left out: the report compares ``settings`` against it), and ``enforced`` and
+        ``unenforced`` when the stack is known."""
+        out = {
             "solver": self.solver,
             "method": self.method,
             "solver_settings": _plain(self.solver_settings),
             "settings": _plain(self.settings),
         }
+        if self.enforcement is not None:
+            out |= self.enforcement.to_dict()
+        return out
 
 
 def _plain(value: Any) -> Any:
@@ -370,6 +383,12 @@ def make_controller(
     return REGISTRY[spec.base].factory(robot, scenario, spec, solver)
 
 
-def describe_controller(name: str, controller: Controller) -> ControllerSetup:
-    """What ``controller``, made by :func:`make_controller` for spec ``name``, runs with."""
-    return REGISTRY[parse_controller(name).base].describe(controller)
+def describe_controller(
+    name: str, controller: Controller, stack: Stack | None = None
+) -> ControllerSetup:
+    """What ``controller``, made by :func:`make_controller` for spec ``name``, runs with
+    (and, given the ``stack``, which of its constraint items it enforces)."""
+    setup = REGISTRY[parse_controller(name).base].describe(controller)
+    if stack is None:
+        return setup
+    return replace(setup, enforcement=controller.enforcement(stack))

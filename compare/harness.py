@@ -261,7 +261,7 @@ def simulate(
         stack.start(kin)
     run = Run(scenario, robot, driver, mode, tracks={n: ControllerTrack(n) for n in names})
     for n in names:
-        run.tracks[n].setup = describe_controller(n, controllers[n])
+        run.tracks[n].setup = describe_controller(n, controllers[n], probe)
     run.task_kinds = {t.name: t.kind for t in probe.pool if isinstance(t, Task)}
     # Criteria (effort) have no task coordinates to track; constraints are no tasks.
     tracked = [t for t in probe.pool if isinstance(t, Task) and not isinstance(t, EffortTask)]

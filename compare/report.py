@@ -98,11 +98,14 @@ SOLVER_HEADER = [
     "how the hierarchy is solved",
     "solver settings",
     "settings",
+    "enforces",
+    "does not enforce",
 ]
 SOLVER_NOTE = (
     "The backend and settings each controller ran with (summary.json: solver, method, "
     "solver_settings, settings); settings lists the hierarchy and the options that differ "
-    "from the controller's defaults."
+    "from the controller's defaults. Which of the stack's constraint items each enforces, and "
+    "why not the others (summary.json: enforced, unenforced)."
 )
 
 
@@ -129,9 +132,18 @@ def _solver_rows(runs: list[Run]) -> list[list[str]]:
                 setup.method,
                 _settings_cell(setup.solver_settings) or "none",
                 _settings_cell(shown) or "defaults",
+                *_enforcement_cells(setup.enforcement),
             ]
         )
     return rows
+
+
+def _enforcement_cells(enforcement) -> list[str]:
+    """The enforced items' names, and the others with their reasons (``—`` when unknown)."""
+    if enforcement is None:
+        return ["—", "—"]
+    unenforced = "; ".join(f"{u.name}: {u.reason}" for u in enforcement.unenforced)
+    return [", ".join(enforcement.enforced) or "none", unenforced or "none"]
 
 
 def _claim_rows(summary: dict) -> list[list[str]]:

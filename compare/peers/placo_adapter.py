@@ -92,6 +92,8 @@ from scenarios import (
     SurfaceContact,
     Task,
 )
+from scenarios.enforcement import Enforcement, enforcement_of
+from scenarios.limits import ContactLimits, JointBounds, TorqueLimits
 
 try:  # PlaCo is an optional peer: importing this module must not fail without it.
     import placo
@@ -440,6 +442,23 @@ class PlacoController:
             o.R_world_frame, o.omega_world, o.domega_world = x[1], v[3:], a[3:]
 
     # -- one control step --------------------------------------------------------------------
+    def enforcement(self, stack: Stack) -> Enforcement:
+        """Which of the stack's constraint items PlaCo's own limits cover: the contacts'
+        unilaterality, friction and CoP (not their yaw moment), and the joint and torque
+        limits this adapter switches on; it has no obstacle or self-collision rows."""
+        joint_pos, joint_vel, torque = self.limits
+        covered = {
+            ContactLimits: (True, ""),
+            TorqueLimits: (torque, "torque_limits=False"),
+            JointBounds: (joint_pos or joint_vel, "joint_limits=velocity_limits=False"),
+            JointLimitsTask: (joint_pos, "joint_limits=False"),
+        }
+        enforced = tuple(k for k, (on, _) in covered.items() if on)
+        declined = {
+            k: f"switched off in the adapter ({why})" for k, (on, why) in covered.items() if not on
+        }
+        return enforcement_of(stack.constraints, enforced, declined, controller="PlaCo")
+
     def compute(self, state: State, stack: Stack) -> Command:
         """τ, q̈ and contact wrenches for ``state`` (pinocchio convention) and ``stack``."""
         t0 = time.perf_counter()
