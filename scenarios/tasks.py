@@ -25,13 +25,20 @@ bad one raises :class:`~scenarios.errors.InvalidParameter` or an unknown-name er
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from .constraints import (
+    MAX_RADIUS,
+    ConstraintSpec,
+    JointLimitsTask,
+    ObstacleTask,
+    Proximity,
+    Sphere,
+)
 from .contacts import Contact
 from .criteria import EffortCriterion, gradient_descent_reference
 from .errors import (
@@ -42,94 +49,47 @@ from .errors import (
     UnknownPose,
     is_number,
 )
-from .goals import MAX_FREQUENCY, Bound, Target, Trajectory, coordinates
+from .goals import Bound, Target, Trajectory
 from .kinematics import Kinematics
 from .policies import Gains, reference_acceleration
 from .robot import Robot
+from .validation import (
+    AXES,
+    MAX_WEIGHT,
+    check_axes,
+    check_name,
+    check_names,
+    check_positive,
+    check_priority,
+    check_type,
+    joint_indices,
+    joint_unit_blocks,
+)
 
-_AXES = {"x": 0, "y": 1, "z": 2}
-
-
-def check_name(kind: str, name: object) -> str:
-    """A task or constraint name: a non-empty string."""
-    if not isinstance(name, str) or not name:
-        raise InvalidParameter(kind, "name", "a non-empty string", name)
-    return name
-
-
-# Weights are relative inside a level and the QP scales a task's rows by √w, so its Hessian
-# holds w itself: past 1e6 against the default 1, a lighter task of the level keeps fewer than
-# 10 of double precision's 16 digits.
-MAX_WEIGHT = 1e6
-
-
-def check_priority(owner: str, priority: object) -> int:
-    """A priority: an integer >= 1 (1 = highest)."""
-    if not isinstance(priority, numbers.Integral) or isinstance(priority, bool) or priority < 1:
-        raise InvalidParameter(owner, "priority", "an integer >= 1", priority)
-    return int(priority)
-
-
-def check_positive(owner: str, key: str, value: object, *, zero: bool = False) -> float:
-    """A finite number > 0 (>= 0 with ``zero``)."""
-    if not is_number(value) or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
-        raise InvalidParameter(owner, key, "a finite number " + (">= 0" if zero else "> 0"), value)
-    return float(value)
-
-
-def _check_axes(name: object, axes: object) -> str:
-    """A subset of "xyz", each axis once, returned in x, y, z order."""
-    if (
-        not isinstance(axes, str)
-        or not axes
-        or any(a not in _AXES for a in axes)
-        or len(set(axes)) != len(axes)
-    ):
-        raise InvalidParameter(f"task {name!r}", "axes", "a subset of 'xyz'", axes)
-    return "".join(sorted(axes, key=_AXES.__getitem__))
-
-
-def _check_type(owner: str, key: str, value: object, kind: type, expected: str) -> None:
-    if value is not None and not isinstance(value, kind):
-        raise InvalidParameter(owner, key, expected, value)
-
-
-def _check_names(owner: str, key: str, names: object, *, allow_empty: bool = True) -> tuple:
-    if (
-        isinstance(names, str)
-        or not isinstance(names, Sequence)
-        or not all(isinstance(n, str) for n in names)
-        or (not allow_empty and not names)
-    ):
-        what = "a list of names" if allow_empty else "a non-empty list of names"
-        raise InvalidParameter(owner, key, what, names)
-    return tuple(names)
-
-
-def _joint_indices(robot: Robot, names: Sequence[str] | None, key: str) -> np.ndarray:
-    """Indices in the actuated vector of ``names`` (every joint when None)."""
-    if names is None:
-        return np.arange(robot.n)
-    try:
-        return np.array([robot.joint_index(j) for j in names], dtype=int)
-    except UnknownJoint as err:
-        raise err.at(key) from None
-
-
-def _joint_unit_blocks(robot: Robot, idx: np.ndarray) -> tuple[int, ...]:
-    """Runs of consecutive joints of one unit among the actuated joints ``idx``: revolute
-    (rad) or prismatic (m), from the pinocchio joint models (actuated joint i is joint i + 2,
-    after the universe and the free flyer)."""
-    joints = robot.pin_model.joints
-    # "JointModelPX", "JointModelPrismaticUnaligned"... against "JointModelRY", "…RUBX"...
-    units = [joints[int(i) + 2].shortname().removeprefix("JointModel")[:1] for i in idx]
-    blocks: list[int] = []
-    for k, unit in enumerate(units):  # "P" (prismatic) or "R" (revolute)
-        if k and unit == units[k - 1]:
-            blocks[-1] += 1
-        else:
-            blocks.append(1)
-    return tuple(blocks)
+# The constraint specifications live in scenarios.constraints; they are re-exported here.
+__all__ = [
+    "MAX_RADIUS",
+    "TASK_KINDS",
+    "AngularMomentumTask",
+    "ComTask",
+    "ConstraintSpec",
+    "EffortTask",
+    "FrameTask",
+    "GazeTask",
+    "JointLimitsTask",
+    "ObstacleTask",
+    "OrientationTask",
+    "PoseSwitch",
+    "PoseTask",
+    "PositionTask",
+    "PostureTask",
+    "Proximity",
+    "Sphere",
+    "SwitchingPostureTask",
+    "Task",
+    "TaskTerm",
+    "balance_tasks",
+]
 
 
 @dataclass(frozen=True)
@@ -219,10 +179,10 @@ class Task:
         owner = f"task {name!r}"
         self.name = check_name("task", name)
         self.priority = check_priority(owner, priority)
-        _check_type(owner, "gains", gains, Gains, "a Gains")
-        _check_type(owner, "target", target, Target, "a Target (absolute= or relative=)")
-        _check_type(owner, "trajectory", trajectory, Trajectory, "a Sine or Waypoints")
-        _check_type(owner, "bound", bound, Bound, "a Bound (lower=, upper=)")
+        check_type(owner, "gains", gains, Gains, "a Gains")
+        check_type(owner, "target", target, Target, "a Target (absolute= or relative=)")
+        check_type(owner, "trajectory", trajectory, Trajectory, "a Sine or Waypoints")
+        check_type(owner, "bound", bound, Bound, "a Bound (lower=, upper=)")
         if bound is not None and not self.accepts_bound:
             raise InvalidParameter(
                 owner,
@@ -404,8 +364,8 @@ class ComTask(Task):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        self.axes = _check_axes(name, axes)
-        self._rows = [_AXES[a] for a in self.axes]
+        self.axes = check_axes(name, axes)
+        self._rows = [AXES[a] for a in self.axes]
         super().__init__(
             name,
             priority=priority,
@@ -466,8 +426,8 @@ class AngularMomentumTask(Task):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        self.axes = _check_axes(name, axes)
-        self._rows = [3 + _AXES[a] for a in self.axes]
+        self.axes = check_axes(name, axes)
+        self._rows = [3 + AXES[a] for a in self.axes]
         super().__init__(
             name,
             priority=priority,
@@ -773,10 +733,10 @@ class GazeTask(FrameTask):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        if not isinstance(axis, str) or axis not in _AXES:
+        if not isinstance(axis, str) or axis not in AXES:
             raise InvalidParameter(f"task {name!r}", "axis", "x, y or z", axis)
         self.axis = axis
-        self._sel = [i for i in range(3) if i != _AXES[axis]]
+        self._sel = [i for i in range(3) if i != AXES[axis]]
         super().__init__(
             name,
             frame=frame,
@@ -805,7 +765,7 @@ class GazeTask(FrameTask):
 
     def _anchor_from(self, kin):
         p, R = self._coordinates(kin)[2]
-        sight_point = p + R[:, _AXES[self.axis]]
+        sight_point = p + R[:, AXES[self.axis]]
         if self.target is None:
             return sight_point
         if self.target.absolute is not None:
@@ -825,7 +785,7 @@ class GazeTask(FrameTask):
             return np.zeros(2)
         u /= norm
         s = np.zeros(3)
-        s[_AXES[self.axis]] = 1.0
+        s[AXES[self.axis]] = 1.0
         axis = np.cross(s, u)
         sin = np.linalg.norm(axis)
         angle = np.arctan2(sin, float(s @ u))
@@ -839,7 +799,7 @@ class GazeTask(FrameTask):
         return self.trajectory.sample(t - self._t0)[0], np.zeros(2), np.zeros(2)
 
     def _display(self, x):
-        return x[1][:, _AXES[self.axis]].copy()
+        return x[1][:, AXES[self.axis]].copy()
 
     def evaluate(self, kin, t):
         term = super().evaluate(kin, t)
@@ -870,7 +830,7 @@ class _JointSubsetTask(Task):
         weight: float = 1.0,
         bound: Bound | None = None,
     ) -> None:
-        self.joints = None if joints is None else _check_names(f"task {name!r}", "joints", joints)
+        self.joints = None if joints is None else check_names(f"task {name!r}", "joints", joints)
         self._idx = np.zeros(0, dtype=int)
         self._selection: np.ndarray | None = None
         self._blocks: tuple[int, ...] = ()
@@ -885,8 +845,8 @@ class _JointSubsetTask(Task):
         )
 
     def bind(self, robot: Robot) -> None:
-        self._idx = _joint_indices(robot, self.joints, "joints")
-        self._blocks = _joint_unit_blocks(robot, self._idx)
+        self._idx = joint_indices(robot, self.joints, "joints")
+        self._blocks = joint_unit_blocks(robot, self._idx)
         self._robot = robot
         super().bind(robot)
 
@@ -1023,7 +983,7 @@ class PoseSwitch:
     hysteresis: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.axis not in _AXES:
+        if self.axis not in AXES:
             raise InvalidInput(f"pose switch: axis must be x, y or z, got {self.axis!r}")
         if not (np.isfinite(self.threshold) and np.isfinite(self.hysteresis)):
             raise InvalidInput("pose switch: threshold and hysteresis must be finite")
@@ -1037,7 +997,7 @@ class PoseSwitch:
 
     def choose(self, kin: Kinematics, current: str | None) -> str:
         """The pose for the state of ``kin``, given the pose chosen last (None at start)."""
-        x = float(kin.placement(kin.robot.frame_id(self.frame)).translation[_AXES[self.axis]])
+        x = float(kin.placement(kin.robot.frame_id(self.frame)).translation[AXES[self.axis]])
         if current == self.below:
             return self.above if x > self.threshold + self.hysteresis else self.below
         if current == self.above:
@@ -1131,225 +1091,6 @@ class SwitchingPostureTask(PostureTask):
         return super().evaluate(kin, t)
 
 
-class ConstraintSpec:
-    """Base of the constraint specifications: what the robot must keep clear of (joint limits,
-    obstacles), not a motion to track.
-
-    A constraint has a name, a kind and the gains of its constraint policy (the analytic
-    controller's locking and repulsion tasks, eq. 5.16–5.17); it has no priority, target or
-    trajectory and never evaluates to a :class:`TaskTerm`. A :class:`~scenarios.Stack` keeps
-    the constraints apart from its levels (:attr:`Stack.constraints`).
-
-    Args:
-        name: Unique name in the stack.
-        gains: Gains of the constraint policy (``kp`` s⁻², ``kv`` s⁻¹; default ``kp = 400``).
-    """
-
-    kind = ""
-
-    def __init__(self, name: str, *, gains: Gains | None = None) -> None:
-        self.name = check_name("constraint", name)
-        _check_type(f"constraint {name!r}", "gains", gains, Gains, "a Gains")
-        self.gains = gains or Gains(kp=400.0)
-        self._robot: Robot | None = None
-
-    def bind(self, robot: Robot) -> None:
-        """Resolve names against ``robot``; raises UnknownFrame/UnknownJoint (with ``key``)."""
-        self._robot = robot
-
-    def start(self, kin: Kinematics, t: float = 0.0) -> None:
-        """Nothing to anchor: a constraint has no goal."""
-
-    @property
-    def robot(self) -> Robot | None:
-        """The robot the constraint is bound to (None before :meth:`bind`)."""
-        return self._robot
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.name!r})"
-
-
-class JointLimitsTask(ConstraintSpec):
-    """Joint-limit handling (dissertation §5.1, eq. 5.7–5.9, 5.31–5.33).
-
-    Args:
-        joints: Joints watched (all by default).
-        margin: Width of the activation zone before each hard limit (rad).
-        lock_offset: Lock position inside the zone, measured from the hard limit (rad,
-            0 < lock_offset < margin).
-        gains: Gains of the lock's attraction policy (default kp = 400).
-    """
-
-    kind = "joint_limits"
-
-    def __init__(
-        self,
-        name: str = "joint_limits",
-        *,
-        joints: Sequence[str] | None = None,
-        margin: float = 0.1,
-        lock_offset: float = 0.05,
-        gains: Gains | None = None,
-    ) -> None:
-        owner = f"constraint {name!r}"
-        self.margin = check_positive(owner, "margin", margin)
-        lock = check_positive(owner, "lock_offset", lock_offset)
-        if not lock < self.margin:
-            raise InvalidParameter(
-                owner, "lock_offset", f"a number in (0, margin = {margin})", lock
-            )
-        self.lock_offset = lock
-        self.joints = None if joints is None else _check_names(owner, "joints", joints)
-        self._idx = np.zeros(0, dtype=int)
-        super().__init__(name, gains=gains)
-
-    def bind(self, robot: Robot) -> None:
-        self._idx = _joint_indices(robot, self.joints, "joints")
-        super().bind(robot)
-
-    @property
-    def joint_indices(self) -> np.ndarray:
-        """Indices of the watched joints in the actuated vector (``q[7:]``, ``v[6:]``)."""
-        return self._idx
-
-    def limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) hard limits of the watched joints (rad)."""
-        if self._robot is None:
-            raise InvalidInput(f"constraint {self.name}: limits unknown before bind(robot)")
-        return self._robot.q_min[self._idx], self._robot.q_max[self._idx]
-
-
-def _vector3(owner: str, key: str, value: object) -> tuple[float, float, float]:
-    out = coordinates(owner, key, value)
-    if len(out) != 3:
-        raise InvalidParameter(owner, key, "3 finite numbers (m)", value)
-    return out  # type: ignore[return-value]
-
-
-# m: an obstacle sphere larger than this is no obstacle near a humanoid; MuJoCo cannot build
-# a contact frame against a radius of 1e300 (mju_makeFrame aborts the run).
-MAX_RADIUS = 10.0
-
-
-@dataclass(frozen=True)
-class Sphere:
-    """A spherical obstacle: ``centre(t) = centre + velocity·t + amplitude·sin(2π f t)``
-    (m, m/s, m, Hz; world frame)."""
-
-    centre: tuple[float, float, float]
-    radius: float
-    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    frequency: float = 0.0
-
-    def __post_init__(self) -> None:
-        for key in ("centre", "velocity", "amplitude"):
-            object.__setattr__(self, key, _vector3("sphere", key, getattr(self, key)))
-        radius = check_positive("sphere", "radius", self.radius)
-        if radius > MAX_RADIUS:
-            raise InvalidParameter("sphere", "radius", f"at most {MAX_RADIUS:g} m", radius)
-        frequency = check_positive("sphere", "frequency", self.frequency, zero=True)
-        if frequency > MAX_FREQUENCY:
-            raise InvalidParameter(
-                "sphere", "frequency", f"at most {MAX_FREQUENCY:g} Hz", frequency
-            )
-        object.__setattr__(self, "radius", radius)
-        object.__setattr__(self, "frequency", frequency)
-
-    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Centre position (m), velocity (m/s), acceleration (m/s²) at time t."""
-        c = np.asarray(self.centre, float)
-        v = np.asarray(self.velocity, float)
-        a = np.asarray(self.amplitude, float)
-        w = 2 * np.pi * self.frequency
-        return (
-            c + v * t + a * np.sin(w * t),
-            v + a * w * np.cos(w * t),
-            -a * w * w * np.sin(w * t),
-        )
-
-
-@dataclass(frozen=True)
-class Proximity:
-    """Distance of one robot point to an obstacle surface along the unit vector ``n``
-    (pointing from the obstacle to the point): d (m), J_d = nᵀ J_p (1×nv),
-    drift ḋ-rate terms such that d̈ = J_d q̈ + drift (m/s²)."""
-
-    frame: str
-    distance: float
-    normal: np.ndarray
-    J: np.ndarray
-    drift: float
-    rate: float
-
-
-class ObstacleTask(ConstraintSpec):
-    """Obstacle avoidance (eq. 5.10–5.13): keep robot frames ``safety`` metres away from a
-    moving sphere; a 1D repulsion along the distance vector per frame within range.
-
-    Args:
-        frames: The robot frames watched (a non-empty list).
-        sphere: The obstacle.
-        safety: Safety distance to the sphere's surface (m, > 0).
-        gains: Gains of the repulsion policy (default kp = 400).
-    """
-
-    kind = "obstacle"
-
-    def __init__(
-        self,
-        name: str,
-        *,
-        frames: Sequence[str],
-        sphere: Sphere,
-        safety: float = 0.05,
-        gains: Gains | None = None,
-    ) -> None:
-        owner = f"constraint {name!r}"
-        self.frames = _check_names(owner, "frames", frames, allow_empty=False)
-        if not isinstance(sphere, Sphere):
-            raise InvalidParameter(owner, "sphere", "a Sphere", sphere)
-        self.sphere = sphere
-        self.safety = check_positive(owner, "safety", safety)
-        self._fids: list[int] = []
-        super().__init__(name, gains=gains)
-
-    def bind(self, robot: Robot) -> None:
-        try:
-            self._fids = [robot.frame_id(f) for f in self.frames]
-        except UnknownFrame as err:
-            raise err.at("frames") from None
-        super().bind(robot)
-
-    @property
-    def frame_ids(self) -> tuple[int, ...]:
-        """pinocchio indices of the watched frames (after :meth:`bind`)."""
-        return tuple(self._fids)
-
-    def proximities(self, kin: Kinematics, t: float) -> list[Proximity]:
-        """Distance, Jacobian and drift of every watched frame to the sphere's surface."""
-        c, cv, ca = self.sphere.state(t)
-        out = []
-        for frame, fid in zip(self.frames, self._fids, strict=True):
-            p = kin.placement(fid).translation
-            r = p - c
-            dist = float(np.linalg.norm(r))
-            n = r / dist if dist > 1e-9 else np.array([0.0, 0.0, 1.0])
-            Jp = kin.jacobian(fid)[:3]
-            vp = Jp @ kin.v
-            rel_v = vp - cv
-            # d = |p - c| - R: d̈ = nᵀ(p̈ - c̈) + |rel_v_⊥|² / |r|
-            perp = rel_v - n * float(n @ rel_v)
-            curvature = float(perp @ perp) / max(dist, 1e-9)
-            drift = float(n @ (kin.drift(fid)[:3] - ca)) + curvature
-            out.append(
-                Proximity(
-                    frame, dist - self.sphere.radius, n, (n @ Jp)[None, :], drift, float(n @ rel_v)
-                )
-            )
-        return out
-
-
 class EffortTask(Task):
     """Effort minimization posture criterion (eq. 4.44–4.52): descend the effort
     ``V = Σᵢ wᵢ (τᵢ(q) / Γ_B,ᵢ)²`` (eq. 4.44; Γ_B the torque limits, w the joint weights) in
@@ -1399,7 +1140,7 @@ class EffortTask(Task):
         super().__init__(name, priority=priority, gains=gains, weight=weight)
 
     def bind(self, robot: Robot) -> None:
-        self._blocks = _joint_unit_blocks(robot, np.arange(robot.n))
+        self._blocks = joint_unit_blocks(robot, np.arange(robot.n))
         self._w = np.ones(robot.n)
         for joint, value in self.weights.items():
             try:
