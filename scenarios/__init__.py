@@ -44,18 +44,18 @@ _EXPORTS = {
     "State": "stack",
     "AngularMomentumTask": "tasks",
     "ComTask": "tasks",
-    "ConstraintSpec": "tasks",
+    "ConstraintSpec": "constraints",
     "EffortTask": "tasks",
     "FrameTask": "tasks",
     "GazeTask": "tasks",
-    "JointLimitsTask": "tasks",
-    "ObstacleTask": "tasks",
+    "JointLimitsTask": "constraints",
+    "ObstacleTask": "constraints",
     "OrientationTask": "tasks",
     "PoseSwitch": "tasks",
     "PoseTask": "tasks",
     "PositionTask": "tasks",
     "PostureTask": "tasks",
-    "Sphere": "tasks",
+    "Sphere": "constraints",
     "SwitchingPostureTask": "tasks",
     "Task": "tasks",
     "TaskTerm": "tasks",
@@ -130,6 +130,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # the names as static analysis sees them
     from .command import Command, LevelReport, LevelStatus
+    from .constraints import ConstraintSpec, JointLimitsTask, ObstacleTask, Sphere
     from .contacts import Contact, PointContact, SurfaceContact
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
     from .feet import Foot, Sole
@@ -143,18 +144,14 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .tasks import (
         AngularMomentumTask,
         ComTask,
-        ConstraintSpec,
         EffortTask,
         FrameTask,
         GazeTask,
-        JointLimitsTask,
-        ObstacleTask,
         OrientationTask,
         PoseSwitch,
         PoseTask,
         PositionTask,
         PostureTask,
-        Sphere,
         SwitchingPostureTask,
         Task,
         TaskTerm,
