@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .bench import Row, families_of, timing_row
 

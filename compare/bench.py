@@ -30,7 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from scenarios import FrameTask, JointLimitsTask, Kinematics, Robot, Stack, State
-from scenarios.scenario import cached_robot, load_scenario
+from scenarios.scenario import cached_robot
+from scenarios.toml_reader import load_scenario
 
 from .peers.stacks import SUPPORTS, standard_stack
 

@@ -155,7 +155,7 @@ def _write_error(flag: str, path: object, err: OSError) -> CrossWBCError:
 # -- commands ----------------------------------------------------------------------------------
 def _cmd_list(args: argparse.Namespace) -> int:
     from scenarios.robot import available_robots
-    from scenarios.scenario import library_names
+    from scenarios.toml_reader import library_names
 
     from .controllers import DEFAULT_SOLVER, REGISTRY, spec_grammar
 
@@ -192,7 +192,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _load(args: argparse.Namespace):
     """The scenario of the command, its ``--duration`` override applied."""
-    from scenarios.scenario import load_scenario
+    from scenarios.toml_reader import load_scenario
 
     scenario = load_scenario(args.scenario)
     if getattr(args, "duration", None) is not None:

@@ -36,9 +36,9 @@ _EXPORTS = {
     "available_robots": "robot",
     "load_robot": "robot",
     "Scenario": "scenario",
-    "library_names": "scenario",
-    "load_scenario": "scenario",
-    "parse_scenario": "scenario",
+    "library_names": "toml_reader",
+    "load_scenario": "toml_reader",
+    "parse_scenario": "toml_reader",
     "Simulator": "sim",
     "Stack": "stack",
     "State": "stack",
@@ -60,7 +60,7 @@ _EXPORTS = {
     "Task": "tasks",
     "TaskTerm": "tasks",
     "balance_tasks": "tasks",
-    "write_scenario": "toml_writer",
+    "write_scenario": "scenario",
 }
 
 __all__ = [
@@ -138,7 +138,7 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .kinematics import Kinematics
     from .policies import Gains
     from .robot import Robot, available_robots, load_robot
-    from .scenario import Scenario, library_names, load_scenario, parse_scenario
+    from .scenario import Scenario, write_scenario
     from .sim import Simulator
     from .stack import Stack, State
     from .tasks import (
@@ -157,4 +157,4 @@ if TYPE_CHECKING:  # the names as static analysis sees them
         TaskTerm,
         balance_tasks,
     )
-    from .toml_writer import write_scenario
+    from .toml_reader import library_names, load_scenario, parse_scenario

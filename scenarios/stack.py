@@ -13,6 +13,15 @@ from .errors import InvalidInput, ShapeError, StackMismatch, UnknownNameError
 from .kinematics import Kinematics
 from .robot import Robot, check_robot
 from .tasks import ConstraintSpec, Task
+from .toml_writer import (
+    INLINE,
+    Table,
+    contact_table,
+    dumps,
+    initial_pose_table,
+    robot_spec,
+    task_table,
+)
 
 QUATERNION_TOL = 1e-6  # |‖quaternion‖ − 1| accepted in a state's base orientation
 
@@ -217,13 +226,11 @@ class Stack:
         robot: str | Mapping[str, str] | None = None,
     ) -> str:
         """The stack as a scenario file of its own: its robot, contacts, active tasks and
-        constraints, with the run settings (:func:`scenarios.toml_writer.stack_toml`: the
+        constraints, with the run settings (:func:`stack_toml`: the
         scenario's ``name``, ``duration`` and ``dt`` in s, simulation steps per control step,
         the initial pose, the world's μ, ``[hqp] hierarchy``, the file's ``robot`` value).
         Read back with :func:`scenarios.parse_scenario`, its stack returns the same torques
         on the same state; the goals anchor again when that stack starts."""
-        from .toml_writer import stack_toml
-
         return stack_toml(
             self,
             name=name,
@@ -249,3 +256,54 @@ class Stack:
         new.tasks = tuple(t for t in self.pool if t.name in wanted)
         new._sort()
         return new
+
+
+def stack_toml(
+    stack: Stack,
+    *,
+    name: str,
+    duration: float,
+    dt: float = 0.002,
+    decimation: int = 1,
+    initial_pose: str | Mapping[str, float] = "stand",
+    friction: float | None = None,
+    hierarchy: str = "robust",
+    description: str = "",
+    robot: str | Mapping[str, str] | None = None,
+) -> str:
+    """A Python stack as a scenario file: its robot, contacts and tasks (the active ones and
+    its constraints, :attr:`Stack.tasks`) with the run settings given.
+
+    Args:
+        stack: The stack.
+        name: The scenario's name (it names the report folder).
+        duration: Run length (s).
+        dt: Simulation and control step (s); ``decimation`` simulation steps per control step.
+        initial_pose: A pose name of the robot or ``{joint: rad}`` (over the ``stand`` pose).
+        friction: The world's Coulomb μ; default: the contacts' when they share one, else 1.
+            Each contact keeps its own μ in the file.
+        hierarchy: ``[hqp] hierarchy`` (``"robust"`` or ``"strict"``).
+        description: A sentence for the file.
+        robot: The file's ``robot`` value; default: the built-in name of a built-in robot,
+            else ``{ urdf, base_link }`` of the robot's URDF.
+
+    Raises:
+        InvalidInput: A task or contact the file form cannot express (see the module
+            docstring).
+    """
+    mus = {c.friction for c in stack.contacts}
+    world = friction if friction is not None else (mus.pop() if len(mus) == 1 else 1.0)
+    table: Table = {
+        "name": name,
+        "description": description,
+        "robot": robot_spec(stack.robot) if robot is None else robot,
+        "duration": duration,
+        "dt": dt,
+        "decimation": decimation,
+        "initial_pose": initial_pose_table(initial_pose),
+        "world": {"friction": world},
+        "hqp": {"hierarchy": hierarchy},
+        "contacts": [contact_table(c, stack.robot) for c in stack.contacts],
+        "tasks": [task_table(t, stack.contacts) for t in stack.tasks],
+    }
+    return dumps(table, inline=INLINE)

@@ -1,9 +1,10 @@
-"""Stacks and scenarios written back to the scenario-file form (TOML, ``docs/scenarios.md``).
+"""The scenario-file form (TOML, ``docs/scenarios.md``) of a scenario's parts, and the TOML writer.
 
-:func:`scenario_toml` writes a parsed :class:`~scenarios.Scenario` (every key it holds:
-world, expectations and claims, contacts, tasks, phases, pushes); :func:`stack_toml` writes a
-:class:`~scenarios.Stack` built in Python as a scenario of its own (its robot, contacts and
-tasks, with the run settings given). Reading the text back (:func:`scenarios.parse_scenario`
+The tables of robots, contacts, tasks and claims are written here, for
+:func:`scenarios.scenario.scenario_toml`, which writes a parsed :class:`~scenarios.Scenario`
+(every key it holds: world, expectations and claims, contacts, tasks, phases, pushes), and
+:func:`scenarios.stack.stack_toml`, which writes a :class:`~scenarios.Stack` built in Python
+as a scenario of its own (its robot, contacts and tasks, with the run settings given). Reading the text back (:func:`scenarios.parse_scenario`
 of ``tomllib.loads(text)``) gives a scenario whose stack holds the same tasks with the same
 numbers: floats are written with Python's shortest round-tripping repr, so the controllers
 return the same torques, bit for bit, on the same state.
@@ -28,7 +29,6 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import fields
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .builtin import BUILTIN
@@ -55,132 +55,12 @@ from .tasks import (
 
 if TYPE_CHECKING:
     from .claims import Claim
-    from .scenario import Scenario
-    from .stack import Stack
 
 Table = dict[str, Any]
 
 
-# -- the scenario form -------------------------------------------------------------------------
 # Top-level tables written inline, as docs/scenarios.md shows them.
-_INLINE = ("robot", "initial_pose")
-# Top-level arrays (of tables) left out when empty: an empty one is the parser's default.
-_OPTIONAL_ARRAYS = ("contacts", "phases", "pushes")
-
-
-def scenario_toml(scenario: Scenario) -> str:
-    """The TOML text of a parsed scenario (:meth:`Scenario.to_toml`)."""
-    return dumps(scenario_table(scenario), inline=_INLINE)
-
-
-def scenario_table(scenario: Scenario) -> Table:
-    """A scenario as the table a scenario file parses to (``tomllib.loads``)."""
-    s = scenario
-    table: Table = {
-        "name": s.name,
-        "description": s.description,
-        "robot": s.robot_spec if isinstance(s.robot_spec, str) else robot_table(s.robot_spec),
-        "duration": s.duration,
-        "dt": s.dt,
-        "decimation": s.decimation,
-        "seed": s.seed,
-        "initial_pose": _initial_pose(s.initial_pose),
-        "world": {"friction": s.friction},
-        "expect": _expect_table(s),
-        "compare": {"tolerance": s.tolerance, "cond_cutoff": s.cond_cutoff},
-        "hqp": {"hierarchy": s.hierarchy},
-        "thesis": _thesis_table(s),
-        "contacts": [contact_table(c) for c in s.contacts],
-        "tasks": [task_table(t, s.contacts) for t in s.build_tasks()],
-        "phases": [_phase_table(p) for p in s.phases],
-        "pushes": [
-            {"body": p.body, "start": p.start, "duration": p.duration, "force": list(p.force)}
-            for p in s.pushes
-        ],
-    }
-    return {
-        k: v
-        for k, v in table.items()
-        if (v != [] or k not in _OPTIONAL_ARRAYS) and (v != {} or k != "thesis")
-    }
-
-
-def _thesis_table(s: Scenario) -> Table:
-    """``[thesis]`` without its empty keys (the parser's defaults); ``{}`` when all are."""
-    t = s.thesis
-    table = {"figures": list(t.figures), "tables": list(t.tables), "departs": t.departs}
-    return {k: v for k, v in table.items() if v}
-
-
-def stack_toml(
-    stack: Stack,
-    *,
-    name: str,
-    duration: float,
-    dt: float = 0.002,
-    decimation: int = 1,
-    initial_pose: str | Mapping[str, float] = "stand",
-    friction: float | None = None,
-    hierarchy: str = "robust",
-    description: str = "",
-    robot: str | Mapping[str, str] | None = None,
-) -> str:
-    """A Python stack as a scenario file: its robot, contacts and tasks (the active ones and
-    its constraints, :attr:`Stack.tasks`) with the run settings given.
-
-    Args:
-        stack: The stack.
-        name: The scenario's name (it names the report folder).
-        duration: Run length (s).
-        dt: Simulation and control step (s); ``decimation`` simulation steps per control step.
-        initial_pose: A pose name of the robot or ``{joint: rad}`` (over the ``stand`` pose).
-        friction: The world's Coulomb μ; default: the contacts' when they share one, else 1.
-            Each contact keeps its own μ in the file.
-        hierarchy: ``[hqp] hierarchy`` (``"robust"`` or ``"strict"``).
-        description: A sentence for the file.
-        robot: The file's ``robot`` value; default: the built-in name of a built-in robot,
-            else ``{ urdf, base_link }`` of the robot's URDF.
-
-    Raises:
-        InvalidInput: A task or contact the file form cannot express (see the module
-            docstring).
-    """
-    mus = {c.friction for c in stack.contacts}
-    world = friction if friction is not None else (mus.pop() if len(mus) == 1 else 1.0)
-    table: Table = {
-        "name": name,
-        "description": description,
-        "robot": robot_spec(stack.robot) if robot is None else robot,
-        "duration": duration,
-        "dt": dt,
-        "decimation": decimation,
-        "initial_pose": _initial_pose(initial_pose),
-        "world": {"friction": world},
-        "hqp": {"hierarchy": hierarchy},
-        "contacts": [contact_table(c, stack.robot) for c in stack.contacts],
-        "tasks": [task_table(t, stack.contacts) for t in stack.tasks],
-    }
-    return dumps(table, inline=_INLINE)
-
-
-def write_scenario(source: Scenario | Stack, path: str | os.PathLike, **settings: Any) -> Path:
-    """Write ``source`` to ``path`` as a scenario file (UTF-8): a :class:`~scenarios.Scenario`
-    as it is (:func:`scenario_toml`), a :class:`~scenarios.Stack` with the run ``settings``,
-    the keyword arguments of :meth:`Stack.to_toml` (``name=``, ``duration=`` required).
-    Returns the path."""
-    from .scenario import Scenario
-
-    if isinstance(source, Scenario):
-        if settings:
-            raise InvalidInput(
-                f"write_scenario(scenario, path) takes no settings, got {sorted(settings)}"
-            )
-        text = scenario_toml(source)
-    else:
-        text = stack_toml(source, **settings)
-    out = Path(path)
-    out.write_text(text, encoding="utf-8")
-    return out
+INLINE = ("robot", "initial_pose")
 
 
 def robot_spec(robot: Robot) -> str | dict[str, str]:
@@ -205,24 +85,10 @@ def robot_table(spec: Mapping[str, Any]) -> Table:
     return out
 
 
-def _initial_pose(pose: str | Mapping[str, float]) -> str | Table:
+def initial_pose_table(pose: str | Mapping[str, float]) -> str | Table:
     if isinstance(pose, str):
         return pose
     return {"joints": {joint: float(value) for joint, value in pose.items()}}
-
-
-def _expect_table(scenario: Scenario) -> Table:
-    ex = scenario.expect
-    table: Table = {
-        "fall": ex.fall if isinstance(ex.fall, bool) else list(ex.fall),
-        "equivalence": ex.equivalence,
-        "reason": ex.reason,
-    }
-    if ex.short_duration is not None:
-        table["short_duration"] = ex.short_duration
-    if ex.claims:
-        table["claims"] = [claim_table(c) for c in ex.claims]
-    return table
 
 
 def claim_table(claim: Claim) -> Table:
@@ -233,15 +99,6 @@ def claim_table(claim: Claim) -> Table:
         value = getattr(claim, f.name)
         if value is not None:
             table[f.name] = list(value) if isinstance(value, tuple) else value
-    return table
-
-
-def _phase_table(phase) -> Table:
-    table: Table = {"start": phase.start}
-    if phase.contacts is not None:
-        table["contacts"] = list(phase.contacts)
-    if phase.tasks is not None:
-        table["tasks"] = list(phase.tasks)
     return table
 
 

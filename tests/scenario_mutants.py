@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import scenarios.library
-from scenarios.scenario import TASK_KINDS
+from scenarios.task_reader import TASK_KINDS
 from scenarios.toml_writer import dumps
 
 LIBRARY = Path(scenarios.library.__file__).parent

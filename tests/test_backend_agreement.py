@@ -38,7 +38,7 @@ from scenarios import (
     Target,
     balance_tasks,
 )
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .helpers import robot_named
 

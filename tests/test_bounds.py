@@ -36,7 +36,7 @@ from scenarios import (
     Target,
 )
 from scenarios.errors import InvalidParameter, ScenarioError
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .helpers import robot_named, roundoff
 

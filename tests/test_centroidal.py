@@ -15,7 +15,7 @@ from compare.metrics import controller_summary
 from scenarios import claims as spec
 from scenarios.errors import ScenarioError
 from scenarios.kinematics import Kinematics
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .test_claims import _with_claims
 

@@ -18,7 +18,7 @@ from compare.harness import compare_runs
 from compare.outputs import dump_arrays
 from scenarios import claims as spec
 from scenarios.errors import ScenarioError
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .test_scenarios import MINIMAL
 

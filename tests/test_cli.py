@@ -198,7 +198,7 @@ def test_unknown_controllers_in_expect_exit_2_naming_file_and_key(
 
 def test_expect_accepts_every_controller_and_variant(tmp_path):
     from compare.controllers import check_expect_names, controller_names
-    from scenarios.scenario import load_scenario
+    from scenarios.toml_reader import load_scenario
 
     names = controller_names()
     assert {"analytic", "hqp", "hqp:strict", "hqp:robust", "placo"} <= set(names)

@@ -16,7 +16,7 @@ from compare.metrics import contact_series, pair_verdict
 from compare.outputs import dump_arrays, summarize
 from compare.report import write_report
 from scenarios.command import row_family
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .test_scenarios import MINIMAL
 

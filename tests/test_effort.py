@@ -24,7 +24,7 @@ from scenarios import (
 )
 from scenarios.criteria import EffortCriterion
 from scenarios.errors import InvalidInput, ScenarioError
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .helpers import robot_named
 from .test_scenarios import MINIMAL

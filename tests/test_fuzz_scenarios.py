@@ -21,7 +21,7 @@ import pytest
 from compare.cli import main
 from compare.controllers import check_expect_names
 from scenarios.errors import CrossWBCError
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 from scenarios.toml_writer import dumps
 
 from .scenario_mutants import LIBRARY, Mutant, mutants, parent_of, value_paths

@@ -18,7 +18,7 @@ import pytest
 
 from compare.claims import ClaimResult, evaluate_claims
 from compare.harness import compare_runs
-from scenarios.scenario import library_names, load_scenario
+from scenarios.toml_reader import library_names, load_scenario
 
 CONTROLLERS = ["analytic", "hqp"]
 

@@ -25,8 +25,8 @@ from compare.outputs import summarize
 from compare.report import write_report
 from compare.timeline import events
 from scenarios.errors import CrossWBCError, UnknownNameError
-from scenarios.scenario import load_scenario
 from scenarios.tasks import Task
+from scenarios.toml_reader import load_scenario
 
 # A short G1 scenario with every kind of event: a push (4–12 ms), a phase that drops the hand
 # task (16 ms), a COM task on x, y and z.

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from scenarios.errors import ScenarioError, UnknownNameError, UnknownScenario
-from scenarios.scenario import library_names, load_scenario
+from scenarios.toml_reader import library_names, load_scenario
 
 EXPECTED = {
     "balance_sine",
@@ -424,7 +424,7 @@ def test_the_scenario_chooses_hqps_hierarchy_and_a_variant_overrides_it(
 
 def test_every_task_kind_is_documented():
     """docs/scenarios.md lists every kind the parser accepts, in its table of kinds."""
-    from scenarios.scenario import TASK_KINDS
+    from scenarios.task_reader import TASK_KINDS
 
     docs = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     for kind in TASK_KINDS:

@@ -496,7 +496,7 @@ def test_a_backend_wrong_where_rows_bind_is_caught(backend_run, monkeypatch):
 
 def test_backends_of_one_controller_pose_the_same_problem():
     from compare.metrics import same_problem
-    from scenarios.scenario import load_scenario
+    from scenarios.toml_reader import load_scenario
 
     robust = load_scenario("balance_sine")
     assert robust.hierarchy == "robust"

@@ -16,7 +16,7 @@ from compare.harness import compare_runs
 from scenarios import Kinematics, PoseSwitch, Simulator, SwitchingPostureTask
 from scenarios.errors import InvalidInput, ScenarioError, UnknownFrame
 from scenarios.mjcf import OBSTACLE_MARGIN, Obstacle
-from scenarios.scenario import load_scenario
+from scenarios.toml_reader import load_scenario
 
 from .helpers import robot_named
 from .test_scenarios import MINIMAL

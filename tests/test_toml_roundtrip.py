@@ -14,8 +14,9 @@ import pytest
 import scenarios as sc
 from analytic import NullSpaceController
 from hqp import HQPController
-from scenarios.scenario import Scenario
-from scenarios.toml_writer import dumps, scenario_table, stack_toml
+from scenarios.scenario import Scenario, scenario_table
+from scenarios.stack import stack_toml
+from scenarios.toml_writer import dumps
 
 from .helpers import robot_named
 

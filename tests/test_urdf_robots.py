@@ -29,7 +29,7 @@ from scenarios.feet import inscribed_rectangle
 from scenarios.meshes import read_mesh
 from scenarios.mjcf import FLOOR_BIT
 from scenarios.robot_files import robots_dir
-from scenarios.scenario import load_scenario, parse_scenario
+from scenarios.toml_reader import load_scenario, parse_scenario
 
 from .biped import FEET, FOOT, FOOT_DROP, STAND, biped_urdf, write_biped
 from .helpers import random_state, robot_named

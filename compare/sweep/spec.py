@@ -23,7 +23,7 @@ solver and mode. Randomness comes from one generator per run seed and key
 (:func:`draw_generator`): two runs with the same seed see the same random values, whatever
 the other axes (common random numbers: a controller axis compares on the same draws).
 
-Every generated scenario is validated (parsed by :func:`scenarios.scenario.parse_scenario`
+Every generated scenario is validated (parsed by :func:`scenarios.toml_reader.parse_scenario`
 and checked against its robot) before anything runs: a bad value fails with the same
 one-line :class:`scenarios.errors.ScenarioError` as a scenario file, the file naming the
 sweep file and the run.
@@ -55,7 +55,8 @@ from scenarios.errors import (
     closest_names,
     is_number,
 )
-from scenarios.scenario import Scenario, load_scenario, parse_scenario
+from scenarios.scenario import Scenario
+from scenarios.toml_reader import load_scenario, parse_scenario
 
 from ..controllers import REGISTRY, base_name, check_expect_names, parse_controller
 

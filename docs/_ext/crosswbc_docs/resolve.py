@@ -1,6 +1,6 @@
 """References in docstrings to names the API reference does not document.
 
-A docstring may name any object of the project (``:func:`scenarios.toml_writer.scenario_toml```,
+A docstring may name any object of the project (``:func:`scenarios.scenario.scenario_toml```,
 ``:class:`Trajectory```, relative to the docstring's module or class). When Sphinx finds no
 documented target, :func:`missing_reference` looks the name up in the code: an object
 documented under another name (``scenarios.stack.Stack`` is ``scenarios.Stack``) gets a link
