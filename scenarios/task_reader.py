@@ -8,7 +8,8 @@ checked by the constructors, whose errors are reported under ``tasks[i].<key>``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 from .contacts import (
     Contact,
@@ -42,31 +43,49 @@ from .tasks import (
 from .toml_table import TableReader, keyed, read_vector
 
 _GAINS = {"kp", "kv", "vmax", "amax"}
-# "bound" is a key of every motion kind: the task refuses it where it does not apply, with a
-# message that says which kinds take one.
-_MOTION = {"name", "kind", "priority", "weight", "target", "trajectory", "bound"} | _GAINS
-# The keys of each kind: the arguments of its constructor.
-_TASK_KEYS = {
-    "com": _MOTION | {"axes"},
-    "angular_momentum": _MOTION | {"axes"},
-    "position": _MOTION | {"frame"},
-    "orientation": _MOTION | {"frame"},
-    "pose": _MOTION | {"frame"},
-    "gaze": _MOTION | {"frame", "axis"},
-    "posture": _MOTION | {"joints", "pose"},
-    "effort": {"name", "kind", "priority", "weight", "weights", "model", "supports"} | _GAINS,
-    "switching_posture": _MOTION | {"joints", "switch"},
-    "joint_limits": {"name", "kind", "joints", "margin", "lock_offset"} | _GAINS,
-    "obstacle": {"name", "kind", "frames", "sphere", "safety"} | _GAINS,
+# The keys every kind of a role takes. "bound" is a key of every motion kind: the task refuses
+# it where it does not apply, with a message that says which kinds take one.
+_ROLE_KEYS = {
+    "motion": {"name", "kind", "priority", "weight", "target", "trajectory", "bound"} | _GAINS,
+    "criterion": {"name", "kind", "priority", "weight"} | _GAINS,
+    "constraint": {"name", "kind"} | _GAINS,
 }
-TASK_KINDS = tuple(_TASK_KEYS)  # the ``kind`` values a file's [[tasks]] may take
-_CONSTRAINT_KINDS = ("joint_limits", "obstacle")  # the ConstraintSpec kinds: no motion task
-_FRAME_TASKS = {
-    "position": PositionTask,
-    "orientation": OrientationTask,
-    "pose": PoseTask,
-    "gaze": GazeTask,
-}
+
+# How a key of a kind is read: from the item's reader, the key and the file's contacts, the
+# value of its constructor argument.
+Read = Callable[[TableReader, str, tuple[Contact, ...]], Any]
+
+
+class Key(NamedTuple):
+    """A key only some kinds take: how it is read, and the constructor argument it gives
+    (``argument``, the key itself when empty)."""
+
+    key: str
+    read: Read
+    argument: str = ""
+
+
+@dataclass(frozen=True)
+class TaskKind:
+    """How a ``[[tasks]]`` item of one kind becomes its object.
+
+    Attributes:
+        cls: The constructor (called with the name and the arguments read).
+        own: The keys only this kind takes, in reading order (the first bad one is reported).
+        role: ``"motion"`` (priority, weight, target, trajectory, bound), ``"criterion"``
+            (priority, weight) or ``"constraint"`` (neither: a :class:`ConstraintSpec`).
+        default_kp: The gains' ``kp`` when the item gives none (s⁻²).
+    """
+
+    cls: type[Task] | type[ConstraintSpec]
+    own: tuple[Key, ...]
+    role: str = "motion"
+    default_kp: float = 100.0
+
+    @property
+    def keys(self) -> set[str]:
+        """Every key an item of this kind may have: its role's and its own."""
+        return _ROLE_KEYS[self.role] | {k.key for k in self.own}
 
 
 def _parse_switch(r: TableReader) -> PoseSwitch:
@@ -179,7 +198,7 @@ def parse_tasks(
             file,
             "tasks",
             "at least one motion task [[tasks]] ("
-            + ", ".join(k for k in TASK_KINDS if k not in _CONSTRAINT_KINDS)
+            + ", ".join(k for k, spec in KINDS.items() if spec.role != "constraint")
             + ")",
             [s.kind for s in specs] or None,
         )
@@ -190,6 +209,116 @@ def parse_tasks(
     return builders
 
 
+def _axes(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    return r.get(key, str, "a subset of 'xyz'", "xyz")
+
+
+def _frame(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    return r.get(key, str, "a frame name")
+
+
+def _axis(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    return r.get(key, str, "x, y or z", "z")
+
+
+def _names(what: str, default: Any = None) -> Read:
+    """A list of ``what`` (required when ``default`` is ``...``)."""
+    return lambda r, key, contacts: r.names(key, default, what=what)
+
+
+def _number(default: float) -> Read:
+    return lambda r, key, contacts: r.number(key, default)
+
+
+def _switch(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> PoseSwitch:
+    return _parse_switch(r)
+
+
+def _pose(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str | dict[str, float] | None:
+    """A pose name or ``{ joint = rad }``."""
+    pose = r.get(key, (str, dict), "a pose name or { joint = rad }", None)
+    if isinstance(pose, dict):
+        pr = TableReader(r.file, pose, r.key(key), set(pose))
+        pose = {j: pr.number(j, expected="an angle in rad") for j in pose}
+    return pose
+
+
+def _sphere(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> Sphere:
+    sr = TableReader(
+        r.file,
+        r.get(key, dict, "a table { centre, radius, ... }"),
+        r.key(key),
+        {"centre", "radius", "velocity", "amplitude", "frequency"},
+    )
+    with sr.keyed():
+        return Sphere(
+            centre=sr.vector("centre", 3),
+            radius=sr.number("radius"),
+            velocity=sr.vector("velocity", 3, (0.0, 0.0, 0.0)),
+            amplitude=sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),
+            frequency=sr.number("frequency", 0.0),
+        )
+
+
+def _weights(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> dict[str, float]:
+    weights = r.get(key, dict, "a table { joint = weight }", {})
+    wr = TableReader(r.file, weights, r.key(key), set(weights))
+    return {j: wr.number(j) for j in weights}
+
+
+def _model(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    model = r.get(key, str, "one of " + ", ".join(EFFORT_MODELS), "support")
+    if model not in EFFORT_MODELS:
+        raise r.fail(key, "one of " + ", ".join(EFFORT_MODELS), model)
+    return model
+
+
+def _supports(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
+    """Contacts of ``[[contacts]]`` by frame (all of them by default)."""
+    frames = [c.frame for c in contacts]
+    supports = r.names(key, tuple(frames), what="contact frames")
+    for frame in supports:
+        if frame not in frames:
+            raise r.fail(key, "contact frames of [[contacts]]: " + ", ".join(frames), frame)
+    return tuple(c for c in contacts if c.frame in supports)
+
+
+_JOINTS = Key("joints", _names("joint names"))
+# Every kind a file's [[tasks]] may take, in the order error messages list them.
+KINDS: dict[str, TaskKind] = {
+    "com": TaskKind(ComTask, (Key("axes", _axes),)),
+    "angular_momentum": TaskKind(AngularMomentumTask, (Key("axes", _axes),), default_kp=10.0),
+    "position": TaskKind(PositionTask, (Key("frame", _frame),)),
+    "orientation": TaskKind(OrientationTask, (Key("frame", _frame),)),
+    "pose": TaskKind(PoseTask, (Key("frame", _frame),)),
+    "gaze": TaskKind(GazeTask, (Key("frame", _frame), Key("axis", _axis))),
+    "posture": TaskKind(PostureTask, (_JOINTS, Key("pose", _pose))),
+    "effort": TaskKind(
+        EffortTask,
+        (Key("weights", _weights), Key("model", _model), Key("supports", _supports)),
+        role="criterion",
+    ),
+    "switching_posture": TaskKind(SwitchingPostureTask, (_JOINTS, Key("switch", _switch, "rule"))),
+    "joint_limits": TaskKind(
+        JointLimitsTask,
+        (_JOINTS, Key("margin", _number(0.1)), Key("lock_offset", _number(0.05))),
+        role="constraint",
+        default_kp=400.0,
+    ),
+    "obstacle": TaskKind(
+        ObstacleTask,
+        (
+            Key("frames", _names("frame names", ...)),
+            Key("sphere", _sphere),
+            Key("safety", _number(0.05)),
+        ),
+        role="constraint",
+        default_kp=400.0,
+    ),
+}
+TASK_KINDS = tuple(KINDS)  # the ``kind`` values a file's [[tasks]] may take
+
+
 def _parse_task(
     file: str, raw: Any, i: int, contacts: tuple[Contact, ...] = ()
 ) -> Callable[[], Task | ConstraintSpec]:
@@ -198,93 +327,34 @@ def _parse_task(
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, prefix, "a table", raw)
     kind = raw.get("kind")
-    if not isinstance(kind, str) or kind not in _TASK_KEYS:
-        close = closest_names(kind, _TASK_KEYS, n=3) if isinstance(kind, str) else []
+    if not isinstance(kind, str) or kind not in KINDS:
+        close = closest_names(kind, KINDS, n=3) if isinstance(kind, str) else []
         raise ScenarioError(
             file,
             f"{prefix}.kind",
-            "one of " + ", ".join(_TASK_KEYS),
+            "one of " + ", ".join(KINDS),
             kind,
             hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
         )
-    r = TableReader(file, raw, prefix, _TASK_KEYS[kind])
+    spec = KINDS[kind]
+    r = TableReader(file, raw, prefix, spec.keys)
     name = r.get("name", str, "a task name")
-    constraint = kind in _CONSTRAINT_KINDS
-    default_kp = 400.0 if constraint else 10.0 if kind == "angular_momentum" else 100.0
-    args: dict[str, Any] = {"gains": _parse_gains(r, default_kp)}
-    if not constraint:
+    args: dict[str, Any] = {"gains": _parse_gains(r, spec.default_kp)}
+    if spec.role != "constraint":
         args["priority"] = r.integer("priority", 1, expected="an integer >= 1")
         args["weight"] = r.number("weight", 1.0)
-    if kind != "effort" and not constraint:
+    if spec.role == "motion":
         args["target"] = _parse_target(r)
         args["trajectory"] = _parse_trajectory(r)
         bound = _parse_bound(r)
         if bound is not None:  # only the kinds that take one (the others refuse it)
             args["bound"] = bound
-    cls: type[Task] | type[ConstraintSpec]
-    if kind in ("com", "angular_momentum"):
-        cls = ComTask if kind == "com" else AngularMomentumTask
-        args["axes"] = r.get("axes", str, "a subset of 'xyz'", "xyz")
-    elif kind in _FRAME_TASKS:
-        cls = _FRAME_TASKS[kind]
-        args["frame"] = r.get("frame", str, "a frame name")
-        if kind == "gaze":
-            args["axis"] = r.get("axis", str, "x, y or z", "z")
-    elif kind == "switching_posture":
-        cls = SwitchingPostureTask
-        args["joints"] = r.names("joints", None, what="joint names")
-        args["rule"] = _parse_switch(r)
-    elif kind == "posture":
-        cls = PostureTask
-        args["joints"] = r.names("joints", None, what="joint names")
-        pose = r.get("pose", (str, dict), "a pose name or { joint = rad }", None)
-        if isinstance(pose, dict):
-            pr = TableReader(file, pose, r.key("pose"), set(pose))
-            pose = {j: pr.number(j, expected="an angle in rad") for j in pose}
-        args["pose"] = pose
-    elif kind == "joint_limits":
-        cls = JointLimitsTask
-        args["joints"] = r.names("joints", None, what="joint names")
-        args["margin"] = r.number("margin", 0.1)
-        args["lock_offset"] = r.number("lock_offset", 0.05)
-    elif kind == "obstacle":
-        cls = ObstacleTask
-        args["frames"] = r.names("frames", what="frame names")
-        sr = TableReader(
-            file,
-            r.get("sphere", dict, "a table { centre, radius, ... }"),
-            r.key("sphere"),
-            {"centre", "radius", "velocity", "amplitude", "frequency"},
-        )
-        with sr.keyed():
-            args["sphere"] = Sphere(
-                centre=sr.vector("centre", 3),
-                radius=sr.number("radius"),
-                velocity=sr.vector("velocity", 3, (0.0, 0.0, 0.0)),
-                amplitude=sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),
-                frequency=sr.number("frequency", 0.0),
-            )
-        args["safety"] = r.number("safety", 0.05)
-    else:
-        cls = EffortTask
-        weights = r.get("weights", dict, "a table { joint = weight }", {})
-        wr = TableReader(file, weights, r.key("weights"), set(weights))
-        args["weights"] = {j: wr.number(j) for j in weights}
-        args["model"] = r.get("model", str, "one of " + ", ".join(EFFORT_MODELS), "support")
-        if args["model"] not in EFFORT_MODELS:
-            raise r.fail("model", "one of " + ", ".join(EFFORT_MODELS), args["model"])
-        frames = [c.frame for c in contacts]
-        supports = r.names("supports", tuple(frames), what="contact frames")
-        for frame in supports:
-            if frame not in frames:
-                raise r.fail(
-                    "supports", "contact frames of [[contacts]]: " + ", ".join(frames), frame
-                )
-        args["supports"] = tuple(c for c in contacts if c.frame in supports)
+    for key in spec.own:
+        args[key.argument or key.key] = key.read(r, key.key, contacts)
 
     def build() -> Task | ConstraintSpec:
         with keyed(file, prefix):
-            return cls(name, **args)
+            return spec.cls(name, **args)
 
     build()  # validate now, not at run time
     return build
