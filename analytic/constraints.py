@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios.constraints import ConstraintSpec, JointLimitsTask, ObstacleTask
 from scenarios.enforcement import Enforcement, enforcement_of
 from scenarios.kinematics import Kinematics
 from scenarios.limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits
 from scenarios.self_collision import SelfCollision
-from scenarios.tasks import ConstraintSpec, JointLimitsTask, ObstacleTask
 
 from .prioritized import LevelSpec
 

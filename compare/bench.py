@@ -31,7 +31,8 @@ import pinocchio as pin
 
 from scenarios import FrameTask, JointLimitsTask, Kinematics, Robot, Stack, State
 from scenarios.limits import ContactLimits, JointBounds, TorqueLimits
-from scenarios.scenario import cached_robot, load_scenario
+from scenarios.scenario import cached_robot
+from scenarios.toml_reader import load_scenario
 
 from .peers.stacks import SUPPORTS, standard_stack
 

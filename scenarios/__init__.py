@@ -36,26 +36,26 @@ _EXPORTS = {
     "available_robots": "robot",
     "load_robot": "robot",
     "Scenario": "scenario",
-    "library_names": "scenario",
-    "load_scenario": "scenario",
-    "parse_scenario": "scenario",
+    "library_names": "toml_reader",
+    "load_scenario": "toml_reader",
+    "parse_scenario": "toml_reader",
     "Simulator": "sim",
     "Stack": "stack",
     "State": "stack",
     "AngularMomentumTask": "tasks",
     "ComTask": "tasks",
-    "ConstraintSpec": "tasks",
+    "ConstraintSpec": "constraints",
     "EffortTask": "tasks",
     "FrameTask": "tasks",
     "GazeTask": "tasks",
-    "JointLimitsTask": "tasks",
-    "ObstacleTask": "tasks",
+    "JointLimitsTask": "constraints",
+    "ObstacleTask": "constraints",
     "OrientationTask": "tasks",
     "PoseSwitch": "tasks",
     "PoseTask": "tasks",
     "PositionTask": "tasks",
     "PostureTask": "tasks",
-    "Sphere": "tasks",
+    "Sphere": "constraints",
     "SwitchingPostureTask": "tasks",
     "Task": "tasks",
     "TaskTerm": "tasks",
@@ -68,7 +68,7 @@ _EXPORTS = {
     "SelfCollision": "self_collision",
     "CollisionPair": "self_collision",
     "Enforcement": "enforcement",
-    "write_scenario": "toml_writer",
+    "write_scenario": "scenario",
 }
 
 __all__ = [
@@ -146,6 +146,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # the names as static analysis sees them
     from .command import Command, LevelReport, LevelStatus
+    from .constraints import ConstraintSpec, JointLimitsTask, ObstacleTask, Sphere
     from .contacts import Contact, PointContact, SurfaceContact
     from .enforcement import Enforcement
     from .errors import ControllerError, CrossWBCError, InvalidInput, ScenarioError, StackMismatch
@@ -155,28 +156,24 @@ if TYPE_CHECKING:  # the names as static analysis sees them
     from .limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits, default_constraints
     from .policies import Gains
     from .robot import Robot, available_robots, load_robot
-    from .scenario import Scenario, library_names, load_scenario, parse_scenario
+    from .scenario import Scenario, write_scenario
     from .self_collision import CollisionPair, SelfCollision
     from .sim import Simulator
     from .stack import Stack, State
     from .tasks import (
         AngularMomentumTask,
         ComTask,
-        ConstraintSpec,
         EffortTask,
         FrameTask,
         GazeTask,
-        JointLimitsTask,
-        ObstacleTask,
         OrientationTask,
         PoseSwitch,
         PoseTask,
         PositionTask,
         PostureTask,
-        Sphere,
         SwitchingPostureTask,
         Task,
         TaskTerm,
         balance_tasks,
     )
-    from .toml_writer import write_scenario
+    from .toml_reader import library_names, load_scenario, parse_scenario

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
-from .tasks import ConstraintSpec
+from .constraints import ConstraintSpec
 
 
 @dataclass(frozen=True)

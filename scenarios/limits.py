@@ -2,7 +2,7 @@
 actuators' torques, the joints' ranges and speeds, and the support region a COG goal must stay
 inside.
 
-Each is one :class:`~scenarios.tasks.ConstraintSpec` type with the parameters of its rows; a
+Each is one :class:`~scenarios.constraints.ConstraintSpec` type with the parameters of its rows; a
 controller lowers the types it enforces to its own rows and lists the others as unenforced
 (``enforcement(stack)`` of each controller). A :class:`~scenarios.Stack` built without
 ``constraints`` holds :func:`default_constraints`.
@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numbers
 
+from .constraints import ConstraintSpec
 from .errors import InvalidParameter
-from .tasks import ConstraintSpec, check_positive
+from .validation import check_positive
 
 
 def _flag(owner: str, key: str, value: object) -> bool:

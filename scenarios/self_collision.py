@@ -13,11 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .constraints import ConstraintSpec, Proximity
 from .errors import InvalidParameter, UnknownFrame
 from .kinematics import Kinematics
 from .policies import Gains
 from .robot import Robot
-from .tasks import ConstraintSpec, Proximity, check_name, check_positive
+from .validation import check_name, check_positive
 
 _COINCIDENT = 1e-9  # m: closer centres have no direction; the pair is pushed apart along z
 

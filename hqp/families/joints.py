@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from scenarios.compiled import njit
+from scenarios.constraints import JointLimitsTask
 from scenarios.limits import JointBounds as JointBoundsItem
-from scenarios.tasks import JointLimitsTask
 
 from .base import INF, Family, StepData
 from .registry import LoweringContext, declines, lowers

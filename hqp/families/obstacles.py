@@ -1,5 +1,5 @@
 """Distances kept above a safety margin, as inequalities (dissertation §5.1): obstacle
-distances (eq. 5.10–5.13, :class:`scenarios.tasks.ObstacleTask`) here, self-collision pairs
+distances (eq. 5.10–5.13, :class:`scenarios.constraints.ObstacleTask`) here, self-collision pairs
 (eq. 5.34–5.36) in :mod:`hqp.families.self_collision`. One row per distance,
 ``d̈ = J_d q̈ + drift`` bounded below by the discrete-time viability bound of
 :func:`hqp.families.joints.joint_acceleration_bounds` applied to the distance (m/s²)."""
@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from scenarios.tasks import ObstacleTask
+from scenarios.constraints import ObstacleTask
 
 from .base import INF, Family, StepData
 from .joints import FAMILY_NAMES, joint_acceleration_bounds
@@ -19,7 +19,7 @@ from .registry import LoweringContext, lowers
 
 class DistanceRows(Family):
     """The distance rows of constraint items that give ``proximities(kin, t)`` (a list of
-    :class:`scenarios.tasks.Proximity`, one per watched distance) and a ``safety`` (m).
+    :class:`scenarios.constraints.Proximity`, one per watched distance) and a ``safety`` (m).
 
     Args:
         items: The constraint items.

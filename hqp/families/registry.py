@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 from scenarios.enforcement import Enforcement, enforcement_of
 
 if TYPE_CHECKING:
+    from scenarios.constraints import ConstraintSpec
     from scenarios.robot import Robot
-    from scenarios.tasks import ConstraintSpec
 
     from ..layout import ContactBlock
     from .base import Family
