@@ -201,9 +201,28 @@ def _obstacle_distance(claim: spec.ObstacleDistance, ev: Evidence) -> Measuremen
     return Measurement(float(d[i]), ev.at(i))
 
 
-def _active_steps(ev: Evidence, matches: Callable[[str], bool]) -> Measurement:
-    active = ev.run.tracks[ev.controller].active
-    hits = [k for k in ev.steps if any(matches(name) for name in active[k])]
+@measures(spec.LinkDistance)
+def _link_distance(claim: spec.LinkDistance, ev: Evidence) -> Measurement:
+    item = ev.stack.constraint(claim.task)
+    d = np.array(
+        [[p.distance for p in item.proximities(ev.kinematics(k), ev.run.t[k])] for k in ev.steps]
+    ).reshape(len(ev.steps), len(item.labels))
+    least = _extreme(ev, -d, list(item.labels), "step")  # the min as the max of -d
+    return Measurement(None if least.value is None else -least.value, least.detail)
+
+
+def _active_steps(
+    ev: Evidence, matches: Callable[[str], bool], *, blocking: bool = False
+) -> Measurement:
+    """The steps a matching row is active on (``blocking``: or blocks a level)."""
+    track = ev.run.tracks[ev.controller]
+
+    def engaged(k: int) -> bool:
+        if any(matches(name) for name in track.active[k]):
+            return True
+        return blocking and any(matches(r) for lv in track.levels[k] for r in lv.blocked_by)
+
+    hits = [k for k in ev.steps if engaged(k)]
     if not hits:
         return Measurement(0, "")
     t = ev.run.t
@@ -212,7 +231,7 @@ def _active_steps(ev: Evidence, matches: Callable[[str], bool]) -> Measurement:
 
 @measures(spec.Repulsion)
 def _repulsion(claim: spec.Repulsion, ev: Evidence) -> Measurement:
-    return _active_steps(ev, lambda name: name.startswith(f"{claim.task}:"))
+    return _active_steps(ev, lambda name: name.startswith(f"{claim.task}:"), blocking=True)
 
 
 def _names_joint(name: str, joint: str) -> bool:

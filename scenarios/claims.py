@@ -226,6 +226,22 @@ class ObstacleDistance(Bounded):
         return f"{self.task} ({self.of})"
 
 
+@register
+@dataclass(frozen=True, kw_only=True)
+class LinkDistance(Bounded):
+    """The least distance between the link spheres of a self-collision item's pairs over the
+    window (m; ``‖p_a − p_b‖ − r_a − r_b``, eq. 5.35), what the controllers keep above the
+    item's safety distance."""
+
+    kind: ClassVar[str] = "link_distance"
+    subject_field: ClassVar[str] = "task"
+    task_kinds: ClassVar[tuple[str, ...]] = ("self_collision",)
+    unit: ClassVar[str] = "m"
+    extreme: ClassVar[str] = "min"
+
+    task: str
+
+
 @dataclass(frozen=True, kw_only=True)
 class _Occurrence(Claim):
     """That something happens on some step of the window (or never); measured: the number
@@ -252,12 +268,14 @@ class _Occurrence(Claim):
 @register
 @dataclass(frozen=True, kw_only=True)
 class Repulsion(_Occurrence):
-    """Whether an obstacle task's repulsion rows are active (the analytic constraint level,
-    the QP's binding distance rows)."""
+    """Whether the distance rows of an obstacle or self-collision constraint engage on a step:
+    the analytic constraint level's repulsions (eq. 5.10–5.13, 5.34–5.36), the QP's distance
+    rows active at its solution or blocking a level (the robust hierarchy then relaxes the
+    level instead of pinning the row)."""
 
     kind: ClassVar[str] = "repulsion"
     subject_field: ClassVar[str] = "task"
-    task_kinds: ClassVar[tuple[str, ...]] = ("obstacle",)
+    task_kinds: ClassVar[tuple[str, ...]] = ("obstacle", "self_collision")
     verb: ClassVar[str] = "active"
     flag: ClassVar[str] = "active"
 

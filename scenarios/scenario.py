@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .claims import Claim
+from .constraint_reader import constraint_tables
 from .contacts import (
     Contact,
 )
@@ -29,6 +30,7 @@ from .errors import (
     ScenarioError,
     UnknownBody,
 )
+from .limits import default_constraints
 from .mjcf import Obstacle
 from .robot import Robot, load_robot
 from .sim import Simulator
@@ -140,6 +142,9 @@ class Scenario:
     phases: tuple[Phase, ...]
     _contacts: tuple[Contact, ...] = field(repr=False)
     _task_builders: tuple[Callable[[], Task | ConstraintSpec], ...] = field(repr=False)
+    _constraint_builder: Callable[[], tuple[ConstraintSpec, ...]] = field(
+        default=default_constraints, repr=False
+    )
     thesis: Thesis = Thesis()
 
     def load_robot(self) -> Robot:
@@ -182,6 +187,11 @@ class Scenario:
         """New task and constraint objects, as the file declares them (not bound to a robot)."""
         return [build() for build in self._task_builders]
 
+    def build_constraints(self) -> tuple[ConstraintSpec, ...]:
+        """New constraint items, as the file's ``[[constraints]]`` declare them on top of
+        the defaults (not bound to a robot)."""
+        return self._constraint_builder()
+
     def to_toml(self) -> str:
         """The scenario as a scenario file (:func:`scenario_toml`):
         parsing the text gives the same scenario, whose stacks return the same torques."""
@@ -197,7 +207,11 @@ class Scenario:
         for i, contact in enumerate(self._contacts):
             with keyed(self.file, f"contacts[{i}].frame", robot.name):
                 contact.bind(robot)
-        return self.stack_at(Stack(robot, tasks, self._contacts), 0.0)
+        items = self.build_constraints()
+        for item in items:
+            with keyed(self.file, "constraints", robot.name):
+                item.bind(robot)
+        return self.stack_at(Stack(robot, tasks, self._contacts, constraints=items), 0.0)
 
     def initial_joints(self, robot: Robot) -> np.ndarray:
         """The joint vector (rad) of the initial pose; raises :class:`ScenarioError` for an
@@ -316,7 +330,7 @@ def cached_robot(name: str) -> Robot:
 
 # -- the file form ------------------------------------------------------------------------------
 # Top-level arrays (of tables) left out when empty: an empty one is the parser's default.
-_OPTIONAL_ARRAYS = ("contacts", "phases", "pushes")
+_OPTIONAL_ARRAYS = ("contacts", "constraints", "phases", "pushes")
 
 
 def scenario_toml(scenario: Scenario) -> str:
@@ -343,6 +357,7 @@ def scenario_table(scenario: Scenario) -> Table:
         "thesis": _thesis_table(s),
         "contacts": [contact_table(c) for c in s.contacts],
         "tasks": [task_table(t, s.contacts) for t in s.build_tasks()],
+        "constraints": constraint_tables(s.build_constraints()),
         "phases": [_phase_table(p) for p in s.phases],
         "pushes": [
             {"body": p.body, "start": p.start, "duration": p.duration, "force": list(p.force)}

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .constraint_reader import constraint_tables
 from .constraints import ConstraintSpec
 from .contacts import Contact
 from .errors import InvalidInput, ShapeError, StackMismatch, UnknownNameError
@@ -234,6 +235,13 @@ class Stack:
                 return task
         raise UnknownNameError("task", name, [t.name for t in self.pool])
 
+    def constraint(self, name: str) -> ConstraintSpec:
+        """The constraint item or specification ``name`` of the stack."""
+        for item in self.constraints:
+            if item.name == name:
+                return item
+        raise UnknownNameError("constraint", name, [c.name for c in self.constraints])
+
     def start(self, kin: Kinematics, t: float = 0.0) -> None:
         """Anchor every task's goal at the current state (relative targets); trajectories
         run from ``t`` (s)."""
@@ -358,4 +366,7 @@ def stack_toml(
         "contacts": [contact_table(c, stack.robot) for c in stack.contacts],
         "tasks": [task_table(t, stack.contacts) for t in stack.tasks],
     }
+    constraints = constraint_tables(stack.items)
+    if constraints:
+        table["constraints"] = constraints
     return dumps(table, inline=INLINE)

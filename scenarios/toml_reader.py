@@ -27,6 +27,7 @@ import numpy as np
 from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
+from .constraint_reader import parse_constraints
 from .contacts import (
     FRICTION_EXPECTED,
     MAX_FRICTION,
@@ -68,6 +69,7 @@ _TOP = {
     "world": "a table { friction = float }",
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
+    "constraints": "an array of tables [[constraints]]",
     "pushes": "an array of tables [[pushes]]",
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
     "compare": "a table { tolerance = float, cond_cutoff = float }",
@@ -168,6 +170,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
     contacts = _parse_contacts(file, top.get("contacts", list, _TOP["contacts"], []), friction)
     builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
+    constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
     names = [b().name for b in builders]
     pushes = tuple(
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
@@ -184,7 +187,8 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         file,
         top.get("expect", dict, _TOP["expect"], {}),
         horizon=duration,
-        tasks=dict(zip(names, (b().kind for b in builders), strict=True)),
+        tasks=dict(zip(names, (b().kind for b in builders), strict=True))
+        | {c.name: c.kind for c in constraints()},
         contacts=frames,
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
@@ -207,6 +211,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         phases=phases,
         _contacts=contacts,
         _task_builders=builders,
+        _constraint_builder=constraints,
         thesis=_parse_thesis(file, top),
     )
 

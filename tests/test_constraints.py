@@ -3,6 +3,8 @@ documents them (docs/constraints.md), run as written."""
 
 from __future__ import annotations
 
+import tomllib
+
 import numpy as np
 import pytest
 
@@ -88,3 +90,75 @@ def test_switched_off_contact_rows_leave_their_families_out():
     names = [n for side in layout.names() for n in side]
     assert not any(":cop" in n or ":yaw" in n for n in names)
     assert any("friction" in n for n in names) and any(n.endswith(":tau_min") for n in names)
+
+
+_FILE = """
+name = "hands"
+robot = "g1"
+duration = 0.1
+[[contacts]]
+frame = "left_ankle_roll_link"
+[[contacts]]
+frame = "right_ankle_roll_link"
+[[tasks]]
+name = "com"
+kind = "com"
+axes = "xy"
+{constraints}
+"""
+_HANDS = """
+[[constraints]]
+kind = "self_collision"
+name = "hands"
+pairs = [{ a = "left_rubber_hand", b = "right_rubber_hand", radius_a = 0.06 }]
+"""
+
+
+def _scenario(constraints: str):
+    return sc.parse_scenario(tomllib.loads(_FILE.format(constraints=constraints)), file="f.toml")
+
+
+def test_a_file_s_items_are_the_defaults_with_its_own_in_their_place():
+    g1 = robot_named("g1")
+    plain = _scenario("").build_stack(g1)
+    assert [c.kind for c in plain.items] == [c.kind for c in sc.default_constraints()]
+    text = _HANDS + '[[constraints]]\nkind = "torque_limits"\nenabled = false\n'
+    text += '[[constraints]]\nkind = "contact_limits"\ncop_scale = 0.5\n'
+    stack = _scenario(text).build_stack(g1)
+    kinds = [c.kind for c in stack.items]
+    assert kinds == ["contact_limits", "joint_bounds", "support_region", "self_collision"]
+    assert stack.constraint("contact_limits").cop_scale == 0.5
+    (pair,) = stack.constraint("hands").pairs
+    assert (pair.radius_a, pair.radius_b) == (0.06, 0.05)
+
+
+def test_a_file_s_items_are_written_back_as_read():
+    text = _HANDS + '[[constraints]]\nkind = "support_region"\nenabled = false\n'
+    first = _scenario(text)
+    again = sc.parse_scenario(tomllib.loads(first.to_toml()), file="g.toml")
+    g1 = robot_named("g1")
+    a, b = first.build_stack(g1), again.build_stack(g1)
+    assert [type(c) for c in a.items] == [type(c) for c in b.items]
+    assert b.constraint("hands").pairs == a.constraint("hands").pairs
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "words"),
+    [
+        ('[[constraints]]\nkind = "self_colision"', "constraints[0].kind", "self_collision"),
+        ('[[constraints]]\nkind = "torque_limits"\nscale = 1', "constraints[0].scale", ""),
+        ('[[constraints]]\nkind = "support_region"\nscale = 2.0', "constraints[0].scale", "(0, 1]"),
+        ('[[constraints]]\nkind = "joint_bounds"\nposition = "no"', "constraints[0].position", ""),
+        (
+            '[[constraints]]\nkind = "torque_limits"\n[[constraints]]\nkind = "torque_limits"',
+            "constraints[1].kind",
+            "twice",
+        ),
+        ('[[constraints]]\nkind = "self_collision"\npairs = []', "constraints[0]", "pairs"),
+    ],
+)
+def test_bad_constraint_tables_are_one_line_errors(text, key, words):
+    with pytest.raises(sc.ScenarioError) as err:
+        _scenario(text)
+    message = str(err.value)
+    assert "\n" not in message and key in message and words in message
