@@ -335,6 +335,55 @@ def test_joint_bounds_are_viable():
     assert np.all(v + dt * up <= v_max + 1e-12) and np.all(v + dt * lo >= -v_max - 1e-12)
 
 
+def _del_prete_reference(q, v, q_min, q_max, v_max, dt, a_bar, c):
+    """Del Prete's three bounds (RA-L 2018) as whole arrays: ``(candidates_lo,
+    candidates_hi)``, one row per family (position, velocity, viability)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h = c * dt * dt
+        pos = ((q_min - q - dt * v) / h, (q_max - q - dt * v) / h)
+        vel = ((-v_max - v) / dt, (v_max - v) / dt)
+        roots = []
+        for sign, D in ((1.0, q_max - q - dt * v), (-1.0, q - q_min + dt * v)):
+            b = 2 * sign * dt * v + 2 * a_bar * h
+            disc = b * b - 4 * dt * dt * (v * v - 2 * a_bar * D)
+            root = np.where(
+                disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), -v / dt * sign
+            )
+            roots.append(np.where(np.isfinite(D), sign * root, sign * np.inf))
+    return np.vstack([pos[0], vel[0], roots[1]]), np.vstack([pos[1], vel[1], roots[0]])
+
+
+def test_joint_bounds_match_del_prete_s_formulas_and_name_the_binding_family():
+    """The compiled bounds are the tightest of the three families (the position one where
+    they conflict), and the family named is the one that binds."""
+    rng = np.random.default_rng(2)
+    n = 400
+    q_min, q_max = -np.ones(n), np.ones(n)
+    q_max[:20] = np.inf  # no upper limit
+    v_max = rng.uniform(1.0, 6.0, n)
+    q = rng.uniform(-1.05, 1.05, n)  # a few outside their limits: conflicting bounds
+    v = rng.uniform(-6, 6, n)
+    dt, a_bar, c = 0.002, 20.0, 0.5
+    lo, up, fam_lo, fam_hi = hqp.joint_acceleration_bounds(
+        q, v, q_min, q_max, v_max, dt=dt, max_deceleration=a_bar, position_factor=c
+    )
+    L, U = _del_prete_reference(q, v, q_min, q_max, v_max, dt, a_bar, c)
+    want_lo, want_up = L.max(axis=0), U.min(axis=0)
+    ok = want_lo <= want_up
+    assert 0 < ok.sum() < n
+    assert np.allclose(lo[ok], want_lo[ok], rtol=1e-12, atol=0)
+    assert np.allclose(up[ok], want_up[ok], rtol=1e-12, atol=0)
+    cols = np.flatnonzero(ok)
+    assert np.array_equal(fam_lo[ok], np.where(np.isfinite(want_lo[ok]), L[:, ok].argmax(0), -1))
+    assert np.array_equal(fam_hi[ok], np.where(np.isfinite(want_up[ok]), U[:, ok].argmin(0), -1))
+    assert np.all(fam_hi[cols[cols < 20]] != 0)  # no position bound without a limit
+    bad = ~ok  # position wins: one value inside the position interval
+    assert (
+        np.array_equal(lo[bad], up[bad]) and np.all(fam_lo[bad] == 0) and np.all(fam_hi[bad] == 0)
+    )
+    assert np.all(lo[bad] >= L[0, bad]) and np.all(lo[bad] <= U[0, bad])
+
+
 @pytest.mark.slow
 def test_closed_loop_joint_never_crosses_its_limits():
     """MuJoCo, G1 standing, the posture drives the right elbow toward 3 rad (limit 2.09)

@@ -55,68 +55,31 @@ def joint_acceleration_bounds(
         ``(lower, upper, lower_family, upper_family)`` — bounds on q̈ (rad/s²) and, per
         joint, which family binds (0 position, 1 velocity, 2 viability, -1 none).
     """
-    n = q.shape[0]
-    c = position_factor * dt * dt
-    fam_lo = np.full(n, -1)
-    fam_hi = np.full(n, -1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p_lo = (q_min - q - dt * v) / c if position else np.full(n, -INF)
-        p_hi = (q_max - q - dt * v) / c if position else np.full(n, INF)
-        candidates_lo = [p_lo]
-        candidates_hi = [p_hi]
-        if velocity:
-            candidates_lo.append((-v_max - v) / dt)
-            candidates_hi.append((v_max - v) / dt)
-        else:
-            candidates_lo.append(np.full(n, -INF))
-            candidates_hi.append(np.full(n, INF))
-        if viability:
-            a = max_deceleration
-            # Upper: dt² q̈² + (2 dt v + 2 ā c) q̈ + v² − 2 ā (q_max − q − dt v) ≤ 0.
-            b = 2 * dt * v + 2 * a * c
-            D = q_max - q - dt * v
-            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
-            hi = np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), -v / dt)
-            hi = np.where(np.isfinite(D), hi, INF)
-            # Lower (mirror: q → −q): dt² q̈² − (2 dt v − 2 ā c) q̈ ... by symmetry.
-            b = -2 * dt * v + 2 * a * c
-            D = q - q_min + dt * v
-            disc = b * b - 4 * dt * dt * (v * v - 2 * a * D)
-            lo = -np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0))) / (2 * dt * dt), v / dt)
-            lo = np.where(np.isfinite(D), lo, -INF)
-            candidates_lo.append(lo)
-            candidates_hi.append(hi)
-        else:
-            candidates_lo.append(np.full(n, -INF))
-            candidates_hi.append(np.full(n, INF))
-    L = np.vstack(candidates_lo)
-    U = np.vstack(candidates_hi)
-    fam_lo = np.argmax(L, axis=0)
-    fam_hi = np.argmin(U, axis=0)
-    lower = L[fam_lo, np.arange(n)]
-    upper = U[fam_hi, np.arange(n)]
-    fam_lo = np.where(np.isfinite(lower), fam_lo, -1)
-    fam_hi = np.where(np.isfinite(upper), fam_hi, -1)
-    bad = lower > upper
-    if np.any(bad):
-        # Position wins: clip the other bounds into [p_lo, p_hi]; a degenerate interval
-        # keeps the value nearest to the (velocity/viability) request.
-        mid = np.clip(0.5 * (lower + upper), p_lo, p_hi)
-        lower = np.where(bad, mid, lower)
-        upper = np.where(bad, mid, upper)
-        fam_lo = np.where(bad, 0, fam_lo)
-        fam_hi = np.where(bad, 0, fam_hi)
-    return lower, upper, fam_lo, fam_hi
+    return _joint_bounds(
+        q,
+        v,
+        q_min,
+        q_max,
+        v_max,
+        dt,
+        max_deceleration,
+        position_factor * dt * dt,
+        position,
+        velocity,
+        viability,
+    )
 
 
 @njit(error_model="numpy")
 def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viability):
-    """The ``(lower, upper)`` of :func:`joint_acceleration_bounds` without the families (the
-    same arithmetic, compiled, one joint at a time; the families are only needed for
-    names)."""
+    """:func:`joint_acceleration_bounds`, compiled, one joint at a time (``a``: ā, ``c``:
+    ``position_factor·dt²``). The families binding each side are 0 position, 1 velocity,
+    2 viability in that order of precedence on ties, -1 for an infinite bound."""
     n = q.shape[0]
     lower = np.empty(n)
     upper = np.empty(n)
+    fam_lo = np.empty(n, dtype=np.int64)
+    fam_hi = np.empty(n, dtype=np.int64)
     dt2 = 2.0 * dt * dt
     for i in range(n):
         dtv = dt * v[i]
@@ -125,28 +88,44 @@ def _joint_bounds(q, v, q_min, q_max, v_max, dt, a, c, position, velocity, viabi
             p_lo = (q_min[i] - q[i] - dtv) / c
             p_hi = (q_max[i] - q[i] - dtv) / c
         lo, hi = p_lo, p_hi
+        f_lo, f_hi = 0, 0
         if velocity:
-            lo = max(lo, (-v_max[i] - v[i]) / dt)
-            hi = min(hi, (v_max[i] - v[i]) / dt)
+            bound = (-v_max[i] - v[i]) / dt
+            if bound > lo:
+                lo, f_lo = bound, 1
+            bound = (v_max[i] - v[i]) / dt
+            if bound < hi:
+                hi, f_hi = bound, 1
         if viability:
+            # Upper: dt² q̈² + (2 dt v + 2 ā c) q̈ + v² − 2 ā (q_max − q − dt v) ≤ 0.
             D = q_max[i] - q[i] - dtv
             if np.isfinite(D):
                 b = 2.0 * dtv + 2.0 * a * c
                 disc = b * b - 4.0 * dt * dt * (v[i] * v[i] - 2.0 * a * D)
-                h = (-b + np.sqrt(disc)) / dt2 if disc >= 0 else -v[i] / dt
-                hi = min(hi, h)
+                bound = (-b + np.sqrt(disc)) / dt2 if disc >= 0 else -v[i] / dt
+                if bound < hi:
+                    hi, f_hi = bound, 2
+            # Lower: the mirror (q → −q).
             D = q[i] - q_min[i] + dtv
             if np.isfinite(D):
                 b = -2.0 * dtv + 2.0 * a * c
                 disc = b * b - 4.0 * dt * dt * (v[i] * v[i] - 2.0 * a * D)
                 h = (-b + np.sqrt(disc)) / dt2 if disc >= 0 else v[i] / dt
-                lo = max(lo, -h)
+                if -h > lo:
+                    lo, f_lo = -h, 2
+        if not np.isfinite(lo):
+            f_lo = -1
+        if not np.isfinite(hi):
+            f_hi = -1
         if lo > hi:  # position wins (Del Prete §IV)
             mid = min(max(0.5 * (lo + hi), p_lo), p_hi)
             lo = hi = mid
+            f_lo = f_hi = 0
         lower[i] = lo
         upper[i] = hi
-    return lower, upper
+        fam_lo[i] = f_lo
+        fam_hi[i] = f_hi
+    return lower, upper, fam_lo, fam_hi
 
 
 def warm_up() -> None:
@@ -188,7 +167,7 @@ class JointBounds(Family):
         o = self._o
         kin = step.kin
         self._args = (kin.q[7:].copy(), kin.v[6:].copy())
-        lower[:], upper[:] = _joint_bounds(
+        lower[:], upper[:], _, _ = _joint_bounds(
             *self._args,
             self._q_min,
             self._q_max,
