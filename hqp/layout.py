@@ -52,20 +52,11 @@ from .families import (
     TorqueLimits,
     YawMoment,
 )
+from .families.base import ContactBlock
 from .inequalities import Inequalities
 from .levels import REGULARIZATIONS, fill_regularization
 
 INF = np.inf
-
-
-@dataclass(frozen=True)
-class ContactBlock:
-    """Where one contact's variables sit in ``x`` and how they map to its wrench."""
-
-    contact: Contact
-    start: int  # first index of y_c in x
-    size: int
-    corners: bool
 
 
 @dataclass(frozen=True)

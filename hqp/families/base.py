@@ -17,11 +17,20 @@ import numpy as np
 from .. import kernels
 
 if TYPE_CHECKING:
+    from scenarios.contacts import Contact
     from scenarios.kinematics import Kinematics
 
-    from ..layout import ContactBlock
-
 INF = np.inf
+
+
+@dataclass(frozen=True)
+class ContactBlock:
+    """Where one contact's variables sit in ``x`` and how they map to its wrench."""
+
+    contact: Contact
+    start: int  # first index of y_c in x
+    size: int
+    corners: bool
 
 
 @dataclass
