@@ -27,7 +27,7 @@ answer is exact on the active set it certifies, and the same whatever QP backend
 which matters, because where the soles' friction, CoP and yaw rows meet at a degenerate vertex
 of nearly parallel rows, a point that holds them only to a solver's tolerance lies anywhere
 along a thin sliver of the feasible set, and the levels below (the internal forces of the
-‖τ‖² level) read a very different optimum there (100 N·m of τ on a pushed G1). The QP backend
+‖τ‖² level) read a very different optimum there (docs/equivalence.md). The QP backend
 (by name, :mod:`hqp.solvers`, warm-started) solves the levels whose start is not feasible —
 the first level an inequality binds — and its point is then made exact by the same method,
 its working rows moved onto their bounds; it is also the fallback where the active-set method
@@ -41,10 +41,9 @@ where its answer is not certified (:mod:`hqp.certificate`).
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg.lapack import dgeqp3 as _geqp3
@@ -52,53 +51,11 @@ from scipy.linalg.lapack import dgeqp3 as _geqp3
 from scenarios.logs import get_logger
 
 from .active_set import START_TOL, solve_lsi
-from .certificate import Certificate
 from .hierarchy import Reduced
+from .inequalities import reached
+from .kernels import fro
+from .results import LevelResult, SolverResult
 from .solvers import Backend
-
-
-@dataclass
-class LevelResult:
-    """How one level was solved."""
-
-    rank: int
-    singular_values: np.ndarray
-    threshold: float
-    status: str
-    iterations: int = 0
-    time: float = 0.0
-    method: str = "closed_form"
-    x: np.ndarray | None = None  # the point after this level (in δ)
-
-
-@dataclass
-class CascadeResult:
-    """The cascade's point ``delta`` (δ of :class:`hqp.hierarchy.Reduced`) and its levels.
-
-    Attributes:
-        failed_level: Index of the level that could not be solved (-1: level 0 itself, its
-            inequalities have no common point), None when every level was solved.
-        certificate: Its certificate (:mod:`hqp.certificate`), when the controller took one.
-        fallback: Why the controller solved the step with the cascade instead of the one-call
-            solver (empty otherwise).
-    """
-
-    delta: np.ndarray
-    levels: list[LevelResult]
-    failed_level: int | None = None
-    failure_status: str = ""
-    notes: list[str] = field(default_factory=list)
-    certificate: Certificate | None = None  # set by the controller
-    fallback: str = ""  # why it replaced the one-call solver's answer (the controller's)
-
-    @property
-    def ok(self) -> bool:
-        return self.failed_level is None
-
-    @property
-    def iterations(self) -> int:
-        return sum(lv.iterations for lv in self.levels)
-
 
 _LOG = get_logger("hqp")
 
@@ -112,17 +69,27 @@ def _debug(*args) -> None:
 def _null_space(P: np.ndarray, threshold: float):
     """SVD of P: ``(U, S, Vt, rank)`` with the full Vt (null space) and the thin U."""
     m, r = P.shape
-    if _fro(P) <= threshold:
+    if fro(P) <= threshold:
         return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
     U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
     rank = int(np.count_nonzero(threshold < S))
     return U, S, Vt, rank
 
 
-def _fro(A: np.ndarray) -> float:
-    """Frobenius norm."""
-    a = A.ravel()
-    return math.sqrt(float(a @ a))
+def _failed(
+    results: list[LevelResult], k: int, feasible: bool, level: LevelResult, delta: np.ndarray
+) -> SolverResult:
+    """The cascade's result when level k could not be solved (-1: level 0, when its start
+    was not even feasible): the point ``delta`` of the levels above, their results and
+    level k's."""
+    levels = (*results, level)
+    return SolverResult(
+        delta,
+        failed_level=k if feasible else -1,
+        failure_status=level.status,
+        levels=levels,
+        iterations=sum(lv.iterations for lv in levels),
+    )
 
 
 class Cascade:
@@ -178,7 +145,7 @@ class Cascade:
 
     def solve(
         self, red: Reduced, kinds: Sequence[str], *, hint: np.ndarray | None = None
-    ) -> CascadeResult:
+    ) -> SolverResult:
         """The lexicographic optimum of ``red``.
 
         Args:
@@ -209,14 +176,14 @@ class Cascade:
         else:
             act_up, act_lo = start
         n = w_free.shape[0]
-        thr = self.rank_tol * max(_fro(P), 1e-300)
+        thr = self.rank_tol * max(fro(P), 1e-300)
         for it in range(1, max_iter + 1):
             act = act_up | act_lo
             idx = np.flatnonzero(act)
             if idx.size == 0 or idx.size > n:
                 return None
             Ca = C[idx]
-            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
+            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(fro(Ca), 1e-300))
             if rank < idx.size:
                 # Degenerate (dependent active rows, e.g. a pyramid apex): keep an
                 # independent subset (pivoted QR); the others get zero multipliers and must
@@ -229,7 +196,7 @@ class Cascade:
                 dropped = idx[~sub]
                 idx = idx[sub]
                 Ca = C[idx]
-                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
+                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(fro(Ca), 1e-300))
                 if rank < idx.size:
                     return None
                 act = act.copy()
@@ -259,12 +226,11 @@ class Cascade:
             act_lo |= v_lo
         return None
 
-    def _run(self, red: Reduced, kinds, hint=None) -> CascadeResult:
+    def _run(self, red: Reduced, kinds, hint=None) -> SolverResult:
         n = red.n
         delta = np.zeros(n)
         B = np.eye(n)
         results: list[LevelResult] = []
-        out = CascadeResult(delta, results)
         hard = _Rows(red.ineq.C, red.ineq.lower, red.ineq.upper)  # + the fixed soft rows
         feasible = hard.violation(delta) <= self.feasibility_tol
         for k in range(len(red.ranks)):
@@ -275,15 +241,15 @@ class Cascade:
                 hard = hard.joined(soft.widened(delta))
                 results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))
                 continue
-            threshold = self.rank_tol * max(_fro(R), 1e-300)
+            threshold = self.rank_tol * max(fro(R), 1e-300)
             regularization = kinds[k] != "task" and kinds[k] != "weighted"
             P, r = R @ B, -(R @ delta)
             solved = self._level(
                 k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint
             )
             if isinstance(solved, LevelResult):
-                solved.time = time.perf_counter() - t0
-                return self._failed(out, k, feasible, solved, delta)
+                failed = replace(solved, time=time.perf_counter() - t0)
+                return _failed(results, k, feasible, failed, delta)
             w, status, iters, method, S, rank, Vt = solved
             feasible = True
             delta = delta + B @ w
@@ -295,17 +261,9 @@ class Cascade:
                     rank, S, threshold, status, iters, time.perf_counter() - t0, method, delta
                 )
             )
-        out.delta = delta
-        return out
-
-    def _failed(self, out: CascadeResult, k: int, feasible: bool, level: LevelResult, delta):
-        """The cascade's result when level k could not be solved (-1: level 0, when its
-        start was not even feasible)."""
-        out.failed_level = k if feasible else -1
-        out.failure_status = level.status
-        out.levels.append(level)
-        out.delta = delta
-        return out
+        return SolverResult(
+            delta, levels=tuple(results), iterations=sum(lv.iterations for lv in results)
+        )
 
     def _level(self, k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint):
         """Level k's step ``w`` in the basis B: its closed-form least squares when that point
@@ -558,9 +516,9 @@ class Cascade:
         tol = self.active_tol
         act_up = np.zeros(keep.shape, dtype=bool)
         act_lo = np.zeros(keep.shape, dtype=bool)
-        with np.errstate(invalid="ignore"):
-            act_up[keep] = y >= up - tol * (1.0 + np.abs(up))
-            act_lo[keep] = (y <= lo + tol * (1.0 + np.abs(lo))) & ~act_up[keep]
+        at_up, at_lo = reached(y, lo, up, tol)
+        act_up[keep] = at_up
+        act_lo[keep] = at_lo & ~at_up
         self._working[k] = (act_up, act_lo)
 
 

@@ -24,7 +24,6 @@ hierarchy modes.
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import numbers
@@ -42,11 +41,11 @@ from scenarios.kinematics import Kinematics
 from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
-from scenarios.tasks import JointLimitsTask, ObstacleTask
+from scenarios.tasks import ObstacleTask
 
 from . import kernels
 from .active_set import warm_up as active_set_warm_up
-from .cascade import Cascade, LevelResult
+from .cascade import Cascade
 from .certificate import Certificate, certify
 from .certificate import warm_up as certificate_warm_up
 from .errors import LevelInfeasible
@@ -58,10 +57,12 @@ from .inequalities import Inequalities
 from .layout import Step, StepLayout
 from .levels import REGULARIZATIONS
 from .relax import ORDER, least_violation
+from .reports import ReportInputs, level_reports
+from .results import LevelResult, SolverResult
 from .robust import Blocked, solve_expected_blocked, solve_robust
 from .solvers import HIERARCHICAL, make_backend
+from .strict import StrictSolver
 
-RETRY_WEIGHT = 1e-3  # the one-call solver's second try: rho_soft times this
 _LOG = get_logger("hqp")
 
 
@@ -75,11 +76,9 @@ class HQPOptions:
             :mod:`hqp.robust`; identical to strict when no level is blocked) or ``"strict"``
             (the lexicographic optimum, level after level).
         robust_relaxation: How far a blocked level may give way (:mod:`hqp.robust`): its
-            task error may grow by this fraction of its strict error (dimensionless).
-            On G1 whose COG asks for about twice the friction or CoP the soles allow, 0.3
-            gives a posture RMS error of 0.017 rad (``friction_limited_cog``; strict 0.074)
-            and 0.075 rad (``cop_limited_cog``; strict 0.077); 0.1 gave 0.036 and 0.075,
-            1.0 gave 0.017 and 0.091.
+            task error may grow by this fraction of its strict error, ``‖e‖ ≤ (1 +
+            robust_relaxation)‖e_s‖`` (dimensionless, > 0; Waltz's tolerances, IEEE T-AC
+            1967). docs/equivalence.md gives the closed-loop effect of the default.
         robust_tol: A level is blocked when its reduced residual exceeds
             ``robust_tol·(1 + ‖b_k‖)`` (relative; above the one-call solver's own bias, so
             that blocking is read before the point is polished).
@@ -291,7 +290,7 @@ class StepResult:
 
     path: str
     x: np.ndarray
-    levels: list[LevelResult] = field(default_factory=list)
+    levels: tuple[LevelResult, ...] = ()
     failed_level: int | None = None
     failure_status: str = ""
     blocked: Blocked = field(default_factory=Blocked)
@@ -429,8 +428,8 @@ class HQPController:
             # last step needed them (the path changes rarely), else only if this one does.
             qp_last = self.last is not None and self.last.path != "fast"
             closed = closed_form(step, rank_tol=o.rank_tol, reduced=qp_last)
-            if o.fast_path and closed_violation(step, closed[0]) <= o.feasibility_tol:
-                result = StepResult("fast", closed[0])
+            if o.fast_path and closed_violation(step, closed.x) <= o.feasibility_tol:
+                result = StepResult("fast", closed.x)
             else:
                 red = reduce(step, rank_tol=o.rank_tol, closed=closed)
                 result = self._solve(red, step)
@@ -526,63 +525,18 @@ class HQPController:
         """Whether the robust hierarchy applies (:mod:`hqp.robust`; strict mode only)."""
         return self.options.hierarchy == "robust" and self.options.mode == "strict"
 
-    def _run(self, reduced: Reduced, kinds) -> object:
-        """One strict hierarchical solve; a one-call result is left unpolished
-        (:meth:`_finish` makes it exact)."""
-        if self.hierarchical is not None:
-            res = self.hierarchical.solve(reduced)
-            res.polished = False
-            if res.ok:
-                return res
-            if self._notes is not None:
-                self._notes[f"{self.hierarchical.name} failed"] = (
-                    logging.INFO,
-                    f"{self.hierarchical.name} failed ({res.status}): the cascade "
-                    f"({self.backend.name}) solved the step",
-                )
-        return self.cascade.solve(reduced, kinds)
-
-    def _screen(self, reduced: Reduced) -> object | None:
-        """The screened levels in one call (unpolished), or None (see
-        :func:`hqp.robust.solve_robust`)."""
-        if self.hierarchical is None:
-            return None
-        res = self.hierarchical.solve(reduced)
-        res.polished = False
-        return res
-
-    def _finish(self, res, reduced: Reduced, kinds) -> object:
-        """Exact on the one-call solver's active set (:meth:`Reduced.polish`), certified
-        (:func:`hqp.certificate.certify`); where it is not, the cascade from that point
-        (``exact_fallback``), its certificate and the reason it ran kept in the result."""
-        if getattr(res, "polished", True):
-            return res
+    def _strict(self, step: Step) -> StrictSolver:
+        """The strict solves of this step's hierarchies (:class:`hqp.strict.StrictSolver`)."""
         o = self.options
-        res.delta, _ = reduced.polish(res.delta, rank_tol=o.rank_tol)
-        res.polished = True
-        res.certificate = certify(reduced, res.delta, feasibility_tol=o.feasibility_tol)
-        if res.certificate.ok or not o.exact_fallback:
-            return res
-        # The same call with a 1000 times smaller bias often finds the optimum's active set
-        # where the first did not (its soft levels gave way to the base cost).
-        again = self.hierarchical.solve(reduced, weight=RETRY_WEIGHT)
-        if again.ok:
-            again.delta, _ = reduced.polish(again.delta, rank_tol=o.rank_tol)
-            again.certificate = certify(reduced, again.delta, feasibility_tol=o.feasibility_tol)
-            if again.certificate.ok:
-                return again
-        exact = self.cascade.solve(reduced, kinds, hint=res.delta)
-        if not exact.ok:  # the polished point is feasible: better than a failed cascade
-            return res
-        exact.certificate = certify(reduced, exact.delta, feasibility_tol=o.feasibility_tol)
-        exact.fallback = f"{self.hierarchical.name} {res.certificate.describe()}"
-        if self._notes is not None:
-            self._notes["exact fallback"] = (
-                logging.INFO,
-                f"the one-call point is not certified ({exact.fallback}): solved again with "
-                f"the cascade ({self.backend.name}; HQPOptions.exact_fallback)",
-            )
-        return exact
+        return StrictSolver(
+            self.hierarchical,
+            self.cascade,
+            [s.kind for s in step.levels],
+            o.rank_tol,
+            o.feasibility_tol,
+            o.exact_fallback,
+            self._notes,
+        )
 
     def _expects_blocked(self) -> bool:
         """Whether this step is expected to be blocked: the last one was relaxed (robust
@@ -599,14 +553,11 @@ class HQPController:
         """The relaxed solve of a step expected to be blocked, without the closed form of
         the levels below the screen (:func:`hqp.robust.solve_expected_blocked`), or None
         when it is not relaxed after all (then solved as any other step)."""
-        kinds = [s.kind for s in step.levels]
+        strict = self._strict(step)
         o = self.options
         answer = solve_expected_blocked(
             step,
-            kinds,
-            functools.partial(self._run, kinds=kinds),
-            functools.partial(self._finish, kinds=kinds),
-            screen=self._screen,
+            strict,
             relaxation=o.robust_relaxation,
             tol=o.robust_tol,
             rank_tol=o.rank_tol,
@@ -616,30 +567,26 @@ class HQPController:
         return self._solved(answer.result, answer.reduced, answer.blocked)
 
     def _solve(self, red: Reduced, step: Step) -> StepResult:
-        kinds = [s.kind for s in step.levels]
-        run = functools.partial(self._run, kinds=kinds)
-        finish = functools.partial(self._finish, kinds=kinds)
+        strict = self._strict(step)
         blocked = Blocked()
         if self._robust():
+            o = self.options
             answer = solve_robust(
                 red,
                 step,
-                kinds,
-                run,
-                finish,
-                screen=self._screen,
-                relaxation=self.options.robust_relaxation,
-                tol=self.options.robust_tol,
-                rank_tol=self.options.rank_tol,
+                strict,
+                relaxation=o.robust_relaxation,
+                tol=o.robust_tol,
+                rank_tol=o.rank_tol,
             )
             res, red, blocked = answer.result, answer.reduced, answer.blocked
         else:
-            res = finish(run(red), red)
-        if not res.ok and getattr(res, "failed_level", None) == -1:
-            return self._level0_infeasible(red, step, kinds, res)
+            res = strict.finish(strict.solve(red), red)
+        if not res.ok and res.failed_level == -1:
+            return self._level0_infeasible(red, step, strict.kinds, res)
         return self._solved(res, red, blocked)
 
-    def _solved(self, res, red: Reduced, blocked: Blocked) -> StepResult:
+    def _solved(self, res: SolverResult, red: Reduced, blocked: Blocked) -> StepResult:
         """The :class:`StepResult` of a solve of ``red`` (the cascade's path when it has
         per-level results); when a task level failed, the point of the levels above."""
         path = "cascade" if res.levels or self.hierarchical is None else self.hierarchical.name
@@ -705,7 +652,7 @@ class HQPController:
         note = (
             f"level 0 infeasible ({status}): inequalities ignored, torques clipped to their limits"
         )
-        return StepResult("fallback", red.x_closed, [], -1, status, note=note)
+        return StepResult("fallback", red.x_closed, (), -1, status, note=note)
 
     def _failure(self, result: StepResult, step: Step, stack: Stack) -> str | None:
         """``Command.failure`` of the step (raises with ``on_failure="raise"``)."""
@@ -743,8 +690,6 @@ class HQPController:
         solve_time = time.perf_counter() - t_start  # state to torque: the reports come after
         if not self.options.diagnostics:
             return Command(tau, qdd, wrenches, [], (), failure, solve_time)
-        from .reports import level_reports
-
         solved, cert = result.reduced, result.certificate
         if solved is not None and cert is not None and cert is not result.blocked.screen:
             # Whether each level's optimum is well-determined, for the reports (after the
@@ -754,7 +699,11 @@ class HQPController:
             result.certificate = certify(solved, delta, feasibility_tol=tol, conditioning=True)
         if red is None:  # the fast path: the reports read the reduced hierarchy
             red = reduce(step, rank_tol=self.options.rank_tol, closed=closed)
-        reports, active = level_reports(self, layout, step, red, result, x, failure, stack)
+        o = self.options
+        inputs = ReportInputs(
+            self.kin.M, nv, o.rank_tol, o.robust_tol, o.cond_cutoff, self.cascade.backend.name
+        )
+        reports, active = level_reports(inputs, step, red, result, x, failure, stack)
         return Command(tau, qdd, wrenches, reports, active, failure, solve_time)
 
     def _wrenches(self, layout: StepLayout, step: Step, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -808,15 +757,3 @@ def _check_term(name: str, term, t: float) -> None:
                 f"task {name}: {what} holds NaN or inf at t={t} (check the "
                 "state, the target and the gains)"
             )
-
-
-def level0_note(stack: Stack) -> str:
-    """What level 0 does with the stack's constraint specifications."""
-    notes = []
-    for task in stack.constraints:
-        if isinstance(task, JointLimitsTask):
-            notes.append(
-                f"{task.name}: joint limits are enforced as Del Prete bounds on all joints "
-                "(HQPOptions.joint_*_limits), not by locking"
-            )
-    return "; ".join(notes)

@@ -26,31 +26,27 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import replace
 
 import numpy as np
 
 from . import kernels
-from .certificate import Certificate
 from .hierarchy import Reduced
+from .results import SolverResult
 
 _INF = 1e30  # DAQP's infinity
 
 
-@dataclass
-class HierarchyResult:
-    """A hierarchical solve: ``delta`` (None on failure), ``ok``, the solver's ``status``,
-    ``iterations`` and wall ``time`` (s). ``levels`` is empty: one call solves them all."""
-
-    delta: np.ndarray | None
-    ok: bool
-    status: str
-    iterations: int
-    time: float
-    levels: list = field(default_factory=list)
-    polished: bool = True  # exact on its active set (False: the raw one-call point)
-    certificate: Certificate | None = None  # the controller's, once polished
-    fallback: str = ""
+def _failure(status: str, iterations: int, t_start: float) -> SolverResult:
+    """The one-call solver found no point (``status`` says why)."""
+    return SolverResult(
+        None,
+        status,
+        failure_status=status,
+        iterations=iterations,
+        time=time.perf_counter() - t_start,
+        polished=False,
+    )
 
 
 class HierarchicalDaqp:
@@ -82,7 +78,7 @@ class HierarchicalDaqp:
         *,
         weight: float = 1.0,
         attempt: int = 0,
-    ) -> HierarchyResult:
+    ) -> SolverResult:
         """The lexicographic optimum δ of ``red`` (its levels driven to their targets).
 
         Args:
@@ -93,9 +89,8 @@ class HierarchicalDaqp:
 
         The first attempt starts from the previous step's working set with the strict weight
         ``rho_soft`` (a level is met up to ``rho_soft`` relative). Where DAQP's levels fail
-        with it (its LDP gets ill-conditioned on thin feasible sets: 7% of the bench's
-        states, half of a μ = 0.08 floor's), the next attempts start from scratch with the
-        weight 100 and 10⁴ times larger; the controller then polishes the point on its active
+        with it (its LDP gets ill-conditioned on thin feasible sets, docs/backends.md), the
+        next attempts start from scratch with the weight 100 and 10⁴ times larger; the controller then polishes the point on its active
         set (:meth:`hqp.hierarchy.Reduced.polish`), which removes that bias."""
         t_start = time.perf_counter()
         ineq = red.ineq
@@ -105,9 +100,7 @@ class HierarchicalDaqp:
         if entry is None:
             entry = self._setup(key, red)
             if entry is None:  # DAQP refused the problem (e.g. a dependent start)
-                return HierarchyResult(
-                    None, False, "setup failed", 0, time.perf_counter() - t_start
-                )
+                return _failure("setup failed", 0, t_start)
         model, A, bl, bu, weights = entry
         _fill(red, A, bl, bu)
         # The base cost ½‖δ‖² (toward the closed form), set up with the model, decides what
@@ -116,7 +109,7 @@ class HierarchicalDaqp:
             self._models.pop(key, None)
             if attempt + 1 < self.ATTEMPTS:
                 return self.solve(red, weight=weight, attempt=attempt + 1)
-            return HierarchyResult(None, False, "update failed", 0, time.perf_counter() - t_start)
+            return _failure("update failed", 0, t_start)
         weights[:] = self.settings["rho_soft"] * weight * 100.0**attempt
         model.soft_weights(rho_l=weights, rho_u=weights)
         delta, _, flag, info = model.solve()
@@ -124,20 +117,17 @@ class HierarchicalDaqp:
         if flag not in (1, 2) and attempt + 1 < self.ATTEMPTS:
             self._models.pop(key, None)
             retry = self.solve(red, weight=weight, attempt=attempt + 1)
-            retry.iterations += iterations
-            return retry
+            return replace(retry, iterations=retry.iterations + iterations)
         # Flag 3: a level failed and DAQP restored an earlier point — which level is not
         # reported, so the step is not trusted (the controller falls back to the cascade).
         ok = flag in (1, 2) and bool(np.all(np.isfinite(delta)))
         status = _STATUS.get(flag, f"exitflag {flag}")
         if not ok:
             self._models.pop(key, None)  # a failed warm start must not poison the next step
-        return HierarchyResult(
-            delta if ok else None,
-            ok,
-            status,
-            iterations,
-            time.perf_counter() - t_start,
+        if not ok:
+            return _failure(status, iterations, t_start)
+        return SolverResult(
+            delta, status, iterations=iterations, time=time.perf_counter() - t_start, polished=False
         )
 
     def _setup(self, key, red: Reduced):

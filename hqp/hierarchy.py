@@ -29,9 +29,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import kernels
-from .inequalities import Inequalities, stacked_labels
+from . import kernels, passes
+from .inequalities import Inequalities, reached, stacked_labels
 from .layout import Step
+from .passes import ClosedForm, Deferred, PassState
 
 
 @dataclass
@@ -215,18 +216,9 @@ class Reduced:
         soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
         if not ineq.size and soft is None:
             rows, targets, offsets = self.compact
-            return kernels.closed_form(
-                np.zeros((0, self.n)),
-                np.zeros(0),
-                rows,
-                targets,
-                offsets,
-                rank_tol,
-                False,
-                False,
-                -1,
-                0,
-            )[0]
+            return passes.closed_form(
+                np.zeros((0, self.n)), np.zeros(0), rows, targets, offsets, rank_tol
+            ).x
         up, lo = _active(ineq.C @ delta, ineq.lower, ineq.upper, tol)
         scale = 1e-3 * tol
         rows, targets, offsets = self.compact
@@ -236,9 +228,7 @@ class Reduced:
             if soft is not None:
                 E, e = soft.held_rows(E, e)
                 rows, targets, offsets = soft.levels(self)
-            point = kernels.closed_form(
-                E, e, rows, targets, offsets, rank_tol, False, False, -1, 0
-            )[0]
+            point = passes.closed_form(E, e, rows, targets, offsets, rank_tol).x
             over, under = _outside(ineq.C @ point, ineq.lower, ineq.upper, scale)
             changed = soft.update(point, scale) if soft is not None else False
             if changed is None:
@@ -274,7 +264,7 @@ class Reduced:
         return (delta, False) if polished is None else (polished, True)
 
 
-def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False):
+def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = False) -> ClosedForm:
     """:func:`hqp.kernels.closed_form` of a step's levels (``reduced``: with the reduced
     rows, which only :func:`reduce` needs). A level the step left unfilled (its Gauss
     level, :attr:`Step.pending`) is certified of rank 0 without its rows, or filled and the
@@ -282,23 +272,11 @@ def closed_form(step: Step, *, rank_tol: float, reduced: bool, spectra: bool = F
     (:func:`reduce` will want every level's rows) it is filled first."""
     if spectra or reduced:
         step.complete()
-    out = kernels.closed_form(
-        step.E,
-        step.e,
-        step.A,
-        step.b,
-        step.offsets,
-        rank_tol,
-        spectra,
-        reduced,
-        step.pending,
-        step.pending_columns,
-    )
-    if out[-1] == 2:
+    rows = (step.E, step.e, step.A, step.b, step.offsets, rank_tol)
+    out = passes.closed_form(*rows, spectra=spectra, reduced=reduced, deferred=_deferred(step))
+    if out.state == PassState.INCOMPLETE:
         step.complete()
-        out = kernels.closed_form(
-            step.E, step.e, step.A, step.b, step.offsets, rank_tol, spectra, reduced, -1, 0
-        )
+        out = passes.closed_form(*rows, spectra=spectra, reduced=reduced)
     return out
 
 
@@ -313,21 +291,28 @@ def closed_violation(step: Step, x: np.ndarray) -> float:
     return float(worst)
 
 
-def reduce(step: Step, *, rank_tol: float, spectra: bool = False, closed=None) -> Reduced:
+def reduce(
+    step: Step, *, rank_tol: float, spectra: bool = False, closed: ClosedForm | None = None
+) -> Reduced:
     """The closed-form pass of a step (see the module docstring); ``spectra`` also fills
     every level's singular values (diagnostics: :mod:`hqp.reports` asks for them).
     ``closed``: the step's :func:`closed_form` when already computed, reused when it holds
     the reduced rows and every level's threshold (without spectra)."""
     step.complete()  # the solvers and the reports read every level's rows
-    if closed is None or spectra or closed[-1] != 0 or closed[4].shape[0] != step.A.shape[0]:
+    if (
+        closed is None
+        or spectra
+        or closed.state != PassState.COMPLETE
+        or closed.rows.shape[0] != step.A.shape[0]
+    ):
         closed = closed_form(step, rank_tol=rank_tol, reduced=True, spectra=spectra)
-    x, x0, B0, _, rows, ranks, thresholds, sv, rank0, residual0, _ = closed
+    c = closed
     return _reduced(
         step,
-        (x, B0, x0, rows, ranks, thresholds, sv),
-        (int(rank0), float(residual0)),
+        (c.x, c.B0, c.x0, c.rows, c.ranks, c.thresholds, c.singular_values),
+        (int(c.rank0), float(c.residual0)),
         _scales(step),
-        *_in_delta(step.ineq, x, B0),
+        *_in_delta(step.ineq, c.x, c.B0),
     )
 
 
@@ -344,34 +329,29 @@ def reduce_above(step: Step, k: int, *, rank_tol: float) -> Reduced:
     if 0 <= step.pending < k:
         step.complete()
     top = int(step.offsets[k])
-    closed = kernels.closed_form(
-        step.E,
-        step.e,
-        step.A[:top],
-        step.b[:top],
-        step.offsets[: k + 1],
-        rank_tol,
-        False,
-        True,
-        -1,
-        0,
+    c = passes.closed_form(
+        step.E, step.e, step.A[:top], step.b[:top], step.offsets[: k + 1], rank_tol, reduced=True
     )
-    x, x0, B0, _, rows_top, ranks_top, thresholds_top, _, rank0, residual0, _ = closed
     levels = len(step.offsets) - 1
-    rows = np.zeros((step.A.shape[0], B0.shape[1]))
-    rows[:top] = rows_top
-    ranks = np.zeros(levels, dtype=ranks_top.dtype)
-    ranks[:k] = ranks_top
+    rows = np.zeros((step.A.shape[0], c.B0.shape[1]))
+    rows[:top] = c.rows
+    ranks = np.zeros(levels, dtype=c.ranks.dtype)
+    ranks[:k] = c.ranks
     thresholds = np.zeros(levels)
-    thresholds[:k] = thresholds_top
+    thresholds[:k] = c.thresholds
     return _reduced(
         step,
-        (x, B0, x0, rows, ranks, thresholds, np.zeros(step.A.shape[0])),
-        (int(rank0), float(residual0)),
+        (c.x, c.B0, c.x0, rows, ranks, thresholds, np.zeros(step.A.shape[0])),
+        (int(c.rank0), float(c.residual0)),
         _scales(step, k),
-        *_in_delta(step.ineq, x, B0),
+        *_in_delta(step.ineq, c.x, c.B0),
         levels=k,
     )
+
+
+def _deferred(step: Step) -> Deferred:
+    """The level the step left unfilled (:attr:`Step.pending`), for the closed-form pass."""
+    return Deferred(step.pending, step.pending_columns)
 
 
 def _scales(step: Step, k: int | None = None) -> np.ndarray:
@@ -394,24 +374,12 @@ def reduce_without(
     δ (``C B₀``) are the step's, and only their bounds move with the new ``x_c``. An unfilled
     Gauss level (:attr:`Step.pending`) is certified of rank 0 without its rows where it can
     be (:func:`hqp.kernels.closed_form`), else filled first."""
-    x, _, rows, ranks, thresholds, sv, state = kernels.closed_levels(
-        red.x0,
-        red.B0,
-        step.A,
-        step.b,
-        step.offsets,
-        rank_tol,
-        False,
-        True,
-        step.pending,
-        step.pending_columns,
-        k,
-    )
-    if state == 2:  # the unfilled Gauss level may have rank > 0 here: fill it, pass again
+    rows = (red.x0, red.B0, step.A, step.b, step.offsets, rank_tol)
+    out = passes.closed_levels(*rows, skip=k, deferred=_deferred(step))
+    if out.state == PassState.INCOMPLETE:  # the unfilled Gauss level may have rank > 0 here
         step.complete()
-        x, _, rows, ranks, thresholds, sv, _ = kernels.closed_levels(
-            red.x0, red.B0, step.A, step.b, step.offsets, rank_tol, False, True, -1, 0, k
-        )
+        out = passes.closed_levels(*rows, skip=k)
+    x = out.x
     scales = _scales(step)
     scales[k] = 0.0  # the level asks nothing any more
     ineq = step.ineq
@@ -419,7 +387,7 @@ def reduce_without(
         ineq.C, red.ineq.C, ineq.lower, ineq.upper, box.C, box.lower, box.upper, x, red.B0
     )
     rows_delta = Inequalities(C, lower, upper, *stacked_labels([ineq, box]))
-    passed = (x, red.B0, red.x0, rows, ranks, thresholds, sv)
+    passed = (x, red.B0, red.x0, out.rows, out.ranks, out.thresholds, out.singular_values)
     level0 = (red.rank0, red.residual0)
     return _reduced(step, passed, level0, scales, rows_delta, worst)
 
@@ -548,11 +516,9 @@ class _SoftHold:
 
 def _active(y, lower, upper, tol):
     """Rows at or beyond their upper bound, and at or beyond their lower bound (not the upper),
-    within ``tol·(1 + |bound|)``."""
-    with np.errstate(invalid="ignore"):
-        up = y >= upper - tol * (1.0 + np.abs(upper))
-        lo = (y <= lower + tol * (1.0 + np.abs(lower))) & ~up
-    return up, lo
+    within ``tol·(1 + |bound|)`` (:func:`hqp.inequalities.reached`)."""
+    up, lo = reached(y, lower, upper, tol)
+    return up, lo & ~up
 
 
 def _at_bounds(y, lower, upper, tol):

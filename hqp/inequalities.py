@@ -76,14 +76,24 @@ class Inequalities:
             return ()
         y = self.C @ x
         out = []
-        with np.errstate(invalid="ignore"):
-            up = y >= self.upper - tol * (1.0 + np.abs(self.upper))
-            lo = y <= self.lower + tol * (1.0 + np.abs(self.lower))
+        up, lo = reached(y, self.lower, self.upper, tol)
         for i in np.flatnonzero(up):
             out.append(self.upper_names[i])
         for i in np.flatnonzero(lo):
             out.append(self.lower_names[i])
         return tuple(out)
+
+
+def reached(
+    y: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(up, lo)``: the rows ``y`` at or beyond their upper bound, and at or beyond their
+    lower bound, within ``tol·(1 + |bound|)`` (a row with equal bounds can be in both; an
+    infinite bound is never reached)."""
+    with np.errstate(invalid="ignore"):
+        up = y >= upper - tol * (1.0 + np.abs(upper))
+        lo = y <= lower + tol * (1.0 + np.abs(lower))
+    return up, lo
 
 
 def stacked_labels(parts: list[Inequalities]):

@@ -24,30 +24,55 @@ task units/s²); its level's ``active`` lists its rows at or beyond a bound.
 from __future__ import annotations
 
 import re
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from scenarios.command import LevelReport, LevelStatus
 from scenarios.feasibility import assess
+from scenarios.tasks import JointLimitsTask
 
 from .certificate import INFEASIBLE
 from .conditioning import PrioritizedSpaces
 from .hierarchy import reduce
+from .inequalities import reached
+from .robust import beyond
 
 _BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
 _NAN = float("nan")
 
 
-def level_reports(ctrl, layout, step, red, result, x, failure, stack):
+@dataclass(frozen=True)
+class ReportInputs:
+    """What the reports read besides the step and its solve.
+
+    Attributes:
+        M: The joint-space inertia matrix at the state (the dynamically consistent metric of
+            :class:`hqp.conditioning.PrioritizedSpaces`).
+        nv: The number of velocity coordinates (q̈ is ``x[:nv]``).
+        rank_tol: ``HQPOptions.rank_tol``.
+        robust_tol: ``HQPOptions.robust_tol`` (a level beyond it is reported blocked).
+        cond_cutoff: ``HQPOptions.cond_cutoff``.
+        backend: The name of the cascade's per-level QP backend.
+    """
+
+    M: np.ndarray
+    nv: int
+    rank_tol: float
+    robust_tol: float
+    cond_cutoff: float
+    backend: str
+
+
+def level_reports(inputs: ReportInputs, step, red, result, x, failure, stack):
     """``(reports, active)``: level 0 first, then each task and regularization level (their
     spectra from a second closed-form pass with the singular values)."""
-    spectra = reduce(step, rank_tol=ctrl.options.rank_tol, spectra=True).singular_values
+    spectra = reduce(step, rank_tol=inputs.rank_tol, spectra=True).singular_values
     red = replace(red, singular_values=spectra)
     ineq = result.ineq if result.ineq is not None else step.ineq
     fast = result.path == "fast"
     active = () if fast or not ineq.size else ineq.active(x)
-    reports = [_level_zero(ctrl, step, red, result, active, stack)]
+    reports = [_level_zero(inputs, step, red, result, active, stack)]
     bound_active = _bound_active(step, x) if not fast and step.bounds.size else {}
     active = active + tuple(name for k in sorted(bound_active) for name in bound_active[k])
     delta = red.B0.T @ (x - red.x_closed)
@@ -56,9 +81,9 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
     if result.failed_level is not None and result.failed_level >= 0:
         solved = result.failed_level
     weighted = step.levels and step.levels[0].kind == "weighted"
-    nv = ctrl.robot.nv
+    nv = inputs.nv
     qdd = x[:nv]
-    spaces = PrioritizedSpaces(ctrl.kin.M, red.B0, step.T, rank_tol=ctrl.options.rank_tol)
+    spaces = PrioritizedSpaces(inputs.M, red.B0, step.T, rank_tol=inputs.rank_tol)
     for k, shape in enumerate(step.levels):
         if weighted:  # the stack's levels, solved together: the merged level's rank
             for terms, task_shape in zip(step.terms, step.task_levels, strict=True):
@@ -74,22 +99,22 @@ def level_reports(ctrl, layout, step, red, result, x, failure, stack):
                         _NAN,
                         True,
                         status=LevelStatus.FAILED if failure else LevelStatus.SOLVED,
-                        solver=_path_solver(ctrl, result),
+                        solver=_path_solver(inputs, result),
                         residuals=residuals,
                         note="weighted: the stack's levels solved together in one QP",
                     )
                 )
             break
         terms = step.terms[k] if k < len(step.terms) else ()
-        report = _report(ctrl, shape, terms, qdd, red, k, spaces, stack, step=step, x=x)
-        _outcome(report, ctrl, result, k, solved, failure)
+        report = _report(inputs, shape, terms, qdd, red, k, spaces, stack, step=step, x=x)
+        _outcome(report, inputs, result, k, solved, failure)
         report.active = bound_active.get(k, ())
         report.exactness, exactness = _exactness(result, k)
         if exactness:
             report.note = (report.note + "; " if report.note else "") + exactness
         if shape.kind == "task" and not fast and k < solved and red.has_rows(k):
             residual = red.level_cost(k, delta)
-            if residual > ctrl.options.robust_tol * (1.0 + float(red.scales[k])):
+            if beyond(residual, float(red.scales[k]), inputs.robust_tol):
                 relaxed = result.blocked.relaxed.get(k)
                 if relaxed is None:
                     rows = _blocking(red, rows_delta, k, delta, x, ineq, step)
@@ -136,8 +161,8 @@ def _exactness(result, k: int) -> tuple[str, str]:
 _QP_METHOD = re.compile(r"qp(?: \((?:fallback )?(\S+)\))?(?: \+ (\S+) refinement)?")
 
 
-def _solver(ctrl, method: str) -> str:
-    """The solver of a cascade level from its method (:class:`hqp.cascade.LevelResult`):
+def _solver(inputs, method: str) -> str:
+    """The solver of a cascade level from its method (:class:`hqp.results.LevelResult`):
     ``closed_form``, ``active_set_guess``, ``active_set`` (the exact active-set method,
     :mod:`hqp.active_set`, from the levels above's point, the last step's or a hint), or
     the QP backend's name (``proxqp+quadprog`` for a backend's point refined by the exact
@@ -151,21 +176,21 @@ def _solver(ctrl, method: str) -> str:
     match = _QP_METHOD.fullmatch(method.replace(" (relaxed retry)", ""))
     if match is None:
         return method
-    backend = match.group(1) or ctrl.cascade.backend.name
+    backend = match.group(1) or inputs.backend
     return f"{backend}+{match.group(2)}" if match.group(2) else backend
 
 
-def _path_solver(ctrl, result) -> str:
+def _path_solver(inputs, result) -> str:
     """What solved a step's hierarchy as a whole: ``closed_form`` (the fast path, and the
     equality-only fallback), the one-call solver (``hidaqp``) or the cascade's backend."""
     if result.path in ("fast", "fallback"):
         return "closed_form"
     if result.path in ("cascade", "relaxed"):
-        return ctrl.cascade.backend.name
+        return inputs.backend
     return result.path
 
 
-def _outcome(report: LevelReport, ctrl, result, k: int, solved: int, failure) -> None:
+def _outcome(report: LevelReport, inputs, result, k: int, solved: int, failure) -> None:
     """What the solve did to level k: its solver, iterations and time, and the status it
     imposes (failed, relaxed) over the structural one."""
     if k >= solved:
@@ -174,20 +199,18 @@ def _outcome(report: LevelReport, ctrl, result, k: int, solved: int, failure) ->
         return
     if result.levels and k < len(result.levels):
         lr = result.levels[k]
-        report.solver = _solver(ctrl, lr.method)
+        report.solver = _solver(inputs, lr.method)
         report.iterations, report.solve_time = lr.iterations, lr.time
         if lr.status.startswith("degraded"):  # a regularization QP failed: point kept
             report.status = LevelStatus.FAILED
             report.note = (report.note + "; " if report.note else "") + lr.status
     else:
-        report.solver = _path_solver(ctrl, result)
+        report.solver = _path_solver(inputs, result)
     if k in result.blocked.relaxed:
         report.status = LevelStatus.RELAXED
 
 
-def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
-    from .controller import level0_note
-
+def _level_zero(inputs, step, red, result, active, stack) -> LevelReport:
     ok = result.failed_level != -1
     if ok:
         status = LevelStatus.SOLVED
@@ -208,11 +231,23 @@ def _level_zero(ctrl, step, red, result, active, stack) -> LevelReport:
         feasible=ok,
         active=active,
         status=status,
-        solver=_path_solver(ctrl, result),
+        solver=_path_solver(inputs, result),
         residuals={"equalities": red.residual0},
         note="; ".join(n for n in (note, _fallback_note(result)) if n),
         exactness=INFEASIBLE if _infeasible(result.certificate) else "",
     )
+
+
+def level0_note(stack) -> str:
+    """What level 0 does with the stack's constraint specifications."""
+    notes = []
+    for task in stack.constraints:
+        if isinstance(task, JointLimitsTask):
+            notes.append(
+                f"{task.name}: joint limits are enforced as Del Prete bounds on all joints "
+                "(HQPOptions.joint_*_limits), not by locking"
+            )
+    return "; ".join(notes)
 
 
 def _infeasible(cert) -> bool:
@@ -275,7 +310,7 @@ def _values(shape, terms, qdd, step=None, k=None, x=None):
     return a_ref, achieved, {shape.tasks[0]: float(np.linalg.norm(achieved - a_ref))}
 
 
-def _report(ctrl, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None):
+def _report(inputs, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None):
     """Level k's report from its structure (:func:`scenarios.feasibility.assess` for a task
     level; a regularization level is never flagged); the solve's outcome comes after."""
     a_ref, achieved, residuals = _values(shape, terms, qdd, step, k, x)
@@ -299,7 +334,7 @@ def _report(ctrl, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None
     if report.regularization:
         return report
     rows = [t for t in terms if not t.is_bound]
-    J = np.vstack([t.J for t in rows]) if rows else np.zeros((0, ctrl.robot.nv))
+    J = np.vstack([t.J for t in rows]) if rows else np.zeros((0, inputs.nv))
     blocks = tuple(b for t in rows for b in stack.task(t.name).unit_blocks)
     cond = spaces.level(J, rank, blocks)
     verdict = assess(
@@ -307,7 +342,7 @@ def _report(ctrl, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None
         rank=rank,
         available=cond.available,
         kappa=cond.cond_Lambda_inv,
-        cutoff=ctrl.options.cond_cutoff,
+        cutoff=inputs.cond_cutoff,
         supports_remove=spaces.removed,
         above=cond.above,
         operational=not all(stack.task(t.name).joint_space for t in rows),
@@ -344,9 +379,9 @@ def _along(ineq, C, x, d, dn) -> list[str]:
     y = ineq.C @ x
     tol = 1e-6
     proj = (C @ d) / (np.linalg.norm(C, axis=1) * dn + 1e-300)
-    with np.errstate(invalid="ignore"):
-        up = (y >= ineq.upper - tol * (1.0 + np.abs(ineq.upper))) & (proj > _BLOCKING)
-        lo = (y <= ineq.lower + tol * (1.0 + np.abs(ineq.lower))) & (proj < -_BLOCKING)
+    at_up, at_lo = reached(y, ineq.lower, ineq.upper, tol)
+    up = at_up & (proj > _BLOCKING)
+    lo = at_lo & (proj < -_BLOCKING)
     names = [ineq.upper_names[i] for i in np.flatnonzero(up)]
     names += [ineq.lower_names[i] for i in np.flatnonzero(lo)]
     return names

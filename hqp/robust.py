@@ -27,8 +27,8 @@ highest blocked one) and stay exact. Bounds, from the box:
   residual, so the mode is continuous in the demand.
 
 The strict solution the box is read from and the relaxed hierarchy's solution are both made
-exact (``finish``: the one-call solver's point polished on its active set and certified,
-:mod:`hqp.certificate`, else the cascade): the one-call solver meets its levels only to
+exact (:meth:`hqp.strict.StrictSolver.finish`: the one-call solver's point polished on its
+active set and certified, :mod:`hqp.certificate`, else the cascade): the one-call solver meets its levels only to
 ``O(rho_soft)``, and a box centred on a biased point, or a blocking test read there, would
 give another command than an exact solver on the same hierarchy.
 
@@ -49,21 +49,24 @@ A step that follows a relaxed one is expected to be blocked too
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from scenarios.logs import get_logger
 
+from .certificate import Certificate
 from .hierarchy import Reduced, reduce_above, reduce_without
 from .inequalities import Inequalities
 from .layout import Step
+from .results import SolverResult
+from .strict import StrictSolver
 
 _LOG = get_logger("hqp")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Blocked:
     """The levels a strict solve found blocked and the relaxation they got.
 
@@ -83,11 +86,17 @@ class Blocked:
 
     levels: tuple[int, ...] = ()
     residuals: tuple[float, ...] = ()
-    relaxed: dict[int, float] = field(default_factory=dict)
+    relaxed: Mapping[int, float] = field(default_factory=dict)
     scales: tuple[float, ...] = ()
     equality: tuple[float, ...] = ()
     strict_x: np.ndarray | None = None
-    screen: object | None = None
+    screen: Certificate | None = None
+
+
+def beyond(residual: float, scale: float, tol: float) -> bool:
+    """Whether a level's residual exceeds ``tol·(1 + ‖b_k‖)`` (``scale``: ``‖b_k‖``, what
+    the level asks; ``tol``: ``robust_tol``, relative): the level is blocked."""
+    return residual > tol * (1.0 + scale)
 
 
 def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol: float) -> Blocked:
@@ -100,7 +109,7 @@ def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol
         eq = red.residual(k, delta)
         res = red.level_cost(k, delta) if red.bound_counts[k] else eq
         scale = float(red.scales[k])
-        if res > tol * (1.0 + scale):
+        if beyond(res, scale, tol):
             levels.append(k)
             residuals.append(res)
             scales.append(scale)
@@ -115,7 +124,7 @@ def level_to_relax(found: Blocked, kinds: Sequence[str], *, tol: float) -> int |
     them the room would only go to the regularization levels, which would spend it against
     the level itself (an effort descent given up for less Gauss energy)."""
     for k, res, scale in zip(found.levels, found.equality, found.scales, strict=True):
-        if res > tol * (1.0 + scale):
+        if beyond(res, scale, tol):
             return k if any(kind == "task" for kind in kinds[k + 1 :]) else None
     return None
 
@@ -148,12 +157,17 @@ def relaxed_hierarchy(
     return reduce_without(red, step, k, box, rank_tol=rank_tol), width
 
 
-@dataclass
+@dataclass(frozen=True)
 class RobustResult:
-    """The robust hierarchy's answer: the solver's result, the reduced hierarchy its δ
-    lives in (the step's own, or the relaxed one), and what was found blocked."""
+    """The robust hierarchy's answer.
 
-    result: object
+    Attributes:
+        result: The exact solve (the strict hierarchy's, or the relaxed one's).
+        reduced: The reduced hierarchy its δ lives in (the step's own, or the relaxed one).
+        blocked: What was found blocked, and the relaxation it got.
+    """
+
+    result: SolverResult
     reduced: Reduced
     blocked: Blocked
 
@@ -162,24 +176,24 @@ def relax_blocked(
     red: Reduced,
     screened: Reduced,
     step: Step,
-    kinds: Sequence[str],
-    strict,
-    solve: Callable[[Reduced], object],
-    finish: Callable[[object, Reduced], object],
+    strict: SolverResult,
+    solver: StrictSolver,
     *,
     relaxation: float,
     tol: float,
     rank_tol: float,
-) -> tuple[Blocked, object, RobustResult | None]:
-    """What the strict solve ``strict`` of ``screened`` found blocked, ``strict`` made exact
-    (``finish``), and the relaxed hierarchy's exact solve when a level is to be relaxed
-    (None otherwise: nothing blocked, blocked through bound rows alone, no task level below
-    with rows in the relaxed hierarchy, or the relaxed solve failed). ``red``: a reduced
-    hierarchy of the step with the step's elimination of level 0
-    (:func:`hqp.hierarchy.reduce_without`)."""
-    strict = finish(strict, screened)
-    found = blocked_levels(screened, strict.delta, kinds, tol=tol)
-    found.screen = getattr(strict, "certificate", None)
+) -> tuple[Blocked, SolverResult, RobustResult | None]:
+    """``(found, strict, relaxed)``: what the strict solve ``strict`` of ``screened`` found
+    blocked, ``strict`` made exact (:meth:`hqp.strict.StrictSolver.finish`), and the relaxed hierarchy's
+    exact solve when a level is to be relaxed (None otherwise: nothing blocked, blocked
+    through bound rows alone, no task level below with rows in the relaxed hierarchy, or the
+    relaxed solve failed). ``red``: a reduced hierarchy of the step with the step's
+    elimination of level 0 (:func:`hqp.hierarchy.reduce_without`)."""
+    kinds = solver.kinds
+    strict = solver.finish(strict, screened)
+    found = replace(
+        blocked_levels(screened, strict.delta, kinds, tol=tol), screen=strict.certificate
+    )
     k = level_to_relax(found, kinds, tol=tol) if found.levels else None
     if k is None:
         return found, strict, None
@@ -190,72 +204,58 @@ def relax_blocked(
     below = range(k + 1, len(kinds))
     if not any(kinds[j] == "task" and red_relaxed.has_rows(j) for j in below):
         return found, strict, None
-    robust = solve(red_relaxed)
+    robust = solver.solve(red_relaxed)
     if not robust.ok:
         _LOG.debug("level %d blocked, its relaxed hierarchy not solved: kept strict", k)
         return found, strict, None
-    robust = finish(robust, red_relaxed)
-    found.relaxed, found.strict_x = {k: width}, x_strict
+    robust = solver.finish(robust, red_relaxed)
+    found = replace(found, relaxed={k: width}, strict_x=x_strict)
     return found, strict, RobustResult(robust, red_relaxed, found)
 
 
 def solve_robust(
     red: Reduced,
     step: Step,
-    kinds: Sequence[str],
-    solve: Callable[[Reduced], object],
-    finish: Callable[[object, Reduced], object],
+    solver: StrictSolver,
     *,
-    screen: Callable[[Reduced], object | None] = lambda red: None,
     relaxation: float,
     tol: float,
     rank_tol: float,
 ) -> RobustResult:
-    """The robust hierarchy of one step.
+    """The robust hierarchy of one step (see the module docstring), solved exactly.
+
+    The first strict solve covers the task levels above the last one only (the *screen*,
+    :meth:`hqp.strict.StrictSolver.screen`; none with a single task level or without a one-call
+    solver): the last task level is never relaxed (:func:`level_to_relax`), and the blocked
+    level and its box depend only on the levels down to it. Where the screen fails, or
+    nothing is blocked, the whole hierarchy is solved.
 
     Args:
         red: The step's reduced hierarchy.
         step: The step (its rows, for the relaxed hierarchy).
-        kinds: Each level's kind (only ``"task"`` levels are relaxed).
-        solve: ``solve(red) -> result`` with ``result.ok`` and ``result.delta``: one strict
-            hierarchical solve of a reduced hierarchy.
-        finish: ``finish(result, red)`` makes a result exact (the one-call solver's polish,
-            certified, else the cascade); blocking is read after it, and the box is centred
-            on the exact strict point.
-        screen: ``screen(red)``: a strict solve of ``red`` (None where it does not pay),
-            called with the task levels above the last one. The last task level is never
-            relaxed (:func:`level_to_relax`), and the blocked level and its box only depend on
-            the levels down to it, so the first solve of a step needs neither the last task
-            level nor the regularization levels: it is cheaper, and on a blocked step the
-            strict optimum of the task levels is often a degenerate vertex (G1's CoP rows of
-            both soles meeting the friction rows: five active rows of rank four) on which
-            DAQP's regularization levels fail at every weight (108 of 1410 steps of
-            ``cop_limited_cog``) while the task levels solve. Where nothing is blocked the
-            whole hierarchy is solved after it; with one task level there is nothing to
-            screen.
+        solver: The step's strict solves; only its ``"task"`` levels are relaxed.
         relaxation: ``robust_relaxation`` (dimensionless).
         tol: ``robust_tol`` (relative).
         rank_tol: As the closed-form pass (:func:`hqp.hierarchy.reduce`).
 
     Returns:
-        The strict result when nothing is blocked or the relaxed solve fails.
+        The relaxed hierarchy's exact solve, or the strict one when nothing is blocked or
+        the relaxed solve fails.
     """
-    last = last_task_level(kinds)
+    last = last_task_level(solver.kinds)
     screened = red.above(last)
-    strict = screen(screened) if last else None
+    strict = solver.screen(screened) if last else None
     whole = strict is None or not strict.ok
     if whole:
-        strict, screened = solve(red), red
+        strict, screened = solver.solve(red), red
         if not strict.ok:
             return RobustResult(strict, red, Blocked())
     found, strict, relaxed = relax_blocked(
         red,
         screened,
         step,
-        kinds,
         strict,
-        solve,
-        finish,
+        solver,
         relaxation=relaxation,
         tol=tol,
         rank_tol=rank_tol,
@@ -263,23 +263,21 @@ def solve_robust(
     if relaxed is not None:
         return relaxed
     # The strict hierarchy, exact (the whole of it when only the screen ran).
-    return RobustResult(strict if whole else finish(solve(red), red), red, found)
+    if not whole:
+        strict = solver.finish(solver.solve(red), red)
+    return RobustResult(strict, red, found)
 
 
 def solve_expected_blocked(
     step: Step,
-    kinds: Sequence[str],
-    solve: Callable[[Reduced], object],
-    finish: Callable[[object, Reduced], object],
+    solver: StrictSolver,
     *,
-    screen: Callable[[Reduced], object | None],
     relaxation: float,
     tol: float,
     rank_tol: float,
 ) -> RobustResult | None:
     """The robust hierarchy of a step that is expected to be blocked (the last one was
-    relaxed: a demand beyond what the contacts allow lasts many steps), without the step's
-    closed form below the screened levels.
+    relaxed), without the step's closed form below the screened levels.
 
     The screen needs only the levels above the last task level (:func:`solve_robust`), and
     the relaxed hierarchy only the step's elimination of level 0: so the closed-form pass
@@ -296,23 +294,14 @@ def solve_expected_blocked(
         blocked, the screen failed...): the caller then solves it with :func:`solve_robust`,
         as a step not expected blocked.
     """
-    last = last_task_level(kinds)
+    last = last_task_level(solver.kinds)
     if not last:
         return None
     top = reduce_above(step, last, rank_tol=rank_tol)
-    strict = screen(top)
+    strict = solver.screen(top)
     if strict is None or not strict.ok:
         return None
     _, _, relaxed = relax_blocked(
-        top,
-        top,
-        step,
-        kinds,
-        strict,
-        solve,
-        finish,
-        relaxation=relaxation,
-        tol=tol,
-        rank_tol=rank_tol,
+        top, top, step, strict, solver, relaxation=relaxation, tol=tol, rank_tol=rank_tol
     )
     return relaxed
