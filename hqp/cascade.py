@@ -302,50 +302,28 @@ class Cascade:
         With soft rows (the level's bound tasks) the QP is in ``(w, v)``:
         ``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u`` — the
         slacks v are the rows' violations (Escande et al. 2014) — and only w is returned.
+        The exact active-set method goes first (:meth:`_exact_level`), the QP backends after
+        (:meth:`_backend_level`).
 
         Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
-        r_dim = B.shape[1]
-        primary, secondary = self.backend, self.fallback
-        if regularization and secondary is not None:
-            primary, secondary = secondary, primary
-        CB = hard.C @ B
-        Cx = hard.C @ delta
-        lo = hard.lower - Cx
-        up = hard.upper - Cx
-        bound_lo, bound_up = hard.lower, hard.upper
-        ns = soft.size
-        if ns:  # the slack variables v, one per soft row
-            Gx = soft.C @ delta
-            CB = np.block([[CB, np.zeros((CB.shape[0], ns))], [soft.C @ B, np.eye(ns)]])
-            lo = np.concatenate([lo, soft.lower - Gx])
-            up = np.concatenate([up, soft.upper - Gx])
-            bound_lo = np.concatenate([bound_lo, soft.lower])
-            bound_up = np.concatenate([bound_up, soft.upper])
-            P = np.block([[P, np.zeros((P.shape[0], ns))], [np.zeros((ns, r_dim)), np.eye(ns)]])
-            r = np.concatenate([r, np.zeros(ns)])
-            w = np.concatenate([w, np.zeros(ns)])
-        # Normalize the rows in the reduced space (conditioning; first-order and
-        # infeasibility-detecting solvers need it) and drop the rows the level cannot change
-        # (e.g. joint bounds of joints already fixed above).
-        norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
-        keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
-        inv = 1.0 / norms[keep]
-        CBn = CB[keep] * inv[:, None]
-        lo_k, up_k = lo[keep] * inv, up[keep] * inv
-        # Relax the bounds: the previous level's point (w = 0) is then strictly feasible
-        # despite the solvers' own tolerances; relative to the original bound (a friction
-        # row's bound is 0 whatever the current force), in the normalized units of the row.
-        with np.errstate(invalid="ignore"):
-            lon = lo_k - self.relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
-            upn = up_k + self.relaxation * (1.0 + np.abs(bound_up[keep])) * inv
-        scale = (
-            (1.0 + np.abs(bound_lo[keep])) * inv,
-            (1.0 + np.abs(bound_up[keep])) * inv,
-        )
-        start = np.zeros(P.shape[1])
-        if ns:
-            start[r_dim:] = np.clip(0.0, soft.lower - Gx, soft.upper - Gx)
-        level = _LevelQP(P, r, None, None, CBn, lo_k, up_k, lon, upn, keep, None, scale, start)
+        level, w = _normalized_level(P, r, B, delta, w, hard, soft, self.relaxation)
+        solved = self._exact_level(k, red, level, w, B, delta, feasible, soft, hint)
+        if solved is None:
+            solved = self._backend_level(k, red, level, S, B, delta, feasible, regularization, soft)
+        if solved is None:
+            return None
+        z, status, iters, method = solved
+        return z[: B.shape[1]], status, iters, method
+
+    def _exact_level(self, k, red, level, w, B, delta, feasible, soft, hint):
+        """The level's QP (a :class:`_LevelQP`, ``w`` its closed-form step) by the exact
+        methods: the active-set method from the level's start where it is feasible, else
+        the active-set guesses; on the first binding level, the active-set method from the
+        last step's point or the hint.
+
+        Returns ``(z, status, iterations, method)`` (``z``: with the slacks) or None."""
+        keep, CBn, lo_k, up_k = level.keep, level.C, level.lower, level.upper
+        lon, upn, P, r = level.relaxed_lower, level.relaxed_upper, level.P, level.r
         if feasible:
             # The exact active-set method from the level's start, the exact point of the
             # levels above: the same answer whatever the backend, and the rows those levels
@@ -353,11 +331,11 @@ class Cascade:
             # parallel rows (the soles' wrench cones meeting) a point that satisfies them
             # only to a tolerance lies anywhere along a thin sliver of the feasible set, and
             # the levels below would read another optimum there.
-            res = self._lsi(level, start)
+            res = self._lsi(level, level.start)
             _debug("active set", res.status, res.iterations)
             if res.ok:
                 self._remember(k, keep, CBn @ res.w, lo_k, up_k)
-                return res.w[:r_dim], "solved, polished", res.iterations, "active set"
+                return res.w, "solved, polished", res.iterations, "active set"
         guess = None
         if feasible and self.active_set_guess:
             guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w)
@@ -367,26 +345,39 @@ class Cascade:
                 guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w, start=start)
         if guess is not None:
             self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
-            return guess[0][:r_dim], "solved, polished", guess[1], "active-set guess"
-        if not feasible:
-            # The first binding level: exact from a point near its optimum — the last control
-            # step's (the optimum moves little from one step to the next), else another
-            # solver's — before the backend is asked.
-            prev = self._previous.get(k)
-            starts = []
-            if prev is not None and prev.shape == red.x_closed.shape:
-                starts.append((red.B0.T @ (prev - red.x_closed), "active set (last step)"))
-            if hint is not None:
-                starts.append((hint, "active set (hint)"))
-            for point, method in starts:
-                wh = B.T @ (point - delta)
-                if ns:  # the slacks it needs
-                    yh = soft.C @ (delta + B @ wh)
-                    wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
-                exact = self._exact(level, wh)
-                if exact is not None:
-                    self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
-                    return exact[0][:r_dim], "solved, polished", exact[1], method
+            return guess[0], "solved, polished", guess[1], "active-set guess"
+        if feasible:
+            return None
+        # The first binding level: exact from a point near its optimum — the last control
+        # step's (the optimum moves little from one step to the next), else another
+        # solver's — before the backend is asked.
+        prev = self._previous.get(k)
+        starts = []
+        if prev is not None and prev.shape == red.x_closed.shape:
+            starts.append((red.B0.T @ (prev - red.x_closed), "active set (last step)"))
+        if hint is not None:
+            starts.append((hint, "active set (hint)"))
+        for point, method in starts:
+            wh = B.T @ (point - delta)
+            if soft.size:  # the slacks it needs
+                yh = soft.C @ (delta + B @ wh)
+                wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
+            exact = self._exact(level, wh)
+            if exact is not None:
+                self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
+                return exact[0], "solved, polished", exact[1], method
+        return None
+
+    def _backend_level(self, k, red, level, S, B, delta, feasible, regularization, soft):
+        """The level's QP (a :class:`_LevelQP`) by the QP backends, warm-started from the
+        last step's point (:meth:`_qp_solve`; a regularization level asks the exact
+        fallback first).
+
+        Returns ``(z, status, iterations, method)`` (``z``: with the slacks) or None."""
+        primary, secondary = self.backend, self.fallback
+        if regularization and secondary is not None:
+            primary, secondary = secondary, primary
+        P, r = level.P, level.r
         # The QP's Hessian and gradient (only the backends need them).
         H = P.T @ P
         if self.qp_regularization > 0 or primary.needs_pd:
@@ -398,15 +389,11 @@ class Cascade:
         prev = self._previous.get(k)
         if prev is not None and prev.shape == red.x_closed.shape:  # last step's point
             w0 = B.T @ (red.B0.T @ (prev - red.x_closed) - delta)
-            if ns:  # the slacks that point needs
+            if soft.size:  # the slacks that point needs
                 y0 = soft.C @ (delta + B @ w0)
                 w0 = np.concatenate([w0, np.clip(y0, soft.lower, soft.upper) - y0])
         level = replace(level, H=H, g=g, w0=w0)
-        solved = self._qp_solve(k, level, feasible, regularization, primary, secondary)
-        if solved is None:
-            return None
-        z, status, iters, method = solved
-        return z[:r_dim], status, iters, method
+        return self._qp_solve(k, level, feasible, regularization, primary, secondary)
 
     def _qp_solve(self, k, level, feasible, regularization, primary, secondary):
         """The QP of a level (a :class:`_LevelQP`) with its backends: retry relaxed, fall
@@ -542,6 +529,60 @@ class _LevelQP:
     w0: np.ndarray | None
     scale: tuple[np.ndarray, np.ndarray]  # each row's tolerance units (lower, upper sides)
     start: np.ndarray  # the previous level's point: w = 0, slacks bringing soft rows inside
+
+
+def _normalized_level(
+    P: np.ndarray,
+    r: np.ndarray,
+    B: np.ndarray,
+    delta: np.ndarray,
+    w: np.ndarray,
+    hard: _Rows,
+    soft: _Rows,
+    relaxation: float,
+) -> tuple[_LevelQP, np.ndarray]:
+    """``(level, w)``: a level's least squares ``‖P w − r‖`` under the hard rows and its soft
+    rows (slack variables v appended to w, one per soft row, and to ``w``), its rows in the
+    basis B about δ, normalized (conditioning; first-order and infeasibility-detecting
+    solvers need it) without those the level cannot change (e.g. joint bounds of joints
+    already fixed above), and their bounds relaxed by ``relaxation·(1 + |bound|)`` for the
+    backends (relative to the original bound: a friction row's bound is 0 whatever the
+    current force), so that the previous level's point is strictly feasible despite their
+    tolerances."""
+    r_dim = B.shape[1]
+    CB = hard.C @ B
+    Cx = hard.C @ delta
+    lo = hard.lower - Cx
+    up = hard.upper - Cx
+    bound_lo, bound_up = hard.lower, hard.upper
+    ns = soft.size
+    if ns:  # the slack variables v, one per soft row
+        Gx = soft.C @ delta
+        CB = np.block([[CB, np.zeros((CB.shape[0], ns))], [soft.C @ B, np.eye(ns)]])
+        lo = np.concatenate([lo, soft.lower - Gx])
+        up = np.concatenate([up, soft.upper - Gx])
+        bound_lo = np.concatenate([bound_lo, soft.lower])
+        bound_up = np.concatenate([bound_up, soft.upper])
+        P = np.block([[P, np.zeros((P.shape[0], ns))], [np.zeros((ns, r_dim)), np.eye(ns)]])
+        r = np.concatenate([r, np.zeros(ns)])
+        w = np.concatenate([w, np.zeros(ns)])
+    norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
+    keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
+    inv = 1.0 / norms[keep]
+    CBn = CB[keep] * inv[:, None]
+    lo_k, up_k = lo[keep] * inv, up[keep] * inv
+    with np.errstate(invalid="ignore"):
+        lon = lo_k - relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
+        upn = up_k + relaxation * (1.0 + np.abs(bound_up[keep])) * inv
+    scale = (
+        (1.0 + np.abs(bound_lo[keep])) * inv,
+        (1.0 + np.abs(bound_up[keep])) * inv,
+    )
+    start = np.zeros(P.shape[1])
+    if ns:
+        start[r_dim:] = np.clip(0.0, soft.lower - Gx, soft.upper - Gx)
+    level = _LevelQP(P, r, None, None, CBn, lo_k, up_k, lon, upn, keep, None, scale, start)
+    return level, w
 
 
 def _pulled_back(level: _LevelQP, w: np.ndarray, tol: float) -> tuple[np.ndarray, float]:
