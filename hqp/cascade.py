@@ -27,7 +27,7 @@ answer is exact on the active set it certifies, and the same whatever QP backend
 which matters, because where the soles' friction, CoP and yaw rows meet at a degenerate vertex
 of nearly parallel rows, a point that holds them only to a solver's tolerance lies anywhere
 along a thin sliver of the feasible set, and the levels below (the internal forces of the
-‖τ‖² level) read a very different optimum there (100 N·m of τ on a pushed G1). The QP backend
+‖τ‖² level) read a very different optimum there (docs/equivalence.md). The QP backend
 (by name, :mod:`hqp.solvers`, warm-started) solves the levels whose start is not feasible —
 the first level an inequality binds — and its point is then made exact by the same method,
 its working rows moved onto their bounds; it is also the fallback where the active-set method
@@ -41,10 +41,9 @@ where its answer is not certified (:mod:`hqp.certificate`).
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg.lapack import dgeqp3 as _geqp3
@@ -52,53 +51,11 @@ from scipy.linalg.lapack import dgeqp3 as _geqp3
 from scenarios.logs import get_logger
 
 from .active_set import START_TOL, solve_lsi
-from .certificate import Certificate
 from .hierarchy import Reduced
+from .inequalities import reached
+from .kernels import fro
+from .results import LevelResult, SolverResult
 from .solvers import Backend
-
-
-@dataclass
-class LevelResult:
-    """How one level was solved."""
-
-    rank: int
-    singular_values: np.ndarray
-    threshold: float
-    status: str
-    iterations: int = 0
-    time: float = 0.0
-    method: str = "closed_form"
-    x: np.ndarray | None = None  # the point after this level (in δ)
-
-
-@dataclass
-class CascadeResult:
-    """The cascade's point ``delta`` (δ of :class:`hqp.hierarchy.Reduced`) and its levels.
-
-    Attributes:
-        failed_level: Index of the level that could not be solved (-1: level 0 itself, its
-            inequalities have no common point), None when every level was solved.
-        certificate: Its certificate (:mod:`hqp.certificate`), when the controller took one.
-        fallback: Why the controller solved the step with the cascade instead of the one-call
-            solver (empty otherwise).
-    """
-
-    delta: np.ndarray
-    levels: list[LevelResult]
-    failed_level: int | None = None
-    failure_status: str = ""
-    notes: list[str] = field(default_factory=list)
-    certificate: Certificate | None = None  # set by the controller
-    fallback: str = ""  # why it replaced the one-call solver's answer (the controller's)
-
-    @property
-    def ok(self) -> bool:
-        return self.failed_level is None
-
-    @property
-    def iterations(self) -> int:
-        return sum(lv.iterations for lv in self.levels)
-
 
 _LOG = get_logger("hqp")
 
@@ -112,17 +69,27 @@ def _debug(*args) -> None:
 def _null_space(P: np.ndarray, threshold: float):
     """SVD of P: ``(U, S, Vt, rank)`` with the full Vt (null space) and the thin U."""
     m, r = P.shape
-    if _fro(P) <= threshold:
+    if fro(P) <= threshold:
         return np.zeros((m, 0)), np.zeros(min(m, r)), np.eye(r), 0
     U, S, Vt = np.linalg.svd(P, full_matrices=m < r)
     rank = int(np.count_nonzero(threshold < S))
     return U, S, Vt, rank
 
 
-def _fro(A: np.ndarray) -> float:
-    """Frobenius norm."""
-    a = A.ravel()
-    return math.sqrt(float(a @ a))
+def _failed(
+    results: list[LevelResult], k: int, feasible: bool, level: LevelResult, delta: np.ndarray
+) -> SolverResult:
+    """The cascade's result when level k could not be solved (-1: level 0, when its start
+    was not even feasible): the point ``delta`` of the levels above, their results and
+    level k's."""
+    levels = (*results, level)
+    return SolverResult(
+        delta,
+        failed_level=k if feasible else -1,
+        failure_status=level.status,
+        levels=levels,
+        iterations=sum(lv.iterations for lv in levels),
+    )
 
 
 class Cascade:
@@ -178,7 +145,7 @@ class Cascade:
 
     def solve(
         self, red: Reduced, kinds: Sequence[str], *, hint: np.ndarray | None = None
-    ) -> CascadeResult:
+    ) -> SolverResult:
         """The lexicographic optimum of ``red``.
 
         Args:
@@ -209,14 +176,14 @@ class Cascade:
         else:
             act_up, act_lo = start
         n = w_free.shape[0]
-        thr = self.rank_tol * max(_fro(P), 1e-300)
+        thr = self.rank_tol * max(fro(P), 1e-300)
         for it in range(1, max_iter + 1):
             act = act_up | act_lo
             idx = np.flatnonzero(act)
             if idx.size == 0 or idx.size > n:
                 return None
             Ca = C[idx]
-            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
+            U, S, Vt, rank = _null_space(Ca, 1e-10 * max(fro(Ca), 1e-300))
             if rank < idx.size:
                 # Degenerate (dependent active rows, e.g. a pyramid apex): keep an
                 # independent subset (pivoted QR); the others get zero multipliers and must
@@ -229,7 +196,7 @@ class Cascade:
                 dropped = idx[~sub]
                 idx = idx[sub]
                 Ca = C[idx]
-                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(_fro(Ca), 1e-300))
+                U, S, Vt, rank = _null_space(Ca, 1e-10 * max(fro(Ca), 1e-300))
                 if rank < idx.size:
                     return None
                 act = act.copy()
@@ -259,12 +226,11 @@ class Cascade:
             act_lo |= v_lo
         return None
 
-    def _run(self, red: Reduced, kinds, hint=None) -> CascadeResult:
+    def _run(self, red: Reduced, kinds, hint=None) -> SolverResult:
         n = red.n
         delta = np.zeros(n)
         B = np.eye(n)
         results: list[LevelResult] = []
-        out = CascadeResult(delta, results)
         hard = _Rows(red.ineq.C, red.ineq.lower, red.ineq.upper)  # + the fixed soft rows
         feasible = hard.violation(delta) <= self.feasibility_tol
         for k in range(len(red.ranks)):
@@ -275,15 +241,15 @@ class Cascade:
                 hard = hard.joined(soft.widened(delta))
                 results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))
                 continue
-            threshold = self.rank_tol * max(_fro(R), 1e-300)
+            threshold = self.rank_tol * max(fro(R), 1e-300)
             regularization = kinds[k] != "task" and kinds[k] != "weighted"
             P, r = R @ B, -(R @ delta)
             solved = self._level(
                 k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint
             )
             if isinstance(solved, LevelResult):
-                solved.time = time.perf_counter() - t0
-                return self._failed(out, k, feasible, solved, delta)
+                failed = replace(solved, time=time.perf_counter() - t0)
+                return _failed(results, k, feasible, failed, delta)
             w, status, iters, method, S, rank, Vt = solved
             feasible = True
             delta = delta + B @ w
@@ -295,17 +261,9 @@ class Cascade:
                     rank, S, threshold, status, iters, time.perf_counter() - t0, method, delta
                 )
             )
-        out.delta = delta
-        return out
-
-    def _failed(self, out: CascadeResult, k: int, feasible: bool, level: LevelResult, delta):
-        """The cascade's result when level k could not be solved (-1: level 0, when its
-        start was not even feasible)."""
-        out.failed_level = k if feasible else -1
-        out.failure_status = level.status
-        out.levels.append(level)
-        out.delta = delta
-        return out
+        return SolverResult(
+            delta, levels=tuple(results), iterations=sum(lv.iterations for lv in results)
+        )
 
     def _level(self, k, red, P, r, threshold, B, delta, feasible, regularization, hard, soft, hint):
         """Level k's step ``w`` in the basis B: its closed-form least squares when that point
@@ -344,50 +302,28 @@ class Cascade:
         With soft rows (the level's bound tasks) the QP is in ``(w, v)``:
         ``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u`` — the
         slacks v are the rows' violations (Escande et al. 2014) — and only w is returned.
+        The exact active-set method goes first (:meth:`_exact_level`), the QP backends after
+        (:meth:`_backend_level`).
 
         Returns ``(w, status, iterations, method)`` or None (``self._last_*`` say why)."""
-        r_dim = B.shape[1]
-        primary, secondary = self.backend, self.fallback
-        if regularization and secondary is not None:
-            primary, secondary = secondary, primary
-        CB = hard.C @ B
-        Cx = hard.C @ delta
-        lo = hard.lower - Cx
-        up = hard.upper - Cx
-        bound_lo, bound_up = hard.lower, hard.upper
-        ns = soft.size
-        if ns:  # the slack variables v, one per soft row
-            Gx = soft.C @ delta
-            CB = np.block([[CB, np.zeros((CB.shape[0], ns))], [soft.C @ B, np.eye(ns)]])
-            lo = np.concatenate([lo, soft.lower - Gx])
-            up = np.concatenate([up, soft.upper - Gx])
-            bound_lo = np.concatenate([bound_lo, soft.lower])
-            bound_up = np.concatenate([bound_up, soft.upper])
-            P = np.block([[P, np.zeros((P.shape[0], ns))], [np.zeros((ns, r_dim)), np.eye(ns)]])
-            r = np.concatenate([r, np.zeros(ns)])
-            w = np.concatenate([w, np.zeros(ns)])
-        # Normalize the rows in the reduced space (conditioning; first-order and
-        # infeasibility-detecting solvers need it) and drop the rows the level cannot change
-        # (e.g. joint bounds of joints already fixed above).
-        norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
-        keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
-        inv = 1.0 / norms[keep]
-        CBn = CB[keep] * inv[:, None]
-        lo_k, up_k = lo[keep] * inv, up[keep] * inv
-        # Relax the bounds: the previous level's point (w = 0) is then strictly feasible
-        # despite the solvers' own tolerances; relative to the original bound (a friction
-        # row's bound is 0 whatever the current force), in the normalized units of the row.
-        with np.errstate(invalid="ignore"):
-            lon = lo_k - self.relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
-            upn = up_k + self.relaxation * (1.0 + np.abs(bound_up[keep])) * inv
-        scale = (
-            (1.0 + np.abs(bound_lo[keep])) * inv,
-            (1.0 + np.abs(bound_up[keep])) * inv,
-        )
-        start = np.zeros(P.shape[1])
-        if ns:
-            start[r_dim:] = np.clip(0.0, soft.lower - Gx, soft.upper - Gx)
-        level = _LevelQP(P, r, None, None, CBn, lo_k, up_k, lon, upn, keep, None, scale, start)
+        level, w = _normalized_level(P, r, B, delta, w, hard, soft, self.relaxation)
+        solved = self._exact_level(k, red, level, w, B, delta, feasible, soft, hint)
+        if solved is None:
+            solved = self._backend_level(k, red, level, S, B, delta, feasible, regularization, soft)
+        if solved is None:
+            return None
+        z, status, iters, method = solved
+        return z[: B.shape[1]], status, iters, method
+
+    def _exact_level(self, k, red, level, w, B, delta, feasible, soft, hint):
+        """The level's QP (a :class:`_LevelQP`, ``w`` its closed-form step) by the exact
+        methods: the active-set method from the level's start where it is feasible, else
+        the active-set guesses; on the first binding level, the active-set method from the
+        last step's point or the hint.
+
+        Returns ``(z, status, iterations, method)`` (``z``: with the slacks) or None."""
+        keep, CBn, lo_k, up_k = level.keep, level.C, level.lower, level.upper
+        lon, upn, P, r = level.relaxed_lower, level.relaxed_upper, level.P, level.r
         if feasible:
             # The exact active-set method from the level's start, the exact point of the
             # levels above: the same answer whatever the backend, and the rows those levels
@@ -395,11 +331,11 @@ class Cascade:
             # parallel rows (the soles' wrench cones meeting) a point that satisfies them
             # only to a tolerance lies anywhere along a thin sliver of the feasible set, and
             # the levels below would read another optimum there.
-            res = self._lsi(level, start)
+            res = self._lsi(level, level.start)
             _debug("active set", res.status, res.iterations)
             if res.ok:
                 self._remember(k, keep, CBn @ res.w, lo_k, up_k)
-                return res.w[:r_dim], "solved, polished", res.iterations, "active set"
+                return res.w, "solved, polished", res.iterations, "active set"
         guess = None
         if feasible and self.active_set_guess:
             guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w)
@@ -409,26 +345,39 @@ class Cascade:
                 guess = self._guess(P, r, CBn, lo_k, up_k, lon, upn, w, start=start)
         if guess is not None:
             self._remember(k, keep, CBn @ guess[0], lo_k, up_k)
-            return guess[0][:r_dim], "solved, polished", guess[1], "active-set guess"
-        if not feasible:
-            # The first binding level: exact from a point near its optimum — the last control
-            # step's (the optimum moves little from one step to the next), else another
-            # solver's — before the backend is asked.
-            prev = self._previous.get(k)
-            starts = []
-            if prev is not None and prev.shape == red.x_closed.shape:
-                starts.append((red.B0.T @ (prev - red.x_closed), "active set (last step)"))
-            if hint is not None:
-                starts.append((hint, "active set (hint)"))
-            for point, method in starts:
-                wh = B.T @ (point - delta)
-                if ns:  # the slacks it needs
-                    yh = soft.C @ (delta + B @ wh)
-                    wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
-                exact = self._exact(level, wh)
-                if exact is not None:
-                    self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
-                    return exact[0][:r_dim], "solved, polished", exact[1], method
+            return guess[0], "solved, polished", guess[1], "active-set guess"
+        if feasible:
+            return None
+        # The first binding level: exact from a point near its optimum — the last control
+        # step's (the optimum moves little from one step to the next), else another
+        # solver's — before the backend is asked.
+        prev = self._previous.get(k)
+        starts = []
+        if prev is not None and prev.shape == red.x_closed.shape:
+            starts.append((red.B0.T @ (prev - red.x_closed), "active set (last step)"))
+        if hint is not None:
+            starts.append((hint, "active set (hint)"))
+        for point, method in starts:
+            wh = B.T @ (point - delta)
+            if soft.size:  # the slacks it needs
+                yh = soft.C @ (delta + B @ wh)
+                wh = np.concatenate([wh, np.clip(yh, soft.lower, soft.upper) - yh])
+            exact = self._exact(level, wh)
+            if exact is not None:
+                self._remember(k, keep, CBn @ exact[0], lo_k, up_k)
+                return exact[0], "solved, polished", exact[1], method
+        return None
+
+    def _backend_level(self, k, red, level, S, B, delta, feasible, regularization, soft):
+        """The level's QP (a :class:`_LevelQP`) by the QP backends, warm-started from the
+        last step's point (:meth:`_qp_solve`; a regularization level asks the exact
+        fallback first).
+
+        Returns ``(z, status, iterations, method)`` (``z``: with the slacks) or None."""
+        primary, secondary = self.backend, self.fallback
+        if regularization and secondary is not None:
+            primary, secondary = secondary, primary
+        P, r = level.P, level.r
         # The QP's Hessian and gradient (only the backends need them).
         H = P.T @ P
         if self.qp_regularization > 0 or primary.needs_pd:
@@ -440,15 +389,11 @@ class Cascade:
         prev = self._previous.get(k)
         if prev is not None and prev.shape == red.x_closed.shape:  # last step's point
             w0 = B.T @ (red.B0.T @ (prev - red.x_closed) - delta)
-            if ns:  # the slacks that point needs
+            if soft.size:  # the slacks that point needs
                 y0 = soft.C @ (delta + B @ w0)
                 w0 = np.concatenate([w0, np.clip(y0, soft.lower, soft.upper) - y0])
         level = replace(level, H=H, g=g, w0=w0)
-        solved = self._qp_solve(k, level, feasible, regularization, primary, secondary)
-        if solved is None:
-            return None
-        z, status, iters, method = solved
-        return z[:r_dim], status, iters, method
+        return self._qp_solve(k, level, feasible, regularization, primary, secondary)
 
     def _qp_solve(self, k, level, feasible, regularization, primary, secondary):
         """The QP of a level (a :class:`_LevelQP`) with its backends: retry relaxed, fall
@@ -558,9 +503,9 @@ class Cascade:
         tol = self.active_tol
         act_up = np.zeros(keep.shape, dtype=bool)
         act_lo = np.zeros(keep.shape, dtype=bool)
-        with np.errstate(invalid="ignore"):
-            act_up[keep] = y >= up - tol * (1.0 + np.abs(up))
-            act_lo[keep] = (y <= lo + tol * (1.0 + np.abs(lo))) & ~act_up[keep]
+        at_up, at_lo = reached(y, lo, up, tol)
+        act_up[keep] = at_up
+        act_lo[keep] = at_lo & ~at_up
         self._working[k] = (act_up, act_lo)
 
 
@@ -584,6 +529,60 @@ class _LevelQP:
     w0: np.ndarray | None
     scale: tuple[np.ndarray, np.ndarray]  # each row's tolerance units (lower, upper sides)
     start: np.ndarray  # the previous level's point: w = 0, slacks bringing soft rows inside
+
+
+def _normalized_level(
+    P: np.ndarray,
+    r: np.ndarray,
+    B: np.ndarray,
+    delta: np.ndarray,
+    w: np.ndarray,
+    hard: _Rows,
+    soft: _Rows,
+    relaxation: float,
+) -> tuple[_LevelQP, np.ndarray]:
+    """``(level, w)``: a level's least squares ``‖P w − r‖`` under the hard rows and its soft
+    rows (slack variables v appended to w, one per soft row, and to ``w``), its rows in the
+    basis B about δ, normalized (conditioning; first-order and infeasibility-detecting
+    solvers need it) without those the level cannot change (e.g. joint bounds of joints
+    already fixed above), and their bounds relaxed by ``relaxation·(1 + |bound|)`` for the
+    backends (relative to the original bound: a friction row's bound is 0 whatever the
+    current force), so that the previous level's point is strictly feasible despite their
+    tolerances."""
+    r_dim = B.shape[1]
+    CB = hard.C @ B
+    Cx = hard.C @ delta
+    lo = hard.lower - Cx
+    up = hard.upper - Cx
+    bound_lo, bound_up = hard.lower, hard.upper
+    ns = soft.size
+    if ns:  # the slack variables v, one per soft row
+        Gx = soft.C @ delta
+        CB = np.block([[CB, np.zeros((CB.shape[0], ns))], [soft.C @ B, np.eye(ns)]])
+        lo = np.concatenate([lo, soft.lower - Gx])
+        up = np.concatenate([up, soft.upper - Gx])
+        bound_lo = np.concatenate([bound_lo, soft.lower])
+        bound_up = np.concatenate([bound_up, soft.upper])
+        P = np.block([[P, np.zeros((P.shape[0], ns))], [np.zeros((ns, r_dim)), np.eye(ns)]])
+        r = np.concatenate([r, np.zeros(ns)])
+        w = np.concatenate([w, np.zeros(ns)])
+    norms = np.sqrt(np.einsum("ij,ij->i", CB, CB))
+    keep = norms > 1e-10 * max(1.0, float(norms.max(initial=0.0)))
+    inv = 1.0 / norms[keep]
+    CBn = CB[keep] * inv[:, None]
+    lo_k, up_k = lo[keep] * inv, up[keep] * inv
+    with np.errstate(invalid="ignore"):
+        lon = lo_k - relaxation * (1.0 + np.abs(bound_lo[keep])) * inv
+        upn = up_k + relaxation * (1.0 + np.abs(bound_up[keep])) * inv
+    scale = (
+        (1.0 + np.abs(bound_lo[keep])) * inv,
+        (1.0 + np.abs(bound_up[keep])) * inv,
+    )
+    start = np.zeros(P.shape[1])
+    if ns:
+        start[r_dim:] = np.clip(0.0, soft.lower - Gx, soft.upper - Gx)
+    level = _LevelQP(P, r, None, None, CBn, lo_k, up_k, lon, upn, keep, None, scale, start)
+    return level, w
 
 
 def _pulled_back(level: _LevelQP, w: np.ndarray, tol: float) -> tuple[np.ndarray, float]:

@@ -41,20 +41,11 @@ from scenarios.tasks import TaskTerm
 from . import kernels
 from .bounds import TaskBounds
 from .families import ContactRows, LoweringContext, StepData, lower
+from .families.base import ContactBlock
 from .inequalities import Inequalities
 from .levels import REGULARIZATIONS, fill_regularization
 
 INF = np.inf
-
-
-@dataclass(frozen=True)
-class ContactBlock:
-    """Where one contact's variables sit in ``x`` and how they map to its wrench."""
-
-    contact: Contact
-    start: int  # first index of y_c in x
-    size: int
-    corners: bool
 
 
 @dataclass(frozen=True)
