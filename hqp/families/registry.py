@@ -20,8 +20,7 @@ if TYPE_CHECKING:
     from scenarios.constraints import ConstraintSpec
     from scenarios.robot import Robot
 
-    from ..layout import ContactBlock
-    from .base import Family
+    from .base import ContactBlock, Family
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,7 @@ class LoweringContext:
 
     Attributes:
         robot: The robot twin.
-        blocks: Where each contact's variables sit in x (:class:`hqp.layout.ContactBlock`).
+        blocks: Where each contact's variables sit in x (:class:`hqp.families.base.ContactBlock`).
         levels: ``[(priority, tasks)]`` of the stack's motion levels.
         constraints: Every constraint item of the stack (a lowering may read another's
             parameters, e.g. the support region those of the contact limits).
