@@ -101,7 +101,6 @@ class HQPOptions:
         dt: Horizon of the discrete-time bounds (s), normally the control period.
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
-        obstacle_deceleration: ā for obstacle distances (m/s²).
         bound_deceleration: ā of the viability bound of a bound task's interval
             (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
             ``posture``). 5.0 lets a hand at 0.5 m/s stop 2.5 cm above a table plane.
@@ -142,7 +141,6 @@ class HQPOptions:
     contact_model: str = "wrench"
     dt: float = 0.002
     position_factor: float = 1.0
-    obstacle_deceleration: float = 5.0
     bound_deceleration: float = 5.0
     fast_path: bool = True
     rank_tol: float = 1e-9
@@ -189,7 +187,6 @@ class HQPOptions:
         for key in (
             "dt",
             "position_factor",
-            "obstacle_deceleration",
             "bound_deceleration",
             "robust_relaxation",
             "robust_tol",

@@ -175,7 +175,8 @@ class ObstacleTask(ConstraintSpec):
         frames: The robot frames watched (a non-empty list).
         sphere: The obstacle.
         safety: Safety distance to the sphere's surface (m, > 0).
-        gains: Gains of the repulsion policy (default kp = 400).
+        deceleration: ā of the QP controller's viability bound on each distance (m/s², > 0).
+        gains: Gains of the analytic controller's repulsion policy (default kp = 400).
     """
 
     kind = "obstacle"
@@ -187,6 +188,7 @@ class ObstacleTask(ConstraintSpec):
         frames: Sequence[str],
         sphere: Sphere,
         safety: float = 0.05,
+        deceleration: float = 5.0,
         gains: Gains | None = None,
     ) -> None:
         owner = f"constraint {name!r}"
@@ -195,6 +197,7 @@ class ObstacleTask(ConstraintSpec):
             raise InvalidParameter(owner, "sphere", "a Sphere", sphere)
         self.sphere = sphere
         self.safety = check_positive(owner, "safety", safety)
+        self.deceleration = check_positive(owner, "deceleration", deceleration)
         self._fids: list[int] = []
         super().__init__(name, gains=gains)
 

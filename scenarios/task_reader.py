@@ -311,6 +311,7 @@ KINDS: dict[str, TaskKind] = {
             Key("frames", _names("frame names", ...)),
             Key("sphere", _sphere),
             Key("safety", _number(0.05)),
+            Key("deceleration", _number(5.0)),
         ),
         role="constraint",
         default_kp=400.0,

@@ -185,6 +185,7 @@ def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table
             "frequency": sphere.frequency,
         }
         out["safety"] = task.safety
+        out["deceleration"] = task.deceleration
     elif isinstance(task, EffortTask):
         frames = [c.frame for c in contacts]
         missing = [c.frame for c in task.supports if c.frame not in frames]

@@ -517,13 +517,13 @@ def test_obstacle_distance_is_kept():
             gains=Gains(kp=400.0),
         ),
         PostureTask("posture", priority=3, pose="stand"),
-        ObstacleTask("ball", frames=[HAND["g1"]], sphere=sphere, safety=0.05),
+        ObstacleTask("ball", frames=[HAND["g1"]], sphere=sphere, safety=0.05, deceleration=0.5),
     ]
     stack = Stack(g1, tasks, [SurfaceContact(f) for f in g1.soles])
     v = np.zeros(g1.nv)
     # A small ā: the viability bound on d̈ binds before the position one. Strict: the hand
     # level is blocked by the row, and the robust hierarchy would relax it away from the ball.
-    opts = hqp.HQPOptions(hierarchy="strict", obstacle_deceleration=0.5)
+    opts = hqp.HQPOptions(hierarchy="strict")
     cmd = hqp.HQPController(g1, options=opts).compute(State(st.q, v, 0.0), stack)
     assert cmd.failure is None
     assert any(a.startswith("ball:") for a in cmd.active)

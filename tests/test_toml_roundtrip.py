@@ -55,7 +55,7 @@ def test_every_library_scenario_reads_back_the_same(name):
     text = scenario.to_toml()
     again = sc.parse_scenario(tomllib.loads(text), file=scenario.file)
     for f in fields(Scenario):
-        if f.name != "_task_builders":
+        if f.name not in ("_task_builders", "_constraint_builder"):  # builders: by their tables
             assert getattr(again, f.name) == getattr(scenario, f.name), f.name
     assert scenario_table(again) == scenario_table(scenario)
     assert again.to_toml() == text  # a fixed point

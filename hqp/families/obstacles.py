@@ -82,13 +82,13 @@ class DistanceRows(Family):
 
 @lowers(ObstacleTask, rank=3)
 def obstacle_families(items, context: LoweringContext) -> list[Family]:
-    """One row per watched frame of every obstacle item (ā: ``obstacle_deceleration``)."""
+    """One row per watched frame of every obstacle item (ā: the item's ``deceleration``)."""
     o = context.options
     return [
         DistanceRows(
             items,
             labels=[item.frames for item in items],
-            decelerations=[o.obstacle_deceleration] * len(items),
+            decelerations=[item.deceleration for item in items],
             dt=o.dt,
             position_factor=o.position_factor,
             nv=context.nv,
