@@ -18,16 +18,16 @@ and the items of other kinds after them::
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from .constraints import ConstraintSpec
-from .errors import ScenarioError, closest_names
+from .errors import ScenarioError
 from .limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits, default_constraints
 from .policies import Gains
 from .self_collision import CollisionPair, SelfCollision
-from .toml_table import TableReader, keyed
+from .toml_table import TableReader, keyed, table_kind
 
 Read = Callable[[TableReader, str], Any]
 Table = dict[str, Any]
@@ -145,18 +145,7 @@ def _gains(r: TableReader) -> Gains:
 def _parse_item(file: str, raw: Any, i: int) -> tuple[str, bool, Callable[[], ConstraintSpec]]:
     """``(kind, enabled, builder)`` of the file's ``constraints[i]``, validated now."""
     prefix = f"constraints[{i}]"
-    if not isinstance(raw, Mapping):
-        raise ScenarioError(file, prefix, "a table", raw)
-    kind = raw.get("kind")
-    if not isinstance(kind, str) or kind not in KINDS:
-        close = closest_names(kind, KINDS, n=3) if isinstance(kind, str) else []
-        raise ScenarioError(
-            file,
-            f"{prefix}.kind",
-            "one of " + ", ".join(KINDS),
-            kind,
-            hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
-        )
+    kind = table_kind(file, prefix, raw, KINDS)
     spec = KINDS[kind]
     r = TableReader(file, raw, prefix, spec.keys)
     enabled = r.get("enabled", bool, "true or false", True)

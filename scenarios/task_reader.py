@@ -7,7 +7,7 @@ checked by the constructors, whose errors are reported under ``tasks[i].<key>``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -18,7 +18,6 @@ from .criteria import EFFORT_MODELS
 from .errors import (
     InvalidParameter,
     ScenarioError,
-    closest_names,
     is_number,
 )
 from .goals import Bound, Sine, Target, Trajectory, Waypoints
@@ -40,7 +39,7 @@ from .tasks import (
     SwitchingPostureTask,
     Task,
 )
-from .toml_table import TableReader, keyed, read_vector
+from .toml_table import TableReader, keyed, read_vector, table_kind
 
 _GAINS = {"kp", "kv", "vmax", "amax"}
 # The keys every kind of a role takes. "bound" is a key of every motion kind: the task refuses
@@ -325,19 +324,7 @@ def _parse_task(
 ) -> Callable[[], Task | ConstraintSpec]:
     """A builder of fresh task objects (each run anchors its own goals), validated now."""
     prefix = f"tasks[{i}]"
-    if not isinstance(raw, Mapping):
-        raise ScenarioError(file, prefix, "a table", raw)
-    kind = raw.get("kind")
-    if not isinstance(kind, str) or kind not in KINDS:
-        close = closest_names(kind, KINDS, n=3) if isinstance(kind, str) else []
-        raise ScenarioError(
-            file,
-            f"{prefix}.kind",
-            "one of " + ", ".join(KINDS),
-            kind,
-            hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
-        )
-    spec = KINDS[kind]
+    spec = KINDS[table_kind(file, prefix, raw, KINDS)]
     r = TableReader(file, raw, prefix, spec.keys)
     name = r.get("name", str, "a task name")
     args: dict[str, Any] = {"gains": _parse_gains(r, spec.default_kp)}

@@ -80,17 +80,23 @@ class DistanceRows(Family):
         return lower, [""] * self._rows
 
 
-@lowers(ObstacleTask, rank=3)
-def obstacle_families(items, context: LoweringContext) -> list[Family]:
-    """One row per watched frame of every obstacle item (ā: the item's ``deceleration``)."""
+def distance_families(items, labels, context: LoweringContext) -> list[Family]:
+    """One :class:`DistanceRows` family over ``items`` (each with its ``labels`` and its own
+    ``deceleration``), on the context's integrator."""
     o = context.options
     return [
         DistanceRows(
             items,
-            labels=[item.frames for item in items],
+            labels=labels,
             decelerations=[item.deceleration for item in items],
             dt=o.dt,
             position_factor=o.position_factor,
             nv=context.nv,
         )
     ]
+
+
+@lowers(ObstacleTask, rank=3)
+def obstacle_families(items, context: LoweringContext) -> list[Family]:
+    """One row per watched frame of every obstacle item."""
+    return distance_families(items, [item.frames for item in items], context)

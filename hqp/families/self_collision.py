@@ -7,21 +7,11 @@ from __future__ import annotations
 from scenarios.self_collision import SelfCollision
 
 from .base import Family
-from .obstacles import DistanceRows
+from .obstacles import distance_families
 from .registry import LoweringContext, lowers
 
 
 @lowers(SelfCollision, rank=4)
 def self_collision_families(items, context: LoweringContext) -> list[Family]:
-    """One row per pair of every self-collision item (ā: the item's ``deceleration``)."""
-    o = context.options
-    return [
-        DistanceRows(
-            items,
-            labels=[item.labels for item in items],
-            decelerations=[item.deceleration for item in items],
-            dt=o.dt,
-            position_factor=o.position_factor,
-            nv=context.nv,
-        )
-    ]
+    """One row per pair of every self-collision item."""
+    return distance_families(items, [item.labels for item in items], context)
