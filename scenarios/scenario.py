@@ -20,24 +20,13 @@ from typing import Any
 import numpy as np
 
 from .claims import Claim
-from .contacts import (
-    Contact,
-)
-from .errors import (
-    InvalidInput,
-    InvalidParameter,
-    ScenarioError,
-    UnknownBody,
-)
+from .contacts import Contact
+from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownBody
 from .mjcf import Obstacle
 from .robot import Robot, load_robot
 from .sim import Simulator
 from .stack import Stack, State, stack_toml
-from .tasks import (
-    ConstraintSpec,
-    ObstacleTask,
-    Task,
-)
+from .tasks import ConstraintSpec, ObstacleTask, Task
 from .toml_table import keyed
 from .toml_writer import (
     INLINE,

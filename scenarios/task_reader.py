@@ -11,16 +11,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from .contacts import (
-    Contact,
-)
+from .contacts import Contact
 from .criteria import EFFORT_MODELS
-from .errors import (
-    InvalidParameter,
-    ScenarioError,
-    closest_names,
-    is_number,
-)
+from .errors import InvalidParameter, ScenarioError, closest_names, is_number
 from .goals import Bound, Sine, Target, Trajectory, Waypoints
 from .policies import Gains
 from .tasks import (

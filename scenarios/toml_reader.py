@@ -27,20 +27,8 @@ import numpy as np
 from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
-from .contacts import (
-    FRICTION_EXPECTED,
-    MAX_FRICTION,
-    Contact,
-    PointContact,
-    SurfaceContact,
-)
-from .errors import (
-    InvalidInput,
-    InvalidParameter,
-    ScenarioError,
-    UnknownScenario,
-    closest_names,
-)
+from .contacts import FRICTION_EXPECTED, MAX_FRICTION, Contact, PointContact, SurfaceContact
+from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenario, closest_names
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
 from .task_reader import parse_tasks

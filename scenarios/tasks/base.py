@@ -7,21 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import (
-    InvalidInput,
-    InvalidParameter,
-    is_number,
-)
+from ..errors import InvalidInput, InvalidParameter, is_number
 from ..goals import Bound, Target, Trajectory
 from ..kinematics import Kinematics
 from ..policies import Gains, reference_acceleration
 from ..robot import Robot
-from ..validation import (
-    MAX_WEIGHT,
-    check_name,
-    check_priority,
-    check_type,
-)
+from ..validation import MAX_WEIGHT, check_name, check_priority, check_type
 
 
 @dataclass(frozen=True)

@@ -9,18 +9,11 @@ import numpy as np
 
 from ..contacts import Contact
 from ..criteria import EffortCriterion, gradient_descent_reference
-from ..errors import (
-    InvalidInput,
-    InvalidParameter,
-    UnknownJoint,
-)
+from ..errors import InvalidInput, InvalidParameter, UnknownJoint
 from ..kinematics import Kinematics
 from ..policies import Gains
 from ..robot import Robot
-from ..validation import (
-    check_positive,
-    joint_unit_blocks,
-)
+from ..validation import check_positive, joint_unit_blocks
 from .base import Task, TaskTerm
 
 

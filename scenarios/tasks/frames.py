@@ -6,17 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..errors import (
-    InvalidInput,
-    InvalidParameter,
-    UnknownFrame,
-)
+from ..errors import InvalidInput, InvalidParameter, UnknownFrame
 from ..goals import Bound, Target, Trajectory
 from ..policies import Gains
 from ..robot import Robot
-from ..validation import (
-    AXES,
-)
+from ..validation import AXES
 from .base import Task, TaskTerm
 
 

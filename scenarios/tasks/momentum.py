@@ -8,10 +8,7 @@ import numpy as np
 from ..goals import Bound, Target, Trajectory
 from ..kinematics import Kinematics
 from ..policies import Gains
-from ..validation import (
-    AXES,
-    check_axes,
-)
+from ..validation import AXES, check_axes
 from .base import Task, TaskTerm
 
 

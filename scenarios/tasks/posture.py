@@ -9,23 +9,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import (
-    InvalidInput,
-    InvalidParameter,
-    UnknownJoint,
-    UnknownPose,
-    is_number,
-)
+from ..errors import InvalidInput, InvalidParameter, UnknownJoint, UnknownPose, is_number
 from ..goals import Bound, Target, Trajectory
 from ..kinematics import Kinematics
 from ..policies import Gains
 from ..robot import Robot
-from ..validation import (
-    AXES,
-    check_names,
-    joint_indices,
-    joint_unit_blocks,
-)
+from ..validation import AXES, check_names, joint_indices, joint_unit_blocks
 from .base import Task, TaskTerm
 
 
