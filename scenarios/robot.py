@@ -315,34 +315,13 @@ def load_robot(
             model.
         poses: Extra named poses ``{pose: {joint: rad}}``, other joints from "stand".
     """
-    if urdf is None:
-        if name not in BUILTIN:
-            raise UnknownRobot(str(name), BUILTIN)
-        spec: RobotSpec | None = BUILTIN[name]
-        path = robots_dir() / BUILTIN[name].urdf
-        raw = _read_urdf(path)
-    else:
-        if not isinstance(urdf, str | os.PathLike):
-            raise InvalidParameter("load_robot", "urdf", "a file path", urdf)
-        path = Path(urdf).resolve()
-        raw = _read_urdf(path)
-        spec = _builtin_with_text(raw)
+    path, raw, spec = _urdf_source(name, urdf)
     if feet is not None and soles is not None:
         raise InvalidInput("load_robot: give feet (soles from their geometry) or soles, not both")
     text, adjusted = valid_inertias(resolve_packages(raw, path))
     model = _build_model(text, path)
     joint_names = tuple(model.names[i] for i in range(2, model.njoints))
-    root = body_link(model, 1)
-    if base_link is not None and base_link != root:
-        frames = [f.name for f in model.frames if f.name != "universe"]
-        if base_link not in frames:
-            raise UnknownFrame(base_link, frames).at("base_link")
-        raise InvalidParameter(
-            f"robot {path.name}",
-            "base_link",
-            f"the URDF's root link {root!r} (the floating base)",
-            base_link,
-        )
+    root = _root_link(model, path, base_link)
     arm = _armature(model, joint_names, spec, armature)
     named = _poses(model, joint_names, spec, standing, srdf, poses)
 
@@ -370,6 +349,37 @@ def load_robot(
         foot_geoms=tuple(_floor_geoms(model, foot) for foot in robot_feet),
         adjusted_inertias=adjusted,
     )
+
+
+def _urdf_source(name: str | None, urdf: str | Path | None) -> tuple[Path, str, RobotSpec | None]:
+    """The URDF to load: its path, its text and the built-in robot it is (None for another
+    URDF); a built-in ``name`` when ``urdf`` is None."""
+    if urdf is None:
+        if name not in BUILTIN:
+            raise UnknownRobot(str(name), BUILTIN)
+        path = robots_dir() / BUILTIN[name].urdf
+        return path, _read_urdf(path), BUILTIN[name]
+    if not isinstance(urdf, str | os.PathLike):
+        raise InvalidParameter("load_robot", "urdf", "a file path", urdf)
+    path = Path(urdf).resolve()
+    raw = _read_urdf(path)
+    return path, raw, _builtin_with_text(raw)
+
+
+def _root_link(model: pin.Model, path: Path, base_link: str | None) -> str:
+    """The URDF's root link, the floating base; a ``base_link`` given must be it."""
+    root = body_link(model, 1)
+    if base_link is not None and base_link != root:
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        if base_link not in frames:
+            raise UnknownFrame(base_link, frames).at("base_link")
+        raise InvalidParameter(
+            f"robot {path.name}",
+            "base_link",
+            f"the URDF's root link {root!r} (the floating base)",
+            base_link,
+        )
+    return root
 
 
 def _feet(
