@@ -21,25 +21,14 @@ import numpy as np
 
 from .claims import Claim
 from .constraint_reader import constraint_tables
-from .contacts import (
-    Contact,
-)
-from .errors import (
-    InvalidInput,
-    InvalidParameter,
-    ScenarioError,
-    UnknownBody,
-)
+from .contacts import Contact
+from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownBody
 from .limits import default_constraints
 from .mjcf import Obstacle
 from .robot import Robot, load_robot
 from .sim import Simulator
 from .stack import Stack, State, stack_toml
-from .tasks import (
-    ConstraintSpec,
-    ObstacleTask,
-    Task,
-)
+from .tasks import ConstraintSpec, ObstacleTask, Task
 from .toml_table import keyed
 from .toml_writer import (
     INLINE,
