@@ -25,16 +25,14 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from scenarios.scenario import load_scenario
 
-from .bench import Row, families_of, timing_row
-
-if TYPE_CHECKING:
-    from .harness import LevelRow
+from .controllers import make_controller
+from .harness import LevelRow, compare_runs
+from .timing import Row, families_of, timing_row
 
 BACKENDS_SCENARIO = "push"
 REFERENCE = "hqp"  # the default controller: hqp with its default solver (hidaqp)
@@ -55,9 +53,6 @@ def measure_backends(
     ``push``: the push's force (N, along its direction) instead of the file's; ``solvers``:
     the cascade backends (default every installed one)."""
     from hqp.solvers import cascade_solvers
-
-    from .controllers import make_controller
-    from .harness import compare_runs
 
     sc = load_scenario(scenario, duration=duration)
     if push is not None and sc.pushes:

@@ -11,7 +11,7 @@ Like for like: every row solves the same problem, the standard stack of
 :mod:`compare.peers.stacks` (same tasks, frames, gains, targets, contacts and joint-limit
 constraint) on the same states. What differs is how each controller treats it: the ``hier``
 column says whether the priorities are strict or weights, and ``missing`` lists the
-constraint families of :data:`FAMILIES` the row does not enforce. The first call of each
+constraint families of :data:`compare.timing.FAMILIES` the row does not enforce. The first call of each
 controller (first-use caches, QP models; numba's kernels are compiled or loaded when a
 controller is built) is timed apart (``1st ms``) and excluded from the per-step figures, as
 are the warm-up steps.
@@ -23,16 +23,28 @@ import json
 import platform
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
-from scenarios import FrameTask, JointLimitsTask, Kinematics, Robot, Stack, State
+from scenarios import Kinematics, Robot
 from scenarios.scenario import cached_robot, load_scenario
 
+from .backend_bench import BACKENDS_SCENARIO, format_backends, measure_backends
+from .controllers import make_controller
+from .harness import compare_runs
 from .peers.stacks import SUPPORTS, standard_stack
+from .timing import (
+    FAMILIES,
+    Row,
+    controller_factories,
+    families_of,
+    missing_families,
+    state_sequence,
+    timing_row,
+)
+from .yardstick import REFERENCE_US, Yardstick
 
 SCALING = ("analytic", "hqp/hidaqp", "floor")  # controllers of the scaling tables
 TABLES = ("main", "levels", "robots", "support", "binding", "backends")
@@ -41,160 +53,6 @@ DEFAULT_SECTIONS = SECTIONS[:-1]  # the backends table (every QP backend) is ask
 # The binding table: a motion the soles' CoP limits cut short, replayed in lockstep.
 BINDING_SCENARIO = "cop_limited_cog"
 BINDING_CONTROLLERS = ("hqp", "hqp:strict", "analytic")
-# Constraint families of the standard problem: rigid sole contacts, friction pyramids, centre
-# of pressure in the sole, yaw moment in the sole's wrench cone, unilateral normal forces,
-# torque limits, joint position and joint velocity limits.
-FAMILIES = (
-    "contacts",
-    "friction",
-    "cop",
-    "yaw",
-    "unilateral",
-    "torque",
-    "joint_pos",
-    "joint_vel",
-)
-
-
-@dataclass
-class Row:
-    """One benchmark row (µs per control step; ``first_call_ms``: the controller's first
-    call, compilation included, not in the statistics)."""
-
-    robot: str
-    stack: str
-    support: str
-    levels: int
-    controller: str
-    solver: str
-    median_us: float
-    p90_us: float
-    p99_us: float
-    max_us: float
-    steps: int
-    table: str = "main"
-    first_call_ms: float = float("nan")
-    hierarchy: str = "-"
-    families: list[str] = field(default_factory=list)
-    missing: list[str] = field(default_factory=list)
-    # The backends table (compare.backend_bench): τ against the default backend's, relative.
-    tau_rel_max: float = float("nan")
-    tau_steps_over: int = 0
-    tau_steps_explained: int = 0  # of those, how many the default's level reports explain
-    tau_steps_own: int = 0  # ... and how many only the backend's own reports explain
-
-
-def _missing(families: set[str]) -> list[str]:
-    return [f for f in FAMILIES if f not in families]
-
-
-def families_of(controller, stack: Stack) -> tuple[str, set[str]]:
-    """(hierarchy, constraint families) a controller instance enforces on ``stack``."""
-    from .peers.placo_adapter import PlacoController
-
-    limits = any(isinstance(c, JointLimitsTask) for c in stack.constraints)
-    if isinstance(controller, Floor):
-        return "-", set()
-    if isinstance(controller, PlacoController):
-        # Planar contacts: unilateral, CoP in the rectangle, friction pyramid; no yaw bound.
-        joint_pos, joint_vel, torque = controller.limits
-        on = {"joint_pos": joint_pos, "joint_vel": joint_vel, "torque": torque}
-        return "weighted", {"contacts", "friction", "cop", "unilateral"} | {
-            k for k, v in on.items() if v
-        }
-    options = getattr(controller, "options", None)
-    if options is not None:  # hqp
-        on = {
-            "friction": options.friction,
-            "cop": options.cop,
-            "yaw": options.torsion,
-            "unilateral": options.unilateral,
-            "torque": options.torque_limits,
-            "joint_pos": options.joint_position_limits and limits,
-            "joint_vel": options.joint_velocity_limits,
-        }
-        return options.mode, {"contacts"} | {k for k, v in on.items() if v}
-    # analytic: contacts are equality constraints; joint limits are locks (§5.1).
-    return "strict", {"contacts"} | ({"joint_pos"} if limits else set())
-
-
-def state_sequence(robot: Robot, steps: int, dt: float = 0.002, seed: int = 0) -> list[State]:
-    """Joints oscillating (±0.05 rad, 0.3–1 Hz) about the standing pose; exact velocities."""
-    rng = np.random.default_rng(seed)
-    q0 = robot.standing_configuration("stand")
-    amp = 0.05 * rng.uniform(0.5, 1.0, robot.n)
-    freq = rng.uniform(0.3, 1.0, robot.n)
-    phase = rng.uniform(0, 2 * np.pi, robot.n)
-    out = []
-    for k in range(steps):
-        t = k * dt
-        w = 2 * np.pi * freq
-        q = q0.copy()
-        q[7:] = np.clip(q0[7:] + amp * np.sin(w * t + phase), robot.q_min, robot.q_max)
-        v = np.zeros(robot.nv)
-        v[6:] = amp * w * np.cos(w * t + phase)
-        out.append(State(q, v, t))
-    return out
-
-
-class Floor:
-    """What any controller pays at least: crba, nonLinearEffects and the frame Jacobians of
-    the stack's tasks and contacts (pinocchio)."""
-
-    def __init__(self, robot: Robot) -> None:
-        self.model = robot.pin_model
-        self.data = self.model.createData()
-        self.robot = robot
-
-    def compute(self, state: State, stack: Stack) -> None:
-        """The dynamics and kinematics update alone (the floor row: no task, no solve)."""
-        model, data = self.model, self.data
-        pin.crba(model, data, state.q)
-        pin.nonLinearEffects(model, data, state.q, state.v)
-        pin.computeJointJacobians(model, data, state.q)
-        pin.updateFramePlacements(model, data)
-        for fid in self._frames(stack):
-            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-
-    def _frames(self, stack: Stack) -> list[int]:
-        fids = [self.robot.frame_id(c.frame) for c in stack.contacts]
-        fids += [t.frame_id for t in stack.tasks if isinstance(t, FrameTask)]
-        return fids
-
-
-def controller_factories(robot: Robot, names: Sequence[str], dt: float) -> dict[str, Callable]:
-    """``{label: factory}`` for the requested controller names (``hqp`` expands to every
-    installed backend)."""
-    out: dict[str, Callable] = {}
-    for name in names:
-        if name == "analytic":
-            from analytic import NullSpaceController
-
-            out["analytic"] = lambda: NullSpaceController(robot, diagnostics=False)
-        elif name == "hqp":
-            from hqp import HQPController, HQPOptions, available_solvers
-
-            for solver in available_solvers():
-                out[f"hqp/{solver}"] = lambda s=solver: HQPController(
-                    robot, solver=s, options=HQPOptions(dt=dt, diagnostics=False)
-                )
-        elif name.startswith("hqp/"):
-            from hqp import HQPController, HQPOptions
-
-            solver = name.split("/", 1)[1]
-            out[name] = lambda s=solver: HQPController(
-                robot, solver=s, options=HQPOptions(dt=dt, diagnostics=False)
-            )
-        elif name == "placo":
-            from .peers.placo_adapter import PlacoController, placo_available
-
-            if placo_available():
-                out["placo"] = lambda: PlacoController(
-                    robot, dt=dt, reference="native", reports=False, diagnostics=False
-                )
-        elif name == "floor":
-            out["floor"] = lambda: Floor(robot)
-    return out
 
 
 def measure(
@@ -256,26 +114,6 @@ def measure(
     return rows
 
 
-def timing_row(
-    key: tuple, us: np.ndarray, families: set[str], *, solves: bool = True, **fields
-) -> Row:
-    """The :class:`Row` of per-step times ``us`` (µs): ``key`` = (robot, stack, support,
-    levels, controller, solver); the families it enforces and those it leaves out
-    (none for a row that solves nothing: ``solves=False``); ``fields``: the other
-    :class:`Row` fields."""
-    return Row(
-        *key,
-        float(np.median(us)),
-        float(np.percentile(us, 90)),
-        float(np.percentile(us, 99)),
-        float(us.max()),
-        len(us),
-        families=[f for f in FAMILIES if f in families],
-        missing=_missing(families) if solves else [],
-        **fields,
-    )
-
-
 def measure_binding(
     *, scenario: str = BINDING_SCENARIO, duration: float | None = None, warmup: int = 20
 ) -> tuple[list[Row], str]:
@@ -285,10 +123,6 @@ def measure_binding(
     are each controller's own state-to-torque time (``Command.solve_time``, reports apart),
     the first ``warmup`` steps left out (first-use caches and QP models). ``note`` says
     on how many steps hqp left its closed-form fast path and a level was blocked."""
-    from .controllers import make_controller
-    from .harness import compare_runs
-    from .yardstick import Yardstick
-
     sc = load_scenario(scenario, duration=duration)
     names = list(BINDING_CONTROLLERS)
     stick = Yardstick()
@@ -354,7 +188,7 @@ def _tsid_row(robot_name: str, steps: int) -> tuple[Row | None, str]:
             table="main",
             hierarchy="weighted",
             families=[f for f in FAMILIES if f in families],
-            missing=_missing(families),
+            missing=missing_families(families),
         ),
         "",
     )
@@ -423,8 +257,6 @@ def run_benchmark(
         else:
             echo(f"binding: skipped — {BINDING_SCENARIO} is a G1 scenario")
     if "backends" in sections:
-        from .backend_bench import BACKENDS_SCENARIO, format_backends, measure_backends
-
         if robot == "g1":
             table, note = measure_backends(push=30.0)
             echo(format_backends(table, note))
@@ -435,7 +267,7 @@ def run_benchmark(
 
 
 def format_table(rows: list[Row], title: str) -> str:
-    """The rows as a text table; ``missing`` lists the families of :data:`FAMILIES` a row
+    """The rows as a text table; ``missing`` lists the families of :data:`compare.timing.FAMILIES` a row
     does not enforce (``-``: none missing; the floor solves nothing)."""
     lines = [
         f"\n{title}",
@@ -461,8 +293,6 @@ def format_binding_ratios(binding: list[Row]) -> str:
     PlaCo's standard step timed interleaved in the same run (:mod:`compare.yardstick`, the
     machine's speed at the moment), with what a 1 ms target set where that step took
     :data:`compare.yardstick.REFERENCE_US` becomes in that unit."""
-    from .yardstick import REFERENCE_US
-
     analytic = next((r for r in binding if r.controller == "analytic"), None)
     placo = next((r for r in binding if r.controller == "placo"), None)
     lines = ["ratios of medians (same run):"]

@@ -18,7 +18,6 @@ import contextlib
 import gc
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -45,9 +44,7 @@ from scenarios.tasks import (
 )
 
 from .controllers import ControllerSetup, check_expect_names, describe_controller, make_controller
-
-if TYPE_CHECKING:
-    from .yardstick import Yardstick
+from .yardstick import Yardstick, needs_yardstick
 
 _LOG = get_logger("compare")
 
@@ -412,8 +409,6 @@ def _yardstick(
     scenario: Scenario, driver: str, wanted: Yardstick | bool | None
 ) -> Yardstick | None:
     """The run's yardstick, or None when not wanted."""
-    from .yardstick import Yardstick, needs_yardstick
-
     if wanted is False or (wanted is None and not needs_yardstick(scenario, driver)):
         return None
     return wanted if isinstance(wanted, Yardstick) else Yardstick()

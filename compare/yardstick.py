@@ -8,7 +8,7 @@ run, as ``crosswbc bench`` does).
 
 The yardstick is one control step of PlaCo (third-party code: crosswbc's changes cannot move
 it) on the benchmark's standard problem: G1 in double support, the standard stack of
-:func:`compare.peers.stacks.standard_stack`, the states of :func:`compare.bench.state_sequence`
+:func:`compare.peers.stacks.standard_stack`, the states of :func:`compare.timing.state_sequence`
 in a cycle — the PlaCo row of the bench's main table. A run asks for it when one of its
 scenario's claims on the controller that drives it is a
 :class:`scenarios.claims.SolveTimeRatio`; the harness then times one yardstick step after the
@@ -27,8 +27,8 @@ from scenarios import CrossWBCError, Kinematics, Stack, State
 from scenarios import claims as spec
 from scenarios.scenario import Scenario, cached_robot
 
-from .bench import controller_factories, state_sequence
 from .peers.stacks import standard_stack
+from .timing import controller_factories, state_sequence
 
 REFERENCE_US = 366.0  # µs: PlaCo's standard step on the machine where the ms targets were set
 ROBOT = "g1"

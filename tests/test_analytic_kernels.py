@@ -12,8 +12,8 @@ from analytic import NullSpaceController, NumericalFailure, Support, kernels
 from analytic.layout import StepLayout
 from analytic.linalg import psd_pinv
 from analytic.support import support_jacobian
-from compare.bench import state_sequence
 from compare.peers.stacks import contacts_for, standard_stack
+from compare.timing import state_sequence
 
 from .helpers import random_state, robot_named, roundoff
 

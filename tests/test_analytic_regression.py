@@ -2,7 +2,7 @@
 
 The fixture ``tests/data/analytic_regression.npz`` holds τ (N·m) and q̈ (pinocchio convention)
 of :class:`analytic.NullSpaceController` (``diagnostics=False``, the benchmark's setting) on
-the states of :func:`compare.bench.state_sequence` with the stack the benchmark used then
+the states of :func:`compare.timing.state_sequence` with the stack the benchmark used then
 (:func:`_tasks`, frozen here: joint-limit constraints included), one controller per case
 stepping through the sequence in order (the joint-lock memory carries over), plus random
 states that put joints inside their limit zones (the constraint level and its locks).
@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 
 from analytic import NullSpaceController
-from compare.bench import state_sequence
 from compare.peers.stacks import contacts_for
+from compare.timing import state_sequence
 from scenarios import (
     ComTask,
     Gains,

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import hqp
-from compare.bench import state_sequence
+from compare.timing import state_sequence
 from hqp.certificate import REASONS, WARNINGS
 from scenarios import (
     ComTask,

@@ -7,8 +7,6 @@ import re
 
 from compare.bench import (
     BINDING_CONTROLLERS,
-    FAMILIES,
-    Row,
     format_binding_ratios,
     format_table,
     measure,
@@ -17,6 +15,7 @@ from compare.bench import (
     write_json,
 )
 from compare.cli import main
+from compare.timing import FAMILIES, Row
 
 KEYS = {
     "robot",

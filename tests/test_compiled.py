@@ -32,7 +32,7 @@ from numba.core.registry import CPUDispatcher
 import scenarios as sc
 from analytic import NullSpaceController
 from hqp import HQPController
-from compare.bench import state_sequence
+from compare.timing import state_sequence
 from compare.harness import compare_runs
 from compare.peers.stacks import standard_stack
 

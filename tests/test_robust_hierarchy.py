@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import hqp
-from compare.bench import state_sequence
+from compare.timing import state_sequence
 from scenarios import (
     Gains,
     PositionTask,

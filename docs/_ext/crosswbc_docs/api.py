@@ -162,6 +162,7 @@ API_MODULES = (
     "compare.keyframes",
     "compare.timeline",
     "compare.plots",
+    "compare.timing",
     "compare.bench",
     "compare.backend_bench",
     "compare.yardstick",
