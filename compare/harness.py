@@ -27,8 +27,9 @@ from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.logs import get_logger
 from scenarios.robot import Robot
-from scenarios.scenario import Scenario
+from scenarios.scenario import Phase, Scenario
 from scenarios.sim import Simulator
+from scenarios.stack import Stack, State
 from scenarios.tasks import (
     AngularMomentumTask,
     ComTask,
@@ -43,7 +44,13 @@ from scenarios.tasks import (
     TaskTerm,
 )
 
-from .controllers import ControllerSetup, check_expect_names, describe_controller, make_controller
+from .controllers import (
+    Controller,
+    ControllerSetup,
+    check_expect_names,
+    describe_controller,
+    make_controller,
+)
 from .yardstick import Yardstick, needs_yardstick
 
 _LOG = get_logger("compare")
@@ -244,6 +251,67 @@ def simulate(
     first step; the objects of the setup are then frozen for the run (:func:`_freeze_setup`)
     and the garbage collector runs between the timed parts of the steps (the controllers'
     ``compute`` and the yardstick), never inside them (:func:`_collector_paused`)."""
+    loop = _set_up(scenario, driver, evaluate, mode, solver, yardstick)
+    run, sim, steps = loop.run, loop.sim, scenario.steps
+    frozen = _freeze_setup()
+    try:
+        for k in range(steps):
+            if not _step(loop, k):
+                break
+            if progress is not None:
+                progress(k + 1, steps)
+            if step_hook is not None and not step_hook(sim):
+                run.end, run.end_time = "stopped", sim.time
+                break
+    except KeyboardInterrupt:  # Ctrl-C: stop cleanly and keep the steps recorded so far
+        _trim_to_whole_steps(run)
+        run.end, run.end_time = "interrupted", sim.time
+        run.end_message = f"interrupted by the user after {run.steps} steps"
+    finally:
+        if frozen:
+            gc.unfreeze()
+    if run.end == "completed":
+        run.end_time = sim.time
+    return run
+
+
+@dataclass
+class _Loop:
+    """What the steps of one run share: every evaluated controller (``names``, the driver
+    first) with its own stack, the harness's own view of the tasks (``probe``), the
+    simulator, the kinematics of the step's state and the run being recorded."""
+
+    scenario: Scenario
+    driver: str
+    names: list[str]
+    controllers: dict[str, Controller]
+    stacks: dict[str, Stack]
+    probe: Stack
+    sim: Simulator
+    kin: Kinematics
+    run: Run
+    tracked: list[Task]  # the tasks whose coordinates are recorded at every step
+    active: set[str]  # the names of the tasks the phase in force keeps
+    frames: list[str]  # every declared contact frame
+    fids: dict[str, int]
+    obstacles: list[ObstacleTask]
+    z0: float  # the initial base height (m)
+    phase: Phase | None
+    stick: Yardstick | None
+    cmds: dict[str, Command] = field(default_factory=dict)  # the last control step's commands
+    stick_time: float = float("nan")  # the last control step's yardstick time (s)
+
+
+def _set_up(
+    scenario: Scenario,
+    driver: str,
+    evaluate: Sequence[str],
+    mode: str,
+    solver: str | None,
+    yardstick: Yardstick | bool | None,
+) -> _Loop:
+    """The run before its first step: the controllers built, every stack started on the
+    initial state, the run's description (controllers' setups, task kinds and axes)."""
     check_expect_names(scenario)
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
@@ -263,118 +331,159 @@ def simulate(
     # Criteria (effort) have no task coordinates to track; constraints are no tasks.
     tracked = [t for t in probe.pool if isinstance(t, Task) and not isinstance(t, EffortTask)]
     run.task_axes = {t.name: axis_labels(t) for t in tracked}
-    active = {t.name for t in probe.tasks}
     frames = [c.frame for c in scenario.contacts]
-    fids = {f: robot.frame_id(f) for f in frames}
-    # Obstacle spheres move in the world whether or not a phase watches them.
-    obstacle_tasks = [t for t in probe.pool if isinstance(t, ObstacleTask)]
-    z0 = float(state0.q[2])
     _LOG.info("%s: %s drives (%s), evaluated: %s", scenario.name, driver, mode, ", ".join(names))
-    cmds: dict[str, Command] = {}
-    stick = _yardstick(scenario, driver, yardstick)
-    stick_time = float("nan")
-    steps = scenario.steps
-    phase = scenario.phase_at(0.0)
-    frozen = _freeze_setup()
+    return _Loop(
+        scenario,
+        driver,
+        names,
+        controllers,
+        stacks,
+        probe,
+        sim,
+        kin,
+        run,
+        tracked,
+        active={t.name for t in probe.tasks},
+        frames=frames,
+        fids={f: robot.frame_id(f) for f in frames},
+        # Obstacle spheres move in the world whether or not a phase watches them.
+        obstacles=[t for t in probe.pool if isinstance(t, ObstacleTask)],
+        z0=float(state0.q[2]),
+        phase=scenario.phase_at(0.0),
+        stick=_yardstick(scenario, driver, yardstick),
+    )
+
+
+def _step(loop: _Loop, k: int) -> bool:
+    """Step ``k`` of the run, recorded whole; False when it ended the run (``Run.end``)."""
+    state = loop.sim.state
+    loop.kin.update(state.q, state.v)
+    _follow_phase(loop, state)
+    terms = _task_terms(loop, state)
+    if k % loop.scenario.decimation == 0 and not _compute(loop, state):
+        return False
+    tau = _driver_tau(loop, state)
+    if tau is None:
+        return False
+    _actuate(loop, state, tau)
+    _record_step(loop, state, terms)
+    return not _fell(loop)
+
+
+def _follow_phase(loop: _Loop, state: State) -> None:
+    """At a phase change, the stacks of the phase now in force: other contacts and tasks.
+    Tasks that stay keep their goals; tasks that become active start now (anchors,
+    trajectory time origin)."""
+    if loop.scenario.phase_at(state.t) is loop.phase:
+        return
+    loop.phase = loop.scenario.phase_at(state.t)
+    before = {t.name for t in loop.probe.tasks}
+    loop.stacks = {n: loop.scenario.stack_at(s, state.t) for n, s in loop.stacks.items()}
+    loop.probe = loop.scenario.stack_at(loop.probe, state.t)
+    for stack in (*loop.stacks.values(), loop.probe):
+        for task in stack.tasks:
+            if task.name not in before:
+                task.start(loop.kin, state.t)
+    loop.active = {t.name for t in loop.probe.tasks}
+
+
+def _task_terms(loop: _Loop, state: State) -> list[TaskTerm]:
+    """Every tracked task's term at the step's state; NaN for a task the phase leaves out,
+    so that the per-task series stay aligned with t."""
+    return [
+        term if term.name in loop.active else _inactive(term)
+        for term in (task.evaluate(loop.kin, state.t) for task in loop.tracked)
+    ]
+
+
+def _compute(loop: _Loop, state: State) -> bool:
+    """A control step: every controller's command (``loop.cmds``), then the yardstick's
+    time when the run times it. False, with the run ended ``"controller error"``, when a
+    controller raised: any controller failure ends the run, reported."""
     try:
-        for k in range(steps):
-            state = sim.state
-            kin.update(state.q, state.v)
-            if scenario.phase_at(state.t) is not phase:
-                # A phase change: other contacts and tasks. Tasks that stay keep their goals;
-                # tasks that become active start now (anchors, trajectory time origin).
-                phase = scenario.phase_at(state.t)
-                before = {t.name for t in probe.tasks}
-                stacks = {n: scenario.stack_at(s, state.t) for n, s in stacks.items()}
-                probe = scenario.stack_at(probe, state.t)
-                for stack in (*stacks.values(), probe):
-                    for task in stack.tasks:
-                        if task.name not in before:
-                            task.start(kin, state.t)
-                active = {t.name for t in probe.tasks}
-            # Every task of the pool is recorded at every step (NaN while a phase leaves it out),
-            # so that the per-task series stay aligned with t.
-            terms = [
-                term if term.name in active else _inactive(term)
-                for term in (task.evaluate(kin, state.t) for task in tracked)
-            ]
-            if k % scenario.decimation == 0:
-                try:
-                    with _collector_paused():
-                        for n in names:
-                            cmds[n] = controllers[n].compute(state, stacks[n])
-                except Exception as err:  # any controller failure ends the run, reported
-                    kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
-                    run.end, run.end_time = "controller error", state.t
-                    run.end_message = f"{n}: {kind}{err}"
-                    break
-                if stick is not None:
-                    with _collector_paused():
-                        stick_time = stick.tick()
-            tau = cmds[driver].tau
-            if not np.all(np.isfinite(tau)):
-                run.end, run.end_time, run.end_message = (
-                    "controller error",
-                    state.t,
-                    "non-finite tau",
-                )
-                break
-            for obstacle in obstacle_tasks:
-                sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
-            external = {
-                p.body: np.concatenate([p.force, np.zeros(3)])
-                for p in scenario.pushes
-                if p.active(state.t)
-            }
-            sim.step(tau, external=external)
-            measured = sim.last_acceleration
-            run.t.append(state.t)
-            run.q.append(state.q)
-            run.v.append(state.v)
-            run.qpos.append(sim.data.qpos.copy())
-            run.mocap.append(sim.data.mocap_pos.copy())
-            for obstacle in obstacle_tasks:
-                gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
-                run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
-            run.qdd_measured.append(measured.copy())
-            run.angular_momentum.append(kin.centroidal()[2][3:].copy())
-            for term in terms:
-                run.a_ref.setdefault(term.name, []).append(term.a_ref)
-                run.task_error.setdefault(term.name, []).append(term.error)
-                run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
-                run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
-                run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
-            origins = {f: kin.placement(fids[f]).translation.copy() for f in frames}
-            for f in frames:
-                run.contact_rotation.setdefault(f, []).append(
-                    kin.placement(fids[f]).rotation.copy()
-                )
-            for frame, w in sim.contact_wrenches(origins).items():
-                run.wrench_measured.setdefault(frame, []).append(w)
-            for n in names:
-                _record(run.tracks[n], cmds[n], frames, terms)
-            if stick is not None:
-                run.yardstick.append(stick_time)
-            q_next = sim.state.q
-            if q_next[2] < 0.6 * z0 or _tilt_deg(q_next) > 45.0:
-                run.end, run.end_time = "fell", sim.time
-                run.end_message = f"base height {q_next[2]:.2f} m, tilt {_tilt_deg(q_next):.0f} deg"
-                break
-            if progress is not None:
-                progress(k + 1, steps)
-            if step_hook is not None and not step_hook(sim):
-                run.end, run.end_time = "stopped", sim.time
-                break
-    except KeyboardInterrupt:  # Ctrl-C: stop cleanly and keep the steps recorded so far
-        _trim_to_whole_steps(run)
-        run.end, run.end_time = "interrupted", sim.time
-        run.end_message = f"interrupted by the user after {run.steps} steps"
-    finally:
-        if frozen:
-            gc.unfreeze()
-    if run.end == "completed":
-        run.end_time = sim.time
-    return run
+        with _collector_paused():
+            for n in loop.names:
+                loop.cmds[n] = loop.controllers[n].compute(state, loop.stacks[n])
+    except Exception as err:
+        kind = "" if isinstance(err, CrossWBCError) else f"{type(err).__name__}: "
+        loop.run.end, loop.run.end_time = "controller error", state.t
+        loop.run.end_message = f"{n}: {kind}{err}"
+        return False
+    if loop.stick is not None:
+        with _collector_paused():
+            loop.stick_time = loop.stick.tick()
+    return True
+
+
+def _driver_tau(loop: _Loop, state: State) -> np.ndarray | None:
+    """The driver's τ of the last control step; None, with the run ended ``"controller
+    error"``, when it is not finite."""
+    tau = loop.cmds[loop.driver].tau
+    if not np.all(np.isfinite(tau)):
+        loop.run.end, loop.run.end_time, loop.run.end_message = (
+            "controller error",
+            state.t,
+            "non-finite tau",
+        )
+        return None
+    return tau
+
+
+def _actuate(loop: _Loop, state: State, tau: np.ndarray) -> None:
+    """One simulation step under ``tau``: the obstacle spheres moved to their place at the
+    step's time, the pushes active then applied to their bodies."""
+    for obstacle in loop.obstacles:
+        loop.sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
+    external = {
+        p.body: np.concatenate([p.force, np.zeros(3)])
+        for p in loop.scenario.pushes
+        if p.active(state.t)
+    }
+    loop.sim.step(tau, external=external)
+
+
+def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
+    """The step's series: its state and the simulator's, the tasks' terms against the
+    measured acceleration, the contacts, every controller's command and the yardstick."""
+    run, sim, kin = loop.run, loop.sim, loop.kin
+    measured = sim.last_acceleration
+    run.t.append(state.t)
+    run.q.append(state.q)
+    run.v.append(state.v)
+    run.qpos.append(sim.data.qpos.copy())
+    run.mocap.append(sim.data.mocap_pos.copy())
+    for obstacle in loop.obstacles:
+        gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
+        run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
+    run.qdd_measured.append(measured.copy())
+    run.angular_momentum.append(kin.centroidal()[2][3:].copy())
+    for term in terms:
+        run.a_ref.setdefault(term.name, []).append(term.a_ref)
+        run.task_error.setdefault(term.name, []).append(term.error)
+        run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
+        run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
+        run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
+    origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
+    for f in loop.frames:
+        run.contact_rotation.setdefault(f, []).append(kin.placement(loop.fids[f]).rotation.copy())
+    for frame, w in sim.contact_wrenches(origins).items():
+        run.wrench_measured.setdefault(frame, []).append(w)
+    for n in loop.names:
+        _record(run.tracks[n], loop.cmds[n], loop.frames, terms)
+    if loop.stick is not None:
+        run.yardstick.append(loop.stick_time)
+
+
+def _fell(loop: _Loop) -> bool:
+    """Whether the robot fell in the step (base below 60 % of its initial height, or tilted
+    past 45°): the run then ends ``"fell"``."""
+    q_next = loop.sim.state.q
+    if q_next[2] < 0.6 * loop.z0 or _tilt_deg(q_next) > 45.0:
+        loop.run.end, loop.run.end_time = "fell", loop.sim.time
+        loop.run.end_message = f"base height {q_next[2]:.2f} m, tilt {_tilt_deg(q_next):.0f} deg"
+        return True
+    return False
 
 
 def _freeze_setup() -> bool:
