@@ -368,6 +368,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"crosswbc {_version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    verbose = _verbose_parent()
+    _add_list_parser(sub)
+    _add_show_parser(sub)
+    _add_compare_parser(sub, formatter, verbose)
+    _add_run_parser(sub, verbose)
+    _add_bench_parser(sub)
+    _add_sweep_parser(sub, formatter)
+    return parser
+
+
+def _verbose_parent() -> argparse.ArgumentParser:
+    """The ``-v/--verbose`` flag the commands that run controllers share (a parent parser)."""
     verbose = argparse.ArgumentParser(add_help=False)
     verbose.add_argument(
         "-v",
@@ -377,10 +389,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="log the controllers' events on stderr: relaxed, unsolved, rank-deficient or "
         "flagged levels and fallbacks, each when it begins and ends (-vv: every step of them)",
     )
+    return verbose
 
+
+def _add_list_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("list", help="robots, scenarios, controllers and QP solvers available")
     p.set_defaults(func=_cmd_list)
 
+
+def _add_show_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("show", help="render a scenario's initial state (headless MuJoCo)")
     p.add_argument(
         "scenario", nargs="?", default="reach_gaze", help="name or FILE.toml (default reach_gaze)"
@@ -395,6 +412,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=size, default=480, help="pixels, 16–4096 (default 480)")
     p.set_defaults(func=_cmd_show)
 
+
+def _add_compare_parser(
+    sub: argparse._SubParsersAction,
+    formatter: type[argparse.HelpFormatter],
+    verbose: argparse.ArgumentParser,
+) -> None:
     p = sub.add_parser(
         "compare",
         help="run controllers on a scenario and compare them",
@@ -437,6 +460,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-render", action="store_true", help="skip the keyframe renders")
     p.set_defaults(func=_cmd_compare)
 
+
+def _add_run_parser(sub: argparse._SubParsersAction, verbose: argparse.ArgumentParser) -> None:
     p = sub.add_parser("run", help="run one controller on a scenario", parents=[verbose])
     p.add_argument("scenario", help="name or FILE.toml")
     p.add_argument(
@@ -456,6 +481,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer")
     p.set_defaults(func=_cmd_run)
 
+
+def _add_bench_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="per-step cost of the controllers and their peers")
     p.add_argument(
         "--robot", choices=["g1", "talos", "talos_full"], default="g1", help="(default g1)"
@@ -475,8 +502,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", default=None, help="write the rows to FILE.json")
     p.set_defaults(func=_cmd_bench)
-    _add_sweep_parser(sub, formatter)
-    return parser
 
 
 # -- sweep -------------------------------------------------------------------------------------
@@ -528,7 +553,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if result.failed else 0
 
 
-def _add_sweep_parser(sub, formatter) -> None:
+def _add_sweep_parser(
+    sub: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]
+) -> None:
     p = sub.add_parser(
         "sweep",
         help="run a grid of scenario variants, controllers and backends on Dask",
