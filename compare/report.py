@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import base64
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import jinja2
@@ -15,7 +15,7 @@ from scenarios.errors import RenderingUnavailable
 
 from . import plots
 from .harness import Run
-from .keyframes import keyframes
+from .keyframes import Target, keyframes
 from .metrics import LIMIT_TOLERANCE, TASK_UNITS, pair_verdict
 from .timeline import events
 
@@ -455,83 +455,138 @@ def write_report(
     Keyframes are left out, with a note, when MuJoCo cannot render here."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    page = _page(runs, summary)
+    md_path = out / "summary.md"
+    md_path.write_text(_markdown(page, summary))
+    html_path = out / "report.html"
+    html_path.write_text(_html(page, runs, summary, _rendered_keyframes(runs, render)))
+    return html_path, md_path
+
+
+@dataclass(frozen=True)
+class _Page:
+    """What both files of the report show: the title, the scenario's text and the tables'
+    rows, each built once."""
+
+    title: str
+    description: str
+    intent: str  # what the scenario is meant to show, when that is a difference or a fall
+    verdict_rows: list[list[str]]
+    controller_rows: list[list[str]]
+    notes: list[str]
+    claim_rows: list[list[str]]
+    solver_rows: list[list[str]]
+
+
+def _page(runs: list[Run], summary: dict) -> _Page:
+    """The report's title, text and table rows from the runs and their summary."""
     scenario = runs[0].scenario
     expect = summary["expect"]
     intent = ""
     if not expect["equivalence"] or expect["fall"]:
         intent = "This scenario is meant to show: " + (expect["reason"] or "a difference") + "."
-    verdict_rows = _verdict_rows(summary)
-    controller_rows = _controller_rows(summary)
-    notes = _notes(summary, runs)
-    claim_rows = _claim_rows(summary)
-    solver_rows = _solver_rows(runs)
-    title = f"{scenario.name} — {summary['robot']}, {summary['mode']} mode"
+    return _Page(
+        title=f"{scenario.name} — {summary['robot']}, {summary['mode']} mode",
+        description=scenario.description,
+        intent=intent,
+        verdict_rows=_verdict_rows(summary),
+        controller_rows=_controller_rows(summary),
+        notes=_notes(summary, runs),
+        claim_rows=_claim_rows(summary),
+        solver_rows=_solver_rows(runs),
+    )
+
+
+def _markdown(page: _Page, summary: dict) -> str:
+    """The text of ``summary.md``."""
     md = [
-        f"# {title}",
+        f"# {page.title}",
         "",
-        scenario.description,
+        page.description,
         "",
-        intent,
+        page.intent,
         "",
         "## Claims",
         "",
         _claims_line(summary),
         "",
-        _md_table(CLAIM_HEADER, claim_rows) if claim_rows else "(no claims)",
+        _md_table(CLAIM_HEADER, page.claim_rows) if page.claim_rows else "(no claims)",
         "",
         *_md_blocked(summary),
         *_md_levels(summary),
         "## Verdict",
         "",
-        _md_table(VERDICT_HEADER, verdict_rows) if verdict_rows else "(one controller only)",
+        _md_table(VERDICT_HEADER, page.verdict_rows)
+        if page.verdict_rows
+        else "(one controller only)",
         "",
         "## Controllers",
         "",
-        _md_table(CONTROLLER_HEADER, controller_rows),
+        _md_table(CONTROLLER_HEADER, page.controller_rows),
         "",
-        *_md_solvers(solver_rows),
-        *[f"{n}" for n in notes],
+        *_md_solvers(page.solver_rows),
+        *[f"{n}" for n in page.notes],
         "",
         "Full report: report.html",
     ]
-    md_path = out / "summary.md"
-    md_path.write_text("\n".join(md) + "\n")
+    return "\n".join(md) + "\n"
 
-    frames, marked, keyframe_note = {}, [], ""
-    if render:
-        try:
-            frames, marked = keyframes(runs)
-        except RenderingUnavailable as err:
-            keyframe_note = f"Keyframes not rendered: {err}"
-            print(f"crosswbc: warning: {keyframe_note}", file=sys.stderr)
-    html_text = (
+
+@dataclass(frozen=True)
+class _Keyframes:
+    """The keyframe renders (PNG) per run, the targets drawn on them, and why there are
+    none (``note``) when MuJoCo could not render here."""
+
+    frames: dict[str, list[bytes]] = field(default_factory=dict)
+    marked: list[Target] = field(default_factory=list)
+    note: str = ""
+
+
+def _rendered_keyframes(runs: list[Run], render: bool) -> _Keyframes:
+    """The runs' keyframes (none when not ``render``); a warning on stderr, and the note,
+    when rendering is unavailable."""
+    if not render:
+        return _Keyframes()
+    try:
+        frames, marked = keyframes(runs)
+    except RenderingUnavailable as err:
+        note = f"Keyframes not rendered: {err}"
+        print(f"crosswbc: warning: {note}", file=sys.stderr)
+        return _Keyframes(note=note)
+    return _Keyframes(frames, marked)
+
+
+def _html(page: _Page, runs: list[Run], summary: dict, shots: _Keyframes) -> str:
+    """The text of ``report.html`` (template ``report.html.j2``, images embedded)."""
+    return (
         _environment()
         .get_template("report.html.j2")
         .render(
-            title=title,
-            description=scenario.description,
-            intent=intent,
+            title=page.title,
+            description=page.description,
+            intent=page.intent,
             top_tables=top_tables(summary),
             verdict_header=VERDICT_HEADER,
-            verdict_rows=verdict_rows,
+            verdict_rows=page.verdict_rows,
             controller_header=CONTROLLER_HEADER,
-            controller_rows=controller_rows,
+            controller_rows=page.controller_rows,
             solver_note=SOLVER_NOTE,
             solver_header=SOLVER_HEADER,
-            solver_rows=solver_rows,
-            notes=notes,
-            keyframes=[(d, [_b64(img) for img in images]) for d, images in frames.items()],
-            keyframe_note=keyframe_note,
-            targets=[(t.task, t.kind, t.color) for t in marked] if frames else [],
+            solver_rows=page.solver_rows,
+            notes=page.notes,
+            keyframes=[(d, [_b64(img) for img in images]) for d, images in shots.frames.items()],
+            keyframe_note=shots.note,
+            targets=[(t.task, t.kind, t.color) for t in shots.marked] if shots.frames else [],
             figures=_figures(runs, summary),
-            footer="Runs: "
-            + "; ".join(
-                f"{r.driver}: {r.end} after {r.steps} steps"
-                + (f" ({r.end_message})" if r.end_message else "")
-                for r in runs
-            ),
+            footer=_footer(runs),
         )
     )
-    html_path = out / "report.html"
-    html_path.write_text(html_text)
-    return html_path, md_path
+
+
+def _footer(runs: list[Run]) -> str:
+    """How each run ended, after how many steps."""
+    return "Runs: " + "; ".join(
+        f"{r.driver}: {r.end} after {r.steps} steps"
+        + (f" ({r.end_message})" if r.end_message else "")
+        for r in runs
+    )
