@@ -16,7 +16,7 @@ import numpy as np
 
 from scenarios import compiled
 from scenarios.command import Command, LevelReport
-from scenarios.contacts import Contact
+from scenarios.contacts import Contact, contact_wrench
 from scenarios.errors import InvalidInput, is_number
 from scenarios.feasibility import assess
 from scenarios.kinematics import Kinematics
@@ -200,16 +200,7 @@ class NullSpaceController:
         kin.update(state.q, state.v)
         layout = self.layout(stack)
         layout.fill(kin, stack, state.t)
-        sup = Support(
-            kin.M,
-            kin.h,
-            kin.v,
-            layout.Js,
-            layout.Js_drift,
-            self.robot.n,
-            self.rank_tol,
-            spectrum=self.diagnostics,
-        )
+        sup = self._support(layout)
         levels = layout.macro if self.hierarchy == "macro" else layout.levels
 
         limit_tasks = [c for c in stack.constraints if isinstance(c, JointLimitsTask)]
@@ -229,24 +220,8 @@ class NullSpaceController:
             diagnostics=self.diagnostics,
         )
         tau, qdd = sol.Gamma, sol.qdd  # finite: prioritized_torques checked them
-        forces = sup.contact_force(tau)
-        wrenches = {}
-        row = 0
-        for c in stack.contacts:
-            f = forces[row : row + c.dim]
-            row += c.dim
-            wrenches[c.frame] = f if c.dim == 6 else np.concatenate([f, np.zeros(3)])
-        reports = []
-        if self.diagnostics:
-            off = levels.offsets
-            left, above = sup.Phi_inv.rank, 0  # directions left to each level, ranks above
-            removed = self.robot.n - left
-            for k, ls in enumerate(sol.levels):
-                achieved = sol.achieved[off[k] : off[k + 1]]
-                reports.append(
-                    self._report(ls, achieved, available=left, above=above, removed=removed)
-                )
-                left, above = left - ls.rank, above + ls.rank
+        wrenches = _contact_wrenches(stack.contacts, sup.contact_force(tau))
+        reports = self._reports(sup, levels, sol) if self.diagnostics else []
         self.last_support, self.last_solution = sup, sol
         if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
             tasks = [task.name for _, level in stack.equality_levels for task in level]
@@ -261,6 +236,37 @@ class NullSpaceController:
             failure=None,
             solve_time=time.perf_counter() - t0,
         )
+
+    def _support(self, layout: StepLayout) -> Support:
+        """The step's support-consistent quantities (Λs, Ns, Φ*: dissertation ch. 2, eq.
+        2.13–2.24; ch. 6 in free flight) from the kinematics' M (A there), h, v and the layout's
+        support Jacobian and drift; spectra only with diagnostics."""
+        kin = self.kin
+        return Support(
+            kin.M,
+            kin.h,
+            kin.v,
+            layout.Js,
+            layout.Js_drift,
+            self.robot.n,
+            self.rank_tol,
+            spectrum=self.diagnostics,
+        )
+
+    def _reports(
+        self, sup: Support, levels: StackedLevels, sol: PrioritizedSolution
+    ) -> list[LevelReport]:
+        """One report per solved level, top first: each level is offered the directions the
+        supports (rank Φ*) and the levels above it leave (:meth:`_report`)."""
+        reports = []
+        off = levels.offsets
+        left, above = sup.Phi_inv.rank, 0  # directions left to each level, ranks above
+        removed = self.robot.n - left
+        for k, ls in enumerate(sol.levels):
+            achieved = sol.achieved[off[k] : off[k + 1]]
+            reports.append(self._report(ls, achieved, available=left, above=above, removed=removed))
+            left, above = left - ls.rank, above + ls.rank
+        return reports
 
     # -----------------------------------------------------------------------------------------
     def _release_locks(self, sup, kin, stack, levels: StackedLevels, t) -> None:
@@ -335,3 +341,14 @@ class NullSpaceController:
             available=available,
             note=verdict.note,
         )
+
+
+def _contact_wrenches(contacts: Sequence[Contact], forces: np.ndarray) -> dict[str, np.ndarray]:
+    """Per contact frame its 6D wrench from the contact forces stacked as the rows of Js
+    (:meth:`Support.contact_force`, eq. 2.21), in the contacts' order."""
+    wrenches = {}
+    row = 0
+    for c in contacts:
+        wrenches[c.frame] = contact_wrench(c, forces[row : row + c.dim])
+        row += c.dim
+    return wrenches
