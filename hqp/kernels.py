@@ -724,6 +724,7 @@ def warm_up() -> None:
     M = np.eye(3) * 2.0
     passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
     C = rng.standard_normal((3, 5))
+    fro(C)  # the cascade's Python-side calls: matrices as well as the kernels' vectors
     CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
     shift_bounds(C, -np.ones(3), np.ones(3), np.zeros(5))
     shift_stacked(

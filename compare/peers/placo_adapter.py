@@ -93,7 +93,12 @@ from scenarios import (
     Task,
 )
 from scenarios.enforcement import Enforcement, enforcement_of
-from scenarios.limits import ContactLimits, JointBounds, TorqueLimits
+from scenarios.limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits
+
+# The constraint types PlaCo's own limits stand for (its contacts' unilaterality, friction
+# and CoP, its joint and torque limits) or that it leaves out by design (the support region,
+# an hqp viability row): never reported as ignored; enforcement() says which hold.
+PEER_LIMITS = (ContactLimits, TorqueLimits, JointBounds, JointLimitsTask, SupportRegion)
 
 try:  # PlaCo is an optional peer: importing this module must not fail without it.
     import placo
@@ -344,7 +349,7 @@ class PlacoController:
                 if native:  # constant goals are set once; trajectories every step
                     self._feed_native(m, state.t, force=True)
         for task in stack.constraints:
-            if not isinstance(task, JointLimitsTask):  # joint limits: PlaCo's own
+            if type(task) not in PEER_LIMITS:  # the limits: PlaCo's own (see enforcement)
                 self._unsupported(task, ignored, "has no PlaCo counterpart")
         self.ignored = tuple(ignored)
         return _Built(signature, wrapper, solver, contacts, mapped, weights)
@@ -447,16 +452,16 @@ class PlacoController:
         unilaterality, friction and CoP (not their yaw moment), and the joint and torque
         limits this adapter switches on; it has no obstacle or self-collision rows."""
         joint_pos, joint_vel, torque = self.limits
+        off = "switched off in the adapter"
         covered = {
             ContactLimits: (True, ""),
-            TorqueLimits: (torque, "torque_limits=False"),
-            JointBounds: (joint_pos or joint_vel, "joint_limits=velocity_limits=False"),
-            JointLimitsTask: (joint_pos, "joint_limits=False"),
+            SupportRegion: (False, "PlaCo has no support-region rows"),
+            TorqueLimits: (torque, f"{off} (torque_limits=False)"),
+            JointBounds: (joint_pos or joint_vel, f"{off} (joint_limits=velocity_limits=False)"),
+            JointLimitsTask: (joint_pos, f"{off} (joint_limits=False)"),
         }
         enforced = tuple(k for k, (on, _) in covered.items() if on)
-        declined = {
-            k: f"switched off in the adapter ({why})" for k, (on, why) in covered.items() if not on
-        }
+        declined = {k: why for k, (on, why) in covered.items() if not on}
         return enforcement_of(stack.constraints, enforced, declined, controller="PlaCo")
 
     def compute(self, state: State, stack: Stack) -> Command:

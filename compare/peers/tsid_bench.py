@@ -95,12 +95,12 @@ def _task_spec(task, level: int) -> dict:
 def benchmark_spec(robot, *, stack=None, steps: int, warmup: int = 20, dt: float = 0.002) -> dict:
     """The JSON spec of ``stack`` (default: the standard stack) on ``robot`` for
     :mod:`tsid_script`. Raises :class:`UnsupportedStack` for what the script cannot express."""
-    from .placo_adapter import _strip_geometry
+    from .placo_adapter import PEER_LIMITS, _strip_geometry
 
     stack = standard_stack(robot) if stack is None else stack
     levels = [tasks for _, tasks in stack.levels]
     tasks = [_task_spec(t, i) for i, level in enumerate(levels) for t in level]
-    others = [c for c in stack.constraints if not isinstance(c, JointLimitsTask)]
+    others = [c for c in stack.constraints if type(c) not in PEER_LIMITS]
     if others:
         raise UnsupportedStack(f"constraint {others[0].name!r} has no TSID counterpart here")
     if {c.frame for c in stack.contacts} != set(robot.soles) or len(stack.contacts) != 2:
