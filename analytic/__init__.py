@@ -14,6 +14,7 @@ support quantities and recursion, numba), ``layout`` (the step's arrays, allocat
 stack structure), ``controller`` (the control step).
 """
 
+from . import self_collision  # noqa: F401  (registers its lowering: constraints.LOWERINGS)
 from .balance import ZmpBalanceTask
 from .controller import NullSpaceController
 from .errors import NumericalFailure, StackMismatch

@@ -24,7 +24,6 @@ from scenarios.constraints import ConstraintSpec, JointLimitsTask, ObstacleTask
 from scenarios.enforcement import Enforcement, enforcement_of
 from scenarios.kinematics import Kinematics
 from scenarios.limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits
-from scenarios.self_collision import SelfCollision
 
 from .prioritized import LevelSpec
 
@@ -182,19 +181,28 @@ def _lock_level_rows(kin, items, book, t, locks) -> Rows:
     return lock_rows(kin, list(book.locks.values()), {c.name: c for c in items})
 
 
-def _distance_level_rows(kin, items, book, t, locks) -> Rows:
+def distance_level_rows(kin, items, book, t, locks) -> Rows:
+    """The :class:`Lowering` rows of a distance constraint type (:func:`distance_rows`)."""
     return distance_rows(kin, items, t)
 
 
-# The analytic law's registry, in the order of the constraint level's rows. A type it does
-# not lower is declined with the reason (scenarios.enforcement).
+# The analytic law's registry, in the order of the constraint level's rows (a module that
+# adds a type registers it with register()). A type it does not lower is declined with the
+# reason (scenarios.enforcement).
 LOWERINGS: dict[type, Lowering] = {
     JointLimitsTask: Lowering(
         _lock_level_rows, prepare=lambda kin, items, book: book.update(kin, items)
     ),
-    ObstacleTask: Lowering(_distance_level_rows),
-    SelfCollision: Lowering(_distance_level_rows),
+    ObstacleTask: Lowering(distance_level_rows),
 }
+
+
+def register(kind: type, lowering: Lowering) -> None:
+    """Make ``lowering`` the analytic law's for the constraint type ``kind`` (its rows follow
+    those of the types registered before it)."""
+    LOWERINGS[kind] = lowering
+
+
 _NO_INEQUALITIES = (
     "the analytic law has no inequalities: its contacts are equality constraints (eq. 2.24)"
 )
