@@ -188,7 +188,7 @@ def _obstacle_distance(claim: spec.ObstacleDistance, ev: Evidence) -> Measuremen
     if claim.of == "geometry":
         d = np.asarray(ev.run.obstacle_gap[claim.task])[ev.steps]
     else:
-        task = ev.stack.task(claim.task)
+        task = ev.stack.constraint(claim.task)
         d = np.array(
             [
                 min(p.distance for p in task.proximities(ev.kinematics(k), ev.run.t[k]))

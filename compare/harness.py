@@ -348,7 +348,7 @@ def _set_up(
         frames=frames,
         fids={f: robot.frame_id(f) for f in frames},
         # Obstacle spheres move in the world whether or not a phase watches them.
-        obstacles=[t for t in probe.pool if isinstance(t, ObstacleTask)],
+        obstacles=[t for t in (*probe.pool, *probe.items) if isinstance(t, ObstacleTask)],
         z0=float(state0.q[2]),
         phase=scenario.phase_at(0.0),
         stick=_yardstick(scenario, driver, yardstick),

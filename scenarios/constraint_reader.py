@@ -14,6 +14,9 @@ and the items of other kinds after them::
     [[constraints]]
     kind = "support_region"
     enabled = false
+
+The dissertation's constraint tasks (``joint_limits``, ``obstacle``) take the keys they take
+in ``[[tasks]]``; in ``[[constraints]]`` they hold in every phase.
 """
 
 from __future__ import annotations
@@ -27,7 +30,10 @@ from .errors import ScenarioError
 from .limits import ContactLimits, JointBounds, SupportRegion, TorqueLimits, default_constraints
 from .policies import Gains
 from .self_collision import CollisionPair, SelfCollision
+from .task_reader import KINDS as TASK_TABLES
+from .task_reader import TaskKind, parse_item
 from .toml_table import TableReader, keyed, table_kind
+from .toml_writer import task_table
 
 Read = Callable[[TableReader, str], Any]
 Table = dict[str, Any]
@@ -129,7 +135,12 @@ KINDS: dict[str, ConstraintKind] = {
         gains=True,
     ),
 }
-_KIND_OF = {spec.cls: kind for kind, spec in KINDS.items()}
+# The dissertation's constraint tasks, read (and written) as in [[tasks]] (task_reader).
+TASK_FORMS: dict[str, TaskKind] = {
+    kind: spec for kind, spec in TASK_TABLES.items() if spec.role == "constraint"
+}
+ALL_KINDS: dict[str, object] = {**KINDS, **TASK_FORMS}
+_KIND_OF = {spec.cls: kind for kind, spec in ALL_KINDS.items()}
 
 
 def _gains(r: TableReader) -> Gains:
@@ -145,10 +156,15 @@ def _gains(r: TableReader) -> Gains:
 def _parse_item(file: str, raw: Any, i: int) -> tuple[str, bool, Callable[[], ConstraintSpec]]:
     """``(kind, enabled, builder)`` of the file's ``constraints[i]``, validated now."""
     prefix = f"constraints[{i}]"
-    kind = table_kind(file, prefix, raw, KINDS)
+    kind = table_kind(file, prefix, raw, ALL_KINDS)
+    enabled = raw.get("enabled", True)
+    if not isinstance(enabled, bool):
+        raise ScenarioError(file, f"{prefix}.enabled", "true or false", enabled)
+    if kind in TASK_FORMS:
+        table = {"name": kind} | {k: v for k, v in raw.items() if k != "enabled"}
+        return kind, enabled, parse_item(file, table, prefix, TASK_FORMS[kind])
     spec = KINDS[kind]
     r = TableReader(file, raw, prefix, spec.keys)
-    enabled = r.get("enabled", bool, "true or false", True)
     args: dict[str, Any] = {"name": r.get("name", str, "a constraint name", kind)}
     if spec.gains:
         args["gains"] = _gains(r)
@@ -170,7 +186,7 @@ def parse_constraints(file: str, raw: list) -> Callable[[], tuple[ConstraintSpec
     parsed = [_parse_item(file, item, i) for i, item in enumerate(raw)]
     kinds = [kind for kind, _, _ in parsed]
     for i, kind in enumerate(kinds):
-        if kind in kinds[:i] and kind != "self_collision":
+        if kind in kinds[:i] and kind in KINDS and kind != "self_collision":
             raise ScenarioError(file, f"constraints[{i}].kind", "a kind not given twice", kind)
     defaults = [_KIND_OF[type(item)] for item in default_constraints()]
     given = {kind: (enabled, build) for kind, enabled, build in parsed}
@@ -197,8 +213,10 @@ def constraint_table(item: ConstraintSpec) -> Table:
     kind = _KIND_OF.get(type(item))
     if kind is None:
         raise ScenarioError(
-            "<stack>", "constraints", "an item of a kind files know: " + ", ".join(KINDS), item
+            "<stack>", "constraints", "an item of a kind files know: " + ", ".join(ALL_KINDS), item
         )
+    if kind in TASK_FORMS:
+        return task_table(item)
     spec = KINDS[kind]
     table: Table = {"kind": kind, "name": item.name}
     table.update({k.key: k.write(getattr(item, k.key)) for k in spec.own})

@@ -261,11 +261,10 @@ class Scenario:
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
-        """The spheres of the scenario's obstacle tasks (MuJoCo mocap bodies colliding with the
-        robot)."""
+        """The spheres of the scenario's obstacle tasks, in ``[[tasks]]`` or
+        ``[[constraints]]`` (MuJoCo mocap bodies colliding with the robot)."""
         out = []
-        for build in self._task_builders:
-            task = build()
+        for task in (*self.build_tasks(), *self.build_constraints()):
             if isinstance(task, ObstacleTask):
                 c, _, _ = task.sphere.state(0.0)
                 out.append(Obstacle(f"obstacle_{task.name}", task.sphere.radius, tuple(c)))

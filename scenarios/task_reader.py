@@ -318,7 +318,14 @@ def _parse_task(
 ) -> Callable[[], Task | ConstraintSpec]:
     """A builder of fresh task objects (each run anchors its own goals), validated now."""
     prefix = f"tasks[{i}]"
-    spec = KINDS[table_kind(file, prefix, raw, KINDS)]
+    return parse_item(file, raw, prefix, KINDS[table_kind(file, prefix, raw, KINDS)], contacts)
+
+
+def parse_item(
+    file: str, raw: Any, prefix: str, spec: TaskKind, contacts: tuple[Contact, ...] = ()
+) -> Callable[[], Task | ConstraintSpec]:
+    """A builder of the object a table of kind ``spec`` at ``prefix`` declares (the file's
+    ``[[tasks]]``, or a constraint kind of its ``[[constraints]]``), validated now."""
     r = TableReader(file, raw, prefix, spec.keys)
     name = r.get("name", str, "a task name")
     args: dict[str, Any] = {"gains": _parse_gains(r, spec.default_kp)}

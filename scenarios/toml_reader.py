@@ -160,6 +160,9 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
     constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
     names = [b().name for b in builders]
+    for item in constraints():
+        if item.name in names:
+            raise ScenarioError(file, "constraints", "names no task uses", item.name)
     pushes = tuple(
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
     )

@@ -162,3 +162,38 @@ def test_bad_constraint_tables_are_one_line_errors(text, key, words):
         _scenario(text)
     message = str(err.value)
     assert "\n" not in message and key in message and words in message
+
+
+def test_the_dissertation_s_constraint_tasks_may_be_constraint_items():
+    """``joint_limits`` and ``obstacle`` in [[constraints]] read as in [[tasks]], hold in
+    every phase, are written back, and give the torques of the same tasks in [[tasks]]."""
+    ball = (
+        '[[constraints]]\nkind = "obstacle"\nname = "ball"\nframes = ["right_rubber_hand"]\n'
+        "sphere = { centre = [0.4, -0.2, 0.9], radius = 0.08 }\ndeceleration = 2.0\n"
+        '[[constraints]]\nkind = "joint_limits"\nname = "limits"\nmargin = 0.2\n'
+    )
+    item = _scenario(ball)
+    g1 = robot_named("g1")
+    stack = item.build_stack(g1)
+    assert stack.constraint("ball").deceleration == 2.0
+    assert [o.name for o in item.obstacles] == ["obstacle_ball"]
+    again = sc.parse_scenario(tomllib.loads(item.to_toml()), file="g.toml")
+    assert [c.name for c in again.build_stack(g1).constraints] == [
+        c.name for c in stack.constraints
+    ]
+    as_tasks = (
+        _scenario("")
+        .to_toml()
+        .replace("[[tasks]]", ball.replace("constraints", "tasks") + "[[tasks]]", 1)
+    )
+    tasks = sc.parse_scenario(tomllib.loads(as_tasks), file="h.toml").build_stack(g1)
+    state = State(g1.standing_configuration("stand"), np.zeros(g1.nv), 0.0)
+    for make in (analytic.NullSpaceController, hqp.HQPController):
+        a, b = make(g1).compute(state, stack), make(g1).compute(state, tasks)
+        assert np.array_equal(a.tau, b.tau)
+
+
+def test_a_constraint_named_as_a_task_is_refused():
+    text = '[[constraints]]\nkind = "joint_limits"\nname = "com"\n'
+    with pytest.raises(sc.ScenarioError, match="constraints"):
+        _scenario(text)
