@@ -150,6 +150,9 @@ class StepLayout:
         self.blocks = self._blocks(contacts)
         self.nx = self.nv + sum(b.size for b in self.blocks)
         self.families = lower(LoweringContext(robot, self.blocks, levels, constraints, options))
+        # Whether level 0 holds torque-limit rows (the torques are then clipped to the limits,
+        # the residue of the solvers' tolerances): read at every step.
+        self.torque_limited = any(f.group == "torque" for f in self.families)
         self._family_rows = []
         row = 0
         self.groups: dict[str, slice] = {}
@@ -319,12 +322,6 @@ class StepLayout:
         kinds = REGULARIZATIONS[self.options.regularization]
         self._reg_rows = [rows[k] for k in kinds]
         return [(names[k], rows[k]) for k in kinds]
-
-    @property
-    def torque_limited(self) -> bool:
-        """Whether level 0 holds torque-limit rows (the torques are then clipped to the
-        limits, the residue of the solvers' tolerances)."""
-        return any(f.group == "torque" for f in self.families)
 
     def names(self) -> tuple[list[str], list[str]]:
         """``(lower, upper)`` names of the level-0 inequality rows at the last filled step."""

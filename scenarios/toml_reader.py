@@ -160,7 +160,8 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
     constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
     names = [b().name for b in builders]
-    for item in constraints():
+    items = constraints()
+    for item in items:
         if item.name in names:
             raise ScenarioError(file, "constraints", "names no task uses", item.name)
     pushes = tuple(
@@ -179,7 +180,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         top.get("expect", dict, _TOP["expect"], {}),
         horizon=duration,
         tasks=dict(zip(names, (b().kind for b in builders), strict=True))
-        | {c.name: c.kind for c in constraints()},
+        | {c.name: c.kind for c in items},
         contacts=frames,
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
