@@ -142,6 +142,29 @@ def test_both_controllers_descend_the_support_effort_identically():
         assert np.abs(a.tau - h.tau).max() < 1e-6 * (1 + np.abs(a.tau).max())
 
 
+def test_effort_acceleration_saturation_scales_the_descent():
+    """amax is α_max of (4.55)-(4.56): α_ref = ν_a α_des with ν_a = min(1, α_max/‖α_des‖),
+    the direction kept; below the bound the reference is unchanged."""
+    g1 = robot_named("g1")
+    contacts = _supports(g1, "double")
+    rng = np.random.default_rng(7)
+    kin = Kinematics(g1)
+    kin.update(_state(g1, rng, tilt=0.0, spread=0.1), rng.normal(scale=0.5, size=g1.nv))
+
+    def a_ref(amax):
+        gains = Gains(kp=2000.0, kv=20.0, vmax=30.0, amax=amax)
+        task = EffortTask("effort", gains=gains, supports=contacts)
+        task.bind(g1)
+        return task.evaluate(kin, 0.0).a_ref
+
+    free = a_ref(None)
+    norm = float(np.linalg.norm(free))
+    capped = a_ref(0.5 * norm)
+    assert np.linalg.norm(capped) == pytest.approx(0.5 * norm, rel=1e-12)
+    assert np.allclose(capped, 0.5 * free, rtol=1e-12, atol=0.0)
+    assert np.array_equal(a_ref(2.0 * norm), free)
+
+
 def test_effort_models_and_supports_are_checked(tmp_path):
     g1 = robot_named("g1")
     with pytest.raises(InvalidInput, match="needs the contacts"):

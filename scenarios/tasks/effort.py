@@ -26,8 +26,9 @@ class EffortTask(Task):
 
     Its term: ``J = S`` (all actuated joints), drift 0, ``a_ref`` the damped gradient descent
     (4.37–4.38, :func:`scenarios.criteria.gradient_descent_reference`) with the gains' ``kp``,
-    damping and ``vmax``; ``error`` is the descent direction ``−∇V`` (1/rad), ``x`` and
-    ``x_des`` the actuated joint positions (the criterion has no goal value).
+    damping and ``vmax``, then scaled into ``amax`` (4.55–4.56); ``error`` is the descent
+    direction ``−∇V`` (1/rad), ``x`` and ``x_des`` the actuated joint positions (the
+    criterion has no goal value).
 
     Args:
         weights: ``{joint: wᵢ}`` (dimensionless, > 0); joints left out weigh 1.
@@ -35,7 +36,9 @@ class EffortTask(Task):
         supports: The contacts carrying the robot in the ``"support"`` model (at least
             one, checked at :meth:`bind`).
         gains: ``kp`` and ``kv`` of the damped descent (4.37–4.38: ``ω_des = −(kp/kv)∇V``,
-            ``kv`` in s⁻¹), ``vmax`` the bound on ``‖ω_des‖`` (rad/s).
+            ``kv`` in s⁻¹), ``vmax`` the bound ω_max on ``‖ω_des‖`` (rad/s, 4.57) and
+            ``amax`` the bound α_max on ``‖α_des‖`` (rad/s², 4.55–4.56): the posture's
+            multi-saturation law, both norms over every actuated joint.
         priority, weight: As :class:`Task` (no target, trajectory or bound: a criterion).
     """
 
@@ -111,6 +114,10 @@ class EffortTask(Task):
         g = self.gains
         velocity = kin.v[nv - n :].copy()
         a_ref = gradient_descent_reference(grad, velocity, g.kp, g.damping, g.vmax)
+        if g.amax is not None:  # (4.55)-(4.56): α_ref = ν_a α_des, ν_a = min(1, α_max/‖α_des‖)
+            norm = float(np.linalg.norm(a_ref))
+            if norm > g.amax:
+                a_ref = a_ref * (g.amax / norm)
         q = kin.q[kin.model.nq - n :].copy()
         return TaskTerm(self.name, J, np.zeros(n), a_ref, -grad, velocity, q, q)
 
