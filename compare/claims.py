@@ -18,6 +18,7 @@ import numpy as np
 
 from scenarios import claims as spec
 from scenarios.contacts import SurfaceContact, centre_of_pressure
+from scenarios.feasibility import condition, unit_scaling
 from scenarios.kinematics import Kinematics
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack
@@ -183,6 +184,46 @@ def _condition(claim: spec.Condition, ev: Evidence) -> Measurement:
     return Measurement(value, f"over {x.size} steps" if value is not None else "no κ reported")
 
 
+def _full_condition_series(claim, ev: Evidence) -> np.ndarray:
+    """κ(D J) of the claim's task at each window step (NaN where it has no rows)."""
+    task = ev.stack.task(claim.task)
+    out = np.full(len(ev.steps), np.nan)
+    for i, k in enumerate(ev.steps):
+        kin = ev.kinematics(k)
+        J = task.evaluate(kin, ev.run.t[k]).J
+        if J.shape[0] == 0:
+            continue
+        d = unit_scaling(J @ np.linalg.solve(kin.M, J.T), task.unit_blocks)
+        out[i] = condition(J @ J.T, d, J.shape[0], root=True)
+    return out
+
+
+@measures(spec.FullCondition)
+def _full_condition(claim: spec.FullCondition, ev: Evidence) -> Measurement:
+    x = _full_condition_series(claim, ev)
+    value = _stat(x[~np.isnan(x)], claim.stat)
+    return Measurement(value, f"over {int((~np.isnan(x)).sum())} steps")
+
+
+@measures(spec.ConditionRatio)
+def _condition_ratio(claim: spec.ConditionRatio, ev: Evidence) -> Measurement:
+    full = _full_condition_series(claim, ev)
+    track = ev.run.tracks[ev.controller]
+    star = np.full(len(ev.steps), np.nan)
+    for i, k in enumerate(ev.steps):
+        for level in track.levels[k]:
+            if claim.task in level.tasks:
+                star[i] = level.cond_J
+    ratio = star / full
+    kept = ~np.isnan(ratio)
+    value = _stat(ratio[kept], claim.stat)
+    if value is None:
+        return Measurement(None, "no κ reported")
+    pick = {"max": np.argmax, "min": np.argmin, "final": lambda x: x.size - 1}[claim.stat]
+    i = int(np.flatnonzero(kept)[pick(ratio[kept])])
+    return Measurement(value, f"κ(J*) {star[i]:.3g}, κ(J) {full[i]:.3g} {ev.at(i)}")
+
+
 @measures(spec.ObstacleDistance)
 def _obstacle_distance(claim: spec.ObstacleDistance, ev: Evidence) -> Measurement:
     if claim.of == "geometry":
@@ -342,6 +383,23 @@ def _joint_limits(claim: spec.JointLimits, ev: Evidence) -> Measurement:
         return Measurement(0.0 if found.value is not None else None, "inside the limits")
     crossing = int((over > spec.LIMIT_TOLERANCE).any(axis=1).sum())
     return Measurement(found.value, f"{found.detail}; {crossing} steps past 1e-3 rad")
+
+
+@measures(spec.JointVelocity)
+def _joint_velocity(claim: spec.JointVelocity, ev: Evidence) -> Measurement:
+    robot = ev.run.robot
+    cols, names = _joint_columns(robot, claim.joints)
+    v = np.asarray(ev.run.v).reshape(-1, robot.nv)[ev.steps][:, robot.nv - robot.n + cols]
+    return _extreme(ev, np.abs(v), names, "step")
+
+
+@measures(spec.JointAcceleration)
+def _joint_acceleration(claim: spec.JointAcceleration, ev: Evidence) -> Measurement:
+    robot = ev.run.robot
+    cols, names = _joint_columns(robot, claim.joints)
+    rows = ev.run.tracks[ev.controller].qdd if claim.source == "commanded" else ev.run.qdd_measured
+    a = np.asarray(rows).reshape(-1, robot.nv)[ev.steps][:, robot.nv - robot.n + cols]
+    return _extreme(ev, np.abs(a), names, "step")
 
 
 @measures(spec.Fall)

@@ -207,6 +207,54 @@ class Condition(Bounded):
 
 @register
 @dataclass(frozen=True, kw_only=True)
+class FullCondition(Bounded):
+    """κ(J) of a task's full Jacobian (eq. 2.47's J, free of the supports and of the levels
+    above; κ(J_cog) beside (2.53)'s κ(J*_cog) in the dissertation's fig. 2.7), at the states
+    of the controller's run: σ₁/σ_m with the task's unit blocks scaled as the levels' κ are
+    (:func:`scenarios.feasibility.unit_scaling`). It stays bounded where only the supports or
+    the levels above make the task singular."""
+
+    kind: ClassVar[str] = "full_condition"
+    task_kinds: ClassVar[tuple[str, ...]] = TaskError.task_kinds
+
+    task: str
+    stat: Literal["max", "min", "final"] = "max"
+
+    @property
+    def subject(self) -> str:
+        return f"{self.task} κ(J)"
+
+    @property
+    def statistic(self) -> str:
+        return self.stat
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class ConditionRatio(Bounded):
+    """κ(J*) of the level holding a task (3.41, as the controller reports it) over κ(J) of
+    the task's full Jacobian (:class:`FullCondition`) at the same step: how much of the
+    level's ill-conditioning comes from the supports and the levels above (the dissertation's
+    fig. 2.7: κ(J*_cog) grows without bound at full leg stretch, κ(J_cog) does not).
+    Meaningful for a task alone on its level."""
+
+    kind: ClassVar[str] = "condition_ratio"
+    task_kinds: ClassVar[tuple[str, ...]] = TaskError.task_kinds
+
+    task: str
+    stat: Literal["max", "min", "final"] = "max"
+
+    @property
+    def subject(self) -> str:
+        return f"{self.task} κ(J*)/κ(J)"
+
+    @property
+    def statistic(self) -> str:
+        return self.stat
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
 class ObstacleDistance(Bounded):
     """The least distance to an obstacle task's sphere over the window (m): between the
     sphere and the robot's MuJoCo geometry (``of = "geometry"``; < 0 means they touch), or
@@ -411,6 +459,29 @@ class JointLimits(_PerJoint):
     unit: ClassVar[str] = "rad"
 
     max: float | None = LIMIT_TOLERANCE
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class JointVelocity(_PerJoint):
+    """max |q̇_i| (rad/s) of the run's joint velocities: what a velocity saturation
+    (ω_max, eq. 3.43–3.44, 4.57) keeps the joints under."""
+
+    kind: ClassVar[str] = "joint_velocity"
+    unit: ClassVar[str] = "rad/s"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class JointAcceleration(_PerJoint):
+    """max |q̈_i| (rad/s²): of the controller's commanded accelerations (``source =
+    "commanded"``) or of MuJoCo's (``"measured"``, contact impacts included); what an
+    acceleration saturation (α_max, eq. 3.47–3.50, 4.55–4.56) bounds."""
+
+    kind: ClassVar[str] = "joint_acceleration"
+    unit: ClassVar[str] = "rad/s²"
+
+    source: Literal["commanded", "measured"] = "commanded"
 
 
 @register
