@@ -2,10 +2,13 @@
 3.60–3.67).
 
 Static balance controls the horizontal COG with a ``scenarios.ComTask(axes="xy")`` at the
-balance priority: J_cogH = (1/M) Σ m_i J_cogH,i (2.88) is pinocchio's CoM Jacobian rows x, y,
-and a PD law a_ref = −kp (x − x_des(t)) − kv ẋ (2.89) gives ẍ + kv ẋ + kp (x − x_des) = 0
-(2.90–2.91) through the prioritized law. Dynamic balance replaces that reference with the
-ZMP law below. World frame, z up, metres, m/s², N.
+balance priority: J_cogH = (1/M) Σ m_i J_cogH,i (2.88) is pinocchio's CoM Jacobian rows x, y.
+The task's reference is the feed-forward PD of every task, a_ref = ẍ_des + kp e + kv ė
+(3.45, :func:`scenarios.policies.reference_acceleration`), which tracks a moving x_des(t)
+without lag. The dissertation's law (2.89), a_ref = −kp (x − x_des) − kv ẋ, has no
+feed-forward; it gives ẍ + kv ẋ + kp (x − x_des) = 0 (2.90–2.91), the same for a goal at
+rest, and is :func:`static_balance_reference`. Dynamic balance replaces the reference with
+the ZMP law below. World frame, z up, metres, m/s², N.
 """
 
 from __future__ import annotations
