@@ -88,6 +88,12 @@ def test_every_kind_has_a_measurement_and_is_documented():
             "left_ankle_roll_link",
         ),
         ('kind = "repulsion"\ntask = "balance"', "expect.claims[0].task", "of kind obstacle"),
+        (
+            'kind = "joint_acceleration"\nsource = "predicted"\nmax = 5.0',
+            "expect.claims[0].source",
+            "one of 'commanded', 'measured'",
+        ),
+        ('kind = "condition_ratio"\ntask = "cog"\nmin = 40.0', "expect.claims[0].task", "balance"),
     ],
 )
 def test_bad_claims_name_file_key_and_type(tmp_path, claim, key, expected):
@@ -112,6 +118,10 @@ def test_prefix_safety_and_expectations():
     assert upper.prefix_safe and upper.expected() == "≤ 1"
     assert not spec.TaskError(controllers=("a",), task="t", stat="final", max=1.0).prefix_safe
     assert not spec.Condition(controllers=("a",), task="t", min=20.0).prefix_safe
+    assert spec.FullCondition(controllers=("a",), task="t", max=3.0).prefix_safe
+    assert not spec.ConditionRatio(controllers=("a",), task="t", min=40.0).prefix_safe
+    assert spec.JointVelocity(controllers=("a",), max=1.0).expected() == "≤ 1 rad/s"
+    assert spec.JointAcceleration(controllers=("a",), max=5.0).prefix_safe
     assert spec.ObstacleDistance(controllers=("a",), task="o", min=0.0).prefix_safe
     assert (
         spec.Fall(controllers=("a",)).prefix_safe
