@@ -208,9 +208,9 @@ class Condition(Bounded):
 @register
 @dataclass(frozen=True, kw_only=True)
 class FullCondition(Bounded):
-    """κ(J) of a task's full Jacobian (eq. 2.47's J, free of the supports and of the levels
-    above; κ(J_cog) beside (2.53)'s κ(J*_cog) in the dissertation's fig. 2.7), at the states
-    of the controller's run: σ₁/σ_m with the task's unit blocks scaled as the levels' κ are
+    """κ(J) of a task's full Jacobian (free of the supports and of the levels above; κ(J_cog)
+    beside κ(J*_cog) of eq. 2.53 in the dissertation's fig. 2.7), at the states of the
+    controller's run: σ₁/σ_m with the task's unit blocks scaled as the levels' κ are
     (:func:`scenarios.feasibility.unit_scaling`). It stays bounded where only the supports or
     the levels above make the task singular."""
 
@@ -232,8 +232,8 @@ class FullCondition(Bounded):
 @register
 @dataclass(frozen=True, kw_only=True)
 class ConditionRatio(Bounded):
-    """κ(J*) of the level holding a task (3.41, as the controller reports it) over κ(J) of
-    the task's full Jacobian (:class:`FullCondition`) at the same step: how much of the
+    """κ(J*) of the level holding a task (3.41, 2.53, as the controller reports it) over κ(J)
+    of the task's full Jacobian (:class:`FullCondition`) at the same step: how much of the
     level's ill-conditioning comes from the supports and the levels above (the dissertation's
     fig. 2.7: κ(J*_cog) grows without bound at full leg stretch, κ(J_cog) does not).
     Meaningful for a task alone on its level."""
