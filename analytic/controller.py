@@ -27,6 +27,7 @@ from scenarios.stack import Stack, State, check_step_inputs
 
 from . import kernels
 from .constraints import LockBook, constraint_level, enforcement, prepare_constraints
+from .hybrid import force_rows, force_task_torques
 from .layout import StepLayout, structure_key
 from .prioritized import LevelSpec, PrioritizedSolution, StackedLevels, prioritized_torques
 from .support import Support, support_jacobian
@@ -215,8 +216,16 @@ class NullSpaceController:
             diagnostics=self.diagnostics,
         )
         tau, qdd = sol.Gamma, sol.qdd  # finite: prioritized_torques checked them
-        wrenches = _contact_wrenches(stack.contacts, sup.contact_force(tau))
+        forces = self._force_levels(stack, state.t)
+        if forces:
+            tau = tau + force_task_torques(
+                sup, tau, [f[1:4] for f in forces], rank_tol=self.rank_tol
+            )
+        Fr = sup.contact_force(tau)
+        wrenches = _contact_wrenches(stack.contacts, Fr)
         reports = self._reports(sup, levels, sol) if self.diagnostics else []
+        if self.diagnostics:
+            reports += [_force_report(f, Fr) for f in forces]
         self.last_support, self.last_solution = sup, sol
         if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
             tasks = [task.name for _, level in stack.equality_levels for task in level]
@@ -231,6 +240,21 @@ class NullSpaceController:
             failure=None,
             solve_time=time.perf_counter() - t0,
         )
+
+    def _force_levels(self, stack: Stack, t: float) -> list[tuple]:
+        """Per force level of the stack (:attr:`Stack.force_levels`), ``(priority, R, goal,
+        weights, tasks, live)``: its rows on the stacked contact wrenches, goals (N), row
+        weights and task names, and which rows have their contacts in force."""
+        out = []
+        for priority, tasks in stack.force_levels:
+            terms = [task.evaluate(self.kin, t) for task in tasks]
+            R, goal, live = force_rows(terms, stack.contacts)
+            weights = np.concatenate(
+                [np.full(term.dim, task.weight) for task, term in zip(tasks, terms, strict=True)]
+            )
+            weights[~live] = 0.0
+            out.append((priority, R, goal, weights, terms, live))
+        return out
 
     def _support(self, layout: StepLayout) -> Support:
         """The step's support-consistent quantities (Λs, Ns, Φ*: dissertation ch. 2, eq.
@@ -329,6 +353,31 @@ class NullSpaceController:
             available=available,
             note=verdict.note,
         )
+
+
+def _force_report(level: tuple, Fr: np.ndarray) -> LevelReport:
+    """The report of a force level: its goals (N) against the wrenches of the command; the
+    rows of a task whose contact is not in force count as met."""
+    priority, R, goal, _, terms, live = level
+    achieved = np.where(live, R @ Fr, goal)
+    residuals, row = {}, 0
+    for term in terms:
+        e = achieved[row : row + term.dim] - goal[row : row + term.dim]
+        residuals[term.name] = math.sqrt(float(e @ e))
+        row += term.dim
+    return LevelReport(
+        priority=priority,
+        tasks=tuple(term.name for term in terms),
+        a_ref=goal.copy(),
+        achieved=achieved,
+        rank=int(live.sum()),
+        cond_J=math.nan,
+        cond_Lambda_inv=math.nan,
+        feasible=True,
+        solver="closed_form",
+        residuals=residuals,
+        note="force tasks through the internal forces (2.86)",
+    )
 
 
 def _contact_wrenches(contacts: Sequence[Contact], forces: np.ndarray) -> dict[str, np.ndarray]:

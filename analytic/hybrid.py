@@ -83,3 +83,83 @@ def internal_force_torques(
     sw = np.sqrt(W)
     x = np.linalg.lstsq(sw[:, None] * D, sw * r, rcond=1e-10)[0]
     return P @ x
+
+
+def internal_force_basis(support: Support) -> np.ndarray:
+    """An orthonormal basis Z (n × (n − rank Φ*)) of the torques that change only the internal
+    forces: the null space of Φ* = (S Ns) A⁻¹ (S Ns)ᵀ, i.e. of (S Ns)ᵀ (2.85). Empty in single
+    support and in free flight."""
+    n, rank = support.n, support.Phi_inv.rank
+    if rank >= n:
+        return np.zeros((n, 0))
+    _, vectors = np.linalg.eigh(support.Phi)
+    return vectors[:, : n - rank]
+
+
+def force_rows(terms, contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The force tasks' rows on the stacked contact wrenches (:meth:`Support.contact_force`
+    order: each contact's ``dim`` rows, in ``contacts``' order), their goals (N) and a mask of
+    the rows whose contacts are all in force (the others ask for nothing at this step).
+
+    Args:
+        terms: The evaluated force tasks (:attr:`scenarios.TaskTerm.forces` set).
+        contacts: The stack's contacts in force.
+    """
+    offsets, row = {}, 0
+    for c in contacts:
+        offsets[c.frame] = (row, c.dim)
+        row += c.dim
+    m = sum(t.dim for t in terms)
+    R, goal, live = np.zeros((m, row)), np.zeros(m), np.zeros(m, dtype=bool)
+    r = 0
+    for term in terms:
+        rows = slice(r, r + term.dim)
+        goal[rows] = term.a_ref
+        if all(frame in offsets for frame, _ in term.forces):
+            live[rows] = True
+            for frame, part in term.forces:
+                start, dim = offsets[frame]
+                R[rows, start : start + dim] += part[:, :dim]
+        r += term.dim
+    return R, goal, live
+
+
+def force_task_torques(
+    support: Support,
+    tau: np.ndarray,
+    levels: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    *,
+    rank_tol: float,
+) -> np.ndarray:
+    """Γ_i of (2.86) that meets force-task levels, highest first, through the internal forces.
+
+    Each level ``(R, goal, w)`` asks ``R Fr = goal`` (rows weighted by ``√w``) of the contact
+    wrenches ``Fr(Γ + Z z) = Fr(Γ) − J̄sᵀ Sᵀ Z z`` (2.21), with Z the internal-force basis
+    (:func:`internal_force_basis`). The levels are solved as a null-space cascade in z —
+    least squares at each level, the levels below in the null space of those above, the
+    minimum-norm z overall — so that the motion is unchanged (Z is in the null space of
+    (S Ns)ᵀ) and, Γ being orthogonal to that null space, ‖Γ + Z z‖ is the least torque that
+    meets them. A row whose projected direction is below ``√rank_tol`` of its level's largest
+    is dropped.
+
+    Returns:
+        The added torque ``Z z`` (n).
+    """
+    Z = internal_force_basis(support)
+    if Z.shape[1] == 0 or not levels:
+        return np.zeros(support.n)
+    n, nv = support.n, support.nv
+    dF = -support.Jbar_s[nv - n :].T @ Z  # d Fr / d z
+    F0 = support.contact_force(tau)
+    z = np.zeros(Z.shape[1])
+    N = np.eye(Z.shape[1])
+    for R, goal, weights in levels:
+        sw = np.sqrt(weights)
+        D = sw[:, None] * (R @ dF)
+        e = sw * (goal - R @ F0) - D @ z
+        DN = D @ N
+        pinv = np.linalg.pinv(DN, rcond=float(np.sqrt(rank_tol)))
+        z = z + N @ (pinv @ e)
+        N = N - pinv @ DN
+        N = 0.5 * (N + N.T)
+    return Z @ z

@@ -443,6 +443,15 @@ def _actuate(loop: _Loop, state: State, tau: np.ndarray) -> None:
     loop.sim.step(tau, external=external)
 
 
+def _measured_value(term: TaskTerm, qdd: np.ndarray, wrenches: dict[str, np.ndarray]):
+    """A task's value in the simulation: ``J q̈ + J̇v`` at the measured acceleration, or a
+    force task's rows on the wrenches MuJoCo measured (N; a frame touching nothing feels 0)."""
+    if term.forces is None:
+        return term.J @ qdd + term.drift
+    zero = np.zeros(6)
+    return sum(rows @ wrenches.get(frame, zero) for frame, rows in term.forces)
+
+
 def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     """The step's series: its state and the simulator's, the tasks' terms against the
     measured acceleration, the contacts, every controller's command and the yardstick."""
@@ -458,17 +467,20 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
         run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
     run.qdd_measured.append(measured.copy())
     run.angular_momentum.append(kin.centroidal()[2][3:].copy())
-    for term in terms:
-        run.a_ref.setdefault(term.name, []).append(term.a_ref)
-        run.task_error.setdefault(term.name, []).append(term.error)
-        run.achieved.setdefault(term.name, []).append(term.J @ measured + term.drift)
-        run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
-        run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
     for f in loop.frames:
         run.contact_rotation.setdefault(f, []).append(kin.placement(loop.fids[f]).rotation.copy())
-    for frame, w in sim.contact_wrenches(origins).items():
+    wrenches = sim.contact_wrenches(origins)
+    for frame, w in wrenches.items():
         run.wrench_measured.setdefault(frame, []).append(w)
+    for term in terms:
+        achieved = _measured_value(term, measured, wrenches)
+        error = term.error if term.forces is None else term.a_ref - achieved
+        run.a_ref.setdefault(term.name, []).append(term.a_ref)
+        run.task_error.setdefault(term.name, []).append(error)
+        run.achieved.setdefault(term.name, []).append(achieved)
+        run.task_x.setdefault(term.name, []).append(np.ravel(term.x))
+        run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
     for n in loop.names:
         _record(run.tracks[n], loop.cmds[n], loop.frames, terms)
     if loop.stick is not None:

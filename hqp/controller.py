@@ -632,7 +632,7 @@ class HQPController:
             tau = np.zeros(self.robot.n)
             qdd = np.zeros(nv)
             x = np.zeros_like(x)
-        wrenches = self._wrenches(layout, step, x)
+        wrenches = step.wrenches(x)
         solve_time = time.perf_counter() - t_start  # state to torque: the reports come after
         if not self.options.diagnostics:
             return Command(tau, qdd, wrenches, [], (), failure, solve_time)
@@ -651,21 +651,6 @@ class HQPController:
         )
         reports, active = level_reports(inputs, step, red, result, x, failure, stack)
         return Command(tau, qdd, wrenches, reports, active, failure, solve_time)
-
-    def _wrenches(self, layout: StepLayout, step: Step, x: np.ndarray) -> dict[str, np.ndarray]:
-        """Contact wrenches ``[f; τ]`` at each contact frame origin, world-aligned (N, N·m)."""
-        s = layout.scale
-        out = {}
-        for b, P in zip(layout.blocks, step.corners, strict=True):
-            y = x[b.start : b.start + b.size]
-            if P is not None:
-                forces = s * y.reshape(4, 3)
-                out[b.contact.frame] = np.concatenate([forces.sum(0), np.cross(P, forces).sum(0)])
-            elif b.size == 6:
-                out[b.contact.frame] = s * y
-            else:
-                out[b.contact.frame] = np.concatenate([s * y, np.zeros(3)])
-        return out
 
 
 def _warm_up() -> None:

@@ -119,10 +119,27 @@ class Step:
     pending: int = -1
     pending_columns: int = 0
     fill_pending: Callable[[], None] | None = None
+    blocks: Sequence[ContactBlock] = ()
+    scale: float = 1.0
 
     @property
     def nx(self) -> int:
         return self.E.shape[1]
+
+    def wrenches(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Contact wrenches ``w_c = s G_c y_c`` of the decision vector ``x``: ``[f; τ]`` at each
+        contact frame origin, world-aligned (N, N·m), the force on the robot."""
+        out = {}
+        for b, P in zip(self.blocks, self.corners, strict=True):
+            y = x[b.start : b.start + b.size]
+            if P is not None:
+                forces = self.scale * y.reshape(4, 3)
+                out[b.contact.frame] = np.concatenate([forces.sum(0), np.cross(P, forces).sum(0)])
+            elif b.size == 6:
+                out[b.contact.frame] = self.scale * y
+            else:
+                out[b.contact.frame] = np.concatenate([self.scale * y, np.zeros(3)])
+        return out
 
     def complete(self) -> None:
         """Fill the pending level's rows (see ``pending``)."""
@@ -297,6 +314,7 @@ class StepLayout:
         """``(level, index, √(w·scale), A rows, b rows)`` of each task with objective rows:
         fixed views of ``A[:, :nv]`` and ``b`` (the force columns of task rows stay 0)."""
         out = []
+        self._force_views = []
         row = 0
         for i, ((_, tasks), scale) in enumerate(zip(levels, self._scales, strict=True)):
             for j, task in enumerate(tasks):
@@ -305,6 +323,8 @@ class StepLayout:
                 rows = slice(row, row + task.dim)
                 sw = np.sqrt(task.weight * scale)
                 out.append((i, j, sw, self._A[rows, : self.nv], self._b[rows]))
+                if task.on_forces:
+                    self._force_views.append((i, j, sw, self._A[rows, self.nv :], self._b[rows]))
                 row += task.dim
         self._task_end = row  # the regularization rows follow
         return out
@@ -351,7 +371,7 @@ class StepLayout:
             kernels.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
         for family, rows in self._others:
             family.fill(step, C[rows], lower[rows], upper[rows])
-        self._objectives(kin, terms)
+        self._objectives(kin, terms, corners)
         ineq = Inequalities(C, lower, upper, self.names, self.groups)
         pending = self._gauss_level if self._gauss_view is not None else -1
         return Step(
@@ -376,6 +396,8 @@ class StepLayout:
             pending,
             self.nv,
             functools.partial(self._fill_gauss, kin) if pending >= 0 else None,
+            blocks=self.blocks,
+            scale=self.scale,
         )
 
     def objectives_finite(self) -> bool:
@@ -414,7 +436,7 @@ class StepLayout:
             kin.M, kin.h, self._K, self._Jc, self._dc, self._E, self._e, self._T, self._t0
         )
 
-    def _objectives(self, kin: Kinematics, terms) -> None:
+    def _objectives(self, kin: Kinematics, terms, corners) -> None:
         """Rows of the task levels, then of the regularization levels."""
         if self.bounds.rows:
             self.bounds.fill(terms, self._scales)
@@ -423,11 +445,35 @@ class StepLayout:
             np.multiply(term.J, sw, out=J)
             np.subtract(term.a_ref, term.drift, out=target)
             target *= sw
+        for i, j, sw, Y, target in self._force_views:
+            self._force_columns(terms[i][j], sw, Y, target, corners)
         for kind, A, b in self._reg_views:
             if kind != "gauss":
                 self._fill_regularization(kind, A, b)
         if self._gauss_view is None:
             self._fill_gauss(kin)
+
+    def _force_columns(self, term: TaskTerm, sw: float, Y, target, corners) -> None:
+        """A force task's rows on the contact-force variables (``Y``: its rows of ``A[:, nv:]``):
+        ``√w R_c s G_c`` per contact it names (:class:`~hqp.families.base.ContactBlock`;
+        ``G_c`` the corner map in the corner model). A task whose contacts are not all in
+        force gets no row (``A`` and ``b`` zero) at this step."""
+        Y[:] = 0.0
+        blocks = {b.contact.frame: (b, P) for b, P in zip(self.blocks, corners, strict=True)}
+        if not all(frame in blocks for frame, _ in term.forces):
+            target[:] = 0.0
+            return
+        c = sw * self.scale
+        for frame, rows in term.forces:
+            b, P = blocks[frame]
+            cols = slice(b.start - self.nv, b.start - self.nv + b.size)
+            if P is None:
+                Y[:, cols] += c * rows[:, : b.size]
+            else:  # w = Σ_j [f_j; p_j × f_j]
+                for k in range(4):
+                    Y[:, cols.start + 3 * k : cols.start + 3 * k + 3] += c * (
+                        rows[:, :3] + rows[:, 3:] @ _skew(P[k])
+                    )
 
     def _fill_regularization(self, kind, A, b, L=None, qdd_passive=None) -> None:
         weighted = self.options.mode == "weighted"

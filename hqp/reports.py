@@ -87,7 +87,7 @@ def level_reports(inputs: ReportInputs, step, red, result, x, failure, stack):
     for k, shape in enumerate(step.levels):
         if weighted:  # the stack's levels, solved together: the merged level's rank
             for terms, task_shape in zip(step.terms, step.task_levels, strict=True):
-                a_ref, achieved, residuals = _values(task_shape, terms, qdd, step)
+                a_ref, achieved, residuals = _values(task_shape, terms, qdd, step, x=x)
                 reports.append(
                     LevelReport(
                         task_shape.priority,
@@ -284,7 +284,8 @@ def _reference(term, achieved, step):
 def _values(shape, terms, qdd, step=None, k=None, x=None):
     """(a_ref, achieved, residuals) of a level in its task coordinates."""
     if terms:
-        parts = [t.J @ qdd + t.drift for t in terms]
+        wrenches = step.wrenches(x) if any(t.forces is not None for t in terms) else {}
+        parts = [_value(t, qdd, wrenches) for t in terms]
         refs = [_reference(t, p, step) for t, p in zip(terms, parts, strict=True)]
         achieved = np.concatenate(parts)
         a_ref = np.concatenate(refs)
@@ -296,6 +297,16 @@ def _values(shape, terms, qdd, step=None, k=None, x=None):
     achieved = step.A[rows] @ x
     a_ref = step.b[rows].copy()
     return a_ref, achieved, {shape.tasks[0]: float(np.linalg.norm(achieved - a_ref))}
+
+
+def _value(term, qdd, wrenches):
+    """A task's achieved value: ``J q̈ + J̇v``, or for a force task its rows on the contact
+    wrenches (N; its goal when its contacts are not in force: it asked for nothing)."""
+    if term.forces is None:
+        return term.J @ qdd + term.drift
+    if not all(frame in wrenches for frame, _ in term.forces):
+        return term.a_ref.copy()
+    return sum(rows @ wrenches[frame] for frame, rows in term.forces)
 
 
 def _report(inputs, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None):

@@ -159,8 +159,9 @@ class Bounded(Claim):
 @register
 @dataclass(frozen=True, kw_only=True)
 class TaskError(Bounded):
-    """‖e‖ of a task (its units: m, rad...) over the window: final value, RMS, max or mean
-    (steps where a phase leaves the task out are skipped)."""
+    """‖e‖ of a task (its units: m, rad...; N for a force task, its goal against the wrench
+    MuJoCo measures) over the window: final value, RMS, max or mean (steps where a phase
+    leaves the task out are skipped)."""
 
     kind: ClassVar[str] = "task_error"
     subject_field: ClassVar[str] = "task"
@@ -172,6 +173,8 @@ class TaskError(Bounded):
         "gaze",
         "posture",
         "switching_posture",
+        "force",
+        "internal_force",
     )
 
     task: str

@@ -169,6 +169,7 @@ class Stack:
     items: tuple[ConstraintSpec, ...] = ()
     _levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
     _equality_levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
+    _force_levels: list[tuple[int, tuple[Task, ...]]] = field(init=False, repr=False)
 
     def __init__(
         self,
@@ -208,7 +209,12 @@ class Stack:
         self._equality_levels = [
             (p, kept)
             for p, tasks in self._levels
-            if (kept := tuple(t for t in tasks if not t.is_bound))
+            if (kept := tuple(t for t in tasks if not (t.is_bound or t.on_forces)))
+        ]
+        self._force_levels = [
+            (p, kept)
+            for p, tasks in self._levels
+            if (kept := tuple(t for t in tasks if t.on_forces))
         ]
 
     @property
@@ -223,10 +229,17 @@ class Stack:
 
     @property
     def equality_levels(self) -> list[tuple[int, tuple[Task, ...]]]:
-        """:attr:`levels` without the bound tasks (:class:`scenarios.goals.Bound`), and
-        without the levels that held only bound tasks: the levels of a law that has no
-        inequality tasks (the analytic controller)."""
+        """:attr:`levels` without the bound tasks (:class:`scenarios.goals.Bound`) and the
+        force tasks (:mod:`scenarios.tasks.forces`), and without the levels that held only
+        those: the motion levels of a law that has no inequality tasks (the analytic
+        controller)."""
         return self._equality_levels
+
+    @property
+    def force_levels(self) -> list[tuple[int, tuple[Task, ...]]]:
+        """``[(priority, force tasks)]``: the tasks of :attr:`levels` whose rows act on the
+        contact wrenches (:mod:`scenarios.tasks.forces`), highest priority first."""
+        return self._force_levels
 
     def task(self, name: str) -> Spec:
         """The task ``name`` of the pool (active or not)."""
@@ -252,7 +265,7 @@ class Stack:
         """The same tasks (goals kept) with other contacts."""
         new = Stack.__new__(Stack)
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
-        new._equality_levels = self._equality_levels
+        new._equality_levels, new._force_levels = self._equality_levels, self._force_levels
         new.constraints, new.pool, new.items = self.constraints, self.pool, self.items
         new.contacts = _bind_contacts(self.robot, contacts)
         return new

@@ -21,7 +21,9 @@ from .tasks import (
     ComTask,
     ConstraintSpec,
     EffortTask,
+    ForceTask,
     GazeTask,
+    InternalForceTask,
     JointLimitsTask,
     ObstacleTask,
     OrientationTask,
@@ -42,6 +44,7 @@ _ROLE_KEYS = {
     "motion": {"name", "kind", "priority", "weight", "target", "trajectory", "bound"} | _GAINS,
     "criterion": {"name", "kind", "priority", "weight"} | _GAINS,
     "constraint": {"name", "kind"} | _GAINS,
+    "force": {"name", "kind", "priority", "weight", "target", "trajectory"},
 }
 
 # How a key of a kind is read: from the item's reader, the key and the file's contacts, the
@@ -66,7 +69,9 @@ class TaskKind:
         cls: The constructor (called with the name and the arguments read).
         own: The keys only this kind takes, in reading order (the first bad one is reported).
         role: ``"motion"`` (priority, weight, target, trajectory, bound), ``"criterion"``
-            (priority, weight) or ``"constraint"`` (neither: a :class:`ConstraintSpec`).
+            (priority, weight), ``"force"`` (priority, weight, target, trajectory; no gains:
+            :mod:`scenarios.tasks.forces`) or ``"constraint"`` (none of them: a
+            :class:`ConstraintSpec`).
         default_kp: The gains' ``kp`` when the item gives none (s⁻²).
     """
 
@@ -276,6 +281,16 @@ def _supports(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> tuple[
     return tuple(c for c in contacts if c.frame in supports)
 
 
+def _directions(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> Any:
+    """World directions: axis names or 3-vectors (checked by the task)."""
+    default = ("x", "y", "z") if key == "directions" else ()
+    return r.get(key, list, "a list of axis names (x, y, z) or 3-vectors", default)
+
+
+def _about(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    return r.get(key, str, "'origin' or 'sole'", "origin")
+
+
 _JOINTS = Key("joints", _names("joint names"))
 # Every kind a file's [[tasks]] may take, in the order error messages list them.
 KINDS: dict[str, TaskKind] = {
@@ -292,6 +307,19 @@ KINDS: dict[str, TaskKind] = {
         role="criterion",
     ),
     "switching_posture": TaskKind(SwitchingPostureTask, (_JOINTS, Key("switch", _switch, "rule"))),
+    "force": TaskKind(
+        ForceTask,
+        (
+            Key("contact", _frame),
+            Key("directions", _directions),
+            Key("moments", _directions),
+            Key("about", _about),
+        ),
+        role="force",
+    ),
+    "internal_force": TaskKind(
+        InternalForceTask, (Key("contacts", _names("two contact frames", ...)),), role="force"
+    ),
     "joint_limits": TaskKind(
         JointLimitsTask,
         (_JOINTS, Key("margin", _number(0.1)), Key("lock_offset", _number(0.05))),
@@ -328,10 +356,15 @@ def parse_item(
     ``[[tasks]]``, or a constraint kind of its ``[[constraints]]``), validated now."""
     r = TableReader(file, raw, prefix, spec.keys)
     name = r.get("name", str, "a task name")
-    args: dict[str, Any] = {"gains": _parse_gains(r, spec.default_kp)}
+    args: dict[str, Any] = {}
+    if spec.role != "force":
+        args["gains"] = _parse_gains(r, spec.default_kp)
     if spec.role != "constraint":
         args["priority"] = r.integer("priority", 1, expected="an integer >= 1")
         args["weight"] = r.number("weight", 1.0)
+    if spec.role == "force":
+        args["target"] = _parse_target(r)
+        args["trajectory"] = _parse_trajectory(r)
     if spec.role == "motion":
         args["target"] = _parse_target(r)
         args["trajectory"] = _parse_trajectory(r)

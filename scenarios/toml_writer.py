@@ -43,8 +43,10 @@ from .tasks import (
     ComTask,
     ConstraintSpec,
     EffortTask,
+    ForceTask,
     FrameTask,
     GazeTask,
+    InternalForceTask,
     JointLimitsTask,
     ObstacleTask,
     PoseSwitch,
@@ -127,7 +129,8 @@ def task_table(task: Task | ConstraintSpec, contacts: Sequence[Contact] = ()) ->
     if isinstance(task, Task):
         table["priority"] = task.priority
         table["weight"] = task.weight
-    table.update(_gains(task.gains))
+    if not (isinstance(task, Task) and task.on_forces):  # a force goal is fed forward
+        table.update(_gains(task.gains))
     if isinstance(task, Task) and not isinstance(task, EffortTask):
         if task.target is not None:
             table["target"] = _target(task.target)
@@ -174,6 +177,14 @@ def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table
             out["joints"] = list(task.joints)
         out["margin"] = task.margin
         out["lock_offset"] = task.lock_offset
+    elif isinstance(task, ForceTask):
+        out["contact"] = task.contact
+        out["directions"] = task.directions.tolist()
+        if task.moments.shape[0]:
+            out["moments"] = task.moments.tolist()
+            out["about"] = task.about
+    elif isinstance(task, InternalForceTask):
+        out["contacts"] = list(task.contacts)
     elif isinstance(task, ObstacleTask):
         sphere = task.sphere
         out["frames"] = list(task.frames)

@@ -331,6 +331,9 @@ class PlacoController:
                 if task.is_bound:
                     self._unsupported(task, ignored, "is a bound (an inequality task)")
                     continue
+                if task.on_forces:
+                    self._unsupported(task, ignored, "is a force task (not mapped to PlaCo)")
+                    continue
                 if native and isinstance(task, GazeTask):
                     self._unsupported(task, ignored, "is not supported with reference='native'")
                     continue

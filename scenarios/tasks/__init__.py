@@ -11,6 +11,9 @@ leaves it out (:attr:`scenarios.Stack.equality_levels`). Frame tasks use ``[line
 world-aligned coordinates at the frame origin (m, rad); ``com`` uses the listed axes in x, y, z
 order; ``posture`` the listed joints (rad).
 
+:class:`ForceTask` and :class:`InternalForceTask` have rows on the contact wrenches instead
+of the motion (:mod:`scenarios.tasks.forces`).
+
 :class:`EffortTask` is a criterion (a posture task whose reference descends a potential).
 :class:`JointLimitsTask` and :class:`ObstacleTask` are not tasks but constraint specifications
 (:class:`ConstraintSpec`): they never evaluate to a task term; the analytic controller turns
@@ -34,6 +37,7 @@ from ..constraints import (
 )
 from .base import Task, TaskTerm
 from .effort import EffortTask
+from .forces import ContactForceTask, ForceTask, InternalForceTask
 from .frames import FrameTask, GazeTask, OrientationTask, PoseTask, PositionTask
 from .momentum import AngularMomentumTask, ComTask, balance_tasks
 from .posture import PoseSwitch, PostureTask, SwitchingPostureTask
@@ -44,9 +48,12 @@ __all__ = [
     "AngularMomentumTask",
     "ComTask",
     "ConstraintSpec",
+    "ContactForceTask",
     "EffortTask",
+    "ForceTask",
     "FrameTask",
     "GazeTask",
+    "InternalForceTask",
     "JointLimitsTask",
     "ObstacleTask",
     "OrientationTask",

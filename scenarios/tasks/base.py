@@ -32,6 +32,10 @@ class TaskTerm:
         lower, upper: A bound task's interval (task units, ±inf where open); None for the
             others. Its ``a_ref`` is 0 and its ``error`` ``x_des − x``: how far ``x`` is
             outside the interval (0 inside).
+        forces: A force task's rows (:mod:`scenarios.tasks.forces`): per contact frame, the
+            ``dim × 6`` rows acting on that contact's world-aligned wrench ``[f; τ]`` (N,
+            N·m; a point contact's τ is 0); the term's value is their sum, its goal
+            ``a_ref`` (N). None for the motion tasks, whose value is ``J q̈ + J̇v``.
     """
 
     name: str
@@ -44,6 +48,7 @@ class TaskTerm:
     x_des: np.ndarray
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
+    forces: tuple[tuple[str, np.ndarray], ...] | None = None
 
     @property
     def dim(self) -> int:
@@ -87,6 +92,8 @@ class Task:
     # so the feasibility diagnostics judge such a level by its rank alone, not by the κ
     # cutoff of operational tasks (scenarios.feasibility).
     joint_space = False
+    # Rows on the contact wrenches instead of the motion (scenarios.tasks.forces).
+    on_forces = False
 
     def __init__(
         self,
