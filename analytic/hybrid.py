@@ -87,7 +87,7 @@ def internal_force_torques(
 
 def internal_force_basis(support: Support) -> np.ndarray:
     """An orthonormal basis Z (n × (n − rank Φ*)) of the torques that change only the internal
-    forces: the null space of Φ* = (S Ns) A⁻¹ (S Ns)ᵀ, i.e. of (S Ns)ᵀ (2.85). Empty in single
+    forces (2.87): the null space of Φ* = (S Ns) A⁻¹ (S Ns)ᵀ, i.e. of (S Ns)ᵀ (2.85). Empty in single
     support and in free flight."""
     n, rank = support.n, support.Phi_inv.rank
     if rank >= n:
