@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from scenarios import compiled
-from scenarios.command import Command, LevelReport
+from scenarios.command import Command, LevelReport, LevelStatus
 from scenarios.contacts import Contact, contact_wrench
 from scenarios.enforcement import Enforcement
 from scenarios.errors import InvalidInput, is_number
@@ -217,15 +217,17 @@ class NullSpaceController:
         )
         tau, qdd = sol.Gamma, sol.qdd  # finite: prioritized_torques checked them
         forces = self._force_levels(stack, state.t)
+        kept: list[int] = []
         if forces:
-            tau = tau + force_task_torques(
-                sup, tau, [f[1:4] for f in forces], rank_tol=self.rank_tol
+            internal, kept = force_task_torques(
+                sup, tau, [f[1:4] for f in forces], cutoff=self.cond_cutoff
             )
+            tau = tau + internal
         Fr = sup.contact_force(tau)
         wrenches = _contact_wrenches(stack.contacts, Fr)
         reports = self._reports(sup, levels, sol) if self.diagnostics else []
         if self.diagnostics:
-            reports += [_force_report(f, Fr) for f in forces]
+            reports += [_force_report(f, Fr, k) for f, k in zip(forces, kept, strict=True)]
         self.last_support, self.last_solution = sup, sol
         if self.diagnostics and _LOG.isEnabledFor(logging.INFO):  # the rank-deficient levels...
             tasks = [task.name for _, level in stack.equality_levels for task in level]
@@ -355,9 +357,11 @@ class NullSpaceController:
         )
 
 
-def _force_report(level: tuple, Fr: np.ndarray) -> LevelReport:
-    """The report of a force level: its goals (N) against the wrenches of the command; the
-    rows of a task whose contact is not in force count as met."""
+def _force_report(level: tuple, Fr: np.ndarray, kept: int) -> LevelReport:
+    """The report of a force level: its goals (N) against the wrenches of the command, the
+    directions it was given (``kept``: rank); the rows of a task whose contact is not in force
+    count as met. Live rows beyond the directions kept make it infeasible (κ beyond the
+    cutoff, :func:`analytic.hybrid.force_task_torques`)."""
     priority, R, goal, _, terms, live = level
     achieved = np.where(live, R @ Fr, goal)
     residuals, row = {}, 0
@@ -370,13 +374,19 @@ def _force_report(level: tuple, Fr: np.ndarray) -> LevelReport:
         tasks=tuple(term.name for term in terms),
         a_ref=goal.copy(),
         achieved=achieved,
-        rank=int(live.sum()),
+        rank=kept,
         cond_J=math.nan,
         cond_Lambda_inv=math.nan,
-        feasible=True,
+        feasible=kept >= int(live.sum()),
+        status=LevelStatus.SOLVED if kept >= int(live.sum()) else LevelStatus.INFEASIBLE,
         solver="closed_form",
         residuals=residuals,
-        note="force tasks through the internal forces (2.86)",
+        note="force tasks through the internal forces (2.86)"
+        + (
+            ""
+            if kept >= int(live.sum())
+            else f"; {int(live.sum()) - kept} direction(s) beyond the κ cutoff left out"
+        ),
     )
 
 

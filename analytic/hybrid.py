@@ -129,8 +129,8 @@ def force_task_torques(
     tau: np.ndarray,
     levels: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
     *,
-    rank_tol: float,
-) -> np.ndarray:
+    cutoff: float,
+) -> tuple[np.ndarray, list[int]]:
     """Γ_i of (2.86) that meets force-task levels, highest first, through the internal forces.
 
     Each level ``(R, goal, w)`` asks ``R Fr = goal`` (rows weighted by ``√w``) of the contact
@@ -139,27 +139,35 @@ def force_task_torques(
     least squares at each level, the levels below in the null space of those above, the
     minimum-norm z overall — so that the motion is unchanged (Z is in the null space of
     (S Ns)ᵀ) and, Γ being orthogonal to that null space, ‖Γ + Z z‖ is the least torque that
-    meets them. A row whose projected direction is below ``√rank_tol`` of its level's largest
-    is dropped.
+    meets them.
+
+    A direction of a level whose singular value (in the null space of the levels above) is
+    below ``1/cutoff`` of the level's largest is left out: it would take more than ``cutoff``
+    times the torque of the level's best direction per newton — the feasibility cutoff of
+    the thesis's condition numbers (§3.2.4, §5.1) applied to the internal forces. Such rows
+    are the ones the motion decides (e.g. the moments of both soles about the line through
+    their centres sum to the net moment about it, which the motion fixes).
 
     Returns:
-        The added torque ``Z z`` (n).
+        The added torque ``Z z`` (n), and per level the number of directions it kept.
     """
     Z = internal_force_basis(support)
     if Z.shape[1] == 0 or not levels:
-        return np.zeros(support.n)
+        return np.zeros(support.n), [0] * len(levels)
     n, nv = support.n, support.nv
     dF = -support.Jbar_s[nv - n :].T @ Z  # d Fr / d z
     F0 = support.contact_force(tau)
     z = np.zeros(Z.shape[1])
     N = np.eye(Z.shape[1])
+    kept = []
     for R, goal, weights in levels:
         sw = np.sqrt(weights)
         D = sw[:, None] * (R @ dF)
         e = sw * (goal - R @ F0) - D @ z
-        DN = D @ N
-        pinv = np.linalg.pinv(DN, rcond=float(np.sqrt(rank_tol)))
-        z = z + N @ (pinv @ e)
-        N = N - pinv @ DN
-        N = 0.5 * (N + N.T)
-    return Z @ z
+        U, sigma, Vt = np.linalg.svd(D @ N, full_matrices=False)
+        keep = sigma > (sigma[0] / cutoff if sigma.size else 0.0)
+        U, sigma, Vt = U[:, keep], sigma[keep], Vt[keep]
+        z = z + Vt.T @ ((U.T @ e) / sigma)
+        N = N - Vt.T @ Vt
+        kept.append(int(keep.sum()))
+    return Z @ z, kept

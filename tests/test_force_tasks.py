@@ -32,7 +32,8 @@ from scenarios.errors import CrossWBCError, ScenarioError
 from .helpers import random_state, robot_named
 
 HAND = {"g1": "right_wrist_yaw_link", "talos": "arm_right_7_link"}
-N_STATES = 6
+N_STATES = 12
+FORCE_TASKS = ("squeeze", "left_load", "right_moment")
 
 
 def _tasks(robot, force_priority, *, forces=True):
@@ -58,13 +59,12 @@ def _tasks(robot, force_priority, *, forces=True):
                 target=Target(absolute=[0.6 * weight, 5.0]),
             ),
             ForceTask(
-                "right_cop",
+                "right_moment",
                 contact=feet[1],
                 directions=(),
-                moments=["x"],
-                about="sole",
+                moments=["z"],
                 priority=force_priority + 1,
-                target=Target(absolute=[0.0]),
+                target=Target(absolute=[0.5]),
             ),
         ]
     return tasks
@@ -81,16 +81,22 @@ def test_both_controllers_meet_force_tasks_with_the_same_command(
     robot_name, force_priority, contact_model
 ):
     """Above, between and below the motion levels: the same q̈ and τ (10⁻⁶ relative, as
-    the equivalence tests), q̈ that of the stack without force tasks, the goals met."""
+    the equivalence tests), q̈ that of the stack without force tasks, the goals met — on the
+    states where every force direction is within the κ cutoff (the others are not expected
+    equal: analytic leaves such a direction out, hqp meets it at whatever torque it takes)."""
     robot = robot_named(robot_name)
     rng = np.random.default_rng(7 + force_priority)
     ana = analytic.NullSpaceController(robot)
     qp = hqp.HQPController(robot, options=hqp.HQPOptions(contact_model=contact_model))
+    compared = 0
     for _ in range(N_STATES):
         q, v = random_state(robot, rng, speed=0.5)
         state = State(q, v, 0.0)
         feet = [SurfaceContact(f) for f in robot.soles]
         a = ana.compute(state, Stack(robot, _tasks(robot, force_priority), feet))
+        if not all(lv.feasible for lv in a.levels if lv.tasks[0] in FORCE_TASKS):
+            continue
+        compared += 1
         h = qp.compute(state, Stack(robot, _tasks(robot, force_priority), feet, constraints=()))
         plain = ana.compute(state, Stack(robot, _tasks(robot, 1, forces=False), feet))
         assert h.failure is None
@@ -98,9 +104,36 @@ def test_both_controllers_meet_force_tasks_with_the_same_command(
         assert _rel(h.tau, a.tau) < 1e-6
         assert _rel(a.qdd, plain.qdd) < 1e-9  # internal forces: the motion is unchanged
         for cmd in (a, h):
-            for name in ("squeeze", "left_load", "right_cop"):
+            for name in FORCE_TASKS:
                 level = cmd.level(name)
                 assert np.allclose(level.achieved, level.a_ref, atol=1e-6 * robot.mass * 9.81)
+    assert compared >= N_STATES // 2
+
+
+def test_a_direction_the_motion_decides_is_left_out():
+    """Both soles' moments about y at their centres: their sum is the net moment about the line
+    through the centres, which the motion fixes. The analytic law keeps the three internal
+    directions, reports the level infeasible (κ beyond the cutoff) and no torque blows up."""
+    robot = robot_named("g1")
+    feet = list(robot.soles)
+    state = State(robot.standing_configuration("stand"), np.zeros(robot.nv), 0.0)
+    cops = [
+        ForceTask(
+            f"cop_{i}",
+            contact=f,
+            directions=(),
+            moments=["x", "y"],
+            about="sole",
+            priority=2,
+            target=Target(absolute=[0.0, 0.0]),
+        )
+        for i, f in enumerate(feet)
+    ]
+    stack = Stack(robot, [ComTask("com", axes="xy"), *cops], [SurfaceContact(f) for f in feet])
+    cmd = analytic.NullSpaceController(robot).compute(state, stack)
+    level = cmd.level("cop_0")
+    assert level.rank == 3 and not level.feasible and "κ cutoff" in level.note
+    assert np.abs(cmd.tau).max() < 2 * np.abs(robot.effort_limit).max()
 
 
 def test_the_wrench_rows_are_what_the_command_reports():
