@@ -332,12 +332,18 @@ def _report(inputs, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=No
     )
     if report.regularization:
         return report
-    rows = [t for t in terms if not t.is_bound]
+    rows = [t for t in terms if not t.is_bound and t.forces is None]
+    forces = sum(t.dim for t in terms if t.forces is not None)
+    if forces and not rows:
+        return _force_verdict(report, forces)
+    # The force rows act on the contact-force variables, independent of the motion rows:
+    # they take as many directions of the level's rank as they have rows.
+    rank = max(rank - forces, 0)
     J = np.vstack([t.J for t in rows]) if rows else np.zeros((0, inputs.nv))
     blocks = tuple(b for t in rows for b in stack.task(t.name).unit_blocks)
     cond = spaces.level(J, rank, blocks)
     verdict = assess(
-        rows=dim,
+        rows=dim - forces,
         rank=rank,
         available=cond.available,
         kappa=cond.cond_Lambda_inv,
@@ -349,6 +355,16 @@ def _report(inputs, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=No
     report.cond_J, report.cond_Lambda_inv = cond.cond_J, cond.cond_Lambda_inv
     report.feasible, report.status, report.note = verdict.feasible, verdict.status, verdict.note
     report.available = cond.available
+    return report
+
+
+def _force_verdict(report: LevelReport, rows: int) -> LevelReport:
+    """A level of force tasks only (:mod:`scenarios.tasks.forces`): feasible when the levels
+    above leave its rows their directions (rank = rows); a row the motion decides (e.g. the
+    sum of two soles' moments about the line through them) makes it infeasible."""
+    if report.rank < rows:
+        report.feasible, report.status = False, LevelStatus.INFEASIBLE
+        report.note = f"force rows: rank {report.rank} of {rows} (the motion decides the others)"
     return report
 
 

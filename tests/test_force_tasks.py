@@ -103,6 +103,7 @@ def test_both_controllers_meet_force_tasks_with_the_same_command(
         assert _rel(h.qdd, a.qdd) < 1e-6
         assert _rel(h.tau, a.tau) < 1e-6
         assert _rel(a.qdd, plain.qdd) < 1e-9  # internal forces: the motion is unchanged
+        assert all(lv.feasible for lv in h.levels if set(lv.tasks) & set(FORCE_TASKS))
         for cmd in (a, h):
             for name in FORCE_TASKS:
                 level = cmd.level(name)
