@@ -24,7 +24,7 @@ from scenarios.stack import Stack
 
 from .centroidal import angular_momentum
 from .harness import Run
-from .metrics import contact_series, pair_verdict
+from .metrics import GRAVITY, contact_series, pair_verdict
 
 _EPS = 1e-9  # s, when comparing step times with window ends
 
@@ -310,6 +310,32 @@ def _cop(claim: spec.CopUsage, ev: Evidence) -> Measurement:
         ]
     ).reshape(len(ev.steps), len(soles))
     return _extreme(ev, values, [c.frame for c in soles], "loaded step")
+
+
+@measures(spec.ContactLoad)
+def _contact_load(claim: spec.ContactLoad, ev: Evidence) -> Measurement:
+    run = ev.run
+    frames = claim.contacts or tuple(c.frame for c in run.scenario.contacts)
+    wrenches = (
+        run.tracks[ev.controller].wrenches if claim.source == "predicted" else run.wrench_measured
+    )
+    weight = run.robot.mass * GRAVITY
+    shares = {}
+    for frame in frames:
+        series = np.array(
+            [
+                float(run.contact_rotation[frame][k][:, 2] @ wrenches[frame][k][:3]) / weight
+                for k in ev.steps
+            ]
+        )
+        value = _stat(series, claim.stat)
+        if value is not None:
+            shares[frame] = value
+    if not shares:
+        return Measurement(None, "no step in the window")
+    pick = min if claim.min is not None else max
+    frame = pick(shares, key=shares.__getitem__)
+    return Measurement(shares[frame], frame)
 
 
 @measures(spec.AngularMomentum)

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from scenarios.command import Command, LevelStatus
+from scenarios.contacts import Contact
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.logs import get_logger
@@ -294,6 +295,7 @@ class _Loop:
     active: set[str]  # the names of the tasks the phase in force keeps
     frames: list[str]  # every declared contact frame
     fids: dict[str, int]
+    contacts: dict[str, Contact]  # every declared contact, bound, by frame
     obstacles: list[ObstacleTask]
     z0: float  # the initial base height (m)
     phase: Phase | None
@@ -347,6 +349,7 @@ def _set_up(
         active={t.name for t in probe.tasks},
         frames=frames,
         fids={f: robot.frame_id(f) for f in frames},
+        contacts={c.frame: c.bind(robot) for c in scenario.contacts},
         # Obstacle spheres move in the world whether or not a phase watches them.
         obstacles=[t for t in (*probe.pool, *probe.items) if isinstance(t, ObstacleTask)],
         z0=float(state0.q[2]),
@@ -466,7 +469,7 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
         run.task_x_des.setdefault(term.name, []).append(np.ravel(term.x_des))
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
     for f in loop.frames:
-        run.contact_rotation.setdefault(f, []).append(kin.placement(loop.fids[f]).rotation.copy())
+        run.contact_rotation.setdefault(f, []).append(loop.contacts[f].rotation(kin).copy())
     for frame, w in sim.contact_wrenches(origins).items():
         run.wrench_measured.setdefault(frame, []).append(w)
     for n in loop.names:

@@ -393,7 +393,7 @@ class StepLayout:
             c = b.contact
             Jc[:] = c.jacobian(kin)
             dc[:] = c.drift(kin)
-            R = kin.placement(fid).rotation
+            R = c.rotation(kin)
             rotations.append(R)
             self._rotations[i] = R
             if b.corners:

@@ -355,6 +355,32 @@ class CopUsage(_ContactUsage):
 
 @register
 @dataclass(frozen=True, kw_only=True)
+class ContactLoad(Bounded):
+    """The share of the robot's weight a contact carries: its normal force ``n·f`` (along
+    the contact's normal, :meth:`scenarios.contacts.Contact.normal`) over ``M g``,
+    dimensionless, of MuJoCo's measured wrench (``source = "measured"``, default) or the
+    controller's commanded one; the statistic ``stat`` over the window's steps. With several
+    contacts (all by default) every one's statistic is bounded: the measurement is the
+    smallest of them when ``min`` is given, else the largest."""
+
+    kind: ClassVar[str] = "contact_load"
+
+    source: Literal["predicted", "measured"] = "measured"
+    contacts: tuple[str, ...] | None = None
+    stat: Literal["min", "mean", "max", "final"] = "min"
+
+    @property
+    def statistic(self) -> str:
+        return self.stat
+
+    @property
+    def subject(self) -> str:
+        which = ", ".join(self.contacts) if self.contacts else "all contacts"
+        return f"{which} ({self.source})"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
 class AngularMomentum(Bounded):
     """The largest centroidal angular momentum over the window (kg·m²/s): the norm of its
     components along ``axes`` (world axes, about the centre of mass), at the states of the

@@ -2,13 +2,24 @@
 
 A contact constrains its frame: ``Js q̈ + J̇s v = 0``. Jacobians are those of the contact frame
 origin, LOCAL_WORLD_ALIGNED, ``[linear; angular]``; a contact wrench is the ``[force; torque]``
-the environment applies to the robot (N, N·m), world-aligned at the frame origin. The contact
-normal is the frame's local z axis.
+the environment applies to the robot (N, N·m), world-aligned at the frame origin.
+
+A contact is on any frame that touches something in the simulation: a foot on the floor, or
+any frame whose link collides with the world object it ``touches``
+(:class:`scenarios.world.WorldObject`, its ``collides``). The contact's orientation
+(:meth:`Contact.rotation`; its z axis is the normal, into the robot) is the frame's, unless a
+point contact has a normal of its own: given in the world (``world_normal``) or the surface
+normal of the object it touches. A surface contact's normal is always its rectangle's: the
+frame's z (its CoP and yaw rows live in the frame).
+
+The support polygon of the ZMP balance (:mod:`scenarios.support`) is the feet's, as the
+dissertation's (§3.3.3): :attr:`Contact.on_foot`, set by :meth:`Contact.bind`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import math
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
@@ -16,6 +27,7 @@ import numpy as np
 from .errors import CrossWBCError, InvalidParameter, UnknownFrame, is_number
 from .kinematics import Kinematics
 from .robot import Robot, Sole
+from .world import WorldObject
 
 # Coulomb's μ of real contacts is below 2; above 100 a contact does not slip anyway, and at
 # 1e300 MuJoCo's accelerations overflow at the first step.
@@ -29,11 +41,17 @@ MAX_MIN_FORCE = 1e4
 @dataclass(frozen=True)
 class Contact:
     """Base of contacts. ``friction`` is Coulomb's μ; ``min_force`` the least normal force (N)
-    the QP controller keeps (unilaterality margin)."""
+    the QP controller keeps (unilaterality margin); ``touches`` the world object the frame
+    rests on (None: the floor, for a foot); ``world_normal`` a point contact's normal in the
+    world (unit after construction; None: the object's surface normal, else the frame's z).
+    ``on_foot`` is set by :meth:`bind`: whether the frame is on one of the robot's feet."""
 
     frame: str
     friction: float = 1.0
     min_force: float = 0.0
+    touches: WorldObject | None = None
+    world_normal: tuple[float, float, float] | None = None
+    on_foot: bool = field(default=True, compare=False)
     kind: ClassVar[str] = ""
     dim: ClassVar[int] = 0
 
@@ -47,26 +65,58 @@ class Contact:
             raise InvalidParameter(
                 owner, "min_force", f"a force in [0, {MAX_MIN_FORCE:g}] N", self.min_force
             )
+        if self.touches is not None and not isinstance(self.touches, WorldObject):
+            raise InvalidParameter(owner, "object", "a WorldObject", self.touches)
+        if self.world_normal is not None:
+            n = self.world_normal
+            if (
+                not isinstance(n, tuple | list | np.ndarray)
+                or len(n) != 3
+                or not all(is_number(x) and math.isfinite(x) for x in n)
+                or not math.hypot(*n) > 1e-9
+            ):
+                raise InvalidParameter(owner, "normal", "a non-zero vector [x, y, z]", n)
+            norm = math.hypot(*n)
+            object.__setattr__(self, "world_normal", tuple(float(x) / norm for x in n))
 
     def bind(self, robot: Robot) -> Contact:
-        """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`) and is on one of
-        its feet, the links that touch the floor in the simulation (raises
-        :class:`CrossWBCError`)."""
+        """Check the frame exists on ``robot`` (raises :class:`UnknownFrame`) and touches
+        something in the simulation (raises :class:`CrossWBCError` saying what to add): a
+        foot touches the floor, any frame the object it ``touches`` when that object's
+        ``collides`` lists a frame of the same link. Returns the contact with
+        :attr:`on_foot` set."""
         if not robot.has_frame(self.frame):
             raise UnknownFrame(
                 self.frame,
                 robot.frame_names,
                 f"Frames with a sole on {robot.name}: {', '.join(robot.soles) or 'none'}",
             ).at("frame")
-        if robot.foot_of(self.frame) is None:
+        foot = robot.foot_of(self.frame) is not None
+        obj = self.touches
+        if obj is None and not foot:
             feet = ", ".join(f.frame for f in robot.feet) or "none"
             raise CrossWBCError(
-                f"contact {self.frame!r} is on no foot of {robot.name} (its feet: {feet}), so "
-                "nothing holds it on the floor in the simulation; load the robot with this "
-                "foot: load_robot(..., feet=[...]) or soles=[Sole(...)] ([robot] feet or soles "
-                "in a file)"
+                f"contact {self.frame!r} is on no foot of {robot.name} (its feet: {feet}) and "
+                "touches no world object, so nothing holds it in the simulation; give it the "
+                "object it rests on (object = NAME, a [[world.objects]] item whose collides "
+                f"lists {self.frame!r}), or load the robot with this foot: "
+                "load_robot(..., feet=[...]) ([robot] feet or soles in a file)"
             ).at("frame")
-        return self
+        if obj is not None:
+            link = robot.links_of(self.frame)[0]
+            frames = obj.collides if obj.collides is not None else [f.frame for f in robot.feet]
+            if not any(robot.has_frame(f) and robot.links_of(f)[0] == link for f in frames):
+                raise CrossWBCError(
+                    f"contact {self.frame!r} rests on world object {obj.name!r}, which does "
+                    f"not collide with its link {link!r}: add {self.frame!r} to the object's "
+                    f"collides (now: {', '.join(frames) or 'none'})"
+                ).at("object")
+        return self if self.on_foot == foot else replace(self, on_foot=foot)
+
+    def rotation(self, kin: Kinematics) -> np.ndarray:
+        """The contact's orientation in the world (3 × 3; its z axis the normal): the
+        frame's (module docstring)."""
+        return kin.placement(kin.robot.frame_id(self.frame)).rotation
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
         """Js rows of this contact (dim × nv)."""
@@ -77,8 +127,8 @@ class Contact:
         raise NotImplementedError
 
     def normal(self, kin: Kinematics) -> np.ndarray:
-        """Unit contact normal in the world (the frame's local z)."""
-        return kin.placement(kin.robot.frame_id(self.frame)).rotation[:, 2].copy()
+        """Unit contact normal in the world: the z axis of :meth:`rotation`."""
+        return self.rotation(kin)[:, 2].copy()
 
 
 @dataclass(frozen=True)
@@ -90,17 +140,29 @@ class SurfaceContact(Contact):
     kind: ClassVar[str] = "surface"
     dim: ClassVar[int] = 6
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.world_normal is not None:
+            raise InvalidParameter(
+                f"contact {self.frame!r}",
+                "normal",
+                "no normal: a surface contact's normal is its rectangle's, the frame's z "
+                "(or make it a point contact)",
+                list(self.world_normal),
+            )
+
     def bind(self, robot: Robot) -> SurfaceContact:
-        super().bind(robot)
-        if self.sole is not None:
-            return self
+        bound = super().bind(robot)
+        assert isinstance(bound, SurfaceContact)
+        if bound.sole is not None:
+            return bound
         if self.frame not in robot.soles:
             raise CrossWBCError(
                 f"surface contact on {self.frame!r} needs a sole rectangle; frames with soles on "
                 f"{robot.name}: {', '.join(robot.soles) or 'none'} (or pass sole=Sole(...), or "
                 "make it a point contact)"
             ).at("frame")
-        return replace(self, sole=robot.soles[self.frame])
+        return replace(bound, sole=robot.soles[self.frame])
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
         return kin.jacobian(kin.robot.frame_id(self.frame))
@@ -118,10 +180,25 @@ class SurfaceContact(Contact):
 
 @dataclass(frozen=True)
 class PointContact(Contact):
-    """A point contact at the frame origin: 3D translational constraint, force in the cone."""
+    """A point contact at the frame origin: 3D translational constraint, force in the cone
+    about its normal (module docstring: the frame's z unless given)."""
 
     kind: ClassVar[str] = "point"
     dim: ClassVar[int] = 3
+
+    def rotation(self, kin: Kinematics) -> np.ndarray:
+        n = self.fixed_normal
+        return super().rotation(kin) if n is None else normal_frame(n)
+
+    @property
+    def fixed_normal(self) -> np.ndarray | None:
+        """The normal fixed in the world (``world_normal``, else the surface normal of the
+        object touched; None for a sphere or no object: the frame's z)."""
+        if self.world_normal is not None:
+            return np.array(self.world_normal)
+        if self.touches is not None and self.touches.kind != "sphere":
+            return self.touches.normal()
+        return None
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
         return kin.jacobian(kin.robot.frame_id(self.frame))[:3]
@@ -131,6 +208,16 @@ class PointContact(Contact):
 
 
 FORCE_TOL = 1e-6  # N
+
+
+def normal_frame(normal: np.ndarray) -> np.ndarray:
+    """A rotation whose z axis is the unit ``normal``: x is the world x (else y, when the
+    normal is nearly along x) made orthogonal to it, y = z × x."""
+    z = np.asarray(normal, float)
+    seed = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = seed - z * float(z @ seed)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
 
 
 def contact_wrench(contact: Contact, force: np.ndarray) -> np.ndarray:

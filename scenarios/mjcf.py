@@ -4,7 +4,8 @@ The MuJoCo model is compiled from the very URDF text pinocchio reads, so both ho
 links, joints, masses and inertias. On top of the URDF: a free joint on the base link, visual
 geoms kept, a floor plane, one torque motor per actuated joint (``ctrlrange`` = URDF effort
 limit), rotor armature, elliptic friction cones. Collisions: the feet with the floor, and
-every robot geom (collision and visual meshes, as convex hulls) with the obstacle spheres; the
+every robot geom (collision and visual meshes, as convex hulls) with the obstacle spheres, and
+each world object (:mod:`scenarios.world`) with the links it names (:class:`ObjectGeoms`); the
 robot never collides with itself.
 """
 
@@ -24,6 +25,8 @@ from .meshes import mujoco_copy, mujoco_reads
 if TYPE_CHECKING:
     import mujoco
 
+    from .world import WorldObject
+
 FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
 # Foot–floor contacts: a stiff contact (time constant 4 ms = 2 dt at the default step, the
 # smallest MuJoCo recommends) so that the simulated feet come close to the rigid contacts the
@@ -34,6 +37,7 @@ CONTACT_SOLREF = (0.004, 1.0)
 # geoms closer than that as inactive contacts (their distance, no force) and pushes only once
 # they touch.
 FLOOR_BIT, OBSTACLE_BIT = 1, 2
+FIRST_OBJECT_BIT = 2  # world object i collides through bit FIRST_OBJECT_BIT + i
 OBSTACLE_MARGIN = 0.1
 MUJOCO_COMPILER = (
     '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
@@ -60,6 +64,20 @@ class Obstacle:
     name: str
     radius: float
     position: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ObjectGeoms:
+    """A world object in the scene and the robot geoms that collide with it: the floor
+    spheres of the links ``feet``, every geom of the links ``bodies``, and the contact spheres
+    (``contact_spheres`` of :func:`build_spec`, by index) ``spheres``. ``friction`` is the
+    object's μ (its geom has priority: its μ and stiffness are the contact's)."""
+
+    obj: WorldObject
+    friction: float
+    feet: tuple[str, ...] = ()
+    bodies: tuple[str, ...] = ()
+    spheres: tuple[int, ...] = ()
 
 
 def inject_mujoco_compiler(urdf_text: str) -> str:
@@ -121,8 +139,14 @@ def build_spec(
     timestep: float = 0.002,
     friction: float = 1.0,
     obstacles: Sequence[Obstacle] = (),
+    objects: Sequence[ObjectGeoms] = (),
+    contact_spheres: Sequence[tuple[str, tuple[float, float, float]]] = (),
 ) -> mujoco.MjSpec:
-    """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``)."""
+    """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``).
+
+    ``contact_spheres``: ``(body, centre in the body frame)`` of the spheres (radius
+    :data:`FOOT_RADIUS`) that stand for the contacts of links other than the feet: a point
+    contact's frame origin, a surface contact's rectangle corners."""
     import mujoco  # loaded by what builds a MuJoCo model, not by importing scenarios
 
     text, assets = readable_meshes(order_joints_like_pinocchio(urdf_text))
@@ -169,6 +193,21 @@ def build_spec(
                 rgba=[0.9, 0.3, 0.1, 1.0],
             )
 
+    for i, (body_name, centre) in enumerate(contact_spheres):
+        spec.body(body_name).add_geom(
+            name=contact_sphere_name(i),
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[FOOT_RADIUS, 0, 0],
+            pos=list(centre),
+            contype=0,
+            conaffinity=0,
+            condim=3,
+            mass=0.0,
+            density=0.0,
+            group=3,
+            rgba=[0.1, 0.6, 0.9, 1.0],
+        )
+
     for joint in spec.joints:
         if joint.name in armature:
             joint.armature = armature[joint.name]
@@ -187,7 +226,51 @@ def build_spec(
         )
 
     _add_world(spec, friction, obstacles)
+    _add_objects(spec, objects)
     return spec
+
+
+def contact_sphere_name(i: int) -> str:
+    """The MuJoCo geom name of contact sphere ``i``."""
+    return f"contact_sphere_{i}"
+
+
+def _add_objects(spec: mujoco.MjSpec, objects: Sequence[ObjectGeoms]) -> None:
+    """The world objects as geoms of the world body, each colliding with its robot geoms
+    through a collision bit of its own."""
+    import mujoco
+
+    kinds = {
+        "box": mujoco.mjtGeom.mjGEOM_BOX,
+        "plane": mujoco.mjtGeom.mjGEOM_PLANE,
+        "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    }
+    for i, item in enumerate(objects):
+        bit = 1 << (FIRST_OBJECT_BIT + i)
+        named = {contact_sphere_name(k) for k in item.spheres}
+        for geom in spec.geoms:
+            link = geom.parent.name
+            if (
+                (link in item.feet and geom.contype & FLOOR_BIT)
+                or link in item.bodies
+                or geom.name in named
+            ):
+                geom.conaffinity |= bit
+        obj = item.obj
+        spec.worldbody.add_geom(
+            name=obj.name,
+            type=kinds[obj.kind],
+            size=obj.mujoco_size(),
+            pos=list(obj.position),
+            quat=obj.quaternion(),
+            contype=bit,
+            conaffinity=0,
+            condim=3,
+            priority=1,
+            friction=[item.friction, 0.005, 0.0001],
+            solref=list(CONTACT_SOLREF),
+            rgba=[0.55, 0.45, 0.35, 1.0],
+        )
 
 
 def _add_world(spec: mujoco.MjSpec, friction: float, obstacles: Sequence[Obstacle]) -> None:

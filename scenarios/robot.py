@@ -32,7 +32,7 @@ from .errors import (
 )
 from .feet import Foot, Sole, check_flat
 from .inertia import valid_inertias
-from .mjcf import FOOT_RADIUS, FootGeoms, Obstacle, build_spec, one_line
+from .mjcf import FOOT_RADIUS, FootGeoms, ObjectGeoms, Obstacle, build_spec, one_line
 from .robot_feet import (
     body_geometry,
     body_link,
@@ -160,9 +160,12 @@ class Robot:
         timestep: float = 0.002,
         friction: float = 1.0,
         obstacles: Sequence[Obstacle] = (),
+        objects: Sequence[ObjectGeoms] = (),
+        contact_spheres: Sequence[tuple[str, tuple[float, float, float]]] = (),
     ) -> mujoco.MjModel:
         """Compile a MuJoCo model of this robot on a floor with the given world settings
-        (loads MuJoCo)."""
+        (loads MuJoCo); ``objects`` and ``contact_spheres`` as :func:`scenarios.mjcf.
+        build_spec` takes them (:func:`scenarios.world.scene_geoms` makes them)."""
         spec = build_spec(
             self.urdf_text,
             base_link=self.base_link,
@@ -173,6 +176,8 @@ class Robot:
             timestep=timestep,
             friction=friction,
             obstacles=obstacles,
+            objects=objects,
+            contact_spheres=contact_spheres,
         )
         try:
             return spec.compile()
@@ -257,6 +262,25 @@ class Robot:
         q[:2] = -centre
         q[2] = -lowest
         return q
+
+    def links_of(self, frame: str) -> tuple[str, ...]:
+        """The links moving with ``frame``: its parent joint's child link first (the
+        MuJoCo body that carries the frame once fixed links are merged), then the links
+        fixed to it."""
+        model = self.pin_model
+        joint = model.frames[self.frame_id(frame)].parentJoint
+        links = sorted(_links_on(model, [frame]))
+        if joint == 1:
+            first = self.base_link
+        else:
+            first = next(
+                f.name
+                for f in model.frames
+                if f.parentJoint == joint
+                and f.type == pin.FrameType.BODY
+                and model.frames[f.parentFrame].type == pin.FrameType.JOINT
+            )
+        return (first, *(link for link in links if link != first))
 
     def foot_of(self, frame: str) -> Foot | None:
         """The foot whose link carries ``frame`` (None: the frame is on no foot)."""

@@ -37,9 +37,11 @@ from .toml_writer import (
     contact_table,
     dumps,
     initial_pose_table,
+    object_table,
     robot_table,
     task_table,
 )
+from .world import WorldObject
 
 # A run longer than this many simulation steps is refused: at 1–4 ms of computation per
 # controller and step it would run for hours (500 s of simulated time at dt = 2 ms).
@@ -135,6 +137,7 @@ class Scenario:
         default=default_constraints, repr=False
     )
     thesis: Thesis = Thesis()
+    objects: tuple[WorldObject, ...] = ()
 
     def load_robot(self) -> Robot:
         """The scenario's robot (built-in robots are cached per process)."""
@@ -189,6 +192,9 @@ class Scenario:
     def build_stack(self, robot: Robot) -> Stack:
         """A new stack (fresh task objects) for one run; raises :class:`ScenarioError` naming
         the file and key of an unknown frame, joint or pose."""
+        for i, obj in enumerate(self.objects):
+            with keyed(self.file, f"world.objects[{i}]", robot.name):
+                obj.bind(robot)
         tasks = self.build_tasks()
         for i, task in enumerate(tasks):
             with keyed(self.file, f"tasks[{i}]", robot.name):
@@ -252,9 +258,17 @@ class Scenario:
                     )
 
     def make_simulator(self, robot: Robot) -> Simulator:
-        """A MuJoCo simulation of this scenario's world (timestep, friction, obstacle spheres),
-        reset to the initial state."""
-        sim = Simulator(robot, timestep=self.dt, friction=self.friction, obstacles=self.obstacles)
+        """A MuJoCo simulation of this scenario's world (timestep, friction, obstacle spheres,
+        world objects and the contact spheres of the contacts off the feet), reset to the
+        initial state."""
+        sim = Simulator(
+            robot,
+            timestep=self.dt,
+            friction=self.friction,
+            obstacles=self.obstacles,
+            objects=self.objects,
+            contacts=[c.bind(robot) for c in self._contacts],
+        )
         state = self.initial_state(robot)
         sim.reset(state.q, state.v)
         return sim
@@ -338,7 +352,7 @@ def scenario_table(scenario: Scenario) -> Table:
         "decimation": s.decimation,
         "seed": s.seed,
         "initial_pose": initial_pose_table(s.initial_pose),
-        "world": {"friction": s.friction},
+        "world": _world_table(s),
         "expect": _expect_table(s),
         "compare": {"tolerance": s.tolerance, "cond_cutoff": s.cond_cutoff},
         "hqp": {"hierarchy": s.hierarchy},
@@ -357,6 +371,14 @@ def scenario_table(scenario: Scenario) -> Table:
         for k, v in table.items()
         if (v != [] or k not in _OPTIONAL_ARRAYS) and (v != {} or k != "thesis")
     }
+
+
+def _world_table(s: Scenario) -> Table:
+    """``[world]``: the friction, and ``[[world.objects]]`` when there are objects."""
+    table: Table = {"friction": s.friction}
+    if s.objects:
+        table["objects"] = [object_table(o) for o in s.objects]
+    return table
 
 
 def _thesis_table(s: Scenario) -> Table:

@@ -7,10 +7,12 @@ from collections.abc import Mapping, Sequence
 import mujoco
 import numpy as np
 
+from .contacts import Contact
 from .errors import ShapeError, UnknownBody
 from .mjcf import OBSTACLE_MARGIN, Obstacle
 from .robot import Robot
 from .stack import State
+from .world import WorldObject, scene_geoms
 
 
 class Simulator:
@@ -22,6 +24,10 @@ class Simulator:
         friction: Floor/foot Coulomb friction μ.
         obstacles: Mocap spheres that collide with the robot (moved with
             :meth:`move_obstacle`, distances from :meth:`obstacle_distance`).
+        objects: Static world objects, colliding with the links they name
+            (:func:`scenarios.world.scene_geoms`).
+        contacts: The contacts the scene holds up (bound): those off the feet get their
+            contact spheres.
     """
 
     def __init__(
@@ -31,9 +37,18 @@ class Simulator:
         timestep: float = 0.002,
         friction: float = 1.0,
         obstacles: Sequence[Obstacle] = (),
+        objects: Sequence[WorldObject] = (),
+        contacts: Sequence[Contact] = (),
     ) -> None:
         self.robot = robot
-        self.model = robot.make_mujoco(timestep=timestep, friction=friction, obstacles=obstacles)
+        geoms, spheres = scene_geoms(robot, objects, contacts, friction)
+        self.model = robot.make_mujoco(
+            timestep=timestep,
+            friction=friction,
+            obstacles=obstacles,
+            objects=geoms,
+            contact_spheres=spheres,
+        )
         self.data = mujoco.MjData(self.model)
         self._geom_body = self.model.geom_bodyid.copy()
         self._last_qacc = np.zeros(robot.nv)

@@ -73,6 +73,11 @@ class SupportGeometry:
     """The support points and friction facets of a set of contacts, in their frames (built
     once per set of contacts); :meth:`region` places them at a state.
 
+    The support is the feet's (dissertation §3.3.3): a contact off the feet (a hand on a
+    table or a wall, :attr:`scenarios.contacts.Contact.on_foot`) adds no point and no friction
+    facet, and its normal is not checked: the region is the feet's alone, as if the hand took
+    no load (a conservative bound when it does).
+
     Args:
         contacts: The contacts in force (bound: soles known).
         scale: The CoP scale of the soles (0 < s ≤ 1): their corners are scaled by it about
@@ -95,7 +100,9 @@ class SupportGeometry:
         self.frames = tuple(c.frame for c in contacts)
         local, owner = [], []
         for i, contact in enumerate(contacts):
-            if isinstance(contact, SurfaceContact) and contact.sole is not None:
+            if not contact.on_foot:
+                points = np.zeros((0, 3))
+            elif isinstance(contact, SurfaceContact) and contact.sole is not None:
                 points = contact.sole.scaled(scale).corners()
             else:
                 points = np.zeros((1, 3))
@@ -133,7 +140,7 @@ class SupportGeometry:
         contact normal leans more than :data:`MAX_TILT` from the vertical, when the points
         span no area (fewer than three hull vertices), or when the COG is not above the
         support plane."""
-        if not self.frames:
+        if not len(self._owner):
             return None
         if self._fids is None:
             self._fids = tuple(kin.robot.frame_id(f) for f in self.frames)
@@ -161,14 +168,18 @@ def region_arrays(T, R, local, owner, dirs, mu, cos_tilt):
     """The arrays of a :class:`SupportRegion`: the points ``T[o] + R[o] local`` of each
     contact ``o``, their convex hull (Andrew's monotone chain, counter-clockwise, collinear
     points dropped), its edges' outward normals and offsets, the plane height (mean point
-    height), and the friction facets ``R[o][:2, :2] d`` merged by direction (smallest μ).
-    ``ok`` is False when a contact's normal ``R[o][:, 2]`` has a vertical component below
-    ``cos_tilt`` or the hull has fewer than three vertices."""
+    height), and the friction facets ``R[o][:2, :2] d`` merged by direction (smallest μ), of
+    the contacts that own points (``owner``; the others are no support). ``ok`` is False when
+    such a contact's normal ``R[o][:, 2]`` has a vertical component below ``cos_tilt`` or the
+    hull has fewer than three vertices."""
     n = local.shape[0]
     c = R.shape[0]
     ok = True
+    has = np.zeros(c, dtype=np.bool_)  # the contacts that hold support points
+    for i in range(n):
+        has[owner[i]] = True
     for o in range(c):
-        if R[o, 2, 2] < cos_tilt:
+        if has[o] and R[o, 2, 2] < cos_tilt:
             ok = False
     P = np.empty((n, 3))
     height = 0.0
@@ -226,6 +237,8 @@ def region_arrays(T, R, local, owner, dirs, mu, cos_tilt):
     friction = np.zeros(c * k)
     r = 0
     for o in range(c):
+        if not has[o]:
+            continue
         for f in range(k):
             dx = R[o, 0, 0] * dirs[f, 0] + R[o, 0, 1] * dirs[f, 1]
             dy = R[o, 1, 0] * dirs[f, 0] + R[o, 1, 1] * dirs[f, 1]

@@ -33,7 +33,15 @@ from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenar
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
 from .task_reader import parse_tasks
-from .toml_table import TableReader, keyed
+from .toml_table import TableReader, keyed, table_kind
+from .world import (
+    OBJECT_KINDS,
+    SIZE_LENGTHS,
+    UnknownObject,
+    WorldObject,
+    check_objects,
+    find_object,
+)
 
 # The longest time step: MuJoCo keeps a contact's time constant at least 2 dt (it clamps
 # solref), so above 10 ms every contact is softer than MuJoCo's own 20 ms default, at which the
@@ -54,7 +62,7 @@ _TOP = {
     "initial_pose": "a pose name or { joints = { joint = rad } }",
     "expect": "{ fall = bool or [controllers], reason = str, equivalence = bool, "
     "short_duration = s, claims = [[expect.claims]] }",
-    "world": "a table { friction = float }",
+    "world": "a table { friction = float, objects = [[world.objects]] }",
     "contacts": "an array of tables [[contacts]]",
     "tasks": "an array of tables [[tasks]]",
     "constraints": "an array of tables [[constraints]]",
@@ -140,10 +148,13 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     duration = top.get("duration", (int, float), _TOP["duration"])
     with keyed(file, ""):
         duration = check_duration(duration, dt, decimation)
-    world = TableReader(file, top.get("world", dict, _TOP["world"], {}), "world", {"friction"})
+    world = TableReader(
+        file, top.get("world", dict, _TOP["world"], {}), "world", {"friction", "objects"}
+    )
     friction = world.number("friction", 1.0)
     if not 0 < friction <= MAX_FRICTION:
         raise world.fail("friction", FRICTION_EXPECTED, friction)
+    objects = _parse_objects(file, world.get("objects", list, "an array of tables", []))
     cmp = TableReader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
     )
@@ -156,7 +167,9 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
     if hierarchy not in HIERARCHIES:
         raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
-    contacts = _parse_contacts(file, top.get("contacts", list, _TOP["contacts"], []), friction)
+    contacts = _parse_contacts(
+        file, top.get("contacts", list, _TOP["contacts"], []), friction, objects
+    )
     builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
     constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
     names = [b().name for b in builders]
@@ -205,6 +218,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         _task_builders=builders,
         _constraint_builder=constraints,
         thesis=_parse_thesis(file, top),
+        objects=objects,
     )
 
 
@@ -379,10 +393,43 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
     return {j: jr.number(j, expected="an angle in rad") for j in joints}
 
 
-def _parse_contacts(file: str, raw: list, friction: float) -> tuple[Contact, ...]:
+_OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides"}
+
+
+def _parse_objects(file: str, raw: list) -> tuple[WorldObject, ...]:
+    objects: list[WorldObject] = []
+    for i, item in enumerate(raw):
+        prefix = f"world.objects[{i}]"
+        kind = table_kind(file, prefix, item, {k: None for k in OBJECT_KINDS})
+        r = TableReader(file, item, prefix, _OBJECT_KEYS)
+        name = r.get("name", str, "a name")
+        if name in [o.name for o in objects]:
+            raise r.fail("name", "a name no other world object has", name)
+        with r.keyed():
+            objects.append(
+                WorldObject(
+                    name,
+                    kind,
+                    r.vector("size", SIZE_LENGTHS[kind]),
+                    position=r.vector("position", 3, (0.0, 0.0, 0.0)),
+                    orientation=r.vector("orientation", 3, (0.0, 0.0, 0.0)),
+                    friction=r.number("friction", None),
+                    collides=r.names("collides", None, what="robot frames"),
+                )
+            )
+    with keyed(file, "world"):
+        return check_objects(objects)
+
+
+_CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole"}
+
+
+def _parse_contacts(
+    file: str, raw: list, friction: float, objects: Sequence[WorldObject] = ()
+) -> tuple[Contact, ...]:
     contacts: list[Contact] = []
     for i, item in enumerate(raw):
-        r = TableReader(file, item, f"contacts[{i}]", {"frame", "kind", "friction", "min_force"})
+        r = TableReader(file, item, f"contacts[{i}]", _CONTACT_KEYS)
         frame = r.get("frame", str, "a frame name")
         if frame in [c.frame for c in contacts]:
             raise r.fail("frame", "a frame not used by another contact", frame)
@@ -390,15 +437,38 @@ def _parse_contacts(file: str, raw: list, friction: float) -> tuple[Contact, ...
         cls = {"surface": SurfaceContact, "point": PointContact}.get(kind)
         if cls is None:
             raise r.fail("kind", "surface or point", kind)
+        name = r.get("object", str, _OBJECT, None)
+        touches = None
+        if name is not None:
+            try:
+                touches = find_object(objects, name)
+            except UnknownObject as err:
+                raise ScenarioError(
+                    file, r.key("object"), _OBJECT, name, hint=err.suggestion
+                ) from None
+        extra: dict[str, Any] = {}
+        if "sole" in r.table:
+            if cls is not SurfaceContact:
+                raise r.fail("sole", "no sole: only a surface contact has a rectangle")
+            s = TableReader(file, r.get("sole", dict, _SOLE), r.key("sole"), {"x", "y", "z"})
+            with s.keyed():
+                extra["sole"] = Sole(frame, s.vector("x", 2), s.vector("y", 2), s.number("z", 0.0))
         with r.keyed():
             contacts.append(
                 cls(
                     frame,
                     friction=r.number("friction", friction),
                     min_force=r.number("min_force", 0.0),
+                    touches=touches,
+                    world_normal=r.vector("normal", 3, None),
+                    **extra,
                 )
             )
     return tuple(contacts)
+
+
+_OBJECT = "the name of a [[world.objects]] item"
+_SOLE = "a table { x = [min, max], y = [min, max], z = height } in the contact frame (m)"
 
 
 def _parse_phase(file: str, raw: Any, i: int, frames: list[str], tasks: list[str]) -> Phase:

@@ -12,8 +12,8 @@ return the same torques, bit for bit, on the same state.
 What is written is the declaration, not a run's state: goals anchor again when the new stack
 starts (relative targets at the state then, trajectories from its start time). What the file
 form cannot say is refused with :class:`~scenarios.errors.InvalidInput` naming the task or
-contact: a switching posture chosen by a Python callable, a contact with a sole rectangle of
-its own, an effort task supported by contacts the stack does not have. A robot loaded from a
+contact: a switching posture chosen by a Python callable, a contact whose sole rectangle is
+another frame's, an effort task supported by contacts the stack does not have. A robot loaded from a
 URDF is written as ``{ urdf, base_link }``; what else ``load_robot`` was given (``soles=``,
 ``armature=``, ``poses=``) is not part of that form: pass ``robot=`` to write another.
 
@@ -52,6 +52,7 @@ from .tasks import (
     SwitchingPostureTask,
     Task,
 )
+from .world import WorldObject
 
 if TYPE_CHECKING:
     from .claims import Claim
@@ -104,20 +105,44 @@ def claim_table(claim: Claim) -> Table:
 
 # -- contacts and tasks ------------------------------------------------------------------------
 def contact_table(contact: Contact, robot: Robot | None = None) -> Table:
-    """A contact as its ``[[contacts]]`` table; with ``robot``, a surface contact must use
-    the robot's sole (the form has no sole of its own)."""
-    sole = getattr(contact, "sole", None)
-    if robot is not None and sole is not None and sole != robot.soles.get(contact.frame):
-        raise InvalidInput(
-            f"contact {contact.frame!r} has a sole rectangle of its own: a scenario file uses "
-            "the robot's soles"
-        )
-    return {
+    """A contact as its ``[[contacts]]`` table: its ``object`` by name, its ``normal`` when
+    it has one, and its ``sole`` rectangle ``{ x, y, z }`` unless it is the robot's (with
+    ``robot``) or unset."""
+    table: Table = {
         "frame": contact.frame,
         "kind": contact.kind,
         "friction": contact.friction,
         "min_force": contact.min_force,
     }
+    if contact.touches is not None:
+        table["object"] = contact.touches.name
+    if contact.world_normal is not None:
+        table["normal"] = list(contact.world_normal)
+    sole = getattr(contact, "sole", None)
+    if sole is not None and (robot is None or sole != robot.soles.get(contact.frame)):
+        if sole.frame != contact.frame:
+            raise InvalidInput(
+                f"contact {contact.frame!r} has a sole rectangle of frame {sole.frame!r}: a "
+                "scenario file gives a contact's rectangle in its own frame"
+            )
+        table["sole"] = {"x": list(sole.x), "y": list(sole.y), "z": sole.z}
+    return table
+
+
+def object_table(obj: WorldObject) -> Table:
+    """A world object as its ``[[world.objects]]`` table (unset keys left out)."""
+    table: Table = {
+        "name": obj.name,
+        "kind": obj.kind,
+        "size": list(obj.size),
+        "position": list(obj.position),
+        "orientation": list(obj.orientation),
+    }
+    if obj.friction is not None:
+        table["friction"] = obj.friction
+    if obj.collides is not None:
+        table["collides"] = list(obj.collides)
+    return table
 
 
 def task_table(task: Task | ConstraintSpec, contacts: Sequence[Contact] = ()) -> Table:

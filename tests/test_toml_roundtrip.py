@@ -187,6 +187,10 @@ def test_what_the_file_form_cannot_say_is_refused_by_name(g1):
         sc.Stack(g1, [callable_rule], feet).to_toml(name="x", duration=1.0)
     own = sc.Sole("left_ankle_roll_link", (-0.1, 0.1), (-0.03, 0.03), -0.035)
     soles = [sc.SurfaceContact("left_ankle_roll_link", sole=own)]
+    text = sc.Stack(g1, [sc.ComTask("c")], soles).to_toml(name="x", duration=1.0)
+    assert sc.parse_scenario(tomllib.loads(text)).contacts[0].sole == own  # a rectangle
+    other = sc.Sole("right_ankle_roll_link", (-0.1, 0.1), (-0.03, 0.03), -0.035)
+    soles = [sc.SurfaceContact("left_ankle_roll_link", sole=other)]
     with pytest.raises(sc.InvalidInput, match="'left_ankle_roll_link' has a sole rectangle"):
         sc.Stack(g1, [sc.ComTask("c")], soles).to_toml(name="x", duration=1.0)
     effort = sc.EffortTask(supports=feet)

@@ -1,0 +1,240 @@
+"""Objects of the world the robot can touch besides the floor: boxes, planes, spheres.
+
+A :class:`WorldObject` is static (fixed in the world frame), with a pose (position of its
+centre, m; orientation as roll, pitch, yaw in rad, ``R = Rz(yaw) Ry(pitch) Rx(roll)``), a
+size, a Coulomb friction μ (the world's when not given), and the robot frames whose links
+collide with it in the simulation (``collides``; default: the robot's feet, as the floor).
+
+Sizes are full extents (m): a box ``[length x, width y, height z]``, a plane ``[x, y]`` (its
+drawn extent: a plane is unbounded for collisions, as MuJoCo's), a sphere ``[diameter]``.
+
+An object's **surface normal** (:meth:`WorldObject.normal`) is its local z axis in the world:
+a box's top face, a plane's normal. A contact that takes its normal from an object
+(``object = "table"``) takes this one; a box used as a wall is turned so that its z axis faces
+the robot. A sphere has no single normal: a contact on a sphere gives its ``normal``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .errors import InvalidParameter, UnknownFrame, UnknownNameError, is_number
+from .mjcf import FOOT_RADIUS, ObjectGeoms
+
+if TYPE_CHECKING:
+    from .contacts import Contact
+    from .robot import Robot
+
+OBJECT_KINDS = ("box", "plane", "sphere")
+SIZE_LENGTHS = {"box": 3, "plane": 2, "sphere": 1}
+SIZE_EXPECTED = {
+    "box": "[length, width, height] in m, each > 0",
+    "plane": "[length, width] in m, each > 0",
+    "sphere": "[diameter] in m, > 0",
+}
+# Collision bits left to world objects: MuJoCo has 32, the floor and the obstacle spheres
+# use two (scenarios.mjcf).
+MAX_OBJECTS = 30
+
+
+class UnknownObject(UnknownNameError):
+    def __init__(self, name: str, valid: Sequence[str]) -> None:
+        super().__init__("world object", name, valid)
+
+
+def _triple(owner: str, key: str, value: object) -> tuple[float, float, float]:
+    if (
+        not isinstance(value, tuple | list)
+        or len(value) != 3
+        or not all(is_number(v) and math.isfinite(v) for v in value)
+    ):
+        raise InvalidParameter(owner, key, "3 finite numbers", value)
+    return (float(value[0]), float(value[1]), float(value[2]))
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` (the URDF convention)."""
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class WorldObject:
+    """A static object of the world (module docstring for the conventions).
+
+    Attributes:
+        name: Unique among the scenario's objects.
+        kind: ``"box"``, ``"plane"`` or ``"sphere"``.
+        size: Full extents (m), as many as the kind has (:data:`SIZE_LENGTHS`).
+        position: Centre in the world (m).
+        orientation: Roll, pitch, yaw (rad).
+        friction: Coulomb's μ of its surface; None: the world's.
+        collides: Robot frames whose links collide with it (checked against the robot by
+            :meth:`frames`); None: the robot's feet.
+    """
+
+    name: str
+    kind: str
+    size: tuple[float, ...]
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    orientation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    friction: float | None = None
+    collides: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        from .contacts import FRICTION_EXPECTED, MAX_FRICTION
+
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidParameter("world object", "name", "a name", self.name)
+        owner = f"world object {self.name!r}"
+        if self.kind not in OBJECT_KINDS:
+            raise InvalidParameter(owner, "kind", "one of " + ", ".join(OBJECT_KINDS), self.kind)
+        n = SIZE_LENGTHS[self.kind]
+        size = self.size
+        if (
+            not isinstance(size, tuple | list)
+            or len(size) != n
+            or not all(is_number(v) and math.isfinite(v) and v > 0 for v in size)
+        ):
+            raise InvalidParameter(owner, "size", SIZE_EXPECTED[self.kind], size)
+        object.__setattr__(self, "size", tuple(float(v) for v in size))
+        object.__setattr__(self, "position", _triple(owner, "position", self.position))
+        object.__setattr__(self, "orientation", _triple(owner, "orientation", self.orientation))
+        if self.friction is not None and (
+            not is_number(self.friction) or not 0 < self.friction <= MAX_FRICTION
+        ):
+            raise InvalidParameter(owner, "friction", FRICTION_EXPECTED, self.friction)
+        if self.collides is not None:
+            frames = self.collides
+            if (
+                not isinstance(frames, tuple | list)
+                or not frames
+                or not all(isinstance(f, str) and f for f in frames)
+            ):
+                raise InvalidParameter(owner, "collides", "a non-empty list of frames", frames)
+            object.__setattr__(self, "collides", tuple(frames))
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The object's orientation in the world (3 × 3)."""
+        return rpy_matrix(*self.orientation)
+
+    def normal(self) -> np.ndarray:
+        """The unit surface normal in the world (its local z: a box's top, a plane's normal);
+        raises :class:`InvalidParameter` for a sphere."""
+        if self.kind == "sphere":
+            raise InvalidParameter(
+                f"world object {self.name!r}",
+                "kind",
+                "a box or a plane (a sphere has no single normal: give the contact a normal)",
+                self.kind,
+            )
+        return self.rotation[:, 2].copy()
+
+    def bind(self, robot: Robot) -> None:
+        """Check every frame of ``collides`` is one of ``robot``'s (raises
+        :class:`UnknownFrame` at key ``collides``)."""
+        for frame in self.collides or ():
+            if not robot.has_frame(frame):
+                raise UnknownFrame(frame, robot.frame_names).at("collides")
+
+    def mujoco_size(self) -> list[float]:
+        """MuJoCo's geom size: half extents (a plane's third is the grid spacing)."""
+        if self.kind == "sphere":
+            return [0.5 * self.size[0], 0.0, 0.0]
+        if self.kind == "plane":
+            return [0.5 * self.size[0], 0.5 * self.size[1], 0.05]
+        return [0.5 * s for s in self.size]
+
+    def quaternion(self) -> list[float]:
+        """The orientation as MuJoCo's quaternion ``[w, x, y, z]``."""
+        import pinocchio as pin
+
+        q = pin.Quaternion(self.rotation)
+        return [float(q.w), float(q.x), float(q.y), float(q.z)]
+
+
+def find_object(objects: Sequence[WorldObject], name: str) -> WorldObject:
+    """The object named ``name``; raises :class:`UnknownObject` listing the closest."""
+    for obj in objects:
+        if obj.name == name:
+            return obj
+    raise UnknownObject(name, [o.name for o in objects])
+
+
+def check_objects(objects: Sequence[WorldObject]) -> tuple[WorldObject, ...]:
+    """``objects`` as a tuple; raises :class:`InvalidParameter` for a repeated name or more
+    than :data:`MAX_OBJECTS`."""
+    out = tuple(objects)
+    names = [o.name for o in out]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise InvalidParameter(f"world object {name!r}", "name", "a name used once", name)
+    if len(out) > MAX_OBJECTS:
+        raise InvalidParameter("world", "objects", f"at most {MAX_OBJECTS} objects", len(out))
+    return out
+
+
+def scene_geoms(
+    robot: Robot,
+    objects: Sequence[WorldObject],
+    contacts: Sequence[Contact],
+    friction: float,
+) -> tuple[tuple[ObjectGeoms, ...], tuple[tuple[str, tuple[float, float, float]], ...]]:
+    """What :func:`scenarios.mjcf.build_spec` needs of the world objects: each object with
+    the robot geoms that collide with it, and the contact spheres of the contacts off the
+    feet (bound contacts).
+
+    A foot in an object's ``collides`` collides through its floor spheres. Any other frame's
+    link collides through the contact spheres of the contacts on it — radius
+    :data:`scenarios.mjcf.FOOT_RADIUS`, centred at a point contact's frame origin or above a
+    surface contact's rectangle corners (as a sole's) — or, carrying no contact, through every
+    geom of its link (a forearm bumping into a table)."""
+    spheres: list[tuple[str, tuple[float, float, float]]] = []
+    owned: dict[str, list[int]] = {}  # link → its contact spheres
+    for contact in contacts:
+        if contact.on_foot:
+            continue
+        frame = robot.pin_model.frames[robot.frame_id(contact.frame)]
+        sole = getattr(contact, "sole", None)
+        local = sole.corners() + [0.0, 0.0, FOOT_RADIUS] if sole is not None else np.zeros((1, 3))
+        link = robot.links_of(contact.frame)[0]
+        for p in (frame.placement.rotation @ local.T).T + frame.placement.translation:
+            owned.setdefault(link, []).append(len(spheres))
+            spheres.append((link, (float(p[0]), float(p[1]), float(p[2]))))
+    out = []
+    for obj in objects:
+        frames = obj.collides if obj.collides is not None else [f.frame for f in robot.feet]
+        feet: list[str] = []
+        bodies: list[str] = []
+        own: list[int] = []
+        for frame in frames:
+            links = robot.links_of(frame)
+            if robot.foot_of(frame) is not None:
+                feet += links
+            elif links[0] in owned:
+                own += owned[links[0]]
+            else:
+                bodies += links
+        mu = friction if obj.friction is None else obj.friction
+        out.append(
+            ObjectGeoms(
+                obj,
+                mu,
+                tuple(dict.fromkeys(feet)),
+                tuple(dict.fromkeys(bodies)),
+                tuple(dict.fromkeys(own)),
+            )
+        )
+    return tuple(out), tuple(spheres)
