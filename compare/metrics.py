@@ -227,6 +227,43 @@ def contact_series(run: Run, controller: str) -> list[ContactSeries]:
     return out
 
 
+def contact_forces(run: Run, controller: str) -> dict[str, dict]:
+    """Per declared contact (hands included), MuJoCo's measured force against the one
+    ``controller`` commanded, over the steps the contact is in force: the means of the normal
+    force ``n·f`` (N, along the contact's normal) of each and their share of the weight
+    ``M g``, and the RMS and largest norm of the force difference ``f_measured −
+    f_commanded`` (N, world frame). None where the contact is never in force."""
+    track = run.tracks[controller]
+    weight = run.robot.mass * GRAVITY
+    out: dict[str, dict] = {}
+    for contact in run.scenario.contacts:
+        frame = contact.frame
+        steps = [
+            k
+            for k in range(run.steps)
+            if any(c.frame == frame for c in run.scenario.contacts_at(run.t[k]))
+        ]
+        if not steps:
+            out[frame] = None  # type: ignore[assignment]
+            continue
+        n = np.array([run.contact_rotation[frame][k][:, 2] for k in steps])
+        fm = np.array([run.wrench_measured[frame][k][:3] for k in steps])
+        fc = np.array([track.wrenches[frame][k][:3] for k in steps])
+        measured, commanded = np.einsum("ij,ij->i", n, fm), np.einsum("ij,ij->i", n, fc)
+        gap = np.linalg.norm(fm - fc, axis=1)
+        out[frame] = {
+            "kind": contact.kind,
+            "steps": len(steps),
+            "normal_measured_mean": float(measured.mean()),
+            "normal_commanded_mean": float(commanded.mean()),
+            "share_measured_mean": float(measured.mean() / weight),
+            "share_commanded_mean": float(commanded.mean() / weight),
+            "difference_rms": float(np.sqrt(np.mean(gap**2))),
+            "difference_max": float(gap.max()),
+        }
+    return out
+
+
 def _finite_max(x: np.ndarray) -> float | None:
     """The largest finite value (None when there is none: no loaded step)."""
     x = np.asarray(x, float)
@@ -356,6 +393,7 @@ def controller_summary(run: Run, controller: str) -> dict:
         "max_torsion_usage_predicted": _finite_max(usage["torsion_predicted"]),
         "max_torsion_usage_measured": _finite_max(usage["torsion_measured"]),
         "loaded_force": loaded_force(run),
+        "contact_forces": contact_forces(run, controller),
         "beyond_bound": {k: _beyond(v) for k, v in usage.items()},
         "max_torque_usage": float(torque_usage.max()) if torque_usage.size else None,
         "limit_tolerance": LIMIT_TOLERANCE,

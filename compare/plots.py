@@ -460,7 +460,8 @@ def contacts(runs: list[Run]) -> bytes | None:
         ax_u.set_ylabel(f"usage [1], clipped at {USAGE_MAX:g}")
         ax_u.set_xlabel("t [s]")
         ax_u.legend(fontsize=6)
-        sole = run.robot.soles.get(frame)
+        declared = next(c for c in run.scenario.contacts if c.frame == frame)
+        sole = getattr(declared, "sole", None) or run.robot.soles.get(frame)
         if sole is not None:
             (x0, x1), (y0, y1) = sole.x, sole.y
             ax_c.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1, label="sole")

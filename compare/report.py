@@ -209,6 +209,46 @@ def _md_levels(summary: dict) -> list[str]:
     return ["## Levels", "", LEVELS_NOTE, "", _md_table(LEVELS_HEADER, rows), ""]
 
 
+CONTACT_HEADER = [
+    "controller",
+    "contact",
+    "kind",
+    "normal force measured / commanded (N, mean)",
+    "share of the weight measured / commanded",
+    "|f measured − f commanded| (N, RMS / max)",
+]
+CONTACT_NOTE = (
+    "Every contact (hands included) while it is in force: MuJoCo's contact force on the "
+    "contact's link (the sum over its geoms' contacts, world frame) against the force the "
+    "controller commanded, normal components along the contact's normal."
+)
+
+
+def _contact_rows(summary: dict) -> list[list[str]]:
+    rows = []
+    for name, c in summary["controllers"].items():
+        for frame, f in c.get("contact_forces", {}).items():
+            if f is None:
+                continue
+            rows.append(
+                [
+                    name,
+                    frame,
+                    f["kind"],
+                    f"{f['normal_measured_mean']:.1f} / {f['normal_commanded_mean']:.1f}",
+                    f"{f['share_measured_mean']:.3f} / {f['share_commanded_mean']:.3f}",
+                    f"{f['difference_rms']:.2f} / {f['difference_max']:.2f}",
+                ]
+            )
+    return rows
+
+
+def _md_contacts(rows: list[list[str]]) -> list[str]:
+    if not rows:
+        return []
+    return ["### Contact forces", "", CONTACT_NOTE, "", _md_table(CONTACT_HEADER, rows), ""]
+
+
 def _md_solvers(rows: list[list[str]]) -> list[str]:
     if not rows:
         return []
@@ -488,6 +528,7 @@ class _Page:
     notes: list[str]
     claim_rows: list[list[str]]
     solver_rows: list[list[str]]
+    contact_rows: list[list[str]]
 
 
 def _page(runs: list[Run], summary: dict) -> _Page:
@@ -506,6 +547,7 @@ def _page(runs: list[Run], summary: dict) -> _Page:
         notes=_notes(summary, runs),
         claim_rows=_claim_rows(summary),
         solver_rows=_solver_rows(runs),
+        contact_rows=_contact_rows(summary),
     )
 
 
@@ -536,6 +578,7 @@ def _markdown(page: _Page, summary: dict) -> str:
         "",
         _md_table(CONTROLLER_HEADER, page.controller_rows),
         "",
+        *_md_contacts(page.contact_rows),
         *_md_solvers(page.solver_rows),
         *[f"{n}" for n in page.notes],
         "",
@@ -582,6 +625,9 @@ def _html(page: _Page, runs: list[Run], summary: dict, shots: _Keyframes) -> str
             verdict_rows=page.verdict_rows,
             controller_header=CONTROLLER_HEADER,
             controller_rows=page.controller_rows,
+            contact_note=CONTACT_NOTE,
+            contact_header=CONTACT_HEADER,
+            contact_rows=page.contact_rows,
             solver_note=SOLVER_NOTE,
             solver_header=SOLVER_HEADER,
             solver_rows=page.solver_rows,

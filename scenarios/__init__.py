@@ -28,6 +28,7 @@ _EXPORTS = {
     "Sine": "goals",
     "Target": "goals",
     "Waypoints": "goals",
+    "WorldObject": "world",
     "Kinematics": "kinematics",
     "Foot": "feet",
     "Sole": "feet",
@@ -120,6 +121,7 @@ __all__ = [
     "TaskTerm",
     "TorqueLimits",
     "Waypoints",
+    "WorldObject",
     "available_robots",
     "balance_tasks",
     "default_constraints",
@@ -177,3 +179,4 @@ if TYPE_CHECKING:  # the names as static analysis sees them
         balance_tasks,
     )
     from .toml_reader import library_names, load_scenario, parse_scenario
+    from .world import WorldObject

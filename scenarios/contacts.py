@@ -187,6 +187,7 @@ class PointContact(Contact):
     dim: ClassVar[int] = 3
 
     def rotation(self, kin: Kinematics) -> np.ndarray:
+        """The frame's orientation, or :func:`normal_frame` of :attr:`fixed_normal`."""
         n = self.fixed_normal
         return super().rotation(kin) if n is None else normal_frame(n)
 

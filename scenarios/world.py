@@ -43,6 +43,8 @@ MAX_OBJECTS = 30
 
 
 class UnknownObject(UnknownNameError):
+    """A world object name that is not among the scenario's objects."""
+
     def __init__(self, name: str, valid: Sequence[str]) -> None:
         super().__init__("world object", name, valid)
 
