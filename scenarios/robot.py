@@ -164,8 +164,9 @@ class Robot:
         contact_spheres: Sequence[tuple[str, tuple[float, float, float]]] = (),
     ) -> mujoco.MjModel:
         """Compile a MuJoCo model of this robot on a floor with the given world settings
-        (loads MuJoCo); ``objects`` and ``contact_spheres`` as :func:`scenarios.mjcf.
-        build_spec` takes them (:func:`scenarios.world.scene_geoms` makes them)."""
+        (loads MuJoCo); ``objects`` and ``contact_spheres`` as
+        :func:`scenarios.mjcf.build_spec` takes them (:func:`scenarios.world.scene_geoms`
+        makes them)."""
         spec = build_spec(
             self.urdf_text,
             base_link=self.base_link,

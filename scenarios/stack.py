@@ -22,6 +22,7 @@ from .toml_writer import (
     contact_table,
     dumps,
     initial_pose_table,
+    object_table,
     robot_spec,
     task_table,
 )
@@ -361,7 +362,7 @@ def stack_toml(
         "dt": dt,
         "decimation": decimation,
         "initial_pose": initial_pose_table(initial_pose),
-        "world": {"friction": world},
+        "world": _world_table(world, stack.contacts),
         "hqp": {"hierarchy": hierarchy},
         "contacts": [contact_table(c, stack.robot) for c in stack.contacts],
         "tasks": [task_table(t, stack.contacts) for t in stack.tasks],
@@ -370,3 +371,12 @@ def stack_toml(
     if constraints:
         table["constraints"] = constraints
     return dumps(table, inline=INLINE)
+
+
+def _world_table(friction: float, contacts: Sequence[Contact]) -> Table:
+    """``[world]``: the friction, and the world objects the contacts rest on (each once)."""
+    objects = list(dict.fromkeys(c.touches for c in contacts if c.touches is not None))
+    table: Table = {"friction": friction}
+    if objects:
+        table["objects"] = [object_table(o) for o in objects]
+    return table

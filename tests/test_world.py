@@ -207,3 +207,26 @@ def test_measured_wrench_of_a_hand_on_a_table(g1):
     w = sim.contact_wrenches({HAND: origin})[HAND]
     assert w[2] > 0.0
     assert np.hypot(w[0], w[1]) <= 1.0 * w[2] * (1 + 1e-9)  # the table's μ: the world's here
+
+
+def test_a_python_stack_with_a_hand_on_a_table_reads_back_with_its_table(g1):
+    feet = [SurfaceContact(f) for f in FEET]
+    hand = PointContact(HAND, touches=TABLE, friction=0.8, min_force=10.0)
+    stack = sc.Stack(g1, [sc.ComTask("c")], [*feet, hand])
+    again = parse_scenario(tomllib.loads(stack.to_toml(name="lean", duration=0.1)))
+    assert again.objects == (TABLE,)
+    assert again.contacts[2] == hand
+    state = sc.State(g1.standing_configuration(), np.zeros(g1.nv), 0.0)
+    np.testing.assert_array_equal(
+        HQPController(g1).compute(state, stack).tau,
+        HQPController(g1).compute(state, again.build_stack(g1)).tau,
+    )
+
+
+def test_a_contact_load_claim_names_declared_contacts():
+    claim = '[expect]\n[[expect.claims]]\nkind = "contact_load"\ncontacts = ["{}"]\nmin = 0.1\ncontrollers = ["hqp"]\n'
+    ok = _parse(BASE + claim.format(HAND))
+    assert ok.expect.claims[0].contacts == (HAND,) and ok.expect.claims[0].stat == "min"
+    with pytest.raises(ScenarioError) as err:
+        _parse(BASE + claim.format("left_rubber_hnd"))
+    assert err.value.key == "expect.claims[0].contacts" and HAND in str(err.value)
