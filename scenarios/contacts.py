@@ -27,12 +27,8 @@ import numpy as np
 from .errors import CrossWBCError, InvalidParameter, UnknownFrame, is_number
 from .kinematics import Kinematics
 from .robot import Robot, Sole
-from .world import WorldObject
+from .world import FRICTION_EXPECTED, MAX_FRICTION, WorldObject
 
-# Coulomb's μ of real contacts is below 2; above 100 a contact does not slip anyway, and at
-# 1e300 MuJoCo's accelerations overflow at the first step.
-MAX_FRICTION = 100.0
-FRICTION_EXPECTED = f"a number in (0, {MAX_FRICTION:g}] (Coulomb's μ)"
 # A humanoid weighs 0.3-1 kN: a contact kept pressing 10 kN asks ten times the heaviest one's
 # weight, which no torque limit provides (the QP only relaxes its unilateral rows).
 MAX_MIN_FORCE = 1e4

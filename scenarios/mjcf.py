@@ -25,8 +25,6 @@ from .meshes import mujoco_copy, mujoco_reads
 if TYPE_CHECKING:
     import mujoco
 
-    from .world import WorldObject
-
 FOOT_RADIUS = 0.005  # m, radius of the corner spheres added to soles that lack them
 # Foot–floor contacts: a stiff contact (time constant 4 ms = 2 dt at the default step, the
 # smallest MuJoCo recommends) so that the simulated feet come close to the rigid contacts the
@@ -68,12 +66,18 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class ObjectGeoms:
-    """A world object in the scene and the robot geoms that collide with it: the floor
-    spheres of the links ``feet``, every geom of the links ``bodies``, and the contact spheres
-    (``contact_spheres`` of :func:`build_spec`, by index) ``spheres``. ``friction`` is the
-    object's μ (its geom has priority: its μ and stiffness are the contact's)."""
+    """A world object in the scene (:class:`scenarios.world.WorldObject`: its MuJoCo geom
+    ``kind``, ``size`` as MuJoCo's half extents, ``position`` and ``quaternion`` ``[w, x, y,
+    z]``) and the robot geoms that collide with it: the floor spheres of the links ``feet``,
+    every geom of the links ``bodies``, and the contact spheres (``contact_spheres`` of
+    :func:`build_spec`, by index) ``spheres``. ``friction`` is the object's μ (its geom has
+    priority: its μ and stiffness are the contact's)."""
 
-    obj: WorldObject
+    name: str
+    kind: str
+    size: tuple[float, float, float]
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
     friction: float
     feet: tuple[str, ...] = ()
     bodies: tuple[str, ...] = ()
@@ -142,11 +146,7 @@ def build_spec(
     objects: Sequence[ObjectGeoms] = (),
     contact_spheres: Sequence[tuple[str, tuple[float, float, float]]] = (),
 ) -> mujoco.MjSpec:
-    """Return the MjSpec of the robot on a floor (compile it with ``spec.compile()``).
-
-    ``contact_spheres``: ``(body, centre in the body frame)`` of the spheres (radius
-    :data:`FOOT_RADIUS`) that stand for the contacts of links other than the feet: a point
-    contact's frame origin, a surface contact's rectangle corners."""
+    """The MjSpec of the robot on a floor with the world (:func:`_add_objects`): compile it."""
     import mujoco  # loaded by what builds a MuJoCo model, not by importing scenarios
 
     text, assets = readable_meshes(order_joints_like_pinocchio(urdf_text))
@@ -193,6 +193,51 @@ def build_spec(
                 rgba=[0.9, 0.3, 0.1, 1.0],
             )
 
+    _set_joints(spec, armature)
+
+    for name, limit in zip(actuated, effort_limits, strict=True):
+        # A URDF effort of 0 (or none) is no limit, as in the controllers.
+        limited = bool(np.isfinite(limit) and limit > 0)
+        spec.add_actuator(
+            name=name,
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            ctrllimited=limited,
+            ctrlrange=[-float(limit), float(limit)] if limited else [0.0, 0.0],
+        )
+
+    _add_world(spec, friction, obstacles)
+    _add_objects(spec, objects, contact_spheres)
+    return spec
+
+
+def _set_joints(spec: mujoco.MjSpec, armature: Mapping[str, float]) -> None:
+    """Rotor armature where given, no joint damping or friction (the controllers' model has
+    none)."""
+    for joint in spec.joints:
+        if joint.name in armature:
+            joint.armature = armature[joint.name]
+        joint.damping = np.zeros_like(np.atleast_1d(joint.damping))
+        joint.frictionloss = 0.0
+
+
+def contact_sphere_name(i: int) -> str:
+    """The MuJoCo geom name of contact sphere ``i``."""
+    return f"contact_sphere_{i}"
+
+
+def _add_objects(
+    spec: mujoco.MjSpec,
+    objects: Sequence[ObjectGeoms],
+    contact_spheres: Sequence[tuple[str, tuple[float, float, float]]],
+) -> None:
+    """The world objects as geoms of the world body, each colliding with its robot geoms
+    through a collision bit of its own; ``contact_spheres`` are ``(body, centre in the body
+    frame)`` of the spheres (radius :data:`FOOT_RADIUS`) that stand for the contacts of links
+    other than the feet: a point contact's frame origin, a surface contact's rectangle
+    corners."""
+    import mujoco
+
     for i, (body_name, centre) in enumerate(contact_spheres):
         spec.body(body_name).add_geom(
             name=contact_sphere_name(i),
@@ -207,38 +252,6 @@ def build_spec(
             group=3,
             rgba=[0.1, 0.6, 0.9, 1.0],
         )
-
-    for joint in spec.joints:
-        if joint.name in armature:
-            joint.armature = armature[joint.name]
-        joint.damping = np.zeros_like(np.atleast_1d(joint.damping))
-        joint.frictionloss = 0.0
-
-    for name, limit in zip(actuated, effort_limits, strict=True):
-        # A URDF effort of 0 (or none) is no limit, as in the controllers.
-        limited = bool(np.isfinite(limit) and limit > 0)
-        spec.add_actuator(
-            name=name,
-            target=name,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            ctrllimited=limited,
-            ctrlrange=[-float(limit), float(limit)] if limited else [0.0, 0.0],
-        )
-
-    _add_world(spec, friction, obstacles)
-    _add_objects(spec, objects)
-    return spec
-
-
-def contact_sphere_name(i: int) -> str:
-    """The MuJoCo geom name of contact sphere ``i``."""
-    return f"contact_sphere_{i}"
-
-
-def _add_objects(spec: mujoco.MjSpec, objects: Sequence[ObjectGeoms]) -> None:
-    """The world objects as geoms of the world body, each colliding with its robot geoms
-    through a collision bit of its own."""
-    import mujoco
 
     kinds = {
         "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -256,13 +269,12 @@ def _add_objects(spec: mujoco.MjSpec, objects: Sequence[ObjectGeoms]) -> None:
                 or geom.name in named
             ):
                 geom.conaffinity |= bit
-        obj = item.obj
         spec.worldbody.add_geom(
-            name=obj.name,
-            type=kinds[obj.kind],
-            size=obj.mujoco_size(),
-            pos=list(obj.position),
-            quat=obj.quaternion(),
+            name=item.name,
+            type=kinds[item.kind],
+            size=list(item.size),
+            pos=list(item.position),
+            quat=list(item.quaternion),
             contype=bit,
             conaffinity=0,
             condim=3,

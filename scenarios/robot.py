@@ -165,7 +165,7 @@ class Robot:
     ) -> mujoco.MjModel:
         """Compile a MuJoCo model of this robot on a floor with the given world settings
         (loads MuJoCo); ``objects`` and ``contact_spheres`` as
-        :func:`scenarios.mjcf.build_spec` takes them (:func:`scenarios.world.scene_geoms`
+        :func:`scenarios.mjcf.build_spec` takes them (:func:`scenarios.sim.scene_geoms`
         makes them)."""
         spec = build_spec(
             self.urdf_text,

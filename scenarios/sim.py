@@ -9,10 +9,10 @@ import numpy as np
 
 from .contacts import Contact
 from .errors import ShapeError, UnknownBody
-from .mjcf import OBSTACLE_MARGIN, Obstacle
+from .mjcf import FOOT_RADIUS, OBSTACLE_MARGIN, ObjectGeoms, Obstacle
 from .robot import Robot
 from .stack import State
-from .world import WorldObject, scene_geoms
+from .world import WorldObject
 
 
 class Simulator:
@@ -25,7 +25,7 @@ class Simulator:
         obstacles: Mocap spheres that collide with the robot (moved with
             :meth:`move_obstacle`, distances from :meth:`obstacle_distance`).
         objects: Static world objects, colliding with the links they name
-            (:func:`scenarios.world.scene_geoms`).
+            (:func:`scene_geoms`).
         contacts: The contacts the scene holds up (bound): those off the feet get their
             contact spheres.
     """
@@ -162,3 +162,61 @@ class Simulator:
             jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
             return int(self.model.jnt_bodyid[jid])
         return self._body_id(name)
+
+
+def scene_geoms(
+    robot: Robot,
+    objects: Sequence[WorldObject],
+    contacts: Sequence[Contact],
+    friction: float,
+) -> tuple[tuple[ObjectGeoms, ...], tuple[tuple[str, tuple[float, float, float]], ...]]:
+    """What :func:`scenarios.mjcf.build_spec` needs of the world objects: each object with
+    the robot geoms that collide with it, and the contact spheres of the contacts off the
+    feet (bound contacts).
+
+    A foot in an object's ``collides`` collides through its floor spheres. Any other frame's
+    link collides through the contact spheres of the contacts on it — radius
+    :data:`scenarios.mjcf.FOOT_RADIUS`, centred at a point contact's frame origin or above a
+    surface contact's rectangle corners (as a sole's) — or, carrying no contact, through every
+    geom of its link (a forearm bumping into a table)."""
+    spheres: list[tuple[str, tuple[float, float, float]]] = []
+    owned: dict[str, list[int]] = {}  # link → its contact spheres
+    for contact in contacts:
+        if contact.on_foot:
+            continue
+        frame = robot.pin_model.frames[robot.frame_id(contact.frame)]
+        sole = getattr(contact, "sole", None)
+        local = sole.corners() + [0.0, 0.0, FOOT_RADIUS] if sole is not None else np.zeros((1, 3))
+        link = robot.links_of(contact.frame)[0]
+        for p in (frame.placement.rotation @ local.T).T + frame.placement.translation:
+            owned.setdefault(link, []).append(len(spheres))
+            spheres.append((link, (float(p[0]), float(p[1]), float(p[2]))))
+    out = []
+    for obj in objects:
+        frames = obj.collides if obj.collides is not None else [f.frame for f in robot.feet]
+        feet: list[str] = []
+        bodies: list[str] = []
+        own: list[int] = []
+        for frame in frames:
+            links = robot.links_of(frame)
+            if robot.foot_of(frame) is not None:
+                feet += links
+            elif links[0] in owned:
+                own += owned[links[0]]
+            else:
+                bodies += links
+        mu = friction if obj.friction is None else obj.friction
+        out.append(
+            ObjectGeoms(
+                obj.name,
+                obj.kind,
+                tuple(obj.mujoco_size()),
+                obj.position,
+                tuple(obj.quaternion()),
+                mu,
+                tuple(dict.fromkeys(feet)),
+                tuple(dict.fromkeys(bodies)),
+                tuple(dict.fromkeys(own)),
+            )
+        )
+    return tuple(out), tuple(spheres)

@@ -28,13 +28,15 @@ from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
-from .contacts import FRICTION_EXPECTED, MAX_FRICTION, Contact, PointContact, SurfaceContact
+from .contacts import Contact, PointContact, SurfaceContact
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenario, closest_names
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
 from .task_reader import parse_tasks
 from .toml_table import TableReader, keyed, table_kind
 from .world import (
+    FRICTION_EXPECTED,
+    MAX_FRICTION,
     OBJECT_KINDS,
     SIZE_LENGTHS,
     UnknownObject,
@@ -148,13 +150,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     duration = top.get("duration", (int, float), _TOP["duration"])
     with keyed(file, ""):
         duration = check_duration(duration, dt, decimation)
-    world = TableReader(
-        file, top.get("world", dict, _TOP["world"], {}), "world", {"friction", "objects"}
-    )
-    friction = world.number("friction", 1.0)
-    if not 0 < friction <= MAX_FRICTION:
-        raise world.fail("friction", FRICTION_EXPECTED, friction)
-    objects = _parse_objects(file, world.get("objects", list, "an array of tables", []))
+    friction, objects = _parse_world(file, top)
     cmp = TableReader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
     )
@@ -391,6 +387,17 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
     )
     jr = TableReader(file, joints, "initial_pose.joints", set(joints))
     return {j: jr.number(j, expected="an angle in rad") for j in joints}
+
+
+def _parse_world(file: str, top: TableReader) -> tuple[float, tuple[WorldObject, ...]]:
+    """``[world]``: the friction and the objects."""
+    world = TableReader(
+        file, top.get("world", dict, _TOP["world"], {}), "world", {"friction", "objects"}
+    )
+    friction = world.number("friction", 1.0)
+    if not 0 < friction <= MAX_FRICTION:
+        raise world.fail("friction", FRICTION_EXPECTED, friction)
+    return friction, _parse_objects(file, world.get("objects", list, "an array of tables", []))
 
 
 _OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides"}

@@ -24,10 +24,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import InvalidParameter, UnknownFrame, UnknownNameError, is_number
-from .mjcf import FOOT_RADIUS, ObjectGeoms
 
 if TYPE_CHECKING:
-    from .contacts import Contact
     from .robot import Robot
 
 OBJECT_KINDS = ("box", "plane", "sphere")
@@ -37,6 +35,10 @@ SIZE_EXPECTED = {
     "plane": "[length, width] in m, each > 0",
     "sphere": "[diameter] in m, > 0",
 }
+# Coulomb's μ of real contacts is below 2; above 100 a contact does not slip anyway, and at
+# 1e300 MuJoCo's accelerations overflow at the first step.
+MAX_FRICTION = 100.0
+FRICTION_EXPECTED = f"a number in (0, {MAX_FRICTION:g}] (Coulomb's μ)"
 # Collision bits left to world objects: MuJoCo has 32, the floor and the obstacle spheres
 # use two (scenarios.mjcf).
 MAX_OBJECTS = 30
@@ -95,8 +97,6 @@ class WorldObject:
     collides: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        from .contacts import FRICTION_EXPECTED, MAX_FRICTION
-
         if not isinstance(self.name, str) or not self.name:
             raise InvalidParameter("world object", "name", "a name", self.name)
         owner = f"world object {self.name!r}"
@@ -186,57 +186,3 @@ def check_objects(objects: Sequence[WorldObject]) -> tuple[WorldObject, ...]:
     if len(out) > MAX_OBJECTS:
         raise InvalidParameter("world", "objects", f"at most {MAX_OBJECTS} objects", len(out))
     return out
-
-
-def scene_geoms(
-    robot: Robot,
-    objects: Sequence[WorldObject],
-    contacts: Sequence[Contact],
-    friction: float,
-) -> tuple[tuple[ObjectGeoms, ...], tuple[tuple[str, tuple[float, float, float]], ...]]:
-    """What :func:`scenarios.mjcf.build_spec` needs of the world objects: each object with
-    the robot geoms that collide with it, and the contact spheres of the contacts off the
-    feet (bound contacts).
-
-    A foot in an object's ``collides`` collides through its floor spheres. Any other frame's
-    link collides through the contact spheres of the contacts on it — radius
-    :data:`scenarios.mjcf.FOOT_RADIUS`, centred at a point contact's frame origin or above a
-    surface contact's rectangle corners (as a sole's) — or, carrying no contact, through every
-    geom of its link (a forearm bumping into a table)."""
-    spheres: list[tuple[str, tuple[float, float, float]]] = []
-    owned: dict[str, list[int]] = {}  # link → its contact spheres
-    for contact in contacts:
-        if contact.on_foot:
-            continue
-        frame = robot.pin_model.frames[robot.frame_id(contact.frame)]
-        sole = getattr(contact, "sole", None)
-        local = sole.corners() + [0.0, 0.0, FOOT_RADIUS] if sole is not None else np.zeros((1, 3))
-        link = robot.links_of(contact.frame)[0]
-        for p in (frame.placement.rotation @ local.T).T + frame.placement.translation:
-            owned.setdefault(link, []).append(len(spheres))
-            spheres.append((link, (float(p[0]), float(p[1]), float(p[2]))))
-    out = []
-    for obj in objects:
-        frames = obj.collides if obj.collides is not None else [f.frame for f in robot.feet]
-        feet: list[str] = []
-        bodies: list[str] = []
-        own: list[int] = []
-        for frame in frames:
-            links = robot.links_of(frame)
-            if robot.foot_of(frame) is not None:
-                feet += links
-            elif links[0] in owned:
-                own += owned[links[0]]
-            else:
-                bodies += links
-        mu = friction if obj.friction is None else obj.friction
-        out.append(
-            ObjectGeoms(
-                obj,
-                mu,
-                tuple(dict.fromkeys(feet)),
-                tuple(dict.fromkeys(bodies)),
-                tuple(dict.fromkeys(own)),
-            )
-        )
-    return tuple(out), tuple(spheres)

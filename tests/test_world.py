@@ -15,10 +15,10 @@ from hqp import HQPController
 from scenarios.contacts import PointContact, SurfaceContact, normal_frame
 from scenarios.errors import CrossWBCError, InvalidParameter, ScenarioError
 from scenarios.kinematics import Kinematics
-from scenarios.sim import Simulator
+from scenarios.sim import Simulator, scene_geoms
 from scenarios.support import SupportGeometry
 from scenarios.toml_reader import parse_scenario
-from scenarios.world import WorldObject, scene_geoms
+from scenarios.world import WorldObject
 
 HAND = "left_rubber_hand"
 FEET = ["left_ankle_roll_link", "right_ankle_roll_link"]
@@ -181,6 +181,7 @@ def test_the_scene_collides_objects_with_the_links_they_name(g1):
     geoms, spheres = scene_geoms(g1, [TABLE, block], [hand], 1.0)
     assert spheres == ((g1.links_of(HAND)[0], (0.0415, 0.003, 0.0)),)
     assert geoms[0].spheres == (0,) and geoms[0].bodies == () and geoms[0].friction == 1.0
+    assert geoms[0].size == (0.2, 0.175, 0.3335) and geoms[0].quaternion == (1.0, 0.0, 0.0, 0.0)
     assert set(geoms[1].feet) == set(FEET)
     sim = Simulator(g1, objects=[TABLE, block], contacts=[hand])
     m = sim.model
