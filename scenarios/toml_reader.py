@@ -33,17 +33,8 @@ from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenar
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
 from .task_reader import parse_tasks
-from .toml_table import TableReader, keyed, table_kind
-from .world import (
-    FRICTION_EXPECTED,
-    MAX_FRICTION,
-    OBJECT_KINDS,
-    SIZE_LENGTHS,
-    UnknownObject,
-    WorldObject,
-    check_objects,
-    find_object,
-)
+from .toml_table import TableReader, keyed
+from .world import UnknownObject, WorldObject, find_object, parse_world
 
 # The longest time step: MuJoCo keeps a contact's time constant at least 2 dt (it clamps
 # solref), so above 10 ms every contact is softer than MuJoCo's own 20 ms default, at which the
@@ -150,7 +141,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     duration = top.get("duration", (int, float), _TOP["duration"])
     with keyed(file, ""):
         duration = check_duration(duration, dt, decimation)
-    friction, objects = _parse_world(file, top)
+    friction, objects = parse_world(file, top.get("world", dict, _TOP["world"], {}))
     cmp = TableReader(
         file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
     )
@@ -387,45 +378,6 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
     )
     jr = TableReader(file, joints, "initial_pose.joints", set(joints))
     return {j: jr.number(j, expected="an angle in rad") for j in joints}
-
-
-def _parse_world(file: str, top: TableReader) -> tuple[float, tuple[WorldObject, ...]]:
-    """``[world]``: the friction and the objects."""
-    world = TableReader(
-        file, top.get("world", dict, _TOP["world"], {}), "world", {"friction", "objects"}
-    )
-    friction = world.number("friction", 1.0)
-    if not 0 < friction <= MAX_FRICTION:
-        raise world.fail("friction", FRICTION_EXPECTED, friction)
-    return friction, _parse_objects(file, world.get("objects", list, "an array of tables", []))
-
-
-_OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides"}
-
-
-def _parse_objects(file: str, raw: list) -> tuple[WorldObject, ...]:
-    objects: list[WorldObject] = []
-    for i, item in enumerate(raw):
-        prefix = f"world.objects[{i}]"
-        kind = table_kind(file, prefix, item, {k: None for k in OBJECT_KINDS})
-        r = TableReader(file, item, prefix, _OBJECT_KEYS)
-        name = r.get("name", str, "a name")
-        if name in [o.name for o in objects]:
-            raise r.fail("name", "a name no other world object has", name)
-        with r.keyed():
-            objects.append(
-                WorldObject(
-                    name,
-                    kind,
-                    r.vector("size", SIZE_LENGTHS[kind]),
-                    position=r.vector("position", 3, (0.0, 0.0, 0.0)),
-                    orientation=r.vector("orientation", 3, (0.0, 0.0, 0.0)),
-                    friction=r.number("friction", None),
-                    collides=r.names("collides", None, what="robot frames"),
-                )
-            )
-    with keyed(file, "world"):
-        return check_objects(objects)
 
 
 _CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole"}

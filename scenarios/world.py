@@ -12,6 +12,8 @@ An object's **surface normal** (:meth:`WorldObject.normal`) is its local z axis 
 a box's top face, a plane's normal. A contact that takes its normal from an object
 (``object = "table"``) takes this one; a box used as a wall is turned so that its z axis faces
 the robot. A sphere has no single normal: a contact on a sphere gives its ``normal``.
+
+:func:`parse_world` reads a scenario file's ``[world]`` table (its ``[[world.objects]]``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import InvalidParameter, UnknownFrame, UnknownNameError, is_number
+from .toml_table import TableReader, keyed, table_kind
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -186,3 +189,41 @@ def check_objects(objects: Sequence[WorldObject]) -> tuple[WorldObject, ...]:
     if len(out) > MAX_OBJECTS:
         raise InvalidParameter("world", "objects", f"at most {MAX_OBJECTS} objects", len(out))
     return out
+
+
+def parse_world(file: str, raw: object) -> tuple[float, tuple[WorldObject, ...]]:
+    """A scenario file's ``[world]`` table: its friction and its objects
+    (``[[world.objects]]``), errors at their dotted keys (:mod:`scenarios.toml_table`)."""
+    world = TableReader(file, raw, "world", {"friction", "objects"})
+    friction = world.number("friction", 1.0)
+    if not 0 < friction <= MAX_FRICTION:
+        raise world.fail("friction", FRICTION_EXPECTED, friction)
+    return friction, _parse_objects(file, world.get("objects", list, "an array of tables", []))
+
+
+_OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides"}
+
+
+def _parse_objects(file: str, raw: list) -> tuple[WorldObject, ...]:
+    objects: list[WorldObject] = []
+    for i, item in enumerate(raw):
+        prefix = f"world.objects[{i}]"
+        kind = table_kind(file, prefix, item, {k: None for k in OBJECT_KINDS})
+        r = TableReader(file, item, prefix, _OBJECT_KEYS)
+        name = r.get("name", str, "a name")
+        if name in [o.name for o in objects]:
+            raise r.fail("name", "a name no other world object has", name)
+        with r.keyed():
+            objects.append(
+                WorldObject(
+                    name,
+                    kind,
+                    r.vector("size", SIZE_LENGTHS[kind]),
+                    position=r.vector("position", 3, (0.0, 0.0, 0.0)),
+                    orientation=r.vector("orientation", 3, (0.0, 0.0, 0.0)),
+                    friction=r.number("friction", None),
+                    collides=r.names("collides", None, what="robot frames"),
+                )
+            )
+    with keyed(file, "world"):
+        return check_objects(objects)
