@@ -19,6 +19,7 @@ from scenarios import (
     ComTask,
     ForceTask,
     InternalForceTask,
+    PointContact,
     PositionTask,
     PostureTask,
     Stack,
@@ -28,6 +29,7 @@ from scenarios import (
     parse_scenario,
 )
 from scenarios.errors import CrossWBCError, ScenarioError
+from scenarios.world import WorldObject
 
 from .helpers import random_state, robot_named
 
@@ -108,6 +110,56 @@ def test_both_controllers_meet_force_tasks_with_the_same_command(
             for name in FORCE_TASKS:
                 level = cmd.level(name)
                 assert np.allclose(level.achieved, level.a_ref, atol=1e-6 * robot.mass * 9.81)
+    assert compared >= N_STATES // 2
+
+
+@pytest.mark.parametrize("force_priority", [1, 4])
+def test_a_hand_contact_with_force_tasks_gives_the_same_command(force_priority):
+    """G1's feet and its left hand on a table (a point contact): the hand's force and the
+    squeeze between hand and foot are internal forces of the three-contact stance; both
+    controllers meet them with the same q̈ and τ."""
+    robot = robot_named("g1")
+    hand = "left_rubber_hand"
+    table = WorldObject("table", "box", (0.4, 0.35, 0.667), (0.05, 0.4, 0.3335), collides=(hand,))
+    feet = list(robot.soles)
+    rng = np.random.default_rng(11 + force_priority)
+    ana, qp = analytic.NullSpaceController(robot), hqp.HQPController(robot)
+
+    def tasks():
+        return [
+            ComTask("com", axes="xy", priority=2, target=Target(relative=(0.01, 0.01))),
+            PositionTask(
+                "reach", frame="right_rubber_hand", priority=3, target=Target(relative=(0.1, 0, 0))
+            ),
+            ForceTask(
+                "press",
+                contact=hand,
+                priority=force_priority,
+                target=Target(absolute=[0.0, 0.0, 40.0]),
+            ),
+            InternalForceTask(
+                "hand_foot",
+                contacts=[hand, feet[0]],
+                priority=force_priority + 1,
+                target=Target(absolute=[5.0]),
+            ),
+            PostureTask("posture", priority=6, pose="stand"),
+        ]
+
+    compared = 0
+    for _ in range(N_STATES):
+        q, v = random_state(robot, rng, speed=0.5)
+        state = State(q, v, 0.0)
+        contacts = [SurfaceContact(f) for f in feet] + [PointContact(hand, touches=table)]
+        a = ana.compute(state, Stack(robot, tasks(), contacts))
+        if not all(lv.feasible for lv in a.levels if set(lv.tasks) & {"press", "hand_foot"}):
+            continue
+        compared += 1
+        h = qp.compute(state, Stack(robot, tasks(), contacts, constraints=()))
+        assert h.failure is None
+        assert _rel(h.qdd, a.qdd) < 1e-6
+        assert _rel(h.tau, a.tau) < 1e-6
+        assert np.allclose(a.contact_wrenches[hand][:3], [0.0, 0.0, 40.0], atol=1e-6)
     assert compared >= N_STATES // 2
 
 
