@@ -15,7 +15,7 @@ values loses nothing.
 Each level first tries its closed-form least-squares step; when that point satisfies every
 inequality it is optimal for the level (it is the unconstrained optimum and feasible). Else
 the level is a least squares under inequalities in ``w`` — no equality constraints. A level
-with soft rows (its bound tasks, :mod:`hqp.bounds`) is the problem in ``(w, v)``:
+with soft rows (its bound tasks, :mod:`hqp.families.bounds`) is the problem in ``(w, v)``:
 ``min ‖P w − r‖² + ‖v‖²`` s.t. the hard rows and ``l ≤ G(δ + B w) + v ≤ u``; afterwards its
 rows join the hard rows of the levels below, each interval widened to the value the row
 reached where it is violated (Escande et al. 2014: on the level's optimal set that value is
@@ -236,7 +236,8 @@ class Cascade:
         for k in range(len(red.ranks)):
             t0 = time.perf_counter()
             R = red.level_rows(k)
-            soft = _Rows(*red.level_bounds(k))
+            level_soft = red.soft[k]
+            soft = _Rows(level_soft.C, level_soft.lower, level_soft.upper)
             if (R.shape[0] == 0 and not soft.size) or B.shape[1] == 0:
                 hard = hard.joined(soft.widened(delta))
                 results.append(LevelResult(0, np.zeros(0), 0.0, "no freedom left", x=delta))

@@ -172,7 +172,7 @@ def certify(
     :data:`ILL_CONDITIONED` — multipliers of 10¹³ on nearly opposite rows of a wrench cone
     cancel any residual within their own rounding, so such a point proves nothing.
     """
-    ineq, soft = red.ineq, red.bounds
+    ineq, soft = red.ineq, red.soft_stack
     count = len(red.ranks) if levels is None else levels
     found, residual, tol, status, viol, Q, A, strict, start, grads, fixed = _certify(
         np.ascontiguousarray(ineq.C),
@@ -187,8 +187,8 @@ def certify(
         np.ascontiguousarray(soft.C),
         soft.lower,
         soft.upper,
-        np.asarray(red.bound_offsets, dtype=np.int64),
-        np.asarray(red.bound_counts, dtype=np.int64),
+        np.asarray(soft.offsets, dtype=np.int64),
+        np.asarray(soft.counts, dtype=np.int64),
         count,
         active_tol,
         weak_tol,

@@ -6,7 +6,7 @@ Per control step (state → torques):
    terms;
 2. the step's rows written in place into the layout of its structure (:mod:`hqp.layout`):
    level 0 (dynamics, contacts, the inequality families of :mod:`hqp.families`), the stack's
-   priority levels (a bound task's rows are soft inequalities at its level, :mod:`hqp.bounds`),
+   priority levels (a bound task's rows are soft inequalities at its level, :mod:`hqp.families.bounds`),
    the regularization levels (:mod:`hqp.levels`);
 3. the equality hierarchy in closed form (:mod:`hqp.hierarchy`, compiled kernels): when its
    solution satisfies every inequality, bound rows included, it is the answer (the *fast
@@ -102,7 +102,7 @@ class HQPOptions:
         position_factor: c in ``q⁺ = q + dt v + c dt² q̈`` (1: semi-implicit Euler as in
             MuJoCo; ½: Del Prete's constant-acceleration integration).
         bound_deceleration: ā of the viability bound of a bound task's interval
-            (:mod:`hqp.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
+            (:mod:`hqp.families.bounds`; task units/s²: m/s² for ``com`` and ``position``, rad/s² for
             ``posture``). 5.0 lets a hand at 0.5 m/s stop 2.5 cm above a table plane.
         fast_path: Keep the closed-form solution when every inequality holds (it is then
             the optimum); ``False`` runs the solver on every step.

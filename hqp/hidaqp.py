@@ -95,7 +95,7 @@ class HierarchicalDaqp:
         t_start = time.perf_counter()
         ineq = red.ineq
         ranks = red.ranks
-        key = (ineq.size, red.n, tuple(ranks.tolist()), tuple(red.bound_counts.tolist()))
+        key = (ineq.size, red.n, tuple(ranks.tolist()), tuple(red.soft_stack.counts.tolist()))
         entry = self._models.get(key)
         if entry is None:
             entry = self._setup(key, red)
@@ -136,7 +136,7 @@ class HierarchicalDaqp:
         refuses it."""
         m, n = red.ineq.size, red.n
         breaks = [m]
-        for r in red.ranks + red.bound_counts:
+        for r in red.ranks + red.soft_stack.counts:
             if r:
                 breaks.append(breaks[-1] + int(r))
         rows = breaks[-1]
@@ -167,7 +167,7 @@ class HierarchicalDaqp:
 
 def _fill(red: Reduced, A: np.ndarray, bl: np.ndarray, bu: np.ndarray) -> None:
     """DAQP's rows of ``red`` into the model's buffers (:func:`hqp.kernels.hierarchy_rows`)."""
-    ineq, b = red.ineq, red.bounds
+    ineq, b = red.ineq, red.soft_stack
     kernels.hierarchy_rows(
         ineq.C,
         ineq.lower,
@@ -179,8 +179,8 @@ def _fill(red: Reduced, A: np.ndarray, bl: np.ndarray, bu: np.ndarray) -> None:
         b.C,
         b.lower,
         b.upper,
-        red.bound_offsets,
-        red.bound_counts,
+        b.offsets,
+        b.counts,
         A,
         bl,
         bu,

@@ -7,7 +7,7 @@ null space of the equalities. In δ every equality level ``k`` becomes ``R_k δ 
 its reduced rows (full row rank, no row implied by the levels above: the implied part of a
 level is constant on the optimal set of the levels above, whatever the inequalities do), and
 the inequalities ``l − C x_c ≤ C B₀ δ ≤ u − C x_c``. A level may also hold soft inequality rows
-(its bound tasks, :mod:`hqp.bounds`), ``l_k − G_k x_c ≤ G_k B₀ δ ≤ u_k − G_k x_c``: the level then
+(its bound tasks, :mod:`hqp.families.bounds`), ``l_k − G_k x_c ≤ G_k B₀ δ ≤ u_k − G_k x_c``: the level then
 minimizes ``‖R_k δ − t_k‖² + ‖v_k‖²`` over the slacks ``v_k`` that bring its rows inside their
 intervals (their squared violation), and the levels below keep its optimal set — ``R_k δ`` at
 its achieved value, each bound row's interval widened to the value it reached where it is
@@ -26,6 +26,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,6 +34,17 @@ from . import kernels, passes
 from .inequalities import Inequalities, reached, stacked_labels
 from .layout import Step
 from .passes import ClosedForm, Deferred, PassState
+
+
+class SoftStack(NamedTuple):
+    """Every level's soft rows stacked in level order, as the compiled kernels read them:
+    level k's are the ``counts[k]`` rows from ``offsets[k]`` of ``l ≤ C δ ≤ u``."""
+
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    offsets: np.ndarray
+    counts: np.ndarray
 
 
 @dataclass
@@ -50,14 +62,13 @@ class Reduced:
         singular_values: Each level's singular values in the null space above (diagnostics).
         rank0, residual0: Rank and residual of level 0's equalities.
         ineq: The inequalities in δ (names and groups of the step's).
-        closed_violation: Their largest violation at ``x_c`` (relative, as
-            :meth:`Inequalities.violation`; −inf without rows).
+        soft: Per level, its soft inequality rows in δ (``G_k B₀``, bounds minus ``G_k x_c``;
+            names of the step's): none for the levels out of play (:meth:`above`).
         scales: ``‖b_k‖`` of each level: the magnitude of what it asks (task units).
-        bounds: The levels' soft inequality rows in δ (``G B₀``, bounds minus ``G x_c``;
-            names of the step's bound rows), grouped by level.
-        bound_offsets: Row range of each level in ``bounds``.
-        bound_counts: Rows of each level in play (:meth:`above` drops those below).
-        bound_violation: Their largest violation at ``x_c`` (relative; −inf without rows).
+        closed_violation: The largest violation of ``ineq`` at ``x_c`` (relative, as
+            :meth:`Inequalities.violation`; −inf without rows).
+        soft_violation: The largest violation at ``x_c`` of the step's soft rows (relative;
+            −inf without rows).
     """
 
     x_closed: np.ndarray
@@ -71,23 +82,35 @@ class Reduced:
     rank0: int
     residual0: float
     ineq: Inequalities
+    soft: tuple[Inequalities, ...]
+    scales: np.ndarray
     closed_violation: float = -np.inf
-    scales: np.ndarray | None = None
-    bounds: Inequalities | None = None
-    bound_offsets: np.ndarray | None = None
-    bound_counts: np.ndarray | None = None
-    bound_violation: float = -np.inf
+    soft_violation: float = -np.inf
 
-    def __post_init__(self) -> None:
-        if self.scales is None:
-            self.scales = np.zeros(len(self.ranks))
-        if self.bounds is None:
-            n = self.B0.shape[1]
-            self.bounds = Inequalities(np.zeros((0, n)), np.zeros(0), np.zeros(0), _no_names)
-        if self.bound_offsets is None:
-            self.bound_offsets = np.zeros(len(self.ranks) + 1, dtype=np.int64)
-        if self.bound_counts is None:
-            self.bound_counts = self.bound_offsets[1:] - self.bound_offsets[:-1]
+    @property
+    def soft_counts(self) -> np.ndarray:
+        """Rows of each level's soft rows in play."""
+        return np.array([s.size for s in self.soft], dtype=np.int64)
+
+    @functools.cached_property
+    def soft_stack(self) -> SoftStack:
+        """The levels' soft rows stacked (:class:`SoftStack`)."""
+        counts = self.soft_counts
+        offsets = np.zeros(len(counts) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum(counts)
+        parts = [s for s in self.soft if s.size]
+        if len(parts) == 1:
+            (p,) = parts
+            return SoftStack(p.C, p.lower, p.upper, offsets, counts)
+        if not parts:
+            return SoftStack(np.zeros((0, self.n)), np.zeros(0), np.zeros(0), offsets, counts)
+        return SoftStack(
+            np.vstack([p.C for p in parts]),
+            np.concatenate([p.lower for p in parts]),
+            np.concatenate([p.upper for p in parts]),
+            offsets,
+            counts,
+        )
 
     @functools.cached_property
     def targets(self) -> np.ndarray:
@@ -136,55 +159,33 @@ class Reduced:
         r = R @ delta - self.level_targets(k)
         return math.sqrt(float(r @ r))
 
-    def level_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(G_k, l_k, u_k)`` of level k's soft rows in play (in δ)."""
-        start = self.bound_offsets[k]
-        rows = slice(start, start + self.bound_counts[k])
-        b = self.bounds
-        return b.C[rows], b.lower[rows], b.upper[rows]
-
-    def bound_excess(self, k: int, delta: np.ndarray) -> np.ndarray:
+    def excess(self, k: int, delta: np.ndarray) -> np.ndarray:
         """How far each of level k's soft rows is outside its interval at δ (≥ 0)."""
-        G, lower, upper = self.level_bounds(k)
-        if not G.shape[0]:
+        soft = self.soft[k]
+        if not soft.size:
             return np.zeros(0)
-        y = G @ delta
-        return np.maximum(y - upper, 0.0) + np.maximum(lower - y, 0.0)
+        y = soft.C @ delta
+        return np.maximum(y - soft.upper, 0.0) + np.maximum(soft.lower - y, 0.0)
 
     def level_cost(self, k: int, delta: np.ndarray) -> float:
         """Level k's whole residual ``√(‖R_k δ − t_k‖² + ‖excess‖²)``: its equality rows'
         residual and its soft rows' violation (task units; 0 at its unconstrained
         optimum)."""
-        if not self.bound_counts[k]:
+        if not self.soft[k].size:
             return self.residual(k, delta)
-        excess = self.bound_excess(k, delta)
+        excess = self.excess(k, delta)
         return float(np.hypot(self.residual(k, delta), np.linalg.norm(excess)))
 
     def has_rows(self, k: int) -> bool:
         """Whether level k has anything to solve (reduced equality rows or soft rows)."""
-        return bool(self.ranks[k] or self.bound_counts[k])
+        return bool(self.ranks[k] or self.soft[k].size)
 
     def above(self, k: int) -> Reduced:
         """Only the levels before k (their equality and soft rows)."""
         ranks = self.ranks.copy()
         ranks[k:] = 0
-        counts = self.bound_counts.copy()
-        counts[k:] = 0
-        return replace(self, ranks=ranks, bound_counts=counts)
-
-    def soft_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(G, l, u, level)``: every soft row in play (in δ) and its level index."""
-        level = np.repeat(np.arange(len(self.ranks)), self.bound_counts)
-        if level.size == self.bounds.size:  # every row in play: the arrays themselves
-            b = self.bounds
-            return b.C, b.lower, b.upper, level
-        parts = [self.level_bounds(k) for k in range(len(self.ranks))]
-        return (
-            np.vstack([p[0] for p in parts]),
-            np.concatenate([p[1] for p in parts]),
-            np.concatenate([p[2] for p in parts]),
-            level,
-        )
+        none = _no_rows(self.n)
+        return replace(self, ranks=ranks, soft=self.soft[:k] + (none,) * (len(self.soft) - k))
 
     def with_inequalities(self, ineq_x: Inequalities) -> Reduced:
         """The same hierarchy with other level-0 inequalities (in x; e.g. relaxed bounds)."""
@@ -194,7 +195,7 @@ class Reduced:
     def violation(self) -> float:
         """Largest violation of an inequality at ``x_c``, soft rows included (relative, see
         Inequalities)."""
-        return max(self.closed_violation, self.bound_violation)
+        return max(self.closed_violation, self.soft_violation)
 
     def hold_active(
         self, delta: np.ndarray, *, rank_tol: float, tol: float = 1e-6
@@ -213,7 +214,7 @@ class Reduced:
             rank_tol: As the closed-form pass.
         """
         ineq = self.ineq
-        soft = _SoftHold(self, delta, tol) if self.bound_counts.any() else None
+        soft = _SoftHold(self, delta, tol) if any(s.size for s in self.soft) else None
         if not ineq.size and soft is None:
             rows, targets, offsets = self.compact
             return passes.closed_form(
@@ -284,10 +285,11 @@ def closed_violation(step: Step, x: np.ndarray) -> float:
     """The largest violation at ``x`` of the step's inequalities, soft rows included
     (relative, as :meth:`Reduced.violation` of :func:`reduce` at ``x = x_c``): the fast path
     holds when it is within the feasibility tolerance."""
-    ineq, soft = step.ineq, step.bounds
+    ineq = step.ineq
     worst = kernels.violation(ineq.C, ineq.lower, ineq.upper, x)
-    if soft.size:
-        worst = max(worst, kernels.violation(soft.C, soft.lower, soft.upper, x))
+    for soft in step.soft:
+        if soft.size:
+            worst = max(worst, kernels.violation(soft.C, soft.lower, soft.upper, x))
     return float(worst)
 
 
@@ -413,19 +415,12 @@ def _reduced(
     thresholds, sv)`` of the step's levels (``level0``: rank and residual of level 0's
     equalities), its level-0 inequalities ``ineq`` in δ (``worst``: their largest violation
     at x_c) and the step's soft rows shifted to ``x_c`` and written in δ, those of the levels
-    before ``levels`` alone in play when given (as :meth:`Reduced.above`). Built in one go:
-    the solvers build two per blocked step."""
+    before ``levels`` alone in play when given (as :meth:`Reduced.above`; the violation at
+    x_c is that of every level's). Built in one go: the solvers build two per blocked step."""
     x, B0, x0, rows, ranks, thresholds, sv = passed
-    counts = None
+    soft, soft_worst = _soft_in_delta(step.soft, x, B0)
     if levels is not None:
-        counts = step.bound_offsets[1:] - step.bound_offsets[:-1]
-        counts[levels:] = 0
-    soft, soft_worst = step.bounds, -np.inf
-    if soft.size:
-        GB, g_lo, g_up, soft_worst = kernels.shift_inequalities(
-            soft.C, soft.lower, soft.upper, x, B0
-        )
-        soft = soft.with_rows(GB, g_lo, g_up)
+        soft = soft[:levels] + (_no_rows(B0.shape[1]),) * (len(soft) - levels)
     return Reduced(
         x,
         B0,
@@ -437,13 +432,44 @@ def _reduced(
         sv,
         *level0,
         ineq,
-        float(worst),
+        soft,
         scales,
-        soft if soft.size else None,
-        step.bound_offsets,
-        counts,
-        bound_violation=float(soft_worst),
+        closed_violation=float(worst),
+        soft_violation=soft_worst,
     )
+
+
+def _soft_in_delta(
+    soft: tuple[Inequalities, ...], x: np.ndarray, B0: np.ndarray
+) -> tuple[tuple[Inequalities, ...], float]:
+    """Each level's soft rows (in x) about ``x`` in δ, shifted in one compiled call
+    (:func:`hqp.kernels.shift_inequalities`), and their largest violation at ``x``."""
+    parts = [s for s in soft if s.size]
+    if not parts:
+        none = _no_rows(B0.shape[1])
+        return (none,) * len(soft), -np.inf
+    if len(parts) == 1:
+        (p,) = parts
+        C, lower, upper = p.C, p.lower, p.upper
+    else:
+        C = np.vstack([p.C for p in parts])
+        lower = np.concatenate([p.lower for p in parts])
+        upper = np.concatenate([p.upper for p in parts])
+    GB, g_lo, g_up, worst = kernels.shift_inequalities(C, lower, upper, x, B0)
+    out, row = [], 0
+    for s in soft:
+        if not s.size:
+            out.append(_no_rows(B0.shape[1]))
+            continue
+        rows = slice(row, row + s.size)
+        out.append(s.with_rows(GB[rows], g_lo[rows], g_up[rows]))
+        row += s.size
+    return tuple(out), float(worst)
+
+
+def _no_rows(n: int) -> Inequalities:
+    """No inequality rows on n coordinates."""
+    return Inequalities(np.zeros((0, n)), np.zeros(0), np.zeros(0), _no_names)
 
 
 def _no_names() -> tuple[list[str], list[str]]:
@@ -456,7 +482,9 @@ class _SoftHold:
     (``over``, ``under``), the others free."""
 
     def __init__(self, red: Reduced, delta: np.ndarray, tol: float) -> None:
-        self.G, self.lower, self.upper, self.level = red.soft_rows()
+        stack = red.soft_stack
+        self.G, self.lower, self.upper = stack.C, stack.lower, stack.upper
+        self.level = np.repeat(np.arange(len(red.ranks)), stack.counts)
         y = self.G @ delta
         self.s_up, self.s_lo = _at_bounds(y, self.lower, self.upper, tol)
         held = self.s_up | self.s_lo

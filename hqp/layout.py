@@ -18,8 +18,8 @@ Level 0 holds the equalities (dissertation eq. 2.1–2.4) — the unactuated dyn
 the inequality families (:mod:`hqp.families`). The objective levels are the stack's priority
 levels, ``A = [√w J  0]``, ``b = √w (a_ref − J̇ v)`` stacked over the tasks of a priority, then
 the regularization levels (:mod:`hqp.levels`). A bound task has no objective row: its
-inequality rows sit at its level among the step's bound rows (:mod:`hqp.bounds`), grouped by
-level (``bound_offsets``).
+inequality rows are a family of its own level (:mod:`hqp.families.bounds`), and each level
+holds the inequality rows of its families (:class:`LevelRows`; level 0: the constraint items').
 
 A :class:`StepLayout` is built once per structure — the contacts, the stack's levels (task
 names and dimensions), the obstacle specifications and the options — and owns every array of
@@ -29,7 +29,7 @@ the step; :meth:`StepLayout.fill` writes this step's numbers into them in place.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +39,7 @@ from scenarios.kinematics import Kinematics
 from scenarios.tasks import TaskTerm
 
 from . import kernels
-from .bounds import TaskBounds
-from .families import ContactRows, LoweringContext, StepData, lower
+from .families import ContactRows, Family, LoweringContext, StepData, TaskFamily, lower
 from .families.base import ContactBlock
 from .inequalities import Inequalities
 from .levels import REGULARIZATIONS, fill_regularization
@@ -80,9 +79,9 @@ class Step:
         ineq: Level-0 inequalities (names and groups).
         T, t0: Torques ``τ = T x + t0``.
         A, b: Objective rows of every level, stacked; ``offsets`` their row ranges.
-        bounds: The bound tasks' rows (soft inequalities, in x), grouped by level;
-            ``bound_offsets`` their row ranges per level (as ``offsets``).
-        task_bounds: Where each bound task's rows sit, and their acceleration intervals.
+        soft: Per objective level (as ``levels``), the inequality rows of its families (in x):
+            its bound tasks' soft rows (:mod:`hqp.families.bounds`).
+        task_families: The families of the inequality tasks, by task name.
         levels: The shape of each level (``offsets`` has one more entry).
         task_levels: The shape of each of the stack's priority levels (the same as the first
             ``levels`` unless the weighted mode merged them into one).
@@ -106,9 +105,8 @@ class Step:
     A: np.ndarray
     b: np.ndarray
     offsets: np.ndarray
-    bounds: Inequalities
-    bound_offsets: np.ndarray
-    task_bounds: TaskBounds
+    soft: tuple[Inequalities, ...]
+    task_families: Mapping[str, TaskFamily]
     levels: list[LevelShape]
     task_levels: list[LevelShape]
     terms: list[tuple[TaskTerm, ...]]
@@ -131,6 +129,59 @@ class Step:
         self.pending = -1
 
 
+class LevelRows:
+    """The inequality rows of one level: its families' rows stacked in order, their names
+    and their relaxation groups (the rows a family's group spans). The arrays are allocated
+    once; :meth:`fill` writes a step's numbers into them.
+
+    Args:
+        families: The level's families (:func:`hqp.families.lower`).
+        nx: Number of decision variables.
+    """
+
+    def __init__(self, families: Sequence[Family], nx: int) -> None:
+        self.families = list(families)
+        self.slices: list[slice] = []
+        self.groups: dict[str, slice] = {}
+        row = 0
+        for family in self.families:
+            self.slices.append(slice(row, row + family.rows))
+            group = self.groups.get(family.group)
+            start = group.start if group is not None else row
+            self.groups[family.group] = slice(start, row + family.rows)
+            row += family.rows
+        self.C = np.zeros((row, nx))
+        self.lower = np.full(row, -INF)
+        self.upper = np.full(row, INF)
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.setup(self.C[rows], self.lower[rows], self.upper[rows])
+        self._empty = None if row else Inequalities(self.C, self.lower, self.upper, self.names)
+
+    @property
+    def rows(self) -> int:
+        return self.C.shape[0]
+
+    def names(self) -> tuple[list[str], list[str]]:
+        """``(lower, upper)`` names of the rows at the last filled step."""
+        lower, upper = [], []
+        for family in self.families:
+            lo, up = family.names()
+            lower += lo
+            upper += up
+        return lower, upper
+
+    def fill(self, step: StepData) -> None:
+        """Every family's numbers at this step."""
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.fill(step, self.C[rows], self.lower[rows], self.upper[rows])
+
+    def inequalities(self) -> Inequalities:
+        """The rows of the last fill (views, valid until the next; names built when asked)."""
+        if self._empty is not None:
+            return self._empty
+        return Inequalities(self.C, self.lower, self.upper, self.names, self.groups)
+
+
 class StepLayout:
     """Arrays and row layout of the control steps of one structure.
 
@@ -149,42 +200,30 @@ class StepLayout:
         self.scale = float(robot.mass)
         self.blocks = self._blocks(contacts)
         self.nx = self.nv + sum(b.size for b in self.blocks)
-        self.families = lower(LoweringContext(robot, self.blocks, levels, constraints, options))
+        self._level0 = LevelRows(
+            lower(LoweringContext(robot, self.blocks, levels, constraints, options)), self.nx
+        )
+        self.families = self._level0.families
+        self._family_rows = self._level0.slices
         # Whether level 0 holds torque-limit rows (the torques are then clipped to the limits,
         # the residue of the solvers' tolerances): read at every step.
         self.torque_limited = any(f.group == "torque" for f in self.families)
-        self._family_rows = []
-        row = 0
-        self.groups: dict[str, slice] = {}
-        for family in self.families:
-            self._family_rows.append(slice(row, row + family.rows))
-            group = self.groups.get(family.group)
-            start = group.start if group is not None else row
-            self.groups[family.group] = slice(start, row + family.rows)
-            row += family.rows
         self.shapes = self._shapes(levels)
         sizes = [shape.rows for shape in self.shapes]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        weighted = options.mode == "weighted"
-        self.bounds = TaskBounds(
-            levels,
-            level_of=(lambda i: 0) if weighted else (lambda i: i),
-            n_levels=len(self.shapes),
-            nv=self.nv,
-            nx=self.nx,
-            options=options,
-        )
+        self._scales = self._level_scales(len(levels))
+        self._soft = self._soft_levels(levels, constraints)
+        self._soft_filled = [level for level in self._soft if level.rows]
+        # The soft levels' families lower tasks (:class:`hqp.families.TaskFamily`).
+        self.task_families: dict[str, TaskFamily] = {
+            f.task: f for level in self._soft for f in level.families
+        }
         ny, nv, n, nx = self.nx - self.nv, self.nv, self.n, self.nx
         ms = sum(b.contact.dim for b in self.blocks)
         self._E = np.zeros((6 + ms, nx))
         self._e = np.zeros(6 + ms)
         self._T = np.zeros((n, nx))
         self._K = np.zeros((ny, nv))
-        self._C = np.zeros((row, nx))
-        self._lower = np.full(row, -INF)
-        self._upper = np.full(row, INF)
-        for family, rows in zip(self.families, self._family_rows, strict=True):
-            family.setup(self._C[rows], self._lower[rows], self._upper[rows])
         self._A = np.zeros((int(self.offsets[-1]), nx))
         self._b = np.zeros(int(self.offsets[-1]))
         self._Jc = np.zeros((ms, nv))
@@ -193,7 +232,6 @@ class StepLayout:
         self._rotations = np.zeros((len(self.blocks), 3, 3))
         self._contact_views = self._contact_rows()
         self._contact_table, self._others = self._merged_contact_families()
-        self._scales = self._level_scales(len(levels))
         self._task_rows = self._task_views(levels)
         self._reg_views = []
         self._gauss_view = None  # the Gauss level, filled on demand (strict mode)
@@ -245,6 +283,25 @@ class StepLayout:
                 )
             ]
         return shapes + regs
+
+    def _soft_levels(self, levels, constraints) -> list[LevelRows]:
+        """Per objective level, the families of its inequality tasks: those of the stack's
+        motion level i lowered at level i + 1 (:func:`hqp.families.lower`), all in the one
+        level of the weighted mode."""
+        o = self.options
+        families: list[list[Family]] = [[] for _ in self.shapes]
+        for i in range(len(levels)):
+            context = LoweringContext(
+                self.robot,
+                self.blocks,
+                levels,
+                constraints,
+                o,
+                level=i + 1,
+                level_weight=self._scales[i],
+            )
+            families[0 if o.mode == "weighted" else i].extend(lower(context))
+        return [LevelRows(level, self.nx) for level in families]
 
     def _contact_rows(self) -> list[tuple]:
         """Per contact: ``(contact, frame id, Jc rows, J̇c v rows, K rows)``, fixed views
@@ -325,12 +382,7 @@ class StepLayout:
 
     def names(self) -> tuple[list[str], list[str]]:
         """``(lower, upper)`` names of the level-0 inequality rows at the last filled step."""
-        lower, upper = [], []
-        for family in self.families:
-            lo, up = family.names()
-            lower += lo
-            upper += up
-        return lower, upper
+        return self._level0.names()
 
     # -- one step -----------------------------------------------------------------------------
     def fill(self, kin: Kinematics, terms: list[tuple[TaskTerm, ...]], t: float) -> Step:
@@ -344,28 +396,29 @@ class StepLayout:
         rotations, corners = self._contacts(kin)
         self._dynamics(kin)
         step = StepData(
-            kin, t, self.blocks, rotations, self._T, self._t0, self.scale, self._rotations
+            kin, t, self.blocks, rotations, self._T, self._t0, self.scale, self._rotations, terms
         )
-        C, lower, upper = self._C, self._lower, self._upper
+        level0 = self._level0
+        C, lower, upper = level0.C, level0.lower, level0.upper
         if self._contact_table is not None:  # friction, CoP, yaw: one compiled call
             kernels.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
         for family, rows in self._others:
             family.fill(step, C[rows], lower[rows], upper[rows])
+        for level in self._soft_filled:
+            level.fill(step)
         self._objectives(kin, terms)
-        ineq = Inequalities(C, lower, upper, self.names, self.groups)
         pending = self._gauss_level if self._gauss_view is not None else -1
         return Step(
             self._E,
             self._e,
-            ineq,
+            level0.inequalities(),
             self._T,
             self._t0,
             self._A,
             self._b,
             self.offsets,
-            self.bounds.ineq,
-            self.bounds.offsets,
-            self.bounds,
+            tuple(level.inequalities() for level in self._soft),
+            self.task_families,
             self.shapes,
             self._task_shapes,
             list(terms),
@@ -416,8 +469,6 @@ class StepLayout:
 
     def _objectives(self, kin: Kinematics, terms) -> None:
         """Rows of the task levels, then of the regularization levels."""
-        if self.bounds.rows:
-            self.bounds.fill(terms, self._scales)
         for i, j, sw, J, target in self._task_rows:
             term = terms[i][j]
             np.multiply(term.J, sw, out=J)

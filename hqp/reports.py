@@ -35,7 +35,7 @@ from .certificate import INFEASIBLE
 from .conditioning import PrioritizedSpaces
 from .families import enforcement
 from .hierarchy import reduce
-from .inequalities import reached
+from .inequalities import Inequalities, reached, stacked_labels
 from .robust import beyond
 
 _BLOCKING = 1e-6  # relative projection of a row's normal on the descent direction
@@ -73,7 +73,7 @@ def level_reports(inputs: ReportInputs, step, red, result, x, failure, stack):
     fast = result.path == "fast"
     active = () if fast or not ineq.size else ineq.active(x)
     reports = [_level_zero(inputs, step, red, result, active, stack)]
-    bound_active = _bound_active(step, x) if not fast and step.bounds.size else {}
+    bound_active = {} if fast else _bound_active(step, x)
     active = active + tuple(name for k in sorted(bound_active) for name in bound_active[k])
     delta = red.B0.T @ (x - red.x_closed)
     rows_delta = red.ineq if result.ineq is None else red.with_inequalities(ineq).ineq
@@ -256,15 +256,11 @@ def _fallback_note(result) -> str:
 
 
 def _bound_active(step, x) -> dict[int, tuple[str, ...]]:
-    """Per level, the names of its bound rows at or beyond a bound at x."""
-    b, offsets = step.bounds, step.bound_offsets
+    """Per level, the names of its soft rows at or beyond a bound at x."""
     out: dict[int, tuple[str, ...]] = {}
-    for k in range(len(offsets) - 1):
-        rows = slice(offsets[k], offsets[k + 1])
-        if rows.stop > rows.start:
-            names = b.select(rows).active(x)
-            if names:
-                out[k] = names
+    for k, soft in enumerate(step.soft):
+        if soft.size and (names := soft.active(x)):
+            out[k] = names
     return out
 
 
@@ -273,12 +269,8 @@ def _reference(term, achieved, step):
     nearest point of its acceleration interval to ``achieved``."""
     if not term.is_bound:
         return term.a_ref
-    ref = achieved.copy()
-    rows = step.task_bounds.by_task.get(term.name)
-    if rows is not None:
-        lower, upper = step.task_bounds.accelerations[term.name]
-        ref[rows.axes] = np.clip(achieved[rows.axes], lower, upper)
-    return ref
+    family = step.task_families.get(term.name)
+    return achieved.copy() if family is None else family.reference(achieved)
 
 
 def _values(shape, terms, qdd, step=None, k=None, x=None):
@@ -346,18 +338,24 @@ def _blocking(red, rows_delta, k, delta, x, ineq, step) -> tuple[str, ...]:
     0's rows, then the bound rows of the levels above k."""
     R = red.level_rows(k)
     d = -(R.T @ (R @ delta - red.level_targets(k)))
-    G, lower, upper = red.level_bounds(k)
-    if G.shape[0]:  # the gradient of the rows' squared violation
-        y = G @ delta
-        d -= G.T @ (np.maximum(y - upper, 0.0) - np.maximum(lower - y, 0.0))
+    soft = red.soft[k]
+    if soft.size:  # the gradient of the rows' squared violation
+        y = soft.C @ delta
+        d -= soft.C.T @ (np.maximum(y - soft.upper, 0.0) - np.maximum(soft.lower - y, 0.0))
     dn = float(np.linalg.norm(d))
     if dn == 0.0:
         return ()
     names = _along(ineq, rows_delta.C, x, d, dn) if ineq.size else []
-    above = slice(0, int(step.bound_offsets[k]))
-    if above.stop:
-        b = step.bounds
-        names += _along(b.select(above), red.bounds.C[above], x, d, dn)
+    above = [j for j in range(k) if step.soft[j].size]
+    if above:  # as one set of rows: their upper names, then their lower names
+        parts = [step.soft[j] for j in above]
+        rows_x = Inequalities(
+            np.vstack([p.C for p in parts]),
+            np.concatenate([p.lower for p in parts]),
+            np.concatenate([p.upper for p in parts]),
+            *stacked_labels(parts),
+        )
+        names += _along(rows_x, np.vstack([red.soft[j].C for j in above]), x, d, dn)
     return tuple(names)
 
 

@@ -107,7 +107,7 @@ def blocked_levels(red: Reduced, delta: np.ndarray, kinds: Sequence[str], *, tol
         if kind != "task" or not red.has_rows(k):
             continue
         eq = red.residual(k, delta)
-        res = red.level_cost(k, delta) if red.bound_counts[k] else eq
+        res = red.level_cost(k, delta) if red.soft[k].size else eq
         scale = float(red.scales[k])
         if beyond(res, scale, tol):
             levels.append(k)

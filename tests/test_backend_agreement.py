@@ -355,10 +355,14 @@ def test_huge_multipliers_certify_nothing():
     data = np.load(Path(__file__).parent / "data" / "certificate_wrench_vertex.npz")
     red = SimpleNamespace(  # the arrays of an hqp.hierarchy.Reduced that certify reads
         ineq=SimpleNamespace(C=data["C"], lower=data["lower"], upper=data["upper"]),
-        bounds=SimpleNamespace(C=data["G"], lower=data["g_lower"], upper=data["g_upper"]),
+        soft_stack=SimpleNamespace(
+            C=data["G"],
+            lower=data["g_lower"],
+            upper=data["g_upper"],
+            offsets=data["bound_offsets"],
+            counts=data["bound_counts"],
+        ),
         **{k: data[k] for k in ("rows", "targets", "offsets", "ranks", "thresholds")},
-        bound_offsets=data["bound_offsets"],
-        bound_counts=data["bound_counts"],
     )
 
     def level(k):
@@ -416,10 +420,14 @@ def _saved_differing():
         d = {key.split("_", 1)[1]: data[key] for key in data.files if key.startswith(f"s{j}_")}
         red = SimpleNamespace(  # the arrays of an hqp.hierarchy.Reduced that certify reads
             ineq=SimpleNamespace(C=d["C"], lower=d["lower"], upper=d["upper"]),
-            bounds=SimpleNamespace(C=d["G"], lower=d["g_lower"], upper=d["g_upper"]),
+            soft_stack=SimpleNamespace(
+                C=d["G"],
+                lower=d["g_lower"],
+                upper=d["g_upper"],
+                offsets=d["bound_offsets"],
+                counts=d["bound_counts"],
+            ),
             **{k: d[k] for k in ("rows", "targets", "offsets", "ranks", "thresholds")},
-            bound_offsets=d["bound_offsets"],
-            bound_counts=d["bound_counts"],
         )
         red.level_rows = functools.partial(_level_rows, d)
         yield pytest.param(red, d, id=f"t={float(d['t']):.3f}")

@@ -338,8 +338,6 @@ def _reduced(E, e, C0, l0, u0, levels):
         )
 
     offsets = np.cumsum([0] + [lv[0].shape[0] for lv in levels]).astype(np.int64)
-    bound_offsets = np.cumsum([0] + [lv[2].shape[0] for lv in levels]).astype(np.int64)
-    G = np.vstack([lv[2] for lv in levels])
     step = SimpleNamespace(
         E=E,
         e=e,
@@ -347,13 +345,10 @@ def _reduced(E, e, C0, l0, u0, levels):
         b=np.concatenate([lv[1] for lv in levels]),
         offsets=offsets,
         ineq=Inequalities(C0, l0, u0, names(C0.shape[0], "hard")),
-        bounds=Inequalities(
-            G,
-            np.concatenate([lv[3] for lv in levels]),
-            np.concatenate([lv[4] for lv in levels]),
-            names(G.shape[0], "soft"),
+        soft=tuple(
+            Inequalities(lv[2], lv[3], lv[4], names(lv[2].shape[0], f"soft{k}_"))
+            for k, lv in enumerate(levels)
         ),
-        bound_offsets=bound_offsets,
         pending=-1,  # every level's rows are filled
         pending_columns=0,
         complete=lambda: None,

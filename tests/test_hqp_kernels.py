@@ -311,7 +311,7 @@ def test_the_levels_above_reduced_alone_are_those_of_the_whole_step(g1):
         assert np.array_equal(top.B0, whole.B0) and np.array_equal(top.x0, whole.x0)
         assert np.array_equal(top.ineq.C, whole.ineq.C)
         assert np.array_equal(top.ranks[:k], whole.ranks[:k]) and not top.ranks[k:].any()
-        assert not top.bound_counts[k:].any()
+        assert not top.soft_counts[k:].any()
         assert np.allclose(top.rows[rows], whole.rows[rows], rtol=0, atol=1e-13)
         assert np.array_equal(top.scales[:k], whole.scales[:k])
     relaxed = reduce_without(whole, step, 0, none, rank_tol=1e-9)

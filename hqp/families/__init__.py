@@ -1,9 +1,11 @@
-"""Inequality families of hqp's level 0, one module each (see :mod:`hqp.families.base`),
-and the registry that lowers a stack's constraint items to them
-(:mod:`hqp.families.registry`): importing this package registers every module's lowering."""
+"""Inequality families of hqp, one module each (see :mod:`hqp.families.base`): level 0's
+constraint items and the motion levels' bound tasks, and the registry that lowers a stack's
+items to them (:mod:`hqp.families.registry`): importing this package registers every
+module's lowering."""
 
-from . import contact, self_collision, support, torque
-from .base import ContactRows, Family, StepData
+from . import bounds, contact, self_collision, support, torque
+from .base import ContactRows, Family, StepData, TaskFamily
+from .bounds import BoundTask
 from .cop import CentreOfPressure
 from .friction import FrictionPyramid
 from .joints import JointBounds, joint_acceleration_bounds
@@ -14,6 +16,7 @@ from .torque import TorqueLimits
 from .yaw import YawMoment
 
 __all__ = [
+    "BoundTask",
     "CentreOfPressure",
     "ContactRows",
     "DistanceRows",
@@ -23,8 +26,10 @@ __all__ = [
     "LoweringContext",
     "StepData",
     "SupportLimits",
+    "TaskFamily",
     "TorqueLimits",
     "YawMoment",
+    "bounds",
     "contact",
     "enforcement",
     "joint_acceleration_bounds",

@@ -4,11 +4,13 @@ A family contributes ``rows`` two-sided rows ``l ≤ C x ≤ u`` on the decision
 ``x = [q̈; y]`` of :mod:`hqp.layout` (y: contact force variables scaled by the robot mass).
 It knows its row count and names once the step's structure is bound (contacts, options), and
 fills the numbers of its rows in place at every step. The controller stacks whatever families
-it is given; adding a family adds a module, not a flag.
+it is given, level by level (level 0: the constraint items; a motion level: its inequality
+tasks, :class:`TaskFamily`); adding a family adds a module, not a flag.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -19,6 +21,7 @@ from .. import kernels
 if TYPE_CHECKING:
     from scenarios.contacts import Contact
     from scenarios.kinematics import Kinematics
+    from scenarios.tasks import TaskTerm
 
 INF = np.inf
 
@@ -45,6 +48,8 @@ class StepData:
         T, t0: Torques ``τ = T x + t0`` (N·m).
         scale: Force scaling s (kg): a contact force is ``s·y``.
         rotation_stack: ``rotations`` as one array (contacts × 3 × 3).
+        terms: Per motion level of the stack, its evaluated tasks (what the rows of
+            inequality tasks read).
     """
 
     kin: Kinematics
@@ -55,6 +60,7 @@ class StepData:
     t0: np.ndarray
     scale: float
     rotation_stack: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    terms: Sequence[Sequence[TaskTerm]] = ()
 
 
 class Family:
@@ -82,6 +88,21 @@ class Family:
 
     def fill(self, step: StepData, C: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this step's numbers into the views ``C`` (rows × nx), ``lower``, ``upper``."""
+        raise NotImplementedError
+
+
+class TaskFamily(Family):
+    """A family that lowers one inequality task at its motion level.
+
+    Attributes:
+        task: The task's name.
+    """
+
+    task = ""
+
+    def reference(self, achieved: np.ndarray) -> np.ndarray:
+        """What a level report shows as the task's reference where it achieved ``achieved``
+        (task units/s²): the nearest point its rows allow."""
         raise NotImplementedError
 
 

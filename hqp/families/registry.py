@@ -1,11 +1,13 @@
 """hqp's registry of constraint types: how the items of a stack become inequality families.
 
-A family module registers the constraint type it lowers with :func:`lowers` (a function of the
-stack's items of that type and a :class:`LoweringContext`, returning families), or declines a
-type with :func:`declines` and the reason. :func:`lower` builds level 0 from whatever a stack
-holds, and :func:`enforcement` says which items are enforced and why the others are not; a
-type neither registered nor declined is reported unenforced, never ignored silently. Adding a
-constraint type adds a module that registers it, not a flag or a branch here.
+A family module registers the type it lowers with :func:`lowers` (a function of the stack's
+items of that type and a :class:`LoweringContext`, returning families), or declines a type
+with :func:`declines` and the reason. The type is a constraint item's, lowered at level 0, or
+an inequality task's goal (:class:`scenarios.goals.Bound`), lowered at the task's own motion
+level. :func:`lower` builds the families of one level from whatever the stack holds there,
+and :func:`enforcement` says which constraint items are enforced and why the others are not;
+a type neither registered nor declined is reported unenforced, never ignored silently. Adding
+a constraint type adds a module that registers it, not a flag or a branch here.
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ class LoweringContext:
         constraints: Every constraint item of the stack (a lowering may read another's
             parameters, e.g. the support region those of the contact limits).
         options: :class:`hqp.HQPOptions` (``dt``, ``position_factor``: the integrator).
+        level: The level the rows are lowered for: 0 the constraint level (the constraint
+            items), i ≥ 1 the stack's i-th motion level (its inequality tasks).
+        level_weight: The factor of that motion level's task weights (the weighted mode's
+            priority weight, else 1).
     """
 
     robot: Robot
@@ -41,6 +47,8 @@ class LoweringContext:
     levels: Sequence[tuple[int, tuple[Any, ...]]]
     constraints: Sequence[ConstraintSpec]
     options: Any
+    level: int = 0
+    level_weight: float = 1.0
 
     @property
     def nv(self) -> int:
@@ -51,14 +59,22 @@ class LoweringContext:
         """The stack's first item of type ``kind``, or None."""
         return next((c for c in self.constraints if type(c) is kind), None)
 
+    def items(self) -> list[tuple[type, Any]]:
+        """``(type, item)`` of what is lowered at the context's level: the constraint items
+        at level 0, else the level's inequality tasks by the type of their goal."""
+        if self.level == 0:
+            return [(type(c), c) for c in self.constraints]
+        _, tasks = self.levels[self.level - 1]
+        return [(type(t.bound), t) for t in tasks if t.is_bound]
+
 
 Lower = Callable[[Sequence[Any], LoweringContext], list["Family"]]
 
 
 @dataclass(frozen=True)
 class Lowering:
-    """A registered constraint type: ``rank`` orders the families' rows in level 0 (lower
-    first), ``build`` makes them from the stack's items of the type."""
+    """A registered type: ``rank`` orders the families' rows in their level (lower first),
+    ``build`` makes them from the stack's items of the type."""
 
     rank: int
     build: Lower
@@ -69,7 +85,8 @@ DECLINED: dict[type, str] = {}
 
 
 def lowers(kind: type, *, rank: int) -> Callable[[Lower], Lower]:
-    """Register ``build(items, context)`` as hqp's lowering of the constraint type ``kind``."""
+    """Register ``build(items, context)`` as hqp's lowering of the type ``kind`` (a constraint
+    item's, or an inequality task's goal: the items are then the tasks)."""
 
     def register(build: Lower) -> Lower:
         LOWERINGS[kind] = Lowering(rank, build)
@@ -84,12 +101,12 @@ def declines(kind: type, reason: str) -> None:
 
 
 def lower(context: LoweringContext) -> list[Family]:
-    """The families of level 0 for the context's constraint items, by rank; families without
-    rows (e.g. the CoP of a stance with no sole) are left out."""
+    """The families of the context's level (:meth:`LoweringContext.items`), by rank; families
+    without rows (e.g. the CoP of a stance with no sole) are left out."""
     by_kind: dict[type, list[Any]] = {}
-    for item in context.constraints:
-        if type(item) in LOWERINGS:
-            by_kind.setdefault(type(item), []).append(item)
+    for kind, item in context.items():
+        if kind in LOWERINGS:
+            by_kind.setdefault(kind, []).append(item)
     families: list[Family] = []
     for kind in sorted(by_kind, key=lambda k: LOWERINGS[k].rank):
         families.extend(LOWERINGS[kind].build(by_kind[kind], context))
