@@ -33,7 +33,8 @@ import numpy as np
 from . import kernels, passes
 from .inequalities import Inequalities, reached, stacked_labels
 from .layout import Step
-from .passes import ClosedForm, Deferred, PassState
+from .passes import ClosedForm, PassState
+from .records import Deferred
 
 
 class SoftStack(NamedTuple):
@@ -360,7 +361,7 @@ def _scales(step: Step, k: int | None = None) -> np.ndarray:
     """``‖b_k‖`` of each level whose rows are filled (the levels before ``k`` only when
     given; 0 for the others and for an unfilled Gauss level, :attr:`Step.pending`)."""
     levels = len(step.offsets) - 1 if k is None else k
-    return kernels.level_norms(step.b, step.offsets, levels, step.pending)
+    return kernels.level_norms(step.b, step.offsets, levels, _deferred(step))
 
 
 def reduce_without(
@@ -385,20 +386,21 @@ def reduce_without(
     scales = _scales(step)
     scales[k] = 0.0  # the level asks nothing any more
     ineq = step.ineq
-    C, lower, upper, worst = kernels.shift_stacked(
+    shifted = kernels.shift_stacked(
         ineq.C, red.ineq.C, ineq.lower, ineq.upper, box.C, box.lower, box.upper, x, red.B0
     )
-    rows_delta = Inequalities(C, lower, upper, *stacked_labels([ineq, box]))
+    labels = stacked_labels([ineq, box])
+    rows_delta = Inequalities(shifted.C, shifted.lower, shifted.upper, *labels)
     passed = (x, red.B0, red.x0, out.rows, out.ranks, out.thresholds, out.singular_values)
     level0 = (red.rank0, red.residual0)
-    return _reduced(step, passed, level0, scales, rows_delta, worst)
+    return _reduced(step, passed, level0, scales, rows_delta, shifted.violation)
 
 
 def _in_delta(ineq_x: Inequalities, x: np.ndarray, B0: np.ndarray) -> tuple[Inequalities, float]:
     """The rows ``ineq_x`` (in x) about ``x`` in δ (:func:`hqp.kernels.shift_inequalities`),
     with their largest violation at ``x``."""
-    CB, lo, up, worst = kernels.shift_inequalities(ineq_x.C, ineq_x.lower, ineq_x.upper, x, B0)
-    return ineq_x.with_rows(CB, lo, up), float(worst)
+    s = kernels.shift_inequalities(ineq_x.C, ineq_x.lower, ineq_x.upper, x, B0)
+    return ineq_x.with_rows(s.C, s.lower, s.upper), float(s.violation)
 
 
 def _reduced(
@@ -455,16 +457,16 @@ def _soft_in_delta(
         C = np.vstack([p.C for p in parts])
         lower = np.concatenate([p.lower for p in parts])
         upper = np.concatenate([p.upper for p in parts])
-    GB, g_lo, g_up, worst = kernels.shift_inequalities(C, lower, upper, x, B0)
+    shifted = kernels.shift_inequalities(C, lower, upper, x, B0)
     out, row = [], 0
     for s in soft:
         if not s.size:
             out.append(_no_rows(B0.shape[1]))
             continue
         rows = slice(row, row + s.size)
-        out.append(s.with_rows(GB[rows], g_lo[rows], g_up[rows]))
+        out.append(s.with_rows(shifted.C[rows], shifted.lower[rows], shifted.upper[rows]))
         row += s.size
-    return tuple(out), float(worst)
+    return tuple(out), float(shifted.violation)
 
 
 def _no_rows(n: int) -> Inequalities:

@@ -32,6 +32,8 @@ import numpy as np
 
 from scenarios.compiled import njit
 
+from .records import FILLED, Elimination, Shifted
+
 _MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
 # Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
 COMPILE_SECONDS = 40.0
@@ -337,18 +339,16 @@ def fro(A):
 @njit(error_model="numpy")
 def equality_elimination(E, e, rank_tol):
     """``x₀`` (min-norm least squares of ``E x = e``) and ``B₀`` (orthonormal basis of
-    ``null(E)``); ranks by ``rank_tol·‖E‖_F``.
-
-    Returns ``(x0, B0, rank, residual ‖E x₀ − e‖)``."""
+    ``null(E)``); ranks by ``rank_tol·‖E‖_F``: an :class:`hqp.records.Elimination`."""
     nx = E.shape[1]
     if E.shape[0] == 0:
-        return np.zeros(nx), np.eye(nx), 0, 0.0
+        return Elimination(np.zeros(nx), np.eye(nx), 0, 0.0)
     thr = rank_tol * max(fro(E), 1e-300)
     k, Q, T, lower, Zf, tau, certified = _decompose(E, thr)
     Zk, Zn = _row_space(Zf, tau, certified, k, nx)
     x0 = Zk @ _tri_solve(T, Q.T @ e, lower)
     r = E @ x0 - e
-    return x0, Zn, k, math.sqrt(r @ r)
+    return Elimination(x0, Zn, k, math.sqrt(r @ r))
 
 
 @njit(error_model="numpy")
@@ -382,11 +382,11 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         left 0); 2: the ``implied`` level may have rank > 0 — the rest is incomplete, call
         again with its rows filled and ``implied = −1``.
     """
-    x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
+    el = equality_elimination(E, e, rank_tol)
     x, w, red, ranks, thresholds, sv, state = closed_levels(
-        x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, -1
+        el.x0, el.B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, -1
     )
-    return x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
+    return x, el.x0, el.B0, w, red, ranks, thresholds, sv, el.rank, el.residual, state
 
 
 @njit(error_model="numpy")
@@ -511,12 +511,13 @@ def _worst(y, lower, upper):
 
 
 @njit(error_model="numpy")
-def level_norms(b, offsets, levels, skip):
-    """``‖b[offsets[i]:offsets[i+1]]‖`` of each level ``i < levels`` but ``skip`` (0 for the
-    others): what each level asks (:attr:`hqp.hierarchy.Reduced.scales`)."""
+def level_norms(b, offsets, levels, deferred):
+    """``‖b[offsets[i]:offsets[i+1]]‖`` of each level ``i < levels`` but the one left
+    unfilled (``deferred``, an :class:`hqp.records.Deferred`; 0 for the others): what each
+    level asks (:attr:`hqp.hierarchy.Reduced.scales`)."""
     out = np.zeros(offsets.shape[0] - 1)
     for i in range(levels):
-        if i == skip:
+        if i == deferred.level:
             continue
         s = 0.0
         for j in range(offsets[i], offsets[i + 1]):
@@ -533,29 +534,29 @@ def violation(C, lower, upper, x):
 
 @njit(error_model="numpy")
 def shift_inequalities(C, lower, upper, x, B0):
-    """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
-    ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
-    ``1 + |bound|`` (as :meth:`hqp.inequalities.Inequalities.violation`; −inf without rows)."""
+    """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``, with their
+    largest violation at ``x``: an :class:`hqp.records.Shifted`."""
     lo, up, worst = shift_bounds(C, lower, upper, x)
-    return C @ B0, lo, up, worst
+    return Shifted(C @ B0, lo, up, worst)
 
 
 @njit(error_model="numpy")
 def shift_stacked(C, CB, lower, upper, D, d_lower, d_upper, x, B0):
     """Two row sets about ``x`` in δ, stacked: ``l ≤ C x ≤ u``, whose ``C B₀ = CB`` is
     known (:func:`shift_bounds`), then ``l_D ≤ D x ≤ u_D`` (:func:`shift_inequalities`):
-    ``([C B₀; D B₀], bounds, bounds, violation)``, the largest violation of either at ``x``."""
+    an :class:`hqp.records.Shifted` of ``[C B₀; D B₀]``, the largest violation of either at
+    ``x``."""
     lo_c, up_c, worst_c = shift_bounds(C, lower, upper, x)
-    DB, lo_d, up_d, worst_d = shift_inequalities(D, d_lower, d_upper, x, B0)
+    d = shift_inequalities(D, d_lower, d_upper, x, B0)
     m = C.shape[0]
     rows = np.empty((m + D.shape[0], B0.shape[1]))
     rows[:m] = CB
-    rows[m:] = DB
-    return (
+    rows[m:] = d.C
+    return Shifted(
         rows,
-        np.concatenate((lo_c, lo_d)),
-        np.concatenate((up_c, up_d)),
-        max(worst_c, worst_d),
+        np.concatenate((lo_c, d.lower)),
+        np.concatenate((up_c, d.upper)),
+        max(worst_c, d.violation),
     )
 
 
@@ -726,11 +727,12 @@ def warm_up() -> None:
     C = rng.standard_normal((3, 5))
     fro(C)  # the cascade's Python-side calls: matrices as well as the kernels' vectors
     CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
+    equality_elimination(E, b[:2], 1e-9)
     shift_bounds(C, -np.ones(3), np.ones(3), np.zeros(5))
     shift_stacked(
         C, CB, -np.ones(3), np.ones(3), C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5)
     )
-    level_norms(np.ones(3), np.array([0, 1, 3], dtype=np.int64), 2, -1)
+    level_norms(np.ones(3), np.array([0, 1, 3], dtype=np.int64), 2, FILLED)
     rows = np.zeros((4, 5))
     ranks = np.array([1, 1], dtype=np.int64)
     boffsets = np.array([0, 1, 1], dtype=np.int64)

@@ -11,22 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernels
-
-
-class Deferred(NamedTuple):
-    """A level whose rows the step left unfilled (the Gauss level, :mod:`hqp.levels`;
-    :attr:`hqp.layout.Step.pending`), of the form ``[Lᵀ 0]`` with L square and nonsingular
-    on the first ``columns`` columns: the closed-form pass certifies it of rank 0 without
-    its rows where it can (:func:`hqp.kernels.closed_form`, ``implied`` and ``ncols``)."""
-
-    level: int = -1
-    """Its index (−1: every level is filled)."""
-    columns: int = 0
-    """The columns its rows act on (q̈)."""
-
-
-FILLED = Deferred()
-"""No level left unfilled."""
+from .records import FILLED, Deferred
 
 
 class PassState(IntEnum):

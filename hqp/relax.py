@@ -80,7 +80,8 @@ def least_violation(
     Returns:
         The :class:`Relaxation`, or None when a slack QP fails (the caller then falls back).
     """
-    x0, B0, _, _ = equality_elimination(E, e, rank_tol)
+    eliminated = equality_elimination(E, e, rank_tol)
+    x0, B0 = eliminated.x0, eliminated.B0
     lower, upper = ineq.lower.copy(), ineq.upper.copy()
     C = ineq.C
     r = B0.shape[1]
