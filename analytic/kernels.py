@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scenarios.cholesky import chol_solve
 from scenarios.compiled import njit
 
 # Safety factors of the certificates (dimensionless): the smallest kept eigenvalue must exceed
@@ -128,30 +129,6 @@ def chol_inverse(L: np.ndarray) -> np.ndarray:
     Li = lower_inverse(L)
     X = Li.T @ Li
     symmetrize(X)
-    return X
-
-
-@njit(fastmath=FASTMATH)
-def chol_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """X with L Lᵀ X = B (B: m × k), by forward and back substitution on whole rows."""
-    m, k = B.shape
-    X = B.copy()
-    for i in range(m):  # L Y = B
-        for j in range(i):
-            c = L[i, j]
-            for col in range(k):
-                X[i, col] -= c * X[j, col]
-        d = 1.0 / L[i, i]
-        for col in range(k):
-            X[i, col] *= d
-    for i in range(m - 1, -1, -1):  # Lᵀ X = Y
-        for j in range(i + 1, m):
-            c = L[j, i]
-            for col in range(k):
-                X[i, col] -= c * X[j, col]
-        d = 1.0 / L[i, i]
-        for col in range(k):
-            X[i, col] *= d
     return X
 
 

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from scenarios.cholesky import chol_solve
 from scenarios.compiled import njit
 
 from .records import FILLED, Elimination, Shifted
@@ -460,7 +461,7 @@ def passive_motion(M, h, Jc, dc):
     rhs = np.empty((nv, m + 1))
     rhs[:, 0] = h
     rhs[:, 1:] = Jc.T
-    sol = _chol_solve(L, rhs)
+    sol = chol_solve(L, rhs)
     a_free = -sol[:, 0]
     if m == 0:
         return L, a_free, True
@@ -471,30 +472,6 @@ def passive_motion(M, h, Jc, dc):
     if not np.all(np.isfinite(f)):  # redundant contacts: the least-squares force
         f = np.linalg.lstsq(lam_inv, rhs1, 1e-12)[0]
     return L, a_free + MiJt @ f, True
-
-
-@njit(error_model="numpy")
-def _chol_solve(L, Y):
-    """``(L Lᵀ)⁻¹ Y`` for a matrix ``Y`` (n × m), row-major substitutions."""
-    n, m = Y.shape
-    Z = Y.copy()
-    for i in range(n):
-        for j in range(i):
-            lij = L[i, j]
-            for c in range(m):
-                Z[i, c] -= lij * Z[j, c]
-        d = 1.0 / L[i, i]
-        for c in range(m):
-            Z[i, c] *= d
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, n):
-            lji = L[j, i]
-            for c in range(m):
-                Z[i, c] -= lji * Z[j, c]
-        d = 1.0 / L[i, i]
-        for c in range(m):
-            Z[i, c] *= d
-    return Z
 
 
 @njit(error_model="numpy")
