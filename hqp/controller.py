@@ -42,7 +42,7 @@ from scenarios.logs import Episodes, get_logger, level_conditions
 from scenarios.robot import Robot, check_robot
 from scenarios.stack import Stack, State, check_step_inputs
 
-from . import kernels
+from . import kernels, reduced_rows, step_rows
 from .active_set import warm_up as active_set_warm_up
 from .cascade import Cascade
 from .certificate import Certificate, certify
@@ -678,6 +678,8 @@ def _warm_up() -> None:
 
 def _call_kernels() -> None:
     kernels.warm_up()
+    step_rows.warm_up()
+    reduced_rows.warm_up()
     joint_bounds_warm_up()
     certificate_warm_up()
     active_set_warm_up()

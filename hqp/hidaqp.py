@@ -30,7 +30,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from . import kernels
+from . import reduced_rows
 from .hierarchy import Reduced
 from .results import SolverResult
 
@@ -166,9 +166,9 @@ class HierarchicalDaqp:
 
 
 def _fill(red: Reduced, A: np.ndarray, bl: np.ndarray, bu: np.ndarray) -> None:
-    """DAQP's rows of ``red`` into the model's buffers (:func:`hqp.kernels.hierarchy_rows`)."""
+    """DAQP's rows of ``red`` into the model's buffers (:func:`hqp.reduced_rows.hierarchy_rows`)."""
     ineq, b = red.ineq, red.soft_stack
-    kernels.hierarchy_rows(
+    reduced_rows.hierarchy_rows(
         ineq.C,
         ineq.lower,
         ineq.upper,

@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import kernels, passes
+from . import passes, reduced_rows
 from .inequalities import Inequalities, reached, stacked_labels
 from .layout import Step
 from .passes import ClosedForm, PassState
@@ -287,10 +287,10 @@ def closed_violation(step: Step, x: np.ndarray) -> float:
     (relative, as :meth:`Reduced.violation` of :func:`reduce` at ``x = x_c``): the fast path
     holds when it is within the feasibility tolerance."""
     ineq = step.ineq
-    worst = kernels.violation(ineq.C, ineq.lower, ineq.upper, x)
+    worst = reduced_rows.violation(ineq.C, ineq.lower, ineq.upper, x)
     for soft in step.soft:
         if soft.size:
-            worst = max(worst, kernels.violation(soft.C, soft.lower, soft.upper, x))
+            worst = max(worst, reduced_rows.violation(soft.C, soft.lower, soft.upper, x))
     return float(worst)
 
 
@@ -361,7 +361,7 @@ def _scales(step: Step, k: int | None = None) -> np.ndarray:
     """``‖b_k‖`` of each level whose rows are filled (the levels before ``k`` only when
     given; 0 for the others and for an unfilled Gauss level, :attr:`Step.pending`)."""
     levels = len(step.offsets) - 1 if k is None else k
-    return kernels.level_norms(step.b, step.offsets, levels, _deferred(step))
+    return reduced_rows.level_norms(step.b, step.offsets, levels, _deferred(step))
 
 
 def reduce_without(
@@ -386,7 +386,7 @@ def reduce_without(
     scales = _scales(step)
     scales[k] = 0.0  # the level asks nothing any more
     ineq = step.ineq
-    shifted = kernels.shift_stacked(
+    shifted = reduced_rows.shift_stacked(
         ineq.C, red.ineq.C, ineq.lower, ineq.upper, box.C, box.lower, box.upper, x, red.B0
     )
     labels = stacked_labels([ineq, box])
@@ -397,9 +397,9 @@ def reduce_without(
 
 
 def _in_delta(ineq_x: Inequalities, x: np.ndarray, B0: np.ndarray) -> tuple[Inequalities, float]:
-    """The rows ``ineq_x`` (in x) about ``x`` in δ (:func:`hqp.kernels.shift_inequalities`),
+    """The rows ``ineq_x`` (in x) about ``x`` in δ (:func:`hqp.reduced_rows.shift_inequalities`),
     with their largest violation at ``x``."""
-    s = kernels.shift_inequalities(ineq_x.C, ineq_x.lower, ineq_x.upper, x, B0)
+    s = reduced_rows.shift_inequalities(ineq_x.C, ineq_x.lower, ineq_x.upper, x, B0)
     return ineq_x.with_rows(s.C, s.lower, s.upper), float(s.violation)
 
 
@@ -445,7 +445,7 @@ def _soft_in_delta(
     soft: tuple[Inequalities, ...], x: np.ndarray, B0: np.ndarray
 ) -> tuple[tuple[Inequalities, ...], float]:
     """Each level's soft rows (in x) about ``x`` in δ, shifted in one compiled call
-    (:func:`hqp.kernels.shift_inequalities`), and their largest violation at ``x``."""
+    (:func:`hqp.reduced_rows.shift_inequalities`), and their largest violation at ``x``."""
     parts = [s for s in soft if s.size]
     if not parts:
         none = _no_rows(B0.shape[1])
@@ -457,7 +457,7 @@ def _soft_in_delta(
         C = np.vstack([p.C for p in parts])
         lower = np.concatenate([p.lower for p in parts])
         upper = np.concatenate([p.upper for p in parts])
-    shifted = kernels.shift_inequalities(C, lower, upper, x, B0)
+    shifted = reduced_rows.shift_inequalities(C, lower, upper, x, B0)
     out, row = [], 0
     for s in soft:
         if not s.size:

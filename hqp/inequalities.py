@@ -98,7 +98,7 @@ def reached(
 
 def stacked_labels(parts: list[Inequalities]):
     """``(names, groups)`` of the rows of ``parts`` stacked in order (rows, names and groups
-    concatenated; the rows are stacked by the caller, e.g. :func:`hqp.kernels.shift_stacked`)."""
+    concatenated; the rows are stacked by the caller, e.g. :func:`hqp.reduced_rows.shift_stacked`)."""
     parts = [p for p in parts if p.size]
     groups: dict[str, slice] = {}
     row = 0

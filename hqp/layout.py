@@ -38,7 +38,7 @@ from scenarios.contacts import Contact, SurfaceContact
 from scenarios.kinematics import Kinematics
 from scenarios.tasks import TaskTerm
 
-from . import kernels
+from . import step_rows
 from .families import ContactRows, Family, LoweringContext, StepData, TaskFamily, lower
 from .families.base import ContactBlock
 from .inequalities import Inequalities
@@ -320,7 +320,7 @@ class StepLayout:
 
     def _merged_contact_families(self):
         """The contact-frame rows of every :class:`ContactRows` family (friction, CoP, yaw)
-        as one table for :func:`hqp.kernels.rotate_contact_rows` (rows shifted to the
+        as one table for :func:`hqp.step_rows.rotate_contact_rows` (rows shifted to the
         family's place in C), and the other families with their rows."""
         tables, others = [], []
         for family, rows in zip(self.families, self._family_rows, strict=True):
@@ -401,7 +401,7 @@ class StepLayout:
         level0 = self._level0
         C, lower, upper = level0.C, level0.lower, level0.upper
         if self._contact_table is not None:  # friction, CoP, yaw: one compiled call
-            kernels.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
+            step_rows.rotate_contact_rows(C, *self._contact_table, self._rotations, self.scale)
         for family, rows in self._others:
             family.fill(step, C[rows], lower[rows], upper[rows])
         for level in self._soft_filled:
@@ -435,7 +435,7 @@ class StepLayout:
         """Whether the tasks' objective rows of the last fill are finite — then so are the
         tasks' J, a_ref and J̇v they are made of (``√w J``, ``√w (a_ref − J̇v)`` with
         ``w > 0``); False also when a product overflowed (the caller checks the terms)."""
-        return kernels.finite_rows(self._A, self._b, self._task_end)
+        return step_rows.finite_rows(self._A, self._b, self._task_end)
 
     def _contacts(self, kin: Kinematics):
         """Contact Jacobians, drifts and the rows of K (generalized force = Kᵀ y) into their
@@ -463,7 +463,7 @@ class StepLayout:
         return rotations, corners
 
     def _dynamics(self, kin: Kinematics) -> None:
-        kernels.dynamics_rows(
+        step_rows.dynamics_rows(
             kin.M, kin.h, self._K, self._Jc, self._dc, self._E, self._e, self._T, self._t0
         )
 
@@ -500,7 +500,7 @@ class StepLayout:
         weighted mode, else on demand (:attr:`Step.pending`)."""
         for kind, A, b in self._reg_views:
             if kind == "gauss":
-                L, qdd_passive, ok = kernels.passive_motion(kin.M, kin.h, self._Jc, self._dc)
+                L, qdd_passive, ok = step_rows.passive_motion(kin.M, kin.h, self._Jc, self._dc)
                 if not ok:
                     np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
                 self._fill_regularization(kind, A, b, L, qdd_passive)

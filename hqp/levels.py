@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
+from . import step_rows
 
 REGULARIZATIONS = {
     "gauss_then_tau": ("gauss", "tau"),
@@ -48,7 +48,7 @@ def fill_regularization(
     level (see the module docstring); ``scale`` multiplies its weight (the weighted mode)."""
     sw = np.sqrt(scale)
     if kind == "gauss":
-        kernels.gauss_rows(L, qdd_passive, A, b)
+        step_rows.gauss_rows(L, qdd_passive, A, b)
     elif kind == "tau":
         A[:] = T
         np.negative(t0, out=b)

@@ -1,4 +1,5 @@
-"""The named records at the boundary of the compiled kernels (:mod:`hqp.kernels`): numba
+"""The named records at the boundary of the compiled kernels (:mod:`hqp.kernels`,
+:mod:`hqp.reduced_rows`): numba
 builds and returns them as it does tuples, and the callers read their fields by name."""
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ class Deferred(NamedTuple):
     :attr:`hqp.layout.Step.pending`), of the form ``[Lᵀ 0]`` with L square and nonsingular
     on the first ``columns`` columns: the closed-form pass certifies it of rank 0 without
     its rows where it can (:func:`hqp.kernels.closed_form`, ``implied`` and ``ncols``), and
-    what a level asks (:func:`hqp.kernels.level_norms`) is not read from its rows."""
+    what a level asks (:func:`hqp.reduced_rows.level_norms`) is not read from its rows."""
 
     level: int = -1
     """Its index (−1: every level is filled)."""
@@ -41,7 +42,7 @@ class Elimination(NamedTuple):
 
 class Shifted(NamedTuple):
     """Rows ``l ≤ C x ≤ u`` about a point ``x`` in the coordinates δ of ``x + B₀ δ``
-    (:func:`hqp.kernels.shift_inequalities`): ``l − C x ≤ C B₀ δ ≤ u − C x``."""
+    (:func:`hqp.reduced_rows.shift_inequalities`): ``l − C x ≤ C B₀ δ ≤ u − C x``."""
 
     C: np.ndarray
     """``C B₀``."""

@@ -36,7 +36,13 @@ from compare.timing import state_sequence
 from compare.harness import compare_runs
 from compare.peers.stacks import standard_stack
 
-MODULES = ("analytic.kernels", "hqp.kernels", "hqp.families.joints")
+MODULES = (
+    "analytic.kernels",
+    "hqp.kernels",
+    "hqp.step_rows",
+    "hqp.reduced_rows",
+    "hqp.families.joints",
+)
 
 def signatures():
     out = {}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hqp import HQPController, HQPOptions, kernels
+from hqp import HQPController, HQPOptions, kernels, reduced_rows, step_rows
 from hqp.families import ContactRows, StepData
 from hqp.hierarchy import closed_form, closed_violation, reduce
 from hqp.inequalities import Inequalities
@@ -39,19 +39,19 @@ def test_violation_is_the_relative_violation_of_the_rows():
             )
         # The rows' values C x differ by the rounding of a length-9 dot product (any order).
         tol = roundoff(n=9) * (np.abs(C) @ np.abs(x)).max()
-        assert abs(kernels.violation(C, lower, upper, x) - worst) <= tol
+        assert abs(reduced_rows.violation(C, lower, upper, x) - worst) <= tol
         assert (
-            kernels.violation(C, lower, upper, x)
-            == kernels.shift_inequalities(C, lower, upper, x, np.eye(9))[3]
+            reduced_rows.violation(C, lower, upper, x)
+            == reduced_rows.shift_inequalities(C, lower, upper, x, np.eye(9))[3]
         )
         assert (
             abs(
-                kernels.violation(C, lower, upper, x)
+                reduced_rows.violation(C, lower, upper, x)
                 - Inequalities(C, lower, upper, lambda: ([], [])).violation(x)
             )
             <= tol
         )
-    assert kernels.violation(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.ones(3)) == -np.inf
+    assert reduced_rows.violation(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.ones(3)) == -np.inf
 
 
 def _step(g1):
@@ -88,7 +88,7 @@ def test_dynamics_rows_are_the_blocks_of_level_zero():
     E, e = np.full((6 + ms, nv + ny), 7.0), np.zeros(6 + ms)
     E[6:, nv:] = 0.0  # never written: the contact rows have no force columns
     T, t0 = np.zeros((nv - 6, nv + ny)), np.zeros(nv - 6)
-    kernels.dynamics_rows(M, h, K, Jc, dc, E, e, T, t0)
+    step_rows.dynamics_rows(M, h, K, Jc, dc, E, e, T, t0)
     assert np.array_equal(E[:6], np.hstack([M[:6], -K[:, :6].T]))
     assert np.array_equal(E[6:], np.hstack([Jc, np.zeros((ms, ny))]))
     assert np.array_equal(e, np.concatenate([-h[:6], -dc]))
@@ -103,7 +103,7 @@ def test_gauss_rows_are_the_transposed_factor_and_the_passive_target():
     L = np.linalg.cholesky(X @ X.T + nv * np.eye(nv))
     qp = rng.standard_normal(nv)
     A, b = np.full((nv, nx), 3.0), np.zeros(nv)
-    kernels.gauss_rows(L, qp, A, b)
+    step_rows.gauss_rows(L, qp, A, b)
     assert np.array_equal(A, np.hstack([L.T, np.zeros((nv, nx - nv))]))
     tol = roundoff(n=nv) * (np.abs(L.T) @ np.abs(qp)).max()  # a product, in any order
     assert np.abs(b - L.T @ qp).max() <= tol
@@ -111,7 +111,7 @@ def test_gauss_rows_are_the_transposed_factor_and_the_passive_target():
 
 def test_passive_motion_reports_an_indefinite_inertia_instead_of_nan():
     M = -np.eye(7)
-    L, qdd, ok = kernels.passive_motion(M, np.ones(7), np.ones((1, 7)), np.zeros(1))
+    L, qdd, ok = step_rows.passive_motion(M, np.ones(7), np.ones((1, 7)), np.zeros(1))
     assert not ok
     assert np.all(np.isfinite(L)) and np.all(np.isfinite(qdd))
 
@@ -143,15 +143,15 @@ def test_the_filled_rows_are_their_numpy_definitions(g1):
 
 def test_finite_rows_reads_only_the_rows_asked():
     A, b = np.ones((4, 3)), np.ones(4)
-    assert kernels.finite_rows(A, b, 4)
+    assert step_rows.finite_rows(A, b, 4)
     for bad in (np.nan, np.inf, -np.inf):
         A2, b2 = A.copy(), b.copy()
         A2[2, 1] = bad
-        assert not kernels.finite_rows(A2, b, 4)
-        assert kernels.finite_rows(A2, b, 2)  # rows 2… are not the tasks'
+        assert not step_rows.finite_rows(A2, b, 4)
+        assert step_rows.finite_rows(A2, b, 2)  # rows 2… are not the tasks'
         b2[3] = bad
-        assert not kernels.finite_rows(A, b2, 4)
-        assert kernels.finite_rows(A, b2, 3) == bool(np.isfinite(A[:3]).all())
+        assert not step_rows.finite_rows(A, b2, 4)
+        assert step_rows.finite_rows(A, b2, 3) == bool(np.isfinite(A[:3]).all())
 
 
 def _closed(step, implied, ncols, reduced=False):

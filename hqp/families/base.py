@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import kernels
+from .. import step_rows
 
 if TYPE_CHECKING:
     from scenarios.contacts import Contact
@@ -111,7 +111,7 @@ class ContactRows(Family):
 
     Each entry holds rows ``L_f f_local + L_τ τ_local`` on a contact's local force (and
     torque) at its frame origin; in the world-aligned variables they are
-    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation (:func:`hqp.kernels.
+    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation (:func:`hqp.step_rows.
     rotate_contact_rows`, one compiled call per step). Subclasses call :meth:`_add` for each
     entry and set the bounds in :meth:`setup`."""
 
@@ -129,7 +129,7 @@ class ContactRows(Family):
 
     def table(self) -> tuple:
         """``(rows, cols, blocks, counts, L_f, L_τ, torque)`` of the entries, as
-        :func:`hqp.kernels.rotate_contact_rows` reads them (rows relative to the family)."""
+        :func:`hqp.step_rows.rotate_contact_rows` reads them (rows relative to the family)."""
         if self._table is None:
             e = self._entries
             self._table = (
@@ -145,6 +145,6 @@ class ContactRows(Family):
 
     def fill(self, step: StepData, C, lower, upper) -> None:
         rows, cols, blocks, counts, Lf, Lt, torque = self.table()
-        kernels.rotate_contact_rows(
+        step_rows.rotate_contact_rows(
             C, rows, cols, blocks, counts, Lf, Lt, torque, step.rotation_stack, step.scale
         )
