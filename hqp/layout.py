@@ -19,7 +19,8 @@ the inequality families (:mod:`hqp.families`). The objective levels are the stac
 levels, ``A = [√w J  0]``, ``b = √w (a_ref − J̇ v)`` stacked over the tasks of a priority, then
 the regularization levels (:mod:`hqp.levels`). A bound task has no objective row: its
 inequality rows are a family of its own level (:mod:`hqp.families.bounds`), and each level
-holds the inequality rows of its families (:class:`LevelRows`; level 0: the constraint items').
+holds the inequality rows of its families (:class:`hqp.families.LevelRows`; level 0: the
+constraint items').
 
 A :class:`StepLayout` is built once per structure — the contacts, the stack's levels (task
 names and dimensions), the obstacle specifications and the options — and owns every array of
@@ -39,7 +40,15 @@ from scenarios.kinematics import Kinematics
 from scenarios.tasks import TaskTerm
 
 from . import step_rows
-from .families import ContactRows, Family, LoweringContext, StepData, TaskFamily, lower
+from .families import (
+    ContactRows,
+    Family,
+    LevelRows,
+    LoweringContext,
+    StepData,
+    TaskFamily,
+    lower,
+)
 from .families.base import ContactBlock
 from .inequalities import Inequalities
 from .levels import REGULARIZATIONS, fill_regularization
@@ -127,59 +136,6 @@ class Step:
         if self.pending >= 0 and self.fill_pending is not None:
             self.fill_pending()
         self.pending = -1
-
-
-class LevelRows:
-    """The inequality rows of one level: its families' rows stacked in order, their names
-    and their relaxation groups (the rows a family's group spans). The arrays are allocated
-    once; :meth:`fill` writes a step's numbers into them.
-
-    Args:
-        families: The level's families (:func:`hqp.families.lower`).
-        nx: Number of decision variables.
-    """
-
-    def __init__(self, families: Sequence[Family], nx: int) -> None:
-        self.families = list(families)
-        self.slices: list[slice] = []
-        self.groups: dict[str, slice] = {}
-        row = 0
-        for family in self.families:
-            self.slices.append(slice(row, row + family.rows))
-            group = self.groups.get(family.group)
-            start = group.start if group is not None else row
-            self.groups[family.group] = slice(start, row + family.rows)
-            row += family.rows
-        self.C = np.zeros((row, nx))
-        self.lower = np.full(row, -INF)
-        self.upper = np.full(row, INF)
-        for family, rows in zip(self.families, self.slices, strict=True):
-            family.setup(self.C[rows], self.lower[rows], self.upper[rows])
-        self._empty = None if row else Inequalities(self.C, self.lower, self.upper, self.names)
-
-    @property
-    def rows(self) -> int:
-        return self.C.shape[0]
-
-    def names(self) -> tuple[list[str], list[str]]:
-        """``(lower, upper)`` names of the rows at the last filled step."""
-        lower, upper = [], []
-        for family in self.families:
-            lo, up = family.names()
-            lower += lo
-            upper += up
-        return lower, upper
-
-    def fill(self, step: StepData) -> None:
-        """Every family's numbers at this step."""
-        for family, rows in zip(self.families, self.slices, strict=True):
-            family.fill(step, self.C[rows], self.lower[rows], self.upper[rows])
-
-    def inequalities(self) -> Inequalities:
-        """The rows of the last fill (views, valid until the next; names built when asked)."""
-        if self._empty is not None:
-            return self._empty
-        return Inequalities(self.C, self.lower, self.upper, self.names, self.groups)
 
 
 class StepLayout:

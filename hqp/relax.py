@@ -80,8 +80,7 @@ def least_violation(
     Returns:
         The :class:`Relaxation`, or None when a slack QP fails (the caller then falls back).
     """
-    eliminated = equality_elimination(E, e, rank_tol)
-    x0, B0 = eliminated.x0, eliminated.B0
+    x0, B0, _, _ = equality_elimination(E, e, rank_tol)  # an Elimination
     lower, upper = ineq.lower.copy(), ineq.upper.copy()
     C = ineq.C
     r = B0.shape[1]

@@ -4,7 +4,7 @@ items to them (:mod:`hqp.families.registry`): importing this package registers e
 module's lowering."""
 
 from . import bounds, contact, self_collision, support, torque
-from .base import ContactRows, Family, StepData, TaskFamily
+from .base import ContactRows, Family, LevelRows, StepData, TaskFamily
 from .bounds import BoundTask
 from .cop import CentreOfPressure
 from .friction import FrictionPyramid
@@ -23,6 +23,7 @@ __all__ = [
     "Family",
     "FrictionPyramid",
     "JointBounds",
+    "LevelRows",
     "LoweringContext",
     "StepData",
     "SupportLimits",

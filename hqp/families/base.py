@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import step_rows
+from ..inequalities import Inequalities
 
 if TYPE_CHECKING:
     from scenarios.contacts import Contact
@@ -148,3 +149,56 @@ class ContactRows(Family):
         step_rows.rotate_contact_rows(
             C, rows, cols, blocks, counts, Lf, Lt, torque, step.rotation_stack, step.scale
         )
+
+
+class LevelRows:
+    """The inequality rows of one level: its families' rows stacked in order, their names
+    and their relaxation groups (the rows a family's group spans). The arrays are allocated
+    once; :meth:`fill` writes a step's numbers into them.
+
+    Args:
+        families: The level's families (:func:`hqp.families.registry.lower`).
+        nx: Number of decision variables.
+    """
+
+    def __init__(self, families: Sequence[Family], nx: int) -> None:
+        self.families = list(families)
+        self.slices: list[slice] = []
+        self.groups: dict[str, slice] = {}
+        row = 0
+        for family in self.families:
+            self.slices.append(slice(row, row + family.rows))
+            group = self.groups.get(family.group)
+            start = group.start if group is not None else row
+            self.groups[family.group] = slice(start, row + family.rows)
+            row += family.rows
+        self.C = np.zeros((row, nx))
+        self.lower = np.full(row, -INF)
+        self.upper = np.full(row, INF)
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.setup(self.C[rows], self.lower[rows], self.upper[rows])
+        self._empty = None if row else Inequalities(self.C, self.lower, self.upper, self.names)
+
+    @property
+    def rows(self) -> int:
+        return self.C.shape[0]
+
+    def names(self) -> tuple[list[str], list[str]]:
+        """``(lower, upper)`` names of the rows at the last filled step."""
+        lower, upper = [], []
+        for family in self.families:
+            lo, up = family.names()
+            lower += lo
+            upper += up
+        return lower, upper
+
+    def fill(self, step: StepData) -> None:
+        """Every family's numbers at this step."""
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.fill(step, self.C[rows], self.lower[rows], self.upper[rows])
+
+    def inequalities(self) -> Inequalities:
+        """The rows of the last fill (views, valid until the next; names built when asked)."""
+        if self._empty is not None:
+            return self._empty
+        return Inequalities(self.C, self.lower, self.upper, self.names, self.groups)
