@@ -96,6 +96,9 @@ class Reduced:
     @functools.cached_property
     def soft_stack(self) -> SoftStack:
         """The levels' soft rows stacked (:class:`SoftStack`)."""
+        none, stack = _no_soft(self.n, len(self.soft))
+        if self.soft == none:  # no soft rows (the common case): shared empty arrays
+            return stack
         counts = self.soft_counts
         offsets = np.zeros(len(counts) + 1, dtype=np.int64)
         offsets[1:] = np.cumsum(counts)
@@ -103,8 +106,6 @@ class Reduced:
         if len(parts) == 1:
             (p,) = parts
             return SoftStack(p.C, p.lower, p.upper, offsets, counts)
-        if not parts:
-            return SoftStack(np.zeros((0, self.n)), np.zeros(0), np.zeros(0), offsets, counts)
         return SoftStack(
             np.vstack([p.C for p in parts]),
             np.concatenate([p.lower for p in parts]),
@@ -448,8 +449,7 @@ def _soft_in_delta(
     (:func:`hqp.reduced_rows.shift_inequalities`), and their largest violation at ``x``."""
     parts = [s for s in soft if s.size]
     if not parts:
-        none = _no_rows(B0.shape[1])
-        return (none,) * len(soft), -np.inf
+        return _no_soft(B0.shape[1], len(soft))[0], -np.inf
     if len(parts) == 1:
         (p,) = parts
         C, lower, upper = p.C, p.lower, p.upper
@@ -469,9 +469,19 @@ def _soft_in_delta(
     return tuple(out), float(shifted.violation)
 
 
+@functools.lru_cache(maxsize=32)
 def _no_rows(n: int) -> Inequalities:
-    """No inequality rows on n coordinates."""
+    """No inequality rows on n coordinates (one shared object per n: nothing writes it)."""
     return Inequalities(np.zeros((0, n)), np.zeros(0), np.zeros(0), _no_names)
+
+
+@functools.lru_cache(maxsize=32)
+def _no_soft(n: int, levels: int) -> tuple[tuple[Inequalities, ...], SoftStack]:
+    """``levels`` levels without soft rows on n coordinates, and their :class:`SoftStack`
+    (shared: nothing writes them)."""
+    none = _no_rows(n)
+    offsets = np.zeros(levels + 1, dtype=np.int64)
+    return (none,) * levels, SoftStack(none.C, none.lower, none.upper, offsets, offsets[1:])
 
 
 def _no_names() -> tuple[list[str], list[str]]:
