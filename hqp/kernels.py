@@ -1,5 +1,7 @@
-"""Compiled kernels of the hqp control step (numba, cached on disk:
-:func:`scenarios.compiled.njit`).
+"""Compiled kernels of the hqp control step: the closed-form pass of the equality levels
+(numba, cached on disk: :func:`scenarios.compiled.njit`; the kernels that write a step's rows
+are in :mod:`hqp.step_rows`, those on inequality rows about a point in
+:mod:`hqp.reduced_rows`).
 
 The lexicographic least squares of the equality levels, in closed form, with the rank decisions
 of a singular-value threshold: level 0's equalities ``E x = e`` are eliminated
@@ -31,6 +33,8 @@ import math
 import numpy as np
 
 from scenarios.compiled import njit
+
+from .records import Elimination
 
 _MARGIN = 10.0  # certificate margin of the rank decisions (dimensionless)
 # Compile time of every kernel on an empty cache (s, 2-core AMD EPYC): what the warm-up announces.
@@ -337,18 +341,16 @@ def fro(A):
 @njit(error_model="numpy")
 def equality_elimination(E, e, rank_tol):
     """``x₀`` (min-norm least squares of ``E x = e``) and ``B₀`` (orthonormal basis of
-    ``null(E)``); ranks by ``rank_tol·‖E‖_F``.
-
-    Returns ``(x0, B0, rank, residual ‖E x₀ − e‖)``."""
+    ``null(E)``); ranks by ``rank_tol·‖E‖_F``: an :class:`hqp.records.Elimination`."""
     nx = E.shape[1]
     if E.shape[0] == 0:
-        return np.zeros(nx), np.eye(nx), 0, 0.0
+        return Elimination(np.zeros(nx), np.eye(nx), 0, 0.0)
     thr = rank_tol * max(fro(E), 1e-300)
     k, Q, T, lower, Zf, tau, certified = _decompose(E, thr)
     Zk, Zn = _row_space(Zf, tau, certified, k, nx)
     x0 = Zk @ _tri_solve(T, Q.T @ e, lower)
     r = E @ x0 - e
-    return x0, Zn, k, math.sqrt(r @ r)
+    return Elimination(x0, Zn, k, math.sqrt(r @ r))
 
 
 @njit(error_model="numpy")
@@ -382,11 +384,11 @@ def closed_form(E, e, A, b, offsets, rank_tol, spectra, reduced, implied, ncols)
         left 0); 2: the ``implied`` level may have rank > 0 — the rest is incomplete, call
         again with its rows filled and ``implied = −1``.
     """
-    x0, B0, rank0, residual0 = equality_elimination(E, e, rank_tol)
+    el = equality_elimination(E, e, rank_tol)
     x, w, red, ranks, thresholds, sv, state = closed_levels(
-        x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, -1
+        el.x0, el.B0, A, b, offsets, rank_tol, spectra, reduced, implied, ncols, -1
     )
-    return x, x0, B0, w, red, ranks, thresholds, sv, rank0, residual0, state
+    return x, el.x0, el.B0, w, red, ranks, thresholds, sv, el.rank, el.residual, state
 
 
 @njit(error_model="numpy")
@@ -446,269 +448,6 @@ def closed_levels(x0, B0, A, b, offsets, rank_tol, spectra, reduced, implied, nc
     return x0 + B0 @ w, w, red, ranks, thresholds, sv, state
 
 
-@njit(error_model="numpy")
-def passive_motion(M, h, Jc, dc):
-    """Cholesky factor ``L`` of ``M`` (``M = L Lᵀ``) and the passive acceleration ``q̈_p``:
-    ``M q̈ + h = Jcᵀ f``, ``Jc q̈ + J̇c v = 0`` at τ = 0 (least-squares force for redundant
-    contacts). Returns ``(L, q̈_p, ok)``; ``ok`` False when M is not positive definite."""
-    nv = M.shape[0]
-    for i in range(nv):
-        if not M[i, i] > 0.0:
-            return np.zeros((nv, nv)), np.zeros(nv), False
-    L = np.linalg.cholesky(M)  # LAPACK potrf; raises LinAlgError when not positive definite
-    m = Jc.shape[0]
-    rhs = np.empty((nv, m + 1))
-    rhs[:, 0] = h
-    rhs[:, 1:] = Jc.T
-    sol = _chol_solve(L, rhs)
-    a_free = -sol[:, 0]
-    if m == 0:
-        return L, a_free, True
-    MiJt = np.ascontiguousarray(sol[:, 1:])
-    lam_inv = Jc @ MiJt
-    rhs1 = -dc - Jc @ a_free
-    f = np.linalg.solve(lam_inv, rhs1)
-    if not np.all(np.isfinite(f)):  # redundant contacts: the least-squares force
-        f = np.linalg.lstsq(lam_inv, rhs1, 1e-12)[0]
-    return L, a_free + MiJt @ f, True
-
-
-@njit(error_model="numpy")
-def _chol_solve(L, Y):
-    """``(L Lᵀ)⁻¹ Y`` for a matrix ``Y`` (n × m), row-major substitutions."""
-    n, m = Y.shape
-    Z = Y.copy()
-    for i in range(n):
-        for j in range(i):
-            lij = L[i, j]
-            for c in range(m):
-                Z[i, c] -= lij * Z[j, c]
-        d = 1.0 / L[i, i]
-        for c in range(m):
-            Z[i, c] *= d
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, n):
-            lji = L[j, i]
-            for c in range(m):
-                Z[i, c] -= lji * Z[j, c]
-        d = 1.0 / L[i, i]
-        for c in range(m):
-            Z[i, c] *= d
-    return Z
-
-
-@njit(error_model="numpy")
-def _worst(y, lower, upper):
-    """The largest violation of ``l ≤ y ≤ u`` scaled by ``1 + |bound|`` (−inf without
-    rows)."""
-    worst = -np.inf
-    for i in range(y.shape[0]):
-        if np.isfinite(upper[i]):
-            worst = max(worst, (y[i] - upper[i]) / (1.0 + abs(upper[i])))
-        if np.isfinite(lower[i]):
-            worst = max(worst, (lower[i] - y[i]) / (1.0 + abs(lower[i])))
-    return worst
-
-
-@njit(error_model="numpy")
-def level_norms(b, offsets, levels, skip):
-    """``‖b[offsets[i]:offsets[i+1]]‖`` of each level ``i < levels`` but ``skip`` (0 for the
-    others): what each level asks (:attr:`hqp.hierarchy.Reduced.scales`)."""
-    out = np.zeros(offsets.shape[0] - 1)
-    for i in range(levels):
-        if i == skip:
-            continue
-        s = 0.0
-        for j in range(offsets[i], offsets[i + 1]):
-            s += b[j] * b[j]
-        out[i] = math.sqrt(s)
-    return out
-
-
-@njit(error_model="numpy")
-def violation(C, lower, upper, x):
-    """The largest violation of ``l ≤ C x ≤ u`` at ``x`` (as :func:`shift_inequalities`)."""
-    return _worst(C @ x, lower, upper)
-
-
-@njit(error_model="numpy")
-def shift_inequalities(C, lower, upper, x, B0):
-    """The rows ``l ≤ C x ≤ u`` about ``x`` in the coordinates δ of ``x + B₀ δ``:
-    ``(C B₀, l − C x, u − C x, violation)`` with the largest violation at ``x`` scaled by
-    ``1 + |bound|`` (as :meth:`hqp.inequalities.Inequalities.violation`; −inf without rows)."""
-    lo, up, worst = shift_bounds(C, lower, upper, x)
-    return C @ B0, lo, up, worst
-
-
-@njit(error_model="numpy")
-def shift_stacked(C, CB, lower, upper, D, d_lower, d_upper, x, B0):
-    """Two row sets about ``x`` in δ, stacked: ``l ≤ C x ≤ u``, whose ``C B₀ = CB`` is
-    known (:func:`shift_bounds`), then ``l_D ≤ D x ≤ u_D`` (:func:`shift_inequalities`):
-    ``([C B₀; D B₀], bounds, bounds, violation)``, the largest violation of either at ``x``."""
-    lo_c, up_c, worst_c = shift_bounds(C, lower, upper, x)
-    DB, lo_d, up_d, worst_d = shift_inequalities(D, d_lower, d_upper, x, B0)
-    m = C.shape[0]
-    rows = np.empty((m + D.shape[0], B0.shape[1]))
-    rows[:m] = CB
-    rows[m:] = DB
-    return (
-        rows,
-        np.concatenate((lo_c, lo_d)),
-        np.concatenate((up_c, up_d)),
-        max(worst_c, worst_d),
-    )
-
-
-@njit(error_model="numpy")
-def shift_bounds(C, lower, upper, x):
-    """The bounds of :func:`shift_inequalities` alone, ``(l − C x, u − C x, violation)``: for
-    rows whose ``C B₀`` is already known (the same rows about another point of the same null
-    space)."""
-    y = C @ x
-    m = C.shape[0]
-    lo = np.empty(m)
-    up = np.empty(m)
-    for i in range(m):
-        lo[i] = lower[i] - y[i]
-        up[i] = upper[i] - y[i]
-    return lo, up, _worst(y, lower, upper)
-
-
-@njit(error_model="numpy")
-def _inequality_rows(C, lo, up, first, count, A, bl, bu, row, big):
-    """Rows ``first … first + count`` of ``l ≤ C δ ≤ u`` into ``A, bl, bu`` from ``row`` on
-    (see :func:`hierarchy_rows`); returns the next row."""
-    n = C.shape[1]
-    scale = 0.0
-    for i in range(first, first + count):
-        s = 0.0
-        for j in range(n):
-            s += C[i, j] * C[i, j]
-        scale = max(scale, s)
-    floor = 1e-24 * max(1.0, scale)
-    for i in range(first, first + count):
-        s = 0.0
-        for j in range(n):
-            s += C[i, j] * C[i, j]
-        if s > floor:
-            A[row] = C[i]
-            bl[row] = max(lo[i], -big)
-            bu[row] = min(up[i], big)
-            gap = 1e-9 * (1.0 + abs(bl[row]))
-            if bu[row] - bl[row] < gap:
-                mid = 0.5 * (bl[row] + bu[row])
-                bl[row] = mid - gap
-                bu[row] = mid + gap
-        else:
-            A[row] = 0.0
-            A[row, 0] = 1.0
-            bl[row] = -big
-            bu[row] = big
-        row += 1
-    return row
-
-
-@njit(error_model="numpy")
-def hierarchy_rows(
-    CB, lo, up, rows, targets, offsets, ranks, GB, glo, gup, boffsets, bcounts, A, bl, bu, big
-):
-    """Fill DAQP's rows (preallocated ``A``, ``bl``, ``bu``): the hard inequalities (a row
-    with no component in δ — fixed by the equalities — becomes a free dummy row, so that the
-    row count never changes), then each level's reduced rows with their targets followed by
-    its soft rows ``l ≤ G δ ≤ u`` (``bcounts[k]`` rows from ``boffsets[k]``; dummies alike).
-    Bounds are clipped to ``±big`` (the solver's infinity). A degenerate interval (a joint
-    whose position bound meets its viability bound, Del Prete §IV) is opened by 1e-9
-    relative: DAQP takes equal bounds for an equality and refuses a start with dependent
-    ones."""
-    row = _inequality_rows(CB, lo, up, 0, CB.shape[0], A, bl, bu, 0, big)
-    for k in range(ranks.shape[0]):
-        r = ranks[k]
-        for i in range(r):
-            A[row] = rows[offsets[k] + i]
-            bl[row] = targets[offsets[k] + i]
-            bu[row] = targets[offsets[k] + i]
-            row += 1
-        if bcounts[k]:
-            row = _inequality_rows(GB, glo, gup, boffsets[k], bcounts[k], A, bl, bu, row, big)
-    return row
-
-
-@njit(error_model="numpy")
-def rotate_contact_rows(C, rows, cols, blocks, counts, Lf, Lt, torque, rotations, scale):
-    """Write contact rows that are constant in their contact frame (:class:`hqp.families.
-    ContactRows`): entry ``e`` puts ``s L_f Rᵀ`` (and ``s L_τ Rᵀ`` when ``torque[e]``) at rows
-    ``rows[e]…`` and columns ``cols[e]…`` of ``C``, with R the rotation of contact
-    ``blocks[e]``; ``L_f``, ``L_τ`` stack every entry's local rows (``counts[e]`` each)."""
-    src = 0
-    for e in range(rows.shape[0]):
-        R = rotations[blocks[e]]
-        r0, c0 = rows[e], cols[e]
-        for i in range(counts[e]):
-            for j in range(3):
-                f = 0.0
-                t = 0.0
-                for p in range(3):
-                    f += Lf[src + i, p] * R[j, p]
-                    t += Lt[src + i, p] * R[j, p]
-                C[r0 + i, c0 + j] = scale * f
-                if torque[e]:
-                    C[r0 + i, c0 + 3 + j] = scale * t
-        src += counts[e]
-
-
-@njit(error_model="numpy")
-def dynamics_rows(M, h, K, Jc, dc, E, e, T, t0):
-    """Level 0's equalities and the torque map of :mod:`hqp.layout` in place (dissertation
-    eq. 2.1–2.4 with ``τ`` eliminated): ``E = [M_u −K_uᵀ; J_c 0]``, ``e = [−h_u; −J̇_c v]``,
-    ``T = [M_a −K_aᵀ]``, ``t0 = h_a`` (u: the 6 unactuated rows, a: the actuated ones).
-    """
-    nv = M.shape[0]
-    ny = K.shape[0]
-    ms = Jc.shape[0]
-    for i in range(6):
-        for j in range(nv):
-            E[i, j] = M[i, j]
-        for j in range(ny):
-            E[i, nv + j] = -K[j, i]
-        e[i] = -h[i]
-    for i in range(ms):
-        for j in range(nv):
-            E[6 + i, j] = Jc[i, j]
-        e[6 + i] = -dc[i]
-    for i in range(nv - 6):
-        for j in range(nv):
-            T[i, j] = M[6 + i, j]
-        for j in range(ny):
-            T[i, nv + j] = -K[j, 6 + i]
-        t0[i] = h[6 + i]
-
-
-@njit(error_model="numpy")
-def gauss_rows(L, qdd_passive, A, b):
-    """The Gauss level of :mod:`hqp.levels` in place: ``A = [Lᵀ 0]``, ``b = Lᵀ q̈_p``
-    (``M = L Lᵀ``; b by BLAS, as NumPy's product)."""
-    nv = L.shape[0]
-    nx = A.shape[1]
-    b[:] = L.T @ qdd_passive
-    for i in range(nv):
-        for j in range(nv):
-            A[i, j] = L[j, i]
-        for j in range(nv, nx):
-            A[i, j] = 0.0
-
-
-@njit(error_model="numpy")
-def finite_rows(A, b, rows):
-    """Whether the first ``rows`` rows of ``A`` and entries of ``b`` are all finite."""
-    for i in range(rows):
-        if not np.isfinite(b[i]):
-            return False
-        for v in A[i]:
-            if not np.isfinite(v):
-                return False
-    return True
-
-
 def warm_up() -> None:
     """Call every kernel once on a small problem: numba loads (or compiles) them here, not
     inside the first control step (:func:`scenarios.compiled.warm_up`)."""
@@ -721,55 +460,5 @@ def warm_up() -> None:
         closed_form(E, b[:2], A, b, offsets, 1e-9, spectra, True, -1, 0)
     x0, B0 = closed_form(E, b[:2], A, b, offsets, 1e-9, False, False, 1, 3)[1:3]
     closed_levels(x0, B0, A, b, offsets, 1e-9, False, True, -1, 0, 0)
-    M = np.eye(3) * 2.0
-    passive_motion(M, np.ones(3), np.ones((1, 3)), np.zeros(1))
-    C = rng.standard_normal((3, 5))
-    fro(C)  # the cascade's Python-side calls: matrices as well as the kernels' vectors
-    CB, lo, up, _ = shift_inequalities(C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5))
-    shift_bounds(C, -np.ones(3), np.ones(3), np.zeros(5))
-    shift_stacked(
-        C, CB, -np.ones(3), np.ones(3), C, -np.ones(3), np.ones(3), np.zeros(5), np.eye(5)
-    )
-    level_norms(np.ones(3), np.array([0, 1, 3], dtype=np.int64), 2, -1)
-    rows = np.zeros((4, 5))
-    ranks = np.array([1, 1], dtype=np.int64)
-    boffsets = np.array([0, 1, 1], dtype=np.int64)
-    out = np.zeros((6, 5))
-    hierarchy_rows(
-        CB,
-        lo,
-        up,
-        rows,
-        np.zeros(4),
-        offsets,
-        ranks,
-        CB[:1],
-        lo[:1],
-        up[:1],
-        boffsets,
-        np.diff(boffsets),
-        out,
-        np.zeros(6),
-        np.zeros(6),
-        1e30,
-    )
-    M7, h7, J7 = np.eye(7), np.ones(7), np.ones((1, 7))
-    E7, T7 = np.zeros((7, 8)), np.zeros((1, 8))
-    dynamics_rows(M7, h7, J7, J7, np.zeros(1), E7, np.zeros(7), T7, np.zeros(1))
-    gauss_rows(np.eye(3), np.ones(3), np.zeros((3, 4)), np.zeros(3))
-    finite_rows(E7, np.zeros(7), 7)
-    violation(C, -np.ones(3), np.ones(3), np.zeros(5))
-    R = np.eye(3).reshape(1, 3, 3)
-    idx = np.zeros(1, dtype=np.int64)
-    rotate_contact_rows(
-        np.zeros((1, 6)),
-        idx,
-        idx,
-        idx,
-        np.ones(1, dtype=np.int64),
-        np.ones((1, 3)),
-        np.ones((1, 3)),
-        np.ones(1, dtype=np.bool_),
-        R,
-        1.0,
-    )
+    equality_elimination(E, b[:2], 1e-9)
+    fro(rng.standard_normal((3, 5)))  # the cascade's Python-side calls: matrices as well

@@ -4,21 +4,25 @@ A family contributes ``rows`` two-sided rows ``l ≤ C x ≤ u`` on the decision
 ``x = [q̈; y]`` of :mod:`hqp.layout` (y: contact force variables scaled by the robot mass).
 It knows its row count and names once the step's structure is bound (contacts, options), and
 fills the numbers of its rows in place at every step. The controller stacks whatever families
-it is given; adding a family adds a module, not a flag.
+it is given, level by level (level 0: the constraint items; a motion level: its inequality
+tasks, :class:`TaskFamily`); adding a family adds a module, not a flag.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import kernels
+from .. import step_rows
+from ..inequalities import Inequalities
 
 if TYPE_CHECKING:
     from scenarios.contacts import Contact
     from scenarios.kinematics import Kinematics
+    from scenarios.tasks import TaskTerm
 
 INF = np.inf
 
@@ -45,6 +49,8 @@ class StepData:
         T, t0: Torques ``τ = T x + t0`` (N·m).
         scale: Force scaling s (kg): a contact force is ``s·y``.
         rotation_stack: ``rotations`` as one array (contacts × 3 × 3).
+        terms: Per motion level of the stack, its evaluated tasks (what the rows of
+            inequality tasks read).
     """
 
     kin: Kinematics
@@ -55,6 +61,7 @@ class StepData:
     t0: np.ndarray
     scale: float
     rotation_stack: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    terms: Sequence[Sequence[TaskTerm]] = ()
 
 
 class Family:
@@ -85,12 +92,27 @@ class Family:
         raise NotImplementedError
 
 
+class TaskFamily(Family):
+    """A family that lowers one inequality task at its motion level.
+
+    Attributes:
+        task: The task's name.
+    """
+
+    task = ""
+
+    def reference(self, achieved: np.ndarray) -> np.ndarray:
+        """What a level report shows as the task's reference where it achieved ``achieved``
+        (task units/s²): the nearest point its rows allow."""
+        raise NotImplementedError
+
+
 class ContactRows(Family):
     """A family of contact rows that are constant in the contact frame.
 
     Each entry holds rows ``L_f f_local + L_τ τ_local`` on a contact's local force (and
     torque) at its frame origin; in the world-aligned variables they are
-    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation (:func:`hqp.kernels.
+    ``s [L_f Rᵀ, L_τ Rᵀ]`` with R the frame's rotation (:func:`hqp.step_rows.
     rotate_contact_rows`, one compiled call per step). Subclasses call :meth:`_add` for each
     entry and set the bounds in :meth:`setup`."""
 
@@ -108,7 +130,7 @@ class ContactRows(Family):
 
     def table(self) -> tuple:
         """``(rows, cols, blocks, counts, L_f, L_τ, torque)`` of the entries, as
-        :func:`hqp.kernels.rotate_contact_rows` reads them (rows relative to the family)."""
+        :func:`hqp.step_rows.rotate_contact_rows` reads them (rows relative to the family)."""
         if self._table is None:
             e = self._entries
             self._table = (
@@ -124,6 +146,59 @@ class ContactRows(Family):
 
     def fill(self, step: StepData, C, lower, upper) -> None:
         rows, cols, blocks, counts, Lf, Lt, torque = self.table()
-        kernels.rotate_contact_rows(
+        step_rows.rotate_contact_rows(
             C, rows, cols, blocks, counts, Lf, Lt, torque, step.rotation_stack, step.scale
         )
+
+
+class LevelRows:
+    """The inequality rows of one level: its families' rows stacked in order, their names
+    and their relaxation groups (the rows a family's group spans). The arrays are allocated
+    once; :meth:`fill` writes a step's numbers into them.
+
+    Args:
+        families: The level's families (:func:`hqp.families.registry.lower`).
+        nx: Number of decision variables.
+    """
+
+    def __init__(self, families: Sequence[Family], nx: int) -> None:
+        self.families = list(families)
+        self.slices: list[slice] = []
+        self.groups: dict[str, slice] = {}
+        row = 0
+        for family in self.families:
+            self.slices.append(slice(row, row + family.rows))
+            group = self.groups.get(family.group)
+            start = group.start if group is not None else row
+            self.groups[family.group] = slice(start, row + family.rows)
+            row += family.rows
+        self.C = np.zeros((row, nx))
+        self.lower = np.full(row, -INF)
+        self.upper = np.full(row, INF)
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.setup(self.C[rows], self.lower[rows], self.upper[rows])
+        self._empty = None if row else Inequalities(self.C, self.lower, self.upper, self.names)
+
+    @property
+    def rows(self) -> int:
+        return self.C.shape[0]
+
+    def names(self) -> tuple[list[str], list[str]]:
+        """``(lower, upper)`` names of the rows at the last filled step."""
+        lower, upper = [], []
+        for family in self.families:
+            lo, up = family.names()
+            lower += lo
+            upper += up
+        return lower, upper
+
+    def fill(self, step: StepData) -> None:
+        """Every family's numbers at this step."""
+        for family, rows in zip(self.families, self.slices, strict=True):
+            family.fill(step, self.C[rows], self.lower[rows], self.upper[rows])
+
+    def inequalities(self) -> Inequalities:
+        """The rows of the last fill (views, valid until the next; names built when asked)."""
+        if self._empty is not None:
+            return self._empty
+        return Inequalities(self.C, self.lower, self.upper, self.names, self.groups)
