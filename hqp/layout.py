@@ -40,6 +40,7 @@ from scenarios.kinematics import Kinematics
 from scenarios.tasks import TaskTerm
 
 from . import step_rows
+from .contact_forces import contact_wrenches, force_task_columns, skew
 from .families import (
     ContactRows,
     Family,
@@ -134,19 +135,8 @@ class Step:
         return self.E.shape[1]
 
     def wrenches(self, x: np.ndarray) -> dict[str, np.ndarray]:
-        """Contact wrenches ``w_c = s G_c y_c`` of the decision vector ``x``: ``[f; τ]`` at each
-        contact frame origin, world-aligned (N, N·m), the force on the robot."""
-        out = {}
-        for b, P in zip(self.blocks, self.corners, strict=True):
-            y = x[b.start : b.start + b.size]
-            if P is not None:
-                forces = self.scale * y.reshape(4, 3)
-                out[b.contact.frame] = np.concatenate([forces.sum(0), np.cross(P, forces).sum(0)])
-            elif b.size == 6:
-                out[b.contact.frame] = self.scale * y
-            else:
-                out[b.contact.frame] = np.concatenate([self.scale * y, np.zeros(3)])
-        return out
+        """Contact wrenches of the decision vector ``x`` (:func:`hqp.contact_forces.contact_wrenches`)."""
+        return contact_wrenches(self.blocks, self.corners, self.scale, x)
 
     def complete(self) -> None:
         """Fill the pending level's rows (see ``pending``)."""
@@ -433,7 +423,7 @@ class StepLayout:
                 r0 = b.start - self.nv
                 for j in range(4):
                     # Corner point Jacobian: J_lin − [p]× J_ang.
-                    self._K[r0 + 3 * j : r0 + 3 * j + 3] = s * (J6[:3] - _skew(P[j]) @ J6[3:])
+                    self._K[r0 + 3 * j : r0 + 3 * j + 3] = s * (J6[:3] - skew(P[j]) @ J6[3:])
                 corners.append(P)
             else:
                 np.multiply(Jc, s, out=K)
@@ -453,34 +443,21 @@ class StepLayout:
             np.subtract(term.a_ref, term.drift, out=target)
             target *= sw
         for i, j, sw, Y, target in self._force_views:
-            self._force_columns(terms[i][j], sw, Y, target, corners)
+            force_task_columns(
+                terms[i][j],
+                sw,
+                Y,
+                target,
+                blocks=self.blocks,
+                corners=corners,
+                nv=self.nv,
+                scale=self.scale,
+            )
         for kind, A, b in self._reg_views:
             if kind != "gauss":
                 self._fill_regularization(kind, A, b)
         if self._gauss_view is None:
             self._fill_gauss(kin)
-
-    def _force_columns(self, term: TaskTerm, sw: float, Y, target, corners) -> None:
-        """A force task's rows on the contact-force variables (``Y``: its rows of ``A[:, nv:]``):
-        ``√w R_c s G_c`` per contact it names (:class:`~hqp.families.base.ContactBlock`;
-        ``G_c`` the corner map in the corner model). A task whose contacts are not all in
-        force gets no row (``A`` and ``b`` zero) at this step."""
-        Y[:] = 0.0
-        blocks = {b.contact.frame: (b, P) for b, P in zip(self.blocks, corners, strict=True)}
-        if not all(frame in blocks for frame, _ in term.forces):
-            target[:] = 0.0
-            return
-        c = sw * self.scale
-        for frame, rows in term.forces:
-            b, P = blocks[frame]
-            cols = slice(b.start - self.nv, b.start - self.nv + b.size)
-            if P is None:
-                Y[:, cols] += c * rows[:, : b.size]
-            else:  # w = Σ_j [f_j; p_j × f_j]
-                for k in range(4):
-                    Y[:, cols.start + 3 * k : cols.start + 3 * k + 3] += c * (
-                        rows[:, :3] + rows[:, 3:] @ _skew(P[k])
-                    )
 
     def _fill_regularization(self, kind, A, b, L=None, qdd_passive=None) -> None:
         weighted = self.options.mode == "weighted"
@@ -506,7 +483,3 @@ class StepLayout:
                 if not ok:
                     np.linalg.cholesky(kin.M)  # raises LinAlgError: M is not positive definite
                 self._fill_regularization(kind, A, b, L, qdd_passive)
-
-
-def _skew(p: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
