@@ -446,15 +446,6 @@ def _actuate(loop: _Loop, state: State, tau: np.ndarray) -> None:
     loop.sim.step(tau, external=external)
 
 
-def _measured_value(term: TaskTerm, qdd: np.ndarray, wrenches: dict[str, np.ndarray]):
-    """A task's value in the simulation: ``J q̈ + J̇v`` at the measured acceleration, or a
-    force task's rows on the wrenches MuJoCo measured (N; a frame touching nothing feels 0)."""
-    if term.forces is None:
-        return term.J @ qdd + term.drift
-    zero = np.zeros(6)
-    return sum(rows @ wrenches.get(frame, zero) for frame, rows in term.forces)
-
-
 def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     """The step's series: its state and the simulator's, the tasks' terms against the
     measured acceleration, the contacts, every controller's command and the yardstick."""
@@ -477,7 +468,7 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     for frame, w in wrenches.items():
         run.wrench_measured.setdefault(frame, []).append(w)
     for term in terms:
-        achieved = _measured_value(term, measured, wrenches)
+        achieved = term.value(measured, wrenches)  # a frame touching nothing feels 0
         error = term.error if term.forces is None else term.a_ref - achieved
         run.a_ref.setdefault(term.name, []).append(term.a_ref)
         run.task_error.setdefault(term.name, []).append(error)

@@ -294,11 +294,9 @@ def _values(shape, terms, qdd, step=None, k=None, x=None):
 def _value(term, qdd, wrenches):
     """A task's achieved value: ``J q̈ + J̇v``, or for a force task its rows on the contact
     wrenches (N; its goal when its contacts are not in force: it asked for nothing)."""
-    if term.forces is None:
-        return term.J @ qdd + term.drift
-    if not all(frame in wrenches for frame, _ in term.forces):
+    if term.forces is not None and not all(frame in wrenches for frame, _ in term.forces):
         return term.a_ref.copy()
-    return sum(rows @ wrenches[frame] for frame, rows in term.forces)
+    return term.value(qdd, wrenches)
 
 
 def _report(inputs, shape, terms, qdd, red, k, spaces, stack, *, step=None, x=None):

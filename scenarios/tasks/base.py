@@ -60,6 +60,15 @@ class TaskTerm:
         """Whether the term is an inequality (a bound task)."""
         return self.lower is not None
 
+    def value(self, qdd: np.ndarray, wrenches: dict[str, np.ndarray]) -> np.ndarray:
+        """The task's value at the acceleration ``qdd`` and the contact wrenches ``wrenches``
+        (``{frame: [f; τ]}``, world-aligned, the force on the robot): ``J q̈ + J̇v``, or a force
+        task's rows on the wrenches (a frame without a wrench counts as feeling none)."""
+        if self.forces is None:
+            return self.J @ qdd + self.drift
+        zero = np.zeros(6)
+        return sum(rows @ wrenches.get(frame, zero) for frame, rows in self.forces)
+
 
 class Task:
     """Base of all tasks. Subclasses define :meth:`dim`, :meth:`_coordinates` and how the

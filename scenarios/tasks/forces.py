@@ -117,7 +117,7 @@ class ForceTask(ContactForceTask):
         target: The goal of each component, forces first (k + l values; N, N·m): the wrench
             *on the robot*, so a hand pushing a wall in front with 20 N asks for −20 along
             the direction into the wall (+20 along the wall's normal).
-        trajectory: Optional force profile about the goal (k values, N).
+        trajectory: Optional profile about the goal (k + l values; N, N·m).
         priority, weight: As every task's (:class:`Task`).
     """
 
