@@ -237,6 +237,7 @@ PORTABLE_FILES = (
     "tests/test_bounds.py",
     "tests/test_robust_hierarchy.py",
     "tests/test_analytic_regression.py",
+    "tests/test_force_tasks.py",
 )
 
 
