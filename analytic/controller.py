@@ -224,7 +224,7 @@ class NullSpaceController:
             )
             tau = tau + internal
         Fr = sup.contact_force(tau)
-        wrenches = _contact_wrenches(stack.contacts, Fr)
+        wrenches = _contact_wrenches(stack.contacts, Fr, self.kin)
         reports = self._reports(sup, levels, sol) if self.diagnostics else []
         if self.diagnostics:
             reports += [_force_report(f, Fr, k) for f, k in zip(forces, kept, strict=True)]
@@ -250,7 +250,7 @@ class NullSpaceController:
         out = []
         for priority, tasks in stack.force_levels:
             terms = [task.evaluate(self.kin, t) for task in tasks]
-            R, goal, live = force_rows(terms, stack.contacts)
+            R, goal, live = force_rows(terms, stack.contacts, self.kin)
             weights = np.concatenate(
                 [np.full(term.dim, task.weight) for task, term in zip(tasks, terms, strict=True)]
             )
@@ -390,12 +390,14 @@ def _force_report(level: tuple, Fr: np.ndarray, kept: int) -> LevelReport:
     )
 
 
-def _contact_wrenches(contacts: Sequence[Contact], forces: np.ndarray) -> dict[str, np.ndarray]:
+def _contact_wrenches(
+    contacts: Sequence[Contact], forces: np.ndarray, kin: Kinematics
+) -> dict[str, np.ndarray]:
     """Per contact frame its 6D wrench from the contact forces stacked as the rows of Js
     (:meth:`Support.contact_force`, eq. 2.21), in the contacts' order."""
     wrenches = {}
     row = 0
     for c in contacts:
-        wrenches[c.frame] = contact_wrench(c, forces[row : row + c.dim])
+        wrenches[c.frame] = contact_wrench(c, forces[row : row + c.dim], c.rotation(kin))
         row += c.dim
     return wrenches

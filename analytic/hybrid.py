@@ -96,18 +96,21 @@ def internal_force_basis(support: Support) -> np.ndarray:
     return vectors[:, : n - rank]
 
 
-def force_rows(terms, contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The force tasks' rows on the stacked contact wrenches (:meth:`Support.contact_force`
+def force_rows(terms, contacts, kin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The force tasks' rows on the stacked contact forces (:meth:`Support.contact_force`
     order: each contact's ``dim`` rows, in ``contacts``' order), their goals (N) and a mask of
-    the rows whose contacts are all in force (the others ask for nothing at this step).
+    the rows whose contacts are all in force (the others ask for nothing at this step). A task's
+    rows on a contact's wrench become rows on its forces through the contact's
+    :meth:`~scenarios.contacts.Contact.wrench_basis`.
 
     Args:
         terms: The evaluated force tasks (:attr:`scenarios.TaskTerm.forces` set).
         contacts: The stack's contacts in force.
+        kin: The kinematics at the step's state (the contacts' orientations).
     """
     offsets, row = {}, 0
     for c in contacts:
-        offsets[c.frame] = (row, c.dim)
+        offsets[c.frame] = (row, c.wrench_basis(c.rotation(kin)))
         row += c.dim
     m = sum(t.dim for t in terms)
     R, goal, live = np.zeros((m, row)), np.zeros(m), np.zeros(m, dtype=bool)
@@ -118,8 +121,8 @@ def force_rows(terms, contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if all(frame in offsets for frame, _ in term.forces):
             live[rows] = True
             for frame, part in term.forces:
-                start, dim = offsets[frame]
-                R[rows, start : start + dim] += part[:, :dim]
+                start, G = offsets[frame]
+                R[rows, start : start + G.shape[1]] += part @ G
         r += term.dim
     return R, goal, live
 

@@ -211,13 +211,13 @@ def axis_labels(task: Task) -> tuple[str, ...]:
     y, z, rx, ry, rz), a gaze's two local axes, a posture's joints."""
     if isinstance(task, PostureTask):
         return task.joint_names
-    if isinstance(task, ComTask | AngularMomentumTask):
+    if isinstance(task, ComTask | AngularMomentumTask | PositionTask):
         return tuple(task.axes)
     if isinstance(task, PoseTask):
         return ("x", "y", "z", "rx", "ry", "rz")
     if isinstance(task, GazeTask):
         return tuple(a for a in "xyz" if a != task.axis)
-    if isinstance(task, PositionTask | OrientationTask):
+    if isinstance(task, OrientationTask):
         return ("x", "y", "z")
     return tuple(f"e{i}" for i in range(task.dim))
 

@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib import colors as mcolors
 
 from scenarios.kinematics import Kinematics
-from scenarios.tasks import FrameTask, Task
+from scenarios.tasks import FrameTask, PositionTask, Task
 
 from .harness import Run
 from .render import FrameRenderer, Marker
@@ -75,6 +75,9 @@ def markers(run: Run, k: int, marked: list[Target], pool: dict[str, Task], kin) 
             assert isinstance(task, FrameTask)  # position, pose and gaze tasks are
             source = kin.placement(task.frame_id).translation.copy()
             point = goal[:3]
+            if isinstance(task, PositionTask) and task.axes != "xyz":  # the frame elsewhere
+                point = source.copy()
+                point[["xyz".index(a) for a in task.axes]] = goal
         out.append(Marker(point, target.rgba, TARGET_RADIUS, source))
     return out
 

@@ -20,21 +20,21 @@ from .families.base import ContactBlock
 def contact_wrenches(
     blocks: Sequence[ContactBlock],
     corners: Sequence[np.ndarray | None],
+    rotations: Sequence[np.ndarray],
     scale: float,
     x: np.ndarray,
 ) -> dict[str, np.ndarray]:
     """Each contact's wrench ``s G_c y_c`` from ``x`` (``corners[i]``: block i's corners in the
-    corner model, else None)."""
+    corner model, else None; ``rotations[i]`` its contact's orientation, for
+    :meth:`~scenarios.contacts.Contact.wrench_basis`)."""
     out = {}
-    for b, P in zip(blocks, corners, strict=True):
+    for b, P, R in zip(blocks, corners, rotations, strict=True):
         y = x[b.start : b.start + b.size]
         if P is not None:
             forces = scale * y.reshape(4, 3)
             out[b.contact.frame] = np.concatenate([forces.sum(0), np.cross(P, forces).sum(0)])
-        elif b.size == 6:
-            out[b.contact.frame] = scale * y
         else:
-            out[b.contact.frame] = np.concatenate([scale * y, np.zeros(3)])
+            out[b.contact.frame] = b.contact.wrench_basis(R) @ (scale * y)
     return out
 
 
@@ -46,6 +46,7 @@ def force_task_columns(
     *,
     blocks: Sequence[ContactBlock],
     corners: Sequence[np.ndarray | None],
+    rotations: Sequence[np.ndarray],
     nv: int,
     scale: float,
 ) -> None:
@@ -54,16 +55,18 @@ def force_task_columns(
     the wrench), ``target`` (``√w F_ref``) is left as filled. A task whose contacts are not all
     in force gets no row at this step (``Y`` and ``target`` zero)."""
     Y[:] = 0.0
-    by_frame = {b.contact.frame: (b, P) for b, P in zip(blocks, corners, strict=True)}
+    by_frame = {
+        b.contact.frame: (b, P, R) for b, P, R in zip(blocks, corners, rotations, strict=True)
+    }
     if not all(frame in by_frame for frame, _ in term.forces):
         target[:] = 0.0
         return
     c = sw * scale
     for frame, rows in term.forces:
-        b, P = by_frame[frame]
+        b, P, R = by_frame[frame]
         start = b.start - nv
         if P is None:
-            Y[:, start : start + b.size] += c * rows[:, : b.size]
+            Y[:, start : start + b.size] += c * (rows @ b.contact.wrench_basis(R))
         else:  # w = Σ_j [f_j; p_j × f_j]: R_f f_j + R_τ [p_j]× f_j
             for k in range(4):
                 Y[:, start + 3 * k : start + 3 * k + 3] += c * (

@@ -136,7 +136,7 @@ class Step:
 
     def wrenches(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Contact wrenches of the decision vector ``x`` (:func:`hqp.contact_forces.contact_wrenches`)."""
-        return contact_wrenches(self.blocks, self.corners, self.scale, x)
+        return contact_wrenches(self.blocks, self.corners, self.rotations, self.scale, x)
 
     def complete(self) -> None:
         """Fill the pending level's rows (see ``pending``)."""
@@ -372,7 +372,7 @@ class StepLayout:
             family.fill(step, C[rows], lower[rows], upper[rows])
         for level in self._soft_filled:
             level.fill(step)
-        self._objectives(kin, terms, corners)
+        self._objectives(kin, terms, corners, rotations)
         pending = self._gauss_level if self._gauss_view is not None else -1
         return Step(
             self._E,
@@ -435,7 +435,7 @@ class StepLayout:
             kin.M, kin.h, self._K, self._Jc, self._dc, self._E, self._e, self._T, self._t0
         )
 
-    def _objectives(self, kin: Kinematics, terms, corners) -> None:
+    def _objectives(self, kin: Kinematics, terms, corners, rotations) -> None:
         """Rows of the task levels, then of the regularization levels."""
         for i, j, sw, J, target in self._task_rows:
             term = terms[i][j]
@@ -450,6 +450,7 @@ class StepLayout:
                 target,
                 blocks=self.blocks,
                 corners=corners,
+                rotations=rotations,
                 nv=self.nv,
                 scale=self.scale,
             )

@@ -122,6 +122,14 @@ class Contact:
         """J̇s v rows (classical, q̈ = 0)."""
         raise NotImplementedError
 
+    def wrench_basis(self, rotation: np.ndarray) -> np.ndarray:
+        """``G`` (6 × dim) with the contact wrench ``[f; τ] = G F`` of its force coordinates
+        ``F`` (the rows of Js it adds), given the contact's :meth:`rotation`: the identity for a
+        surface, ``[I; 0]`` for a point."""
+        G = np.zeros((6, self.dim))
+        G[: self.dim, : self.dim] = np.eye(self.dim)
+        return G
+
     def normal(self, kin: Kinematics) -> np.ndarray:
         """Unit contact normal in the world: the z axis of :meth:`rotation`."""
         return self.rotation(kin)[:, 2].copy()
@@ -204,6 +212,46 @@ class PointContact(Contact):
         return kin.drift(kin.robot.frame_id(self.frame))[:3]
 
 
+@dataclass(frozen=True)
+class SlidingContact(PointContact):
+    """A point that slides on a surface: only the motion along the normal is constrained,
+    ``nᵀ(J q̈ + J̇v) = 0`` with ``J`` the frame origin's linear rows (one row of Js), and the
+    force is along the normal, ``f n`` with ``f ≥ min_force`` in the QP (the model has no
+    friction: the surface's acts on the robot as a disturbance). It is the contact of hybrid
+    force/position control (2.68): the force along Ωf = n nᵀ is a force task's
+    (:class:`scenarios.ForceTask` along ``n``), the motion along Ωm = I − n nᵀ a position
+    task's. The normal is fixed in the world (``world_normal`` or the object's): a plane the
+    point slides on."""
+
+    kind: ClassVar[str] = "sliding"
+    dim: ClassVar[int] = 1
+
+    def bind(self, robot: Robot) -> SlidingContact:
+        bound = super().bind(robot)
+        assert isinstance(bound, SlidingContact)
+        if self.fixed_normal is None:
+            raise CrossWBCError(
+                f"sliding contact {self.frame!r} needs a normal fixed in the world: give it "
+                "normal = [x, y, z] or the box or plane it slides on (object = NAME)"
+            ).at("normal")
+        return bound
+
+    def _n(self) -> np.ndarray:
+        return self.fixed_normal  # type: ignore[return-value]  # checked by bind
+
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return self._n()[None, :] @ super().jacobian(kin)
+
+    def drift(self, kin: Kinematics) -> np.ndarray:
+        return np.array([self._n() @ super().drift(kin)])
+
+    def wrench_basis(self, rotation: np.ndarray) -> np.ndarray:
+        """``[n; 0]``: the normal force's wrench (``n`` the rotation's z axis)."""
+        G = np.zeros((6, 1))
+        G[:3, 0] = rotation[:, 2]
+        return G
+
+
 FORCE_TOL = 1e-6  # N
 
 
@@ -217,9 +265,10 @@ def normal_frame(normal: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def contact_wrench(contact: Contact, force: np.ndarray) -> np.ndarray:
-    """The 6D wrench ``[f; τ]`` of a contact's force vector (3 → zero torque)."""
-    return force if contact.dim == 6 else np.concatenate([force, np.zeros(3)])
+def contact_wrench(contact: Contact, force: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """The 6D wrench ``[f; τ]`` of a contact's force coordinates (its rows of Js):
+    :meth:`Contact.wrench_basis` at the contact's ``rotation`` times ``force``."""
+    return contact.wrench_basis(rotation) @ force
 
 
 def friction_usage(contact: Contact, wrench: np.ndarray, normal: np.ndarray) -> float:

@@ -111,7 +111,7 @@ def _bind_contacts(robot: Robot, contacts: object) -> tuple[Contact, ...]:
     for contact in out:
         if not isinstance(contact, Contact):
             raise InvalidInput(
-                "contacts must be SurfaceContact or PointContact objects, got "
+                "contacts must be SurfaceContact, PointContact or SlidingContact objects, got "
                 + type(contact).__name__
             )
     bound = tuple(c.bind(robot) for c in out)

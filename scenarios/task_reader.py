@@ -296,7 +296,7 @@ _JOINTS = Key("joints", _names("joint names"))
 KINDS: dict[str, TaskKind] = {
     "com": TaskKind(ComTask, (Key("axes", _axes),)),
     "angular_momentum": TaskKind(AngularMomentumTask, (Key("axes", _axes),), default_kp=10.0),
-    "position": TaskKind(PositionTask, (Key("frame", _frame),)),
+    "position": TaskKind(PositionTask, (Key("frame", _frame), Key("axes", _axes))),
     "orientation": TaskKind(OrientationTask, (Key("frame", _frame),)),
     "pose": TaskKind(PoseTask, (Key("frame", _frame),)),
     "gaze": TaskKind(GazeTask, (Key("frame", _frame), Key("axis", _axis))),

@@ -28,7 +28,7 @@ from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
-from .contacts import Contact, PointContact, SurfaceContact
+from .contacts import Contact, PointContact, SlidingContact, SurfaceContact
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenario, closest_names
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
@@ -383,6 +383,12 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
 _CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole"}
 
 
+_CONTACT_KINDS: dict[str, type[Contact]] = {
+    cls.kind: cls for cls in (SurfaceContact, PointContact, SlidingContact)
+}
+_CONTACT_EXPECTED = ", ".join(_CONTACT_KINDS)
+
+
 def _parse_contacts(
     file: str, raw: list, friction: float, objects: Sequence[WorldObject] = ()
 ) -> tuple[Contact, ...]:
@@ -392,10 +398,10 @@ def _parse_contacts(
         frame = r.get("frame", str, "a frame name")
         if frame in [c.frame for c in contacts]:
             raise r.fail("frame", "a frame not used by another contact", frame)
-        kind = r.get("kind", str, "surface or point", "surface")
-        cls = {"surface": SurfaceContact, "point": PointContact}.get(kind)
+        kind = r.get("kind", str, _CONTACT_EXPECTED, "surface")
+        cls = _CONTACT_KINDS.get(kind)
         if cls is None:
-            raise r.fail("kind", "surface or point", kind)
+            raise r.fail("kind", _CONTACT_EXPECTED, kind)
         name = r.get("object", str, _OBJECT, None)
         touches = None
         if name is not None:

@@ -50,6 +50,7 @@ from .tasks import (
     JointLimitsTask,
     ObstacleTask,
     PoseSwitch,
+    PositionTask,
     PostureTask,
     SwitchingPostureTask,
     Task,
@@ -173,6 +174,8 @@ def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table
         out["axes"] = task.axes
     elif isinstance(task, FrameTask):
         out["frame"] = task.frame
+        if isinstance(task, PositionTask) and task.axes != "xyz":
+            out["axes"] = task.axes
         if isinstance(task, GazeTask):
             out["axis"] = task.axis
     elif isinstance(task, SwitchingPostureTask):

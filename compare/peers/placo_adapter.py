@@ -158,7 +158,7 @@ class _Mapped:
     task: Task
     kind: str
     handles: tuple  # PlaCo tasks (pose: position and orientation)
-    rows: list[int] = field(default_factory=list)  # ComTask axes
+    rows: list[int] = field(default_factory=list)  # ComTask and PositionTask axes
     joints: tuple[str, ...] = ()  # PostureTask joints
     sel: np.ndarray | None = None  # GazeTask: the two local rows kept
 
@@ -369,7 +369,9 @@ class PlacoController:
         if isinstance(task, PositionTask):
             h = solver.add_position_task(task.frame, np.zeros(3))
             h.configure(name, "soft", weight)
-            return _Mapped(task, "position", (h,))
+            if task.axes != "xyz":
+                h.mask.set_axises(task.axes)
+            return _Mapped(task, "position", (h,), rows=[_AXES[a] for a in task.axes])
         if isinstance(task, OrientationTask):
             h = solver.add_orientation_task(task.frame, np.eye(3))
             h.configure(name, "soft", weight)
@@ -401,12 +403,10 @@ class PlacoController:
     @staticmethod
     def _feed_a_ref(m: _Mapped, a: np.ndarray, kin: Kinematics) -> None:
         h = m.handles[0]
-        if m.kind == "com":
+        if m.kind in ("com", "position"):
             full = np.zeros(3)
             full[m.rows] = a
             h.ddtarget_world = full
-        elif m.kind == "position":
-            h.ddtarget_world = a
         elif m.kind == "orientation":
             h.domega_world = a
         elif m.kind == "pose":
@@ -436,12 +436,10 @@ class PlacoController:
             return
         x, v, a = m.task.goal(t)
         h = m.handles[0]
-        if m.kind == "com":
+        if m.kind in ("com", "position"):
             full = np.zeros((3, 3))
             full[:, m.rows] = (x, v, a)
             h.target_world, h.dtarget_world, h.ddtarget_world = full
-        elif m.kind == "position":
-            h.target_world, h.dtarget_world, h.ddtarget_world = x, v, a
         elif m.kind == "orientation":
             h.R_world_frame, h.omega_world, h.domega_world = x, v, a
         elif m.kind == "pose":

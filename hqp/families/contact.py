@@ -1,5 +1,6 @@
 """The contact wrench limits (:class:`scenarios.limits.ContactLimits`) as hqp's families: the
-friction pyramid and unilateral rows of every contact force (:mod:`hqp.families.friction`), and
+friction pyramid and unilateral rows of every contact force (:mod:`hqp.families.friction`; a
+sliding contact's normal force alone), and
 for each sole modelled as one wrench the centre of pressure (:mod:`hqp.families.cop`) and the
 yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015)."""
 
@@ -12,7 +13,7 @@ from scenarios.limits import ContactLimits
 
 from .base import Family
 from .cop import CentreOfPressure
-from .friction import FrictionPyramid
+from .friction import FrictionPyramid, NormalForce
 from .registry import LoweringContext, lowers
 from .yaw import YawMoment
 
@@ -33,6 +34,8 @@ def contact_families(items: Sequence[ContactLimits], context: LoweringContext) -
                     context.blocks, facets=c.facets, friction=c.friction, unilateral=c.unilateral
                 )
             )
+        if c.unilateral and any(b.contact.dim == 1 for b in context.blocks):
+            out.append(NormalForce(context.blocks))
         if c.cop and soles:
             out.append(CentreOfPressure(soles, scale=c.cop_scale))
         if c.torsion and soles:

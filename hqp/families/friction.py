@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContactRows
+from .base import ContactRows, Family
 
 
 class FrictionPyramid(ContactRows):
@@ -51,9 +51,12 @@ class FrictionPyramid(ContactRows):
     @staticmethod
     def blocks_forces(blocks):
         """``(column in x, contact, block index, share of min_force, label)`` of every 3D
-        force of the contacts (four per sole in the corner model)."""
+        force of the contacts (four per sole in the corner model; a sliding contact's force is
+        its normal's alone: :class:`NormalForce`)."""
         out = []
         for index, b in enumerate(blocks):
+            if b.contact.dim == 1:
+                continue
             if b.corners:
                 for i in range(4):
                     out.append(
@@ -84,3 +87,32 @@ class FrictionPyramid(ContactRows):
                 upper[row : row + self.facets] = 0.0
             if self.unilateral:
                 lower[row + (self.facets if self.friction else 0)] = f_min
+
+
+class NormalForce(Family):
+    """``f ≥ f_min`` (N) of each sliding contact's normal force ``f = s y`` (its one variable:
+    :class:`scenarios.contacts.SlidingContact`, which the model gives no friction).
+
+    Args:
+        blocks: The contacts' variable blocks (those of one-variable contacts are used).
+    """
+
+    group = "contact"
+
+    def __init__(self, blocks) -> None:
+        self._entries = [(b.start, b.contact) for b in blocks if b.contact.dim == 1]
+
+    @property
+    def rows(self) -> int:
+        return len(self._entries)
+
+    def names(self):
+        return [f"{c.frame}:normal" for _, c in self._entries], [""] * len(self._entries)
+
+    def setup(self, C, lower, upper) -> None:
+        for row, (_, contact) in enumerate(self._entries):
+            lower[row] = contact.min_force
+
+    def fill(self, step, C, lower, upper) -> None:
+        for row, (col, _) in enumerate(self._entries):
+            C[row, col] = step.scale

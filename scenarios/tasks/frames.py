@@ -10,7 +10,7 @@ from ..errors import InvalidInput, InvalidParameter, UnknownFrame
 from ..goals import Bound, Target, Trajectory
 from ..policies import Gains
 from ..robot import Robot
-from ..validation import AXES
+from ..validation import AXES, check_axes
 from .base import Task, TaskTerm
 
 
@@ -65,30 +65,65 @@ class FrameTask(Task):
 
 
 class PositionTask(FrameTask):
-    """Frame origin position, world frame (m).
+    """Frame origin position along ``axes``, world frame (m).
 
     Args:
         frame: The robot frame whose origin is controlled.
-        target, trajectory, bound: Origin coordinates x, y, z (m, world).
+        axes: The controlled world axes, a subset of "xyz" (rows in x, y, z order): e.g. the
+            motion directions Ωm of a hand that slides on a wall (2.68).
+        target, trajectory, bound: Origin coordinates on those axes (m, world).
         priority, gains, weight: As :class:`Task` (``kp`` default 100 s⁻²).
     """
 
     kind = "position"
     accepts_bound = True
 
+    def __init__(
+        self,
+        name: str,
+        *,
+        frame: str,
+        axes: str = "xyz",
+        priority: int = 1,
+        gains: Gains | None = None,
+        target: Target | None = None,
+        trajectory: Trajectory | None = None,
+        weight: float = 1.0,
+        bound: Bound | None = None,
+    ) -> None:
+        self.axes = check_axes(name, axes)
+        self._rows = [AXES[a] for a in self.axes]
+        super().__init__(
+            name,
+            frame=frame,
+            priority=priority,
+            gains=gains,
+            target=target,
+            trajectory=trajectory,
+            weight=weight,
+            bound=bound,
+        )
+
     @property
     def dim(self) -> int:
-        return 3
+        return len(self.axes)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
-        return ("x", "y", "z")
+        return tuple(self.axes)
 
     def _coordinates(self, kin):
+        r = self._rows
+        if len(r) == 3:
+            return (
+                kin.jacobian(self._fid)[:3],
+                kin.drift(self._fid)[:3],
+                kin.placement(self._fid).translation.copy(),
+            )
         return (
-            kin.jacobian(self._fid)[:3],
-            kin.drift(self._fid)[:3],
-            kin.placement(self._fid).translation.copy(),
+            kin.jacobian(self._fid)[r],
+            kin.drift(self._fid)[r],
+            kin.placement(self._fid).translation[r].copy(),
         )
 
 
