@@ -162,9 +162,27 @@ def _extreme(ev: Evidence, values: np.ndarray, labels: Sequence[str], what: str)
     return Measurement(float(values[i, j]), f"{labels[j]} {ev.at(i)}")
 
 
+def _trailing_mean(series: np.ndarray, steps: float) -> np.ndarray:
+    """Each row the mean of the ``round(steps)`` rows up to it (fewer at the start; NaN rows,
+    a phase leaving the task out, stay NaN and do not enter the others' means)."""
+    n = max(1, round(steps))
+    ok = np.isfinite(series).all(axis=1)
+    values = np.where(ok[:, None], series, 0.0)
+    sums = np.cumsum(values, axis=0)
+    counts = np.cumsum(ok)
+    sums[n:] = sums[n:] - sums[:-n]
+    counts[n:] = counts[n:] - counts[:-n]
+    out = sums / np.maximum(counts, 1)[:, None]
+    out[~ok] = np.nan
+    return out
+
+
 @measures(spec.TaskError)
 def _task_error(claim: spec.TaskError, ev: Evidence) -> Measurement:
-    e = np.linalg.norm(np.asarray(ev.run.task_error[claim.task])[ev.steps], axis=1)
+    errors = np.asarray(ev.run.task_error[claim.task])
+    if claim.smooth > 0.0:
+        errors = _trailing_mean(errors, claim.smooth / ev.run.scenario.dt)  # a row per sim step
+    e = np.linalg.norm(errors[ev.steps], axis=1)
     e = e[np.isfinite(e)]  # NaN while a phase leaves the task out
     value = _stat(e, claim.stat)
     return Measurement(value, "" if value is not None else "the task is inactive in the window")

@@ -103,6 +103,9 @@ class Claim:
         return " ".join(parts)
 
 
+MAX_SMOOTH = 1.0  # s: a task error averaged over longer is not a tracking error
+
+
 @dataclass(frozen=True, kw_only=True)
 class Bounded(Claim):
     """A claim on a number: ``min <= measured <= max`` (either bound may be left out)."""
@@ -161,7 +164,9 @@ class Bounded(Claim):
 class TaskError(Bounded):
     """‖e‖ of a task (its units: m, rad...; N for a force task, its goal against the wrench
     MuJoCo measures) over the window: final value, RMS, max or mean (steps where a phase
-    leaves the task out are skipped)."""
+    leaves the task out are skipped). ``smooth`` (s, default 0: raw) first averages the error
+    over the trailing ``smooth`` seconds at each step, as a force sensor's low-pass does:
+    MuJoCo's force on a contact that slides alternates from step to step about its mean."""
 
     kind: ClassVar[str] = "task_error"
     subject_field: ClassVar[str] = "task"
@@ -179,6 +184,12 @@ class TaskError(Bounded):
 
     task: str
     stat: Literal["final", "rms", "max", "mean"] = "rms"
+    smooth: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not math.isfinite(self.smooth) or not 0.0 <= self.smooth <= MAX_SMOOTH:
+            raise ClaimValueError("smooth", f"a duration in [0, {MAX_SMOOTH:g}] s", self.smooth)
 
     @property
     def statistic(self) -> str:

@@ -94,6 +94,11 @@ def test_every_kind_has_a_measurement_and_is_documented():
             "one of 'commanded', 'measured'",
         ),
         ('kind = "condition_ratio"\ntask = "cog"\nmin = 40.0', "expect.claims[0].task", "balance"),
+        (
+            'kind = "task_error"\ntask = "balance"\nmax = 1.0\nsmooth = -0.1',
+            "expect.claims[0].smooth",
+            "a duration in [0, 1] s",
+        ),
     ],
 )
 def test_bad_claims_name_file_key_and_type(tmp_path, claim, key, expected):
@@ -294,3 +299,17 @@ controllers = ["analytic"]
     # Without the failing claim the same run exits 0.
     path.write_text(textwrap.dedent(STANDING))
     assert main(["compare", str(path), "--duration", "0.06", "--no-render", "--out", str(out)]) == 0
+
+
+def test_a_smoothed_task_error_is_the_trailing_mean_of_the_errors():
+    """A force that alternates about its goal (MuJoCo's on a sliding contact) fails a raw max
+    and holds averaged over a trailing window; NaN rows (the task left out) stay out."""
+    e = np.tile([[7.6], [1.8], [-0.1], [-10.0]], (5, 1))  # mean -0.175 N over each cycle
+    smoothed = measure._trailing_mean(e, 4)
+    assert np.abs(e).max() == pytest.approx(10.0)
+    assert np.allclose(smoothed[3:], np.mean(e[:4]), atol=1e-12)
+    assert smoothed[0, 0] == pytest.approx(7.6) and smoothed[1, 0] == pytest.approx(4.7)
+    e[5] = np.nan
+    smoothed = measure._trailing_mean(e, 4)
+    assert np.isnan(smoothed[5, 0])
+    assert smoothed[6, 0] == pytest.approx(np.mean(e[[3, 4, 6], 0]))
