@@ -1,14 +1,14 @@
-"""Balance: static COG control (2.88–2.91) and dynamic balance via the ZMP (3.51–3.54,
+"""Balance: static COG control (2.88–2.91, 2.94) and dynamic balance via the ZMP (3.51–3.54,
 3.60–3.67).
 
-Static balance controls the horizontal COG with a ``scenarios.ComTask(axes="xy")`` at the
-balance priority: J_cogH = (1/M) Σ m_i J_cogH,i (2.88) is pinocchio's CoM Jacobian rows x, y.
-The task's reference is the feed-forward PD of every task, a_ref = ẍ_des + kp e + kv ė
-(3.45, :func:`scenarios.policies.reference_acceleration`), which tracks a moving x_des(t)
-without lag. The dissertation's law (2.89), a_ref = −kp (x − x_des) − kv ẋ, has no
-feed-forward; it gives ẍ + kv ẋ + kp (x − x_des) = 0 (2.90–2.91), the same for a goal at
-rest, and is :func:`static_balance_reference`. Dynamic balance replaces the reference with
-the ZMP law below. World frame, z up, metres, m/s², N.
+Static balance controls the COG with a ``scenarios.ComTask`` at the balance priority (axes
+"xy" for the horizontal COG, "xyz" with its height, 2.92–2.93): J_cogH = (1/M) Σ m_i J_cogH,i
+(2.88) is pinocchio's CoM Jacobian rows x, y. The task's ``law`` chooses its reference:
+by default the feed-forward PD of every task, a_ref = ẍ_des + kp e + kv ė (3.45), which
+tracks a moving x_des(t) without lag; ``law="pd"`` is the dissertation's law (2.89, 2.94),
+a_ref = −kp (x − x_des(t)) − kv ẋ, which gives ẍ + kv ẋ + kp (x − x_des) = 0 (2.90–2.91):
+the same for a goal at rest, a lagging low-pass of a moving one. Dynamic balance replaces the
+reference with the ZMP law below. World frame, z up, metres, m/s², N.
 """
 
 from __future__ import annotations
@@ -75,14 +75,6 @@ def zmp_reference_acceleration(
     if height <= 0:
         raise ValueError("the COG must be above the ground for the ZMP law")
     return normal_force / (mass * height) * (np.asarray(com[:2], float) - np.asarray(zmp_desired))
-
-
-def static_balance_reference(
-    kin: Kinematics, com_desired: np.ndarray, kp: float, kv: float | None = None
-) -> np.ndarray:
-    """a_ref = −kp (x_cogH − x_des) − kv ẋ_cogH (2.89); kv defaults to 2√kp (m/s²)."""
-    kv = 2.0 * np.sqrt(kp) if kv is None else kv
-    return -kp * (kin.com[:2] - np.asarray(com_desired)) - kv * kin.com_velocity[:2]
 
 
 def support_normal_force(wrenches: dict[str, np.ndarray]) -> float:

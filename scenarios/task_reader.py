@@ -35,6 +35,7 @@ from .tasks import (
     SwitchingPostureTask,
     Task,
 )
+from .tasks.momentum import COM_LAWS
 from .toml_table import TableReader, keyed, read_vector, table_kind
 
 _GAINS = {"kp", "kv", "vmax", "amax"}
@@ -211,6 +212,10 @@ def _axes(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
     return r.get(key, str, "a subset of 'xyz'", "xyz")
 
 
+def _law(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+    return r.get(key, str, "one of " + ", ".join(COM_LAWS), "feedforward")
+
+
 def _frame(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
     return r.get(key, str, "a frame name")
 
@@ -294,7 +299,7 @@ def _about(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
 _JOINTS = Key("joints", _names("joint names"))
 # Every kind a file's [[tasks]] may take, in the order error messages list them.
 KINDS: dict[str, TaskKind] = {
-    "com": TaskKind(ComTask, (Key("axes", _axes),)),
+    "com": TaskKind(ComTask, (Key("axes", _axes), Key("law", _law))),
     "angular_momentum": TaskKind(AngularMomentumTask, (Key("axes", _axes),), default_kp=10.0),
     "position": TaskKind(PositionTask, (Key("frame", _frame),)),
     "orientation": TaskKind(OrientationTask, (Key("frame", _frame),)),

@@ -171,6 +171,8 @@ def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table
     out: Table = {}
     if isinstance(task, ComTask | AngularMomentumTask):
         out["axes"] = task.axes
+        if isinstance(task, ComTask) and task.law != "feedforward":
+            out["law"] = task.law
     elif isinstance(task, FrameTask):
         out["frame"] = task.frame
         if isinstance(task, GazeTask):

@@ -23,9 +23,11 @@ from scenarios import (
     SurfaceContact,
     Target,
     balance_tasks,
+    load_scenario,
 )
-from scenarios.errors import InvalidInput, UnknownFrame, UnknownJoint
+from scenarios.errors import InvalidInput, ScenarioError, UnknownFrame, UnknownJoint
 from scenarios.tasks import ObstacleTask
+from scenarios.tasks.momentum import COM_LAWS
 
 from .helpers import random_state, robot_named, roundoff
 
@@ -166,6 +168,37 @@ def test_trajectory_feedforward_tracks_sine(g1):
     t = 0.4
     w = 2 * np.pi * 0.5
     np.testing.assert_allclose(task.evaluate(kin, t).a_ref, [-0.03 * w * w * np.sin(w * t)])
+
+
+def test_com_laws_feedforward_and_the_dissertations_pd(g1, tmp_path):
+    """law="feedforward" adds ẍ_des + kv ẋ_des (3.45); law="pd" is −kp (x − x_des(t)) − kv ẋ
+    (2.89): at a state at rest on the goal path they differ by exactly that feed-forward."""
+    kin = Kinematics(g1)
+    v = np.zeros(g1.nv)
+    v[1] = 0.02  # the base moves sideways: ẋ ≠ 0
+    kin.update(g1.standing_configuration(), v)
+    sine = Sine(amplitude=(0.03,), frequency=0.5)
+    gains = Gains(kp=400.0)
+    ff, pd = (ComTask("com", axes="y", gains=gains, trajectory=sine, law=law) for law in COM_LAWS)
+    Stack(g1, [ff])
+    Stack(g1, [pd])
+    t = 0.4
+    term_ff, term_pd = ff.evaluate(kin, t), pd.evaluate(kin, t)
+    _, v_des, a_des = ff.goal(t)
+    ydot = term_pd.velocity
+    np.testing.assert_allclose(term_pd.a_ref, 400.0 * term_pd.error - 40.0 * ydot, atol=1e-12)
+    np.testing.assert_allclose(term_ff.a_ref - term_pd.a_ref, a_des + 40.0 * v_des, atol=1e-12)
+    assert abs(v_des[0]) > 0.01  # the goal moves: the two laws are told apart
+    with pytest.raises(InvalidInput, match=r"law must be one of feedforward, pd, got 'literal'"):
+        ComTask("com", law="literal")
+    path = tmp_path / "bad.toml"
+    path.write_text(
+        'name = "bad"\nrobot = "g1"\nduration = 1.0\n[[contacts]]\n'
+        'frame = "left_ankle_roll_link"\n[[tasks]]\nname = "cog"\nkind = "com"\n'
+        'law = "literal"\n'
+    )
+    with pytest.raises(ScenarioError, match=r"tasks\[0\]\.law.*feedforward, pd.*'literal'"):
+        load_scenario(path)
 
 
 def test_bad_task_inputs_are_named(g1):

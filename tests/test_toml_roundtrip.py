@@ -87,6 +87,7 @@ def _g1_stack(robot) -> sc.Stack:
             priority=1,
             gains=sc.Gains(kp=250.0, kv=30.0),
             trajectory=sc.Sine(amplitude=(0.01, 0.0), frequency=0.7, phase=0.3, ramp=0.2),
+            law="pd",
         ),
         sc.AngularMomentumTask("momentum", priority=1, target=sc.Target(absolute=(0.0, 0.0, 0.1))),
         sc.ComTask("height", axes="z", priority=2, bound=sc.Bound(lower=(0.3,), upper=(math.inf,))),

@@ -227,8 +227,15 @@ class Task:
         offset, v_ff, a_ff = self._trajectory(t)
         x_des = self._desired(offset)
         error = self._error(x, x_des)
-        a_ref = reference_acceleration(error, v_ff - velocity, a_ff, self.gains, velocity)
+        a_ref = self._reference(error, velocity, v_ff, a_ff)
         return TaskTerm(self.name, J, drift, a_ref, error, velocity, self._display(x), x_des)
+
+    def _reference(
+        self, error: np.ndarray, velocity: np.ndarray, v_ff: np.ndarray, a_ff: np.ndarray
+    ) -> np.ndarray:
+        """a_ref from the error, ẋ and the goal's feed-forward ẋ_des, ẍ_des: the policy of
+        :func:`~scenarios.policies.reference_acceleration` (3.45; saturated, eqs. 3.43–3.50)."""
+        return reference_acceleration(error, v_ff - velocity, a_ff, self.gains, velocity)
 
     def _bound_term(self, J, drift, x, velocity) -> TaskTerm:
         """The term of a bound task: ``a_ref = 0``, ``x_des`` the nearest point of the

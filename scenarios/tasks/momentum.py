@@ -5,19 +5,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InvalidParameter
 from ..goals import Bound, Target, Trajectory
 from ..kinematics import Kinematics
 from ..policies import Gains
 from ..validation import AXES, check_axes
 from .base import Task, TaskTerm
 
+# The goal policies of a COG task (ComTask's ``law``).
+COM_LAWS = ("feedforward", "pd")
+
 
 class ComTask(Task):
     """Centre of mass position along ``axes``, world frame (m).
 
+    Its goal policy (``law``) is either every task's, ``"feedforward"``: a_ref = ẍ_des +
+    kp e + kv ė (3.45; saturated, eqs. 3.43–3.50), which tracks a moving x_des(t) without
+    lag; or the dissertation's static balance law, ``"pd"``: a_ref = −kp (x − x_des(t)) −
+    kv ẋ, (2.89) for the horizontal COG and (2.94) for its height, the same policy with
+    ẋ_des = ẍ_des = 0. With ẍ = a_ref (2.90) the COG then obeys ẍ + kv ẋ + kp (x − x_des(t))
+    = 0 (2.91): the same as the feed-forward law for a goal at rest, a second-order low-pass
+    of a moving one.
+
     Args:
         axes: The controlled axes, a subset of "xyz" (rows in x, y, z order).
         target, trajectory, bound: CoM coordinates on those axes (m, world).
+        law: ``"feedforward"`` or ``"pd"`` (above; a bound task has no goal to track).
         priority, gains, weight: As :class:`Task` (``kp`` default 100 s⁻²).
     """
 
@@ -35,8 +48,12 @@ class ComTask(Task):
         trajectory: Trajectory | None = None,
         weight: float = 1.0,
         bound: Bound | None = None,
+        law: str = "feedforward",
     ) -> None:
         self.axes = check_axes(name, axes)
+        if law not in COM_LAWS:
+            raise InvalidParameter(f"task {name!r}", "law", "one of " + ", ".join(COM_LAWS), law)
+        self.law = law
         self._rows = [AXES[a] for a in self.axes]
         super().__init__(
             name,
@@ -55,6 +72,11 @@ class ComTask(Task):
     @property
     def coordinate_names(self) -> tuple[str, ...]:
         return tuple(self.axes)
+
+    def _reference(self, error, velocity, v_ff, a_ff):
+        if self.law == "pd":  # (2.89, 2.94): no feed-forward of the goal's motion
+            v_ff = a_ff = np.zeros_like(a_ff)
+        return super()._reference(error, velocity, v_ff, a_ff)
 
     def _coordinates(self, kin):
         r = self._rows
