@@ -385,6 +385,13 @@ def _angular_momentum(claim: spec.AngularMomentum, ev: Evidence) -> Measurement:
     return _extreme(ev, np.linalg.norm(L, axis=1)[:, None], [claim.subject], "step")
 
 
+@measures(spec.Tilt)
+def _tilt(claim: spec.Tilt, ev: Evidence) -> Measurement:
+    fid = ev.run.robot.frame_id(claim.frame)
+    cos = np.array([ev.kinematics(int(k)).placement(fid).rotation[2, 2] for k in ev.steps])
+    return _extreme(ev, np.arccos(np.clip(cos, -1.0, 1.0))[:, None], [claim.frame], "step")
+
+
 def _joint_columns(robot, joints: Sequence[str] | None) -> tuple[np.ndarray, list[str]]:
     names = list(joints) if joints is not None else list(robot.joint_names)
     return np.array([robot.joint_index(j) for j in names], dtype=int), names

@@ -457,6 +457,21 @@ class AngularMomentum(Bounded):
         return f"|L_{self.axes}|" if self.axes != "xyz" else "|L|"
 
 
+@register
+@dataclass(frozen=True, kw_only=True)
+class Tilt(Bounded):
+    """The largest tilt of a robot frame over the window (rad): the angle between the frame's
+    z axis and the world's vertical, at the states of the controller's run. An upright posture
+    (the pose attractor of §4.3) keeps the torso's small while a task moves the body."""
+
+    kind: ClassVar[str] = "tilt"
+    subject_field: ClassVar[str] = "frame"
+    unit: ClassVar[str] = "rad"
+    extreme: ClassVar[str] = "max"
+
+    frame: str
+
+
 @dataclass(frozen=True, kw_only=True)
 class _PerJoint(Bounded):
     """The largest value over the window and the listed joints (every joint by default)."""
@@ -788,7 +803,8 @@ def _scalar(value: Any, kind: Any) -> Any:
 
 
 def check_claim_names(claims: Sequence[Claim], robot: Robot, *, file: str) -> None:
-    """Raise a ScenarioError for a claim naming a joint or pose ``robot`` does not have."""
+    """Raise a ScenarioError for a claim naming a joint, frame or pose ``robot`` does not
+    have."""
     for i, claim in enumerate(claims):
         key = f"expect.claims[{i}]"
         named = {
@@ -804,6 +820,14 @@ def check_claim_names(claims: Sequence[Claim], robot: Robot, *, file: str) -> No
                         f"a joint of {robot.name}" + _closest(joint, robot.joint_names),
                         joint,
                     )
+        frame = getattr(claim, "frame", None)
+        if frame is not None and frame not in robot.frame_names:
+            raise ScenarioError(
+                file,
+                f"{key}.frame",
+                f"a frame of {robot.name}" + _closest(frame, robot.frame_names),
+                frame,
+            )
         for pose in getattr(claim, "poses", ()):
             if pose not in robot.poses:
                 raise ScenarioError(

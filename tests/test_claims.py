@@ -18,6 +18,7 @@ from compare.harness import compare_runs
 from compare.outputs import dump_arrays
 from scenarios import claims as spec
 from scenarios.errors import ScenarioError
+from scenarios.kinematics import Kinematics
 from scenarios.toml_reader import load_scenario
 
 from .test_scenarios import MINIMAL
@@ -217,6 +218,42 @@ def test_a_claim_made_to_fail_fails():
     results = measure.evaluate_claims(runs, ["analytic"])
     assert measure.failed(results) == [results[0]]
     assert results[0].measured > 0.05  # the hand is still on its way at 0.3 s
+
+
+def test_a_tilt_is_the_frames_angle_from_the_vertical_and_can_fail(tmp_path):
+    """tilt: max over the window of arccos(R_zz) of the frame, at the run's states; a bound
+    the run misses fails; a frame the robot does not have is named with its key."""
+    claims = """
+    [[expect.claims]]
+    kind = "tilt"
+    frame = "torso_link"
+    max = 1.0
+    controllers = ["analytic"]
+
+    [[expect.claims]]
+    kind = "tilt"
+    frame = "torso_link"
+    min = 1.0              # the torso over by 57 degrees: not while standing
+    window = [0.0, 0.1]
+    controllers = ["analytic"]
+    """
+    path = _with_claims(tmp_path, claims)
+    runs = compare_runs(load_scenario(path, duration=0.1), controllers=["analytic"])
+    upright, over = measure.evaluate_claims(runs, ["analytic"])[:2]
+    assert upright.holds is True and over.holds is False
+    assert measure.failed([upright, over]) == [over]
+    run = runs[0]
+    fid = run.robot.frame_id("torso_link")
+    kin = Kinematics(run.robot)
+    tilts = []
+    for q, v in zip(run.q, run.v, strict=True):
+        kin.update(np.asarray(q), np.asarray(v))
+        tilts.append(math.acos(min(1.0, kin.placement(fid).rotation[2, 2])))
+    assert upright.measured == pytest.approx(max(tilts), abs=1e-12) == over.measured
+    assert 0.0 < upright.measured < 0.5
+    path.write_text(path.read_text().replace("torso_link", "torso_lnk"))
+    with pytest.raises(ScenarioError, match=r"expect\.claims\[0\]\.frame.*torso_link"):
+        load_scenario(path)
 
 
 RATIO = """
