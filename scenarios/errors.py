@@ -140,7 +140,7 @@ class UnknownPose(UnknownNameError):
 
 
 class UnknownScenario(UnknownNameError):
-    all_names = 32  # the library is the command line's menu: listed whole
+    all_names = 100  # the library is the command line's menu: listed whole
 
     def __init__(self, name: str, valid: Iterable[str]) -> None:
         super().__init__("scenario", name, valid, "Or pass the path of a .toml file.")
