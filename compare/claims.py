@@ -379,6 +379,13 @@ def _contact_load(claim: spec.ContactLoad, ev: Evidence) -> Measurement:
     return Measurement(shares[frame], frame)
 
 
+@measures(spec.ObjectDisplacement)
+def _object_displacement(claim: spec.ObjectDisplacement, ev: Evidence) -> Measurement:
+    series = np.asarray(ev.run.object_position[claim.object])
+    moved = np.linalg.norm(series[ev.steps] - series[0], axis=1)
+    return _extreme(ev, moved[:, None], [claim.object], "step")
+
+
 @measures(spec.AngularMomentum)
 def _angular_momentum(claim: spec.AngularMomentum, ev: Evidence) -> Measurement:
     L = angular_momentum(ev.run)[ev.steps][:, ["xyz".index(a) for a in claim.axes]]

@@ -129,6 +129,8 @@ class Run:
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
     qpos: list[np.ndarray] = field(default_factory=list)
+    # Per free world object: its centre in the world at each step (m).
+    object_position: dict[str, list[np.ndarray]] = field(default_factory=dict)
     # Per obstacle task: MuJoCo's least sphere-to-robot distance at each step (m).
     obstacle_gap: dict[str, list[float]] = field(default_factory=dict)
     # The yardstick's step time (s) timed with each control step (compare.yardstick), when
@@ -459,6 +461,9 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     for obstacle in loop.obstacles:
         gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
         run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
+    for obj in loop.scenario.objects:
+        if obj.free:
+            run.object_position.setdefault(obj.name, []).append(sim.object_position(obj.name))
     run.qdd_measured.append(measured.copy())
     run.angular_momentum.append(kin.centroidal()[2][3:].copy())
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}

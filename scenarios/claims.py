@@ -432,6 +432,21 @@ class ContactLoad(Bounded):
 
 @register
 @dataclass(frozen=True, kw_only=True)
+class ObjectDisplacement(Bounded):
+    """How far a free world object (one with a ``mass``) moved from where it started: the
+    largest distance (m) of its centre from its initial position over the window, in the
+    simulation. Bounded above, it says the object is held (a box between two hands)."""
+
+    kind: ClassVar[str] = "object_displacement"
+    subject_field: ClassVar[str] = "object"
+    unit: ClassVar[str] = "m"
+    extreme: ClassVar[str] = "max"
+
+    object: str
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
 class AngularMomentum(Bounded):
     """The largest centroidal angular momentum over the window (kg·m²/s): the norm of its
     components along ``axes`` (world axes, about the centre of mass), at the states of the
@@ -640,6 +655,7 @@ def parse_claims(
     file: str,
     tasks: Mapping[str, str],
     contacts: Sequence[str],
+    objects: Sequence[str] = (),
     prefix: str = "expect.claims",
 ) -> tuple[Claim, ...]:
     """Validate ``[[expect.claims]]`` (a list of tables) into claims.
@@ -649,11 +665,14 @@ def parse_claims(
         file: The scenario file, for errors.
         tasks: ``{task name: task kind}`` of the scenario (claims naming a task are checked).
         contacts: The scenario's contact frames (claims listing contacts are checked).
+        objects: The scenario's free world objects (claims naming an object are checked).
     """
     if not isinstance(raw, list):
         raise ScenarioError(file, prefix, "an array of tables [[expect.claims]]", raw)
     return tuple(
-        _parse_claim(item, file=file, key=f"{prefix}[{i}]", tasks=tasks, contacts=contacts)
+        _parse_claim(
+            item, file=file, key=f"{prefix}[{i}]", tasks=tasks, contacts=contacts, objects=objects
+        )
         for i, item in enumerate(raw)
     )
 
@@ -666,7 +685,13 @@ def _closest(word: object, valid: Sequence[str]) -> str:
 
 
 def _parse_claim(
-    raw: Any, *, file: str, key: str, tasks: Mapping[str, str], contacts: Sequence[str]
+    raw: Any,
+    *,
+    file: str,
+    key: str,
+    tasks: Mapping[str, str],
+    contacts: Sequence[str],
+    objects: Sequence[str],
 ) -> Claim:
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, key, "a table { kind = ..., controllers = [...], ... }", raw)
@@ -711,6 +736,16 @@ def _parse_claim(
                 + _closest(frame, contacts),
                 frame,
             )
+    obj = values.get("object")
+    if obj is not None and obj not in objects:
+        raise ScenarioError(
+            file,
+            f"{key}.object",
+            "a free world object (one with a mass): "
+            + (", ".join(objects) or "none")
+            + _closest(obj, objects),
+            obj,
+        )
     try:
         return cls(**values)
     except ClaimValueError as err:

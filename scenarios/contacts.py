@@ -12,6 +12,13 @@ point contact has a normal of its own: given in the world (``world_normal``) or 
 normal of the object it touches. A surface contact's normal is always its rectangle's: the
 frame's z (its CoP and yaw rows live in the frame).
 
+A point contact on a *free* object (one with a mass, a box held between two hands) is
+*held*: nothing fixed holds the object, so the constraint is stabilized (Baumgarte's, 1972)
+toward the frame's position when the stack started (:meth:`Contact.start`, its ``anchor``):
+``Js q̈ + J̇s v = −kp (x − x_anchor) − kd ẋ``. Without the servo the object and the frames
+on it drift with whatever the model misses, and the world-fixed force goals on it tilt it
+further. Both controllers read the reference through :meth:`Contact.drift`.
+
 The support polygon of the ZMP balance (:mod:`scenarios.support`) is the feet's, as the
 dissertation's (§3.3.3): :attr:`Contact.on_foot`, set by :meth:`Contact.bind`.
 """
@@ -119,8 +126,18 @@ class Contact:
         raise NotImplementedError
 
     def drift(self, kin: Kinematics) -> np.ndarray:
-        """J̇s v rows (classical, q̈ = 0)."""
+        """J̇s v rows (classical, q̈ = 0), minus the reference acceleration of a held contact
+        (module docstring): the constraint is ``Js q̈ + drift = 0``."""
         raise NotImplementedError
+
+    def start(self, kin: Kinematics) -> Contact:
+        """The contact as it starts at the state of ``kin``: itself, or a held one with its
+        anchor at the frame's position there (when it has none)."""
+        return self
+
+    def unstarted(self) -> Contact:
+        """The contact before :meth:`start` (a held one without its anchor)."""
+        return self
 
     def normal(self, kin: Kinematics) -> np.ndarray:
         """Unit contact normal in the world: the z axis of :meth:`rotation`."""
@@ -138,6 +155,13 @@ class SurfaceContact(Contact):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.touches is not None and self.touches.free:
+            raise InvalidParameter(
+                f"contact {self.frame!r}",
+                "kind",
+                "a point contact: only those are held on a free object",
+                self.kind,
+            )
         if self.world_normal is not None:
             raise InvalidParameter(
                 f"contact {self.frame!r}",
@@ -177,10 +201,49 @@ class SurfaceContact(Contact):
 @dataclass(frozen=True)
 class PointContact(Contact):
     """A point contact at the frame origin: 3D translational constraint, force in the cone
-    about its normal (module docstring: the frame's z unless given)."""
+    about its normal (module docstring: the frame's z unless given).
+
+    On a free object it is held (module docstring): ``kp`` (1/s²) and ``kd`` (1/s) are the
+    servo's gains, ``anchor`` the position it holds (world, m; None until :meth:`start`,
+    with the damping alone meanwhile). Elsewhere they are unused and ``anchor`` stays None.
+    """
 
     kind: ClassVar[str] = "point"
     dim: ClassVar[int] = 3
+    kp: float = 400.0
+    kd: float = 40.0
+    anchor: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        owner = f"contact {self.frame!r}"
+        for key in ("kp", "kd"):
+            value = getattr(self, key)
+            if not is_number(value) or not 0 <= value < math.inf:
+                raise InvalidParameter(owner, key, "a finite gain >= 0", value)
+        if self.anchor is not None:
+            if not self.held:
+                raise InvalidParameter(
+                    owner, "anchor", "none: only a contact on a free object is held", self.anchor
+                )
+            a = self.anchor
+            if len(a) != 3 or not all(is_number(x) and math.isfinite(x) for x in a):
+                raise InvalidParameter(owner, "anchor", "3 finite numbers (m)", a)
+            object.__setattr__(self, "anchor", tuple(float(x) for x in a))
+
+    @property
+    def held(self) -> bool:
+        """Whether it is on a free object (held by the servo of the module docstring)."""
+        return self.touches is not None and self.touches.free
+
+    def start(self, kin: Kinematics) -> PointContact:
+        if not self.held or self.anchor is not None:
+            return self
+        x = kin.placement(kin.robot.frame_id(self.frame)).translation
+        return replace(self, anchor=(float(x[0]), float(x[1]), float(x[2])))
+
+    def unstarted(self) -> PointContact:
+        return replace(self, anchor=None) if self.held else self
 
     def rotation(self, kin: Kinematics) -> np.ndarray:
         """The frame's orientation, or :func:`normal_frame` of :attr:`fixed_normal`."""
@@ -201,7 +264,13 @@ class PointContact(Contact):
         return kin.jacobian(kin.robot.frame_id(self.frame))[:3]
 
     def drift(self, kin: Kinematics) -> np.ndarray:
-        return kin.drift(kin.robot.frame_id(self.frame))[:3]
+        fid = kin.robot.frame_id(self.frame)
+        if not self.held:
+            return kin.drift(fid)[:3]
+        servo = self.kd * kin.velocity(fid)[:3]
+        if self.anchor is not None:
+            servo = servo + self.kp * (kin.placement(fid).translation - np.array(self.anchor))
+        return kin.drift(fid)[:3] + servo
 
 
 FORCE_TOL = 1e-6  # N

@@ -37,6 +37,10 @@ CONTACT_SOLREF = (0.004, 1.0)
 FLOOR_BIT, OBSTACLE_BIT = 1, 2
 FIRST_OBJECT_BIT = 2  # world object i collides through bit FIRST_OBJECT_BIT + i
 OBSTACLE_MARGIN = 0.1
+# A free object's contacts: impedance near 1 at any depth, so that friction holds it without
+# the slow creep MuJoCo's soft friction has under a steady load (its default solimp starts
+# at 0.9: a box held by friction slides down millimetres per second).
+HELD_SOLIMP = (0.99, 0.9999, 0.001, 0.5, 2.0)
 MUJOCO_COMPILER = (
     '<mujoco><compiler discardvisual="false" strippath="false" fusestatic="true"/></mujoco>'
 )
@@ -71,7 +75,9 @@ class ObjectGeoms:
     z]``) and the robot geoms that collide with it: the floor spheres of the links ``feet``,
     every geom of the links ``bodies``, and the contact spheres (``contact_spheres`` of
     :func:`build_spec`, by index) ``spheres``. ``friction`` is the object's μ (its geom has
-    priority: its μ and stiffness are the contact's)."""
+    priority: its μ and stiffness are the contact's). ``mass`` (kg) makes it a body of its own
+    on a free joint (named ``name``, its geom too) that also collides with the floor; None:
+    a geom of the world body."""
 
     name: str
     kind: str
@@ -82,6 +88,7 @@ class ObjectGeoms:
     feet: tuple[str, ...] = ()
     bodies: tuple[str, ...] = ()
     spheres: tuple[int, ...] = ()
+    mass: float | None = None
 
 
 def inject_mujoco_compiler(urdf_text: str) -> str:
@@ -269,12 +276,19 @@ def _add_objects(
                 or geom.name in named
             ):
                 geom.conaffinity |= bit
-        spec.worldbody.add_geom(
+        pose = {"pos": list(item.position), "quat": list(item.quaternion)}
+        owner = spec.worldbody
+        if item.mass is not None:
+            # Added after the robot, its free joint's coordinates follow the robot's in qpos.
+            owner = spec.worldbody.add_body(name=item.name, **pose)
+            owner.add_freejoint(name=item.name)
+            pose = {"mass": item.mass, "solimp": list(HELD_SOLIMP)}
+            bit |= FLOOR_BIT  # it lands on the floor when dropped (the feet's bit: not them)
+        owner.add_geom(
             name=item.name,
             type=kinds[item.kind],
             size=list(item.size),
-            pos=list(item.position),
-            quat=list(item.quaternion),
+            **pose,
             contype=bit,
             conaffinity=0,
             condim=3,

@@ -53,6 +53,8 @@ class Simulator:
         self._geom_body = self.model.geom_bodyid.copy()
         self._last_qacc = np.zeros(robot.nv)
         self._f6 = np.zeros(6)
+        # The robot's coordinates lead MuJoCo's; free world objects' follow.
+        self._nq, self._nv = robot.nq, robot.nv
 
     @property
     def dt(self) -> float:
@@ -68,16 +70,16 @@ class Simulator:
         """Set the state (pinocchio convention) and recompute derived quantities."""
         v = np.zeros(self.robot.nv) if v is None else v
         qpos, qvel = self.robot.to_mujoco(q, v)
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = qpos
-        self.data.qvel[:] = qvel
+        mujoco.mj_resetData(self.model, self.data)  # free objects at their initial poses
+        self.data.qpos[: self._nq] = qpos
+        self.data.qvel[: self._nv] = qvel
         self.data.time = t
         mujoco.mj_forward(self.model, self.data)
 
     @property
     def state(self) -> State:
         """The current state in pinocchio's convention, with the simulation time."""
-        q, v = self.robot.to_pinocchio(self.data.qpos, self.data.qvel)
+        q, v = self.robot.to_pinocchio(self.data.qpos[: self._nq], self.data.qvel[: self._nv])
         return State(q, v, self.time)
 
     def step(self, tau: np.ndarray, *, external: Mapping[str, np.ndarray] | None = None) -> None:
@@ -92,10 +94,10 @@ class Simulator:
         d.xfrc_applied[:] = 0.0
         for body, wrench in (external or {}).items():
             d.xfrc_applied[self._body_id(body)] = wrench
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        qpos, qvel = d.qpos[: self._nq].copy(), d.qvel[: self._nv].copy()
         mujoco.mj_step(self.model, d)
         # qacc after mj_step is the acceleration MuJoCo integrated, at the pre-step state.
-        self._last_qacc = self.robot.acceleration_to_pinocchio(qpos, qvel, d.qacc)
+        self._last_qacc = self.robot.acceleration_to_pinocchio(qpos, qvel, d.qacc[: self._nv])
 
     @property
     def last_acceleration(self) -> np.ndarray:
@@ -120,6 +122,10 @@ class Simulator:
         if not mine.any():
             return OBSTACLE_MARGIN
         return float(min(OBSTACLE_MARGIN, d.contact.dist[: d.ncon][mine].min()))
+
+    def object_position(self, name: str) -> np.ndarray:
+        """The world position (m) of the free world object ``name``'s centre."""
+        return self.data.xpos[self._body_id(name)].copy()
 
     def _body_id(self, name: str) -> int:
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
@@ -217,6 +223,7 @@ def scene_geoms(
                 tuple(dict.fromkeys(feet)),
                 tuple(dict.fromkeys(bodies)),
                 tuple(dict.fromkeys(own)),
+                obj.mass,
             )
         )
     return tuple(out), tuple(spheres)

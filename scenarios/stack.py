@@ -261,14 +261,20 @@ class Stack:
         run from ``t`` (s)."""
         for task in self.tasks:
             task.start(kin, t)
+        self.contacts = tuple(c.start(kin) for c in self.contacts)
 
     def with_contacts(self, contacts: Sequence[Contact]) -> Stack:
-        """The same tasks (goals kept) with other contacts."""
+        """The same tasks (goals kept) with other contacts; a contact in force in both keeps
+        what :meth:`start` gave it (a held contact's anchor)."""
         new = Stack.__new__(Stack)
         new.robot, new.tasks, new._levels = self.robot, self.tasks, self._levels
         new._equality_levels, new._force_levels = self._equality_levels, self._force_levels
         new.constraints, new.pool, new.items = self.constraints, self.pool, self.items
-        new.contacts = _bind_contacts(self.robot, contacts)
+        started = {c.frame: c for c in self.contacts}
+        new.contacts = tuple(
+            started[c.frame] if c.frame in started and started[c.frame].unstarted() == c else c
+            for c in _bind_contacts(self.robot, contacts)
+        )
         return new
 
     def with_constraints(self, constraints: Iterable[ConstraintSpec]) -> Stack:

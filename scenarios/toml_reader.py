@@ -182,6 +182,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         tasks=dict(zip(names, (b().kind for b in builders), strict=True))
         | {c.name: c.kind for c in items},
         contacts=frames,
+        objects=[o.name for o in objects if o.free],
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
     return Scenario(
@@ -216,10 +217,11 @@ def parse_expect(
     horizon: float = float("inf"),
     tasks: Mapping[str, str] | None = None,
     contacts: Sequence[str] = (),
+    objects: Sequence[str] = (),
 ) -> Expectation:
     """The ``[expect]`` table (keys :data:`EXPECT_KEYS`); its ``claims`` are parsed by
-    :func:`scenarios.claims.parse_claims` against the file's ``tasks`` (name → kind) and
-    contact frames, for a run of ``horizon`` seconds."""
+    :func:`scenarios.claims.parse_claims` against the file's ``tasks`` (name → kind),
+    contact frames and free world objects, for a run of ``horizon`` seconds."""
     ex = TableReader(file, raw, "expect", EXPECT_KEYS)
     fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
     if isinstance(fall, list):
@@ -232,7 +234,11 @@ def parse_expect(
         equivalence=ex.get("equivalence", bool, "true or false", True),
         reason=ex.get("reason", str, "a string", ""),
         claims=parse_claims(
-            ex.table.get("claims", []), file=file, tasks=dict(tasks or {}), contacts=list(contacts)
+            ex.table.get("claims", []),
+            file=file,
+            tasks=dict(tasks or {}),
+            contacts=list(contacts),
+            objects=list(objects),
         ),
         horizon=horizon,
         short_duration=short,
@@ -380,7 +386,7 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
     return {j: jr.number(j, expected="an angle in rad") for j in joints}
 
 
-_CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole"}
+_CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole", "kp", "kd"}
 
 
 def _parse_contacts(
@@ -412,6 +418,11 @@ def _parse_contacts(
             s = TableReader(file, r.get("sole", dict, _SOLE), r.key("sole"), {"x", "y", "z"})
             with s.keyed():
                 extra["sole"] = Sole(frame, s.vector("x", 2), s.vector("y", 2), s.number("z", 0.0))
+        for gain in ("kp", "kd"):
+            if gain in r.table:
+                if cls is not PointContact or touches is None or not touches.free:
+                    raise r.fail(gain, "no gain: only a point contact on a free object is held")
+                extra[gain] = r.number(gain)
         with r.keyed():
             contacts.append(
                 cls(

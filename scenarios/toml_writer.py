@@ -32,7 +32,7 @@ from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 from .builtin import BUILTIN
-from .contacts import Contact
+from .contacts import Contact, PointContact
 from .errors import InvalidInput
 from .goals import Bound, Sine, Target, Trajectory, Waypoints
 from .policies import Gains
@@ -108,7 +108,7 @@ def claim_table(claim: Claim) -> Table:
 # -- contacts and tasks ------------------------------------------------------------------------
 def contact_table(contact: Contact, robot: Robot | None = None) -> Table:
     """A contact as its ``[[contacts]]`` table: its ``object`` by name, its ``normal`` when
-    it has one, and its ``sole`` rectangle ``{ x, y, z }`` unless it is the robot's (with
+    it has one, a held contact's gains, and its ``sole`` rectangle ``{ x, y, z }`` unless it is the robot's (with
     ``robot``) or unset."""
     table: Table = {
         "frame": contact.frame,
@@ -120,6 +120,8 @@ def contact_table(contact: Contact, robot: Robot | None = None) -> Table:
         table["object"] = contact.touches.name
     if contact.world_normal is not None:
         table["normal"] = list(contact.world_normal)
+    if isinstance(contact, PointContact) and contact.held:  # its anchor is taken at the start
+        table["kp"], table["kd"] = contact.kp, contact.kd
     sole = getattr(contact, "sole", None)
     if sole is not None and (robot is None or sole != robot.soles.get(contact.frame)):
         if sole.frame != contact.frame:
@@ -144,6 +146,8 @@ def object_table(obj: WorldObject) -> Table:
         table["friction"] = obj.friction
     if obj.collides is not None:
         table["collides"] = list(obj.collides)
+    if obj.mass is not None:
+        table["mass"] = obj.mass
     return table
 
 

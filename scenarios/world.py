@@ -1,6 +1,8 @@
 """Objects of the world the robot can touch besides the floor: boxes, planes, spheres.
 
-A :class:`WorldObject` is static (fixed in the world frame), with a pose (position of its
+A :class:`WorldObject` is static (fixed in the world frame) unless it has a ``mass``: it is
+then *free* (a box or a sphere on a MuJoCo free joint, of uniform density, falling on the
+floor when nothing holds it), starting at its pose. Each object has a pose (position of its
 centre, m; orientation as roll, pitch, yaw in rad, ``R = Rz(yaw) Ry(pitch) Rx(roll)``), a
 size, a Coulomb friction μ (the world's when not given), and the robot frames whose links
 collide with it in the simulation (``collides``; default: the robot's feet, as the floor).
@@ -89,6 +91,9 @@ class WorldObject:
         friction: Coulomb's μ of its surface; None: the world's.
         collides: Robot frames whose links collide with it (checked against the robot by
             :meth:`frames`); None: the robot's feet.
+        mass: Its mass (kg), making it free (a box or a sphere); None: fixed in the world.
+            The controllers' model holds only the robot: a free object acts on it through
+            the contacts touching it alone.
     """
 
     name: str
@@ -98,6 +103,7 @@ class WorldObject:
     orientation: tuple[float, float, float] = (0.0, 0.0, 0.0)
     friction: float | None = None
     collides: tuple[str, ...] | None = None
+    mass: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -129,6 +135,17 @@ class WorldObject:
             ):
                 raise InvalidParameter(owner, "collides", "a non-empty list of frames", frames)
             object.__setattr__(self, "collides", tuple(frames))
+        if self.mass is not None:
+            if self.kind == "plane":
+                raise InvalidParameter(owner, "mass", "no mass: a plane is fixed", self.mass)
+            if not is_number(self.mass) or not 0 < self.mass < math.inf:
+                raise InvalidParameter(owner, "mass", "a finite mass > 0 (kg)", self.mass)
+            object.__setattr__(self, "mass", float(self.mass))
+
+    @property
+    def free(self) -> bool:
+        """Whether it moves (has a mass) rather than being fixed in the world."""
+        return self.mass is not None
 
     @property
     def rotation(self) -> np.ndarray:
@@ -201,7 +218,7 @@ def parse_world(file: str, raw: object) -> tuple[float, tuple[WorldObject, ...]]
     return friction, _parse_objects(file, world.get("objects", list, "an array of tables", []))
 
 
-_OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides"}
+_OBJECT_KEYS = {"name", "kind", "size", "position", "orientation", "friction", "collides", "mass"}
 
 
 def _parse_objects(file: str, raw: list) -> tuple[WorldObject, ...]:
@@ -223,6 +240,7 @@ def _parse_objects(file: str, raw: list) -> tuple[WorldObject, ...]:
                     orientation=r.vector("orientation", 3, (0.0, 0.0, 0.0)),
                     friction=r.number("friction", None),
                     collides=r.names("collides", None, what="robot frames"),
+                    mass=r.number("mass", None),
                 )
             )
     with keyed(file, "world"):
