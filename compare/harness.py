@@ -114,6 +114,7 @@ class Run:
     qdd_measured: list[np.ndarray] = field(default_factory=list)
     wrench_measured: dict[str, list[np.ndarray]] = field(default_factory=dict)
     contact_rotation: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    contact_origin: dict[str, list[np.ndarray]] = field(default_factory=dict)  # world, m
     a_ref: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_error: dict[str, list[np.ndarray]] = field(default_factory=dict)
     achieved: dict[str, list[np.ndarray]] = field(default_factory=dict)
@@ -469,6 +470,7 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
     for f in loop.frames:
         run.contact_rotation.setdefault(f, []).append(loop.contacts[f].rotation(kin).copy())
+        run.contact_origin.setdefault(f, []).append(origins[f])
     wrenches = sim.contact_wrenches(origins)
     for frame, w in wrenches.items():
         run.wrench_measured.setdefault(frame, []).append(w)

@@ -264,6 +264,44 @@ def contact_forces(run: Run, controller: str) -> dict[str, dict]:
     return out
 
 
+def internal_forces(run: Run, controller: str) -> list[dict]:
+    """Per pair of declared contacts ``(a, b)`` (declaration order), over the steps both are
+    in force: the squeeze ``½ eᵀ(f_a − f_b)`` between them (N; ``e`` the unit vector from
+    ``b``'s frame origin to ``a``'s; positive when the robot presses them toward each other,
+    :class:`scenarios.InternalForceTask`), MuJoCo's against the one ``controller``
+    commanded: their means and the RMS and largest absolute difference. A pair never in
+    force together is left out."""
+    track = run.tracks[controller]
+    frames = [c.frame for c in run.scenario.contacts]
+    in_force = [{c.frame for c in run.scenario.contacts_at(t)} for t in run.t]
+    out = []
+    for i, a in enumerate(frames):
+        for b in frames[i + 1 :]:
+            steps = [k for k, now in enumerate(in_force) if a in now and b in now]
+            if not steps:
+                continue
+            d = np.array([run.contact_origin[a][k] - run.contact_origin[b][k] for k in steps])
+            e = d / np.linalg.norm(d, axis=1, keepdims=True)
+
+            def squeeze(wrenches: dict[str, list[np.ndarray]], a=a, b=b, e=e, steps=steps):
+                diff = np.array([wrenches[a][k][:3] - wrenches[b][k][:3] for k in steps])
+                return 0.5 * np.einsum("ij,ij->i", e, diff)
+
+            measured, commanded = squeeze(run.wrench_measured), squeeze(track.wrenches)
+            gap = np.abs(measured - commanded)
+            out.append(
+                {
+                    "contacts": [a, b],
+                    "steps": len(steps),
+                    "squeeze_measured_mean": float(measured.mean()),
+                    "squeeze_commanded_mean": float(commanded.mean()),
+                    "difference_rms": float(np.sqrt(np.mean(gap**2))),
+                    "difference_max": float(gap.max()),
+                }
+            )
+    return out
+
+
 def _finite_max(x: np.ndarray) -> float | None:
     """The largest finite value (None when there is none: no loaded step)."""
     x = np.asarray(x, float)
@@ -394,6 +432,7 @@ def controller_summary(run: Run, controller: str) -> dict:
         "max_torsion_usage_measured": _finite_max(usage["torsion_measured"]),
         "loaded_force": loaded_force(run),
         "contact_forces": contact_forces(run, controller),
+        "internal_forces": internal_forces(run, controller),
         "beyond_bound": {k: _beyond(v) for k, v in usage.items()},
         "max_torque_usage": float(torque_usage.max()) if torque_usage.size else None,
         "limit_tolerance": LIMIT_TOLERANCE,

@@ -243,10 +243,40 @@ def _contact_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
-def _md_contacts(rows: list[list[str]]) -> list[str]:
-    if not rows:
-        return []
-    return ["### Contact forces", "", CONTACT_NOTE, "", _md_table(CONTACT_HEADER, rows), ""]
+INTERNAL_HEADER = [
+    "controller",
+    "contacts (a, b)",
+    "squeeze measured / commanded (N, mean)",
+    "|measured − commanded| (N, RMS / max)",
+]
+INTERNAL_NOTE = (
+    "The internal force between each pair of contacts in force together: the squeeze "
+    "½ eᵀ(f_a − f_b), e the unit vector from b's frame origin to a's (positive: the robot "
+    "presses them toward each other), of MuJoCo's contact forces against the commanded ones."
+)
+
+
+def _internal_rows(summary: dict) -> list[list[str]]:
+    return [
+        [
+            name,
+            ", ".join(f["contacts"]),
+            f"{f['squeeze_measured_mean']:.2f} / {f['squeeze_commanded_mean']:.2f}",
+            f"{f['difference_rms']:.3f} / {f['difference_max']:.3f}",
+        ]
+        for name, c in summary["controllers"].items()
+        for f in c.get("internal_forces", ())
+    ]
+
+
+def _md_contacts(rows: list[list[str]], internal: list[list[str]]) -> list[str]:
+    out = []
+    if rows:
+        out += ["### Contact forces", "", CONTACT_NOTE, "", _md_table(CONTACT_HEADER, rows), ""]
+    if internal:
+        out += ["### Internal forces", "", INTERNAL_NOTE, ""]
+        out += [_md_table(INTERNAL_HEADER, internal), ""]
+    return out
 
 
 def _md_solvers(rows: list[list[str]]) -> list[str]:
@@ -529,6 +559,7 @@ class _Page:
     claim_rows: list[list[str]]
     solver_rows: list[list[str]]
     contact_rows: list[list[str]]
+    internal_rows: list[list[str]]
 
 
 def _page(runs: list[Run], summary: dict) -> _Page:
@@ -548,6 +579,7 @@ def _page(runs: list[Run], summary: dict) -> _Page:
         claim_rows=_claim_rows(summary),
         solver_rows=_solver_rows(runs),
         contact_rows=_contact_rows(summary),
+        internal_rows=_internal_rows(summary),
     )
 
 
@@ -578,7 +610,7 @@ def _markdown(page: _Page, summary: dict) -> str:
         "",
         _md_table(CONTROLLER_HEADER, page.controller_rows),
         "",
-        *_md_contacts(page.contact_rows),
+        *_md_contacts(page.contact_rows, page.internal_rows),
         *_md_solvers(page.solver_rows),
         *[f"{n}" for n in page.notes],
         "",
@@ -628,6 +660,9 @@ def _html(page: _Page, runs: list[Run], summary: dict, shots: _Keyframes) -> str
             contact_note=CONTACT_NOTE,
             contact_header=CONTACT_HEADER,
             contact_rows=page.contact_rows,
+            internal_note=INTERNAL_NOTE,
+            internal_header=INTERNAL_HEADER,
+            internal_rows=page.internal_rows,
             solver_note=SOLVER_NOTE,
             solver_header=SOLVER_HEADER,
             solver_rows=page.solver_rows,

@@ -1,7 +1,8 @@
 """Free world objects (a ``mass``: a MuJoCo free joint) and the held contacts on them
 (:mod:`scenarios.world`, :mod:`scenarios.contacts`): their file form and errors, the servo a
-held contact's reference carries, the simulation's coordinates, and the claim that the
-object is held (``object_displacement``), which fails when the box slips."""
+held contact's reference carries, the simulation's coordinates, the claim that the object
+is held (``object_displacement``), which fails when the box slips, and the reports'
+internal forces between contacts."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import pytest
 
 from compare.claims import evaluate_claims
 from compare.harness import compare_runs
+from compare.outputs import summarize
+from compare.report import write_report
 from scenarios.contacts import PointContact, SurfaceContact
 from scenarios.errors import InvalidParameter, ScenarioError
 from scenarios.kinematics import Kinematics
@@ -151,3 +154,30 @@ def test_the_held_claim_fails_when_the_box_slips():
     }
     held = results["object_displacement"]
     assert held.measured > 0.01 and not held.holds
+
+
+def test_reports_give_the_internal_forces_measured_and_commanded(tmp_path):
+    """Per pair of contacts the squeeze ``½ eᵀ(f_a − f_b)``, MuJoCo's against the commanded
+    one, in the summary and in both report files: the hands' pair commands the squeeze
+    task's 20 N and MuJoCo measures it."""
+    scenario = _parse().with_duration(0.2)
+    runs = compare_runs(scenario, controllers=["hqp"])
+    summary = summarize(runs, ["hqp"])
+    pairs = {tuple(p["contacts"]): p for p in summary["controllers"]["hqp"]["internal_forces"]}
+    assert len(pairs) == 6  # every pair of the four contacts
+    hands = pairs[HANDS]
+    assert hands["steps"] == runs[0].steps
+    assert hands["squeeze_commanded_mean"] == pytest.approx(20.0, abs=1e-6)
+    assert abs(hands["squeeze_measured_mean"] - 20.0) < 2.0
+    run = runs[0]
+    k = run.steps - 1
+    e = run.contact_origin[HANDS[0]][k] - run.contact_origin[HANDS[1]][k]
+    e /= np.linalg.norm(e)
+    f = run.wrench_measured
+    assert (
+        hands["difference_max"]
+        >= abs(0.5 * e @ (f[HANDS[0]][k][:3] - f[HANDS[1]][k][:3]) - 20.0) - 1e-6
+    )
+    html, md = write_report(runs, summary, tmp_path, render=False)
+    for page in (html.read_text(), md.read_text()):
+        assert "Internal forces" in page and "left_rubber_hand, right_rubber_hand" in page
