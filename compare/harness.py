@@ -440,7 +440,7 @@ def _actuate(loop: _Loop, state: State, tau: np.ndarray) -> None:
     """One simulation step under ``tau``: the obstacle spheres moved to their place at the
     step's time, the pushes active then applied to their bodies."""
     for obstacle in loop.obstacles:
-        loop.sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
+        loop.sim.move_obstacle(obstacle.body, obstacle.sphere.state(state.t)[0])
     external = {
         p.body: np.concatenate([p.force, np.zeros(3)])
         for p in loop.scenario.pushes
@@ -460,7 +460,7 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     run.qpos.append(sim.data.qpos.copy())
     run.mocap.append(sim.data.mocap_pos.copy())
     for obstacle in loop.obstacles:
-        gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
+        gap = sim.obstacle_distance(obstacle.body)
         run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
     for obj in loop.scenario.objects:
         if obj.free:

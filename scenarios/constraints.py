@@ -118,13 +118,16 @@ MAX_RADIUS = 10.0
 @dataclass(frozen=True)
 class Sphere:
     """A spherical obstacle: ``centre(t) = centre + velocity·t + amplitude·sin(2π f t)``
-    (m, m/s, m, Hz; world frame)."""
+    (m, m/s, m, Hz; world frame). ``object`` names the world object it is (a sphere of the
+    scenario's world, :mod:`scenarios.world`, whose centre and radius these are: the
+    simulation moves that object along the path); None: a sphere of its own."""
 
     centre: tuple[float, float, float]
     radius: float
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frequency: float = 0.0
+    object: str | None = None
 
     def __post_init__(self) -> None:
         for key in ("centre", "velocity", "amplitude"):
@@ -200,6 +203,12 @@ class ObstacleTask(ConstraintSpec):
         self.deceleration = check_positive(owner, "deceleration", deceleration)
         self._fids: list[int] = []
         super().__init__(name, gains=gains)
+
+    @property
+    def body(self) -> str:
+        """The simulation's body of its sphere: the world object it is, or its own sphere's
+        (``obstacle_<name>``)."""
+        return self.sphere.object or f"obstacle_{self.name}"
 
     def bind(self, robot: Robot) -> None:
         try:

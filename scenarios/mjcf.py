@@ -76,8 +76,10 @@ class ObjectGeoms:
     every geom of the links ``bodies``, and the contact spheres (``contact_spheres`` of
     :func:`build_spec`, by index) ``spheres``. ``friction`` is the object's μ (its geom has
     priority: its μ and stiffness are the contact's). ``mass`` (kg) makes it a body of its own
-    on a free joint (named ``name``, its geom too) that also collides with the floor; None:
-    a geom of the world body."""
+    on a free joint (named ``name``, its geom too) that also collides with the floor;
+    ``mocap`` a mocap body (moved by the simulation, as an obstacle's sphere: margin 0, gap
+    :data:`OBSTACLE_MARGIN`); neither: a geom of the world body. ``every_geom``: it collides
+    with every robot geom (through :data:`OBSTACLE_BIT`) instead of those listed."""
 
     name: str
     kind: str
@@ -89,6 +91,8 @@ class ObjectGeoms:
     bodies: tuple[str, ...] = ()
     spheres: tuple[int, ...] = ()
     mass: float | None = None
+    mocap: bool = False
+    every_geom: bool = False
 
 
 def inject_mujoco_compiler(urdf_text: str) -> str:
@@ -266,7 +270,7 @@ def _add_objects(
         "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
     }
     for i, item in enumerate(objects):
-        bit = 1 << (FIRST_OBJECT_BIT + i)
+        bit = OBSTACLE_BIT if item.every_geom else 1 << (FIRST_OBJECT_BIT + i)
         named = {contact_sphere_name(k) for k in item.spheres}
         for geom in spec.geoms:
             link = geom.parent.name
@@ -278,24 +282,30 @@ def _add_objects(
                 geom.conaffinity |= bit
         pose = {"pos": list(item.position), "quat": list(item.quaternion)}
         owner = spec.worldbody
+        extra: dict = {}
         if item.mass is not None:
             # Added after the robot, its free joint's coordinates follow the robot's in qpos.
             owner = spec.worldbody.add_body(name=item.name, **pose)
             owner.add_freejoint(name=item.name)
             pose = {"mass": item.mass, "solimp": list(HELD_SOLIMP)}
             bit |= FLOOR_BIT  # it lands on the floor when dropped (the feet's bit: not them)
+        elif item.mocap:
+            owner = spec.worldbody.add_body(name=item.name, mocap=True, **pose)
+            pose = {}
+            extra = {"margin": 0.0, "gap": OBSTACLE_MARGIN}
         owner.add_geom(
             name=item.name,
             type=kinds[item.kind],
             size=list(item.size),
             **pose,
+            **extra,
             contype=bit,
             conaffinity=0,
             condim=3,
             priority=1,
             friction=[item.friction, 0.005, 0.0001],
             solref=list(CONTACT_SOLREF),
-            rgba=[0.55, 0.45, 0.35, 1.0],
+            rgba=[0.9, 0.2, 0.2, 0.6] if item.mocap else [0.55, 0.45, 0.35, 1.0],
         )
 
 

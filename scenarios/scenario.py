@@ -267,6 +267,7 @@ class Scenario:
             friction=self.friction,
             obstacles=self.obstacles,
             objects=self.objects,
+            moving=self.moving_objects,
             contacts=[c.bind(robot) for c in self._contacts],
         )
         state = self.initial_state(robot)
@@ -275,14 +276,24 @@ class Scenario:
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
-        """The spheres of the scenario's obstacle tasks, in ``[[tasks]]`` or
-        ``[[constraints]]`` (MuJoCo mocap bodies colliding with the robot)."""
+        """The spheres of their own of the scenario's obstacle tasks, in ``[[tasks]]`` or
+        ``[[constraints]]`` (MuJoCo mocap bodies colliding with the robot); a sphere that is
+        a world object is among :attr:`moving_objects`."""
         out = []
-        for task in (*self.build_tasks(), *self.build_constraints()):
-            if isinstance(task, ObstacleTask):
+        for task in self._obstacle_tasks():
+            if task.sphere.object is None:
                 c, _, _ = task.sphere.state(0.0)
-                out.append(Obstacle(f"obstacle_{task.name}", task.sphere.radius, tuple(c)))
+                out.append(Obstacle(task.body, task.sphere.radius, tuple(c)))
         return tuple(out)
+
+    @property
+    def moving_objects(self) -> tuple[str, ...]:
+        """The world objects an obstacle task moves (its sphere is one of them)."""
+        return tuple(t.sphere.object for t in self._obstacle_tasks() if t.sphere.object)
+
+    def _obstacle_tasks(self) -> list[ObstacleTask]:
+        items = (*self.build_tasks(), *self.build_constraints())
+        return [t for t in items if isinstance(t, ObstacleTask)]
 
     @property
     def steps(self) -> int:

@@ -24,8 +24,10 @@ class Simulator:
         friction: Floor/foot Coulomb friction μ.
         obstacles: Mocap spheres that collide with the robot (moved with
             :meth:`move_obstacle`, distances from :meth:`obstacle_distance`).
-        objects: Static world objects, colliding with the links they name
+        objects: World objects, colliding with the links they name
             (:func:`scene_geoms`).
+        moving: The objects an obstacle task moves (mocap bodies, moved with
+            :meth:`move_obstacle`).
         contacts: The contacts the scene holds up (bound): those off the feet get their
             contact spheres.
     """
@@ -39,9 +41,10 @@ class Simulator:
         obstacles: Sequence[Obstacle] = (),
         objects: Sequence[WorldObject] = (),
         contacts: Sequence[Contact] = (),
+        moving: Sequence[str] = (),
     ) -> None:
         self.robot = robot
-        geoms, spheres = scene_geoms(robot, objects, contacts, friction)
+        geoms, spheres = scene_geoms(robot, objects, contacts, friction, moving=moving)
         self.model = robot.make_mujoco(
             timestep=timestep,
             friction=friction,
@@ -175,6 +178,8 @@ def scene_geoms(
     objects: Sequence[WorldObject],
     contacts: Sequence[Contact],
     friction: float,
+    *,
+    moving: Sequence[str] = (),
 ) -> tuple[tuple[ObjectGeoms, ...], tuple[tuple[str, tuple[float, float, float]], ...]]:
     """What :func:`scenarios.mjcf.build_spec` needs of the world objects: each object with
     the robot geoms that collide with it, and the contact spheres of the contacts off the
@@ -184,7 +189,9 @@ def scene_geoms(
     link collides through the contact spheres of the contacts on it — radius
     :data:`scenarios.mjcf.FOOT_RADIUS`, centred at a point contact's frame origin or above a
     surface contact's rectangle corners (as a sole's) — or, carrying no contact, through every
-    geom of its link (a forearm bumping into a table)."""
+    geom of its link (a forearm bumping into a table). An object named in ``moving`` is a
+    mocap body; without ``collides`` it collides with every geom of the robot, as an
+    obstacle's own sphere does."""
     spheres: list[tuple[str, tuple[float, float, float]]] = []
     owned: dict[str, list[int]] = {}  # link → its contact spheres
     for contact in contacts:
@@ -224,6 +231,8 @@ def scene_geoms(
                 tuple(dict.fromkeys(bodies)),
                 tuple(dict.fromkeys(own)),
                 obj.mass,
+                mocap=obj.name in moving,
+                every_geom=obj.name in moving and obj.collides is None,
             )
         )
     return tuple(out), tuple(spheres)

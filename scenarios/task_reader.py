@@ -36,6 +36,7 @@ from .tasks import (
     Task,
 )
 from .toml_table import TableReader, keyed, read_vector, table_kind
+from .world import WorldObject, find_object
 
 _GAINS = {"kp", "kv", "vmax", "amax"}
 # The keys every kind of a role takes. "bound" is a key of every motion kind: the task refuses
@@ -47,9 +48,20 @@ _ROLE_KEYS = {
     "force": {"name", "kind", "priority", "weight", "target", "trajectory"},
 }
 
-# How a key of a kind is read: from the item's reader, the key and the file's contacts, the
+
+class Scope(NamedTuple):
+    """What a key of an item may name besides the robot: the file's contacts and world
+    objects."""
+
+    contacts: tuple[Contact, ...] = ()
+    objects: tuple[WorldObject, ...] = ()
+
+
+NO_SCOPE = Scope()
+
+# How a key of a kind is read: from the item's reader, the key and the file's scope, the
 # value of its constructor argument.
-Read = Callable[[TableReader, str, tuple[Contact, ...]], Any]
+Read = Callable[[TableReader, str, Scope], Any]
 
 
 class Key(NamedTuple):
@@ -187,9 +199,9 @@ def _parse_gains(r: TableReader, default_kp: float) -> Gains:
 
 
 def parse_tasks(
-    file: str, raw: list, contacts: tuple[Contact, ...] = ()
+    file: str, raw: list, scope: Scope = NO_SCOPE
 ) -> tuple[Callable[[], Task | ConstraintSpec], ...]:
-    builders = tuple(_parse_task(file, t, i, contacts) for i, t in enumerate(raw))
+    builders = tuple(_parse_task(file, t, i, scope) for i, t in enumerate(raw))
     specs = [b() for b in builders]
     if not any(isinstance(s, Task) for s in specs):
         raise ScenarioError(
@@ -207,32 +219,32 @@ def parse_tasks(
     return builders
 
 
-def _axes(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+def _axes(r: TableReader, key: str, scope: Scope) -> str:
     return r.get(key, str, "a subset of 'xyz'", "xyz")
 
 
-def _frame(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+def _frame(r: TableReader, key: str, scope: Scope) -> str:
     return r.get(key, str, "a frame name")
 
 
-def _axis(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+def _axis(r: TableReader, key: str, scope: Scope) -> str:
     return r.get(key, str, "x, y or z", "z")
 
 
 def _names(what: str, default: Any = None) -> Read:
     """A list of ``what`` (required when ``default`` is ``...``)."""
-    return lambda r, key, contacts: r.names(key, default, what=what)
+    return lambda r, key, scope: r.names(key, default, what=what)
 
 
 def _number(default: float) -> Read:
-    return lambda r, key, contacts: r.number(key, default)
+    return lambda r, key, scope: r.number(key, default)
 
 
-def _switch(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> PoseSwitch:
+def _switch(r: TableReader, key: str, scope: Scope) -> PoseSwitch:
     return _parse_switch(r)
 
 
-def _pose(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str | dict[str, float] | None:
+def _pose(r: TableReader, key: str, scope: Scope) -> str | dict[str, float] | None:
     """A pose name or ``{ joint = rad }``."""
     pose = r.get(key, (str, dict), "a pose name or { joint = rad }", None)
     if isinstance(pose, dict):
@@ -241,38 +253,48 @@ def _pose(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str | dict
     return pose
 
 
-def _sphere(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> Sphere:
-    sr = TableReader(
-        r.file,
-        r.get(key, dict, "a table { centre, radius, ... }"),
-        r.key(key),
-        {"centre", "radius", "velocity", "amplitude", "frequency"},
-    )
-    with sr.keyed():
-        return Sphere(
-            centre=sr.vector("centre", 3),
-            radius=sr.number("radius"),
-            velocity=sr.vector("velocity", 3, (0.0, 0.0, 0.0)),
-            amplitude=sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),
-            frequency=sr.number("frequency", 0.0),
+def _sphere(r: TableReader, key: str, scope: Scope) -> Sphere:
+    """An obstacle sphere: inline (``centre``, ``radius``) or a world object (``object``, a
+    fixed sphere whose centre and radius it takes), with its path."""
+    table = r.get(key, dict, "a table { centre, radius, ... } or { object, ... }")
+    inline = "object" not in table
+    own = {"centre", "radius"} if inline else {"object"}
+    sr = TableReader(r.file, table, r.key(key), own | {"velocity", "amplitude", "frequency"})
+    path = {
+        "velocity": sr.vector("velocity", 3, (0.0, 0.0, 0.0)),
+        "amplitude": sr.vector("amplitude", 3, (0.0, 0.0, 0.0)),
+        "frequency": sr.number("frequency", 0.0),
+    }
+    if inline:
+        with sr.keyed():
+            return Sphere(centre=sr.vector("centre", 3), radius=sr.number("radius"), **path)
+    name = sr.get("object", str, "the name of a [[world.objects]] sphere")
+    spheres = [o.name for o in scope.objects if o.kind == "sphere" and not o.free]
+    if name not in spheres:
+        raise sr.fail(
+            "object", "a fixed sphere of [[world.objects]]: " + (", ".join(spheres) or "none"), name
         )
+    obj = find_object(scope.objects, name)
+    with sr.keyed():
+        return Sphere(centre=obj.position, radius=0.5 * obj.size[0], object=name, **path)
 
 
-def _weights(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> dict[str, float]:
+def _weights(r: TableReader, key: str, scope: Scope) -> dict[str, float]:
     weights = r.get(key, dict, "a table { joint = weight }", {})
     wr = TableReader(r.file, weights, r.key(key), set(weights))
     return {j: wr.number(j) for j in weights}
 
 
-def _model(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+def _model(r: TableReader, key: str, scope: Scope) -> str:
     model = r.get(key, str, "one of " + ", ".join(EFFORT_MODELS), "support")
     if model not in EFFORT_MODELS:
         raise r.fail(key, "one of " + ", ".join(EFFORT_MODELS), model)
     return model
 
 
-def _supports(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
+def _supports(r: TableReader, key: str, scope: Scope) -> tuple[Contact, ...]:
     """Contacts of ``[[contacts]]`` by frame (all of them by default)."""
+    contacts = scope.contacts
     frames = [c.frame for c in contacts]
     supports = r.names(key, tuple(frames), what="contact frames")
     for frame in supports:
@@ -281,13 +303,13 @@ def _supports(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> tuple[
     return tuple(c for c in contacts if c.frame in supports)
 
 
-def _directions(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> Any:
+def _directions(r: TableReader, key: str, scope: Scope) -> Any:
     """World directions: axis names or 3-vectors (checked by the task)."""
     default = ("x", "y", "z") if key == "directions" else ()
     return r.get(key, list, "a list of axis names (x, y, z) or 3-vectors", default)
 
 
-def _about(r: TableReader, key: str, contacts: tuple[Contact, ...]) -> str:
+def _about(r: TableReader, key: str, scope: Scope) -> str:
     return r.get(key, str, "'origin' or 'sole'", "origin")
 
 
@@ -342,15 +364,15 @@ TASK_KINDS = tuple(KINDS)  # the ``kind`` values a file's [[tasks]] may take
 
 
 def _parse_task(
-    file: str, raw: Any, i: int, contacts: tuple[Contact, ...] = ()
+    file: str, raw: Any, i: int, scope: Scope = NO_SCOPE
 ) -> Callable[[], Task | ConstraintSpec]:
     """A builder of fresh task objects (each run anchors its own goals), validated now."""
     prefix = f"tasks[{i}]"
-    return parse_item(file, raw, prefix, KINDS[table_kind(file, prefix, raw, KINDS)], contacts)
+    return parse_item(file, raw, prefix, KINDS[table_kind(file, prefix, raw, KINDS)], scope)
 
 
 def parse_item(
-    file: str, raw: Any, prefix: str, spec: TaskKind, contacts: tuple[Contact, ...] = ()
+    file: str, raw: Any, prefix: str, spec: TaskKind, scope: Scope = NO_SCOPE
 ) -> Callable[[], Task | ConstraintSpec]:
     """A builder of the object a table of kind ``spec`` at ``prefix`` declares (the file's
     ``[[tasks]]``, or a constraint kind of its ``[[constraints]]``), validated now."""
@@ -372,7 +394,7 @@ def parse_item(
         if bound is not None:  # only the kinds that take one (the others refuse it)
             args["bound"] = bound
     for key in spec.own:
-        args[key.argument or key.key] = key.read(r, key.key, contacts)
+        args[key.argument or key.key] = key.read(r, key.key, scope)
 
     def build() -> Task | ConstraintSpec:
         with keyed(file, prefix):

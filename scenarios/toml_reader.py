@@ -18,7 +18,7 @@ import importlib.resources
 import os
 import re
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,11 +28,12 @@ from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
+from .constraints import ObstacleTask
 from .contacts import Contact, PointContact, SurfaceContact
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenario, closest_names
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
-from .task_reader import parse_tasks
+from .task_reader import Scope, parse_tasks
 from .toml_table import TableReader, keyed
 from .world import UnknownObject, WorldObject, find_object, parse_world
 
@@ -157,8 +158,11 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     contacts = _parse_contacts(
         file, top.get("contacts", list, _TOP["contacts"], []), friction, objects
     )
-    builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
+    builders = parse_tasks(
+        file, top.get("tasks", list, _TOP["tasks"], []), Scope(contacts, objects)
+    )
     constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
+    _check_moving(file, builders, contacts)
     names = [b().name for b in builders]
     items = constraints()
     for item in items:
@@ -208,6 +212,23 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         thesis=_parse_thesis(file, top),
         objects=objects,
     )
+
+
+def _check_moving(
+    file: str, builders: Sequence[Callable[[], Any]], contacts: Sequence[Contact]
+) -> None:
+    """A contact cannot rest on a world object an obstacle task moves (the contact model is
+    rigid: its frame does not move); raises :class:`ScenarioError` at its ``object``."""
+    specs = [b() for b in builders]
+    moving = {s.sphere.object for s in specs if isinstance(s, ObstacleTask)} - {None}
+    for i, contact in enumerate(contacts):
+        if contact.touches is not None and contact.touches.name in moving:
+            raise ScenarioError(
+                file,
+                f"contacts[{i}].object",
+                "a world object no obstacle task moves (a contact's frame stays put)",
+                contact.touches.name,
+            )
 
 
 def parse_expect(

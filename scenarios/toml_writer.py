@@ -217,9 +217,13 @@ def _own_keys(task: Task | ConstraintSpec, contacts: Sequence[Contact]) -> Table
     elif isinstance(task, ObstacleTask):
         sphere = task.sphere
         out["frames"] = list(task.frames)
+        where: Table = (
+            {"object": sphere.object}
+            if sphere.object is not None
+            else {"centre": list(sphere.centre), "radius": sphere.radius}
+        )
         out["sphere"] = {
-            "centre": list(sphere.centre),
-            "radius": sphere.radius,
+            **where,
             "velocity": list(sphere.velocity),
             "amplitude": list(sphere.amplitude),
             "frequency": sphere.frequency,

@@ -379,9 +379,10 @@ def test_syntax_error_and_unknown_name(tmp_path):
 def test_pushes_and_obstacles_parse():
     push = load_scenario("push").pushes[0]
     assert push.active(1.5) and not push.active(2.5)
-    obstacles = load_scenario("obstacle").obstacles
-    assert len(obstacles) == 1 and obstacles[0].radius == pytest.approx(0.08)
-    assert np.isfinite(obstacles[0].position).all()
+    scenario = load_scenario("obstacle")  # its sphere is the world object "ball"
+    assert scenario.obstacles == () and scenario.moving_objects == ("ball",)
+    (ball,) = scenario.objects
+    assert ball.size[0] == pytest.approx(0.16) and np.isfinite(ball.position).all()
 
 
 def test_phase_tasks_are_checked_and_select_from_the_pool(tmp_path, g1):
