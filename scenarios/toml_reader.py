@@ -143,18 +143,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     with keyed(file, ""):
         duration = check_duration(duration, dt, decimation)
     friction, objects = parse_world(file, top.get("world", dict, _TOP["world"], {}))
-    cmp = TableReader(
-        file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
-    )
-    tolerance, cutoff = cmp.number("tolerance", 1e-6), cmp.number("cond_cutoff", 20.0)
-    if tolerance <= 0:
-        raise cmp.fail("tolerance", "a finite number > 0", tolerance)
-    if cutoff <= 1:
-        raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
-    hqp = TableReader(file, top.get("hqp", dict, _TOP["hqp"], {}), "hqp", {"hierarchy"})
-    hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
-    if hierarchy not in HIERARCHIES:
-        raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
+    tolerance, cutoff, hierarchy = _parse_settings(file, top)
     contacts = _parse_contacts(
         file, top.get("contacts", list, _TOP["contacts"], []), friction, objects
     )
@@ -212,6 +201,23 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         thesis=_parse_thesis(file, top),
         objects=objects,
     )
+
+
+def _parse_settings(file: str, top: TableReader) -> tuple[float, float, str]:
+    """``[compare]``'s tolerance and κ cutoff, ``[hqp]``'s hierarchy."""
+    cmp = TableReader(
+        file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
+    )
+    tolerance, cutoff = cmp.number("tolerance", 1e-6), cmp.number("cond_cutoff", 20.0)
+    if tolerance <= 0:
+        raise cmp.fail("tolerance", "a finite number > 0", tolerance)
+    if cutoff <= 1:
+        raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
+    hqp = TableReader(file, top.get("hqp", dict, _TOP["hqp"], {}), "hqp", {"hierarchy"})
+    hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
+    if hierarchy not in HIERARCHIES:
+        raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
+    return tolerance, cutoff, hierarchy
 
 
 def _check_moving(
