@@ -114,6 +114,7 @@ class Run:
     qdd_measured: list[np.ndarray] = field(default_factory=list)
     wrench_measured: dict[str, list[np.ndarray]] = field(default_factory=dict)
     contact_rotation: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    contact_origin: dict[str, list[np.ndarray]] = field(default_factory=dict)  # world, m
     a_ref: dict[str, list[np.ndarray]] = field(default_factory=dict)
     task_error: dict[str, list[np.ndarray]] = field(default_factory=dict)
     achieved: dict[str, list[np.ndarray]] = field(default_factory=dict)
@@ -129,6 +130,8 @@ class Run:
     end_message: str = ""
     mocap: list[np.ndarray] = field(default_factory=list)
     qpos: list[np.ndarray] = field(default_factory=list)
+    # Per free world object: its centre in the world at each step (m).
+    object_position: dict[str, list[np.ndarray]] = field(default_factory=dict)
     # Per obstacle task: MuJoCo's least sphere-to-robot distance at each step (m).
     obstacle_gap: dict[str, list[float]] = field(default_factory=dict)
     # The yardstick's step time (s) timed with each control step (compare.yardstick), when
@@ -437,7 +440,7 @@ def _actuate(loop: _Loop, state: State, tau: np.ndarray) -> None:
     """One simulation step under ``tau``: the obstacle spheres moved to their place at the
     step's time, the pushes active then applied to their bodies."""
     for obstacle in loop.obstacles:
-        loop.sim.move_obstacle(f"obstacle_{obstacle.name}", obstacle.sphere.state(state.t)[0])
+        loop.sim.move_obstacle(obstacle.body, obstacle.sphere.state(state.t)[0])
     external = {
         p.body: np.concatenate([p.force, np.zeros(3)])
         for p in loop.scenario.pushes
@@ -457,13 +460,17 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
     run.qpos.append(sim.data.qpos.copy())
     run.mocap.append(sim.data.mocap_pos.copy())
     for obstacle in loop.obstacles:
-        gap = sim.obstacle_distance(f"obstacle_{obstacle.name}")
+        gap = sim.obstacle_distance(obstacle.body)
         run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
+    for obj in loop.scenario.objects:
+        if obj.free:
+            run.object_position.setdefault(obj.name, []).append(sim.object_position(obj.name))
     run.qdd_measured.append(measured.copy())
     run.angular_momentum.append(kin.centroidal()[2][3:].copy())
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
     for f in loop.frames:
         run.contact_rotation.setdefault(f, []).append(loop.contacts[f].rotation(kin).copy())
+        run.contact_origin.setdefault(f, []).append(origins[f])
     wrenches = sim.contact_wrenches(origins)
     for frame, w in wrenches.items():
         run.wrench_measured.setdefault(frame, []).append(w)

@@ -24,8 +24,10 @@ class Simulator:
         friction: Floor/foot Coulomb friction μ.
         obstacles: Mocap spheres that collide with the robot (moved with
             :meth:`move_obstacle`, distances from :meth:`obstacle_distance`).
-        objects: Static world objects, colliding with the links they name
+        objects: World objects, colliding with the links they name
             (:func:`scene_geoms`).
+        moving: The objects an obstacle task moves (mocap bodies, moved with
+            :meth:`move_obstacle`).
         contacts: The contacts the scene holds up (bound): those off the feet get their
             contact spheres.
     """
@@ -39,9 +41,10 @@ class Simulator:
         obstacles: Sequence[Obstacle] = (),
         objects: Sequence[WorldObject] = (),
         contacts: Sequence[Contact] = (),
+        moving: Sequence[str] = (),
     ) -> None:
         self.robot = robot
-        geoms, spheres = scene_geoms(robot, objects, contacts, friction)
+        geoms, spheres = scene_geoms(robot, objects, contacts, friction, moving=moving)
         self.model = robot.make_mujoco(
             timestep=timestep,
             friction=friction,
@@ -53,6 +56,8 @@ class Simulator:
         self._geom_body = self.model.geom_bodyid.copy()
         self._last_qacc = np.zeros(robot.nv)
         self._f6 = np.zeros(6)
+        # The robot's coordinates lead MuJoCo's; free world objects' follow.
+        self._nq, self._nv = robot.nq, robot.nv
 
     @property
     def dt(self) -> float:
@@ -68,16 +73,16 @@ class Simulator:
         """Set the state (pinocchio convention) and recompute derived quantities."""
         v = np.zeros(self.robot.nv) if v is None else v
         qpos, qvel = self.robot.to_mujoco(q, v)
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = qpos
-        self.data.qvel[:] = qvel
+        mujoco.mj_resetData(self.model, self.data)  # free objects at their initial poses
+        self.data.qpos[: self._nq] = qpos
+        self.data.qvel[: self._nv] = qvel
         self.data.time = t
         mujoco.mj_forward(self.model, self.data)
 
     @property
     def state(self) -> State:
         """The current state in pinocchio's convention, with the simulation time."""
-        q, v = self.robot.to_pinocchio(self.data.qpos, self.data.qvel)
+        q, v = self.robot.to_pinocchio(self.data.qpos[: self._nq], self.data.qvel[: self._nv])
         return State(q, v, self.time)
 
     def step(self, tau: np.ndarray, *, external: Mapping[str, np.ndarray] | None = None) -> None:
@@ -92,10 +97,10 @@ class Simulator:
         d.xfrc_applied[:] = 0.0
         for body, wrench in (external or {}).items():
             d.xfrc_applied[self._body_id(body)] = wrench
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        qpos, qvel = d.qpos[: self._nq].copy(), d.qvel[: self._nv].copy()
         mujoco.mj_step(self.model, d)
         # qacc after mj_step is the acceleration MuJoCo integrated, at the pre-step state.
-        self._last_qacc = self.robot.acceleration_to_pinocchio(qpos, qvel, d.qacc)
+        self._last_qacc = self.robot.acceleration_to_pinocchio(qpos, qvel, d.qacc[: self._nv])
 
     @property
     def last_acceleration(self) -> np.ndarray:
@@ -120,6 +125,10 @@ class Simulator:
         if not mine.any():
             return OBSTACLE_MARGIN
         return float(min(OBSTACLE_MARGIN, d.contact.dist[: d.ncon][mine].min()))
+
+    def object_position(self, name: str) -> np.ndarray:
+        """The world position (m) of the free world object ``name``'s centre."""
+        return self.data.xpos[self._body_id(name)].copy()
 
     def _body_id(self, name: str) -> int:
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
@@ -169,6 +178,8 @@ def scene_geoms(
     objects: Sequence[WorldObject],
     contacts: Sequence[Contact],
     friction: float,
+    *,
+    moving: Sequence[str] = (),
 ) -> tuple[tuple[ObjectGeoms, ...], tuple[tuple[str, tuple[float, float, float]], ...]]:
     """What :func:`scenarios.mjcf.build_spec` needs of the world objects: each object with
     the robot geoms that collide with it, and the contact spheres of the contacts off the
@@ -178,7 +189,9 @@ def scene_geoms(
     link collides through the contact spheres of the contacts on it — radius
     :data:`scenarios.mjcf.FOOT_RADIUS`, centred at a point contact's frame origin or above a
     surface contact's rectangle corners (as a sole's) — or, carrying no contact, through every
-    geom of its link (a forearm bumping into a table)."""
+    geom of its link (a forearm bumping into a table). An object named in ``moving`` is a
+    mocap body; without ``collides`` it collides with every geom of the robot, as an
+    obstacle's own sphere does."""
     spheres: list[tuple[str, tuple[float, float, float]]] = []
     owned: dict[str, list[int]] = {}  # link → its contact spheres
     for contact in contacts:
@@ -217,6 +230,9 @@ def scene_geoms(
                 tuple(dict.fromkeys(feet)),
                 tuple(dict.fromkeys(bodies)),
                 tuple(dict.fromkeys(own)),
+                obj.mass,
+                mocap=obj.name in moving,
+                every_geom=obj.name in moving and obj.collides is None,
             )
         )
     return tuple(out), tuple(spheres)

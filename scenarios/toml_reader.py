@@ -18,7 +18,7 @@ import importlib.resources
 import os
 import re
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,11 +28,12 @@ from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
+from .constraints import ObstacleTask
 from .contacts import Contact, PointContact, SlidingContact, SurfaceContact
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownScenario, closest_names
 from .feet import Sole
 from .scenario import Expectation, Phase, Push, Scenario, Thesis, check_duration
-from .task_reader import parse_tasks
+from .task_reader import Scope, parse_tasks
 from .toml_table import TableReader, keyed
 from .world import UnknownObject, WorldObject, find_object, parse_world
 
@@ -142,23 +143,15 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     with keyed(file, ""):
         duration = check_duration(duration, dt, decimation)
     friction, objects = parse_world(file, top.get("world", dict, _TOP["world"], {}))
-    cmp = TableReader(
-        file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
-    )
-    tolerance, cutoff = cmp.number("tolerance", 1e-6), cmp.number("cond_cutoff", 20.0)
-    if tolerance <= 0:
-        raise cmp.fail("tolerance", "a finite number > 0", tolerance)
-    if cutoff <= 1:
-        raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
-    hqp = TableReader(file, top.get("hqp", dict, _TOP["hqp"], {}), "hqp", {"hierarchy"})
-    hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
-    if hierarchy not in HIERARCHIES:
-        raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
+    tolerance, cutoff, hierarchy = _parse_settings(file, top)
     contacts = _parse_contacts(
         file, top.get("contacts", list, _TOP["contacts"], []), friction, objects
     )
-    builders = parse_tasks(file, top.get("tasks", list, _TOP["tasks"], []), contacts)
+    builders = parse_tasks(
+        file, top.get("tasks", list, _TOP["tasks"], []), Scope(contacts, objects)
+    )
     constraints = parse_constraints(file, top.get("constraints", list, _TOP["constraints"], []))
+    _check_moving(file, builders, contacts)
     names = [b().name for b in builders]
     items = constraints()
     for item in items:
@@ -182,6 +175,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         tasks=dict(zip(names, (b().kind for b in builders), strict=True))
         | {c.name: c.kind for c in items},
         contacts=frames,
+        objects=[o.name for o in objects if o.free],
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
     return Scenario(
@@ -209,6 +203,40 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     )
 
 
+def _parse_settings(file: str, top: TableReader) -> tuple[float, float, str]:
+    """``[compare]``'s tolerance and κ cutoff, ``[hqp]``'s hierarchy."""
+    cmp = TableReader(
+        file, top.get("compare", dict, _TOP["compare"], {}), "compare", {"tolerance", "cond_cutoff"}
+    )
+    tolerance, cutoff = cmp.number("tolerance", 1e-6), cmp.number("cond_cutoff", 20.0)
+    if tolerance <= 0:
+        raise cmp.fail("tolerance", "a finite number > 0", tolerance)
+    if cutoff <= 1:
+        raise cmp.fail("cond_cutoff", "a finite number > 1", cutoff)
+    hqp = TableReader(file, top.get("hqp", dict, _TOP["hqp"], {}), "hqp", {"hierarchy"})
+    hierarchy = hqp.get("hierarchy", str, " or ".join(HIERARCHIES), "robust")
+    if hierarchy not in HIERARCHIES:
+        raise hqp.fail("hierarchy", " or ".join(HIERARCHIES), hierarchy)
+    return tolerance, cutoff, hierarchy
+
+
+def _check_moving(
+    file: str, builders: Sequence[Callable[[], Any]], contacts: Sequence[Contact]
+) -> None:
+    """A contact cannot rest on a world object an obstacle task moves (the contact model is
+    rigid: its frame does not move); raises :class:`ScenarioError` at its ``object``."""
+    specs = [b() for b in builders]
+    moving = {s.sphere.object for s in specs if isinstance(s, ObstacleTask)} - {None}
+    for i, contact in enumerate(contacts):
+        if contact.touches is not None and contact.touches.name in moving:
+            raise ScenarioError(
+                file,
+                f"contacts[{i}].object",
+                "a world object no obstacle task moves (a contact's frame stays put)",
+                contact.touches.name,
+            )
+
+
 def parse_expect(
     file: str,
     raw: Any,
@@ -216,10 +244,11 @@ def parse_expect(
     horizon: float = float("inf"),
     tasks: Mapping[str, str] | None = None,
     contacts: Sequence[str] = (),
+    objects: Sequence[str] = (),
 ) -> Expectation:
     """The ``[expect]`` table (keys :data:`EXPECT_KEYS`); its ``claims`` are parsed by
-    :func:`scenarios.claims.parse_claims` against the file's ``tasks`` (name → kind) and
-    contact frames, for a run of ``horizon`` seconds."""
+    :func:`scenarios.claims.parse_claims` against the file's ``tasks`` (name → kind),
+    contact frames and free world objects, for a run of ``horizon`` seconds."""
     ex = TableReader(file, raw, "expect", EXPECT_KEYS)
     fall = ex.get("fall", (bool, list), "true, false or a list of controller names", False)
     if isinstance(fall, list):
@@ -232,7 +261,11 @@ def parse_expect(
         equivalence=ex.get("equivalence", bool, "true or false", True),
         reason=ex.get("reason", str, "a string", ""),
         claims=parse_claims(
-            ex.table.get("claims", []), file=file, tasks=dict(tasks or {}), contacts=list(contacts)
+            ex.table.get("claims", []),
+            file=file,
+            tasks=dict(tasks or {}),
+            contacts=list(contacts),
+            objects=list(objects),
         ),
         horizon=horizon,
         short_duration=short,
@@ -380,7 +413,7 @@ def _parse_initial_pose(file: str, top: TableReader) -> str | dict[str, float]:
     return {j: jr.number(j, expected="an angle in rad") for j in joints}
 
 
-_CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole"}
+_CONTACT_KEYS = {"frame", "kind", "friction", "min_force", "object", "normal", "sole", "kp", "kd"}
 
 
 _CONTACT_KINDS: dict[str, type[Contact]] = {
@@ -418,6 +451,11 @@ def _parse_contacts(
             s = TableReader(file, r.get("sole", dict, _SOLE), r.key("sole"), {"x", "y", "z"})
             with s.keyed():
                 extra["sole"] = Sole(frame, s.vector("x", 2), s.vector("y", 2), s.number("z", 0.0))
+        for gain in ("kp", "kd"):
+            if gain in r.table:
+                if cls is not PointContact or touches is None or not touches.free:
+                    raise r.fail(gain, "no gain: only a point contact on a free object is held")
+                extra[gain] = r.number(gain)
         with r.keyed():
             contacts.append(
                 cls(
