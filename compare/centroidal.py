@@ -53,7 +53,7 @@ def support_series(run: Run, controller: str) -> np.ndarray:
     geometries: dict[tuple[str, ...], SupportGeometry] = {}
     out = np.full((run.steps, 2), np.nan)
     for k in range(run.steps):
-        contacts: list[Contact] = [bound[c.frame] for c in run.scenario.contacts_at(run.t[k])]
+        contacts: list[Contact] = [bound[f] for f in run.in_contact[k]]
         key = tuple(c.frame for c in contacts)
         if key not in geometries:
             geometries[key] = SupportGeometry(contacts, scale=1.0, facets=_DISK)

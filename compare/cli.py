@@ -291,6 +291,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     (controller,) = parse_controllers([args.controller])
     check_solver(args.solver, [controller])
     video = _output_file(args.video, "--video", (".mp4", ".gif"))
+    json_path = _output_file(args.json, "--json", (".json",))
     load_mujoco()
     scenario = _load(args)
     if args.viewer:
@@ -314,6 +315,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"{scenario.name} with {controller}: {run.end} after {run.steps} steps"
         + (f" ({run.end_message})" if run.end_message else "")
     )
+    if json_path is not None:
+        from .behavior import run_summary
+        from .outputs import write_json
+
+        try:
+            write_json(run_summary(run), json_path)
+        except OSError as err:
+            raise _write_error("--json", json_path, err) from None
+        print(f"json: {json_path}")
     if video is not None and run.steps:
         from .video import write_video
 
@@ -478,6 +488,11 @@ def _add_run_parser(sub: argparse._SubParsersAction, verbose: argparse.ArgumentP
         "--duration", type=_seconds, default=None, help="seconds (default: the scenario's)"
     )
     p.add_argument("--video", default=None, help="write an MP4 (or GIF) of the run")
+    p.add_argument(
+        "--json",
+        default=None,
+        help="write how the run ended, its phases and contact switches to FILE.json",
+    )
     p.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer")
     p.set_defaults(func=_cmd_run)
 

@@ -22,15 +22,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from scenarios.behavior import Level, Moment
 from scenarios.command import Command, LevelStatus
 from scenarios.contacts import Contact
 from scenarios.errors import CrossWBCError
 from scenarios.kinematics import Kinematics
 from scenarios.logs import get_logger
 from scenarios.robot import Robot
-from scenarios.scenario import Phase, Scenario
+from scenarios.scenario import Scenario
 from scenarios.sim import Simulator
 from scenarios.stack import Stack, State
+from scenarios.support import GRAVITY
 from scenarios.tasks import (
     AngularMomentumTask,
     ComTask,
@@ -45,6 +47,7 @@ from scenarios.tasks import (
     TaskTerm,
 )
 
+from .behavior import Follower, PhaseRecord, normal_forces
 from .controllers import (
     Controller,
     ControllerSetup,
@@ -137,6 +140,10 @@ class Run:
     # The centroidal angular momentum at each step's state (kg·m²/s, world axes, about the
     # centre of mass: Kinematics.centroidal), whichever controller drove.
     angular_momentum: list[np.ndarray] = field(default_factory=list)
+    # The contact frames in force at each step (the action's; unloading ones included).
+    in_contact: list[tuple[str, ...]] = field(default_factory=list)
+    # The actions the run went through (its behavior: compare.behavior.Follower), whole.
+    phases: list[PhaseRecord] = field(default_factory=list)
 
     @property
     def steps(self) -> int:
@@ -273,6 +280,8 @@ def simulate(
             gc.unfreeze()
     if run.end == "completed":
         run.end_time = sim.time
+    loop.follower.close(run.end_time)
+    run.phases = loop.follower.phases
     return run
 
 
@@ -292,13 +301,13 @@ class _Loop:
     kin: Kinematics
     run: Run
     tracked: list[Task]  # the tasks whose coordinates are recorded at every step
-    active: set[str]  # the names of the tasks the phase in force keeps
+    active: set[str]  # the names of the tasks the action in force keeps
     frames: list[str]  # every declared contact frame
     fids: dict[str, int]
     contacts: dict[str, Contact]  # every declared contact, bound, by frame
     obstacles: list[ObstacleTask]
     z0: float  # the initial base height (m)
-    phase: Phase | None
+    follower: Follower  # the action in force and the run's behavior
     stick: Yardstick | None
     cmds: dict[str, Command] = field(default_factory=dict)  # the last control step's commands
     stick_time: float = float("nan")  # the last control step's yardstick time (s)
@@ -318,8 +327,9 @@ def _set_up(
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
-    stacks = {n: scenario.build_stack(robot) for n in names}
-    probe = scenario.build_stack(robot)  # the harness's own view of the tasks
+    follower = Follower(scenario)
+    stacks = {n: follower.view(scenario.build_stack(robot)) for n in names}
+    probe = follower.view(scenario.build_stack(robot))  # the harness's own view of the tasks
     sim = scenario.make_simulator(robot)
     state0 = sim.state
     kin = Kinematics(robot)
@@ -353,7 +363,7 @@ def _set_up(
         # Obstacle spheres move in the world whether or not a phase watches them.
         obstacles=[t for t in (*probe.pool, *probe.items) if isinstance(t, ObstacleTask)],
         z0=float(state0.q[2]),
-        phase=scenario.phase_at(0.0),
+        follower=follower,
         stick=_yardstick(scenario, driver, yardstick),
     )
 
@@ -362,7 +372,7 @@ def _step(loop: _Loop, k: int) -> bool:
     """Step ``k`` of the run, recorded whole; False when it ended the run (``Run.end``)."""
     state = loop.sim.state
     loop.kin.update(state.q, state.v)
-    _follow_phase(loop, state)
+    _follow_behavior(loop, state)
     terms = _task_terms(loop, state)
     if k % loop.scenario.decimation == 0 and not _compute(loop, state):
         return False
@@ -374,21 +384,43 @@ def _step(loop: _Loop, k: int) -> bool:
     return not _fell(loop)
 
 
-def _follow_phase(loop: _Loop, state: State) -> None:
-    """At a phase change, the stacks of the phase now in force: other contacts and tasks.
-    Tasks that stay keep their goals; tasks that become active start now (anchors,
-    trajectory time origin)."""
-    if loop.scenario.phase_at(state.t) is loop.phase:
+def _follow_behavior(loop: _Loop, state: State) -> None:
+    """At an action change (:meth:`Follower.advance`), the stacks of the action now in
+    force: other contacts and tasks. Tasks that stay keep their goals; tasks that become
+    active start now (anchors, trajectory time origin)."""
+    run, track = loop.run, loop.run.tracks[loop.driver]
+    forces = normal_forces(run.wrench_measured, run.contact_rotation)
+
+    def moment(since: float) -> Moment:
+        levels = track.levels[-1] if track.levels else []
+        return Moment(
+            state.t,
+            since,
+            lambda name: _error_and_velocity(loop, name, state.t),
+            forces,
+            [Level(lv.tasks, lv.cond_J, lv.feasible, lv.blocked) for lv in levels],
+        )
+
+    # Before the first command, a contact's unloading ramp starts from the robot's weight.
+    commanded = normal_forces(track.wrenches, run.contact_rotation)
+    weight = run.robot.mass * GRAVITY
+    if not loop.follower.advance(state.t, moment, lambda f: commanded.get(f, weight)):
         return
-    loop.phase = loop.scenario.phase_at(state.t)
     before = {t.name for t in loop.probe.tasks}
-    loop.stacks = {n: loop.scenario.stack_at(s, state.t) for n, s in loop.stacks.items()}
-    loop.probe = loop.scenario.stack_at(loop.probe, state.t)
+    loop.stacks = {n: loop.follower.view(s) for n, s in loop.stacks.items()}
+    loop.probe = loop.follower.view(loop.probe)
     for stack in (*loop.stacks.values(), loop.probe):
         for task in stack.tasks:
             if task.name not in before:
                 task.start(loop.kin, state.t)
     loop.active = {t.name for t in loop.probe.tasks}
+
+
+def _error_and_velocity(loop: _Loop, name: str, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """A tracked task's error and velocity at the step's state (what a convergence event
+    reads)."""
+    term = next(task for task in loop.tracked if task.name == name).evaluate(loop.kin, t)
+    return term.error, term.velocity
 
 
 def _task_terms(loop: _Loop, state: State) -> list[TaskTerm]:
@@ -461,6 +493,7 @@ def _record_step(loop: _Loop, state: State, terms: Sequence[TaskTerm]) -> None:
         run.obstacle_gap.setdefault(obstacle.name, []).append(gap)
     run.qdd_measured.append(measured.copy())
     run.angular_momentum.append(kin.centroidal()[2][3:].copy())
+    run.in_contact.append(tuple(c.frame for c in loop.probe.contacts))
     origins = {f: kin.placement(loop.fids[f]).translation.copy() for f in loop.frames}
     for f in loop.frames:
         run.contact_rotation.setdefault(f, []).append(loop.contacts[f].rotation(kin).copy())

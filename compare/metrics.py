@@ -238,11 +238,7 @@ def contact_forces(run: Run, controller: str) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for contact in run.scenario.contacts:
         frame = contact.frame
-        steps = [
-            k
-            for k in range(run.steps)
-            if any(c.frame == frame for c in run.scenario.contacts_at(run.t[k]))
-        ]
+        steps = [k for k in range(run.steps) if frame in run.in_contact[k]]
         if not steps:
             out[frame] = None  # type: ignore[assignment]
             continue

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .behavior import contact_switches
 from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
 from .metrics import controller_summary, pair_verdict
@@ -67,6 +68,8 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
                 "end_time": r.end_time,
                 "end_message": r.end_message,
                 "fall_meant": scenario.expect.falls(r.driver),
+                "phases": [p.as_dict() for p in r.phases],
+                "switches": contact_switches(r),
             }
             for r in runs
         ],

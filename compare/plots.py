@@ -70,11 +70,12 @@ def _longest(runs: list[Run]) -> Run:
 
 def mark_events(ax, marks: list[Event], end: float, *, labels: bool = True) -> None:
     """Set the time axis to ``[0, end]`` and draw ``marks`` on ``ax``: a band for a push, a
-    line for a phase switch or a run's end, named at the top (``labels``)."""
+    line for an action switch or a run's end (a band for an unloading), named at the top (``labels``)."""
     ax.set_xlim(0.0, end)
     for event in marks:
         if event.end is not None:
-            ax.axvspan(event.start, event.end, color=PUSH_COLOR, alpha=0.1, lw=0)
+            color = PUSH_COLOR if event.kind == "push" else PHASE_COLOR
+            ax.axvspan(event.start, event.end, color=color, alpha=0.1, lw=0)
         else:
             ax.axvline(event.start, color=PHASE_COLOR, ls="-.", lw=0.8)
         if labels:

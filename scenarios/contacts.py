@@ -35,12 +35,31 @@ MAX_MIN_FORCE = 1e4
 
 
 @dataclass(frozen=True)
+class Unload:
+    """A contact being unloaded before it is removed: its normal force bounded by
+    :meth:`bound`, ramped from ``force`` (N) at ``start`` (s) down to 0 at ``start +
+    duration``."""
+
+    start: float
+    duration: float
+    force: float
+
+    def bound(self, t: float) -> float:
+        """The most normal force (N) the contact may carry at ``t`` (s)."""
+        if self.duration <= 0:
+            return 0.0
+        return max(0.0, self.force * (1.0 - (t - self.start) / self.duration))
+
+
+@dataclass(frozen=True)
 class Contact:
     """Base of contacts. ``friction`` is Coulomb's μ; ``min_force`` the least normal force (N)
     the QP controller keeps (unilaterality margin); ``touches`` the world object the frame
     rests on (None: the floor, for a foot); ``world_normal`` a point contact's normal in the
     world (unit after construction; None: the object's surface normal, else the frame's z).
-    ``on_foot`` is set by :meth:`bind`: whether the frame is on one of the robot's feet."""
+    ``on_foot`` is set by :meth:`bind`: whether the frame is on one of the robot's feet.
+    ``unload`` (keyword only): the ramp of a contact about to be removed (:class:`Unload`;
+    hqp bounds its normal force with it, the analytic law has no force bounds)."""
 
     frame: str
     friction: float = 1.0
@@ -48,6 +67,7 @@ class Contact:
     touches: WorldObject | None = None
     world_normal: tuple[float, float, float] | None = None
     on_foot: bool = field(default=True, compare=False)
+    unload: Unload | None = field(default=None, kw_only=True)
     kind: ClassVar[str] = ""
     dim: ClassVar[int] = 0
 

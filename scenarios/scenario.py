@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from .behavior import Action, Behavior, behavior_table, phases_behavior
 from .claims import Claim
 from .constraint_reader import constraint_tables
-from .contacts import Contact
+from .contacts import Contact, Unload
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownBody
 from .limits import default_constraints
 from .mjcf import Obstacle
@@ -138,6 +139,7 @@ class Scenario:
     )
     thesis: Thesis = Thesis()
     objects: tuple[WorldObject, ...] = ()
+    behavior: Behavior | None = None  # the [behavior] table (None: the phases')
 
     def load_robot(self) -> Robot:
         """The scenario's robot (built-in robots are cached per process)."""
@@ -174,6 +176,30 @@ class Scenario:
         if phase is None or phase.tasks is None:
             return view.with_tasks(task.name for task in stack.pool)
         return view.with_tasks(phase.tasks)
+
+    def state_machine(self) -> Behavior:
+        """The scenario's behavior: its ``[behavior]``, else its phases'
+        (:func:`scenarios.behavior.phases_behavior`)."""
+        return self.behavior if self.behavior is not None else phases_behavior(self.phases)
+
+    def stack_for(
+        self, stack: Stack, action: Action, unloading: Mapping[str, Unload] | None = None
+    ) -> Stack:
+        """The view of ``stack`` (built by :meth:`build_stack`) in force in ``action``: its
+        contacts and active tasks (goals kept); the contacts in ``unloading`` (frame → ramp)
+        with their ramp."""
+        contacts = self._contacts
+        if action.contacts is not None:
+            contacts = tuple(c for c in contacts if c.frame in action.contacts)
+        if unloading:
+            contacts = tuple(
+                replace(c, unload=unloading[c.frame]) if c.frame in unloading else c
+                for c in contacts
+            )
+        view = stack.with_contacts(contacts)
+        if action.tasks is None:
+            return view.with_tasks(task.name for task in stack.pool)
+        return view.with_tasks(action.tasks)
 
     def build_tasks(self) -> list[Task | ConstraintSpec]:
         """New task and constraint objects, as the file declares them (not bound to a robot)."""
@@ -361,6 +387,7 @@ def scenario_table(scenario: Scenario) -> Table:
         "tasks": [task_table(t, s.contacts) for t in s.build_tasks()],
         "constraints": constraint_tables(s.build_constraints()),
         "phases": [_phase_table(p) for p in s.phases],
+        "behavior": {} if s.behavior is None else behavior_table(s.behavior),
         "pushes": [
             {"body": p.body, "start": p.start, "duration": p.duration, "force": list(p.force)}
             for p in s.pushes
@@ -369,7 +396,7 @@ def scenario_table(scenario: Scenario) -> Table:
     return {
         k: v
         for k, v in table.items()
-        if (v != [] or k not in _OPTIONAL_ARRAYS) and (v != {} or k != "thesis")
+        if (v != [] or k not in _OPTIONAL_ARRAYS) and (v != {} or k not in ("thesis", "behavior"))
     }
 
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .behavior import parse_behavior
 from .builtin import BUILTIN
 from .claims import check_claim_names, parse_claims
 from .command import HIERARCHIES
@@ -61,6 +62,8 @@ _TOP = {
     "constraints": "an array of tables [[constraints]]",
     "pushes": "an array of tables [[pushes]]",
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
+    "behavior": "a table [behavior] { initial = action, unload = s, [[behavior.actions]], "
+    '[[behavior.transitions]] } (docs/scenarios.md, "Behaviors")',
     "compare": "a table { tolerance = float, cond_cutoff = float }",
     "hqp": 'a table { hierarchy = "robust" or "strict" }',
     "thesis": 'a table { figures = ["2.9"], tables = ["3.1"], departs = str }',
@@ -175,6 +178,15 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
     starts = [p.start for p in phases]
     if starts != sorted(starts):
         raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    behavior = None
+    if "behavior" in raw:
+        if phases:
+            raise ScenarioError(
+                file, "behavior", "[behavior] or [[phases]], not both (phases are a behavior)"
+            )
+        behavior = parse_behavior(
+            file, top.get("behavior", dict, _TOP["behavior"]), frames=frames, tasks=names
+        )
     expect = parse_expect(
         file,
         top.get("expect", dict, _TOP["expect"], {}),
@@ -206,6 +218,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         _constraint_builder=constraints,
         thesis=_parse_thesis(file, top),
         objects=objects,
+        behavior=behavior,
     )
 
 

@@ -1,7 +1,8 @@
 """The contact wrench limits (:class:`scenarios.limits.ContactLimits`) as hqp's families: the
 friction pyramid and unilateral rows of every contact force (:mod:`hqp.families.friction`), and
 for each sole modelled as one wrench the centre of pressure (:mod:`hqp.families.cop`) and the
-yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015)."""
+yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015); the ramp of a
+contact being unloaded (:mod:`hqp.families.unload`)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from .base import Family
 from .cop import CentreOfPressure
 from .friction import FrictionPyramid
 from .registry import LoweringContext, lowers
+from .unload import unload_families
 from .yaw import YawMoment
 
 
@@ -37,4 +39,6 @@ def contact_families(items: Sequence[ContactLimits], context: LoweringContext) -
             out.append(CentreOfPressure(soles, scale=c.cop_scale))
         if c.torsion and soles:
             out.append(YawMoment(soles, scale=c.cop_scale, facets=c.facets))
+    if items:
+        out += unload_families(context.blocks)
     return out

@@ -161,6 +161,7 @@ API_MODULES = (
     "compare.report",
     "compare.keyframes",
     "compare.timeline",
+    "compare.behavior",
     "compare.plots",
     "compare.timing",
     "compare.bench",

@@ -1,0 +1,182 @@
+"""A run's behavior (:mod:`scenarios.behavior`) followed step by step.
+
+:class:`Follower` holds the action in force in one run (each controller's closed-loop run
+has its own event times) and decides at every step, from what the step measures
+(:class:`scenarios.behavior.Moment`), whether a transition fires. A transition into an action
+without one of the current contacts, with ``Behavior.unload`` > 0, first unloads them: the
+current action stays in force with those contacts' normal forces ramped to zero
+(:class:`scenarios.contacts.Unload`, from the force the controller last commanded), and the
+target action starts when the ramp ends. :attr:`Follower.phases` is what the run reports:
+each action it went through, when, and the event that started it; :func:`run_summary` what
+a run reports of it, with the torque jumps at its contact switches (:func:`contact_switches`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from scenarios.behavior import MAX_CHAIN, TIME_TOLERANCE, Action, Moment, Transition
+from scenarios.contacts import Unload
+from scenarios.scenario import Scenario
+from scenarios.stack import Stack
+
+if TYPE_CHECKING:
+    from .harness import Run
+
+
+@dataclass
+class PhaseRecord:
+    """An action of a run: in force from ``start`` to ``end`` (s; None while it lasts),
+    entered on ``event`` (``"initial"`` for the first); ``unload`` is the start of the
+    unloading that ended it (s), when one did."""
+
+    action: str
+    start: float
+    event: str
+    end: float | None = None
+    unload: float | None = None
+
+    def as_dict(self) -> dict:
+        """The record as the JSON outputs write it (``unload`` only when set)."""
+        out = {"action": self.action, "start": self.start, "end": self.end, "event": self.event}
+        if self.unload is not None:
+            out["unload"] = self.unload
+        return out
+
+
+class Follower:
+    """The action in force along one run, and the actions it went through.
+
+    Args:
+        scenario: The scenario (its :meth:`Scenario.state_machine`).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.behavior = scenario.state_machine()
+        self.action: Action = self.behavior.action(self.behavior.initial)
+        self.since = 0.0
+        self.unloading: dict[str, Unload] = {}
+        self._pending: tuple[Transition, float] | None = None  # and when its unloading ends
+        self.phases = [PhaseRecord(self.action.name, 0.0, "initial")]
+
+    def view(self, stack: Stack) -> Stack:
+        """``stack`` as the current action (and unloading) puts it in force."""
+        return self.scenario.stack_for(stack, self.action, self.unloading)
+
+    def advance(
+        self,
+        t: float,
+        moment: Callable[[float], Moment],
+        load: Callable[[str], float],
+    ) -> bool:
+        """Fire the transitions of the step at ``t`` (s), one after the other while they fire
+        (at most :data:`scenarios.behavior.MAX_CHAIN`). ``moment(since)`` gives what the
+        events read; ``load(frame)`` the normal force (N) a contact carries now, where its
+        unloading ramp starts. True when the stack view changed."""
+        changed = False
+        for _ in range(MAX_CHAIN):
+            if self._pending is not None:
+                transition, until = self._pending
+                if t < until - TIME_TOLERANCE:
+                    break
+                self._pending, self.unloading = None, {}
+                self._enter(transition, t)
+                changed = True
+                continue
+            transition = self.behavior.next(self.action.name, moment(self.since))
+            if transition is None:
+                break
+            dropped = self._dropped(self.behavior.action(transition.target))
+            if self.behavior.unload > 0 and dropped:
+                duration = self.behavior.unload
+                self.unloading = {f: Unload(t, duration, max(load(f), 0.0)) for f in dropped}
+                self._pending = (transition, t + duration)
+                self.phases[-1].unload = t
+                changed = True
+                break
+            self._enter(transition, t)
+            changed = True
+        return changed
+
+    def _dropped(self, target: Action) -> list[str]:
+        """The contacts in force now that ``target`` leaves out."""
+        now = self._frames(self.action)
+        after = self._frames(target)
+        return [f for f in now if f not in after]
+
+    def _frames(self, action: Action) -> list[str]:
+        frames = [c.frame for c in self.scenario.contacts]
+        return frames if action.contacts is None else [f for f in frames if f in action.contacts]
+
+    def _enter(self, transition: Transition, t: float) -> None:
+        self.phases[-1].end = t
+        self.action = self.behavior.action(transition.target)
+        self.since = t
+        self.phases.append(PhaseRecord(self.action.name, t, transition.event.describe()))
+
+    def close(self, t: float | None) -> None:
+        """End the last action at the run's end ``t`` (s)."""
+        self.phases[-1].end = t
+
+    def contacts(self) -> tuple[str, ...]:
+        """The contact frames in force now (unloading ones included)."""
+        return tuple(self._frames(self.action))
+
+
+def normal_forces(wrenches: Mapping[str, list], rotations: Mapping[str, list]) -> dict[str, float]:
+    """The latest normal force (N, along the contact normal: the z column of its rotation)
+    of every frame with a recorded world-aligned wrench."""
+    return {
+        f: float(rotations[f][-1][:, 2] @ w[-1][:3])
+        for f, w in wrenches.items()
+        if w and f in rotations
+    }
+
+
+def contact_switches(run: Run) -> list[dict]:
+    """The steps of ``run`` where its contacts in force changed: ``t`` (s), the frames
+    ``lift`` (removed) and ``land`` (added), and per evaluated controller ``dtau``, the
+    largest ``|τ_k − τ_{k−1}|`` (N·m) over the joints at that step; ``dtau_typical`` is that
+    controller's median of it over the run's steps (the scale a switch's jump compares with)."""
+    out = []
+    typical = {}
+    for name, track in run.tracks.items():
+        tau = np.asarray(track.tau, float).reshape(len(track.tau), -1)
+        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1) if len(tau) > 1 else np.zeros(0)
+        typical[name] = (jumps, float(np.median(jumps)) if jumps.size else None)
+    for k in range(1, run.steps):
+        before, after = run.in_contact[k - 1], run.in_contact[k]
+        if before == after:
+            continue
+        out.append(
+            {
+                "t": run.t[k],
+                "lift": [f for f in before if f not in after],
+                "land": [f for f in after if f not in before],
+                "dtau": {n: float(jumps[k - 1]) for n, (jumps, _) in typical.items()},
+                "dtau_typical": {n: median for n, (_, median) in typical.items()},
+            }
+        )
+    return out
+
+
+def run_summary(run: Run) -> dict:
+    """What ``crosswbc run --json`` writes of one run: how it ended (``end``, ``end_time``;
+    ``fall_time`` when it fell, else None), its ``phases`` (the actions it went through:
+    :meth:`PhaseRecord.as_dict`) and its ``switches`` (:func:`contact_switches`)."""
+    return {
+        "scenario": run.scenario.name,
+        "controller": run.driver,
+        "steps": run.steps,
+        "end": run.end,
+        "end_time": run.end_time,
+        "fall_time": run.end_time if run.end == "fell" else None,
+        "end_message": run.end_message,
+        "phases": [p.as_dict() for p in run.phases],
+        "switches": contact_switches(run),
+    }
