@@ -7,25 +7,20 @@ without one of the current contacts, with ``Behavior.unload`` > 0, first unloads
 current action stays in force with those contacts' normal forces ramped to zero
 (:class:`scenarios.contacts.Unload`, from the force the controller last commanded), and the
 target action starts when the ramp ends. :attr:`Follower.phases` is what the run reports:
-each action it went through, when, and the event that started it; :func:`run_summary` what
-a run reports of it, with the torque jumps at its contact switches (:func:`contact_switches`).
+each action it went through, when, and the event that started it
+(:func:`compare.outputs.run_summary` writes them, with the torque jumps at the run's contact
+switches: :func:`compare.metrics.contact_switches`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-import numpy as np
 
 from scenarios.behavior import MAX_CHAIN, TIME_TOLERANCE, Action, Moment, Transition
 from scenarios.contacts import Unload
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack
-
-if TYPE_CHECKING:
-    from .harness import Run
 
 
 @dataclass
@@ -135,48 +130,4 @@ def normal_forces(wrenches: Mapping[str, list], rotations: Mapping[str, list]) -
         f: float(rotations[f][-1][:, 2] @ w[-1][:3])
         for f, w in wrenches.items()
         if w and f in rotations
-    }
-
-
-def contact_switches(run: Run) -> list[dict]:
-    """The steps of ``run`` where its contacts in force changed: ``t`` (s), the frames
-    ``lift`` (removed) and ``land`` (added), and per evaluated controller ``dtau``, the
-    largest ``|τ_k − τ_{k−1}|`` (N·m) over the joints at that step; ``dtau_typical`` is that
-    controller's median of it over the run's steps (the scale a switch's jump compares with)."""
-    out = []
-    typical = {}
-    for name, track in run.tracks.items():
-        tau = np.asarray(track.tau, float).reshape(len(track.tau), -1)
-        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1) if len(tau) > 1 else np.zeros(0)
-        typical[name] = (jumps, float(np.median(jumps)) if jumps.size else None)
-    for k in range(1, run.steps):
-        before, after = run.in_contact[k - 1], run.in_contact[k]
-        if before == after:
-            continue
-        out.append(
-            {
-                "t": run.t[k],
-                "lift": [f for f in before if f not in after],
-                "land": [f for f in after if f not in before],
-                "dtau": {n: float(jumps[k - 1]) for n, (jumps, _) in typical.items()},
-                "dtau_typical": {n: median for n, (_, median) in typical.items()},
-            }
-        )
-    return out
-
-
-def run_summary(run: Run) -> dict:
-    """What ``crosswbc run --json`` writes of one run: how it ended (``end``, ``end_time``;
-    ``fall_time`` when it fell, else None), its ``phases`` (the actions it went through:
-    :meth:`PhaseRecord.as_dict`) and its ``switches`` (:func:`contact_switches`)."""
-    return {
-        "scenario": run.scenario.name,
-        "controller": run.driver,
-        "steps": run.steps,
-        "end": run.end,
-        "end_time": run.end_time,
-        "fall_time": run.end_time if run.end == "fell" else None,
-        "end_message": run.end_message,
-        "phases": [p.as_dict() for p in run.phases],
-        "switches": contact_switches(run),
     }

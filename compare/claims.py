@@ -518,6 +518,27 @@ def _pose_sequence(claim: spec.PoseSequence, ev: Evidence) -> Measurement:
     return Measurement(tuple(seen), ", ".join(switches))
 
 
+@measures(spec.ContactPosition)
+def _contact_position(claim: spec.ContactPosition, ev: Evidence) -> Measurement:
+    if not len(ev.steps):
+        return Measurement(None, "no step in the window")
+    k = int(ev.steps[-1])
+    kin = ev.kinematics(k)
+    origin = kin.placement(ev.run.robot.frame_id(claim.contact)).translation
+    n = len(claim.point)
+    gap = origin[:n] - np.asarray(claim.point)
+    where = ", ".join(f"{x:.4f}" for x in origin[:n])
+    return Measurement(float(np.linalg.norm(gap)), f"at ({where}) m, {ev.run.t[k]:.2f} s")
+
+
+@measures(spec.ActionSequence)
+def _action_sequence(claim: spec.ActionSequence, ev: Evidence) -> Measurement:
+    phases = ev.run.phases
+    return Measurement(
+        tuple(p.action for p in phases), ", ".join(f"{p.action} at {p.start:.2f} s" for p in phases)
+    )
+
+
 # -- which claims, on which steps ----------------------------------------------------------------
 def implicit_claims(scenario: Scenario, controllers: Sequence[str]) -> list[spec.Claim]:
     """What every scenario claims for every compared controller without saying so, unless a

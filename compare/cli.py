@@ -316,8 +316,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         + (f" ({run.end_message})" if run.end_message else "")
     )
     if json_path is not None:
-        from .behavior import run_summary
-        from .outputs import write_json
+        from .outputs import run_summary, write_json
 
         try:
             write_json(run_summary(run), json_path)

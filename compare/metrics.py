@@ -412,3 +412,30 @@ def controller_summary(run: Run, controller: str) -> dict:
             "max": float(times.max()) if times.size else None,
         },
     }
+
+
+def contact_switches(run: Run) -> list[dict]:
+    """The steps of ``run`` where its contacts in force changed: ``t`` (s), the frames
+    ``lift`` (removed) and ``land`` (added), and per evaluated controller ``dtau``, the
+    largest ``|τ_k − τ_{k−1}|`` (N·m) over the joints at that step; ``dtau_typical`` is that
+    controller's median of it over the run's steps (the scale a switch's jump compares with)."""
+    out = []
+    typical = {}
+    for name, track in run.tracks.items():
+        tau = np.asarray(track.tau, float).reshape(len(track.tau), -1)
+        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1) if len(tau) > 1 else np.zeros(0)
+        typical[name] = (jumps, float(np.median(jumps)) if jumps.size else None)
+    for k in range(1, run.steps):
+        before, after = run.in_contact[k - 1], run.in_contact[k]
+        if before == after:
+            continue
+        out.append(
+            {
+                "t": run.t[k],
+                "lift": [f for f in before if f not in after],
+                "land": [f for f in after if f not in before],
+                "dtau": {n: float(jumps[k - 1]) for n, (jumps, _) in typical.items()},
+                "dtau_typical": {n: median for n, (_, median) in typical.items()},
+            }
+        )
+    return out

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .behavior import contact_switches
 from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
-from .metrics import controller_summary, pair_verdict
+from .metrics import contact_switches, controller_summary, pair_verdict
 from .timeline import events
 
 # Exit codes of ``crosswbc compare``; when several apply, the first of BAD_INPUT,
@@ -80,6 +79,23 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         "controllers": per_controller,
         "pairs": pairs,
         "claims": [r.as_dict() for r in evaluate_claims(runs, controllers)],
+    }
+
+
+def run_summary(run: Run) -> dict:
+    """What ``crosswbc run --json`` writes of one run: how it ended (``end``, ``end_time``;
+    ``fall_time`` when it fell, else None), its ``phases`` (the actions it went through:
+    :meth:`compare.behavior.PhaseRecord.as_dict`) and its ``switches`` (:func:`contact_switches`)."""
+    return {
+        "scenario": run.scenario.name,
+        "controller": run.driver,
+        "steps": run.steps,
+        "end": run.end,
+        "end_time": run.end_time,
+        "fall_time": run.end_time if run.end == "fell" else None,
+        "end_message": run.end_message,
+        "phases": [p.as_dict() for p in run.phases],
+        "switches": contact_switches(run),
     }
 
 

@@ -633,6 +633,47 @@ class PoseSequence(Claim):
         return measured is not None and tuple(measured) == self.poses
 
 
+@register
+@dataclass(frozen=True, kw_only=True)
+class ContactPosition(Bounded):
+    """Where a contact frame ended: the distance (m) from its origin to ``point`` (world;
+    ``[x, y]``: the horizontal distance) at the window's last step (a foot's placement)."""
+
+    kind: ClassVar[str] = "contact_position"
+    subject_field: ClassVar[str] = "contact"
+    unit: ClassVar[str] = "m"
+
+    contact: str
+    point: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.point) not in (2, 3):
+            raise ClaimValueError("point", "[x, y] or [x, y, z] (m, world)", list(self.point))
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class ActionSequence(Claim):
+    """The actions of the scenario's behavior (or its phases) the run went through, in order,
+    from its initial one (:mod:`scenarios.behavior`)."""
+
+    kind: ClassVar[str] = "action_sequence"
+
+    actions: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.actions:
+            raise ClaimValueError("actions", "a non-empty list of action names", [])
+
+    def expected(self) -> str:
+        return " → ".join(self.actions)
+
+    def holds(self, measured: Any) -> bool:
+        return measured is not None and tuple(measured) == self.actions
+
+
 # -- parsing -----------------------------------------------------------------------------------
 def parse_claims(
     raw: Any,
@@ -701,16 +742,20 @@ def _parse_claim(
     task = values.get("task")
     if task is not None:
         _check_task(cls, task, tasks, file, f"{key}.task")
-    for frame in values.get("contacts") or ():
-        if frame not in contacts:
-            raise ScenarioError(
-                file,
-                f"{key}.contacts",
-                "contact frames of [[contacts]]: "
-                + ", ".join(contacts)
-                + _closest(frame, contacts),
-                frame,
-            )
+    for field_name, frames in (
+        ("contacts", values.get("contacts") or ()),
+        ("contact", [values["contact"]] if "contact" in values else []),
+    ):
+        for frame in frames:
+            if frame not in contacts:
+                raise ScenarioError(
+                    file,
+                    f"{key}.{field_name}",
+                    "contact frames of [[contacts]]: "
+                    + ", ".join(contacts)
+                    + _closest(frame, contacts),
+                    frame,
+                )
     try:
         return cls(**values)
     except ClaimValueError as err:

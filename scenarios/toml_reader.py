@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from .behavior import parse_behavior
+from .behavior import Behavior, parse_behavior, phases_behavior
 from .builtin import BUILTIN
-from .claims import check_claim_names, parse_claims
+from .claims import ActionSequence, check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
 from .contacts import Contact, PointContact, SurfaceContact
@@ -171,22 +171,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
     )
     frames = [c.frame for c in contacts]
-    phases = tuple(
-        _parse_phase(file, p, i, frames, names)
-        for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
-    )
-    starts = [p.start for p in phases]
-    if starts != sorted(starts):
-        raise ScenarioError(file, "phases", "phases in increasing start time", starts)
-    behavior = None
-    if "behavior" in raw:
-        if phases:
-            raise ScenarioError(
-                file, "behavior", "[behavior] or [[phases]], not both (phases are a behavior)"
-            )
-        behavior = parse_behavior(
-            file, top.get("behavior", dict, _TOP["behavior"]), frames=frames, tasks=names
-        )
+    phases, behavior = _parse_sequence(top, frames, names)
     expect = parse_expect(
         file,
         top.get("expect", dict, _TOP["expect"], {}),
@@ -196,6 +181,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         contacts=frames,
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
+    _check_action_names(file, expect, phases_behavior(phases) if behavior is None else behavior)
     return Scenario(
         name=name,
         file=file,
@@ -250,6 +236,45 @@ def parse_expect(
         horizon=horizon,
         short_duration=short,
     )
+
+
+def _parse_sequence(
+    top: TableReader, frames: list[str], tasks: list[str]
+) -> tuple[tuple[Phase, ...], Behavior | None]:
+    """``[[phases]]`` (in increasing start time) or ``[behavior]``, not both."""
+    file = top.file
+    phases = tuple(
+        _parse_phase(file, p, i, frames, tasks)
+        for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
+    )
+    starts = [p.start for p in phases]
+    if starts != sorted(starts):
+        raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    if "behavior" not in top.table:
+        return phases, None
+    if phases:
+        raise ScenarioError(
+            file, "behavior", "[behavior] or [[phases]], not both (phases are a behavior)"
+        )
+    raw = top.get("behavior", dict, _TOP["behavior"])
+    return phases, parse_behavior(file, raw, frames=frames, tasks=tasks)
+
+
+def _check_action_names(file: str, expect: Expectation, behavior: Behavior) -> None:
+    """The actions an ``action_sequence`` claim lists are the behavior's."""
+    names = [a.name for a in behavior.actions]
+    for i, claim in enumerate(expect.claims):
+        if not isinstance(claim, ActionSequence):
+            continue
+        for name in claim.actions:
+            if name not in names:
+                raise ScenarioError(
+                    file,
+                    f"expect.claims[{i}].actions",
+                    "actions of the scenario's behavior: " + ", ".join(names),
+                    name,
+                    hint=_suggest(name, names),
+                )
 
 
 def _check_short_duration(

@@ -11,8 +11,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from compare.behavior import Follower, contact_switches, run_summary
+from compare.behavior import Follower
 from compare.harness import simulate
+from compare.metrics import contact_switches
+from compare.outputs import run_summary
 from compare.timeline import events
 from scenarios.behavior import (
     EVENTS,
@@ -392,3 +394,38 @@ def test_a_run_without_unloading_drops_the_contact_at_the_event():
     run = simulate(scenario, driver="hqp", evaluate=["hqp"], mode="closed")
     assert [p.action for p in run.phases] == ["shift", "lift"]
     assert run.phases[1].start == pytest.approx(0.1, abs=1e-9) and run.phases[0].unload is None
+
+
+def test_an_action_sequence_claim_names_actions_of_the_behavior():
+    raw = _raw()
+    claim = {"kind": "action_sequence", "actions": ["shift", "lift"], "controllers": ["hqp"]}
+    raw["expect"] = {"claims": [claim]}
+    (parsed,) = _parse(raw).expect.claims
+    assert parsed.actions == ("shift", "lift") and parsed.holds(("shift", "lift"))
+    assert not parsed.holds(("shift",))
+    raw["expect"]["claims"][0]["actions"] = ["shift", "lfit"]
+    with pytest.raises(ScenarioError) as err:
+        _parse(raw)
+    assert err.value.key == "expect.claims[0].actions" and "'lift'" in str(err.value)
+
+
+def test_a_contact_position_claim_names_a_declared_contact():
+    raw = _raw()
+    claim = {
+        "kind": "contact_position",
+        "contact": RIGHT,
+        "point": [0.0, -0.1185],
+        "max": 0.02,
+        "controllers": ["hqp"],
+    }
+    raw["expect"] = {"claims": [claim]}
+    (parsed,) = _parse(raw).expect.claims
+    assert parsed.point == (0.0, -0.1185) and parsed.holds(0.01) and not parsed.holds(0.03)
+    raw["expect"]["claims"][0]["contact"] = "right_ankle"
+    with pytest.raises(ScenarioError) as err:
+        _parse(raw)
+    assert err.value.key == "expect.claims[0].contact" and RIGHT in str(err.value)
+    raw["expect"]["claims"][0].update(contact=RIGHT, point=[0.0])
+    with pytest.raises(ScenarioError) as err:
+        _parse(raw)
+    assert err.value.key == "expect.claims[0].point"
