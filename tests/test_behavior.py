@@ -429,3 +429,30 @@ def test_a_contact_position_claim_names_a_declared_contact():
     with pytest.raises(ScenarioError) as err:
         _parse(raw)
     assert err.value.key == "expect.claims[0].point"
+
+
+def test_crosswbc_run_writes_the_phases_and_switches(tmp_path):
+    import json
+
+    from compare.cli import main
+
+    raw = _raw()
+    raw["behavior"]["unload"] = 0.0
+    raw["behavior"]["transitions"][0] = {
+        "from": "shift",
+        "to": "lift",
+        "event": "after",
+        "time": 0.1,
+    }
+    raw["tasks"][1]["target"] = {"relative": [0.0, 0.0, 0.0]}
+    path = tmp_path / "lift.toml"
+    path.write_text(_parse(raw).to_toml())
+    out = tmp_path / "run.json"
+    code = main(["run", str(path), "--controller", "hqp", "--duration", "0.2", "--json", str(out)])
+    assert code == 0
+    summary = json.loads(out.read_text())
+    assert summary["end"] == "completed" and summary["fall_time"] is None
+    assert [p["action"] for p in summary["phases"]] == ["shift", "lift"]
+    assert summary["phases"][1]["event"] == "after 0.1 s"
+    (switch,) = summary["switches"]
+    assert switch["lift"] == [RIGHT] and set(switch["dtau"]) == {"hqp"}
