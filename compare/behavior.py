@@ -5,8 +5,9 @@ has its own event times) and decides at every step, from what the step measures
 (:class:`scenarios.behavior.Moment`), whether a transition fires. A transition into an action
 without one of the current contacts, with ``Behavior.unload`` > 0, first unloads them: the
 current action stays in force with those contacts' normal forces ramped to zero
-(:class:`scenarios.contacts.Unload`, from the force the controller last commanded), and the
-target action starts when the ramp ends. :attr:`Follower.phases` is what the run reports:
+(:class:`scenarios.contacts.ForceRamp`, from the force the controller last commanded), and
+the target action starts when the ramp ends. With ``Behavior.load`` > 0, a contact an action
+adds has its normal force bounded by a ramp from zero up to the robot's weight. :attr:`Follower.phases` is what the run reports:
 each action it went through, when, and the event that started it
 (:func:`compare.outputs.run_summary` writes them, with the torque jumps at the run's contact
 switches: :func:`compare.metrics.contact_switches`).
@@ -18,7 +19,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from scenarios.behavior import MAX_CHAIN, TIME_TOLERANCE, Action, Moment, Transition
-from scenarios.contacts import Unload
+from scenarios.contacts import ForceRamp
 from scenarios.scenario import Scenario
 from scenarios.stack import Stack
 
@@ -48,20 +49,23 @@ class Follower:
 
     Args:
         scenario: The scenario (its :meth:`Scenario.state_machine`).
+        weight: The robot's weight (N): where the ramp of a contact being loaded ends.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, weight: float) -> None:
         self.scenario = scenario
+        self.weight = weight
         self.behavior = scenario.state_machine()
         self.action: Action = self.behavior.action(self.behavior.initial)
         self.since = 0.0
-        self.unloading: dict[str, Unload] = {}
+        self.ramps: dict[str, ForceRamp] = {}  # the contacts being unloaded or loaded
         self._pending: tuple[Transition, float] | None = None  # and when its unloading ends
+        self._loaded = float("inf")  # when the loading ramps end
         self.phases = [PhaseRecord(self.action.name, 0.0, "initial")]
 
     def view(self, stack: Stack) -> Stack:
-        """``stack`` as the current action (and unloading) puts it in force."""
-        return self.scenario.stack_for(stack, self.action, self.unloading)
+        """``stack`` as the current action (and its ramps) puts it in force."""
+        return self.scenario.stack_for(stack, self.action, self.ramps)
 
     def advance(
         self,
@@ -74,12 +78,14 @@ class Follower:
         events read; ``load(frame)`` the normal force (N) a contact carries now, where its
         unloading ramp starts. True when the stack view changed."""
         changed = False
+        if t >= self._loaded - TIME_TOLERANCE:
+            self.ramps, self._loaded, changed = {}, float("inf"), True
         for _ in range(MAX_CHAIN):
             if self._pending is not None:
                 transition, until = self._pending
                 if t < until - TIME_TOLERANCE:
                     break
-                self._pending, self.unloading = None, {}
+                self._pending, self.ramps = None, {}
                 self._enter(transition, t)
                 changed = True
                 continue
@@ -89,7 +95,8 @@ class Follower:
             dropped = self._dropped(self.behavior.action(transition.target))
             if self.behavior.unload > 0 and dropped:
                 duration = self.behavior.unload
-                self.unloading = {f: Unload(t, duration, max(load(f), 0.0)) for f in dropped}
+                self.ramps = {f: ForceRamp(t, duration, max(load(f), 0.0), 0.0) for f in dropped}
+                self._loaded = float("inf")
                 self._pending = (transition, t + duration)
                 self.phases[-1].unload = t
                 changed = True
@@ -109,8 +116,13 @@ class Follower:
         return frames if action.contacts is None else [f for f in frames if f in action.contacts]
 
     def _enter(self, transition: Transition, t: float) -> None:
+        before = self._frames(self.action)
         self.phases[-1].end = t
         self.action = self.behavior.action(transition.target)
+        added = [f for f in self._frames(self.action) if f not in before]
+        duration = self.behavior.load
+        self.ramps = {f: ForceRamp(t, duration, 0.0, self.weight) for f in added if duration > 0}
+        self._loaded = t + duration if self.ramps else float("inf")
         self.since = t
         self.phases.append(PhaseRecord(self.action.name, t, transition.event.describe()))
 

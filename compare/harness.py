@@ -327,7 +327,7 @@ def _set_up(
     robot = scenario.load_robot()
     names = list(dict.fromkeys([driver, *evaluate]))
     controllers = {n: make_controller(n, robot, scenario, solver=solver) for n in names}
-    follower = Follower(scenario)
+    follower = Follower(scenario, robot.mass * GRAVITY)
     stacks = {n: follower.view(scenario.build_stack(robot)) for n in names}
     probe = follower.view(scenario.build_stack(robot))  # the harness's own view of the tasks
     sim = scenario.make_simulator(robot)

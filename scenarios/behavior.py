@@ -13,8 +13,9 @@ A scenario's time-only ``[[phases]]`` are the behavior whose transitions are
 
 A transition into an action without one of the current action's contacts first *unloads* it:
 for ``Behavior.unload`` seconds the current action stays in force and the contact's normal
-force is bounded by a ramp down to zero (:attr:`scenarios.contacts.Contact.unload`), then the
-new action starts.
+force is bounded by a ramp down to zero (:attr:`scenarios.contacts.Contact.ramp`), then the
+new action starts. A contact an action adds is *loaded* over ``Behavior.load`` seconds: its
+normal-force bound ramps up from zero.
 """
 
 from __future__ import annotations
@@ -245,12 +246,14 @@ class Transition:
 @dataclass(frozen=True)
 class Behavior:
     """Actions, the transitions between them and the initial action. ``unload`` (s): how
-    long a contact the next action drops is unloaded first (0: dropped at once)."""
+    long a contact the next action drops is unloaded first (0: dropped at once); ``load``
+    (s): how long a contact an action adds takes to carry its load (0: at once)."""
 
     actions: tuple[Action, ...]
     transitions: tuple[Transition, ...]
     initial: str
     unload: float = 0.0
+    load: float = 0.0
 
     def action(self, name: str) -> Action:
         """The action named ``name``."""
@@ -281,10 +284,11 @@ def phases_behavior(phases: Sequence[Any]) -> Behavior:
 
 
 # -- the file form ------------------------------------------------------------------------------
-BEHAVIOR_KEYS = {"initial", "unload", "actions", "transitions"}
+BEHAVIOR_KEYS = {"initial", "unload", "load", "actions", "transitions"}
 EXPECTED = {
     "initial": "the name of an action (omitted: the first)",
     "unload": "a time in seconds >= 0",
+    "load": "a time in seconds >= 0",
     "actions": "an array of tables [[behavior.actions]] { name, tasks, contacts }",
     "transitions": "an array of tables [[behavior.transitions]] { from, to, event, ... }",
 }
@@ -332,14 +336,16 @@ def parse_behavior(file: str, raw: Any, *, frames: Sequence[str], tasks: Sequenc
     initial = top.get("initial", str, EXPECTED["initial"], names[0])
     if initial not in names:
         raise _unknown(top, "initial", initial, names, "an action")
-    unload = top.number("unload", 0.0, expected=EXPECTED["unload"])
-    if unload < 0:
-        raise top.fail("unload", EXPECTED["unload"], unload)
+    ramps = {}
+    for key in ("unload", "load"):
+        ramps[key] = top.number(key, 0.0, expected=EXPECTED[key])
+        if ramps[key] < 0:
+            raise top.fail(key, EXPECTED[key], ramps[key])
     transitions = tuple(
         _parse_transition(file, item, i, names, frames, tasks)
         for i, item in enumerate(top.get("transitions", list, EXPECTED["transitions"], []))
     )
-    return Behavior(tuple(actions), transitions, initial, unload)
+    return Behavior(tuple(actions), transitions, initial, **ramps)
 
 
 def _parse_transition(
@@ -389,7 +395,11 @@ def behavior_table(behavior: Behavior) -> dict[str, Any]:
         if a.tasks is not None:
             table["tasks"] = list(a.tasks)
         actions.append(table)
-    out: dict[str, Any] = {"initial": behavior.initial, "unload": behavior.unload}
+    out: dict[str, Any] = {
+        "initial": behavior.initial,
+        "unload": behavior.unload,
+        "load": behavior.load,
+    }
     out["actions"] = actions
     out["transitions"] = [
         {"from": tr.source, "to": tr.target, **tr.event.table()} for tr in behavior.transitions

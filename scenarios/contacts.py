@@ -35,20 +35,22 @@ MAX_MIN_FORCE = 1e4
 
 
 @dataclass(frozen=True)
-class Unload:
-    """A contact being unloaded before it is removed: its normal force bounded by
-    :meth:`bound`, ramped from ``force`` (N) at ``start`` (s) down to 0 at ``start +
-    duration``."""
+class ForceRamp:
+    """A bound on a contact's normal force moving linearly from ``begin`` (N) at ``start``
+    (s) to ``end`` (N) at ``start + duration``, held after: down to 0 to unload a contact
+    before it is removed, up from 0 to load one that was just added."""
 
     start: float
     duration: float
-    force: float
+    begin: float
+    end: float
 
     def bound(self, t: float) -> float:
         """The most normal force (N) the contact may carry at ``t`` (s)."""
         if self.duration <= 0:
-            return 0.0
-        return max(0.0, self.force * (1.0 - (t - self.start) / self.duration))
+            return self.end
+        s = min(max((t - self.start) / self.duration, 0.0), 1.0)
+        return max(0.0, self.begin + (self.end - self.begin) * s)
 
 
 @dataclass(frozen=True)
@@ -58,8 +60,9 @@ class Contact:
     rests on (None: the floor, for a foot); ``world_normal`` a point contact's normal in the
     world (unit after construction; None: the object's surface normal, else the frame's z).
     ``on_foot`` is set by :meth:`bind`: whether the frame is on one of the robot's feet.
-    ``unload`` (keyword only): the ramp of a contact about to be removed (:class:`Unload`;
-    hqp bounds its normal force with it, the analytic law has no force bounds)."""
+    ``ramp`` (keyword only): a bound on its normal force while it is unloaded before its
+    removal or loaded after its addition (:class:`ForceRamp`; hqp bounds the force with it,
+    the analytic law has no force bounds)."""
 
     frame: str
     friction: float = 1.0
@@ -67,7 +70,7 @@ class Contact:
     touches: WorldObject | None = None
     world_normal: tuple[float, float, float] | None = None
     on_foot: bool = field(default=True, compare=False)
-    unload: Unload | None = field(default=None, kw_only=True)
+    ramp: ForceRamp | None = field(default=None, kw_only=True)
     kind: ClassVar[str] = ""
     dim: ClassVar[int] = 0
 

@@ -22,7 +22,7 @@ import numpy as np
 from .behavior import Action, Behavior, behavior_table, phases_behavior
 from .claims import Claim
 from .constraint_reader import constraint_tables
-from .contacts import Contact, Unload
+from .contacts import Contact, ForceRamp
 from .errors import InvalidInput, InvalidParameter, ScenarioError, UnknownBody
 from .limits import default_constraints
 from .mjcf import Obstacle
@@ -183,18 +183,17 @@ class Scenario:
         return self.behavior if self.behavior is not None else phases_behavior(self.phases)
 
     def stack_for(
-        self, stack: Stack, action: Action, unloading: Mapping[str, Unload] | None = None
+        self, stack: Stack, action: Action, ramps: Mapping[str, ForceRamp] | None = None
     ) -> Stack:
         """The view of ``stack`` (built by :meth:`build_stack`) in force in ``action``: its
-        contacts and active tasks (goals kept); the contacts in ``unloading`` (frame → ramp)
-        with their ramp."""
+        contacts and active tasks (goals kept); the contacts in ``ramps`` (frame → ramp) with
+        their normal-force ramp."""
         contacts = self._contacts
         if action.contacts is not None:
             contacts = tuple(c for c in contacts if c.frame in action.contacts)
-        if unloading:
+        if ramps:
             contacts = tuple(
-                replace(c, unload=unloading[c.frame]) if c.frame in unloading else c
-                for c in contacts
+                replace(c, ramp=ramps[c.frame]) if c.frame in ramps else c for c in contacts
             )
         view = stack.with_contacts(contacts)
         if action.tasks is None:

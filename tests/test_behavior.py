@@ -29,7 +29,7 @@ from scenarios.behavior import (
     Moment,
     phases_behavior,
 )
-from scenarios.contacts import SurfaceContact, Unload
+from scenarios.contacts import ForceRamp, SurfaceContact
 from scenarios.errors import ScenarioError
 from scenarios.kinematics import Kinematics
 from scenarios.scenario import Phase, scenario_table
@@ -296,20 +296,21 @@ def test_the_follower_chains_time_events_and_unloads_a_dropped_contact():
         {"from": "lift", "to": "hold", "event": "after", "time": 0.0},
         {"from": "hold", "to": "shift", "event": "contact_made", "frame": RIGHT},
     ]
-    follower = Follower(_parse(raw))
+    follower = Follower(_parse(raw), 300.0)
     load = {LEFT: 150.0, RIGHT: 180.0}
     assert not follower.advance(0.1, lambda since: _moment(0.1, since), load.get)
     # Converged: the right foot is unloaded first, the shift stays in force.
     assert follower.advance(0.5, lambda since: _moment(0.5, since, error=(0.0,)), load.get)
     assert follower.action.name == "shift"
-    assert follower.unloading == {RIGHT: Unload(0.5, 0.2, 180.0)}
+    assert follower.ramps == {RIGHT: ForceRamp(0.5, 0.2, 180.0, 0.0)}
     assert follower.contacts() == (LEFT, RIGHT)
     assert not follower.advance(0.6, lambda since: _moment(0.6, since, error=(0.0,)), load.get)
     # The ramp's end: lift, then at once hold (after 0 s); contact made needs a force.
     assert follower.advance(0.7, lambda since: _moment(0.7, since), load.get)
-    assert follower.action.name == "hold" and follower.unloading == {}
+    assert follower.action.name == "hold" and follower.ramps == {}
     assert follower.contacts() == (LEFT,)
     assert follower.advance(0.9, lambda since: _moment(0.9, since, forces={RIGHT: 20.0}), load.get)
+    assert follower.ramps == {}  # no load ramp: [behavior] load is 0
     follower.close(1.0)
     assert [p.as_dict() for p in follower.phases] == [
         {"action": "shift", "start": 0.0, "end": 0.7, "event": "initial", "unload": 0.5},
@@ -320,13 +321,15 @@ def test_the_follower_chains_time_events_and_unloads_a_dropped_contact():
 
 
 def test_the_unloading_ramp_bounds_the_normal_force():
-    ramp = Unload(1.0, 0.2, 150.0)
+    ramp = ForceRamp(1.0, 0.2, 150.0, 0.0)
     assert ramp.bound(1.0) == 150.0 and ramp.bound(1.1) == pytest.approx(75.0)
     assert ramp.bound(1.2) == pytest.approx(0.0, abs=1e-9) and ramp.bound(2.0) == 0.0
-    assert Unload(1.0, 0.0, 150.0).bound(1.0) == 0.0
+    assert ForceRamp(1.0, 0.0, 150.0, 0.0).bound(1.0) == 0.0
+    up = ForceRamp(1.0, 0.2, 0.0, 300.0)
+    assert up.bound(0.9) == 0.0 and up.bound(1.05) == pytest.approx(75.0) and up.bound(3) == 300
     # The ramp is part of the contact (a new structure for hqp's layouts), not of its file form.
     plain = SurfaceContact(RIGHT)
-    assert plain != SurfaceContact(RIGHT, unload=ramp)
+    assert plain != SurfaceContact(RIGHT, ramp=ramp)
 
 
 def test_hqp_holds_an_unloading_contact_under_its_ramp():
@@ -344,7 +347,7 @@ def test_hqp_holds_an_unloading_contact_under_its_ramp():
     f_right = free.contact_wrenches[RIGHT][2]
     assert f_right > 100.0
     action = scenario.behavior.action("shift")
-    ramp = Unload(0.0, 0.2, 200.0)
+    ramp = ForceRamp(0.0, 0.2, 200.0, 0.0)
     for t, bound in ((0.1, 100.0), (0.15, 50.0), (0.2, 0.0)):
         view = scenario.stack_for(stack, action, {RIGHT: ramp})
         cmd = controller.compute(State(state.q, state.v, t), view)
@@ -456,3 +459,21 @@ def test_crosswbc_run_writes_the_phases_and_switches(tmp_path):
     assert summary["phases"][1]["event"] == "after 0.1 s"
     (switch,) = summary["switches"]
     assert switch["lift"] == [RIGHT] and set(switch["dtau"]) == {"hqp"}
+
+
+def test_a_contact_an_action_adds_is_loaded_over_load_seconds():
+    raw = _raw()
+    raw["behavior"]["load"] = 0.1
+    raw["behavior"]["initial"] = "lift"
+    raw["behavior"]["transitions"] = [{"from": "lift", "to": "shift", "event": "at", "time": 0.5}]
+    scenario = _parse(raw)
+    assert scenario.behavior.load == 0.1
+    again = parse_scenario(tomllib.loads(scenario.to_toml()), file="lift.toml")
+    assert again.behavior == scenario.behavior
+    follower = Follower(scenario, 300.0)
+    assert follower.contacts() == (LEFT,)
+    assert follower.advance(0.5, lambda since: _moment(0.5, since), {}.get)
+    assert follower.ramps == {RIGHT: ForceRamp(0.5, 0.1, 0.0, 300.0)}
+    assert not follower.advance(0.58, lambda since: _moment(0.58, since), {}.get)
+    assert follower.advance(0.6, lambda since: _moment(0.6, since), {}.get)  # loaded
+    assert follower.ramps == {} and follower.contacts() == (LEFT, RIGHT)

@@ -2,7 +2,7 @@
 friction pyramid and unilateral rows of every contact force (:mod:`hqp.families.friction`), and
 for each sole modelled as one wrench the centre of pressure (:mod:`hqp.families.cop`) and the
 yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015); the ramp of a
-contact being unloaded (:mod:`hqp.families.unload`)."""
+contact being unloaded or loaded (:mod:`hqp.families.ramp`)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from scenarios.limits import ContactLimits
 from .base import Family
 from .cop import CentreOfPressure
 from .friction import FrictionPyramid
+from .ramp import ramp_families
 from .registry import LoweringContext, lowers
-from .unload import unload_families
 from .yaw import YawMoment
 
 
@@ -40,5 +40,5 @@ def contact_families(items: Sequence[ContactLimits], context: LoweringContext) -
         if c.torsion and soles:
             out.append(YawMoment(soles, scale=c.cop_scale, facets=c.facets))
     if items:
-        out += unload_families(context.blocks)
+        out += ramp_families(context.blocks)
     return out

@@ -1,7 +1,8 @@
-"""The normal-force ramp of a contact being unloaded before it is removed:
-``n·f ≤ f_max(t)`` (N) on every force of the contact (:class:`scenarios.contacts.Unload`;
-shared over a sole's corners in the corner model), so that the contact's load leaves it over
-the ramp instead of at once (no torque jump at the switch)."""
+"""The normal-force ramp of a contact being unloaded before it is removed, or loaded after it
+was added: ``n·f ≤ f_max(t)`` (N) on every force of the contact
+(:class:`scenarios.contacts.ForceRamp`; shared over a sole's corners in the corner model), so
+that the load leaves or reaches it over the ramp instead of at once (no torque jump at the
+switch)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ from .base import Family, StepData
 from .friction import FrictionPyramid
 
 
-class UnloadRamp(Family):
-    """One row ``s n_wᵀ y ≤ share · f_max(t)`` per force of each unloading contact, with
+class ForceRampRows(Family):
+    """One row ``s n_wᵀ y ≤ share · f_max(t)`` per force of each ramped contact, with
     ``n_w`` the contact normal in the world (the z column of its rotation) and ``s`` the
     force scaling (``f = s y``)."""
 
@@ -20,7 +21,7 @@ class UnloadRamp(Family):
         self._forces = [
             (col, contact, index, share, label)
             for col, contact, index, share, label in FrictionPyramid.blocks_forces(blocks)
-            if contact.unload is not None
+            if contact.ramp is not None
         ]
 
     @property
@@ -28,15 +29,15 @@ class UnloadRamp(Family):
         return len(self._forces)
 
     def names(self):
-        return [""] * self.rows, [f"{label}:unload" for *_, label in self._forces]
+        return [""] * self.rows, [f"{label}:ramp" for *_, label in self._forces]
 
     def fill(self, step: StepData, C, lower, upper) -> None:
         for row, (col, contact, index, share, _) in enumerate(self._forces):
             C[row, col : col + 3] = step.scale * step.rotations[index][:, 2]
-            upper[row] = share * contact.unload.bound(step.t)
+            upper[row] = share * contact.ramp.bound(step.t)
 
 
-def unload_families(blocks) -> list[Family]:
-    """The ramp of the unloading contacts among ``blocks`` (none: no family)."""
-    ramp = UnloadRamp(blocks)
+def ramp_families(blocks) -> list[Family]:
+    """The rows of the ramped contacts among ``blocks`` (none: no family)."""
+    ramp = ForceRampRows(blocks)
     return [ramp] if ramp.rows else []
