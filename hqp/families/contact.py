@@ -2,7 +2,8 @@
 friction pyramid and unilateral rows of every contact force (:mod:`hqp.families.friction`; a
 sliding contact's normal force alone), and
 for each sole modelled as one wrench the centre of pressure (:mod:`hqp.families.cop`) and the
-yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015)."""
+yaw moment (:mod:`hqp.families.yaw`) of its contact wrench cone (Caron 2015); the ramp of a
+contact being unloaded or loaded (:mod:`hqp.families.ramp`)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from scenarios.limits import ContactLimits
 from .base import Family
 from .cop import CentreOfPressure
 from .friction import FrictionPyramid, NormalForce
+from .ramp import ramp_families
 from .registry import LoweringContext, lowers
 from .yaw import YawMoment
 
@@ -40,4 +42,6 @@ def contact_families(items: Sequence[ContactLimits], context: LoweringContext) -
             out.append(CentreOfPressure(soles, scale=c.cop_scale))
         if c.torsion and soles:
             out.append(YawMoment(soles, scale=c.cop_scale, facets=c.facets))
+    if items:
+        out += ramp_families(context.blocks)
     return out
