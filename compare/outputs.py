@@ -11,7 +11,7 @@ import numpy as np
 
 from .claims import evaluate_claims
 from .harness import ControllerTrack, Run
-from .metrics import controller_summary, pair_verdict
+from .metrics import contact_switches, controller_summary, pair_verdict
 from .timeline import events
 
 # Exit codes of ``crosswbc compare``; when several apply, the first of BAD_INPUT,
@@ -67,6 +67,8 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
                 "end_time": r.end_time,
                 "end_message": r.end_message,
                 "fall_meant": scenario.expect.falls(r.driver),
+                "phases": [p.as_dict() for p in r.phases],
+                "switches": contact_switches(r),
             }
             for r in runs
         ],
@@ -77,6 +79,23 @@ def summarize(runs: list[Run], controllers: list[str]) -> dict:
         "controllers": per_controller,
         "pairs": pairs,
         "claims": [r.as_dict() for r in evaluate_claims(runs, controllers)],
+    }
+
+
+def run_summary(run: Run) -> dict:
+    """What ``crosswbc run --json`` writes of one run: how it ended (``end``, ``end_time``;
+    ``fall_time`` when it fell, else None), its ``phases`` (the actions it went through:
+    :meth:`compare.behavior.PhaseRecord.as_dict`) and its ``switches`` (:func:`contact_switches`)."""
+    return {
+        "scenario": run.scenario.name,
+        "controller": run.driver,
+        "steps": run.steps,
+        "end": run.end,
+        "end_time": run.end_time,
+        "fall_time": run.end_time if run.end == "fell" else None,
+        "end_message": run.end_message,
+        "phases": [p.as_dict() for p in run.phases],
+        "switches": contact_switches(run),
     }
 
 

@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from .behavior import Behavior, parse_behavior, phases_behavior
 from .builtin import BUILTIN
-from .claims import check_claim_names, parse_claims
+from .claims import ActionSequence, check_claim_names, parse_claims
 from .command import HIERARCHIES
 from .constraint_reader import parse_constraints
 from .constraints import ObstacleTask
@@ -62,6 +63,8 @@ _TOP = {
     "constraints": "an array of tables [[constraints]]",
     "pushes": "an array of tables [[pushes]]",
     "phases": "an array of tables [[phases]] { start = s, contacts = [frames], tasks = [names] }",
+    "behavior": "a table [behavior] { initial = action, unload = s, [[behavior.actions]], "
+    '[[behavior.transitions]] } (docs/scenarios.md, "Behaviors")',
     "compare": "a table { tolerance = float, cond_cutoff = float }",
     "hqp": 'a table { hierarchy = "robust" or "strict" }',
     "thesis": 'a table { figures = ["2.9"], tables = ["3.1"], departs = str }',
@@ -161,13 +164,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         _parse_push(file, p, i) for i, p in enumerate(top.get("pushes", list, _TOP["pushes"], []))
     )
     frames = [c.frame for c in contacts]
-    phases = tuple(
-        _parse_phase(file, p, i, frames, names)
-        for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
-    )
-    starts = [p.start for p in phases]
-    if starts != sorted(starts):
-        raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    phases, behavior = _parse_sequence(top, frames, names)
     expect = parse_expect(
         file,
         top.get("expect", dict, _TOP["expect"], {}),
@@ -178,6 +175,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         objects=[o.name for o in objects if o.free],
     )
     _check_short_duration(file, expect.short_duration, duration, dt, decimation)
+    _check_action_names(file, expect, phases_behavior(phases) if behavior is None else behavior)
     return Scenario(
         name=name,
         file=file,
@@ -200,6 +198,7 @@ def parse_scenario(raw: Mapping[str, Any], *, file: str = "<dict>") -> Scenario:
         _constraint_builder=constraints,
         thesis=_parse_thesis(file, top),
         objects=objects,
+        behavior=behavior,
     )
 
 
@@ -270,6 +269,45 @@ def parse_expect(
         horizon=horizon,
         short_duration=short,
     )
+
+
+def _parse_sequence(
+    top: TableReader, frames: list[str], tasks: list[str]
+) -> tuple[tuple[Phase, ...], Behavior | None]:
+    """``[[phases]]`` (in increasing start time) or ``[behavior]``, not both."""
+    file = top.file
+    phases = tuple(
+        _parse_phase(file, p, i, frames, tasks)
+        for i, p in enumerate(top.get("phases", list, _TOP["phases"], []))
+    )
+    starts = [p.start for p in phases]
+    if starts != sorted(starts):
+        raise ScenarioError(file, "phases", "phases in increasing start time", starts)
+    if "behavior" not in top.table:
+        return phases, None
+    if phases:
+        raise ScenarioError(
+            file, "behavior", "[behavior] or [[phases]], not both (phases are a behavior)"
+        )
+    raw = top.get("behavior", dict, _TOP["behavior"])
+    return phases, parse_behavior(file, raw, frames=frames, tasks=tasks)
+
+
+def _check_action_names(file: str, expect: Expectation, behavior: Behavior) -> None:
+    """The actions an ``action_sequence`` claim lists are the behavior's."""
+    names = [a.name for a in behavior.actions]
+    for i, claim in enumerate(expect.claims):
+        if not isinstance(claim, ActionSequence):
+            continue
+        for name in claim.actions:
+            if name not in names:
+                raise ScenarioError(
+                    file,
+                    f"expect.claims[{i}].actions",
+                    "actions of the scenario's behavior: " + ", ".join(names),
+                    name,
+                    hint=_suggest(name, names),
+                )
 
 
 def _check_short_duration(

@@ -36,9 +36,16 @@ from .body import (
     Tilt,
     TorqueUsage,
 )
-from .contacts import ContactLoad, CopUsage, FrictionUsage, ObjectDisplacement, TorsionUsage
+from .contacts import (
+    ContactLoad,
+    ContactPosition,
+    CopUsage,
+    FrictionUsage,
+    ObjectDisplacement,
+    TorsionUsage,
+)
 from .reader import check_claim_names, parse_claims
-from .runs import Agreement, ExpectedEqual, SolveTime, SolveTimeRatio
+from .runs import ActionSequence, Agreement, ExpectedEqual, SolveTime, SolveTimeRatio
 from .tasks import (
     MAX_SMOOTH,
     Condition,
@@ -53,6 +60,7 @@ __all__ = [
     "CLAIM_KINDS",
     "LIMIT_TOLERANCE",
     "MAX_SMOOTH",
+    "ActionSequence",
     "Agreement",
     "AngularMomentum",
     "Bounded",
@@ -61,6 +69,7 @@ __all__ = [
     "Condition",
     "ConditionRatio",
     "ContactLoad",
+    "ContactPosition",
     "CopUsage",
     "EffortDecrease",
     "ExpectedEqual",

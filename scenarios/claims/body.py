@@ -1,4 +1,6 @@
-"""Claims on the robot's body: distances to obstacles and between links, repulsions and joint locks that engage, the centroidal angular momentum, a frame's tilt, per-joint torque, range, velocity and acceleration, and falls."""
+"""Claims on the robot's body: distances to obstacles and between links, repulsions and joint locks
+that engage, the centroidal angular momentum, a frame's tilt, per-joint torque, range, velocity
+and acceleration, and falls."""
 
 from __future__ import annotations
 

@@ -1,11 +1,13 @@
-"""Claims on the contacts: how much of each contact's friction cone, torsion and centre-of-pressure range a run used, the load it carried, how far a held world object moved."""
+"""Claims on the contacts: how much of each contact's friction cone, torsion and
+centre-of-pressure range a run used, the load it carried, where it ended (a foot's placement),
+how far a held world object moved."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-from .base import Bounded, register
+from .base import Bounded, ClaimValueError, register
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,6 +76,25 @@ class ContactLoad(Bounded):
     def subject(self) -> str:
         which = ", ".join(self.contacts) if self.contacts else "all contacts"
         return f"{which} ({self.source})"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class ContactPosition(Bounded):
+    """Where a contact frame ended: the distance (m) from its origin to ``point`` (world;
+    ``[x, y]``: the horizontal distance) at the window's last step (a foot's placement)."""
+
+    kind: ClassVar[str] = "contact_position"
+    subject_field: ClassVar[str] = "contact"
+    unit: ClassVar[str] = "m"
+
+    contact: str
+    point: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.point) not in (2, 3):
+            raise ClaimValueError("point", "[x, y] or [x, y, z] (m, world)", list(self.point))
 
 
 @register

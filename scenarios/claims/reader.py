@@ -97,16 +97,20 @@ def _parse_claim(
     task = values.get("task")
     if task is not None:
         _check_task(cls, task, tasks, file, f"{key}.task")
-    for frame in values.get("contacts") or ():
-        if frame not in contacts:
-            raise ScenarioError(
-                file,
-                f"{key}.contacts",
-                "contact frames of [[contacts]]: "
-                + ", ".join(contacts)
-                + _closest(frame, contacts),
-                frame,
-            )
+    for field_name, frames in (
+        ("contacts", values.get("contacts") or ()),
+        ("contact", [values["contact"]] if "contact" in values else []),
+    ):
+        for frame in frames:
+            if frame not in contacts:
+                raise ScenarioError(
+                    file,
+                    f"{key}.{field_name}",
+                    "contact frames of [[contacts]]: "
+                    + ", ".join(contacts)
+                    + _closest(frame, contacts),
+                    frame,
+                )
     obj = values.get("object")
     if obj is not None and obj not in objects:
         raise ScenarioError(

@@ -1,11 +1,13 @@
-"""Claims on the runs as computations: the two controllers agreeing on the same states, and the solve time (absolute, or against the yardstick timed at every step)."""
+"""Claims on the runs: the two controllers agreeing on the same states, the solve time
+(absolute, or against the yardstick timed at every step), and the actions of a behavior the
+run went through."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
-from .base import Bounded, ClaimValueError, register
+from .base import Bounded, Claim, ClaimValueError, register
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,3 +83,25 @@ class SolveTimeRatio(SolveTime):
     @property
     def prefix_safe(self) -> bool:
         return False  # a ratio of two statistics: a prefix can move it either way
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class ActionSequence(Claim):
+    """The actions of the scenario's behavior (or its phases) the run went through, in order,
+    from its initial one (:mod:`scenarios.behavior`)."""
+
+    kind: ClassVar[str] = "action_sequence"
+
+    actions: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.actions:
+            raise ClaimValueError("actions", "a non-empty list of action names", [])
+
+    def expected(self) -> str:
+        return " → ".join(self.actions)
+
+    def holds(self, measured: Any) -> bool:
+        return measured is not None and tuple(measured) == self.actions

@@ -1,4 +1,5 @@
-"""Claims on a task: its error (:class:`TaskError`), the condition of its level (eq. 3.41/3.42, 5.25), the effort a criterion task lowers, the poses a switching posture follows."""
+"""Claims on a task: its error (:class:`TaskError`), the condition of its level (eq. 3.41/3.42,
+5.25), the effort a criterion task lowers, the poses a switching posture follows."""
 
 from __future__ import annotations
 
@@ -7,6 +8,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 from .base import Bounded, Claim, ClaimValueError, register
+
+MAX_SMOOTH = 1.0  # s: a task error averaged over longer is not a tracking error
+
 
 MAX_SMOOTH = 1.0  # s: a task error averaged over longer is not a tracking error
 
