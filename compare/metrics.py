@@ -461,8 +461,11 @@ def contact_switches(run: Run) -> list[dict]:
     out = []
     typical = {}
     for name, track in run.tracks.items():
+        if len(track.tau) < 2:  # a run that failed at its first steps has no jump
+            typical[name] = (np.zeros(0), None)
+            continue
         tau = np.asarray(track.tau, float).reshape(len(track.tau), -1)
-        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1) if len(tau) > 1 else np.zeros(0)
+        jumps = np.abs(np.diff(tau, axis=0)).max(axis=1)
         typical[name] = (jumps, float(np.median(jumps)) if jumps.size else None)
     for k in range(1, run.steps):
         before, after = run.in_contact[k - 1], run.in_contact[k]
@@ -473,7 +476,10 @@ def contact_switches(run: Run) -> list[dict]:
                 "t": run.t[k],
                 "lift": [f for f in before if f not in after],
                 "land": [f for f in after if f not in before],
-                "dtau": {n: float(jumps[k - 1]) for n, (jumps, _) in typical.items()},
+                "dtau": {
+                    n: float(jumps[k - 1]) if k - 1 < jumps.size else None
+                    for n, (jumps, _) in typical.items()
+                },
                 "dtau_typical": {n: median for n, (_, median) in typical.items()},
             }
         )
