@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .errors import ScenarioError, closest_names
-from .toml_table import TableReader
+from .toml_table import TableReader, table_kind
 
 # The transitions fired at one step follow each other (an action may last no time); past this
 # many the behavior loops without time passing.
@@ -352,18 +352,7 @@ def _parse_transition(
     file: str, raw: Any, i: int, actions: Sequence[str], frames, tasks
 ) -> Transition:
     prefix = f"behavior.transitions[{i}]"
-    if not isinstance(raw, Mapping):
-        raise ScenarioError(file, prefix, "a table", raw)
-    kind = raw.get("event")
-    if not isinstance(kind, str) or kind not in EVENTS:
-        close = closest_names(kind, EVENTS, n=3) if isinstance(kind, str) else []
-        raise ScenarioError(
-            file,
-            f"{prefix}.event",
-            "an event kind: " + ", ".join(EVENTS),
-            kind,
-            hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
-        )
+    kind = table_kind(file, prefix, raw, EVENTS, key="event", expected="an event kind: ")
     cls = EVENTS[kind]
     params = {f.name: f for f in fields(cls)}
     r = TableReader(file, raw, prefix, {"from", "to", "event", *params})

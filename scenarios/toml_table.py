@@ -23,18 +23,27 @@ from .errors import (
 )
 
 
-def table_kind(file: str, prefix: str, raw: Any, kinds: Mapping[str, Any]) -> str:
-    """The ``kind`` of the array item ``raw`` at ``prefix``: one of ``kinds`` (an unknown one
-    is an error listing them, with the closest as a hint)."""
+def table_kind(
+    file: str,
+    prefix: str,
+    raw: Any,
+    kinds: Mapping[str, Any],
+    *,
+    key: str = "kind",
+    expected: str = "one of ",
+) -> str:
+    """The ``key`` (``kind``, or e.g. a transition's ``event``) of the array item ``raw`` at
+    ``prefix``: one of ``kinds`` (an unknown one is an error, ``expected`` followed by the
+    list, with the closest as a hint)."""
     if not isinstance(raw, Mapping):
         raise ScenarioError(file, prefix, "a table", raw)
-    kind = raw.get("kind")
+    kind = raw.get(key)
     if not isinstance(kind, str) or kind not in kinds:
         close = closest_names(kind, kinds, n=3) if isinstance(kind, str) else []
         raise ScenarioError(
             file,
-            f"{prefix}.kind",
-            "one of " + ", ".join(kinds),
+            f"{prefix}.{key}",
+            expected + ", ".join(kinds),
             kind,
             hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else "",
         )
